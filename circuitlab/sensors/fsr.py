@@ -54,8 +54,8 @@ theorem of calculus equals the secant slope
 ``(Vout(F_high) - Vout(F_low)) / (F_high - F_low)``.  The thesis does not
 state its definition; Table 2.2.1 is fitted over 0.2-8 N, so the table is
 compared over that range (see :func:`table_2_2_1_agreement` for how well the
-published column is reproduced: four of eight rows within 2 %, the others
-off by 7-34 %).
+published column is reproduced: three of eight rows within the rounding of
+the published figures, one 2.7 % off, three 7-8 % off and one 34 % off).
 """
 
 from __future__ import annotations
@@ -822,14 +822,18 @@ def table_2_2_1_agreement(
 ) -> tuple[TableAgreement, ...]:
     """Recompute ``S_mean`` and ``Vout`` at the range ends for every row of Table 2.2.1.
 
-    Measured agreement (Rw = 2.2 kΩ, 0.2-8 N): rows tripod-human thumb,
-    tripod-robotic thumb, bipod thumb and bipod index agree with the
-    published ``S_mean`` within 2 % (the rounding of a 2-digit figure);
-    tripod-human index (−0.296 vs −0.32), tripod-human middle (−0.368 vs
-    −0.40), tripod-robotic middle (−0.213 vs −0.23) differ by 7-8 % and
-    tripod-robotic index (−0.228 vs −0.17) by 34 %.  The published
-    parameters are rounded to 3-4 significant digits, which moves ``S_mean``
-    by far less than that, so the discrepancies are in the table itself.
+    Measured agreement (Rw = 2.2 kΩ, 0.2-8 N, computed vs published V/N):
+    tripod-human thumb −0.3750 vs −0.37, tripod-robotic thumb −0.3736 vs
+    −0.37 and bipod thumb −0.2200 vs −0.22 agree within the rounding of the
+    published figures (±0.005 for the 2-digit S_mean, ±0.0004 from rounding
+    a, b, d to 3 decimals and c to units); bipod index −0.2774 vs −0.27 is
+    0.0074 (2.7 %) off; tripod-human index −0.2961 vs −0.32, tripod-human
+    middle −0.3676 vs −0.40 and tripod-robotic middle −0.2129 vs −0.23 are
+    7-8 % off; tripod-robotic index −0.2275 vs −0.17 is 34 % off.  Those
+    discrepancies are not explained by rounding; the thesis' definition of
+    S_mean is not stated and no single alternative tried (log-spaced mean of
+    dV/dF, secant from F = 0, other ranges, least-squares slope) reproduces
+    all rows either.
     """
     rows = []
     low, high = force_range

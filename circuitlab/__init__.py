@@ -1,0 +1,23 @@
+"""circuitlab: design and validate the analog front ends of tactile and slip sensors.
+
+The package is layered so that data flows one way::
+
+    values, expressions  ->  netlist (immutable data)  ->  symbolic / analysis
+    ->  tolerance, dsp, checks  ->  report  ->  cli
+
+Importing :mod:`circuitlab` is cheap; sub-packages are imported on use.
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+__all__ = ["Circuit", "__version__"]
+
+
+def __getattr__(name: str):
+    if name == "Circuit":
+        from circuitlab.netlist.circuit import Circuit
+
+        return Circuit
+    raise AttributeError(f"module 'circuitlab' has no attribute {name!r}")

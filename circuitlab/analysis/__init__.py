@@ -1,0 +1,1 @@
+"""Numeric analyses, one module each; every analysis returns a frozen result object."""

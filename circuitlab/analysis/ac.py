@@ -1,0 +1,245 @@
+"""AC small-signal analysis, vectorized over frequency (one stacked solve)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from circuitlab.analysis.linear import output_vector, prepare, solve_stacked
+from circuitlab.analysis.mna import assemble
+from circuitlab.errors import AnalysisError
+from circuitlab.netlist.circuit import Circuit, FlatCircuit
+
+__all__ = ["frequency_grid", "AcResult", "ac_analysis"]
+
+
+def frequency_grid(fstart: float = 1.0, fstop: float = 1e6, points_per_decade: int = 50) -> np.ndarray:
+    """Logarithmic grid as SPICE ``.ac dec``: ``points_per_decade`` per decade, both ends included."""
+    if not (fstart > 0 and fstop > fstart):
+        raise AnalysisError(f"need 0 < fstart < fstop (got fstart={fstart}, fstop={fstop})")
+    if points_per_decade < 1:
+        raise AnalysisError(f"points per decade must be >= 1 (got {points_per_decade})")
+    decades = np.log10(fstop / fstart)
+    count = int(np.floor(decades * points_per_decade + 1e-9)) + 1
+    grid = fstart * 10.0 ** (np.arange(count) / points_per_decade)
+    if grid[-1] < fstop * (1 - 1e-9):
+        grid = np.append(grid, fstop)
+    return grid
+
+
+@dataclass(frozen=True)
+class AcResult:
+    """Frequency response ``V(node) - V(reference)`` of the AC sources.
+
+    Axis convention: batch axes (Monte Carlo samples) first, frequency last.
+
+    Attributes
+    ----------
+    frequency
+        Frequencies in Hz, shape ``(n_freq,)``.
+    response
+        Complex response, shape ``batch + (n_freq,)``.
+    node, reference
+        The output node and optional reference node.
+    source
+        The exciting source (``None``: all AC sources of the netlist).
+    title
+        Title of the circuit it came from.
+    """
+
+    frequency: np.ndarray
+    response: np.ndarray
+    node: str
+    reference: str | None = None
+    source: str | None = None
+    title: str = ""
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Angular frequency (rad/s)."""
+        return 2 * np.pi * self.frequency
+
+    @property
+    def magnitude(self) -> np.ndarray:
+        """|H| (V/V)."""
+        return np.abs(self.response)
+
+    @property
+    def magnitude_db(self) -> np.ndarray:
+        """20·log10|H| in dB."""
+        with np.errstate(divide="ignore"):
+            return 20 * np.log10(np.abs(self.response))
+
+    def phase_deg(self, *, unwrap: bool = False) -> np.ndarray:
+        """Phase in degrees, optionally unwrapped along frequency."""
+        phase = np.angle(self.response)
+        if unwrap:
+            phase = np.unwrap(phase, axis=-1)
+        return np.degrees(phase)
+
+    @property
+    def group_delay(self) -> np.ndarray:
+        """Group delay −dφ/dω in seconds (finite differences on the unwrapped phase)."""
+        phase = np.unwrap(np.angle(self.response), axis=-1)
+        return -np.gradient(phase, self.omega, axis=-1)
+
+    def crossings(self, level_db: float) -> np.ndarray:
+        """Frequencies where the magnitude crosses ``level_db`` (log-interpolated), single response."""
+        if self.response.ndim != 1:
+            raise AnalysisError("crossings() needs a single response; index the batch first")
+        magnitude = self.magnitude_db - level_db
+        log_f = np.log10(self.frequency)
+        found = []
+        for k in np.nonzero(np.diff(np.signbit(magnitude)))[0]:
+            m0, m1 = magnitude[k], magnitude[k + 1]
+            t = m0 / (m0 - m1) if m0 != m1 else 0.0
+            found.append(10 ** (log_f[k] + t * (log_f[k + 1] - log_f[k])))
+        return np.array(found)
+
+    def minus_3db_points(self, *, reference_db: float | None = None) -> np.ndarray:
+        """−3 dB frequencies relative to ``reference_db`` (default: the peak magnitude)."""
+        peak = float(np.max(self.magnitude_db)) if reference_db is None else reference_db
+        return self.crossings(peak - 20 * np.log10(np.sqrt(2)))
+
+    def at(self, frequency: float) -> complex | np.ndarray:
+        """Response at ``frequency`` (log-frequency interpolation of magnitude and phase)."""
+        log_f = np.log10(self.frequency)
+        x = np.log10(frequency)
+        magnitude = np.interp(x, log_f, self.magnitude_db) if self.response.ndim == 1 else np.array(
+            [np.interp(x, log_f, row) for row in self.magnitude_db.reshape(-1, log_f.size)])
+        phase = self.phase_deg(unwrap=True)
+        phase = np.interp(x, log_f, phase) if self.response.ndim == 1 else np.array(
+            [np.interp(x, log_f, row) for row in phase.reshape(-1, log_f.size)])
+        return 10 ** (magnitude / 20) * np.exp(1j * np.radians(phase))
+
+    def to_csv(self, path: str | Path | None = None, *, unwrap: bool = False) -> str:
+        """CSV with header ``freq_hz,mag_db,phase_deg``; written atomically when ``path`` is given."""
+        if self.response.ndim != 1:
+            raise AnalysisError("to_csv() needs a single response; index the batch first")
+        lines = ["freq_hz,mag_db,phase_deg"]
+        for f, m, p in zip(self.frequency, self.magnitude_db, self.phase_deg(unwrap=unwrap)):
+            lines.append(f"{f:.10g},{m:.10g},{p:.10g}")
+        text = "\n".join(lines) + "\n"
+        if path is not None:
+            from circuitlab.io.files import atomic_write_text
+
+            atomic_write_text(path, text)
+        return text
+
+    def to_control(self):
+        """The exact rational transfer function as a ``control.TransferFunction``.
+
+        Built from the poles and zeros of the circuit (see
+        :func:`circuitlab.analysis.linear.transfer_function_zpk`), not fitted to
+        the sampled response.
+        """
+        import control
+
+        zeros, poles, gain = self.metadata["zpk"]()
+        numerator = np.real_if_close(gain * np.poly(zeros)) if len(zeros) else np.array([gain])
+        denominator = np.real_if_close(np.poly(poles))
+        return control.TransferFunction(np.real(numerator), np.real(denominator))
+
+    def zpk(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """Zeros, poles (rad/s) and gain of the response's transfer function."""
+        return self.metadata["zpk"]()
+
+    def plot(self, *, axes=None, unwrap: bool = True, label: str | None = None):
+        """Bode plot (magnitude and phase) on two matplotlib axes; returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if axes is None:
+            _figure, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+        magnitude_axes, phase_axes = axes
+        magnitude = self.magnitude_db.reshape(-1, self.frequency.size)
+        phase = self.phase_deg(unwrap=unwrap).reshape(-1, self.frequency.size)
+        for row_m, row_p in zip(magnitude, phase):
+            magnitude_axes.semilogx(self.frequency, row_m, label=label)
+            phase_axes.semilogx(self.frequency, row_p)
+        magnitude_axes.set_ylabel("|H| (dB)")
+        phase_axes.set_ylabel("phase (deg)")
+        phase_axes.set_xlabel("frequency (Hz)")
+        for ax in axes:
+            ax.grid(True, which="both", alpha=0.3)
+        magnitude_axes.set_title(self.title or f"V({self.node})")
+        return axes
+
+
+def ac_analysis(
+    circuit: Circuit | FlatCircuit,
+    *,
+    node: str,
+    reference: str | None = None,
+    source: str | None = None,
+    frequencies: np.ndarray | None = None,
+    fstart: float = 1.0,
+    fstop: float = 1e6,
+    points_per_decade: int = 50,
+    values: Mapping[str, Any] | None = None,
+    ideal_opamps: bool = False,
+) -> AcResult:
+    """AC response of ``V(node) - V(reference)``.
+
+    Parameters
+    ----------
+    circuit
+        A circuit or flattened circuit.
+    node, reference
+        Output node and optional reference node.
+    source
+        Excite only this independent source with unit amplitude; default: the
+        AC values of the netlist's sources, as ngspice reports ``v(node)``.
+    frequencies
+        Frequencies in Hz; default the ``.ac dec`` grid of ``fstart``,
+        ``fstop``, ``points_per_decade``.
+    values
+        Element or ``.param`` substitutions; numpy arrays add a batch axis.
+    ideal_opamps
+        Replace every op-amp with an ideal one.
+
+    Examples
+    --------
+    >>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 1u\\n")
+    >>> result = ac_analysis(rc, node="out", frequencies=[159.15494309189535])
+    >>> round(float(result.magnitude_db[0]), 6)
+    -3.010300
+    """
+    flat = prepare(circuit, values=values, ideal_opamps=ideal_opamps)
+    if not flat.is_linear:
+        from circuitlab.analysis.small_signal import linearize  # nonlinear: linearize at the OP
+
+        flat_values = linearize(flat)
+    else:
+        flat_values = None
+    system = assemble(flat, flat_values)
+    frequency = frequency_grid(fstart, fstop, points_per_decade) if frequencies is None else np.atleast_1d(
+        np.asarray(frequencies, dtype=float))
+    if np.any(frequency <= 0):
+        raise AnalysisError("AC frequencies must be positive")
+    b = system.excitation(source) if source is not None else system.b_ac
+    if not np.any(b):
+        raise AnalysisError("no AC excitation: give a source an 'ac 1' value or name one with source=")
+    c = output_vector(flat, node, reference)
+    omega = 2 * np.pi * frequency
+    batch = system.batch_shape
+    G = system.G[..., None, :, :]
+    C = system.C[..., None, :, :]
+    matrices = G + 1j * omega.reshape((1,) * len(batch) + (-1, 1, 1)) * C
+    rhs = np.broadcast_to(b[..., None, :], matrices.shape[:-1])
+    solution = solve_stacked(matrices, rhs, what="AC")
+    response = solution @ c
+
+    def zpk():
+        from circuitlab.analysis.linear import transfer_function_zpk
+
+        if batch:
+            raise AnalysisError("zpk() of a batch: index one sample first")
+        return transfer_function_zpk(flat, node, reference=reference, source=source)
+
+    return AcResult(frequency=frequency, response=response, node=node, reference=reference,
+                    source=source, title=flat.circuit.title, metadata={"zpk": zpk})

@@ -1,0 +1,165 @@
+"""Shared pieces of the linear analyses: circuit preparation, output selection, solves."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from circuitlab.errors import AnalysisError, warn_numerical
+from circuitlab.netlist.circuit import Circuit, FlatCircuit
+from circuitlab.netlist.elements import OpAmp
+
+__all__ = ["prepare", "output_vector", "solve_stacked", "ideal_opamp_circuit", "transfer_function_zpk"]
+
+CONDITION_LIMIT = 1e13
+
+
+def ideal_opamp_circuit(circuit: Circuit) -> Circuit:
+    """The circuit with every library op-amp replaced by an ideal (nullor) one."""
+    def convert(elements):
+        return tuple(replace(e, level="ideal") if isinstance(e, OpAmp) else e for e in elements)
+
+    return replace(
+        circuit,
+        elements=convert(circuit.elements),
+        subcircuits=tuple(replace(s, elements=convert(s.elements)) for s in circuit.subcircuits),
+    )
+
+
+def prepare(
+    circuit: Circuit | FlatCircuit,
+    *,
+    values: Mapping[str, Any] | None = None,
+    ideal_opamps: bool = False,
+) -> FlatCircuit:
+    """Flatten ``circuit`` (numeric domain) unless it already is flat."""
+    if isinstance(circuit, FlatCircuit):
+        if values or ideal_opamps:
+            circuit = circuit.circuit
+        else:
+            return circuit
+    if ideal_opamps:
+        circuit = ideal_opamp_circuit(circuit)
+    return circuit.flatten(values)
+
+
+def output_vector(flat: FlatCircuit, node: str, reference: str | None = None) -> np.ndarray:
+    """Selector ``c`` with ``c @ x = V(node) - V(reference)``."""
+    c = np.zeros(flat.size)
+    index = flat.node(node)
+    if index >= 0:
+        c[index] += 1
+    if reference is not None:
+        ref = flat.node(reference)
+        if ref >= 0:
+            c[ref] -= 1
+    if not c.any():
+        raise AnalysisError(f"output V({node}{', ' + reference if reference else ''}) is identically zero")
+    return c
+
+
+def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str) -> np.ndarray:
+    """Solve a stack of small systems at once; singular or ill-conditioned ones are reported."""
+    try:
+        solution = np.linalg.solve(matrices, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        raise AnalysisError(
+            f"the {what} matrix is singular: check for floating nodes or loops of sources"
+        ) from None
+    if matrices.shape[-1] <= 200:
+        condition = np.linalg.cond(matrices)
+        worst = float(np.max(condition)) if condition.size else 0.0
+        if not np.isfinite(worst) or worst > CONDITION_LIMIT:
+            warn_numerical(
+                f"the {what} matrix is ill-conditioned (condition number {worst:.3g} > "
+                f"{CONDITION_LIMIT:.0e}): results may have lost most of their digits"
+            )
+    return solution
+
+
+def transfer_function_zpk(
+    flat: FlatCircuit, node: str, *, reference: str | None = None, source: str | None = None
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Numeric zeros, poles (rad/s) and gain of V(node)/source from the MNA pencil.
+
+    Poles are the finite generalized eigenvalues of ``(-G, C)``; zeros those of
+    the system pencil ``[[G, b], [c, 0]]`` against ``[[C, 0], [0, 0]]``; the gain
+    matches the MNA solution at a test frequency.
+    """
+    import scipy.linalg
+
+    from circuitlab.analysis.mna import assemble
+
+    system = assemble(flat)
+    if system.batch_shape:
+        raise AnalysisError("transfer_function_zpk takes a single circuit, not a batch")
+    b = _source_vector(system, source)
+    c = output_vector(flat, node, reference)
+    G, C = system.G, system.C
+    scale = _frequency_scale(G, C)
+    poles = _finite_eigenvalues(-G, C, scale)
+    n = G.shape[0]
+    A = np.zeros((n + 1, n + 1), dtype=complex)
+    B = np.zeros((n + 1, n + 1))
+    A[:n, :n] = G
+    A[:n, n] = -b
+    A[n, :n] = c
+    B[:n, :n] = C
+    zeros = _finite_eigenvalues(-A, B, scale)
+    s0 = 1j * scale * 0.7311
+    response = c @ scipy.linalg.solve(G + s0 * C, b)
+    shape = np.prod(s0 - zeros) / np.prod(s0 - poles)
+    gain = response / shape
+    if abs(gain.imag) > 1e-6 * abs(gain):
+        warn_numerical("the transfer-function gain came out complex; pole/zero extraction is inaccurate")
+    return _clean(zeros), _clean(poles), float(gain.real)
+
+
+def _source_vector(system, source: str | None) -> np.ndarray:
+    if source is None:
+        b = system.b_ac
+        if not np.any(b):
+            raise AnalysisError("the circuit has no AC source (give a source 'ac 1')")
+    else:
+        b = system.excitation(source)
+        if not np.any(b):
+            b = system.excitation(source, kind="dc")
+            if not np.any(b):
+                rows = system.source_rows[source.lower()]
+                b = np.zeros(system.size, dtype=complex)
+                for row, _dc, _ac in rows:
+                    b[row] = 1.0
+    return np.asarray(b, dtype=complex)
+
+
+def _frequency_scale(G: np.ndarray, C: np.ndarray) -> float:
+    """A characteristic angular frequency of the circuit (for thresholds)."""
+    try:
+        eigenvalues = np.abs(_finite_eigenvalues(-G, C, None))
+    except np.linalg.LinAlgError:  # pragma: no cover
+        return 1e3
+    eigenvalues = eigenvalues[eigenvalues > 0]
+    return float(np.exp(np.mean(np.log(eigenvalues)))) if eigenvalues.size else 1e3
+
+
+def _finite_eigenvalues(A: np.ndarray, B: np.ndarray, scale: float | None) -> np.ndarray:
+    import scipy.linalg
+
+    values = scipy.linalg.eigvals(A, B)
+    limit = 1e10 * (scale if scale else 1.0) if scale else 1e14
+    finite = values[np.isfinite(values)]
+    return finite[np.abs(finite) < limit]
+
+
+def _clean(values: np.ndarray) -> np.ndarray:
+    values = np.array(values, dtype=complex)
+    magnitude = np.abs(values)
+    values.real[np.abs(values.real) < 1e-9 * np.maximum(magnitude, 1e-300)] = 0.0
+    values.imag[np.abs(values.imag) < 1e-9 * np.maximum(magnitude, 1e-300)] = 0.0
+    tiny = magnitude < 1e-6
+    values[tiny] = 0.0
+    order = np.lexsort((values.imag, np.abs(values)))
+    return values[order]

@@ -1,0 +1,134 @@
+"""Numeric modified nodal analysis: assemble ``G``, ``C`` and the excitations.
+
+The arrays have a leading batch shape when element values are numpy arrays
+(a Monte Carlo axis): ``G`` has shape ``batch + (n, n)``.  The convention is
+``(G + s C) x = b`` with ``x`` the node voltages followed by branch currents.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from circuitlab.errors import AnalysisError
+from circuitlab.netlist.circuit import FlatCircuit
+
+__all__ = ["MnaSystem", "assemble"]
+
+
+class _CollectingStamper:
+    def __init__(self) -> None:
+        self.entries: dict[str, list[tuple[int, int, Any]]] = {"G": [], "C": []}
+        self.sources: list[tuple[int, Any, Any, str]] = []
+
+    def add(self, matrix: str, row: int, column: int, value: Any) -> None:
+        if row >= 0 and column >= 0:
+            self.entries[matrix].append((row, column, value))
+
+    def add_source(self, row: int, *, dc: Any = 0, ac: Any = 0, name: str = "") -> None:
+        if row >= 0:
+            self.sources.append((row, dc, ac, name))
+
+
+@dataclass(frozen=True)
+class MnaSystem:
+    """Numeric MNA matrices of a flat circuit.
+
+    Attributes
+    ----------
+    flat
+        The flattened circuit.
+    G, C
+        Real arrays of shape ``batch + (n, n)``.
+    b_dc
+        DC excitation, shape ``batch + (n,)``.
+    b_ac
+        AC excitation phasors (complex), shape ``batch + (n,)``.
+    source_rows
+        Per independent source name (lower case): list of (row, dc, ac) entries.
+    """
+
+    flat: FlatCircuit
+    G: np.ndarray
+    C: np.ndarray
+    b_dc: np.ndarray
+    b_ac: np.ndarray
+    source_rows: Mapping[str, tuple[tuple[int, Any, Any], ...]]
+
+    @property
+    def size(self) -> int:
+        return self.G.shape[-1]
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        return self.G.shape[:-2]
+
+    def excitation(self, source: str | None = None, *, kind: str = "ac") -> np.ndarray:
+        """Right-hand side of one source alone (unit-less: its own value), or all sources."""
+        if source is None:
+            return self.b_ac if kind == "ac" else self.b_dc
+        key = source.lower()
+        if key not in self.source_rows:
+            names = ", ".join(sorted(self.source_rows)) or "none"
+            raise AnalysisError(f"no independent source named {source!r} (sources: {names})")
+        b = np.zeros(self.batch_shape + (self.size,), dtype=complex)
+        for row, dc, ac in self.source_rows[key]:
+            b[..., row] += ac if kind == "ac" else dc
+        return b
+
+
+def assemble(flat: FlatCircuit, values: Mapping[str, Mapping[str, Any]] | None = None) -> MnaSystem:
+    """Assemble the MNA system of ``flat`` (numeric domain).
+
+    ``values`` optionally overrides per-element evaluated values by path, e.g.
+    the small-signal conductance of a diode at an operating point.
+    """
+    stamper = _CollectingStamper()
+    flat.stamp(stamper, values)
+    batch: tuple[int, ...] = ()
+    for matrix in stamper.entries.values():
+        for _, _, value in matrix:
+            if np.ndim(value):
+                batch = np.broadcast_shapes(batch, np.shape(value))
+    for _, dc, ac, _ in stamper.sources:
+        for value in (dc, ac):
+            if np.ndim(value):
+                batch = np.broadcast_shapes(batch, np.shape(value))
+    n = flat.size
+    arrays = {}
+    for name, entries in stamper.entries.items():
+        array = np.zeros(batch + (n, n))
+        if entries:
+            rows = np.array([e[0] for e in entries])
+            cols = np.array([e[1] for e in entries])
+            if batch:
+                data = np.stack([np.broadcast_to(np.asarray(e[2], dtype=float), batch) for e in entries], axis=-1)
+                _scatter(array, rows, cols, data)
+            else:
+                np.add.at(array, (rows, cols), np.array([float(e[2]) for e in entries]))
+        arrays[name] = array
+    b_dc = np.zeros(batch + (n,))
+    b_ac = np.zeros(batch + (n,), dtype=complex)
+    source_rows: dict[str, list[tuple[int, Any, Any]]] = {}
+    for row, dc, ac, name in stamper.sources:
+        b_dc[..., row] += dc
+        b_ac[..., row] += ac
+        source_rows.setdefault(name.lower(), []).append((row, dc, ac))
+    for flat_element in flat.sources:
+        source_rows.setdefault(flat_element.path.lower(), [])
+    return MnaSystem(flat, arrays["G"], arrays["C"], b_dc, b_ac,
+                     {k: tuple(v) for k, v in source_rows.items()})
+
+
+def _scatter(array: np.ndarray, rows: np.ndarray, cols: np.ndarray, data: np.ndarray) -> None:
+    """array[..., rows[k], cols[k]] += data[..., k], with repeated (row, col) pairs summed."""
+    n = array.shape[-1]
+    flat_index = rows * n + cols
+    view = array.reshape(array.shape[:-2] + (n * n,))
+    order = np.argsort(flat_index, kind="stable")
+    unique, starts = np.unique(flat_index[order], return_index=True)
+    sums = np.add.reduceat(data[..., order], starts, axis=-1)
+    view[..., unique] += sums

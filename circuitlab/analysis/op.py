@@ -1,0 +1,102 @@
+"""DC operating point.
+
+Linear circuits are solved directly from ``G x = b_dc`` (capacitors open,
+inductors shorted).  Circuits with nonlinear devices are solved by
+:mod:`circuitlab.analysis.nonlinear` (Newton-Raphson with fallbacks).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from circuitlab.analysis.linear import prepare, solve_stacked
+from circuitlab.analysis.mna import assemble
+from circuitlab.netlist.circuit import Circuit, FlatCircuit
+
+__all__ = ["OperatingPoint", "operating_point"]
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Node voltages and branch currents at DC.
+
+    Attributes
+    ----------
+    flat
+        The flattened circuit solved.
+    solution
+        MNA unknowns, shape ``batch + (n,)``.
+    info
+        Solver information (iterations, method) for nonlinear solves.
+    """
+
+    flat: FlatCircuit
+    solution: np.ndarray
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+    def voltage(self, node: str, reference: str | None = None) -> Any:
+        """V(node) - V(reference) in volts."""
+        index = self.flat.node(node)
+        value = self.solution[..., index] if index >= 0 else np.zeros(self.solution.shape[:-1])
+        if reference is not None:
+            ref = self.flat.node(reference)
+            if ref >= 0:
+                value = value - self.solution[..., ref]
+        return value[()] if np.ndim(value) == 0 else value
+
+    def current(self, element: str) -> Any:
+        """Branch current of a voltage source, inductor or controlled voltage source (A)."""
+        value = self.solution[..., self.flat.branch_of(element)]
+        return value[()] if np.ndim(value) == 0 else value
+
+    @property
+    def voltages(self) -> dict[str, float]:
+        """Every node voltage by node name (single solution)."""
+        return {node: float(self.solution[..., i]) + 0.0 for i, node in enumerate(self.flat.nodes)}
+
+    @property
+    def currents(self) -> dict[str, float]:
+        """Every branch current by element path (single solution)."""
+        result = {}
+        for flat in self.flat.elements:
+            for k in self.flat.branch_index[flat.path.lower()]:
+                result[flat.path] = float(self.solution[..., k]) + 0.0
+        return result
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dictionary: ``{"voltages": {...}, "currents": {...}, "info": {...}}``."""
+        return {"voltages": self.voltages, "currents": self.currents,
+                "info": {k: v for k, v in self.info.items() if isinstance(v, (int, float, str, bool))}}
+
+    def to_json(self) -> str:
+        """One-line JSON of :meth:`to_dict`."""
+        return json.dumps(self.to_dict())
+
+
+def operating_point(
+    circuit: Circuit | FlatCircuit,
+    *,
+    values: Mapping[str, Any] | None = None,
+    **options: Any,
+) -> OperatingPoint:
+    """DC operating point of ``circuit``.
+
+    ``values`` substitutes element or ``.param`` values (arrays give a batch).
+    Nonlinear circuits accept the Newton options of
+    :func:`circuitlab.analysis.nonlinear.solve_operating_point`.
+    """
+    flat = prepare(circuit, values=values)
+    if not flat.is_linear:
+        from circuitlab.analysis.nonlinear import solve_operating_point
+
+        return solve_operating_point(flat, **options)
+    if options:
+        raise TypeError(f"unknown options for a linear operating point: {', '.join(options)}")
+    system = assemble(flat)
+    solution = solve_stacked(system.G, system.b_dc.astype(float), what="DC")
+    return OperatingPoint(flat=flat, solution=np.real(solution), info={"method": "linear"})

@@ -1,0 +1,42 @@
+"""``circuitlab ac NETLIST --node OUT``: AC sweep like SPICE ``.ac dec``."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("netlist", help="SPICE netlist file")
+    parser.add_argument("--node", required=True, help="output node")
+    parser.add_argument("--reference", help="reference node (default ground)")
+    parser.add_argument("--fstart", type=float, default=1.0, help="start frequency in Hz (default 1)")
+    parser.add_argument("--fstop", type=float, default=1e6, help="stop frequency in Hz (default 1e6)")
+    parser.add_argument("--ppd", type=int, default=50, help="points per decade (default 50)")
+    parser.add_argument("--ideal-opamps", action="store_true", help="replace op-amps by ideal ones")
+    parser.add_argument("--engine", choices=("builtin", "ngspice"), default="builtin",
+                        help="simulation engine (default builtin)")
+    parser.add_argument("-o", "--output", help="write CSV here (freq_hz,mag_db,phase_deg)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from circuitlab.netlist.circuit import Circuit
+
+    circuit = Circuit.from_spice(args.netlist)
+    if args.engine == "ngspice":
+        from circuitlab.analysis.ngspice import ngspice_ac
+
+        result = ngspice_ac(circuit, node=args.node, reference=args.reference, fstart=args.fstart,
+                            fstop=args.fstop, points_per_decade=args.ppd)
+    else:
+        from circuitlab.analysis.ac import ac_analysis
+
+        result = ac_analysis(circuit, node=args.node, reference=args.reference, fstart=args.fstart,
+                             fstop=args.fstop, points_per_decade=args.ppd,
+                             ideal_opamps=args.ideal_opamps)
+    if args.output:
+        from circuitlab.io.files import atomic_write_text
+
+        atomic_write_text(args.output, result.to_csv(), inputs=[args.netlist])
+    else:
+        print(result.to_csv(), end="")
+    return 0

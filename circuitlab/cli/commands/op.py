@@ -1,0 +1,35 @@
+"""``circuitlab op NETLIST [--json]``: DC operating point."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("netlist", help="SPICE netlist file")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--engine", choices=("builtin", "ngspice"), default="builtin")
+
+
+def run(args: argparse.Namespace) -> int:
+    from circuitlab.netlist.circuit import Circuit
+
+    circuit = Circuit.from_spice(args.netlist)
+    if args.engine == "ngspice":
+        from circuitlab.analysis.ngspice import ngspice_op
+
+        point = ngspice_op(circuit)
+    else:
+        from circuitlab.analysis.op import operating_point
+
+        point = operating_point(circuit)
+    if args.json:
+        print(point.to_json())
+        return 0
+    from circuitlab.values import format_engineering
+
+    for node, value in point.voltages.items():
+        print(f"v({node}) = {format_engineering(value, 'V', digits=6)}")
+    for element, value in point.currents.items():
+        print(f"i({element}) = {format_engineering(value, 'A', digits=6)}")
+    return 0

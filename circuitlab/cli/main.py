@@ -1,0 +1,88 @@
+"""Entry point of the ``circuitlab`` command."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# name -> (module under circuitlab.cli.commands, one-line help).
+# Kept as data so ``circuitlab --help`` lists commands without importing them.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "netlist": ("netlist", "print the normalized netlist"),
+    "ac": ("ac", "AC small-signal sweep of a node"),
+    "tf": ("tf", "transfer function from the AC source to a node (numeric or symbolic)"),
+    "op": ("op", "DC operating point"),
+    "dc": ("dc", "DC sweep of a source or .param"),
+    "tran": ("tran", "transient simulation"),
+    "mc": ("mc", "tolerance Monte Carlo of a response metric"),
+    "wc": ("wc", "worst-case (sensitivity, extreme-value and corner) analysis"),
+    "check": ("check", "design-rule checks of a design"),
+    "sweep": ("sweep", "family of responses over element values or .params"),
+    "explore": ("explore", "rank E-series resistor choices"),
+    "report": ("report", "HTML report of a design"),
+    "validate": ("validate", "validate a PCB bill of materials against a design"),
+    "slip": ("slip", "digital slip detection on a recording"),
+    "c2d": ("c2d", "discrete-time equivalent of an analog transfer function"),
+    "slip-compare": ("slip_compare", "analog vs discrete vs digital slip detection"),
+}
+
+
+def _available_commands() -> dict[str, tuple[str, str]]:
+    from importlib.util import find_spec
+
+    return {
+        name: spec
+        for name, spec in COMMANDS.items()
+        if find_spec(f"circuitlab.cli.commands.{spec[0]}") is not None
+    }
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """Build the argument parser; fully populate only ``command``'s sub-parser."""
+    from circuitlab import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="circuitlab",
+        description="Design and validate analog front ends of tactile and slip sensors.",
+    )
+    parser.add_argument("--version", action="version", version=f"circuitlab {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module_name, help_text) in _available_commands().items():
+        sub = subparsers.add_parser(name, help=help_text, description=help_text)
+        if name == command:
+            module = importlib.import_module(f"circuitlab.cli.commands.{module_name}")
+            module.add_arguments(sub)
+            sub.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status."""
+    from circuitlab.errors import CircuitlabError
+
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    command = next((a for a in arguments if not a.startswith("-")), None)
+    parser = build_parser(command if command in COMMANDS else None)
+    args = parser.parse_args(arguments)
+    if getattr(args, "_run", None) is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except CircuitlabError as error:
+        print(f"circuitlab {args.command}: error: {error}", file=sys.stderr)
+        return 2
+    except FileNotFoundError as error:
+        print(f"circuitlab {args.command}: error: {error.filename}: no such file", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"circuitlab {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

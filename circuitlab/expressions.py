@@ -1,0 +1,350 @@
+"""A whitelist parser for SPICE ``.param`` and ``{expression}`` values.
+
+Text is tokenized and parsed by a small recursive-descent parser into an
+immutable tree; the tree is evaluated to numbers (``numpy``-vectorized, so
+Monte Carlo arrays pass straight through) or converted to ``sympy``.  User
+text never reaches ``eval``, ``exec`` or ``sympify``.
+
+Grammar (``^`` and ``**`` are both power, right-associative)::
+
+    expr    := sum
+    sum     := product (("+" | "-") product)*
+    product := unary (("*" | "/") unary)*
+    unary   := ("-" | "+") unary | power
+    power   := atom (("^" | "**") unary)?
+    atom    := NUMBER | NAME | NAME "(" expr ("," expr)* ")" | "(" expr ")"
+
+Examples
+--------
+>>> round(Expression.parse("1/(2*pi*R1*C1)").evaluate({"R1": 15e3, "C1": 10e-9}), 3)
+1061.033
+>>> sorted(Expression.parse("{R5/R4 + 1}").names())
+['R4', 'R5']
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from circuitlab.errors import ValueParseError
+from circuitlab.values import try_parse_value
+
+__all__ = ["Expression", "FUNCTIONS", "CONSTANTS"]
+
+_TOKEN_RE = re.compile(
+    r"""
+    (?P<space>\s+)
+  | (?P<number>(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?[a-zA-Zµμ]*)
+  | (?P<name>[A-Za-z_][A-Za-z0-9_.]*)
+  | (?P<op>\*\*|[-+*/^(),])
+    """,
+    re.VERBOSE,
+)
+
+
+def _numpy():
+    import numpy
+
+    return numpy
+
+
+# name -> (arity, numeric implementation factory, sympy implementation factory)
+def _np(name: str) -> Callable[..., Any]:
+    return lambda *args: getattr(_numpy(), name)(*args)
+
+
+def _sp(build: Callable[..., Any]) -> Callable[..., Any]:
+    return build
+
+
+def _sympy():
+    import sympy
+
+    return sympy
+
+
+FUNCTIONS: dict[str, tuple[int, Callable[..., Any], Callable[..., Any]]] = {
+    "sqrt": (1, _np("sqrt"), lambda x: _sympy().sqrt(x)),
+    "exp": (1, _np("exp"), lambda x: _sympy().exp(x)),
+    "log": (1, _np("log"), lambda x: _sympy().log(x)),
+    "ln": (1, _np("log"), lambda x: _sympy().log(x)),
+    "log10": (1, _np("log10"), lambda x: _sympy().log(x, 10)),
+    "abs": (1, _np("abs"), lambda x: _sympy().Abs(x)),
+    "pow": (2, _np("power"), lambda x, y: x**y),
+    "pwr": (2, _np("power"), lambda x, y: x**y),
+    "min": (2, _np("minimum"), lambda x, y: _sympy().Min(x, y)),
+    "max": (2, _np("maximum"), lambda x, y: _sympy().Max(x, y)),
+    "sin": (1, _np("sin"), lambda x: _sympy().sin(x)),
+    "cos": (1, _np("cos"), lambda x: _sympy().cos(x)),
+    "tan": (1, _np("tan"), lambda x: _sympy().tan(x)),
+    "atan": (1, _np("arctan"), lambda x: _sympy().atan(x)),
+    "sinh": (1, _np("sinh"), lambda x: _sympy().sinh(x)),
+    "cosh": (1, _np("cosh"), lambda x: _sympy().cosh(x)),
+    "tanh": (1, _np("tanh"), lambda x: _sympy().tanh(x)),
+}
+
+CONSTANTS: dict[str, tuple[float, Callable[[], Any]]] = {
+    "pi": (math.pi, lambda: _sympy().pi),
+}
+
+# Tree nodes are plain tuples: ("num", value), ("name", text), ("neg", node),
+# ("bin", op, left, right), ("call", function, (args...)).
+Node = tuple
+
+
+class _Parser:
+    def __init__(self, text: str) -> None:
+        self.text = text
+        self.tokens: list[tuple[str, str]] = []
+        position = 0
+        while position < len(text):
+            match = _TOKEN_RE.match(text, position)
+            if match is None:
+                raise ValueParseError(
+                    f"unexpected character {text[position]!r} in expression {text!r}"
+                )
+            kind = match.lastgroup
+            if kind != "space":
+                self.tokens.append((kind, match.group()))
+            position = match.end()
+        self.index = 0
+
+    def peek(self) -> tuple[str, str] | None:
+        return self.tokens[self.index] if self.index < len(self.tokens) else None
+
+    def take(self) -> tuple[str, str]:
+        token = self.peek()
+        if token is None:
+            raise ValueParseError(f"expression {self.text!r} ends unexpectedly")
+        self.index += 1
+        return token
+
+    def expect(self, op: str) -> None:
+        token = self.take()
+        if token != ("op", op):
+            raise ValueParseError(f"expected {op!r} but found {token[1]!r} in expression {self.text!r}")
+
+    def parse(self) -> Node:
+        if not self.tokens:
+            raise ValueParseError("empty expression")
+        node = self.sum()
+        if self.peek() is not None:
+            raise ValueParseError(f"unexpected {self.peek()[1]!r} in expression {self.text!r}")
+        return node
+
+    def sum(self) -> Node:
+        node = self.product()
+        while self.peek() in (("op", "+"), ("op", "-")):
+            op = self.take()[1]
+            node = ("bin", op, node, self.product())
+        return node
+
+    def product(self) -> Node:
+        node = self.unary()
+        while self.peek() in (("op", "*"), ("op", "/")):
+            op = self.take()[1]
+            node = ("bin", op, node, self.unary())
+        return node
+
+    def unary(self) -> Node:
+        if self.peek() == ("op", "-"):
+            self.take()
+            return ("neg", self.unary())
+        if self.peek() == ("op", "+"):
+            self.take()
+            return self.unary()
+        return self.power()
+
+    def power(self) -> Node:
+        base = self.atom()
+        if self.peek() in (("op", "^"), ("op", "**")):
+            self.take()
+            return ("bin", "^", base, self.unary())
+        return base
+
+    def atom(self) -> Node:
+        kind, text = self.take()
+        if kind == "number":
+            value = try_parse_value(text)
+            if value is None:
+                raise ValueParseError(f"cannot read number {text!r} in expression {self.text!r}")
+            return ("num", value)
+        if kind == "name":
+            if self.peek() == ("op", "("):
+                self.take()
+                function = text.lower()
+                if function not in FUNCTIONS:
+                    allowed = ", ".join(sorted(FUNCTIONS))
+                    raise ValueParseError(
+                        f"unknown function {text!r} in expression {self.text!r} (allowed: {allowed})"
+                    )
+                args = [self.sum()]
+                while self.peek() == ("op", ","):
+                    self.take()
+                    args.append(self.sum())
+                self.expect(")")
+                arity = FUNCTIONS[function][0]
+                if len(args) != arity:
+                    raise ValueParseError(
+                        f"{function}() takes {arity} argument(s), got {len(args)} in {self.text!r}"
+                    )
+                return ("call", function, tuple(args))
+            return ("name", text)
+        if (kind, text) == ("op", "("):
+            node = self.sum()
+            self.expect(")")
+            return node
+        raise ValueParseError(f"unexpected {text!r} in expression {self.text!r}")
+
+
+@dataclass(frozen=True)
+class Expression:
+    """An immutable parsed expression.
+
+    Attributes
+    ----------
+    text
+        The source text without surrounding braces or quotes.
+    tree
+        The parsed tree (nested tuples); two expressions are equal when their
+        trees are equal.
+    """
+
+    text: str
+    tree: Node
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Expression) and self.tree == other.tree
+
+    def __hash__(self) -> int:
+        return hash(self.tree)
+
+    @classmethod
+    def parse(cls, text: str) -> "Expression":
+        """Parse ``text`` (braces ``{...}`` and quotes ``'...'`` are stripped)."""
+        stripped = text.strip()
+        while len(stripped) >= 2 and (stripped[0], stripped[-1]) in (("{", "}"), ("'", "'"), ('"', '"')):
+            stripped = stripped[1:-1].strip()
+        return cls(stripped, _Parser(stripped).parse())
+
+    @classmethod
+    def constant(cls, value: float) -> "Expression":
+        """An expression holding one number."""
+        from circuitlab.values import format_spice
+
+        return cls(format_spice(value), ("num", float(value)))
+
+    @property
+    def is_constant(self) -> bool:
+        """Whether the expression has no free names (it may still contain calls)."""
+        return not self.names()
+
+    def names(self) -> frozenset[str]:
+        """Free names (parameters) the expression refers to, constants excluded."""
+        found: set[str] = set()
+
+        def walk(node: Node) -> None:
+            kind = node[0]
+            if kind == "name":
+                if node[1].lower() not in CONSTANTS:
+                    found.add(node[1])
+            elif kind == "neg":
+                walk(node[1])
+            elif kind == "bin":
+                walk(node[2])
+                walk(node[3])
+            elif kind == "call":
+                for arg in node[2]:
+                    walk(arg)
+
+        walk(self.tree)
+        return frozenset(found)
+
+    def evaluate(self, env: Mapping[str, Any] | None = None) -> Any:
+        """Evaluate numerically; names are looked up case-insensitively in ``env``.
+
+        Values in ``env`` may be numpy arrays (they broadcast).
+        """
+        lookup = {key.lower(): value for key, value in (env or {}).items()}
+
+        def run(node: Node) -> Any:
+            kind = node[0]
+            if kind == "num":
+                return node[1]
+            if kind == "name":
+                key = node[1].lower()
+                if key in lookup:
+                    return lookup[key]
+                if key in CONSTANTS:
+                    return CONSTANTS[key][0]
+                raise ValueParseError(f"unknown parameter {node[1]!r} in expression {{{self.text}}}")
+            if kind == "neg":
+                return -run(node[1])
+            if kind == "bin":
+                left, right = run(node[2]), run(node[3])
+                op = node[1]
+                if op == "+":
+                    return left + right
+                if op == "-":
+                    return left - right
+                if op == "*":
+                    return left * right
+                if op == "/":
+                    if _is_zero(right):
+                        raise ValueParseError(f"division by zero in expression {{{self.text}}}")
+                    return left / right
+                return left**right
+            function = FUNCTIONS[node[1]][1]
+            return function(*(run(arg) for arg in node[2]))
+
+        return run(self.tree)
+
+    def to_sympy(self, symbols: Mapping[str, Any] | None = None) -> Any:
+        """Convert to a sympy expression; names map through ``symbols`` (case-insensitive).
+
+        Names missing from ``symbols`` become ``sympy.Symbol(name)``; numbers
+        become exact rationals when they are short decimals (``0.5`` -> 1/2).
+        """
+        sympy = _sympy()
+        lookup = {key.lower(): value for key, value in (symbols or {}).items()}
+
+        def run(node: Node) -> Any:
+            kind = node[0]
+            if kind == "num":
+                return sympy.nsimplify(node[1], rational=True) if _short(node[1]) else sympy.Float(node[1])
+            if kind == "name":
+                key = node[1].lower()
+                if key in lookup:
+                    return lookup[key]
+                if key in CONSTANTS:
+                    return CONSTANTS[key][1]()
+                return sympy.Symbol(node[1])
+            if kind == "neg":
+                return -run(node[1])
+            if kind == "bin":
+                left, right = run(node[2]), run(node[3])
+                return {"+": lambda: left + right, "-": lambda: left - right,
+                        "*": lambda: left * right, "/": lambda: left / right,
+                        "^": lambda: left**right}[node[1]]()
+            return FUNCTIONS[node[1]][2](*(run(arg) for arg in node[2]))
+
+        return run(self.tree)
+
+    def __str__(self) -> str:
+        return self.text
+
+
+def _is_zero(value: Any) -> bool:
+    try:
+        return bool(value == 0)
+    except ValueError:  # arrays: only refuse when every entry is zero
+        return bool((value == 0).all())
+
+
+def _short(value: float) -> bool:
+    text = repr(value)
+    return "e" not in text and len(text.replace("-", "").replace(".", "")) <= 12

@@ -1,0 +1,1 @@
+"""Part models shipped with circuitlab: op-amps, diodes."""

@@ -1,0 +1,88 @@
+"""The op-amp library: models circuitlab solves natively and writes for ngspice.
+
+An ``X`` instance whose subcircuit name is one of :data:`LIBRARY` (and which
+the netlist does not define itself) becomes an :class:`~circuitlab.netlist.elements.OpAmp`.
+When a circuit is written with :meth:`Circuit.to_spice`, the behavioural
+subcircuit text below is appended so that ngspice runs the same model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["OpAmpModel", "LIBRARY", "lookup"]
+
+
+@dataclass(frozen=True)
+class OpAmpModel:
+    """A library op-amp model.
+
+    Attributes
+    ----------
+    name
+        Subcircuit name (upper case) used in netlists.
+    level
+        ``"ideal"``, ``"single_pole"`` or ``"limited"``.
+    defaults
+        Default parameters (SI units): ``A0`` (V/V), ``GBW`` (Hz), ``SR`` (V/s),
+        ``VOMAX``/``VOMIN`` output swing (V), ``VCMMIN``/``VCMMAX`` input
+        common-mode range (V).
+    spice
+        The ngspice subcircuit text.
+    """
+
+    name: str
+    level: str
+    defaults: dict[str, float]
+    spice: str
+    description: str = ""
+
+
+_IDEAL = """\
+.subckt OPAMP_IDEAL inp inn out
+* ideal op-amp (nullor); ngspice approximates it with a gain of 1e9
+E1 out 0 inp inn 1e9
+.ends OPAMP_IDEAL
+"""
+
+_SINGLE_POLE = """\
+.subckt OPAMP_1POLE inp inn out params: A0=2e5 GBW=3e6
+* single-pole op-amp: A(s) = A0 / (1 + s A0 / (2 pi GBW))
+G1 0 p inp inn 1
+Rp p 0 {A0}
+Cp p 0 {1/(6.283185307179586*GBW)}
+E1 out 0 p 0 1
+.ends OPAMP_1POLE
+"""
+
+_TL074 = """\
+.subckt TL074 inp inn out params: A0=2e5 GBW=3e6 SR=13e6 VOMAX=13.5 VOMIN=-13.5
+* TL074 behavioural model (datasheet typ.): single pole at GBW/A0, slew-rate
+* limit as a clamped integrator current, output swing about 1.5 V inside +/-15 V
+B1 0 p I = {SR/(6.283185307179586*GBW)} * tanh((v(inp)-v(inn)) / {SR/(6.283185307179586*GBW)})
+Rp p 0 {A0}
+Cp p 0 {1/(6.283185307179586*GBW)}
+Bo out 0 V = max(min(v(p), {VOMAX}), {VOMIN})
+.ends TL074
+"""
+
+LIBRARY: dict[str, OpAmpModel] = {
+    "OPAMP_IDEAL": OpAmpModel("OPAMP_IDEAL", "ideal", {}, _IDEAL, "ideal op-amp (nullor)"),
+    "OPAMP_1POLE": OpAmpModel(
+        "OPAMP_1POLE", "single_pole", {"A0": 2e5, "GBW": 3e6}, _SINGLE_POLE,
+        "single-pole op-amp (A0, GBW)",
+    ),
+    "TL074": OpAmpModel(
+        "TL074",
+        "limited",
+        {"A0": 2e5, "GBW": 3e6, "SR": 13e6, "VOMAX": 13.5, "VOMIN": -13.5,
+         "VCMMIN": -11.5, "VCMMAX": 15.0},
+        _TL074,
+        "TL074 (TI datasheet typ.): GBW 3 MHz, SR 13 V/us, A0 200 V/mV, swing +/-13.5 V at +/-15 V",
+    ),
+}
+
+
+def lookup(name: str) -> OpAmpModel | None:
+    """The library model called ``name`` (case-insensitive), or ``None``."""
+    return LIBRARY.get(name.upper())

@@ -1,0 +1,389 @@
+"""Immutable circuits, subcircuit flattening and topology checks.
+
+A :class:`Circuit` is plain data: a title, top-level elements, subcircuit
+definitions, ``.param`` assignments, ``.model`` cards and the remaining
+directives, all in tuples.  Edits (:meth:`Circuit.with_values`) return new
+circuits.  :meth:`Circuit.flatten` expands subcircuits (internal elements are
+named ``X1.R2``, internal nodes ``X1.n``), evaluates every value in the chosen
+domain (floats, numpy arrays for Monte Carlo, or sympy) and checks that the
+circuit can be solved at DC.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+from circuitlab.errors import NetlistError, TopologyError, ValueParseError
+from circuitlab.expressions import Expression
+from circuitlab.netlist.elements import (
+    GROUND,
+    Element,
+    OpAmp,
+    Origin,
+    SubcircuitInstance,
+    VoltageSource,
+)
+
+__all__ = [
+    "Model",
+    "SubcircuitDefinition",
+    "Circuit",
+    "FlatElement",
+    "FlatCircuit",
+    "is_ground",
+    "symbol_name",
+]
+
+GROUND_NAMES = frozenset({"0", "gnd"})
+
+
+def is_ground(node: str) -> bool:
+    """Whether ``node`` is the ground node (``0`` or its alias ``gnd``)."""
+    return node.lower() in GROUND_NAMES
+
+
+def symbol_name(path: str) -> str:
+    """The sympy symbol name of an element path: ``X1.R2`` -> ``X1_R2``."""
+    return path.replace(".", "_")
+
+
+@dataclass(frozen=True)
+class Model:
+    """A ``.model NAME TYPE(param=value ...)`` card."""
+
+    name: str
+    type: str
+    parameters: tuple[tuple[str, Expression], ...] = ()
+    origin: Origin | None = field(default=None, compare=False, repr=False)
+
+    def parameter_values(self, env: Mapping[str, Any] | None = None) -> dict[str, float]:
+        """Parameters as numbers, keys upper case."""
+        return {name.upper(): float(value.evaluate(env)) for name, value in self.parameters}
+
+
+@dataclass(frozen=True)
+class SubcircuitDefinition:
+    """A ``.subckt NAME ports... [params: k=v ...]`` ... ``.ends`` block."""
+
+    name: str
+    ports: tuple[str, ...]
+    parameters: tuple[tuple[str, Expression], ...] = ()
+    elements: tuple[Element, ...] = ()
+    params: tuple[tuple[str, Expression], ...] = ()  # .param cards inside the body
+    origin: Origin | None = field(default=None, compare=False, repr=False)
+
+
+@dataclass(frozen=True)
+class FlatElement:
+    """An element after flattening: full path, flat node names and evaluated values."""
+
+    path: str
+    element: Element
+    nodes: tuple[str, ...]
+    values: Mapping[str, Any]
+
+    @property
+    def origin(self) -> Origin | None:
+        return self.element.origin
+
+
+def _location(origin: Origin | None) -> dict[str, Any]:
+    if origin is None:
+        return {}
+    return {"source": origin.source, "line": origin.line}
+
+
+@dataclass(frozen=True)
+class Circuit:
+    """An immutable SPICE-like circuit.
+
+    Use :meth:`from_spice` to read a netlist and :meth:`to_spice` to write one.
+
+    Attributes
+    ----------
+    title
+        The first line of the netlist.
+    elements
+        Top-level elements in netlist order.
+    subcircuits
+        Subcircuit definitions.
+    params
+        Global ``.param`` assignments in order.
+    models
+        ``.model`` cards.
+    directives
+        Other dot-cards and ``.control`` blocks, kept verbatim so the written
+        netlist still runs in ngspice.
+    overrides
+        Values set on subcircuit internals (``X1.R2``) by :meth:`with_values`.
+    source
+        The file the circuit was read from, if any (not part of equality).
+    """
+
+    title: str = "circuit"
+    elements: tuple[Element, ...] = ()
+    subcircuits: tuple[SubcircuitDefinition, ...] = ()
+    params: tuple[tuple[str, Expression], ...] = ()
+    models: tuple[Model, ...] = ()
+    directives: tuple[str, ...] = ()
+    overrides: tuple[tuple[str, Expression], ...] = ()
+    source: str | None = field(default=None, compare=False, repr=False)
+
+    # ----------------------------------------------------------------- I/O
+    @classmethod
+    def from_spice(cls, text_or_path: str | Path, *, name: str | None = None) -> "Circuit":
+        """Read a SPICE netlist from text or from a file path.
+
+        A string containing a newline is taken as netlist text; otherwise it is
+        a path.  The first line of netlist text is its title, as in SPICE.
+        """
+        from circuitlab.netlist.spice import read_spice
+
+        return read_spice(text_or_path, name=name)
+
+    def to_spice(self) -> str:
+        """The netlist as SPICE text that ngspice runs unchanged."""
+        from circuitlab.netlist.spice import write_spice
+
+        return write_spice(self)
+
+    # ------------------------------------------------------------- lookups
+    @cached_property
+    def _element_map(self) -> dict[str, Element]:
+        return {element.name.lower(): element for element in self.elements}
+
+    @cached_property
+    def _subcircuit_map(self) -> dict[str, SubcircuitDefinition]:
+        return {definition.name.lower(): definition for definition in self.subcircuits}
+
+    def element(self, name: str) -> Element:
+        """The top-level element called ``name`` (case-insensitive)."""
+        try:
+            return self._element_map[name.lower()]
+        except KeyError:
+            raise NetlistError(f"no element named {name!r} in the circuit", source=self.source) from None
+
+    def subcircuit(self, name: str) -> SubcircuitDefinition | None:
+        """The subcircuit definition called ``name``, or ``None``."""
+        return self._subcircuit_map.get(name.lower())
+
+    def param(self, name: str) -> Expression | None:
+        """The ``.param`` expression called ``name``, or ``None``."""
+        for key, value in self.params:
+            if key.lower() == name.lower():
+                return value
+        return None
+
+    def model(self, name: str) -> Model | None:
+        """The ``.model`` card called ``name``, or ``None``."""
+        for model in self.models:
+            if model.name.lower() == name.lower():
+                return model
+        return None
+
+    @cached_property
+    def nodes(self) -> tuple[str, ...]:
+        """Top-level node names in order of appearance (ground excluded)."""
+        seen: dict[str, None] = {}
+        for element in self.elements:
+            for node in element.nodes:
+                if not is_ground(node):
+                    seen.setdefault(node, None)
+        return tuple(seen)
+
+    # --------------------------------------------------------------- edits
+    def with_values(self, values: Mapping[str, Any] | None = None, /, **kwargs: Any) -> "Circuit":
+        """A new circuit with element values or ``.param`` values replaced.
+
+        Keys are element designators (``R4``), subcircuit internals (``X1.R2``)
+        or ``.param`` names; values are numbers, SPICE text (``"3.3k"``) or
+        :class:`Expression`.
+
+        Examples
+        --------
+        >>> c = Circuit.from_spice("rc\\nR1 in out 1k\\nC1 out 0 1u\\n")
+        >>> c.with_values(R1="2k").element("R1").value.evaluate()
+        2000.0
+        """
+        changes = dict(values or {})
+        changes.update(kwargs)
+        elements = list(self.elements)
+        params = list(self.params)
+        overrides = dict(self.overrides)
+        for key, raw in changes.items():
+            expression = _as_expression(raw, key)
+            if "." in key:
+                self._check_path(key)
+                overrides[key] = expression
+                continue
+            index = next((i for i, e in enumerate(elements) if e.name.lower() == key.lower()), None)
+            if index is not None:
+                element = elements[index]
+                if element.primary_field is None:
+                    raise NetlistError(f"element {element.name} has no single value to set")
+                elements[index] = replace(element, **{element.primary_field: expression})
+                continue
+            pindex = next((i for i, (n, _) in enumerate(params) if n.lower() == key.lower()), None)
+            if pindex is not None:
+                params[pindex] = (params[pindex][0], expression)
+                continue
+            raise NetlistError(f"no element or .param named {key!r} to set", source=self.source)
+        return replace(self, elements=tuple(elements), params=tuple(params),
+                       overrides=tuple(overrides.items()))
+
+    def _check_path(self, path: str) -> None:
+        names = {flat.path.lower() for flat in self.flatten(check=False).elements}
+        if path.lower() not in names:
+            raise NetlistError(f"no element {path!r} inside the circuit's subcircuits", source=self.source)
+
+    # ---------------------------------------------------------- flattening
+    def flatten(
+        self,
+        values: Mapping[str, Any] | None = None,
+        *,
+        domain: str = "numeric",
+        check: bool = True,
+    ) -> "FlatCircuit":
+        """Expand subcircuits and evaluate all values.
+
+        Parameters
+        ----------
+        values
+            Substitutions by element path (``R1``, ``X1.R2``) or ``.param``
+            name; in the numeric domain they may be numpy arrays (a Monte
+            Carlo batch axis), in the sympy domain sympy expressions.
+        domain
+            ``"numeric"`` (floats / arrays) or ``"sympy"``.
+        check
+            Run the topology checks (ground, DC paths, voltage-source loops).
+        """
+        from circuitlab.netlist.flatten import flatten_circuit
+
+        return flatten_circuit(self, dict(values or {}), domain=domain, check=check)
+
+
+def _as_expression(raw: Any, key: str) -> Expression:
+    if isinstance(raw, Expression):
+        return raw
+    if isinstance(raw, (int, float)):
+        return Expression.constant(float(raw))
+    if isinstance(raw, str):
+        try:
+            return Expression.parse(raw)
+        except ValueParseError as error:
+            raise error.located(element=key) from None
+    raise NetlistError(f"cannot set {key} to {raw!r}: use a number, SPICE text or an Expression")
+
+
+@dataclass(frozen=True)
+class FlatCircuit:
+    """A flattened circuit ready for MNA: primitive elements and an unknown numbering.
+
+    Unknowns are the non-ground node voltages (in :attr:`nodes` order)
+    followed by one current per branch (voltage sources, inductors,
+    controlled voltage sources and op-amp outputs).
+    """
+
+    circuit: Circuit
+    elements: tuple[FlatElement, ...]
+    nodes: tuple[str, ...]
+    domain: str = "numeric"
+
+    @cached_property
+    def node_index(self) -> dict[str, int]:
+        """Node name (lower case) -> unknown index."""
+        return {node.lower(): i for i, node in enumerate(self.nodes)}
+
+    @cached_property
+    def branch_index(self) -> dict[str, tuple[int, ...]]:
+        """Element path (lower case) -> indices of its branch-current unknowns."""
+        index = len(self.nodes)
+        result: dict[str, tuple[int, ...]] = {}
+        for flat in self.elements:
+            count = flat.element.branch_count
+            result[flat.path.lower()] = tuple(range(index, index + count))
+            index += count
+        return result
+
+    @property
+    def size(self) -> int:
+        """Number of MNA unknowns."""
+        return len(self.nodes) + sum(flat.element.branch_count for flat in self.elements)
+
+    @cached_property
+    def unknown_names(self) -> tuple[str, ...]:
+        """``v(node)`` and ``i(element)`` labels of the unknowns."""
+        names = [f"v({node})" for node in self.nodes]
+        for flat in self.elements:
+            names += [f"i({flat.path})"] * flat.element.branch_count
+        return tuple(names)
+
+    def node(self, name: str) -> int:
+        """Unknown index of node ``name`` (ground gives -1)."""
+        if is_ground(name):
+            return GROUND
+        try:
+            return self.node_index[name.lower()]
+        except KeyError:
+            known = ", ".join(self.nodes[:12]) + (" ..." if len(self.nodes) > 12 else "")
+            raise TopologyError(
+                f"unknown node {name!r} (nodes: {known})", source=self.circuit.source
+            ) from None
+
+    def element(self, path: str) -> FlatElement:
+        """The flat element at ``path`` (``R1``, ``X1.R2``), case-insensitive."""
+        for flat in self.elements:
+            if flat.path.lower() == path.lower():
+                return flat
+        raise NetlistError(f"no element named {path!r}", source=self.circuit.source)
+
+    def branch_of(self, path: str) -> int:
+        """The branch-current unknown of a voltage source (for F and H elements)."""
+        branches = self.branch_index.get(path.lower())
+        if not branches:
+            raise NetlistError(f"{path!r} is not a voltage source with a branch current")
+        return branches[0]
+
+    def stamp(self, stamper: Any, values: Mapping[str, Mapping[str, Any]] | None = None) -> None:
+        """Stamp every element; ``values`` optionally replaces per-element values by path."""
+        for flat in self.elements:
+            nodes = tuple(self.node(n) for n in flat.nodes)
+            branches = self.branch_index[flat.path.lower()]
+            element_values = flat.values
+            if values and flat.path.lower() in values:
+                element_values = {**flat.values, **values[flat.path.lower()]}
+            scope = flat.path.rpartition(".")[0]
+
+            def branch_of(name: str, scope: str = scope) -> int:
+                if scope and f"{scope}.{name}".lower() in self.branch_index:
+                    return self.branch_of(f"{scope}.{name}")
+                return self.branch_of(name)
+
+            flat.element.stamp(stamper, nodes, branches, element_values, branch_of)
+
+    @cached_property
+    def sources(self) -> tuple[FlatElement, ...]:
+        """Independent sources in order."""
+        return tuple(f for f in self.elements if f.element.letter in ("V", "I"))
+
+    @cached_property
+    def is_linear(self) -> bool:
+        """Whether every element is linear (no diodes)."""
+        return all(flat.element.linear for flat in self.elements)
+
+    def opamps(self) -> tuple[FlatElement, ...]:
+        """The op-amp elements."""
+        return tuple(f for f in self.elements if isinstance(f.element, OpAmp))
+
+    def voltage_sources(self) -> tuple[FlatElement, ...]:
+        """The independent voltage sources."""
+        return tuple(f for f in self.elements if isinstance(f.element, VoltageSource))
+
+
+def iter_elements(elements: Iterable[Element]) -> Iterable[Element]:
+    """Elements, skipping subcircuit instances (helper for listings)."""
+    return (e for e in elements if not isinstance(e, SubcircuitInstance))

@@ -1,0 +1,339 @@
+"""Subcircuit expansion, value evaluation and DC topology checks."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import Any
+
+from circuitlab.errors import CircuitlabError, NetlistError, TopologyError, ValueParseError
+from circuitlab.expressions import Expression
+from circuitlab.models.opamps import lookup as lookup_opamp
+from circuitlab.netlist.circuit import (
+    Circuit,
+    FlatCircuit,
+    FlatElement,
+    SubcircuitDefinition,
+    _location,
+    is_ground,
+    symbol_name,
+)
+from circuitlab.netlist.elements import (
+    CurrentControlledCurrentSource,
+    CurrentControlledVoltageSource,
+    Element,
+    OpAmp,
+    SubcircuitInstance,
+)
+
+MAX_DEPTH = 32
+
+
+class _Evaluator:
+    """Evaluates expressions in one domain with lazily resolved parameters."""
+
+    def __init__(self, domain: str) -> None:
+        if domain not in ("numeric", "sympy"):
+            raise ValueError(f"unknown domain {domain!r} (use 'numeric' or 'sympy')")
+        self.domain = domain
+
+    def __call__(self, expression: Expression, env: Mapping[str, Any]) -> Any:
+        if self.domain == "numeric":
+            return expression.evaluate(env)
+        return expression.to_sympy(env)
+
+    def resolve(
+        self,
+        assignments: tuple[tuple[str, Expression], ...],
+        outer: Mapping[str, Any],
+        substitutions: Mapping[str, Any],
+        where: str,
+    ) -> dict[str, Any]:
+        """Evaluate ``.param`` assignments in dependency order (cycles are errors)."""
+        pending = {name.lower(): (name, expr) for name, expr in assignments}
+        env = dict(outer)
+        done: dict[str, Any] = {}
+        visiting: list[str] = []
+
+        def value_of(key: str) -> Any:
+            if key in done:
+                return done[key]
+            if key in substitutions:
+                done[key] = substitutions[key]
+                return done[key]
+            if key in visiting:
+                cycle = " -> ".join(visiting[visiting.index(key):] + [key])
+                raise ValueParseError(f"circular .param definitions: {cycle}", element=where or None)
+            visiting.append(key)
+            name, expression = pending[key]
+            local = dict(env)
+            for dependency in expression.names():
+                dkey = dependency.lower()
+                if dkey in pending:
+                    local[dkey] = value_of(dkey)
+            try:
+                done[key] = self(expression, local)
+            except ValueParseError as error:
+                raise error.located(element=f".param {name}") from None
+            visiting.pop()
+            return done[key]
+
+        for key in pending:
+            value_of(key)
+        env.update(done)
+        return env
+
+
+def flatten_circuit(
+    circuit: Circuit, substitutions: Mapping[str, Any], *, domain: str, check: bool
+) -> FlatCircuit:
+    evaluator = _Evaluator(domain)
+    lowered = {key.lower(): value for key, value in substitutions.items()}
+    param_substitutions = {k: v for k, v in lowered.items() if circuit.param(k) is not None}
+    element_substitutions = {k: v for k, v in lowered.items() if k not in param_substitutions}
+    overrides = {path.lower(): expr for path, expr in circuit.overrides}
+    env = evaluator.resolve(circuit.params, {}, param_substitutions, "")
+    flat: list[FlatElement] = []
+    _expand(circuit, circuit.elements, "", {}, env, evaluator, element_substitutions,
+            overrides, flat, (), domain)
+    used = {f.path.lower() for f in flat}
+    unknown = [k for k in element_substitutions if k not in used]
+    if unknown:
+        raise NetlistError(f"no element or .param named {unknown[0]!r} to substitute",
+                           source=circuit.source)
+    nodes: dict[str, str] = {}
+    for element in flat:
+        for node in element.nodes:
+            if not is_ground(node):
+                nodes.setdefault(node.lower(), node)
+    result = FlatCircuit(circuit=circuit, elements=tuple(flat), nodes=tuple(nodes.values()),
+                         domain=domain)
+    if check:
+        check_topology(result)
+    return result
+
+
+def _expand(
+    circuit: Circuit,
+    elements: tuple[Element, ...],
+    prefix: str,
+    node_map: Mapping[str, str],
+    env: Mapping[str, Any],
+    evaluator: _Evaluator,
+    substitutions: Mapping[str, Any],
+    overrides: Mapping[str, Expression],
+    out: list[FlatElement],
+    stack: tuple[str, ...],
+    domain: str,
+) -> None:
+    def map_node(node: str) -> str:
+        if is_ground(node):
+            return "0"
+        key = node.lower()
+        if key in node_map:
+            return node_map[key]
+        return f"{prefix}{node}"
+
+    for element in elements:
+        path = f"{prefix}{element.name}"
+        nodes = tuple(map_node(n) for n in element.nodes)
+        if isinstance(element, SubcircuitInstance):
+            definition = circuit.subcircuit(element.subcircuit)
+            if definition is None:
+                raise NetlistError(
+                    f"unknown subcircuit {element.subcircuit!r}", element=path,
+                    **_location(element.origin),
+                )
+            if definition.name.lower() in stack:
+                chain = " -> ".join(stack + (definition.name.lower(),))
+                raise NetlistError(f"recursive subcircuit definition ({chain})", element=path,
+                                   **_location(element.origin))
+            if len(stack) >= MAX_DEPTH:
+                raise NetlistError("subcircuits nested too deeply", element=path,
+                                   **_location(element.origin))
+            if len(nodes) != len(definition.ports):
+                raise NetlistError(
+                    f"subcircuit {definition.name} has {len(definition.ports)} ports but "
+                    f"{len(nodes)} nodes were given", element=path, **_location(element.origin),
+                )
+            inner_env = _instance_env(definition, element, env, evaluator, path)
+            inner_map = {port.lower(): node for port, node in zip(definition.ports, nodes)}
+            _expand(circuit, definition.elements, f"{path}.", inner_map, inner_env, evaluator,
+                    substitutions, overrides, out, stack + (definition.name.lower(),), domain)
+            continue
+        values = {}
+        for field_name, expression in element.expressions().items():
+            if field_name == element.primary_field and path.lower() in overrides:
+                expression = overrides[path.lower()]
+            try:
+                values[field_name] = evaluator(expression, env)
+            except CircuitlabError as error:
+                raise error.located(element=path, **_location(element.origin)) from None
+        if isinstance(element, OpAmp):
+            model = lookup_opamp(element.model)
+            defaults = {k.lower(): v for k, v in (model.defaults if model else {}).items()}
+            values = {**_convert_defaults(defaults, domain), **values}
+        key = path.lower()
+        if key in substitutions:
+            field_name = element.primary_field
+            if field_name is None:
+                raise NetlistError("this element has no single value to substitute", element=path)
+            values[field_name] = substitutions[key]
+        if domain == "numeric":
+            _check_physical(element, path, values)
+        if isinstance(element, (CurrentControlledCurrentSource, CurrentControlledVoltageSource)):
+            element = replace(element, control=element.control)
+        out.append(FlatElement(path=path, element=element, nodes=nodes, values=values))
+
+
+def _convert_defaults(defaults: Mapping[str, float], domain: str) -> dict[str, Any]:
+    if domain == "numeric":
+        return dict(defaults)
+    import sympy
+
+    return {k: sympy.nsimplify(v, rational=True) for k, v in defaults.items()}
+
+
+def _instance_env(
+    definition: SubcircuitDefinition,
+    instance: SubcircuitInstance,
+    env: Mapping[str, Any],
+    evaluator: _Evaluator,
+    path: str,
+) -> dict[str, Any]:
+    inner = dict(env)
+    given = {name.lower(): expr for name, expr in instance.parameters}
+    declared = {name.lower() for name, _ in definition.parameters}
+    for name in given:
+        if name not in declared:
+            raise NetlistError(
+                f"subcircuit {definition.name} has no parameter {name!r}", element=path,
+                **_location(instance.origin),
+            )
+    for name, default in definition.parameters:
+        key = name.lower()
+        expression = given.get(key, default)
+        scope = env if key in given else inner
+        try:
+            inner[key] = evaluator(expression, scope)
+        except CircuitlabError as error:
+            raise error.located(element=path, **_location(instance.origin)) from None
+    if definition.params:
+        inner = evaluator.resolve(definition.params, inner, {}, path)
+    return inner
+
+
+def _check_physical(element: Element, path: str, values: Mapping[str, Any]) -> None:
+    import numpy
+
+    letter = element.letter
+    if letter in ("R", "C", "L") and "value" in values:
+        value = numpy.asarray(values["value"])
+        if not numpy.all(numpy.isfinite(value)):
+            raise ValueParseError("value is not a finite number", element=path,
+                                  **_location(element.origin))
+        if letter == "R" and numpy.any(value == 0):
+            raise ValueParseError("a resistor of 0 ohm cannot be stamped (use a 0 V source)",
+                                  element=path, **_location(element.origin))
+        if letter in ("C", "L") and numpy.any(value < 0):
+            raise ValueParseError(f"negative {element.kind} value", element=path,
+                                  **_location(element.origin))
+
+
+# ------------------------------------------------------------------ topology
+class _UnionFind:
+    def __init__(self) -> None:
+        self.parent: dict[str, str] = {}
+
+    def find(self, node: str) -> str:
+        self.parent.setdefault(node, node)
+        while self.parent[node] != node:
+            self.parent[node] = self.parent[self.parent[node]]
+            node = self.parent[node]
+        return node
+
+    def union(self, a: str, b: str) -> bool:
+        ra, rb = self.find(a), self.find(b)
+        if ra == rb:
+            return False
+        self.parent[ra] = rb
+        return True
+
+
+def _pair_nodes(flat: FlatElement, pair: tuple[int, int]) -> tuple[str, str]:
+    a, b = pair
+    first = flat.nodes[a].lower() if a >= 0 else "0"
+    second = flat.nodes[b].lower() if b >= 0 else "0"
+    return ("0" if is_ground(first) else first), ("0" if is_ground(second) else second)
+
+
+def check_topology(flat_circuit: FlatCircuit) -> None:
+    """Raise :class:`TopologyError` if the circuit cannot be solved at DC.
+
+    Checks: a ground node exists; every node has a DC path to ground; no loop
+    consists only of voltage sources, inductors and op-amp outputs; current
+    controlled sources name an existing voltage source.
+    """
+    circuit = flat_circuit.circuit
+    if not flat_circuit.elements:
+        raise TopologyError("the circuit has no elements", source=circuit.source)
+    if not any(is_ground(n) for f in flat_circuit.elements for n in f.nodes):
+        first = flat_circuit.elements[0]
+        raise TopologyError("no element connects to ground (node 0 or gnd)",
+                            element=first.path, **_location(first.origin))
+    for flat in flat_circuit.elements:
+        element = flat.element
+        if isinstance(element, (CurrentControlledCurrentSource, CurrentControlledVoltageSource)):
+            scope = flat.path.rpartition(".")[0]
+            candidates = [f"{scope}.{element.control}".lower()] if scope else []
+            candidates.append(element.control.lower())
+            if not any(flat_circuit.branch_index.get(c) and
+                       flat_circuit.element(c).element.letter == "V"
+                       for c in candidates if c in flat_circuit.branch_index):
+                raise TopologyError(
+                    f"controlling source {element.control!r} is not a voltage source of the circuit",
+                    element=flat.path, **_location(flat.origin),
+                )
+    # voltage-source loops
+    loops = _UnionFind()
+    for flat in flat_circuit.elements:
+        for pair in flat.element.voltage_defining:
+            a, b = _pair_nodes(flat, pair)
+            if a == b or not loops.union(a, b):
+                raise TopologyError(
+                    "loop of voltage sources, inductors or op-amp outputs: "
+                    f"{flat.element.kind} {flat.path} closes it (its voltage is over-determined)",
+                    element=flat.path, **_location(flat.origin),
+                )
+    # DC path to ground
+    paths = _UnionFind()
+    first_seen: dict[str, FlatElement] = {}
+    for flat in flat_circuit.elements:
+        for node in flat.nodes:
+            key = "0" if is_ground(node) else node.lower()
+            paths.find(key)
+            first_seen.setdefault(key, flat)
+        for pair in flat.element.dc_paths:
+            a, b = _pair_nodes(flat, pair)
+            paths.union(a, b)
+    ground = paths.find("0")
+    for node in flat_circuit.nodes:
+        key = node.lower()
+        if paths.find(key) != ground:
+            culprit = first_seen[key]
+            raise TopologyError(
+                f"node {node!r} has no DC path to ground (it is connected only through "
+                "capacitors, current sources or amplifier inputs); add a resistor to ground",
+                element=culprit.path, **_location(culprit.origin),
+            )
+
+
+def symbolic_values(flat_circuit: FlatCircuit) -> dict[str, Any]:
+    """One sympy symbol per element primary value, named after the designator."""
+    import sympy
+
+    return {
+        flat.path: sympy.Symbol(symbol_name(flat.path), positive=True)
+        for flat in flat_circuit.elements
+        if flat.element.primary_field and flat.element.letter in "RCLEGFH"
+    }

@@ -1,0 +1,620 @@
+"""Reading and writing SPICE netlists (the ngspice dialect).
+
+Every element and card keeps the file and line it came from so that errors
+name them: ``slip.cir:12: R4: cannot read 'l.5k' as a number``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from circuitlab.errors import CircuitlabError, NetlistError, ValueParseError
+from circuitlab.expressions import Expression
+from circuitlab.models.opamps import LIBRARY, lookup as lookup_opamp
+from circuitlab.netlist.circuit import Circuit, Model, SubcircuitDefinition
+from circuitlab.netlist.elements import (
+    ELEMENT_LETTERS,
+    UNSUPPORTED_LETTERS,
+    Capacitor,
+    CurrentControlledCurrentSource,
+    CurrentControlledVoltageSource,
+    CurrentSource,
+    Diode,
+    Element,
+    Inductor,
+    OpAmp,
+    Origin,
+    Resistor,
+    SubcircuitInstance,
+    VoltageControlledCurrentSource,
+    VoltageControlledVoltageSource,
+    VoltageSource,
+    Waveform,
+    _IndependentSource,
+)
+from circuitlab.values import format_spice, try_parse_value
+
+__all__ = ["read_spice", "write_spice", "format_expression"]
+
+MAX_INCLUDE_DEPTH = 16
+WAVEFORMS = ("SIN", "PULSE", "PWL")
+UNSUPPORTED_WAVEFORMS = ("EXP", "SFFM", "AM", "TRNOISE", "TRRANDOM")
+KEPT_DIRECTIVES = {
+    ".ac", ".dc", ".tran", ".op", ".ic", ".nodeset", ".options", ".option", ".opt",
+    ".temp", ".meas", ".measure", ".print", ".save", ".probe", ".plot", ".width", ".global",
+    ".csparam", ".four", ".noise", ".tf", ".sens", ".pz", ".disto",
+}
+
+
+@dataclass(frozen=True)
+class _Line:
+    text: str
+    origin: Origin
+
+
+# ------------------------------------------------------------------ lexing
+def _load(text_or_path: str | Path, name: str | None) -> tuple[str, str]:
+    if isinstance(text_or_path, Path) or ("\n" not in text_or_path and "\r" not in text_or_path):
+        path = Path(text_or_path)
+        if not path.exists():
+            raise NetlistError(f"netlist file not found", source=str(path))
+        if path.is_dir():
+            raise NetlistError("is a folder, not a netlist file", source=str(path))
+        return _decode(path.read_bytes(), str(path)), str(path)
+    return text_or_path, name or "<string>"
+
+
+def _decode(data: bytes, source: str) -> str:
+    if b"\x00" in data[:4096]:
+        raise NetlistError("this is a binary file, not a SPICE netlist", source=source)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        try:
+            return data.decode("latin-1")
+        except UnicodeDecodeError:  # pragma: no cover - latin-1 decodes everything
+            raise NetlistError("cannot decode the file as text", source=source) from None
+
+
+def _strip_comment(text: str) -> str:
+    out = []
+    depth = 0
+    quote = ""
+    for index, char in enumerate(text):
+        if quote:
+            if char == quote:
+                quote = ""
+        elif char in "\"'" and depth == 0 and (index == 0 or text[index - 1] in " =\t("):
+            quote = char
+        elif char == "{":
+            depth += 1
+        elif char == "}":
+            depth = max(0, depth - 1)
+        elif depth == 0 and (char == ";" or (char == "$" and (index == 0 or text[index - 1] in " \t"))):
+            break
+        out.append(char)
+    return "".join(out).rstrip()
+
+
+def _logical_lines(text: str, source: str) -> tuple[str, list[_Line]]:
+    raw = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    if not any(line.strip() for line in raw):
+        raise NetlistError("the netlist is empty", source=source)
+    title = raw[0].strip()
+    lines: list[_Line] = []
+    in_control = False
+    for number, line in enumerate(raw[1:], start=2):
+        stripped = line.strip()
+        if in_control:
+            lines[-1] = _Line(lines[-1].text + "\n" + line.rstrip(), lines[-1].origin)
+            if stripped.lower().startswith(".endc"):
+                in_control = False
+            continue
+        if not stripped or stripped.startswith("*"):
+            continue
+        if stripped.lower().startswith(".control"):
+            in_control = True
+            lines.append(_Line(stripped, Origin(source, number)))
+            continue
+        if stripped.startswith("+"):
+            if not lines:
+                raise NetlistError("continuation line '+' with nothing to continue",
+                                   source=source, line=number)
+            content = _strip_comment(stripped[1:])
+            lines[-1] = _Line(lines[-1].text + " " + content, lines[-1].origin)
+            continue
+        content = _strip_comment(stripped)
+        if content:
+            lines.append(_Line(content, Origin(source, number)))
+    if in_control:
+        raise NetlistError(".control block without .endc", source=source, line=lines[-1].origin.line)
+    return title, lines
+
+
+def _tokens(text: str, origin: Origin) -> list[str]:
+    """Split a card into tokens; ``{...}``, quotes and ``(...)`` groups stay whole, ``=`` is a token."""
+    tokens: list[str] = []
+    current = ""
+    depth_brace = depth_paren = 0
+    quote = ""
+    for char in text:
+        if quote:
+            current += char
+            if char == quote:
+                quote = ""
+            continue
+        if char in "\"'" and depth_brace == 0:
+            quote = char
+            current += char
+            continue
+        if char == "{":
+            depth_brace += 1
+        elif char == "}":
+            depth_brace -= 1
+        elif char == "(" and depth_brace == 0:
+            if depth_paren == 0 and current:
+                tokens.append(current)
+                current = ""
+            depth_paren += 1
+        elif char == ")" and depth_brace == 0:
+            depth_paren -= 1
+            if depth_paren == 0:
+                tokens.append(current + ")")
+                current = ""
+                continue
+        if depth_brace == 0 and depth_paren == 0 and (char.isspace() or char in ",="):
+            if current:
+                tokens.append(current)
+                current = ""
+            if char == "=":
+                tokens.append("=")
+            continue
+        current += char
+    if depth_brace or depth_paren or quote:
+        raise NetlistError("unbalanced braces, parentheses or quotes", source=origin.source,
+                           line=origin.line)
+    if current:
+        tokens.append(current)
+    return tokens
+
+
+def _split_assignments(tokens: list[str], origin: Origin, element: str | None) -> tuple[list[str], list[tuple[str, str]]]:
+    """Split tokens into positional words and trailing ``name = value`` pairs."""
+    positional: list[str] = []
+    pairs: list[tuple[str, str]] = []
+    index = 0
+    while index < len(tokens):
+        if index + 2 < len(tokens) + 1 and index + 1 < len(tokens) and tokens[index + 1] == "=":
+            if index + 2 >= len(tokens):
+                raise NetlistError(f"'{tokens[index]} =' has no value", source=origin.source,
+                                   line=origin.line, element=element)
+            pairs.append((tokens[index], tokens[index + 2]))
+            index += 3
+            continue
+        if tokens[index] == "=":
+            raise NetlistError("'=' without a name", source=origin.source, line=origin.line,
+                               element=element)
+        if pairs:
+            raise NetlistError(f"unexpected {tokens[index]!r} after name=value pairs",
+                               source=origin.source, line=origin.line, element=element)
+        positional.append(tokens[index])
+        index += 1
+    return positional, pairs
+
+
+def _expression(text: str, origin: Origin, element: str | None) -> Expression:
+    try:
+        if try_parse_value(text) is not None and not text.startswith("{"):
+            expression = Expression.parse(text)
+            return Expression(text, expression.tree)
+        return Expression.parse(text)
+    except ValueParseError as error:
+        raise error.located(source=origin.source, line=origin.line, element=element) from None
+
+
+# ----------------------------------------------------------------- parsing
+class _Reader:
+    def __init__(self) -> None:
+        self.params: list[tuple[str, Expression]] = []
+        self.models: list[Model] = []
+        self.subcircuits: list[SubcircuitDefinition] = []
+        self.directives: list[str] = []
+
+    def read(self, text: str, source: str, depth: int = 0, *, with_title: bool = True) -> tuple[str, list[Element]]:
+        if with_title:
+            title, lines = _logical_lines(text, source)
+        else:
+            title, lines = "", _logical_lines("\n" + text, source)[1]
+        elements: list[Element] = []
+        stack: list[tuple[str, tuple[str, ...], tuple, list[Element], list, Origin]] = []
+        names: dict[str, Origin] = {}
+        for line in lines:
+            origin = line.origin
+            head = line.text.split(None, 1)[0]
+            lower = head.lower()
+            target = stack[-1][3] if stack else elements
+            if lower.startswith(".control"):
+                self.directives.append(line.text)
+                continue
+            if lower == ".end":
+                break
+            if lower in (".include", ".inc"):
+                parts = line.text.split(None, 1)
+                if len(parts) < 2:
+                    raise NetlistError(".include needs a file name", source=origin.source, line=origin.line)
+                included = self._include(parts[1].strip().strip("\"'"), origin, depth)
+                target.extend(included)
+                continue
+            if lower == ".subckt":
+                tokens = _tokens(line.text, origin)[1:]
+                if stack:
+                    raise NetlistError("nested .subckt definitions are not supported; define "
+                                       "subcircuits at the top level", source=origin.source, line=origin.line)
+                if not tokens:
+                    raise NetlistError(".subckt needs a name", source=origin.source, line=origin.line)
+                words, pairs = _split_assignments([t for t in tokens if t.lower() != "params:"], origin, None)
+                parameters = tuple((k, _expression(v, origin, f".subckt {words[0]}")) for k, v in pairs)
+                stack.append((words[0], tuple(words[1:]), parameters, [], [], origin))
+                continue
+            if lower == ".ends":
+                if not stack:
+                    raise NetlistError(".ends without .subckt", source=origin.source, line=origin.line)
+                name, ports, parameters, body, params, sub_origin = stack.pop()
+                if any(s.name.lower() == name.lower() for s in self.subcircuits):
+                    raise NetlistError(f"subcircuit {name!r} is defined twice", source=origin.source,
+                                       line=origin.line)
+                self.subcircuits.append(SubcircuitDefinition(
+                    name=name, ports=ports, parameters=parameters, elements=tuple(body),
+                    params=tuple(params), origin=sub_origin))
+                continue
+            if lower == ".param":
+                tokens = _tokens(line.text, origin)[1:]
+                words, pairs = _split_assignments(tokens, origin, ".param")
+                if words or not pairs:
+                    raise NetlistError(".param expects name=value pairs", source=origin.source,
+                                       line=origin.line)
+                store = stack[-1][4] if stack else self.params
+                for key, value in pairs:
+                    if any(existing.lower() == key.lower() for existing, _ in store):
+                        store[:] = [(k, v) for k, v in store if k.lower() != key.lower()]
+                    store.append((key, _expression(value, origin, f".param {key}")))
+                continue
+            if lower == ".model":
+                self.models.append(_parse_model(line.text, origin))
+                continue
+            if lower in (".lib", ".func", ".if", ".else", ".endif"):
+                raise NetlistError(f"{head} is not supported (use .include and .param)",
+                                   source=origin.source, line=origin.line)
+            if lower.startswith("."):
+                if lower not in KEPT_DIRECTIVES:
+                    raise NetlistError(f"unknown card {head!r}", source=origin.source, line=origin.line)
+                self.directives.append(line.text)
+                continue
+            element = _parse_element(line.text, origin)
+            scope = stack[-1][0].lower() + "." if stack else ""
+            key = scope + element.name.lower()
+            if key in names:
+                first = names[key]
+                raise NetlistError(
+                    f"duplicate element name (first defined at line {first.line})",
+                    source=origin.source, line=origin.line, element=element.name)
+            names[key] = origin
+            target.append(element)
+        if stack:
+            name, *_rest, sub_origin = stack[-1]
+            raise NetlistError(f".subckt {name} has no .ends", source=sub_origin.source,
+                               line=sub_origin.line)
+        return title, elements
+
+    def _include(self, filename: str, origin: Origin, depth: int) -> list[Element]:
+        if depth >= MAX_INCLUDE_DEPTH:
+            raise NetlistError(".include nested too deeply (a file includes itself?)",
+                               source=origin.source, line=origin.line)
+        base = Path(origin.source).parent if origin.source and not origin.source.startswith("<") else Path.cwd()
+        path = (base / filename).resolve()
+        if not path.exists():
+            raise NetlistError(f".include file {filename!r} not found", source=origin.source,
+                               line=origin.line)
+        text = _decode(path.read_bytes(), str(path))
+        _title, elements = self.read(text, str(path), depth + 1, with_title=False)
+        return elements
+
+
+def _parse_model(text: str, origin: Origin) -> Model:
+    tokens = _tokens(text, origin)[1:]
+    if len(tokens) < 2:
+        raise NetlistError(".model needs a name and a type", source=origin.source, line=origin.line)
+    name, model_type = tokens[0], tokens[1]
+    rest = tokens[2:]
+    if len(rest) == 1 and rest[0].startswith("("):
+        rest = _tokens(rest[0][1:-1], origin)
+    words, pairs = _split_assignments(rest, origin, f".model {name}")
+    if words:
+        raise NetlistError(f"unexpected {words[0]!r} in .model {name}", source=origin.source,
+                           line=origin.line)
+    parameters = tuple((k, _expression(v, origin, f".model {name}")) for k, v in pairs)
+    return Model(name=name, type=model_type.upper(), parameters=parameters, origin=origin)
+
+
+def _need(words: list[str], count: int, what: str, origin: Origin, name: str) -> None:
+    if len(words) < count:
+        raise NetlistError(f"missing nodes or value: expected {what}", source=origin.source,
+                           line=origin.line, element=name)
+
+
+def _parse_element(text: str, origin: Origin) -> Element:
+    tokens = _tokens(text, origin)
+    name = tokens[0]
+    letter = name[0].upper()
+    if letter in UNSUPPORTED_LETTERS:
+        raise NetlistError(f"element type {letter!r} ({UNSUPPORTED_LETTERS[letter]}) is not supported",
+                           source=origin.source, line=origin.line, element=name)
+    if letter not in ELEMENT_LETTERS:
+        raise NetlistError(f"unknown element letter {letter!r}", source=origin.source,
+                           line=origin.line, element=name)
+    rest = tokens[1:]
+    expr = lambda t: _expression(t, origin, name)  # noqa: E731
+    if letter in "RCL":
+        words, pairs = _split_assignments(rest, origin, name)
+        _need(words, 3, "two nodes and a value", origin, name)
+        if len(words) > 3:
+            raise NetlistError(f"unexpected {words[3]!r} (expected two nodes and one value)",
+                               source=origin.source, line=origin.line, element=name)
+        options = {k.lower(): v for k, v in pairs}
+        cls = {"R": Resistor, "C": Capacitor, "L": Inductor}[letter]
+        allowed = {"R": set(), "C": {"ic"}, "L": {"ic"}}[letter]
+        for key in options:
+            if key not in allowed:
+                raise NetlistError(f"unsupported parameter {key!r}", source=origin.source,
+                                   line=origin.line, element=name)
+        kwargs = {"value": expr(words[2])}
+        if "ic" in options:
+            kwargs["initial_condition"] = expr(options["ic"])
+        return cls(name, tuple(words[:2]), origin=origin, **kwargs)
+    if letter in "VI":
+        return _parse_source(name, letter, rest, origin)
+    if letter in "EG":
+        words, pairs = _split_assignments(rest, origin, name)
+        if pairs or any(w.lower() in ("value", "vol", "cur", "poly", "table", "laplace") for w in words):
+            raise NetlistError("only linear controlled sources 'n+ n- nc+ nc- gain' are supported",
+                               source=origin.source, line=origin.line, element=name)
+        _need(words, 5, "four nodes and a gain", origin, name)
+        cls = VoltageControlledVoltageSource if letter == "E" else VoltageControlledCurrentSource
+        return cls(name, tuple(words[:4]), gain=expr(words[4]), origin=origin)
+    if letter in "FH":
+        words, pairs = _split_assignments(rest, origin, name)
+        if pairs or len(words) > 4:
+            raise NetlistError("only linear 'n+ n- Vcontrol gain' controlled sources are supported",
+                               source=origin.source, line=origin.line, element=name)
+        _need(words, 4, "two nodes, a controlling voltage source and a gain", origin, name)
+        cls = CurrentControlledCurrentSource if letter == "F" else CurrentControlledVoltageSource
+        return cls(name, tuple(words[:2]), control=words[2], gain=expr(words[3]), origin=origin)
+    if letter == "D":
+        words, pairs = _split_assignments(rest, origin, name)
+        _need(words, 3, "anode, cathode and a model name", origin, name)
+        options = {k.lower(): v for k, v in pairs}
+        for key in options:
+            if key != "area":
+                raise NetlistError(f"unsupported diode instance parameter {key!r}",
+                                   source=origin.source, line=origin.line, element=name)
+        area = expr(words[3]) if len(words) > 3 else (expr(options["area"]) if "area" in options else None)
+        return Diode(name, tuple(words[:2]), model=words[2], area=area, origin=origin)
+    # X
+    words, pairs = _split_assignments([t for t in rest if t.lower() != "params:"], origin, name)
+    _need(words, 2, "nodes and a subcircuit name", origin, name)
+    parameters = tuple((k, expr(v)) for k, v in pairs)
+    return SubcircuitInstance(name, tuple(words[:-1]), subcircuit=words[-1], parameters=parameters,
+                              origin=origin)
+
+
+def _parse_source(name: str, letter: str, rest: list[str], origin: Origin) -> _IndependentSource:
+    cls = VoltageSource if letter == "V" else CurrentSource
+    _need(rest, 2, "two nodes", origin, name)
+    nodes = tuple(rest[:2])
+    spec = rest[2:]
+    fields: dict[str, object] = {}
+    index = 0
+    expr = lambda t: _expression(t, origin, name)  # noqa: E731
+    while index < len(spec):
+        word = spec[index]
+        upper = word.upper()
+        function = upper.split("(", 1)[0]
+        if upper == "DC":
+            if index + 1 >= len(spec):
+                raise NetlistError("'dc' needs a value", source=origin.source, line=origin.line, element=name)
+            fields["dc"] = expr(spec[index + 1])
+            index += 2
+        elif upper == "AC":
+            magnitude = spec[index + 1] if index + 1 < len(spec) else "1"
+            fields["ac_magnitude"] = expr(magnitude)
+            index += 2
+            if index < len(spec) and try_parse_value(spec[index]) is not None or (
+                index < len(spec) and spec[index].startswith("{")
+            ):
+                fields["ac_phase"] = expr(spec[index])
+                index += 1
+        elif function in WAVEFORMS:
+            if "(" in word:
+                group = word[len(function):]
+            elif index + 1 < len(spec) and spec[index + 1].startswith("("):
+                index += 1
+                group = spec[index]
+            else:
+                raise NetlistError(f"{function} needs its arguments in parentheses",
+                                   source=origin.source, line=origin.line, element=name)
+            inner = _tokens(group.strip()[1:-1], origin)
+            positional, pairs = _split_assignments(inner, origin, name)
+            fields["waveform"] = Waveform(
+                function, tuple(expr(t) for t in positional),
+                tuple((k.lower(), v.strip("\"'")) for k, v in pairs))
+            index += 1
+        elif function in UNSUPPORTED_WAVEFORMS:
+            raise NetlistError(f"waveform {function} is not supported (use SIN, PULSE or PWL)",
+                               source=origin.source, line=origin.line, element=name)
+        elif "dc" not in fields and index == 0:
+            fields["dc"] = expr(word)
+            index += 1
+        else:
+            raise NetlistError(f"unexpected {word!r} in source specification",
+                               source=origin.source, line=origin.line, element=name)
+    return cls(name, nodes, origin=origin, **fields)
+
+
+def _resolve_opamps(elements: list[Element], defined: set[str]) -> tuple[Element, ...]:
+    resolved: list[Element] = []
+    for element in elements:
+        if isinstance(element, SubcircuitInstance) and element.subcircuit.lower() not in defined:
+            model = lookup_opamp(element.subcircuit)
+            if model is not None:
+                if len(element.nodes) != 3:
+                    raise NetlistError(
+                        f"library op-amp {model.name} has three pins (inp inn out), "
+                        f"got {len(element.nodes)}", element=element.name,
+                        source=element.origin.source if element.origin else None,
+                        line=element.origin.line if element.origin else None)
+                known = {k.lower() for k in model.defaults}
+                for key, _ in element.parameters:
+                    if key.lower() not in known:
+                        raise NetlistError(
+                            f"op-amp model {model.name} has no parameter {key!r} "
+                            f"(known: {', '.join(model.defaults) or 'none'})", element=element.name,
+                            source=element.origin.source if element.origin else None,
+                            line=element.origin.line if element.origin else None)
+                element = OpAmp(element.name, element.nodes, model=model.name, level=model.level,
+                                parameters=element.parameters, origin=element.origin)
+        resolved.append(element)
+    return tuple(resolved)
+
+
+def read_spice(text_or_path: str | Path, *, name: str | None = None) -> Circuit:
+    """Read a SPICE netlist (text or file path) into a :class:`Circuit`."""
+    text, source = _load(text_or_path, name)
+    reader = _Reader()
+    try:
+        title, elements = reader.read(text, source)
+    except CircuitlabError as error:
+        raise error.located(source=source) from None
+    defined = {s.name.lower() for s in reader.subcircuits}
+    subcircuits = tuple(
+        replace(s, elements=_resolve_opamps(list(s.elements), defined)) for s in reader.subcircuits
+    )
+    return Circuit(
+        title=title,
+        elements=_resolve_opamps(elements, defined),
+        subcircuits=subcircuits,
+        params=tuple(reader.params),
+        models=tuple(reader.models),
+        directives=tuple(reader.directives),
+        source=source,
+    )
+
+
+# ----------------------------------------------------------------- writing
+def format_expression(expression: Expression) -> str:
+    """SPICE text of an expression: a number when constant, else ``{...}``."""
+    if expression.tree[0] == "num":
+        return format_spice(expression.tree[1])
+    return "{" + expression.text + "}"
+
+
+def _format_pairs(pairs: tuple[tuple[str, Expression], ...]) -> str:
+    return " ".join(f"{k}={format_expression(v)}" for k, v in pairs)
+
+
+def _format_element(element: Element, override: Expression | None = None) -> str:
+    name = element.name
+    nodes = " ".join(element.nodes)
+    if isinstance(element, (Resistor, Capacitor, Inductor)):
+        value = override if override is not None else element.value
+        line = f"{name} {nodes} {format_expression(value)}"
+        if getattr(element, "initial_condition", None) is not None:
+            line += f" ic={format_expression(element.initial_condition)}"
+        return line
+    if isinstance(element, _IndependentSource):
+        parts = [name, nodes]
+        dc = override if override is not None else element.dc
+        if dc is not None:
+            parts.append(f"dc {format_expression(dc)}")
+        if element.ac_magnitude is not None:
+            parts.append(f"ac {format_expression(element.ac_magnitude)}")
+            if element.ac_phase is not None:
+                parts.append(format_expression(element.ac_phase))
+        if element.waveform is not None:
+            waveform = element.waveform
+            arguments = " ".join(format_expression(a) for a in waveform.arguments)
+            options = " ".join(f"{k}={v}" for k, v in waveform.options)
+            parts.append(f"{waveform.function}({' '.join(p for p in (arguments, options) if p)})")
+        return " ".join(parts)
+    if isinstance(element, (VoltageControlledVoltageSource, VoltageControlledCurrentSource)):
+        gain = override if override is not None else element.gain
+        return f"{name} {nodes} {format_expression(gain)}"
+    if isinstance(element, (CurrentControlledCurrentSource, CurrentControlledVoltageSource)):
+        gain = override if override is not None else element.gain
+        return f"{name} {nodes} {element.control} {format_expression(gain)}"
+    if isinstance(element, Diode):
+        area = f" {format_expression(element.area)}" if element.area is not None else ""
+        return f"{name} {nodes} {element.model}{area}"
+    if isinstance(element, OpAmp):
+        pairs = _format_pairs(element.parameters)
+        return f"{name} {nodes} {element.model}" + (f" {pairs}" if pairs else "")
+    if isinstance(element, SubcircuitInstance):
+        pairs = _format_pairs(element.parameters)
+        return f"{name} {nodes} {element.subcircuit}" + (f" {pairs}" if pairs else "")
+    raise NetlistError(f"cannot write element {name}")  # pragma: no cover
+
+
+def _format_subcircuit(definition: SubcircuitDefinition, name: str | None = None,
+                       overrides: dict[str, Expression] | None = None) -> list[str]:
+    header = f".subckt {name or definition.name} {' '.join(definition.ports)}"
+    if definition.parameters:
+        header += " params: " + _format_pairs(definition.parameters)
+    lines = [header]
+    lines += [f".param {k}={format_expression(v)}" for k, v in definition.params]
+    for element in definition.elements:
+        lines.append(_format_element(element, (overrides or {}).get(element.name.lower())))
+    lines.append(f".ends {name or definition.name}")
+    return lines
+
+
+def write_spice(circuit: Circuit) -> str:
+    """SPICE text for ``circuit``; library op-amp models are appended as subcircuits.
+
+    Values set on subcircuit internals (``X1.R2``) are written as a private
+    copy of the subcircuit for that instance (``name__X1``).
+    """
+    lines = [circuit.title or "circuit"]
+    lines += [f".param {k}={format_expression(v)}" for k, v in circuit.params]
+    for model in circuit.models:
+        lines.append(f".model {model.name} {model.type}({_format_pairs(model.parameters)})")
+    for definition in circuit.subcircuits:
+        lines += _format_subcircuit(definition)
+    per_instance: dict[str, dict[str, Expression]] = {}
+    for path, expression in circuit.overrides:
+        instance, _, inner = path.partition(".")
+        if "." in inner:
+            raise NetlistError(f"cannot write a value set on {path}: nested subcircuit overrides "
+                               "are not expressible in SPICE text")
+        per_instance.setdefault(instance.lower(), {})[inner.lower()] = expression
+    elements = []
+    for element in circuit.elements:
+        key = element.name.lower()
+        if isinstance(element, SubcircuitInstance) and key in per_instance:
+            private = f"{element.subcircuit}__{element.name}"
+            lines += _format_subcircuit(circuit.subcircuit(element.subcircuit), private,
+                                        per_instance[key])
+            element = replace(element, subcircuit=private)
+        elements.append(_format_element(element))
+    lines += elements
+    used = {e.model.upper() for e in _all_elements(circuit) if isinstance(e, OpAmp)}
+    for name in sorted(used):
+        lines += LIBRARY[name].spice.rstrip("\n").split("\n")
+    lines += list(circuit.directives)
+    lines.append(".end")
+    return "\n".join(lines) + "\n"
+
+
+def _all_elements(circuit: Circuit):
+    yield from circuit.elements
+    for definition in circuit.subcircuits:
+        yield from definition.elements

@@ -1,0 +1,205 @@
+"""SPICE numbers, RKM codes, engineering formatting and E-series tables.
+
+Examples
+--------
+>>> parse_value("10nF")
+1e-08
+>>> parse_value("2.2kOhm")
+2200.0
+>>> parse_value("4k7")
+4700.0
+>>> format_spice(15000.0)
+'15k'
+>>> format_engineering(4.7e-9, "F")
+'4.7 nF'
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+
+from circuitlab.errors import ValueParseError
+
+__all__ = [
+    "SPICE_SCALE",
+    "parse_value",
+    "try_parse_value",
+    "format_spice",
+    "format_engineering",
+    "E_SERIES",
+    "series_values",
+    "nearest_in_series",
+    "in_series",
+]
+
+#: SPICE scale suffixes (case-insensitive); ``meg`` and ``mil`` before ``m``.
+SPICE_SCALE: dict[str, float] = {
+    "t": 1e12,
+    "g": 1e9,
+    "meg": 1e6,
+    "k": 1e3,
+    "mil": 25.4e-6,
+    "m": 1e-3,
+    "u": 1e-6,
+    "n": 1e-9,
+    "p": 1e-12,
+    "f": 1e-15,
+}
+
+_NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+_SPICE_RE = re.compile(rf"^({_NUMBER})(meg|mil|[tgkmunpf])?([a-z]*)$", re.IGNORECASE)
+# RKM (IEC 60062): the multiplier letter stands for the decimal point: 4k7, 2R2, R47, 4n7.
+_RKM_RE = re.compile(r"^(\d*)([RKMGTkmunpf])(\d+)([a-zA-Z]*)$")
+_RKM_SUFFIX = {"R": "", "K": "k", "k": "k", "M": "meg", "G": "g", "T": "t",
+               "m": "m", "u": "u", "n": "n", "p": "p", "f": "f"}
+_EXPONENT = {"t": 12, "g": 9, "meg": 6, "k": 3, "": 0, "m": -3, "u": -6, "n": -9,
+             "p": -12, "f": -15}
+
+
+def _scaled(number: str, suffix: str) -> float:
+    """``number`` times the scale of ``suffix``, rounded once (``10u`` is exactly 1e-5)."""
+    if suffix == "mil":
+        return float(number) * SPICE_SCALE["mil"]
+    exponent = _EXPONENT[suffix]
+    if "e" in number.lower():
+        mantissa, _, power = number.lower().partition("e")
+        return float(f"{mantissa}e{int(power) + exponent}")
+    return float(f"{number}e{exponent}")
+
+
+def _normalize(text: str) -> str:
+    return text.strip().replace("µ", "u").replace("μ", "u").replace("Ω", "")
+
+
+def try_parse_value(text: str) -> float | None:
+    """Parse a SPICE number or RKM code; return ``None`` when it is not one."""
+    cleaned = _normalize(text)
+    match = _SPICE_RE.match(cleaned)
+    if match:
+        number, suffix, _units = match.groups()
+        return _scaled(number, suffix.lower() if suffix else "")
+    match = _RKM_RE.match(cleaned)
+    if match and (match.group(1) or match.group(2) in "Rr"):
+        whole, letter, fraction, _units = match.groups()
+        return _scaled(f"{whole or '0'}.{fraction}", _RKM_SUFFIX[letter])
+    return None
+
+
+def parse_value(text: str) -> float:
+    """Parse a SPICE number (``10n``, ``2.2kOhm``, ``1meg``) or RKM code (``4k7``).
+
+    As in SPICE, the scale suffix is case-insensitive (``M`` is milli, ``MEG`` is
+    mega) and trailing letters after it are ignored as units (``10nF``).  ``µ`` is
+    accepted for ``u``.
+
+    Raises
+    ------
+    ValueParseError
+        When ``text`` is not a number; the message quotes the text.
+    """
+    value = try_parse_value(text)
+    if value is None:
+        raise ValueParseError(f"cannot read {text!r} as a number (expected e.g. 10k, 4.7n, 2R2)")
+    if not math.isfinite(value):
+        raise ValueParseError(f"{text!r} is not a finite number")
+    return value
+
+
+_FORMAT_PREFIXES = [
+    (1e12, "T", "t"), (1e9, "G", "g"), (1e6, "M", "meg"), (1e3, "k", "k"), (1.0, "", ""),
+    (1e-3, "m", "m"), (1e-6, "µ", "u"), (1e-9, "n", "n"), (1e-12, "p", "p"), (1e-15, "f", "f"),
+]
+
+
+def _choose_prefix(value: float) -> tuple[float, str, str]:
+    magnitude = abs(value)
+    if magnitude == 0 or not math.isfinite(magnitude):
+        return 1.0, "", ""
+    for scale, si, spice in _FORMAT_PREFIXES:
+        if magnitude >= scale * (1 - 1e-12):
+            return scale, si, spice
+    return _FORMAT_PREFIXES[-1]
+
+
+def format_spice(value: float) -> str:
+    """Shortest SPICE text that reads back to exactly ``value`` (``15k``, ``10n``, ``1meg``)."""
+    value = float(value)
+    if value == 0:
+        return "0"
+    scale, _si, suffix = _choose_prefix(value)
+    for digits in range(1, 18):
+        mantissa = f"{value / scale:.{digits}g}"
+        if "e" in mantissa:
+            continue
+        candidate = mantissa + suffix
+        if parse_value(candidate) == value:
+            return candidate
+    return repr(value)
+
+
+def format_engineering(value: float, unit: str = "", *, digits: int = 4) -> str:
+    """Engineering notation with an SI prefix: ``format_engineering(4.7e-9, "F") == "4.7 nF"``."""
+    value = float(value)
+    if not math.isfinite(value):
+        return f"{value} {unit}".strip()
+    scale, prefix, _spice = _choose_prefix(value)
+    mantissa = f"{value / scale:.{digits}g}"
+    return f"{mantissa} {prefix}{unit}".rstrip()
+
+
+def _series_base(count: int) -> tuple[float, ...]:
+    # E3..E24 use the historical rounded values, E48 and above the formula.
+    e24 = (1.0, 1.1, 1.2, 1.3, 1.5, 1.6, 1.8, 2.0, 2.2, 2.4, 2.7, 3.0, 3.3, 3.6, 3.9, 4.3,
+           4.7, 5.1, 5.6, 6.2, 6.8, 7.5, 8.2, 9.1)
+    if count <= 24:
+        return e24[:: 24 // count]
+    values = [round(10 ** (i / count), 2) for i in range(count)]
+    if count == 192:
+        values[185] = 9.20  # the one IEC 60063 exception to the rounding rule
+    return tuple(values)
+
+
+#: Mantissas (1 <= m < 10) of the IEC 60063 E-series.
+E_SERIES: dict[str, tuple[float, ...]] = {
+    f"E{n}": _series_base(n) for n in (3, 6, 12, 24, 48, 96, 192)
+}
+
+
+def _series(name: str) -> tuple[float, ...]:
+    key = name.upper()
+    if key not in E_SERIES:
+        raise ValueParseError(f"unknown E-series {name!r} (known: {', '.join(E_SERIES)})")
+    return E_SERIES[key]
+
+
+def series_values(name: str, low: float, high: float) -> list[float]:
+    """All values of series ``name`` in the closed interval [low, high]."""
+    base = _series(name)
+    result = []
+    for decade in range(math.floor(math.log10(low)) - 1, math.ceil(math.log10(high)) + 1):
+        for mantissa in base:
+            value = float(f"{mantissa * 10.0**decade:.6g}")
+            if low * (1 - 1e-12) <= value <= high * (1 + 1e-12):
+                result.append(value)
+    return sorted(set(result))
+
+
+def nearest_in_series(value: float, name: str) -> float:
+    """The value of series ``name`` nearest to ``value`` on a logarithmic scale."""
+    if value <= 0:
+        raise ValueParseError(f"{value!r} has no E-series neighbour (must be positive)")
+    candidates = series_values(name, value / 10, value * 10)
+    return min(candidates, key=lambda c: abs(math.log(c / value)))
+
+
+def in_series(value: float, name: str, *, rtol: float = 1e-3) -> bool:
+    """Whether ``value`` is a member of series ``name`` (to relative tolerance ``rtol``)."""
+    nearest = nearest_in_series(value, name)
+    return abs(nearest - value) <= rtol * abs(value)
+
+
+def in_any_series(value: float, names: Sequence[str]) -> bool:
+    """Whether ``value`` belongs to any of the series ``names``."""
+    return any(in_series(value, name) for name in names)
