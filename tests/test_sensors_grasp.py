@@ -44,8 +44,8 @@ def test_projections_match_rotated_force_directions():
         return np.array([c * vector[0] - s * vector[1], s * vector[0] + c * vector[1]])
 
     thumb = rotate(theta, np.array([ft, np.zeros_like(ft)]))
-    index = rotate(theta, fi * np.array([math.cos(math.pi / 6), math.sin(math.pi / 6)]))
-    middle = rotate(theta, fm * np.array([math.cos(math.pi / 6), -math.sin(math.pi / 6)]))
+    index = rotate(theta, np.array([fi * math.cos(math.pi / 6), fi * math.sin(math.pi / 6)]))
+    middle = rotate(theta, np.array([fm * math.cos(math.pi / 6), -fm * math.sin(math.pi / 6)]))
     np.testing.assert_allclose([p.thumb_x, p.thumb_y], thumb, atol=1e-14)
     np.testing.assert_allclose([p.index_x, p.index_y], index, atol=1e-14)
     # Middle finger: X as a rigid rotation, Y printed with the opposite sign (own-side convention).
