@@ -236,3 +236,14 @@ def test_calibrated_voltages_to_angles():
     angles = cal.pitch_roll(g * s + o, order="xyz")
     np.testing.assert_allclose(angles.pitch, pitch, atol=1e-12)
     np.testing.assert_allclose(angles.roll, roll, atol=1e-12)
+
+
+def test_calibration_to_csv(tmp_path):
+    s, o = np.array([0.175, 0.174, 0.181]), np.array([0.890, 0.887, 0.958])
+    cal = acc.six_position_calibration(acc.ORIENTATION_GRAVITY * s + o)
+    path = tmp_path / "cal.csv"
+    cal.to_csv(str(path))
+    data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=(1, 2, 3))
+    np.testing.assert_allclose(data[:, 0], s, rtol=1e-14)
+    np.testing.assert_allclose(data[:, 1], s / 9.80665, rtol=1e-14)
+    np.testing.assert_allclose(data[:, 2], o, rtol=1e-14)

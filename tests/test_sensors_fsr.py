@@ -455,3 +455,21 @@ def test_current_density_closed_form_and_constants():
     assert float(fsr.fsr_current_density(3.6, 2200.0, 0.0, fsr.FSR400_ACTIVE_AREA_M2)) > fsr.FSR_MAX_CURRENT_DENSITY_MA_PER_CM2
     with pytest.raises(AnalysisError):
         fsr.fsr_current_density(3.6, 2200.0, 0.0, 0.0)
+
+
+def test_fit_to_csv_and_plot(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    true = (-2.691, 4.917, -5426.0, -3.901)
+    force = np.linspace(0.2, 8.0, 30)
+    vout = vout_closed_form(force, *true) + np.random.default_rng(9).normal(0.0, 0.01, force.size)
+    fit = fsr.fit_calibration(force, vout, constrain_a_negative=True)
+    path = tmp_path / "fit.csv"
+    fit.to_csv(str(path))
+    data = np.loadtxt(path, delimiter=",", comments="#", skiprows=4)
+    np.testing.assert_array_equal(data[:, 0], force)
+    np.testing.assert_array_equal(data[:, 1], vout)
+    np.testing.assert_allclose(data[:, 2], vout_closed_form(force, *fit.parameters.as_tuple()), rtol=1e-15)
+    ax = fit.plot()
+    assert len(ax.lines) == 2

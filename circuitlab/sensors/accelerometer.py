@@ -178,7 +178,9 @@ class AccelerometerCalibration:
         from circuitlab.io.files import atomic_write_text
 
         lines = ["axis,sensitivity_V_per_g,sensitivity_V_s2_per_m,offset_V"]
-        for axis, s, s_si, o in zip("xyz", self.sensitivity, self.sensitivity_v_per_ms2, self.offset):
+        for axis, s, s_si, o in zip(
+            "xyz", self.sensitivity.tolist(), self.sensitivity_v_per_ms2.tolist(), self.offset.tolist()
+        ):
             lines.append(f"{axis},{s!r},{s_si!r},{o!r}")
         atomic_write_text(path, "\n".join(lines) + "\n")
 

@@ -418,7 +418,7 @@ class FsrFit:
             "force_N,vout_V,fitted_V,residual_V",
         ]
         fitted = p.vout(self.force)
-        for f_value, v_value, fit_value in zip(self.force, self.vout, fitted):
+        for f_value, v_value, fit_value in zip(self.force.tolist(), self.vout.tolist(), fitted.tolist()):
             lines.append(f"{f_value!r},{v_value!r},{fit_value!r},{v_value - fit_value!r}")
         atomic_write_text(path, "\n".join(lines) + "\n")
 
