@@ -393,7 +393,21 @@ class DiscreteFilter:
             raise SpecificationError(
                 f"{self.method} result has more zeros than poles (non-causal); no SOS form"
             )
-        return zpk2sos(z, p, self.k)
+        delay = p.size - z.size
+        # zpk2sos pads missing zeros at z = 0 (dropping the delay that the literal
+        # ZPK has); put the delay back by removing those zeros at the origin, i.e.
+        # shifting the numerator of sections with b2 = 0 by one sample.
+        sos = zpk2sos(np.concatenate([z, np.zeros(delay)]), p, self.k)
+        for row in sos[::-1]:
+            while delay and row[2] == 0.0 and (row[0] != 0.0 or row[1] != 0.0):
+                row[1:3] = row[0:2].copy()
+                row[0] = 0.0
+                delay -= 1
+            if not delay:
+                break
+        if delay:  # pragma: no cover - zpk2sos always keeps the padded origin zeros
+            raise SpecificationError("could not express the delay of the filter in SOS form")
+        return sos
 
     @property
     def order(self) -> int:
@@ -566,10 +580,15 @@ def _state_space_from_zpk(
         B = np.vstack([B, B2 @ D])
         C = np.hstack([D2 @ C, C2])
         D = D2 @ D
-    if A.shape[0]:
-        A, T = matrix_balance(A, permute=False)
-        B = np.linalg.solve(T, B)
-        C = C @ T
+    n = A.shape[0]
+    if n:
+        # balance the whole system matrix [[A, B], [C, D]]: a diagonal state
+        # similarity plus input scaling t and output scaling 1/t (H unchanged)
+        _, scaling = matrix_balance(np.block([[A, B], [C, D]]), permute=False, separate=True)
+        t = np.asarray(scaling[0], dtype=float)
+        A = A * t[None, :n] / t[:n, None]
+        B = B * t[n] / t[:n, None]
+        C = C * t[None, :n] / t[n]
     return A, B, C, D
 
 
@@ -598,17 +617,58 @@ def _ss_response(A, B, C, D, point: complex) -> complex:
     return complex(C[0] @ x + D[0, 0])
 
 
-def _zpk_from_discrete_ss(A, B, C, D, poles, fs, *, zero_at_one: bool) -> tuple[NDArray, NDArray, float, list[str]]:
+def _pair_conjugates(roots: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """Make numerically conjugate-symmetric roots exactly so (average the pairs)."""
+    roots = np.array(roots, dtype=complex)
+    roots[np.abs(roots) < 1e-13] = 0.0
+    tol = 1e-7
+    near_real = np.abs(roots.imag) <= tol * np.maximum(np.abs(roots), 1.0)
+    out = list(roots[near_real].real + 0j)
+    upper = list(roots[~near_real & (roots.imag > 0)])
+    lower = list(roots[~near_real & (roots.imag < 0)])
+    for root in upper:
+        if lower:
+            j = int(np.argmin([abs(root - np.conj(other)) for other in lower]))
+            mate = lower.pop(j)
+            mean = (root + np.conj(mate)) / 2
+            out.extend([mean, np.conj(mean)])
+        else:
+            out.append(complex(root.real))
+    out.extend(complex(r.real) for r in lower)
+    return np.array(out, dtype=complex)
+
+
+def _zpk_from_discrete_ss(
+    A: NDArray,
+    B: NDArray,
+    C: NDArray,
+    D: NDArray,
+    poles: NDArray,
+    *,
+    n_at_one: int = 0,
+    snap_one: int = 0,
+    prefix_scale: float = 1.0,
+) -> tuple[NDArray, float, list[str]]:
+    """Zeros and gain of ``H(z) = prefix_scale (z - 1)**n_at_one G(z)``, ``G = (A, B, C, D)``.
+
+    ``snap_one`` zeros of ``G`` nearest to 1 (within 1e-4) are set to exactly 1.
+    """
     notes: list[str] = []
     zeros = _transmission_zeros(A, B, C, D)
-    # clean numerically real zeros and pair conjugates
-    small = np.abs(zeros.imag) <= 1e-9 * np.maximum(np.abs(zeros), 1.0)
-    zeros = np.where(small, zeros.real + 0j, zeros)
-    if zero_at_one and zeros.size:
-        i = int(np.argmin(np.abs(zeros - 1.0)))
-        if abs(zeros[i] - 1.0) < 1e-6:
-            zeros[i] = 1.0
-            notes.append("DC gain is zero: one discrete zero placed exactly at z = 1")
+    if snap_one and zeros.size:
+        order = [i for i in np.argsort(np.abs(zeros - 1.0))[:snap_one] if abs(zeros[i] - 1.0) < 1e-4]
+        zeros = np.concatenate([np.ones(len(order), complex), _pair_conjugates(np.delete(zeros, order))])
+        if order:
+            notes.append(f"{len(order)} discrete zero(s) placed exactly at z = 1 (exact factor of the hold)")
+    else:
+        zeros = _pair_conjugates(zeros)
+    if n_at_one:
+        zeros = np.concatenate([np.ones(n_at_one, complex), zeros])
+        notes.append(f"{n_at_one} discrete zero(s) exactly at z = 1 (exact factor of the hold)")
+
+    def response(point: complex) -> complex:
+        return prefix_scale * (point - 1.0) ** n_at_one * _ss_response(A, B, C, D, point)
+
     # gain from a point on the unit circle far from every root
     theta = np.linspace(0.05, 0.95, 37) * np.pi
     pts = np.exp(1j * theta)
@@ -616,24 +676,25 @@ def _zpk_from_discrete_ss(A, B, C, D, poles, fs, *, zero_at_one: bool) -> tuple[
     dist = np.min(np.abs(pts[:, None] - roots[None, :]), axis=1) if roots.size else np.ones_like(theta)
     point = pts[int(np.argmax(dist))]
     unit = _discrete_response(zeros, poles, 1.0, np.array([point]))[0]
-    value = _ss_response(A, B, C, D, point)
-    ratio = value / unit
+    ratio = response(point) / unit
     k = float(ratio.real)
     if abs(ratio.imag) > 1e-6 * abs(ratio):
         warn_numerical(
             f"discrete gain has a relative imaginary part {abs(ratio.imag) / abs(ratio):.1e} because "
-            "the zeros of the sampled state-space model are ill-conditioned; check the result"
+            "the zeros of the sampled state-space model are ill-conditioned; check the result",
+            stacklevel=4,
         )
     # consistency check at a second point
     other = pts[int(np.argsort(dist)[-2])] if pts.size > 1 else point
-    check_ss = _ss_response(A, B, C, D, other)
+    check_ss = response(other)
     check_zpk = _discrete_response(zeros, poles, k, np.array([other]))[0]
     if abs(check_ss - check_zpk) > 1e-6 * max(abs(check_ss), 1e-300):
         warn_numerical(
             f"ZPK and state-space responses differ by {abs(check_ss - check_zpk) / abs(check_ss):.1e} "
-            "(relative) because the discrete zeros are ill-conditioned"
+            "(relative) because the discrete zeros are ill-conditioned",
+            stacklevel=4,
         )
-    return zeros, poles, k, notes
+    return zeros, k, notes
 
 
 # ---------------------------------------------------------------------------
@@ -715,9 +776,14 @@ def _matched(zeros, poles, gain, fs, gain_frequency, matched_delay):
         else:
             f_match, reason = peak_ref, "peak of the analog response below Nyquist"
     ratio = ratio_at(f_match)
-    if f_match in (0.0, nyquist):
-        k = float(ratio.real)
+    if f_match == 0.0:
+        k = float(ratio.real)  # both responses are real at DC
+    elif f_match == nyquist and zeros.size == poles.size:
+        # magnitude matched at Nyquist; sign of the high-frequency gain H(inf) = gain
+        unit = _discrete_response(zd, pd, 1.0, np.array([-1.0 + 0j]))[0]
+        k = float(math.copysign(abs(ratio), gain * unit.real))
     else:
+        # magnitude matched; the sign that minimizes the phase error there
         k = float(math.copysign(abs(ratio), ratio.real if ratio.real != 0 else 1.0))
     notes.append(f"gain matched at {_format_hz(f_match)} Hz ({reason})")
     return zd, pd, k, notes, f_match
@@ -742,25 +808,40 @@ def _via_state_space(zeros, poles, gain, fs, method, discontinuity_correction):
             f"no {method} equivalent"
         )
     T = 1.0 / fs
-    A, B, C, D = _state_space_from_zpk(zeros, poles, gain)
     notes: list[str] = []
+    pd = np.exp(poles * T)
+    pd[poles == 0] = 1.0
+    m = int(np.sum(zeros == 0))
+    # ZOH: H(z) = (z-1)/z Z{H(s)/s}; FOH: H(z) = (z-1)^2/(T z) Z{H(s)/s^2}.  When H has
+    # c = 1 (ZOH) or c = 2 (FOH) zeros at s = 0, G(s) = H(s)/s^c is strictly proper and
+    # H(z) = (z-1)^c / T^(c-1) * Cg (zI - e^(Ag T))^-1 Bg exactly: the factor (z - 1)^c is
+    # kept exact instead of being recovered as an ill-conditioned cluster of roots.
+    c = {"zoh": 1 if m >= 1 else 0, "foh": 2 if m >= 2 else 0}.get(method, 0)
+    if c:
+        keep = np.ones(zeros.size, bool)
+        keep[np.flatnonzero(zeros == 0)[:c]] = False
+        Ag, Bg, Cg, Dg = _state_space_from_zpk(zeros[keep], poles, gain)
+        Ad = expm(Ag * T)
+        zd, k, more = _zpk_from_discrete_ss(
+            Ad, Bg, Cg, np.zeros((1, 1)), pd, n_at_one=c, prefix_scale=T ** (1 - c)
+        )
+        return zd, pd, k, notes + more
+    A, B, C, D = _state_space_from_zpk(zeros, poles, gain)
     if method in ("zoh", "foh"):
         Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), T, method=method)
     else:  # impulse
         Ad = expm(A * T)
         Bd = Ad @ B * T
         Cd = C
-        jump = (C @ B * T)
+        jump = C @ B * T
         if discontinuity_correction:
             jump = jump / 2
             notes.append("h[0] = T h(0+)/2 (mid-point correction at the t = 0 jump)")
         Dd = jump + D
         if abs(D[0, 0]) > 0:
             notes.append("proper system: direct term D added to h[0] (Dirac area)")
-    pd = np.exp(poles * T)
-    pd[poles == 0] = 1.0
-    zero_at_one = method in ("zoh", "foh") and bool(np.any(zeros == 0))
-    zd, pd, k, more = _zpk_from_discrete_ss(Ad, Bd, Cd, Dd, pd, fs, zero_at_one=zero_at_one)
+    snap = 1 if (method == "foh" and m == 1) else 0
+    zd, k, more = _zpk_from_discrete_ss(Ad, Bd, Cd, Dd, pd, snap_one=snap)
     return zd, pd, k, notes + more
 
 
