@@ -34,57 +34,43 @@ DECISION_MEAN = 0
 DECISION_ALL = 1
 
 
-@njit(cache=True, inline="always")
-def _rectify_power(y: float, half: bool, power_code: int, power: float) -> float:
-    if half:
-        r = y if y > 0.0 else 0.0
-    else:
-        r = abs(y)
-    if power_code == 1:
-        return r
-    if power_code == 2:
-        return r * r
-    if power_code == 3:
-        return r * r * r
-    return r**power
-
-
-@njit(cache=True, inline="always")
-def _window_push(value, c, position, h, prefix, suffix, buffer):  # noqa: ANN001, ANN202
-    """Push ``value`` for channel ``c`` at block position ``position``; return the window sum."""
-    if position == 0:
-        running = value
-    else:
-        running = prefix[c] + value
-    prefix[c] = running
-    buffer[c, position] = value
-    if position + 1 < h:
-        total = suffix[c, position + 1] + running
-    else:
-        total = 0.0 + running
-        # block complete: its suffix sums serve the next block
-        accumulator = buffer[c, h - 1]
-        suffix[c, h - 1] = accumulator
-        for j in range(h - 2, -1, -1):
-            accumulator = buffer[c, j] + accumulator
-            suffix[c, j] = accumulator
-    return total
-
-
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def window_sum_kernel(values, h, position0, prefix, suffix, buffer, out):  # noqa: ANN001, ANN201
-    """Causal sliding sums over ``h`` samples (zero history) of ``values`` (C, N) into ``out``."""
+    """Causal sliding sums over ``h`` samples (zero history) of ``values`` (C, N) into ``out``.
+
+    ``position0`` is the block position of the first sample (``count % h``);
+    ``prefix`` (C,), ``suffix`` (C, h) and ``buffer`` (C, h) are updated in place.
+    (The per-channel running values are kept in local variables: going
+    through the state arrays at every sample is several times slower.)
+    """
     n_channels, n_samples = values.shape
     for c in range(n_channels):
         position = position0
+        running = prefix[c]
+        suf = suffix[c]
+        buf = buffer[c]
         for n in range(n_samples):
-            out[c, n] = _window_push(values[c, n], c, position, h, prefix, suffix, buffer)
-            position += 1
-            if position == h:
+            value = values[c, n]
+            if position == 0:
+                running = value
+            else:
+                running = running + value
+            buf[position] = value
+            if position + 1 < h:
+                out[c, n] = suf[position + 1] + running
+                position += 1
+            else:
+                out[c, n] = 0.0 + running
+                accumulator = buf[h - 1]
+                suf[h - 1] = accumulator
+                for j in range(h - 2, -1, -1):
+                    accumulator = buf[j] + accumulator
+                    suf[j] = accumulator
                 position = 0
+        prefix[c] = running
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_length_kernel(envelope, threshold, h, run, out):  # noqa: ANN001, ANN201
     """``out[c, n]`` is true when ``envelope[c, n-h+1 .. n] > threshold`` throughout."""
     n_channels, n_samples = envelope.shape
@@ -100,7 +86,7 @@ def run_length_kernel(envelope, threshold, h, run, out):  # noqa: ANN001, ANN201
         run[c] = length
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def channel_logic_kernel(decisions, groups, out_groups, out_final):  # noqa: ANN001, ANN201
     """AND within each group (rows of ``groups``, 0-based, padded with -1), OR across groups."""
     n_groups, width = groups.shape
@@ -121,7 +107,11 @@ def channel_logic_kernel(decisions, groups, out_groups, out_final):  # noqa: ANN
         out_final[n] = any_group
 
 
-@njit(cache=True)
+TILE = 256  # samples per tile of the fused kernel
+LANES = 4  # channels filtered together (interleaved) by the fused kernel
+
+
+@njit(cache=True, error_model="numpy")
 def fused_kernel(  # noqa: ANN201, PLR0913
     x,
     sos,
@@ -151,63 +141,190 @@ def fused_kernel(  # noqa: ANN201, PLR0913
     out_envelope,
     out_decisions,
 ):
-    """Whole per-channel pipeline in one pass; returns -1 or the flat index of a non-finite input.
+    """Whole per-channel pipeline over ``x`` (C, N); returns -1, or a channel whose filter blew up.
 
     Filter: transposed direct form II per section, exactly the arithmetic of
     ``scipy.signal.sosfilt``.  ``started[c] == 0`` means channel ``c`` has not
     seen a sample yet; with ``steady`` its filter state is then set to the
     step steady state ``zi_unit * x[c, 0]`` (``scipy.signal.sosfilt_zi``).
+
+    The work is done tile by tile (``TILE`` samples): first the filter
+    cascade for the tile, for ``LANES`` channels at once (interleaving the
+    channels shares the coefficient loads and gives the processor independent
+    work, so the cascade runs faster than ``sosfilt``'s one-channel loop while
+    doing the same arithmetic per channel), then each element-wise stage as
+    its own tight loop (rectification, power and square root vectorise), then
+    the two sequential window sums.  One fused per-sample loop is ~1.6x slower.
+    A non-finite input (or an overflow) makes the filter state non-finite;
+    that is checked once per tile and reported through the return value.
     """
     n_channels, n_samples = x.shape
     n_sections = sos.shape[0]
-    for c in range(n_channels):
-        if n_samples > 0 and started[c] == 0:
-            if steady:
-                first = x[c, 0]
-                for s in range(n_sections):
-                    zi[c, s, 0] = zi_unit[s, 0] * first
-                    zi[c, s, 1] = zi_unit[s, 1] * first
-            started[c] = 1
+    mean_mode = decision_mode == DECISION_MEAN
+    inv_h = 1.0 / h
+    inv_hd = 1.0 / hd
+    lanes = np.zeros((n_sections, 2, LANES))
+    work4 = np.zeros((LANES, TILE))
+    totals = np.empty(TILE)
+    for c0 in range(0, n_channels, LANES):
+        nb = min(LANES, n_channels - c0)
+        for b in range(nb):
+            c = c0 + b
+            if n_samples > 0 and started[c] == 0:
+                if steady:
+                    first = x[c, 0]
+                    for s in range(n_sections):
+                        zi[c, s, 0] = zi_unit[s, 0] * first
+                        zi[c, s, 1] = zi_unit[s, 1] * first
+                started[c] = 1
+        for s in range(n_sections):
+            for k in range(2):
+                for b in range(LANES):
+                    lanes[s, k, b] = zi[c0 + b, s, k] if b < nb else 0.0
         env_position = env_position0
         dec_position = dec_position0
-        length = run[c]
-        for n in range(n_samples):
-            value = x[c, n]
-            if not math.isfinite(value):
-                return c * n_samples + n
-            current = 1.0 * value
-            for s in range(n_sections):
-                new = sos[s, 0] * current + zi[c, s, 0]
-                zi[c, s, 0] = sos[s, 1] * current - sos[s, 4] * new + zi[c, s, 1]
-                zi[c, s, 1] = sos[s, 2] * current - sos[s, 5] * new
-                current = new
-            if keep_filtered:
-                out_filtered[c, n] = current
-            r = _rectify_power(current, half, power_code, power)
-            total = _window_push(r * r, c, env_position, h, env_prefix, env_suffix, env_buffer)
-            envelope = math.sqrt(total / h)
-            env_position += 1
-            if env_position == h:
-                env_position = 0
-            if keep_envelope:
-                out_envelope[c, n] = envelope
-            if decision_mode == DECISION_MEAN:
-                window_total = _window_push(
-                    envelope, c, dec_position, hd, dec_prefix, dec_suffix, dec_buffer
-                )
-                on = window_total / hd > threshold
-                dec_position += 1
-                if dec_position == hd:
-                    dec_position = 0
-            else:
-                if envelope > threshold:
-                    if length < hd:
-                        length += 1
+        for t0 in range(0, n_samples, TILE):
+            m = min(TILE, n_samples - t0)
+            # 1. filter network, four channels interleaved (padded lanes filter zeros)
+            for i in range(m):
+                a0 = x[c0, t0 + i]
+                a1 = x[c0 + 1, t0 + i] if nb > 1 else 0.0
+                a2 = x[c0 + 2, t0 + i] if nb > 2 else 0.0
+                a3 = x[c0 + 3, t0 + i] if nb > 3 else 0.0
+                for s in range(n_sections):
+                    b0 = sos[s, 0]
+                    b1 = sos[s, 1]
+                    b2 = sos[s, 2]
+                    q1 = sos[s, 4]
+                    q2 = sos[s, 5]
+                    n0 = b0 * a0 + lanes[s, 0, 0]
+                    n1 = b0 * a1 + lanes[s, 0, 1]
+                    n2 = b0 * a2 + lanes[s, 0, 2]
+                    n3 = b0 * a3 + lanes[s, 0, 3]
+                    lanes[s, 0, 0] = b1 * a0 - q1 * n0 + lanes[s, 1, 0]
+                    lanes[s, 0, 1] = b1 * a1 - q1 * n1 + lanes[s, 1, 1]
+                    lanes[s, 0, 2] = b1 * a2 - q1 * n2 + lanes[s, 1, 2]
+                    lanes[s, 0, 3] = b1 * a3 - q1 * n3 + lanes[s, 1, 3]
+                    lanes[s, 1, 0] = b2 * a0 - q2 * n0
+                    lanes[s, 1, 1] = b2 * a1 - q2 * n1
+                    lanes[s, 1, 2] = b2 * a2 - q2 * n2
+                    lanes[s, 1, 3] = b2 * a3 - q2 * n3
+                    a0 = n0
+                    a1 = n1
+                    a2 = n2
+                    a3 = n3
+                work4[0, i] = a0
+                work4[1, i] = a1
+                work4[2, i] = a2
+                work4[3, i] = a3
+            for b in range(nb):
+                for s in range(n_sections):
+                    if not (math.isfinite(lanes[s, 0, b]) and math.isfinite(lanes[s, 1, b])):
+                        return c0 + b
+            for b in range(nb):
+                c = c0 + b
+                work = work4[b]
+                if keep_filtered:
+                    for i in range(m):
+                        out_filtered[c, t0 + i] = work[i]
+                # 2. rectification, power, square
+                if half:
+                    for i in range(m):
+                        value = work[i]
+                        work[i] = value if value > 0.0 else 0.0
                 else:
-                    length = 0
-                on = length >= hd
-            out_decisions[c, n] = on
-        run[c] = length
+                    for i in range(m):
+                        work[i] = abs(work[i])
+                if power_code == 1:
+                    for i in range(m):
+                        work[i] = work[i] * work[i]
+                elif power_code == 2:
+                    for i in range(m):
+                        r = work[i] * work[i]
+                        work[i] = r * r
+                elif power_code == 3:
+                    for i in range(m):
+                        r = work[i] * work[i] * work[i]
+                        work[i] = r * r
+                else:
+                    for i in range(m):
+                        r = work[i] ** power
+                        work[i] = r * r
+                # 3. RMS envelope: block window sums of r**2 (see module docstring)
+                position = env_position
+                running = env_prefix[c]
+                suf = env_suffix[c]
+                buf = env_buffer[c]
+                for i in range(m):
+                    squared = work[i]
+                    if position == 0:
+                        running = squared
+                    else:
+                        running = running + squared
+                    buf[position] = squared
+                    if position + 1 < h:
+                        totals[i] = suf[position + 1] + running
+                        position += 1
+                    else:
+                        totals[i] = 0.0 + running
+                        accumulator = buf[h - 1]
+                        suf[h - 1] = accumulator
+                        for j in range(h - 2, -1, -1):
+                            accumulator = buf[j] + accumulator
+                            suf[j] = accumulator
+                        position = 0
+                env_prefix[c] = running
+                next_env_position = position
+                for i in range(m):
+                    work[i] = math.sqrt(totals[i] * inv_h)
+                if keep_envelope:
+                    for i in range(m):
+                        out_envelope[c, t0 + i] = work[i]
+                # 4. decision
+                if mean_mode:
+                    position = dec_position
+                    running = dec_prefix[c]
+                    suf = dec_suffix[c]
+                    buf = dec_buffer[c]
+                    for i in range(m):
+                        envelope = work[i]
+                        if position == 0:
+                            running = envelope
+                        else:
+                            running = running + envelope
+                        buf[position] = envelope
+                        if position + 1 < hd:
+                            totals[i] = suf[position + 1] + running
+                            position += 1
+                        else:
+                            totals[i] = 0.0 + running
+                            accumulator = buf[hd - 1]
+                            suf[hd - 1] = accumulator
+                            for j in range(hd - 2, -1, -1):
+                                accumulator = buf[j] + accumulator
+                                suf[j] = accumulator
+                            position = 0
+                    dec_prefix[c] = running
+                    next_dec_position = position
+                    for i in range(m):
+                        out_decisions[c, t0 + i] = totals[i] * inv_hd > threshold
+                else:
+                    length = run[c]
+                    for i in range(m):
+                        if work[i] > threshold:
+                            if length < hd:
+                                length += 1
+                        else:
+                            length = 0
+                        out_decisions[c, t0 + i] = length >= hd
+                    run[c] = length
+                    next_dec_position = dec_position
+            env_position = next_env_position
+            dec_position = next_dec_position
+        for s in range(n_sections):
+            for k in range(2):
+                for b in range(nb):
+                    zi[c0 + b, s, k] = lanes[s, k, b]
     return -1
 
 

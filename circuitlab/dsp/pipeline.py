@@ -132,6 +132,14 @@ def _raise_not_finite(x: np.ndarray, flat_index: int, start: int) -> None:
     )
 
 
+def _raise_blown_up(x: np.ndarray, channel: int, start: int) -> None:
+    _check_finite(x, start)
+    raise CircuitlabError(
+        f"the filter output of channel {channel + 1} overflowed (input values up to "
+        f"{float(np.max(np.abs(x[channel]))):.3g}); scale the input down"
+    )
+
+
 def _check_finite(x: np.ndarray, start: int) -> None:
     finite = np.isfinite(x)
     if not finite.all():
@@ -603,7 +611,7 @@ class RmsEnvelopeStage:
         prefix, suffix, buffer = state.mutable()
         sums = np.empty_like(x)
         kernels.window_sum_kernel(x * x, self.window, state.count % self.window, prefix, suffix, buffer, sums)
-        envelope = np.sqrt(sums / self.window)
+        envelope = np.sqrt(sums * (1.0 / self.window))
         new_state = WindowState(
             state.count + x.shape[1], _frozen(prefix), _frozen(suffix), _frozen(buffer)
         )
@@ -644,7 +652,7 @@ class DecisionStage:
             kernels.window_sum_kernel(
                 envelope, self.window, window.count % self.window, prefix, suffix, buffer, sums
             )
-            np.greater(sums / self.window, self.threshold, out=out)
+            np.greater(sums * (1.0 / self.window), self.threshold, out=out)
             new_window = WindowState(
                 window.count + envelope.shape[1], _frozen(prefix), _frozen(suffix), _frozen(buffer)
             )
@@ -985,7 +993,7 @@ class SlipPipeline:
             "filtered" in keep_set, filtered, "envelope" in keep_set, envelope, decisions,
         )
         if code >= 0:
-            _raise_not_finite(x, code, state.count)
+            _raise_blown_up(x, code, state.count)
         groups = np.empty((group_matrix.shape[0], n_samples), dtype=np.bool_)
         final = np.empty(n_samples, dtype=np.bool_)
         kernels.channel_logic_kernel(decisions, group_matrix, groups, final)
@@ -1162,7 +1170,7 @@ class SlipStreamer:
             self._decisions,
         )
         if code >= 0:
-            _raise_not_finite(self._x, code, self._count)
+            _raise_blown_up(self._x, code, self._count)
         kernels.channel_logic_kernel(self._decisions, self._groups, self._group_out, self._final)
         self._count += 1
         self._env_count += 1
