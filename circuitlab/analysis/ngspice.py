@@ -1,0 +1,425 @@
+"""ngspice as a second engine: run the same circuit in ngspice and read the results back.
+
+Every function writes ``circuit.to_spice()`` with the circuit's own analysis
+cards and ``.control`` blocks removed and a control block of its own added,
+runs ``ngspice -b -n`` on it in a temporary folder with a timeout, and reads
+the binary raw file ngspice writes (exact doubles, complex for AC).  The
+results are the same objects the builtin engine returns, so a design can be
+cross-checked with one flag (``--engine ngspice``).
+
+Name mapping: ngspice lowercases every name; a node ``X1.p`` inside a
+subcircuit is ``x1.p`` there, and the branch current of an element ``X1.E1``
+inside a subcircuit is ``i(e.x1.e1)`` (element letter, then the path).
+A library op-amp ``X1`` is written as a subcircuit whose output element (e.g.
+``E1``) carries the op-amp's output current.
+
+Examples
+--------
+>>> from circuitlab.netlist.circuit import Circuit
+>>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 1u\\n")
+>>> result = ngspice_ac(rc, node="out", fstart=1, fstop=1e3, points_per_decade=10)  # doctest: +SKIP
+>>> result.frequency.size  # doctest: +SKIP
+31
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from circuitlab.errors import AnalysisError, EngineError
+from circuitlab.netlist.circuit import Circuit, FlatCircuit, is_ground
+
+__all__ = [
+    "DEFAULT_TIMEOUT",
+    "RawPlot",
+    "find_ngspice",
+    "ngspice_version",
+    "ngspice_deck",
+    "run_ngspice",
+    "read_raw",
+    "ngspice_ac",
+    "ngspice_op",
+    "ngspice_dc",
+    "ngspice_tran",
+]
+
+#: Seconds an ngspice run may take before it is stopped.
+DEFAULT_TIMEOUT = 120.0
+
+#: Directives that describe the circuit (kept) rather than an analysis or output (removed).
+_KEPT_DIRECTIVES = (".ic", ".nodeset", ".options", ".option", ".opt", ".temp", ".global")
+
+_ERROR_RE = re.compile(r"^\s*(error|fatal)\b|simulation interrupted|aborted|"
+                       r"iteration limit|timestep too small|singular matrix", re.IGNORECASE)
+
+
+# ------------------------------------------------------------------ running
+def find_ngspice() -> str:
+    """Path of the ngspice executable.
+
+    Raises
+    ------
+    EngineError
+        When ngspice is not on ``PATH``.
+    """
+    path = shutil.which("ngspice")
+    if path is None:
+        raise EngineError("ngspice is not installed (install it, e.g. `apt-get install ngspice`)")
+    return path
+
+
+def ngspice_version() -> str:
+    """The ngspice version string, e.g. ``"ngspice-39"``."""
+    executable = find_ngspice()
+    try:
+        completed = subprocess.run([executable, "-v"], capture_output=True, text=True, timeout=30,
+                                   stdin=subprocess.DEVNULL)
+    except (OSError, subprocess.TimeoutExpired) as error:
+        raise EngineError(f"cannot run ngspice: {error}") from None
+    match = re.search(r"ngspice-\S+", completed.stdout + completed.stderr)
+    return match.group() if match else "ngspice (unknown version)"
+
+
+def ngspice_deck(circuit: Circuit, control: Sequence[str]) -> str:
+    """The netlist ngspice runs: the circuit's own text, its analyses replaced by ``control``.
+
+    Analysis and output cards (``.ac``, ``.tran``, ``.print``, ``.meas``...) and
+    ``.control`` blocks of the circuit are dropped; ``.ic``, ``.nodeset``,
+    ``.options``, ``.temp`` and ``.global`` are kept.
+    """
+    kept = tuple(d for d in circuit.directives
+                 if d.split(None, 1)[0].lower() in _KEPT_DIRECTIVES)
+    text = replace(circuit, directives=kept).to_spice().rstrip("\n")
+    lines = text.split("\n")
+    if lines and lines[-1].strip().lower() == ".end":
+        lines.pop()
+    lines += [".control", "set filetype=binary", *control, "quit", ".endc", ".end"]
+    return "\n".join(lines) + "\n"
+
+
+def _first_error(output: str) -> str | None:
+    lines = [line.strip() for line in output.splitlines()]
+    for index, line in enumerate(lines):
+        if line and _ERROR_RE.search(line):
+            message = line
+            if message.endswith(":") and index + 1 < len(lines) and lines[index + 1]:
+                message += " " + lines[index + 1]
+            return message
+    return None
+
+
+def run_ngspice(
+    circuit: Circuit,
+    control: Sequence[str],
+    *,
+    outputs: Sequence[str],
+    timeout: float = DEFAULT_TIMEOUT,
+) -> dict[str, "RawPlot"]:
+    """Run ngspice on ``circuit`` with the control lines ``control``.
+
+    ``control`` may use ``{raw:NAME}`` placeholders; each is replaced by the
+    path of a raw file in the temporary folder, and the plot written there is
+    returned under ``NAME`` (``outputs`` lists the names expected).
+
+    Raises
+    ------
+    EngineError
+        When ngspice is not installed, reports an error (its first error line is
+        quoted), writes no result, or takes longer than ``timeout`` seconds.
+    """
+    executable = find_ngspice()
+    with tempfile.TemporaryDirectory(prefix="circuitlab-ngspice-") as folder:
+        raw_paths = {name: os.path.join(folder, f"{name}.raw") for name in outputs}
+        lines = []
+        for line in control:
+            for name, path in raw_paths.items():
+                line = line.replace("{raw:" + name + "}", path)
+            lines.append(line)
+        deck = os.path.join(folder, "deck.cir")
+        Path(deck).write_text(ngspice_deck(circuit, lines), encoding="utf-8")
+        # Relative file references of the netlist (PWL files) resolve from its folder.
+        source = circuit.source
+        cwd = str(Path(source).resolve().parent) if source and Path(source).is_file() else folder
+        try:
+            completed = subprocess.run(
+                [executable, "-b", "-n", deck], cwd=cwd, capture_output=True, text=True,
+                errors="replace", timeout=timeout, stdin=subprocess.DEVNULL,
+            )
+        except subprocess.TimeoutExpired:
+            raise EngineError(f"ngspice did not finish within {timeout:g} s (timeout)") from None
+        except OSError as error:
+            raise EngineError(f"cannot run ngspice: {error.strerror}") from None
+        output = completed.stderr + "\n" + completed.stdout
+        error = _first_error(output)
+        missing = [name for name, path in raw_paths.items() if not os.path.exists(path)]
+        if error is not None or missing or completed.returncode != 0:
+            detail = error or next((line.strip() for line in completed.stderr.splitlines()
+                                    if line.strip()), None)
+            if detail is None:
+                detail = f"no result written (exit status {completed.returncode})"
+            raise EngineError(f"ngspice failed: {detail}")
+        return {name: read_raw(path) for name, path in raw_paths.items()}
+
+
+# ------------------------------------------------------------------ raw files
+@dataclass(frozen=True)
+class RawPlot:
+    """One plot of an ngspice raw file.
+
+    Attributes
+    ----------
+    title, plotname
+        Header fields (``plotname`` is e.g. ``"AC Analysis"``).
+    names
+        Vector names in file order, lower case (``"frequency"``, ``"v(out)"``, ``"i(v1)"``).
+    data
+        Array of shape ``(n_vectors, n_points)``, complex for AC plots.
+    """
+
+    title: str
+    plotname: str
+    names: tuple[str, ...]
+    data: np.ndarray
+
+    def vector(self, name: str) -> np.ndarray:
+        """The vector called ``name`` (case-insensitive)."""
+        key = name.lower()
+        try:
+            return self.data[self.names.index(key)]
+        except ValueError:
+            raise EngineError(f"ngspice wrote no vector {name!r} "
+                              f"(it wrote: {', '.join(self.names)})") from None
+
+    def has(self, name: str) -> bool:
+        """Whether the plot has a vector called ``name``."""
+        return name.lower() in self.names
+
+
+def read_raw(path: str | Path) -> RawPlot:
+    """Read the first plot of an ngspice raw file (binary or ASCII)."""
+    data = Path(path).read_bytes()
+    header: dict[str, str] = {}
+    names: list[str] = []
+    position = 0
+    in_variables = False
+    while True:
+        end = data.find(b"\n", position)
+        if end < 0:
+            raise EngineError(f"truncated ngspice raw file {path}")
+        line = data[position:end].decode("latin-1")
+        position = end + 1
+        stripped = line.strip()
+        lower = stripped.lower()
+        if lower in ("binary:", "values:"):
+            kind = lower[:-1]
+            break
+        if in_variables and line[:1] in ("\t", " ") and stripped:
+            fields = stripped.split()
+            names.append(fields[1].lower())
+            continue
+        key, _, value = line.partition(":")
+        header[key.strip().lower()] = value.strip()
+        in_variables = key.strip().lower() == "variables"
+    count = int(header["no. variables"])
+    points = int(header["no. points"])
+    complex_data = "complex" in header.get("flags", "").lower()
+    if len(names) != count:
+        raise EngineError(f"ngspice raw file {path}: expected {count} variables, read {len(names)}")
+    if kind == "binary":
+        width = 2 if complex_data else 1
+        values = np.frombuffer(data, dtype="<f8", count=points * count * width, offset=position)
+        values = values.reshape(points, count, width)
+        array = values[..., 0] + 1j * values[..., 1] if complex_data else values[..., 0].copy()
+    else:
+        tokens = data[position:].decode("latin-1").split()
+        array = np.zeros((points, count), dtype=complex if complex_data else float)
+        index = 0
+        for point in range(points):
+            index += 1  # the point number
+            for variable in range(count):
+                token = tokens[index]
+                index += 1
+                if complex_data:
+                    real, _, imag = token.partition(",")
+                    array[point, variable] = complex(float(real), float(imag or 0.0))
+                else:
+                    array[point, variable] = float(token)
+    return RawPlot(title=header.get("title", ""), plotname=header.get("plotname", ""),
+                   names=tuple(names), data=np.ascontiguousarray(array.T))
+
+
+# ------------------------------------------------------------------ names
+def _node_vector(node: str) -> str:
+    return f"v({node.lower()})"
+
+
+def _output_element(model_name: str) -> str:
+    """Name of the element driving ``out`` inside a library op-amp subcircuit."""
+    from circuitlab.models.opamps import lookup
+
+    model = lookup(model_name)
+    if model is not None:
+        for line in model.spice.splitlines():
+            fields = line.split()
+            if len(fields) >= 2 and fields[0][0].upper() in "EBHV" and fields[1].lower() == "out":
+                return fields[0]
+    raise EngineError(f"cannot find the output element of op-amp model {model_name!r}")
+
+
+def _branch_vector(flat_element: Any) -> list[str]:
+    """Candidate ngspice names of the branch current of a flat element."""
+    from circuitlab.netlist.elements import OpAmp
+
+    path = flat_element.path.lower()
+    element = flat_element.element
+    if isinstance(element, OpAmp):
+        inner = _output_element(element.model).lower()
+        return [f"i({inner[0]}.{path}.{inner})", f"i({path}.{inner})"]
+    if "." in path:
+        letter = element.letter.lower()
+        return [f"i({letter}.{path})", f"i({path})"]
+    return [f"i({path})"]
+
+
+def _check_nodes(flat: FlatCircuit, nodes: Sequence[str | None]) -> None:
+    for node in nodes:
+        if node is not None:
+            flat.node(node)  # raises TopologyError for an unknown node
+
+
+def _number(value: float) -> str:
+    return repr(float(value))
+
+
+# ------------------------------------------------------------------ analyses
+def ngspice_ac(
+    circuit: Circuit,
+    *,
+    node: str,
+    reference: str | None = None,
+    fstart: float = 1.0,
+    fstop: float = 1e6,
+    points_per_decade: int = 50,
+    timeout: float = DEFAULT_TIMEOUT,
+):
+    """AC sweep ``ac dec`` in ngspice of ``V(node) - V(reference)`` of the netlist's AC sources.
+
+    Parameters
+    ----------
+    circuit
+        The circuit (its own analysis cards are ignored).
+    node, reference
+        Output node and optional reference node.
+    fstart, fstop, points_per_decade
+        The ``ac dec points_per_decade fstart fstop`` sweep.
+    timeout
+        Seconds before the run is stopped.
+
+    Returns
+    -------
+    circuitlab.analysis.ac.AcResult
+        The builtin engine's result object; ``zpk()`` and ``to_control()``
+        raise because ngspice gives samples, not poles and zeros.
+
+    Raises
+    ------
+    EngineError
+        ngspice missing, failing or timing out.
+    """
+    from circuitlab.analysis.ac import AcResult
+
+    if not (fstart > 0 and fstop > fstart):
+        raise AnalysisError(f"need 0 < fstart < fstop (got fstart={fstart}, fstop={fstop})")
+    if int(points_per_decade) != points_per_decade or points_per_decade < 1:
+        raise AnalysisError(f"points per decade must be a whole number >= 1 (got {points_per_decade})")
+    flat = circuit.flatten()
+    _check_nodes(flat, [node, reference])
+    vectors = [n for n in (node, reference) if n is not None and not is_ground(n)]
+    if not vectors:
+        raise AnalysisError(f"output V({node}) is identically zero (ground)")
+    control = [
+        f"ac dec {int(points_per_decade)} {_number(fstart)} {_number(fstop)}",
+        "write {raw:ac} " + " ".join(_node_vector(n) for n in vectors),
+    ]
+    plot = run_ngspice(circuit, control, outputs=["ac"], timeout=timeout)["ac"]
+    frequency = np.real(plot.vector("frequency")).astype(float)
+    response = np.zeros(frequency.shape, dtype=complex)
+    if not is_ground(node):
+        response = response + plot.vector(_node_vector(node))
+    if reference is not None and not is_ground(reference):
+        response = response - plot.vector(_node_vector(reference))
+
+    def zpk():
+        raise AnalysisError("poles and zeros are not available from ngspice (use the builtin engine)")
+
+    return AcResult(frequency=frequency, response=response, node=node, reference=reference,
+                    source=None, title=circuit.title,
+                    metadata={"zpk": zpk, "engine": "ngspice"})
+
+
+def ngspice_op(circuit: Circuit, *, timeout: float = DEFAULT_TIMEOUT):
+    """DC operating point in ngspice, as a :class:`circuitlab.analysis.op.OperatingPoint`.
+
+    The solution vector is in circuitlab's unknown order (``circuit.flatten()``):
+    node voltages, then branch currents of voltage sources, inductors,
+    controlled voltage sources and op-amp outputs, with SPICE's sign
+    convention (current into the element's first node).
+    """
+    from circuitlab.analysis.op import OperatingPoint
+
+    flat = circuit.flatten()
+    plot = run_ngspice(circuit, ["op", "write {raw:op} all"], outputs=["op"], timeout=timeout)["op"]
+    solution = _solution_from_plot(flat, plot, point=0)
+    return OperatingPoint(flat=flat, solution=solution, info={"method": "ngspice", "engine": "ngspice"})
+
+
+def _solution_from_plot(flat: FlatCircuit, plot: RawPlot, *, point: int | slice) -> np.ndarray:
+    """MNA unknowns (circuitlab order) from a real ngspice plot; points last -> first axis."""
+    rows = []
+    for name in flat.nodes:
+        rows.append(np.real(plot.vector(_node_vector(name)))[point])
+    for flat_element in flat.elements:
+        count = flat_element.element.branch_count
+        if not count:
+            continue
+        candidates = _branch_vector(flat_element)
+        found = next((c for c in candidates if plot.has(c)), None)
+        if found is None:
+            raise EngineError(f"ngspice wrote no branch current for {flat_element.path} "
+                              f"(looked for {', '.join(candidates)})")
+        rows += [np.real(plot.vector(found))[point]] * count
+    return np.moveaxis(np.array(rows, dtype=float), 0, -1)
+
+
+def ngspice_dc(
+    circuit: Circuit,
+    *,
+    sweep: str | tuple,
+    node: str | Sequence[str],
+    timeout: float = DEFAULT_TIMEOUT,
+):
+    """DC sweep in ngspice; see :func:`circuitlab.analysis.dc_sweep.dc_sweep`."""
+    raise AnalysisError("the ngspice DC sweep is not available yet")  # replaced below when ready
+
+
+def ngspice_tran(
+    circuit: Circuit,
+    *,
+    stop: float,
+    step: float,
+    nodes: Sequence[str],
+    timeout: float = DEFAULT_TIMEOUT,
+    **options: Any,
+):
+    """Transient analysis in ngspice; see :func:`circuitlab.analysis.tran.transient`."""
+    raise AnalysisError("the ngspice transient is not available yet")  # replaced below when ready
