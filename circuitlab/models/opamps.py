@@ -59,7 +59,8 @@ _TL074 = """\
 .subckt TL074 inp inn out params: A0=2e5 GBW=3e6 SR=13e6 VOMAX=13.5 VOMIN=-13.5
 * TL074 behavioural model (datasheet typ.): single pole at GBW/A0, slew-rate
 * limit as a clamped integrator current, output swing about 1.5 V inside +/-15 V
-B1 0 p I = {SR/(6.283185307179586*GBW)} * tanh((v(inp)-v(inn)) / {SR/(6.283185307179586*GBW)})
+* (ngspice pastes a {...} value into a B expression unparenthesized: keep the parentheses)
+B1 0 p I = {SR/(6.283185307179586*GBW)} * tanh((v(inp)-v(inn)) / ({SR/(6.283185307179586*GBW)}))
 Rp p 0 {A0}
 Cp p 0 {1/(6.283185307179586*GBW)}
 Bo out 0 V = max(min(v(p), {VOMAX}), {VOMIN})
