@@ -205,9 +205,9 @@ def _split_assignments(tokens: list[str], origin: Origin, element: str | None) -
 
 def _expression(text: str, origin: Origin, element: str | None) -> Expression:
     try:
-        if try_parse_value(text) is not None and not text.startswith("{"):
-            expression = Expression.parse(text)
-            return Expression(text, expression.tree)
+        number = try_parse_value(text)
+        if number is not None:  # a plain number or RKM code (4k7, R47): no expression parse
+            return Expression(text, ("num", number))
         return Expression.parse(text)
     except ValueParseError as error:
         raise error.located(source=origin.source, line=origin.line, element=element) from None
