@@ -54,7 +54,7 @@ def test_six_position_recovers_table_2_2_values_within_noise():
     ls = acc.six_position_calibration(readings, method="least_squares")
     np.testing.assert_allclose(ls.sensitivity, cal.sensitivity, rtol=1e-14)
     for axis in range(3):  # independent least squares of V_i = S_i G_i + O_i over six readings
-        design = np.column_stack([[1, -1, 0, 0, 0, 0] if axis == 0 else [0, 0, 1, -1, 0, 0] if axis == 1 else [0, 0, 0, 0, 1, -1], np.ones(6)])
+        design = np.column_stack([np.eye(3)[axis] @ np.array([[1, -1, 0, 0, 0, 0], [0, 0, 1, -1, 0, 0], [0, 0, 0, 0, 1, -1]]), np.ones(6)])
         slope, intercept = np.linalg.lstsq(design, readings[:, axis], rcond=None)[0]
         assert ls.sensitivity[axis] == pytest.approx(slope, rel=1e-12)
         assert ls.offset[axis] == pytest.approx(intercept, rel=1e-12)
@@ -86,7 +86,9 @@ def test_six_position_mapping_input_and_errors():
     s, o = np.array([0.3, 0.3, 0.3]), np.array([1.5, 1.5, 1.5])
     array = synthetic_readings(np.diag(s), o, 0.0, np.random.default_rng(0))
     mapping = {"+X up": array[0], "-x": array[1], "+y": array[2], "-Y": array[3], "+z": array[4], "-z up": array[5]}
-    np.testing.assert_array_equal(acc.six_position_calibration(mapping).sensitivity, acc.six_position_calibration(array).sensitivity)
+    np.testing.assert_array_equal(
+        acc.six_position_calibration(mapping).sensitivity, acc.six_position_calibration(array).sensitivity
+    )
     with pytest.raises(AnalysisError, match="missing"):
         acc.six_position_calibration({k: v for k, v in list(mapping.items())[:5]})
     with pytest.raises(AnalysisError, match="unknown orientation"):
@@ -101,8 +103,14 @@ def test_six_position_mapping_input_and_errors():
 
 def test_thesis_rotations_give_the_six_orientations():
     # Eq. 2.10 for the rotations listed in §2.3.5.
-    rotations = {"phi = 0": (0, 0), "phi = -pi": (0, -math.pi), "theta = pi/2": (math.pi / 2, 0),
-                 "theta = -pi/2": (-math.pi / 2, 0), "phi = -pi/2": (0, -math.pi / 2), "phi = pi/2": (0, math.pi / 2)}
+    rotations = {  # name: (theta, phi)
+        "phi = 0": (0, 0),
+        "phi = -pi": (0, -math.pi),
+        "theta = pi/2": (math.pi / 2, 0),
+        "theta = -pi/2": (-math.pi / 2, 0),
+        "phi = -pi/2": (0, -math.pi / 2),
+        "phi = pi/2": (0, math.pi / 2),
+    }
     gravity = dict(zip(acc.ORIENTATIONS, acc.ORIENTATION_GRAVITY))
     for name, (theta, phi) in rotations.items():
         g = np.array([-math.sin(theta), math.cos(theta) * math.sin(phi), math.cos(theta) * math.cos(phi)])

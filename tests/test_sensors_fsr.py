@@ -473,3 +473,30 @@ def test_fit_to_csv_and_plot(tmp_path):
     np.testing.assert_allclose(data[:, 2], vout_closed_form(force, *fit.parameters.as_tuple()), rtol=1e-15)
     ax = fit.plot()
     assert len(ax.lines) == 2
+
+
+@pytest.mark.parametrize("row", PUBLISHED, ids=[f"{r[0]}-{r[1]}" for r in PUBLISHED])
+def test_constrained_fit_of_each_published_curve_returns_its_physical_form(row):
+    a, b, c, d = row[2:6]
+    force = np.geomspace(0.2, 8.0, 60)
+    vout = vout_closed_form(force, a, b, c, d)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumericalWarning)
+        fit = fsr.fit_calibration(force, vout, constrain_a_negative=True)
+        free = fsr.fit_calibration(force, vout)
+    physical = (a, b, c, d) if a < 0 else (-a, 2 * math.log10(RW) - b, -c, d - c / RW)
+    np.testing.assert_allclose(fit.parameters.as_tuple(), physical, rtol=1e-5)
+    assert fit.rmse < 1e-7
+    assert free.sign_ambiguous and free.a < 0  # both signs reach the noiseless curve
+
+
+def test_initial_guess_is_used_and_validated():
+    true = (-1.093, 3.725, -8591.0, -4.077)
+    force = np.linspace(0.2, 8.0, 40)
+    vout = vout_closed_form(force, *true)
+    fit = fsr.fit_calibration(force, vout, constrain_a_negative=True, initial=(-1.0, 3.7, -8000.0, -4.0))
+    np.testing.assert_allclose(fit.parameters.as_tuple(), true, rtol=1e-6)
+    with pytest.raises(AnalysisError):
+        fsr.fit_calibration(force, vout, initial=(0.0, 1.0, 1.0, 1.0))
+    with pytest.raises(AnalysisError):
+        fsr.fit_calibration(force, vout, initial=(1.0, 1.0))

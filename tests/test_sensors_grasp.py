@@ -24,8 +24,9 @@ def test_tripod_equilibrium_is_a_vertical_force_balance():
     up = np.array([0.0, 0.0, 1.0])
     for k in range(50):
         azimuth_i, azimuth_m = rng.uniform(0, 2 * math.pi, 2)
-        f_index = index[k] * np.array([math.cos(math.pi / 3) * math.cos(azimuth_i), math.cos(math.pi / 3) * math.sin(azimuth_i), -math.sin(math.pi / 3)])
-        f_middle = middle[k] * np.array([math.cos(math.pi / 3) * math.cos(azimuth_m), math.cos(math.pi / 3) * math.sin(azimuth_m), -math.sin(math.pi / 3)])
+        horizontal, vertical = math.cos(math.pi / 3), math.sin(math.pi / 3)
+        f_index = index[k] * np.array([horizontal * math.cos(azimuth_i), horizontal * math.sin(azimuth_i), -vertical])
+        f_middle = middle[k] * np.array([horizontal * math.cos(azimuth_m), horizontal * math.sin(azimuth_m), -vertical])
         total = thumb[k] * up + f_index + f_middle - mass[k] * 9.80665 * up
         assert total[2] == pytest.approx(0.0, abs=1e-12)
     assert np.all(np.abs(grasp.tripod_equilibrium_error(thumb + 0.12, index, middle, mass) - 0.12) < 1e-12)

@@ -237,7 +237,9 @@ def mean_sensitivity(
     return float((volts[1] - volts[0]) / (high - low))
 
 
-def mirror_parameters(a: float, b: float, c: float, d: float, *, rw: float = DEFAULT_RW) -> tuple[float, float, float, float]:
+def mirror_parameters(
+    a: float, b: float, c: float, d: float, *, rw: float = DEFAULT_RW
+) -> tuple[float, float, float, float]:
     """Parameters that give exactly the same ``Vout(F)`` with the sign of ``a`` flipped.
 
     Returns ``(−a, 2·log10(Rw) − b, −c, d − c/Rw)``; see the module
@@ -684,7 +686,11 @@ def fit_calibration(
             f"best a>0 fit RMSE {rmse_positive:.6g} V (relative difference {relative_gap:.2g}); "
             f"the mirror (a, b, c, d) = ({mirror.a:.6g}, {mirror.b:.6g}, {mirror.c:.6g}, {mirror.d:.6g}) "
             "gives the identical curve (R -> Rw^2/R)"
-            + ("; a<0 imposed as requested" if constrain_a_negative else "; returned the physical a<0 fit, pass constrain_a_negative=True to make this explicit")
+            + (
+                "; a<0 imposed as requested"
+                if constrain_a_negative
+                else "; returned the physical a<0 fit, pass constrain_a_negative=True to make this explicit"
+            )
         )
     else:
         parts.append(
@@ -1066,7 +1072,9 @@ def _bridge_functions(topology: str) -> tuple[Any, Any, Any]:
     return c_function, d_function, vout_function
 
 
-def _bridge_arguments(supply: float, gain: float, rw: float, reference_ratio: float, output_offset: float) -> tuple[float, ...]:
+def _bridge_arguments(
+    supply: float, gain: float, rw: float, reference_ratio: float, output_offset: float
+) -> tuple[float, ...]:
     rw = _check_rw(rw)
     if not (0.0 < reference_ratio < 1.0):
         raise AnalysisError(f"reference_ratio must be in (0, 1), got {reference_ratio!r}")

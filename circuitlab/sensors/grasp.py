@@ -66,7 +66,8 @@ def tripod_thumb_force(mass: Any, index_force: Any, middle_force: Any, *, gravit
     2.712716
     """
     m = _check_mass(mass)
-    return m * float(gravity) + (np.asarray(index_force, dtype=float) + np.asarray(middle_force, dtype=float)) * math.sin(math.pi / 3)
+    fingers = np.asarray(index_force, dtype=float) + np.asarray(middle_force, dtype=float)
+    return m * float(gravity) + fingers * math.sin(math.pi / 3)
 
 
 def tripod_equilibrium_error(
