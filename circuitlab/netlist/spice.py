@@ -6,6 +6,8 @@ name them: ``slip.cir:12: R4: cannot read 'l.5k' as a number``.
 
 from __future__ import annotations
 
+import math
+import re
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -38,6 +40,9 @@ from circuitlab.values import format_spice, try_parse_value
 __all__ = ["read_spice", "write_spice", "format_expression"]
 
 MAX_INCLUDE_DEPTH = 16
+# ngspice 39 has no predefined ``pi`` in .param expressions; write_spice defines it.
+PI_VALUE = float(format_spice(math.pi))
+_PI_RE = re.compile(r"\{[^{}]*(?<![A-Za-z0-9_.])pi(?![A-Za-z0-9_.(])[^{}]*\}", re.IGNORECASE)
 WAVEFORMS = ("SIN", "PULSE", "PWL")
 UNSUPPORTED_WAVEFORMS = ("EXP", "SFFM", "AM", "TRNOISE", "TRRANDOM")
 KEPT_DIRECTIVES = {
@@ -276,6 +281,8 @@ class _Reader:
                                        line=origin.line)
                 store = stack[-1][4] if stack else self.params
                 for key, value in pairs:
+                    if not stack and key.lower() == "pi" and try_parse_value(value) == PI_VALUE:
+                        continue  # the definition write_spice adds for ngspice: the constant itself
                     if any(existing.lower() == key.lower() for existing, _ in store):
                         store[:] = [(k, v) for k, v in store if k.lower() != key.lower()]
                     store.append((key, _expression(value, origin, f".param {key}")))
@@ -611,6 +618,8 @@ def write_spice(circuit: Circuit) -> str:
         lines += LIBRARY[name].spice.rstrip("\n").split("\n")
     lines += list(circuit.directives)
     lines.append(".end")
+    if circuit.param("pi") is None and any(_PI_RE.search(line) for line in lines[1:]):
+        lines.insert(1, f".param pi={format_spice(math.pi)}")
     return "\n".join(lines) + "\n"
 
 
