@@ -326,28 +326,3 @@ def fused_kernel(  # noqa: ANN201, PLR0913
                 for b in range(nb):
                     zi[c0 + b, s, k] = lanes[s, k, b]
     return -1
-
-
-def warm_up() -> None:
-    """Compile (or load from the cache) every kernel with the types the pipeline uses."""
-    x = np.zeros((1, 2))
-    sos = np.array([[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]])
-    zi = np.zeros((1, 1, 2))
-    started = np.zeros(1, dtype=np.int64)
-    prefix = np.zeros(1)
-    suffix = np.zeros((1, 2))
-    buffer = np.zeros((1, 2))
-    run = np.zeros(1, dtype=np.int64)
-    out = np.zeros((1, 2))
-    decisions = np.zeros((1, 2), dtype=np.bool_)
-    fused_kernel(
-        x, sos, zi, started, zi[0], True, False, 1, 1.0, 2, 0, prefix, suffix, buffer,
-        0, 0.5, 2, 0, prefix.copy(), suffix.copy(), buffer.copy(), run, False, out, False,
-        out, decisions,
-    )
-    window_sum_kernel(x, 2, 0, prefix, suffix, buffer, out)
-    run_length_kernel(x, 0.5, 2, run, decisions)
-    channel_logic_kernel(
-        decisions, np.zeros((1, 1), dtype=np.int64), np.zeros((1, 2), dtype=np.bool_),
-        np.zeros(2, dtype=np.bool_),
-    )

@@ -104,6 +104,12 @@ def _frozen(array: np.ndarray) -> np.ndarray:
     return array
 
 
+def _readonly_view(array: np.ndarray) -> np.ndarray:
+    view = array.view()
+    view.setflags(write=False)
+    return view
+
+
 def _power_code(power: float) -> int:
     for code in (1, 2, 3):
         if power == code:
@@ -127,7 +133,7 @@ def _as_signal(x: Any, *, n_channels: int | None = None) -> np.ndarray:
 def _raise_not_finite(x: np.ndarray, flat_index: int, start: int) -> None:
     channel, sample = divmod(int(flat_index), x.shape[1])
     raise CircuitlabError(
-        f"input value {x[channel, sample]!r} at channel {channel + 1}, sample {start + sample} "
+        f"input value {float(x[channel, sample])!r} at channel {channel + 1}, sample {start + sample} "
         "is not finite; clean or interpolate the recording first"
     )
 
@@ -983,8 +989,9 @@ class SlipPipeline:
         filtered = np.empty_like(x) if "filtered" in keep_set else np.empty((1, 1))
         envelope = np.empty_like(x) if "envelope" in keep_set else np.empty((1, 1))
         decisions = np.empty((n_channels, n_samples), dtype=np.bool_)
+        x_view = _readonly_view(x)  # one compiled specialisation, writable input or not
         code = kernels.fused_kernel(
-            x, self.sos, zi, started, self._zi_unit, c.filter_initial == "steady",
+            x_view, self.sos, zi, started, self._zi_unit, c.filter_initial == "steady",
             c.rectify == "half", _power_code(c.power), c.power,
             c.window, state.envelope.count % c.window, env_prefix, env_suffix, env_buffer,
             kernels.DECISION_MEAN if c.decision == "mean" else kernels.DECISION_ALL,
@@ -1116,6 +1123,7 @@ class SlipStreamer:
         self._run = state.decision.run_length.copy()
         self._mean = c.decision == "mean"
         self._x = np.zeros((n_channels, 1))
+        self._x_view = _readonly_view(self._x)
         self._decisions = np.zeros((n_channels, 1), dtype=np.bool_)
         self._group_out = np.zeros((self._groups.shape[0], 1), dtype=np.bool_)
         self._final = np.zeros(1, dtype=np.bool_)
@@ -1163,7 +1171,7 @@ class SlipStreamer:
         env_prefix, env_suffix, env_buffer = self._env
         dec_prefix, dec_suffix, dec_buffer = self._dec
         code = kernels.fused_kernel(
-            self._x, sos, self._zi, self._started, zi_unit, steady, half, power_code, power,
+            self._x_view, sos, self._zi, self._started, zi_unit, steady, half, power_code, power,
             self._h, self._env_count % self._h, env_prefix, env_suffix, env_buffer,
             self._decision_code, self._threshold, self._hd, self._dec_count % self._hd_state,
             dec_prefix, dec_suffix, dec_buffer, self._run, False, self._dummy, False, self._dummy,

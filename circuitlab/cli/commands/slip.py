@@ -1,0 +1,175 @@
+"""``circuitlab slip INPUT --preset {mems,fsr} -o OUT.csv``: digital slip detection.
+
+Reads a recording (CSV with a ``time_s`` column then one column per channel,
+or ``.npy``/``.npz``, see :mod:`circuitlab.io.recordings`), runs the slip
+pipeline of the preset (with any overrides) and writes a CSV whose header is
+exactly ``time_s,slip``: one line per input sample, ``slip`` the final 0/1
+decision after the channel logic.  ``--per-channel`` adds one
+``slip_<channel>`` column per channel.  Resampling happens only with
+``--resample`` and is reported on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Declare the options of ``circuitlab slip``."""
+    parser.add_argument("input", help="recording: CSV (time_s,<channels>...), .npy or .npz")
+    parser.add_argument("--preset", required=True, choices=("mems", "fsr"), help="pipeline preset")
+    parser.add_argument("-o", "--output", required=True, help="output CSV (time_s,slip[,...])")
+    parser.add_argument("--per-channel", action="store_true",
+                        help="add one slip_<channel> column per channel")
+    group = parser.add_argument_group("overrides of the preset")
+    group.add_argument("--fs", type=float, help="sampling rate in Hz (default: the preset's)")
+    group.add_argument("--window", help="envelope window: samples (15) or time (40ms, 0.04s)")
+    group.add_argument("--decision-window", help="decision window (default: --window)")
+    group.add_argument("--threshold", type=float, help="ON/OFF threshold (envelope units)")
+    group.add_argument("--power", type=float, help="power p after rectification (thesis 3)")
+    group.add_argument("--rectify", choices=("half", "full"), help="rectification")
+    group.add_argument("--decision", choices=("mean", "all"),
+                       help="mean: window mean above threshold; all: above at every sample")
+    group.add_argument("--band", metavar="LOW:HIGH", help="Butterworth band-pass edges in Hz")
+    group.add_argument("--band-order", type=int, help="band-pass prototype order N (thesis 4)")
+    group.add_argument("--gain", type=float, help="band-pass gain G_b (thesis 100)")
+    group.add_argument("--stop", metavar="LOW:HIGH", action="append",
+                       help="elliptic band-stop edges in Hz; repeat for several (replaces the preset's)")
+    group.add_argument("--no-stops", action="store_true", help="no band-stop filters")
+    group.add_argument("--filter-init", choices=("steady", "zero"),
+                       help="initial filter state (default steady: no start-up transient)")
+    group.add_argument("--clip-to-nyquist", action="store_true",
+                       help="clip band edges at or above Nyquist to 0.98*Nyquist (warns)")
+    parser.add_argument("--resample", action="store_true",
+                        help="resample irregular or off-rate recordings instead of refusing them")
+
+
+def _band(text: str, option: str) -> tuple[float, float]:
+    from circuitlab.errors import SpecificationError
+
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise SpecificationError(f"{option} {text!r}: expected LOW:HIGH in Hz, e.g. 10:50")
+    try:
+        return float(parts[0]), float(parts[1])
+    except ValueError:
+        raise SpecificationError(f"{option} {text!r}: LOW and HIGH must be numbers in Hz") from None
+
+
+def _window(text: str, fs: float, option: str) -> int:
+    from circuitlab.errors import SpecificationError
+
+    value = text.strip().lower()
+    try:
+        if value.endswith("ms"):
+            seconds = float(value[:-2]) * 1e-3
+        elif value.endswith("s"):
+            seconds = float(value[:-1])
+        else:
+            number = float(value)
+            if number != int(number):
+                raise ValueError
+            return int(number)
+    except ValueError:
+        raise SpecificationError(
+            f"{option} {text!r}: give a whole number of samples (15) or a time (40ms, 0.04s)"
+        ) from None
+    samples = int(round(seconds * fs))
+    if samples < 1:
+        raise SpecificationError(f"{option} {text!r} is shorter than one sample at fs = {fs:g} Hz")
+    return samples
+
+
+def _config(args: argparse.Namespace):  # noqa: ANN202
+    from dataclasses import replace
+
+    from circuitlab.dsp.filters import BandPass, BandStop
+    from circuitlab.dsp.presets import preset
+
+    overrides: dict[str, object] = {}
+    if args.fs is not None:
+        overrides["fs"] = args.fs
+    for name in ("threshold", "power", "rectify", "decision"):
+        value = getattr(args, name)
+        if value is not None:
+            overrides[name] = value
+    if args.filter_init is not None:
+        overrides["filter_initial"] = args.filter_init
+    if args.clip_to_nyquist:
+        overrides["clip_to_nyquist"] = True
+    base = preset(args.preset, **{k: v for k, v in overrides.items() if k == "fs"})
+    if args.window is not None:
+        overrides["window"] = _window(args.window, base.fs, "--window")
+    if args.decision_window is not None:
+        overrides["decision_window"] = _window(args.decision_window, base.fs, "--decision-window")
+    if args.band is not None or args.band_order is not None or args.gain is not None:
+        current = base.band_pass or BandPass(10.0, 0.4 * base.fs, order=4, gain=1.0)
+        low, high = _band(args.band, "--band") if args.band is not None else (
+            current.low_hz, current.high_hz)
+        overrides["band_pass"] = replace(
+            current,
+            low_hz=low,
+            high_hz=high,
+            order=args.band_order if args.band_order is not None else current.order,
+            gain=args.gain if args.gain is not None else current.gain,
+        )
+    if args.no_stops:
+        if args.stop:
+            from circuitlab.errors import SpecificationError
+
+            raise SpecificationError("--no-stops and --stop cannot be combined")
+        overrides["band_stops"] = ()
+    elif args.stop:
+        overrides["band_stops"] = tuple(BandStop(*_band(text, "--stop")) for text in args.stop)
+    return preset(args.preset, **overrides)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``circuitlab slip``; returns the exit status."""
+    import warnings
+
+    import numpy as np
+
+    from circuitlab.dsp.pipeline import SlipDetection, SlipPipeline
+    from circuitlab.errors import CircuitlabError
+    from circuitlab.io.files import atomic_write_text, same_file
+    from circuitlab.io.recordings import read_recording
+
+    if same_file(args.output, args.input):
+        raise CircuitlabError(
+            f"refusing to overwrite the input file {args.input}; choose another output path"
+        )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        config = _config(args)
+        pipeline = SlipPipeline(config)
+    for warning in caught:
+        print(f"circuitlab slip: warning: {warning.message}", file=sys.stderr)
+    recording = read_recording(args.input, expected_fs=config.fs, resample=args.resample)
+    for note in recording.notes:
+        print(f"circuitlab slip: {note}", file=sys.stderr)
+    state = pipeline.initial_state(recording.n_channels)
+    chunk = 1 << 18
+    total = recording.n_samples
+    show_progress = total * recording.n_channels > 20_000_000
+    parts = []
+    for start in range(0, total, chunk):
+        part, state = pipeline.process(recording.data[:, start:start + chunk], state)
+        parts.append(part)
+        if show_progress:
+            done = min(total, start + chunk)
+            print(f"\rcircuitlab slip: {100 * done / total:5.1f} %", end="", file=sys.stderr)
+    if show_progress:
+        print(file=sys.stderr)
+    result = SlipDetection.concatenate(parts)
+    text = result.to_csv_text(
+        time=recording.time, per_channel=args.per_channel, channel_names=recording.channel_names
+    )
+    atomic_write_text(args.output, text, inputs=[args.input])
+    onsets = int(np.count_nonzero(result.decision[1:] & ~result.decision[:-1]) + result.decision[0])
+    print(
+        f"{args.output}: {total} samples, {recording.n_channels} channels, preset {config.name}; "
+        f"slip ON {100 * result.decision.mean():.2f} % of the time, {onsets} OFF->ON transitions"
+    )
+    return 0

@@ -1,0 +1,410 @@
+"""Slip-detection metrics as the thesis defines them (§4.4.1, brief §4).
+
+Definitions (``t`` the sample times, ``d`` the ON/OFF decision, one slip
+interval ``[t_start, t_end)`` of ground truth):
+
+* **OFF->ON transition** at sample ``i``: ``d[i]`` is ON and ``d[i-1]`` is OFF.
+  The decision before the first sample is OFF (the pipeline's zero history),
+  so a record that starts ON has a transition at sample 0.
+* **Delay** ``D = t[i] - t_start`` for the first transition with
+  ``t[i] >= t_start`` (thesis: "the delay D between the start of the platform
+  movement ... and the OFF to ON transition of the slip signal").  If the
+  decision is already ON at ``t_start`` (a false positive running into the
+  slip), that is *not* a transition: the delay is measured to the next
+  OFF->ON transition, and the metrics flag ``on_at_slip_start``.
+* **True positive**: the first transition happens inside the acceptance
+  window -- ``[t_start, t_start + max_delay]`` when ``max_delay`` is given
+  (the thesis' physiological bound is 70 ms, ideally 50 ms), otherwise the slip
+  interval itself ``[t_start, t_end)``.  A slip without a transition in its
+  window is missed and its delay is NaN.  True-positive rate = detected / slips.
+* **False positives**: the percentage of the time outside slip,
+  ``t_fp = T - slip duration`` (thesis: 6.5 s - 2.5 s = 4 s), during which
+  the decision is ON.  Time is counted in samples: every sample stands for
+  one sampling period ``dt`` (the median spacing of ``t``), so
+  ``T = n_samples * dt``.  ON time in the ``post_slip_grace`` seconds after
+  each slip end (where a causal window necessarily stays ON for a while) can
+  be excluded from both numerator and ``t_fp``; the thesis excludes nothing
+  (default 0).
+* **Mean channel delay** (eq. 4.12): the mean of the per-channel delays over
+  the channels that detected the slip.
+
+Examples
+--------
+>>> import numpy as np
+>>> t = np.arange(100) / 100.0
+>>> d = (t >= 0.53) & (t < 0.9)
+>>> m = evaluate_detection(t, d, [(0.5, 0.8)])
+>>> round(m.delays_s[0], 6), m.true_positive_rate, round(m.false_positive_percent, 3)
+(0.03, 1.0, 14.286)
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from circuitlab.errors import CircuitlabError
+
+__all__ = [
+    "DetectionMetrics",
+    "ChannelDelays",
+    "onset_times",
+    "detection_delay",
+    "false_positive_percent",
+    "evaluate_detection",
+    "channel_delays",
+]
+
+Interval = tuple[float, float]
+
+
+def _time_and_decision(time: Any, decision: Any) -> tuple[np.ndarray, np.ndarray]:
+    t = np.asarray(time, dtype=float)
+    d = np.asarray(decision)
+    if t.ndim != 1 or t.size < 2:
+        raise CircuitlabError(f"time must be a 1-D array of at least 2 samples, got shape {t.shape}")
+    if d.shape != t.shape:
+        raise CircuitlabError(f"decision has shape {d.shape} but time has shape {t.shape}")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise CircuitlabError("time must be finite and strictly increasing")
+    return t, d.astype(bool)
+
+
+def _intervals(intervals: Iterable[Sequence[float]]) -> tuple[Interval, ...]:
+    result = []
+    for item in intervals:
+        try:
+            start, end = (float(v) for v in item)
+        except (TypeError, ValueError):
+            raise CircuitlabError(
+                f"slip intervals must be (start_s, end_s) pairs, got {item!r}"
+            ) from None
+        if not (math.isfinite(start) and math.isfinite(end) and start < end):
+            raise CircuitlabError(f"slip interval ({start:g}, {end:g}) must have start < end")
+        result.append((start, end))
+    result.sort()
+    for (s0, e0), (s1, _) in zip(result, result[1:]):
+        if s1 < e0:
+            raise CircuitlabError(f"slip intervals overlap: ({s0:g}, {e0:g}) and one starting at {s1:g}")
+    return tuple(result)
+
+
+def _sample_period(t: np.ndarray) -> float:
+    return float(np.median(np.diff(t)))
+
+
+def onset_times(time: Any, decision: Any) -> np.ndarray:
+    """Times of the OFF->ON transitions of a decision.
+
+    Parameters
+    ----------
+    time
+        Sample times in s, strictly increasing, shape ``(n,)``.
+    decision
+        ON/OFF values, shape ``(n,)``; the state before sample 0 is OFF.
+
+    Returns
+    -------
+    numpy.ndarray
+        Transition times in s.
+    """
+    t, d = _time_and_decision(time, decision)
+    previous = np.concatenate([[False], d[:-1]])
+    return t[d & ~previous]
+
+
+def detection_delay(
+    time: Any,
+    decision: Any,
+    slip_start: float,
+    *,
+    slip_end: float | None = None,
+    max_delay: float | None = None,
+) -> float:
+    """Delay from ``slip_start`` to the first OFF->ON transition in the acceptance window.
+
+    Parameters
+    ----------
+    time, decision
+        See :func:`onset_times`.
+    slip_start
+        Ground-truth slip start in s.
+    slip_end
+        Slip end in s (acceptance window end when ``max_delay`` is None;
+        default: end of the record).
+    max_delay
+        Acceptance window length in s (e.g. 0.070).
+
+    Returns
+    -------
+    float
+        Delay in s, or NaN when there is no transition in the window.
+    """
+    onsets = onset_times(time, decision)
+    t = np.asarray(time, dtype=float)
+    if max_delay is not None:
+        if not max_delay > 0:
+            raise CircuitlabError(f"max_delay = {max_delay!r} s must be positive")
+        limit = slip_start + float(max_delay)
+        inside = onsets[(onsets >= slip_start) & (onsets <= limit)]
+    else:
+        limit = float(t[-1]) if slip_end is None else float(slip_end)
+        inside = onsets[(onsets >= slip_start) & (onsets < limit)]
+    if inside.size == 0:
+        return math.nan
+    return float(inside[0] - slip_start)
+
+
+def _outside_mask(t: np.ndarray, intervals: Sequence[Interval], grace: float) -> tuple[np.ndarray, np.ndarray]:
+    inside = np.zeros(t.shape, dtype=bool)
+    excluded = np.zeros(t.shape, dtype=bool)
+    for start, end in intervals:
+        inside |= (t >= start) & (t < end)
+        if grace > 0:
+            excluded |= (t >= end) & (t < end + grace)
+    outside = ~inside & ~excluded
+    return outside, inside
+
+
+def false_positive_percent(
+    time: Any,
+    decision: Any,
+    intervals: Iterable[Sequence[float]],
+    *,
+    post_slip_grace: float = 0.0,
+) -> tuple[float, float, float]:
+    """False positives as a percentage of the time outside slip.
+
+    Parameters
+    ----------
+    time, decision
+        See :func:`onset_times`.
+    intervals
+        Ground-truth slip intervals ``(start_s, end_s)``.
+    post_slip_grace
+        Seconds after each slip end excluded from the count (default 0, as in
+        the thesis).
+
+    Returns
+    -------
+    percent : float
+        ``100 * on_time / t_fp`` (NaN if ``t_fp`` is 0).
+    on_time_s : float
+        ON time outside slip, in s.
+    t_fp_s : float
+        Time outside slip (trial time minus slip duration), in s.
+    """
+    t, d = _time_and_decision(time, decision)
+    spans = _intervals(intervals)
+    if post_slip_grace < 0:
+        raise CircuitlabError(f"post_slip_grace = {post_slip_grace!r} s must be >= 0")
+    dt = _sample_period(t)
+    outside, _ = _outside_mask(t, spans, float(post_slip_grace))
+    t_fp = float(outside.sum()) * dt
+    on_time = float((d & outside).sum()) * dt
+    percent = 100.0 * on_time / t_fp if t_fp > 0 else math.nan
+    return percent, on_time, t_fp
+
+
+@dataclass(frozen=True)
+class DetectionMetrics:
+    """Metrics of one decision signal against ground-truth slip intervals.
+
+    Attributes
+    ----------
+    intervals
+        Slip intervals ``(start_s, end_s)``, sorted.
+    delays_s
+        Per interval, delay to the first OFF->ON transition in the acceptance
+        window (NaN when missed).
+    detected
+        Per interval, whether it was detected (true positive).
+    on_at_slip_start
+        Per interval, whether the decision was already ON at the slip start.
+    true_positive_rate
+        Detected intervals / intervals (NaN without intervals).
+    false_positive_percent
+        ON time outside slip as % of ``t_fp_s``.
+    false_positive_time_s
+        ON time outside slip.
+    t_fp_s
+        Time outside slip (trial time minus slip durations, minus grace).
+    trial_time_s
+        ``n_samples * dt``.
+    max_delay_s
+        Acceptance window used (None: the slip interval).
+    post_slip_grace_s
+        Excluded time after each slip end.
+    """
+
+    intervals: tuple[Interval, ...]
+    delays_s: tuple[float, ...]
+    detected: tuple[bool, ...]
+    on_at_slip_start: tuple[bool, ...]
+    true_positive_rate: float
+    false_positive_percent: float
+    false_positive_time_s: float
+    t_fp_s: float
+    trial_time_s: float
+    max_delay_s: float | None
+    post_slip_grace_s: float
+
+    @property
+    def mean_delay_s(self) -> float:
+        """Mean delay over the detected intervals (NaN if none)."""
+        values = [d for d in self.delays_s if not math.isnan(d)]
+        return float(np.mean(values)) if values else math.nan
+
+    def to_csv_text(self) -> str:
+        """One row per interval: ``start_s,end_s,delay_s,detected,on_at_slip_start``."""
+        rows = ["start_s,end_s,delay_s,detected,on_at_slip_start"]
+        for (start, end), delay, hit, on in zip(
+            self.intervals, self.delays_s, self.detected, self.on_at_slip_start
+        ):
+            rows.append(f"{start!r},{end!r},{delay!r},{int(hit)},{int(on)}")
+        rows.append(
+            f"# true_positive_rate={self.true_positive_rate!r},"
+            f"false_positive_percent={self.false_positive_percent!r},t_fp_s={self.t_fp_s!r}"
+        )
+        return "\n".join(rows) + "\n"
+
+    def to_csv(self, path: str | os.PathLike[str]) -> None:
+        """Write :meth:`to_csv_text` atomically."""
+        from circuitlab.io.files import atomic_write_text
+
+        atomic_write_text(path, self.to_csv_text())
+
+    def plot(self, ax: Any = None) -> Any:
+        """Bar chart of the per-interval delays (ms); returns the axes."""
+        if ax is None:
+            import matplotlib.pyplot as plt
+
+            _, ax = plt.subplots()
+        delays_ms = [1e3 * d if not math.isnan(d) else 0.0 for d in self.delays_s]
+        ax.bar(range(1, len(delays_ms) + 1), delays_ms)
+        ax.set_xlabel("slip")
+        ax.set_ylabel("delay (ms)")
+        ax.set_title(
+            f"TPR {self.true_positive_rate:.2f}, false positives {self.false_positive_percent:.2f} %"
+        )
+        return ax
+
+
+def evaluate_detection(
+    time: Any,
+    decision: Any,
+    intervals: Iterable[Sequence[float]],
+    *,
+    max_delay: float | None = None,
+    post_slip_grace: float = 0.0,
+) -> DetectionMetrics:
+    """Delay, true positives and false positives of a decision signal.
+
+    Parameters
+    ----------
+    time
+        Sample times in s, shape ``(n,)``.
+    decision
+        Final ON/OFF decision, shape ``(n,)``.
+    intervals
+        Ground-truth slip intervals ``(start_s, end_s)``.
+    max_delay
+        Acceptance window for a true positive, in s (None: the slip interval).
+    post_slip_grace
+        Seconds after each slip end excluded from the false-positive count.
+
+    Returns
+    -------
+    DetectionMetrics
+    """
+    t, d = _time_and_decision(time, decision)
+    spans = _intervals(intervals)
+    delays, detected, on_start = [], [], []
+    for start, end in spans:
+        delay = detection_delay(t, d, start, slip_end=end, max_delay=max_delay)
+        delays.append(delay)
+        detected.append(not math.isnan(delay))
+        index = int(np.searchsorted(t, start, side="left"))
+        on_start.append(bool(index > 0 and index < t.size and d[index - 1] and d[index]))
+    percent, on_time, t_fp = false_positive_percent(t, d, spans, post_slip_grace=post_slip_grace)
+    rate = float(np.mean(detected)) if detected else math.nan
+    return DetectionMetrics(
+        intervals=spans,
+        delays_s=tuple(delays),
+        detected=tuple(detected),
+        on_at_slip_start=tuple(on_start),
+        true_positive_rate=rate,
+        false_positive_percent=percent,
+        false_positive_time_s=on_time,
+        t_fp_s=t_fp,
+        trial_time_s=t.size * _sample_period(t),
+        max_delay_s=max_delay,
+        post_slip_grace_s=float(post_slip_grace),
+    )
+
+
+@dataclass(frozen=True)
+class ChannelDelays:
+    """Per-channel delays for one slip and their mean (thesis eq. 4.12).
+
+    Attributes
+    ----------
+    delays_s
+        Delay of each channel (NaN when the channel missed the slip).
+    mean_delay_s
+        Mean over the channels that detected it (NaN if none).
+    n_detected
+        Number of channels that detected it.
+    """
+
+    delays_s: np.ndarray
+    mean_delay_s: float
+    n_detected: int
+
+
+def channel_delays(
+    time: Any,
+    channel_decisions: Any,
+    slip_start: float,
+    *,
+    slip_end: float | None = None,
+    max_delay: float | None = None,
+) -> ChannelDelays:
+    """Per-channel delays and their mean (eq. 4.12: ``mD = sum_k ch_k / 16``).
+
+    Parameters
+    ----------
+    time
+        Sample times, shape ``(n,)``.
+    channel_decisions
+        Per-channel decisions, shape ``(n_channels, n)``.
+    slip_start, slip_end, max_delay
+        See :func:`detection_delay`.
+
+    Returns
+    -------
+    ChannelDelays
+        The thesis averages all 16 channels; a channel that never switches ON
+        has no delay, so it is left out of the mean and counted in
+        ``n_detected``.
+    """
+    decisions = np.asarray(channel_decisions)
+    if decisions.ndim != 2:
+        raise CircuitlabError(
+            f"channel_decisions must have shape (n_channels, n_samples), got {decisions.shape}"
+        )
+    delays = np.array(
+        [
+            detection_delay(time, row, slip_start, slip_end=slip_end, max_delay=max_delay)
+            for row in decisions
+        ]
+    )
+    hit = ~np.isnan(delays)
+    mean = float(delays[hit].mean()) if hit.any() else math.nan
+    delays.setflags(write=False)
+    return ChannelDelays(delays, mean, int(hit.sum()))
