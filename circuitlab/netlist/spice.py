@@ -6,6 +6,7 @@ name them: ``slip.cir:12: R4: cannot read 'l.5k' as a number``.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass, replace
@@ -234,11 +235,19 @@ class _Reader:
         elements: list[Element] = []
         stack: list[tuple[str, tuple[str, ...], tuple, list[Element], list, Origin]] = []
         names: dict[str, Origin] = {}
-        for line in lines:
+        skip_to = -1
+        for position, line in enumerate(lines):
+            if position <= skip_to:
+                continue
             origin = line.origin
             head = line.text.split(None, 1)[0]
             lower = head.lower()
             target = stack[-1][3] if stack else elements
+            if lower == ".subckt" and not stack:
+                end = _library_copy_end(lines, position)
+                if end is not None:  # verbatim copy of a library model: keep the library model
+                    skip_to = end
+                    continue
             if lower.startswith(".control"):
                 self.directives.append(line.text)
                 continue
@@ -298,7 +307,16 @@ class _Reader:
                     raise NetlistError(f"unknown card {head!r}", source=origin.source, line=origin.line)
                 self.directives.append(line.text)
                 continue
-            element = _parse_element(line.text, origin)
+            try:
+                element = _parse_element(line.text, origin)
+            except NetlistError as error:
+                if stack and stack[-1][0].upper() in LIBRARY:
+                    raise NetlistError(
+                        f"{error.message} (this .subckt {stack[-1][0]} is not a verbatim copy of "
+                        "circuitlab's library model of that name: copy LIBRARY text unchanged, or "
+                        "rename the subcircuit)", source=error.source, line=error.line,
+                        element=error.element) from None
+                raise
             scope = stack[-1][0].lower() + "." if stack else ""
             key = scope + element.name.lower()
             if key in names:
@@ -326,6 +344,39 @@ class _Reader:
         text = _decode(path.read_bytes(), str(path))
         _title, elements = self.read(text, str(path), depth + 1, with_title=False)
         return elements
+
+
+def _normalized_card(text: str) -> str:
+    words = " ".join(text.lower().split())
+    return ".ends" if words.startswith(".ends") else words
+
+
+@functools.lru_cache(maxsize=None)
+def _library_cards(name: str) -> tuple[str, ...]:
+    model = LIBRARY[name]
+    lines = _logical_lines("\n" + model.spice, "<library>")[1]
+    return tuple(_normalized_card(line.text) for line in lines)
+
+
+def _library_copy_end(lines: list[_Line], start: int) -> int | None:
+    """Index of the ``.ends`` of a ``.subckt`` at ``start`` that copies a library model verbatim.
+
+    A design netlist must run unchanged in ngspice, so it carries the text of
+    the library op-amps it uses.  A definition whose cards equal
+    ``LIBRARY[name].spice`` (comments, spacing, case and the name after
+    ``.ends`` ignored) is recognized as that library model: its ``X``
+    instances become :class:`OpAmp` elements and :func:`write_spice` appends
+    the library text once.  Any other definition stays a user subcircuit.
+    """
+    words = lines[start].text.split()
+    name = words[1].upper() if len(words) > 1 else ""
+    if name not in LIBRARY:
+        return None
+    cards = _library_cards(name)
+    block = lines[start:start + len(cards)]
+    if len(block) == len(cards) and tuple(_normalized_card(l.text) for l in block) == cards:
+        return start + len(cards) - 1
+    return None
 
 
 def _parse_model(text: str, origin: Origin) -> Model:
