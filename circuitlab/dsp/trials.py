@@ -1,0 +1,737 @@
+"""Synthetic slip trials with ground truth (the thesis protocols, §4.3.2).
+
+A trial has four phases — contact (the finger is pressed on the stimulus),
+hold, slip (the stimulus slides) and release — and is rendered per channel as
+
+``v_ch(t) = g_ch * [L F(t) + vib_ch(t) + transients_ch(t)] + n_ch(t)``
+
+where ``F(t)`` is the normalized normal force (raised-cosine rise at contact,
+fall at release), ``L`` the static contact level, ``g_ch`` the channel's
+contact quality, ``vib_ch`` the slip vibration, ``transients_ch`` the contact
+and release ringing plus taps and bumps, and ``n_ch`` white sensor noise.
+
+Slip vibration
+--------------
+*Gratings* (MEMS protocol): the spatial period ``dp`` moved at ``v(t)`` gives
+the fundamental ``f = v / dp`` (thesis eq. 2.6).  The phase is ``2 pi (x(t) +
+y_ch) / dp`` with ``x`` the platform displacement and ``y_ch`` the unit's
+position along the sliding axis, so the fundamental follows the double ramp
+exactly (6.67 mm/s then 10 mm/s over 400-480 um: 13.9-25 Hz).  Harmonics fall
+by ``harmonic_ratio`` each (the polymeric encapsulation is a low-pass, thesis
+§4.4.1); harmonics at or above 0.45 fs are left out (no aliasing).  A small
+band-limited texture noise is added.
+
+*Rough surfaces* (FSR protocol): band-limited Gaussian noise, 20 Hz first-order
+high-pass times a second-order Butterworth low-pass at ``f_c``.  The brief
+(§2, thesis §2.4.2) gives slip content below 100 Hz on the 0.2 um surface and
+up to ~700 Hz on the 3.2 um one; ``f_c`` interpolates these in log-log:
+``f_c = 100 Hz * (Ra / 0.2 um) ** 0.702`` (0.2 -> 100, 0.8 -> 264,
+3.2 -> 700 Hz).  The bandwidth depends on roughness only (as in the thesis
+data); its RMS grows as ``sqrt(v / 4 cm/s) * sqrt(Ra / 0.8 um)`` (an
+assumption: more speed and more roughness, more vibration power).
+
+The vibration builds up over the first ``onset_distance`` of displacement
+(partial slip of the compliant skin) and stops within ``stop_time`` when the
+motion ends.
+
+Amplitudes (physically plausible choices, *not* tuned to reproduce any
+detection figure of the thesis)
+-------------------------------------------------------------------------
+MEMS (piezoresistive array, amplified bridge output): static contact level
+0.5 V, grating fundamental 15 mV peak, sensor noise 1.5 mV RMS; contact
+quality ``g`` uniform in [0.5, 1] for good channels and in [0.02, 0.2] for
+the ~25 % that barely touch the stimulus (thesis §4.4.1, channel 14).
+FSR (Wheatstone bridge + gain-2 amplifier): static level 1.5 V, slip
+vibration 10 mV RMS at 4 cm/s on 0.8 um, noise 2 mV RMS.
+Contact/release ringing (fingertip resonance excited by the impact), taps
+(damped sinusoids, the object being knocked) and bumps (half-sine force
+pulses) happen outside slip and must not be detected as slip.
+
+All randomness comes from ``numpy.random.default_rng(seed)``; the seed and
+the full protocol are stored in the :class:`Trial`.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from circuitlab.errors import SpecificationError
+
+__all__ = [
+    "Grating",
+    "RoughSurface",
+    "SlideSegment",
+    "TrialProtocol",
+    "TransientEvent",
+    "GroundTruth",
+    "Trial",
+    "mems_protocol",
+    "fsr_protocol",
+    "generate_trial",
+    "generate_trials",
+    "roughness_bandwidth",
+    "PROTOCOLS",
+]
+
+
+def roughness_bandwidth(roughness: float) -> float:
+    """Upper edge (Hz) of slip vibration for a surface of roughness ``Ra`` (m).
+
+    Log-log interpolation through the thesis anchors (§2.4.2): 100 Hz at
+    0.2 um, 700 Hz at 3.2 um.
+    """
+    if not roughness > 0:
+        raise SpecificationError(f"roughness must be positive, got {roughness}")
+    exponent = math.log(7.0) / math.log(16.0)
+    return 100.0 * (roughness / 0.2e-6) ** exponent
+
+
+@dataclass(frozen=True)
+class Grating:
+    """Periodic grating stimulus.
+
+    Attributes
+    ----------
+    pitch
+        Spatial period ``dp`` in m (thesis: 400, 440, 480 um).
+    harmonic_ratio
+        Amplitude ratio between successive harmonics.
+    n_harmonics
+        Largest harmonic number rendered (those >= 0.45 fs are skipped).
+    texture_noise
+        RMS of the band-limited texture noise relative to the fundamental peak.
+    """
+
+    pitch: float
+    harmonic_ratio: float = 0.4
+    n_harmonics: int = 6
+    texture_noise: float = 0.15
+
+    def fundamental(self, velocity: float) -> float:
+        """Fundamental frequency ``v / dp`` in Hz for a velocity in m/s."""
+        return velocity / self.pitch
+
+
+@dataclass(frozen=True)
+class RoughSurface:
+    """Randomly rough surface.
+
+    Attributes
+    ----------
+    roughness
+        Average roughness ``Ra`` in m (thesis: 0.2, 0.8, 3.2 um).
+    bandwidth
+        Low-pass corner of the vibration in Hz (default: :func:`roughness_bandwidth`).
+    high_pass
+        High-pass corner in Hz (removes the quasi-static part).
+    channel_correlation
+        Fraction of vibration power common to all channels.
+    """
+
+    roughness: float
+    bandwidth: float | None = None
+    high_pass: float = 20.0
+    channel_correlation: float = 0.5
+
+    def corner(self) -> float:
+        """Low-pass corner in Hz."""
+        return roughness_bandwidth(self.roughness) if self.bandwidth is None else float(self.bandwidth)
+
+
+@dataclass(frozen=True)
+class SlideSegment:
+    """One constant-velocity ramp of the slide: ``distance`` (m) in ``duration`` (s)."""
+
+    distance: float
+    duration: float
+
+    @property
+    def velocity(self) -> float:
+        """Velocity in m/s."""
+        return self.distance / self.duration
+
+
+@dataclass(frozen=True)
+class TrialProtocol:
+    """Everything that defines a synthetic trial (times in s, levels in V).
+
+    Attributes
+    ----------
+    name
+        Protocol name (``"mems"``, ``"fsr"`` or custom).
+    fs
+        Sampling rate in Hz.
+    n_channels
+        Number of channels.
+    duration
+        Trial length.
+    contact_time, contact_rise
+        Start and duration of the normal-force rise.
+    slip_start
+        First platform (or fingertip) movement.
+    slide
+        Constant-velocity segments, back to back from ``slip_start``.
+    release_delay, release_fall
+        Release starts ``release_delay`` after the slide ends and lasts ``release_fall``.
+    stimulus
+        :class:`Grating` or :class:`RoughSurface`.
+    contact_level
+        Static output for full contact (V).
+    vibration_amplitude
+        Grating: fundamental peak (V); rough surface: RMS at 4 cm/s, 0.8 um (V).
+    noise_rms
+        White sensor noise (V RMS), independent per channel.
+    good_contact, poor_contact
+        Ranges of the contact quality ``g`` for good and poor channels.
+    poor_contact_probability
+        Probability that a channel has poor contact.
+    channel_spread
+        Range of unit positions along the sliding axis (m).
+    onset_distance, stop_time
+        Vibration build-up distance (m) and decay time at the end of motion (s).
+    contact_ringing, ringing_band, ringing_decay
+        Ringing at contact and release: peak (V), frequency range (Hz), decay (s).
+    n_taps, tap_amplitude, tap_band, tap_decay
+        Taps: count, peak (V), frequency range (Hz), decay time constant (s).
+    n_bumps, bump_amplitude, bump_duration
+        Bumps: count, peak (V), duration range (s).
+    event_margin
+        Minimum distance of taps and bumps from contact, slip and release (s).
+    """
+
+    name: str
+    fs: float
+    n_channels: int
+    duration: float
+    contact_time: float
+    contact_rise: float
+    slip_start: float
+    slide: tuple[SlideSegment, ...]
+    release_delay: float
+    release_fall: float
+    stimulus: Grating | RoughSurface
+    contact_level: float
+    vibration_amplitude: float
+    noise_rms: float
+    good_contact: tuple[float, float] = (0.5, 1.0)
+    poor_contact: tuple[float, float] = (0.02, 0.2)
+    poor_contact_probability: float = 0.25
+    channel_spread: float = 4.7e-3
+    onset_distance: float = 0.1e-3
+    stop_time: float = 0.02
+    contact_ringing: float = 0.02
+    ringing_band: tuple[float, float] = (8.0, 30.0)
+    ringing_decay: float = 0.04
+    n_taps: int = 2
+    tap_amplitude: float = 0.04
+    tap_band: tuple[float, float] = (40.0, 90.0)
+    tap_decay: float = 0.01
+    n_bumps: int = 1
+    bump_amplitude: float = 0.1
+    bump_duration: tuple[float, float] = (0.03, 0.08)
+    event_margin: float = 0.15
+
+    @property
+    def slip_end(self) -> float:
+        """End of the slide (s)."""
+        return self.slip_start + sum(s.duration for s in self.slide)
+
+    @property
+    def release_start(self) -> float:
+        """Start of the release (s)."""
+        return self.slip_end + self.release_delay
+
+    def validate(self) -> None:
+        """Raise :class:`~circuitlab.errors.SpecificationError` if the phases are inconsistent."""
+        if not (self.fs > 0 and self.n_channels >= 1 and self.duration > 0):
+            raise SpecificationError("fs, n_channels and duration must be positive")
+        if not self.slide:
+            raise SpecificationError("the slide needs at least one segment")
+        if any(s.distance <= 0 or s.duration <= 0 for s in self.slide):
+            raise SpecificationError("slide segments need positive distance and duration")
+        order = [0.0, self.contact_time, self.contact_time + self.contact_rise, self.slip_start,
+                 self.slip_end, self.release_start, self.release_start + self.release_fall,
+                 self.duration]
+        if any(b < a for a, b in zip(order, order[1:])):
+            raise SpecificationError(
+                "phases out of order: need 0 <= contact <= contact end <= slip start <= slip end "
+                "<= release <= release end <= duration"
+            )
+        nyquist = self.fs / 2
+        if isinstance(self.stimulus, RoughSurface):
+            if self.stimulus.corner() >= 0.45 * self.fs:
+                raise SpecificationError(
+                    f"rough-surface bandwidth {self.stimulus.corner():.4g} Hz needs fs > "
+                    f"{self.stimulus.corner() / 0.45:.4g} Hz (fs = {self.fs:.4g} Hz)"
+                )
+        else:
+            top = max(s.velocity for s in self.slide) / self.stimulus.pitch
+            if top >= 0.45 * self.fs:
+                raise SpecificationError(
+                    f"grating fundamental {top:.4g} Hz is too close to the Nyquist frequency "
+                    f"{nyquist:.4g} Hz"
+                )
+
+
+def mems_protocol(*, pitch_um: float = 400.0, **overrides: Any) -> TrialProtocol:
+    """MEMS protocol (thesis §4.3.2): 16 channels, fs 380 Hz, 6.5 s, double-ramp slide.
+
+    Contact at 0.5 s, slip 2.0-4.5 s (10 mm in 1.5 s, then 10 mm in 1.0 s),
+    release at 5.3 s, so that 2 s of non-slip time lie on each side of the slip
+    (thesis Fig. 4.14).
+
+    Parameters
+    ----------
+    pitch_um
+        Grating period in um (thesis: 400, 440, 480).
+    **overrides
+        Any :class:`TrialProtocol` field.
+    """
+    base = TrialProtocol(
+        name="mems", fs=380.0, n_channels=16, duration=6.5, contact_time=0.5, contact_rise=0.25,
+        slip_start=2.0, slide=(SlideSegment(10e-3, 1.5), SlideSegment(10e-3, 1.0)),
+        release_delay=0.8, release_fall=0.25, stimulus=Grating(pitch=pitch_um * 1e-6),
+        contact_level=0.5, vibration_amplitude=0.015, noise_rms=0.0015,
+    )
+    return _override(base, overrides)
+
+
+def fsr_protocol(*, speed_cm_s: float = 4.0, roughness_um: float = 0.8, **overrides: Any) -> TrialProtocol:
+    """FSR protocol (thesis §4.3.2): fingertip slid 2 cm, fs 2 kHz, one channel.
+
+    Contact at 0.3 s, slide from 1.0 s for ``2 cm / v``, release 0.5 s later,
+    0.5 s of rest at the end.
+
+    Parameters
+    ----------
+    speed_cm_s
+        Slide velocity in cm/s (thesis: 2, 4, 8).
+    roughness_um
+        Surface roughness in um (thesis: 0.2, 0.8, 3.2).
+    **overrides
+        Any :class:`TrialProtocol` field.
+    """
+    velocity = speed_cm_s * 1e-2
+    slide_time = 0.02 / velocity
+    base = TrialProtocol(
+        name="fsr", fs=2_000.0, n_channels=1, duration=1.0 + slide_time + 0.5 + 0.1 + 0.5,
+        contact_time=0.3, contact_rise=0.1, slip_start=1.0, slide=(SlideSegment(0.02, slide_time),),
+        release_delay=0.5, release_fall=0.1, stimulus=RoughSurface(roughness=roughness_um * 1e-6),
+        contact_level=1.5, vibration_amplitude=0.010, noise_rms=0.002,
+        good_contact=(0.8, 1.0), poor_contact_probability=0.0, channel_spread=0.0,
+        contact_ringing=0.03, ringing_band=(30.0, 120.0), ringing_decay=0.02,
+        tap_amplitude=0.03, tap_band=(150.0, 400.0), tap_decay=0.005,
+        bump_amplitude=0.2, bump_duration=(0.02, 0.05), event_margin=0.1,
+    )
+    return _override(base, overrides)
+
+
+PROTOCOLS = {"mems": mems_protocol, "fsr": fsr_protocol}
+
+
+def _override(base: TrialProtocol, overrides: dict[str, Any]) -> TrialProtocol:
+    names = {f.name for f in fields(TrialProtocol)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise SpecificationError(f"unknown protocol option(s): {', '.join(unknown)}")
+    protocol = replace(base, **overrides) if overrides else base
+    protocol.validate()
+    return protocol
+
+
+# ---------------------------------------------------------------------------
+# results
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TransientEvent:
+    """A transient that is not slip: ``kind`` in {"contact", "release", "tap", "bump"}."""
+
+    kind: str
+    time: float
+    duration: float
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """Phase boundaries (s) and non-slip transients of a trial.
+
+    Attributes
+    ----------
+    contact_start, contact_end
+        Normal-force rise.
+    slip_start, slip_end
+        First and last instant of motion (slip start = first platform movement).
+    release_start, release_end
+        Normal-force fall.
+    velocity_changes
+        Start time and velocity (m/s) of each slide segment.
+    events
+        Contact/release ringing, taps and bumps.
+    """
+
+    contact_start: float
+    contact_end: float
+    slip_start: float
+    slip_end: float
+    release_start: float
+    release_end: float
+    velocity_changes: tuple[tuple[float, float], ...]
+    events: tuple[TransientEvent, ...]
+
+    @property
+    def slip_duration(self) -> float:
+        """Slip duration in s."""
+        return self.slip_end - self.slip_start
+
+    def slip_mask(self, time: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """True for samples with ``slip_start <= t < slip_end``."""
+        t = np.asarray(time, dtype=float)
+        return (t >= self.slip_start) & (t < self.slip_end)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON form."""
+        return asdict(self)
+
+
+@dataclass(frozen=True, eq=False)
+class Trial:
+    """One synthetic trial.
+
+    Attributes
+    ----------
+    time
+        Sample times in s, ``(n_samples,)``.
+    signals
+        Sensor outputs in V, ``(n_channels, n_samples)``.
+    fs
+        Sampling rate in Hz.
+    ground_truth
+        Phase boundaries and transients.
+    protocol
+        The protocol rendered (all parameters).
+    seed
+        Seed of ``numpy.random.default_rng``.
+    channel_gains
+        Contact quality ``g`` per channel.
+    position
+        Stimulus displacement in m, ``(n_samples,)``.
+    """
+
+    time: NDArray[np.float64]
+    signals: NDArray[np.float64]
+    fs: float
+    ground_truth: GroundTruth
+    protocol: TrialProtocol
+    seed: int
+    channel_gains: NDArray[np.float64]
+    position: NDArray[np.float64]
+
+    @property
+    def n_channels(self) -> int:
+        """Number of channels."""
+        return int(self.signals.shape[0])
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples."""
+        return int(self.signals.shape[1])
+
+    @property
+    def slip_mask(self) -> NDArray[np.bool_]:
+        """Boolean ground-truth slip flag per sample."""
+        return self.ground_truth.slip_mask(self.time)
+
+    def segment(self, start: float, stop: float) -> NDArray[np.float64]:
+        """Signals with ``start <= t < stop``, ``(n_channels, n)``."""
+        mask = (self.time >= start) & (self.time < stop)
+        return self.signals[:, mask]
+
+    def subsample(self, factor: int) -> Trial:
+        """Every ``factor``-th sample (an ADC without anti-alias filter).
+
+        Use it to render a trial at a high internal rate (for an analog
+        simulation) and obtain the DAQ-rate signals of the same realization.
+        """
+        factor = int(factor)
+        if factor < 1:
+            raise SpecificationError("subsample factor must be a positive integer")
+        return replace(
+            self, time=_readonly(self.time[::factor]), signals=_readonly(self.signals[:, ::factor]),
+            fs=self.fs / factor, position=_readonly(self.position[::factor]),
+        )
+
+    def to_csv(self, path: str | Path, *, inputs: Any = ()) -> Path:
+        """Write ``time_s,ch1,...,chN`` (atomically; readable by ``circuitlab.io.recordings``)."""
+        from circuitlab.io.files import atomic_write_text
+
+        buffer = io.StringIO()
+        header = "time_s," + ",".join(f"ch{i + 1}" for i in range(self.n_channels))
+        np.savetxt(buffer, np.column_stack([self.time, self.signals.T]), delimiter=",",
+                   fmt="%.17g", header=header, comments="")
+        return atomic_write_text(path, buffer.getvalue(), inputs=inputs)
+
+    def ground_truth_json(self) -> str:
+        """Ground truth, seed and protocol name as a JSON string."""
+        payload = {"seed": self.seed, "protocol": self.protocol.name, "fs": self.fs,
+                   "ground_truth": self.ground_truth.to_dict(),
+                   "channel_gains": [float(g) for g in self.channel_gains]}
+        return json.dumps(payload, indent=2)
+
+    def plot(self, ax: Any = None, *, channels: Any = None) -> Any:
+        """Signals with the slip interval and transients marked; return the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        chosen = range(min(self.n_channels, 4)) if channels is None else np.atleast_1d(channels)
+        for c in chosen:
+            ax.plot(self.time, self.signals[int(c)], lw=0.7, label=f"ch{int(c) + 1}")
+        gt = self.ground_truth
+        ax.axvspan(gt.slip_start, gt.slip_end, alpha=0.15, color="tab:red", label="slip")
+        for event in gt.events:
+            if event.kind in ("tap", "bump"):
+                ax.axvline(event.time, color="k", ls=":", lw=0.8)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("sensor output (V)")
+        ax.set_title(f"{self.protocol.name} trial, seed {self.seed}")
+        ax.legend(loc="upper right")
+        return ax
+
+
+def _readonly(array: Any) -> NDArray[Any]:
+    result = np.array(array)
+    result.setflags(write=False)
+    return result
+
+
+# ---------------------------------------------------------------------------
+# rendering
+# ---------------------------------------------------------------------------
+
+
+def _raised_cosine_step(t: NDArray, start: float, width: float) -> NDArray:
+    if width <= 0:
+        return (t >= start).astype(float)
+    u = np.clip((t - start) / width, 0.0, 1.0)
+    return 0.5 - 0.5 * np.cos(np.pi * u)
+
+
+def _displacement(t: NDArray, protocol: TrialProtocol) -> tuple[NDArray, list[tuple[float, float]]]:
+    x = np.zeros_like(t)
+    start = protocol.slip_start
+    changes = []
+    for seg in protocol.slide:
+        changes.append((start, seg.velocity))
+        inside = np.clip(t - start, 0.0, seg.duration)
+        x = x + np.where(t > start, seg.velocity * inside, 0.0)
+        start += seg.duration
+    return x, changes
+
+
+def _band_noise(rng: np.random.Generator, n: int, fs: float, low: float, high: float,
+                shape: tuple[int, ...]) -> NDArray:
+    """Unit-RMS Gaussian noise, 1st-order high-pass at ``low``, 2nd-order low-pass at ``high``."""
+    from scipy.signal import butter, sosfilt
+
+    white = rng.standard_normal(shape + (n,))
+    sections = []
+    if low > 0:
+        sections.append(butter(1, low, btype="highpass", fs=fs, output="sos"))
+    sections.append(butter(2, high, btype="lowpass", fs=fs, output="sos"))
+    sos = np.vstack(sections)
+    # run-in of a few time constants so the filter starts in steady state
+    lead = int(min(n, max(10, 5 * fs / max(low, 1.0))))
+    pad = rng.standard_normal(shape + (lead,))
+    shaped = sosfilt(sos, np.concatenate([pad, white], axis=-1), axis=-1)[..., lead:]
+    rms = np.sqrt(np.mean(shaped**2, axis=-1, keepdims=True))
+    return shaped / np.where(rms > 0, rms, 1.0)
+
+
+def _place_events(rng: np.random.Generator, count: int, windows: list[tuple[float, float]],
+                  spacing: float) -> list[float]:
+    """Draw ``count`` times uniformly in the union of windows, at least ``spacing`` apart."""
+    windows = [(a, b) for a, b in windows if b > a]
+    total = sum(b - a for a, b in windows)
+    times: list[float] = []
+    if total <= 0:
+        return times
+    attempts = 0
+    while len(times) < count and attempts < 200 * max(count, 1):
+        attempts += 1
+        u = rng.uniform(0, total)
+        for a, b in windows:
+            if u < b - a:
+                candidate = a + u
+                break
+            u -= b - a
+        else:  # pragma: no cover - rounding at the very end
+            candidate = windows[-1][1]
+        if all(abs(candidate - other) >= spacing for other in times):
+            times.append(candidate)
+    return sorted(times)
+
+
+def generate_trial(protocol: TrialProtocol | str, *, seed: int, **overrides: Any) -> Trial:
+    """Render one synthetic trial.
+
+    Parameters
+    ----------
+    protocol
+        A :class:`TrialProtocol`, or ``"mems"`` / ``"fsr"`` (then ``overrides``
+        may include the preset's own arguments, e.g. ``pitch_um=440`` or
+        ``speed_cm_s=8, roughness_um=3.2``).
+    seed
+        Seed for ``numpy.random.default_rng`` (recorded in the trial).
+    **overrides
+        :class:`TrialProtocol` fields to replace (e.g. ``fs=50_000`` to render
+        at a high internal rate, ``n_taps=0``).
+
+    Returns
+    -------
+    Trial
+
+    Raises
+    ------
+    circuitlab.errors.SpecificationError
+        For an unknown protocol or option, or inconsistent phases.
+    """
+    if isinstance(protocol, str):
+        if protocol not in PROTOCOLS:
+            raise SpecificationError(f"unknown protocol {protocol!r}: use one of {', '.join(PROTOCOLS)}")
+        protocol = PROTOCOLS[protocol](**overrides)
+    elif overrides:
+        protocol = _override(protocol, overrides)
+    else:
+        protocol.validate()
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise SpecificationError("seed must be an integer")
+    seed = int(seed)
+    rng = np.random.default_rng(seed)
+    p = protocol
+    fs = float(p.fs)
+    n = int(round(p.duration * fs))
+    t = np.arange(n) / fs
+    n_ch = int(p.n_channels)
+
+    # channel contact quality and positions
+    poor = rng.random(n_ch) < p.poor_contact_probability
+    gains = np.where(poor, rng.uniform(*p.poor_contact, n_ch), rng.uniform(*p.good_contact, n_ch))
+    positions = rng.uniform(0.0, p.channel_spread, n_ch)
+
+    # normal force
+    contact_end = p.contact_time + p.contact_rise
+    release_end = p.release_start + p.release_fall
+    force = _raised_cosine_step(t, p.contact_time, p.contact_rise) * (
+        1.0 - _raised_cosine_step(t, p.release_start, p.release_fall)
+    )
+
+    # motion and vibration envelope
+    x, changes = _displacement(t, p)
+    onset = np.clip(x / p.onset_distance, 0.0, 1.0) if p.onset_distance > 0 else (x > 0).astype(float)
+    after = t - p.slip_end
+    stop = np.where(after <= 0, 1.0, np.exp(-np.maximum(after, 0.0) / max(p.stop_time, 1e-12) * 3.0))
+    envelope = onset * stop * (t >= p.slip_start)
+
+    vibration = np.zeros((n_ch, n))
+    stim = p.stimulus
+    if isinstance(stim, Grating):
+        top_velocity = max(s.velocity for s in p.slide)
+        phases = rng.uniform(0, 2 * np.pi, stim.n_harmonics)
+        spatial = 2 * np.pi * (x[None, :] + positions[:, None]) / stim.pitch
+        for k in range(1, stim.n_harmonics + 1):
+            if k * top_velocity / stim.pitch >= 0.45 * fs:
+                break
+            vibration += stim.harmonic_ratio ** (k - 1) * np.sin(k * spatial + phases[k - 1])
+        vibration *= p.vibration_amplitude
+        if stim.texture_noise > 0:
+            high = min(0.4 * fs, 4 * top_velocity / stim.pitch)
+            vibration += stim.texture_noise * p.vibration_amplitude * _band_noise(
+                rng, n, fs, 5.0, high, (n_ch,))
+    else:
+        velocity_scale = np.sqrt(max(s.velocity for s in p.slide) / 0.04)
+        rough_scale = math.sqrt(stim.roughness / 0.8e-6)
+        rho = stim.channel_correlation
+        common = _band_noise(rng, n, fs, stim.high_pass, stim.corner(), (1,))
+        own = _band_noise(rng, n, fs, stim.high_pass, stim.corner(), (n_ch,))
+        vibration = (math.sqrt(rho) * common + math.sqrt(1 - rho) * own)
+        vibration *= p.vibration_amplitude * velocity_scale * rough_scale
+    vibration *= envelope[None, :]
+
+    # transients: contact/release ringing, taps, bumps
+    transients = np.zeros((n_ch, n))
+    events: list[TransientEvent] = []
+
+    def ringing(start: float, amplitude: float, band: tuple[float, float], decay: float) -> float:
+        freq = rng.uniform(*band)
+        scale = rng.uniform(0.5, 1.5, n_ch)
+        tau = t - start
+        active = tau >= 0
+        wave = np.zeros(n)
+        wave[active] = np.exp(-tau[active] / decay) * np.sin(2 * np.pi * freq * tau[active])
+        transients[...] += amplitude * scale[:, None] * wave[None, :]
+        return 5 * decay
+
+    events.append(TransientEvent("contact", p.contact_time,
+                                 ringing(p.contact_time, p.contact_ringing, p.ringing_band, p.ringing_decay)))
+    events.append(TransientEvent("release", p.release_start,
+                                 ringing(p.release_start, p.contact_ringing, p.ringing_band, p.ringing_decay)))
+    margin = p.event_margin
+    longest = max(p.bump_duration[1], 5 * p.tap_decay)
+    windows = [(contact_end + margin, p.slip_start - margin - longest),
+               (p.slip_end + margin, p.release_start - margin - longest)]
+    wanted = int(p.n_taps) + int(p.n_bumps)
+    times = _place_events(rng, wanted, windows, spacing=margin)
+    if len(times) < wanted:
+        raise SpecificationError(
+            f"no room for {p.n_taps} tap(s) and {p.n_bumps} bump(s) {margin} s apart in the hold "
+            "phases; lengthen the hold phases or lower n_taps/n_bumps/event_margin"
+        )
+    kinds = rng.permutation(["tap"] * int(p.n_taps) + ["bump"] * int(p.n_bumps))
+    for when, kind in zip(times, kinds):
+        if kind == "tap":
+            events.append(TransientEvent("tap", when, ringing(when, p.tap_amplitude, p.tap_band, p.tap_decay)))
+        else:
+            width = rng.uniform(*p.bump_duration)
+            scale = rng.uniform(0.5, 1.5, n_ch)
+            u = (t - when) / width
+            pulse = np.where((u >= 0) & (u <= 1), np.sin(np.pi * np.clip(u, 0, 1)), 0.0)
+            transients += p.bump_amplitude * scale[:, None] * pulse[None, :]
+            events.append(TransientEvent("bump", when, width))
+    events.sort(key=lambda e: e.time)
+
+    noise = p.noise_rms * rng.standard_normal((n_ch, n))
+    signals = gains[:, None] * (p.contact_level * force[None, :] + vibration + transients) + noise
+
+    truth = GroundTruth(
+        contact_start=p.contact_time, contact_end=contact_end, slip_start=p.slip_start,
+        slip_end=p.slip_end, release_start=p.release_start, release_end=release_end,
+        velocity_changes=tuple(changes), events=tuple(events),
+    )
+    return Trial(
+        time=_readonly(t), signals=_readonly(signals), fs=fs, ground_truth=truth, protocol=p,
+        seed=seed, channel_gains=_readonly(gains), position=_readonly(x),
+    )
+
+
+def generate_trials(
+    protocol: TrialProtocol | str, *, n_trials: int, seed: int, **overrides: Any
+) -> tuple[Trial, ...]:
+    """Render ``n_trials`` independent trials (thesis: 10 per grating).
+
+    Child seeds are ``numpy.random.SeedSequence(seed).generate_state(n_trials)``
+    and are recorded in each trial.
+    """
+    if n_trials < 1:
+        raise SpecificationError("n_trials must be at least 1")
+    seeds = np.random.SeedSequence(int(seed)).generate_state(int(n_trials))
+    return tuple(generate_trial(protocol, seed=int(s), **overrides) for s in seeds)
