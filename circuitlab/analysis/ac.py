@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from circuitlab.analysis.linear import output_vector, prepare, solve_stacked
-from circuitlab.analysis.mna import assemble
+from circuitlab.analysis.mna import assemble, unit_excitation
 from circuitlab.errors import AnalysisError
 from circuitlab.netlist.circuit import Circuit, FlatCircuit
 
@@ -221,7 +221,7 @@ def ac_analysis(
         np.asarray(frequencies, dtype=float))
     if np.any(frequency <= 0):
         raise AnalysisError("AC frequencies must be positive")
-    b = system.excitation(source) if source is not None else system.b_ac
+    b = unit_excitation(flat, source) if source is not None else system.b_ac
     if not np.any(b):
         raise AnalysisError("no AC excitation: give a source an 'ac 1' value or name one with source=")
     c = output_vector(flat, node, reference)

@@ -91,12 +91,12 @@ def transfer_function_zpk(
     """
     import scipy.linalg
 
-    from circuitlab.analysis.mna import assemble
+    from circuitlab.analysis.mna import assemble, unit_excitation
 
     system = assemble(flat)
     if system.batch_shape:
         raise AnalysisError("transfer_function_zpk takes a single circuit, not a batch")
-    b = _source_vector(system, source)
+    b = _source_vector(system) if source is None else unit_excitation(flat, source)
     c = output_vector(flat, node, reference)
     G, C = system.G, system.C
     scale = _frequency_scale(G, C)
@@ -118,20 +118,10 @@ def transfer_function_zpk(
     return _clean(zeros), _clean(poles), float(gain.real)
 
 
-def _source_vector(system, source: str | None) -> np.ndarray:
-    if source is None:
-        b = system.b_ac
-        if not np.any(b):
-            raise AnalysisError("the circuit has no AC source (give a source 'ac 1')")
-    else:
-        b = system.excitation(source)
-        if not np.any(b):
-            b = system.excitation(source, kind="dc")
-            if not np.any(b):
-                rows = system.source_rows[source.lower()]
-                b = np.zeros(system.size, dtype=complex)
-                for row, _dc, _ac in rows:
-                    b[row] = 1.0
+def _source_vector(system) -> np.ndarray:
+    b = system.b_ac
+    if not np.any(b):
+        raise AnalysisError("the circuit has no AC source (give a source 'ac 1')")
     return np.asarray(b, dtype=complex)
 
 

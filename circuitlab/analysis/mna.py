@@ -16,7 +16,7 @@ import numpy as np
 from circuitlab.errors import AnalysisError
 from circuitlab.netlist.circuit import FlatCircuit
 
-__all__ = ["MnaSystem", "assemble"]
+__all__ = ["MnaSystem", "assemble", "unit_excitation"]
 
 
 class _CollectingStamper:
@@ -132,3 +132,24 @@ def _scatter(array: np.ndarray, rows: np.ndarray, cols: np.ndarray, data: np.nda
     unique, starts = np.unique(flat_index[order], return_index=True)
     sums = np.add.reduceat(data[..., order], starts, axis=-1)
     view[..., unique] += sums
+
+
+def unit_excitation(flat: FlatCircuit, source: str) -> np.ndarray:
+    """Right-hand side of the independent source ``source`` alone with a unit AC value (1∠0°).
+
+    The source stamps itself with ``ac_magnitude=1`` so the sign convention is its own
+    (a current source drives -1 into its first node and +1 into its second).
+    """
+    matches = [f for f in flat.sources if f.path.lower() == source.lower()]
+    if not matches:
+        names = ", ".join(f.path for f in flat.sources) or "none"
+        raise AnalysisError(f"no independent source named {source!r} (sources: {names})")
+    flat_element = matches[0]
+    stamper = _CollectingStamper()
+    nodes = tuple(flat.node(n) for n in flat_element.nodes)
+    branches = flat.branch_index[flat_element.path.lower()]
+    flat_element.element.stamp(stamper, nodes, branches, {"ac_magnitude": 1.0}, flat.branch_of)
+    b = np.zeros(flat.size, dtype=complex)
+    for row, _dc, ac, _name in stamper.sources:
+        b[row] += ac
+    return b
