@@ -85,7 +85,7 @@ def _config(args: argparse.Namespace):  # noqa: ANN202
     from dataclasses import replace
 
     from circuitlab.dsp.filters import BandPass, BandStop
-    from circuitlab.dsp.presets import preset
+    from circuitlab.dsp.presets import PRESETS, preset
 
     overrides: dict[str, object] = {}
     if args.fs is not None:
@@ -98,13 +98,15 @@ def _config(args: argparse.Namespace):  # noqa: ANN202
         overrides["filter_initial"] = args.filter_init
     if args.clip_to_nyquist:
         overrides["clip_to_nyquist"] = True
-    base = preset(args.preset, **{k: v for k, v in overrides.items() if k == "fs"})
+    builder, default_fs = PRESETS[args.preset]
+    fs = float(args.fs) if args.fs is not None else default_fs
+    base = builder(fs)  # the preset's values at this rate, not yet validated
     if args.window is not None:
-        overrides["window"] = _window(args.window, base.fs, "--window")
+        overrides["window"] = _window(args.window, fs, "--window")
     if args.decision_window is not None:
-        overrides["decision_window"] = _window(args.decision_window, base.fs, "--decision-window")
+        overrides["decision_window"] = _window(args.decision_window, fs, "--decision-window")
     if args.band is not None or args.band_order is not None or args.gain is not None:
-        current = base.band_pass or BandPass(10.0, 0.4 * base.fs, order=4, gain=1.0)
+        current = base["band_pass"] or BandPass(10.0, 0.4 * fs, order=4, gain=1.0)
         low, high = _band(args.band, "--band") if args.band is not None else (
             current.low_hz, current.high_hz)
         overrides["band_pass"] = replace(
