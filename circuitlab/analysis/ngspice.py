@@ -59,8 +59,11 @@ DEFAULT_TIMEOUT = 120.0
 #: Directives that describe the circuit (kept) rather than an analysis or output (removed).
 _KEPT_DIRECTIVES = (".ic", ".nodeset", ".options", ".option", ".opt", ".temp", ".global")
 
-_ERROR_RE = re.compile(r"^\s*(error|fatal)\b|simulation interrupted|aborted|"
-                       r"iteration limit|timestep too small|singular matrix", re.IGNORECASE)
+# Lines that mean the run failed, and warnings that explain a failure (or are harmless
+# when ngspice recovered, e.g. by gmin stepping, and still wrote its results).
+_ERROR_RE = re.compile(r"^\s*(error|fatal)\b|simulation interrupted|simulation\(s\) aborted|"
+                       r"solution failed", re.IGNORECASE)
+_TROUBLE_RE = re.compile(r"singular matrix|timestep too small|iteration limit|failed", re.IGNORECASE)
 
 
 # ------------------------------------------------------------------ running
@@ -107,15 +110,27 @@ def ngspice_deck(circuit: Circuit, control: Sequence[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _first_error(output: str) -> str | None:
-    lines = [line.strip() for line in output.splitlines()]
+def _first_line(lines: list[str], pattern: re.Pattern[str]) -> str | None:
     for index, line in enumerate(lines):
-        if line and _ERROR_RE.search(line):
-            message = line
-            if message.endswith(":") and index + 1 < len(lines) and lines[index + 1]:
-                message += " " + lines[index + 1]
-            return message
+        if line and pattern.search(line):
+            if line.endswith(":") and index + 1 < len(lines) and lines[index + 1]:
+                line += " " + lines[index + 1]
+            return " ".join(line.split())
     return None
+
+
+def _diagnose(output: str, results_missing: bool) -> str | None:
+    """One line saying why an ngspice run failed, or ``None`` when it did not."""
+    lines = [line.strip() for line in output.splitlines()]
+    error = _first_line(lines, _ERROR_RE)
+    trouble = _first_line(lines, _TROUBLE_RE)
+    if error is None and not results_missing:
+        return None
+    if error is None:
+        return trouble
+    if trouble is not None and "singular" in trouble.lower() and trouble not in error:
+        return f"{error} ({trouble})"
+    return error
 
 
 def run_ngspice(
@@ -160,11 +175,9 @@ def run_ngspice(
         except OSError as error:
             raise EngineError(f"cannot run ngspice: {error.strerror}") from None
         output = completed.stderr + "\n" + completed.stdout
-        error = _first_error(output)
         missing = [name for name, path in raw_paths.items() if not os.path.exists(path)]
-        if error is not None or missing or completed.returncode != 0:
-            detail = error or next((line.strip() for line in completed.stderr.splitlines()
-                                    if line.strip()), None)
+        detail = _diagnose(output, bool(missing) or completed.returncode != 0)
+        if detail is not None or missing or completed.returncode != 0:
             if detail is None:
                 detail = f"no result written (exit status {completed.returncode})"
             raise EngineError(f"ngspice failed: {detail}")
