@@ -76,7 +76,7 @@ Examples
 >>> filt = discretize([0.0], [-wc], 1.0, 1000.0, method="matched")
 >>> bool(filt.z[0] == 1.0)
 True
->>> round(abs(filt.frequency_response([500.0])[0]), 6) == round(500 / np.hypot(500, 10), 6)
+>>> bool(np.isclose(abs(filt.frequency_response([500.0])[0]), 500 / np.hypot(500, 10)))
 True
 """
 

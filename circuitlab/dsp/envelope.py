@@ -413,6 +413,13 @@ class EnvelopeDetector:
         circuitlab.errors.ConvergenceError
             If Newton's method does not converge in a sample (not expected:
             the safeguarded iteration always converges for finite inputs).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> result = EnvelopeDetector(rectifier="precision").simulate(np.array([0.0, 1.0, 0.0]), 1e3)
+        >>> [round(float(v), 4) for v in result.output[0]]
+        [0.0, 1.0, 0.9048]
         """
         data = np.asarray(v_in, dtype=float)
         if data.ndim == 1:

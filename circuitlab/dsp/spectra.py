@@ -287,6 +287,14 @@ def welch_psd(
     circuitlab.errors.SpecificationError
         For a segment longer than the signal, a bad overlap, window, detrend
         or scaling, or non-finite samples.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(3800) / 380.0
+    >>> result = welch_psd(np.sin(2 * np.pi * 20.0 * t), 380.0, window_seconds=0.5)
+    >>> result.psd.shape, float(result.peak_frequency()[0])
+    ((1, 96), 20.0)
     """
     fs = float(fs)
     if not (np.isfinite(fs) and fs > 0):

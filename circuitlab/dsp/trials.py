@@ -604,6 +604,12 @@ def generate_trial(protocol: TrialProtocol | str, *, seed: int, **overrides: Any
     ------
     circuitlab.errors.SpecificationError
         For an unknown protocol or option, or inconsistent phases.
+
+    Examples
+    --------
+    >>> trial = generate_trial("mems", seed=1, pitch_um=440)
+    >>> trial.signals.shape, trial.ground_truth.slip_start, trial.ground_truth.slip_end
+    ((16, 2470), 2.0, 4.5)
     """
     if isinstance(protocol, str):
         if protocol not in PROTOCOLS:
