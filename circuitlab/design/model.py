@@ -1,0 +1,440 @@
+"""The design data model: a netlist plus what the netlist cannot say.
+
+A :class:`Design` is immutable plain data read from ``designs/<name>/design.toml``
+(see :mod:`circuitlab.design.schema` for the file format and its validation).
+Edits return new designs: :meth:`Design.with_values` substitutes element or
+``.param`` values (a PCB's bill of materials, a sweep point),
+:meth:`Design.with_packages` and :meth:`Design.with_tolerances` replace part
+packages and tolerances.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+from circuitlab.errors import DesignError, ValueParseError
+from circuitlab.expressions import Expression
+from circuitlab.netlist.circuit import Circuit
+from circuitlab.netlist.elements import Diode, OpAmp, SubcircuitInstance
+
+__all__ = [
+    "Tolerance",
+    "ToleranceRule",
+    "Measure",
+    "Target",
+    "Spec",
+    "IoSpec",
+    "FsrPart",
+    "Parts",
+    "ChecksConfig",
+    "Design",
+    "PACKAGE_RATINGS_W",
+    "CHECK_OPTIONS",
+    "CHECK_IDS",
+]
+
+#: Continuous power rating (W, at 70 °C) of thick-film chip resistors by package code.
+#: 0508 is the wide-terminal ("reverse geometry") 0805 of the thesis PCB.
+PACKAGE_RATINGS_W: dict[str, float] = {
+    "0201": 0.05,
+    "0402": 0.063,
+    "0603": 0.1,
+    "0508": 0.25,
+    "0805": 0.125,
+    "1206": 0.25,
+    "1210": 0.5,
+    "2010": 0.75,
+    "2512": 1.0,
+}
+
+#: Check ids and their options with defaults (``[checks.<id>]`` tables in design.toml).
+CHECK_OPTIONS: dict[str, dict[str, float]] = {
+    "gbw": {"max_gain_error_db": 0.5},
+    "slew": {"warn_fraction": 0.5},
+    "output-swing": {"min_headroom_v": 1.0},
+    "common-mode": {"min_margin_v": 0.5},
+    "diode-drop": {"warn_loss": 0.1, "fail_loss": 0.5, "temperature_c": 27.0},
+    "anti-alias": {"min_attenuation_db": 20.0},
+    "nyquist": {"near_fraction": 0.5},
+    "e-series": {"rtol": 1e-3},
+    "fsr-current": {"limit_ma_per_cm2": 1.0},
+    "power": {"derating": 0.5},
+}
+CHECK_IDS: tuple[str, ...] = tuple(CHECK_OPTIONS)
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """A component tolerance.
+
+    Attributes
+    ----------
+    relative
+        Half-width as a fraction of the nominal value (``0.01`` for 1 %).
+    distribution
+        ``"gaussian"`` (the tolerance is ``sigmas`` standard deviations) or
+        ``"uniform"`` (values spread evenly over ±tolerance).
+    sigmas
+        Standard deviations the tolerance spans for the Gaussian (3 by default).
+    """
+
+    relative: float
+    distribution: str = "gaussian"
+    sigmas: float = 3.0
+
+
+@dataclass(frozen=True)
+class ToleranceRule:
+    """``pattern = tolerance`` from ``[tolerances]`` (glob on element or .param names)."""
+
+    pattern: str
+    tolerance: Tolerance
+
+    def matches(self, name: str) -> bool:
+        return fnmatch.fnmatchcase(name.upper(), self.pattern.upper())
+
+
+@dataclass(frozen=True)
+class Measure:
+    """How a specification target is measured on the circuit (``measure = {...}``).
+
+    ``kind`` is one of ``gain``, ``gain_db``, ``slope``, ``pole``, ``zeta``,
+    ``corner``, ``attenuation_db``, ``dc``, ``dc_slope``; ``options`` holds
+    the kind's keys (``at_hz``, ``from_hz``...).
+    """
+
+    kind: str
+    node: str
+    options: Mapping[str, Any] = field(default_factory=dict)
+    ideal_opamps: bool = False
+
+
+@dataclass(frozen=True)
+class Target:
+    """One specification target: limits plus a closed form and/or a measurement.
+
+    ``low``/``high`` are the accepted bounds (``None``: unbounded on that side).
+    """
+
+    name: str
+    target: float | None
+    low: float | None
+    high: float | None
+    tolerance_text: str | None = None
+    unit: str = ""
+    formula: Expression | None = None
+    measure: Measure | None = None
+    note: str = ""
+
+    def accepts(self, value: float) -> bool:
+        """Whether ``value`` lies within the bounds."""
+        if value != value:  # NaN
+            return False
+        if self.low is not None and value < self.low:
+            return False
+        return not (self.high is not None and value > self.high)
+
+    def margin(self, value: float) -> float:
+        """Fraction of the tolerance band left: 1 dead on target, 0 at a bound, < 0 outside."""
+        if value != value:
+            return float("-inf")
+        if self.low is not None and self.high is not None:
+            center = self.target if self.target is not None else 0.5 * (self.low + self.high)
+            half = (self.high - center) if value >= center else (center - self.low)
+            if half <= 0:
+                return 0.0 if value == center else float("-inf")
+            return 1.0 - abs(value - center) / half
+        bound = self.low if self.low is not None else self.high
+        if bound is None:
+            return 1.0
+        scale = abs(bound) if bound else 1.0
+        return (value - bound) / scale if self.low is not None else (bound - value) / scale
+
+    def describe_limits(self) -> str:
+        """``1060 ± 2%``, ``≥ 20``, ``[3.6, 3.9]``."""
+        if self.target is not None and self.tolerance_text:
+            return f"{self.target:g} ± {self.tolerance_text}"
+        if self.low is not None and self.high is not None:
+            return f"[{self.low:g}, {self.high:g}]"
+        if self.low is not None:
+            return f"≥ {self.low:g}"
+        if self.high is not None:
+            return f"≤ {self.high:g}"
+        return "-"
+
+
+@dataclass(frozen=True)
+class Spec:
+    """``[spec]``: operating conditions and targets."""
+
+    band_hz: tuple[float, float] | None = None
+    sampling_rate_hz: float | None = None
+    rails_v: tuple[float, float] | None = None
+    input_amplitude_v: float | None = None
+    force_range_n: tuple[float, float] | None = None
+    targets: tuple[Target, ...] = ()
+
+    @property
+    def nyquist_hz(self) -> float | None:
+        """Half the sampling rate, or ``None``."""
+        return None if self.sampling_rate_hz is None else self.sampling_rate_hz / 2
+
+    def target(self, name: str) -> Target:
+        for item in self.targets:
+            if item.name == name:
+                return item
+        raise DesignError(f"no specification target named {name!r}")
+
+
+@dataclass(frozen=True)
+class IoSpec:
+    """``[io]``: input source, output node(s), envelope and sampled node, main analysis."""
+
+    output: str
+    input: str | None = None
+    outputs: tuple[str, ...] = ()
+    envelope: str | None = None
+    sampled: str | None = None
+    analysis: str = "ac"
+    dc_param: str | None = None
+    dc_range: tuple[float, float] | None = None
+
+    @property
+    def sampled_node(self) -> str:
+        """The node the ADC samples (default: the envelope if any, else the output)."""
+        return self.sampled or self.envelope or self.output
+
+
+@dataclass(frozen=True)
+class FsrPart:
+    """``[parts.fsr]``: the FSR element and its active area."""
+
+    element: str
+    sensor: str
+    active_area_cm2: float
+    force_param: str
+    max_force_n: float | None = None
+
+
+@dataclass(frozen=True)
+class Parts:
+    """``[parts]``: op-amp and diode part numbers, FSR, off-board parts, packages."""
+
+    opamps: Mapping[str, str] = field(default_factory=dict)
+    diodes: Mapping[str, str] = field(default_factory=dict)
+    fsr: FsrPart | None = None
+    off_board: tuple[str, ...] = ()
+    package: str = "0603"
+    packages: Mapping[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ChecksConfig:
+    """``[checks]``: which checks run and their options."""
+
+    run: tuple[str, ...] | None = None
+    skip: tuple[str, ...] = ()
+    options: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+
+    def enabled(self, check_id: str) -> bool:
+        if check_id in self.skip:
+            return False
+        return self.run is None or check_id in self.run
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    """A design: circuit, io, specification, tolerances, parts, series and checks.
+
+    Load one with :func:`circuitlab.design.load_design`.
+
+    Attributes
+    ----------
+    name, description
+        From ``[design]``.
+    folder
+        The design folder.
+    source
+        Path of ``design.toml``.
+    netlist_path
+        Path of the netlist.
+    circuit
+        The circuit (with :attr:`values` substituted).
+    values
+        Substitutions applied with :meth:`with_values` (element or .param -> value).
+    """
+
+    name: str
+    description: str
+    folder: Path
+    source: Path
+    netlist_path: Path
+    circuit: Circuit
+    io: IoSpec
+    spec: Spec
+    tolerances: tuple[ToleranceRule, ...] = ()
+    parts: Parts = field(default_factory=Parts)
+    series: Mapping[str, str] = field(default_factory=dict)
+    checks: ChecksConfig = field(default_factory=ChecksConfig)
+    values: Mapping[str, Any] = field(default_factory=dict)
+
+    # -------------------------------------------------------------- edits
+    def with_values(self, values: Mapping[str, Any] | None = None, /, **kwargs: Any) -> "Design":
+        """A new design with element or ``.param`` values replaced (see :meth:`Circuit.with_values`)."""
+        changes = dict(values or {})
+        changes.update(kwargs)
+        if not changes:
+            return self
+        circuit = self.circuit.with_values(changes)
+        merged = {**self.values, **changes}
+        return replace(self, circuit=circuit, values=merged)
+
+    def with_packages(self, packages: Mapping[str, str]) -> "Design":
+        """A new design with part packages replaced (``{"R6": "0805"}``)."""
+        unknown = [p for p in packages.values() if p not in PACKAGE_RATINGS_W]
+        if unknown:
+            raise DesignError(f"unknown package {unknown[0]!r} (known: {', '.join(PACKAGE_RATINGS_W)})")
+        parts = replace(self.parts, packages={**self.parts.packages, **{k.upper(): v for k, v in packages.items()}})
+        return replace(self, parts=parts)
+
+    def with_tolerances(self, tolerances: Mapping[str, Tolerance]) -> "Design":
+        """A new design where the named elements get these tolerances (they take precedence)."""
+        rules = tuple(ToleranceRule(name.upper(), tol) for name, tol in tolerances.items())
+        return replace(self, tolerances=rules + self.tolerances)
+
+    # ------------------------------------------------------------ lookups
+    def tolerance_of(self, name: str) -> Tolerance | None:
+        """Tolerance of element or .param ``name``: exact names first, then globs in file order."""
+        for rule in self.tolerances:
+            if rule.pattern.upper() == name.upper():
+                return rule.tolerance
+        for rule in self.tolerances:
+            if rule.matches(name):
+                return rule.tolerance
+        return None
+
+    def series_of(self, name: str) -> str | None:
+        """Declared E-series of element ``name`` (by name, else by its letter)."""
+        key = name.upper()
+        if key in self.series:
+            return self.series[key]
+        return self.series.get(key[:1])
+
+    def package_of(self, name: str) -> str:
+        """Package code of part ``name`` (default ``[parts] package``)."""
+        return self.parts.packages.get(name.upper(), self.parts.package)
+
+    def check_options(self, check_id: str) -> dict[str, float]:
+        """Options of check ``check_id``: defaults updated by ``[checks.<id>]``."""
+        return {**CHECK_OPTIONS[check_id], **self.checks.options.get(check_id, {})}
+
+    @property
+    def off_board(self) -> frozenset[str]:
+        """Designators that are not PCB parts (inside a sensor, the sensor itself)."""
+        names = {n.upper() for n in self.parts.off_board}
+        if self.parts.fsr is not None:
+            names.add(self.parts.fsr.element.upper())
+        return frozenset(names)
+
+    def board_parts(self) -> tuple[str, ...]:
+        """Top-level designators a bill of materials lists (R, C, L, D, op-amps, subcircuits)."""
+        names = []
+        for element in self.circuit.elements:
+            if element.letter in "RCLDX" and element.name.upper() not in self.off_board:
+                names.append(element.name)
+        return tuple(names)
+
+    def opamp_names(self) -> tuple[str, ...]:
+        return tuple(e.name for e in self.circuit.elements if isinstance(e, OpAmp))
+
+    def diode_names(self) -> tuple[str, ...]:
+        return tuple(e.name for e in self.circuit.elements if isinstance(e, Diode))
+
+    # ---------------------------------------------------------- evaluation
+    @cached_property
+    def param_values(self) -> dict[str, float]:
+        """Global ``.param`` values (numbers), in netlist order."""
+        return _resolve_params(self.circuit)
+
+    @cached_property
+    def element_values(self) -> dict[str, Any]:
+        """Primary value of every flat element by path (``R1``, ``X1.R2``), evaluated."""
+        flat = self.linear_circuit().flatten(check=False)
+        result: dict[str, Any] = {}
+        for element in flat.elements:
+            primary = element.element.primary_field
+            if primary and primary in element.values:
+                result[element.path] = element.values[primary]
+        return result
+
+    def formula_environment(self) -> dict[str, Any]:
+        """Names a spec formula may use: ``.param`` names and element paths (elements win)."""
+        env = dict(self.param_values)
+        env.update(self.element_values)
+        return env
+
+    def linear_circuit(self) -> Circuit:
+        """The circuit up to the rectifiers: nonlinear elements (diodes) removed.
+
+        Used by the linear analyses of the checks and the specification.  An
+        op-amp output drives the rectifier in every shipped design, so opening
+        the diode changes nothing upstream of it; the envelope node then only
+        sees its own R and C.
+        """
+        return _linear_view(self.circuit)
+
+    def evaluate_spec(self):
+        """Evaluate every ``[spec]`` target: see :func:`circuitlab.design.spec.evaluate_spec`."""
+        from circuitlab.design.spec import evaluate_spec
+
+        return evaluate_spec(self)
+
+
+def _linear_view(circuit: Circuit) -> Circuit:
+    if all(element.linear for element in circuit.elements) and all(
+        element.linear for definition in circuit.subcircuits for element in definition.elements
+    ):
+        return circuit
+    return replace(
+        circuit,
+        elements=tuple(e for e in circuit.elements if e.linear),
+        subcircuits=tuple(
+            replace(s, elements=tuple(e for e in s.elements if e.linear)) for s in circuit.subcircuits
+        ),
+    )
+
+
+def _resolve_params(circuit: Circuit) -> dict[str, float]:
+    pending = {name.lower(): (name, expression) for name, expression in circuit.params}
+    done: dict[str, float] = {}
+    names = {key: name for key, (name, _) in pending.items()}
+    visiting: list[str] = []
+
+    def value_of(key: str) -> float:
+        if key in done:
+            return done[key]
+        if key in visiting:
+            raise ValueParseError(f"circular .param definitions: {' -> '.join(visiting + [key])}",
+                                  source=circuit.source)
+        visiting.append(key)
+        name, expression = pending[key]
+        env = {dep.lower(): value_of(dep.lower()) for dep in expression.names() if dep.lower() in pending}
+        try:
+            done[key] = expression.evaluate(env)
+        except ValueParseError as error:
+            raise error.located(source=circuit.source, element=f".param {name}") from None
+        visiting.pop()
+        return done[key]
+
+    for key in pending:
+        value_of(key)
+    return {names[key]: value for key, value in done.items()}
+
+
+def is_subcircuit_instance(element: Any) -> bool:  # small helper for the BOM validation
+    return isinstance(element, SubcircuitInstance)

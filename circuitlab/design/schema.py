@@ -1,0 +1,697 @@
+"""Reading ``design.toml`` and validating it against the schema.
+
+Every problem is a :class:`~circuitlab.errors.DesignError` with a one-line
+message naming the file, the line where it can be found and the key:
+``designs/slip_stage/design.toml:14: [spec.fc1_hz].tolerance: expected a
+number or a percentage like "2%", got true``.
+
+The schema (documented for users in ``designs/README.md``)::
+
+    [design]      name, description, netlist                 (name, netlist required)
+    [io]          output (required), input, outputs, envelope, sampled,
+                  analysis = "ac" | "dc", dc_param, dc_range
+    [spec]        band_hz, sampling_rate_hz, rails_v, input_amplitude_v, force_range_n,
+                  and targets: NAME = {target, tolerance, min, max, unit, formula, measure, note}
+    [tolerances]  PATTERN = "1%" | {tolerance = "1%", distribution = "gaussian"|"uniform", sigmas = 3}
+    [parts]       package, off_board, [parts.opamps], [parts.diodes], [parts.packages], [parts.fsr]
+    [series]      R = "E24", C = "E12", or per element: R6 = "E6"
+    [checks]      run = [...], skip = [...], [checks.<id>] options
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from circuitlab.design.model import (
+    CHECK_IDS,
+    CHECK_OPTIONS,
+    PACKAGE_RATINGS_W,
+    ChecksConfig,
+    Design,
+    FsrPart,
+    IoSpec,
+    Measure,
+    Parts,
+    Spec,
+    Target,
+    Tolerance,
+    ToleranceRule,
+)
+from circuitlab.errors import CircuitlabError, DesignError, ValueParseError
+from circuitlab.expressions import Expression
+from circuitlab.netlist.circuit import Circuit
+from circuitlab.netlist.elements import Diode, OpAmp
+from circuitlab.values import E_SERIES, try_parse_value
+
+__all__ = ["load_design", "parse_tolerance", "DESIGN_FILE"]
+
+DESIGN_FILE = "design.toml"
+
+SECTIONS = ("design", "io", "spec", "tolerances", "parts", "series", "checks")
+SPEC_CONDITIONS = ("band_hz", "sampling_rate_hz", "rails_v", "input_amplitude_v", "force_range_n")
+TARGET_KEYS = ("target", "tolerance", "min", "max", "unit", "formula", "measure", "note")
+MEASURE_KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    # kind: (required keys, optional keys) besides kind, node, ideal_opamps
+    "gain": (("at_hz",), ()),
+    "gain_db": (("at_hz",), ()),
+    "slope": (("from_hz", "to_hz"), ()),
+    "pole": ((), ("pole", "near_hz")),
+    "zeta": ((), ("near_hz",)),
+    "corner": ((), ("edge", "reference")),
+    "attenuation_db": (("at_hz",), ()),
+    "dc": ((), ("values",)),
+    "dc_slope": (("param", "from", "to"), ("values",)),
+}
+DISTRIBUTIONS = ("gaussian", "uniform")
+
+
+class _Context:
+    """File name, raw text (for line numbers) and the netlist, while validating."""
+
+    def __init__(self, path: Path, text: str) -> None:
+        self.path = path
+        self.lines = text.splitlines()
+        self.circuit: Circuit | None = None
+
+    def line_of(self, table: str, key: str | None = None) -> int | None:
+        """Best-effort line of ``key`` inside ``[table]`` (or of the table header)."""
+        parts = table.split(".") if table else []
+        header = re.compile(r"^\s*\[\s*" + r"\s*\.\s*".join(re.escape(p) for p in parts) + r"\s*\]")
+        start = 0
+        if table:
+            found = next((i for i, line in enumerate(self.lines) if header.match(line)), None)
+            if found is None and len(parts) > 1:  # inline table: parent.key = {...}
+                parent_line = self.line_of(".".join(parts[:-1]), parts[-1])
+                return parent_line
+            if found is None:
+                return None
+            start = found
+            if key is None:
+                return found + 1
+        if key is None:
+            return None
+        pattern = re.compile(r"^\s*(\"?)" + re.escape(key) + r"\1\s*=")
+        inline = re.compile(r"[{,]\s*(\"?)" + re.escape(key) + r"\1\s*=")
+        for index in range(start + (1 if table else 0), len(self.lines)):
+            line = self.lines[index]
+            if index > start and re.match(r"^\s*\[", line) and table:
+                break
+            if pattern.match(line) or (table and inline.search(line)):
+                return index + 1
+        return None
+
+    def error(self, where: str, message: str, *, table: str = "", key: str | None = None) -> DesignError:
+        return DesignError(message, source=str(self.path), line=self.line_of(table, key), element=where)
+
+
+def _where(table: str, key: str | None = None) -> str:
+    return f"[{table}]" + (f".{key}" if key else "") if table else (key or "")
+
+
+def _type_name(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, str):
+        return f'"{value}"'
+    return repr(value)
+
+
+def _check_keys(ctx: _Context, table: str, data: Mapping[str, Any], allowed: tuple[str, ...]) -> None:
+    for key in data:
+        if key not in allowed:
+            raise ctx.error(_where(table, key), f"unknown key (allowed: {', '.join(allowed)})",
+                            table=table, key=key)
+
+
+def _string(ctx: _Context, table: str, data: Mapping[str, Any], key: str, *, required: bool = False,
+            default: str | None = None) -> str | None:
+    if key not in data:
+        if required:
+            raise ctx.error(_where(table, key), "missing required key", table=table)
+        return default
+    value = data[key]
+    if not isinstance(value, str) or not value.strip():
+        raise ctx.error(_where(table, key), f"expected a non-empty string, got {_type_name(value)}",
+                        table=table, key=key)
+    return value.strip()
+
+
+def _number(ctx: _Context, table: str, key: str, value: Any, *, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        parsed = try_parse_value(value) if isinstance(value, str) else None
+        if parsed is None:
+            raise ctx.error(_where(table, key), f"expected a number, got {_type_name(value)}",
+                            table=table, key=key)
+        value = parsed
+    value = float(value)
+    if not math.isfinite(value):
+        raise ctx.error(_where(table, key), "expected a finite number", table=table, key=key)
+    if positive and value <= 0:
+        raise ctx.error(_where(table, key), f"expected a number > 0, got {value:g}", table=table, key=key)
+    return value
+
+
+def _pair(ctx: _Context, table: str, key: str, value: Any, *, increasing: bool = True,
+          positive: bool = False) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise ctx.error(_where(table, key), f"expected a list of two numbers [low, high], got "
+                        f"{_type_name(value)}", table=table, key=key)
+    low, high = (_number(ctx, table, key, v, positive=positive) for v in value)
+    if increasing and not low < high:
+        raise ctx.error(_where(table, key), f"expected low < high, got [{low:g}, {high:g}]",
+                        table=table, key=key)
+    return low, high
+
+
+def _string_list(ctx: _Context, table: str, key: str, value: Any) -> tuple[str, ...]:
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
+        raise ctx.error(_where(table, key), f"expected a list of strings, got {_type_name(value)}",
+                        table=table, key=key)
+    return tuple(value)
+
+
+def parse_tolerance(text: Any) -> float:
+    """``"1%"``, ``"±1 %"``, ``"+/-0.5%"`` -> relative tolerance (0.01); raises ValueParseError."""
+    if isinstance(text, bool) or not isinstance(text, str):
+        raise ValueParseError(f'expected a percentage like "1%", got {_type_name(text)}')
+    cleaned = text.strip().replace("±", "").replace("+/-", "").replace(" ", "")
+    if not cleaned.endswith("%"):
+        raise ValueParseError(f'expected a percentage like "1%", got "{text}"')
+    try:
+        value = float(cleaned[:-1])
+    except ValueError:
+        raise ValueParseError(f'cannot read "{text}" as a percentage') from None
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueParseError(f'a tolerance must be >= 0 %, got "{text}"')
+    return value / 100.0
+
+
+# ------------------------------------------------------------------ sections
+def _design_section(ctx: _Context, data: Any) -> tuple[str, str, str]:
+    if not isinstance(data, dict):
+        raise ctx.error("[design]", "missing required table [design] (name, description, netlist)")
+    _check_keys(ctx, "design", data, ("name", "description", "netlist"))
+    name = _string(ctx, "design", data, "name", required=True)
+    description = _string(ctx, "design", data, "description", default="") or ""
+    netlist = _string(ctx, "design", data, "netlist", required=True)
+    return name, description, netlist  # type: ignore[return-value]
+
+
+def _node_exists(ctx: _Context, table: str, key: str, node: str) -> None:
+    circuit = ctx.circuit
+    assert circuit is not None
+    if node == "0" or node.lower() == "gnd":
+        raise ctx.error(_where(table, key), "ground is not a valid output node", table=table, key=key)
+    if node.lower() not in {n.lower() for n in circuit.nodes}:
+        known = ", ".join(circuit.nodes[:14])
+        raise ctx.error(_where(table, key), f"unknown node {node!r} (nodes: {known})", table=table, key=key)
+
+
+def _params(circuit: Circuit) -> dict[str, str]:
+    return {name.lower(): name for name, _ in circuit.params}
+
+
+def _io_section(ctx: _Context, data: Any) -> IoSpec:
+    if not isinstance(data, dict):
+        raise ctx.error("[io]", "missing required table [io] (at least output = \"NODE\")")
+    table = "io"
+    _check_keys(ctx, table, data, ("input", "output", "outputs", "envelope", "sampled", "analysis",
+                                   "dc_param", "dc_range"))
+    circuit = ctx.circuit
+    assert circuit is not None
+    output = _string(ctx, table, data, "output", required=True)
+    _node_exists(ctx, table, "output", output)  # type: ignore[arg-type]
+    source = _string(ctx, table, data, "input")
+    if source is not None:
+        element = next((e for e in circuit.elements if e.name.lower() == source.lower()), None)
+        if element is None or element.letter not in "VI":
+            raise ctx.error(_where(table, "input"), f"{source!r} is not an independent source of the netlist",
+                            table=table, key="input")
+    outputs = _string_list(ctx, table, "outputs", data["outputs"]) if "outputs" in data else ()
+    for node in outputs:
+        _node_exists(ctx, table, "outputs", node)
+    envelope = _string(ctx, table, data, "envelope")
+    if envelope is not None:
+        _node_exists(ctx, table, "envelope", envelope)
+    sampled = _string(ctx, table, data, "sampled")
+    if sampled is not None:
+        _node_exists(ctx, table, "sampled", sampled)
+    analysis = _string(ctx, table, data, "analysis", default="ac")
+    if analysis not in ("ac", "dc"):
+        raise ctx.error(_where(table, "analysis"), f'expected "ac" or "dc", got "{analysis}"',
+                        table=table, key="analysis")
+    dc_param = _string(ctx, table, data, "dc_param")
+    if dc_param is not None and dc_param.lower() not in _params(circuit):
+        raise ctx.error(_where(table, "dc_param"), f"no .param {dc_param!r} in the netlist",
+                        table=table, key="dc_param")
+    dc_range = _pair(ctx, table, "dc_range", data["dc_range"]) if "dc_range" in data else None
+    if analysis == "dc" and dc_param is None:
+        raise ctx.error(_where(table, "dc_param"), 'analysis = "dc" needs dc_param (the swept .param)',
+                        table=table)
+    if analysis == "ac" and source is None:
+        raise ctx.error(_where(table, "input"), 'analysis = "ac" needs input (the AC source)', table=table)
+    return IoSpec(output=output, input=source, outputs=outputs, envelope=envelope,  # type: ignore[arg-type]
+                  sampled=sampled, analysis=analysis, dc_param=dc_param, dc_range=dc_range)  # type: ignore[arg-type]
+
+
+def _bounds(ctx: _Context, table: str, data: Mapping[str, Any]) -> tuple[float | None, float | None, float | None, str | None]:
+    target = _number(ctx, table, "target", data["target"]) if "target" in data else None
+    tolerance_text = None
+    low = high = None
+    if "tolerance" in data:
+        if target is None:
+            raise ctx.error(_where(table, "tolerance"), "tolerance needs a target", table=table, key="tolerance")
+        raw = data["tolerance"]
+        if isinstance(raw, str):
+            try:
+                relative = parse_tolerance(raw)
+            except ValueParseError:
+                raise ctx.error(_where(table, "tolerance"),
+                                f'expected a number or a percentage like "2%", got {_type_name(raw)}',
+                                table=table, key="tolerance") from None
+            half = abs(target) * relative
+            tolerance_text = raw.strip()
+        elif isinstance(raw, (int, float)) and not isinstance(raw, bool):
+            half = _number(ctx, table, "tolerance", raw)
+            if half < 0:
+                raise ctx.error(_where(table, "tolerance"), "tolerance must be >= 0", table=table, key="tolerance")
+            tolerance_text = f"{half:g}"
+        else:
+            raise ctx.error(_where(table, "tolerance"),
+                            f'expected a number or a percentage like "2%", got {_type_name(raw)}',
+                            table=table, key="tolerance")
+        low, high = target - half, target + half
+    if "min" in data:
+        low = _number(ctx, table, "min", data["min"])
+    if "max" in data:
+        high = _number(ctx, table, "max", data["max"])
+    if target is not None and low is None and high is None:
+        raise ctx.error(_where(table), "a target needs a tolerance, min or max", table=table)
+    if low is None and high is None:
+        raise ctx.error(_where(table), "a target needs target + tolerance, or min and/or max", table=table)
+    if low is not None and high is not None and low > high:
+        raise ctx.error(_where(table), f"min {low:g} > max {high:g}", table=table)
+    return target, low, high, tolerance_text
+
+
+def _formula(ctx: _Context, table: str, text: Any, known: set[str]) -> Expression:
+    if not isinstance(text, str):
+        raise ctx.error(_where(table, "formula"), f"expected a string, got {_type_name(text)}",
+                        table=table, key="formula")
+    try:
+        expression = Expression.parse(text)
+    except ValueParseError as error:
+        raise ctx.error(_where(table, "formula"), error.message, table=table, key="formula") from None
+    for name in sorted(expression.names()):
+        if name.lower() not in known:
+            raise ctx.error(_where(table, "formula"),
+                            f"formula refers to {name!r}, which is neither an element nor a .param of the netlist",
+                            table=table, key="formula")
+    return expression
+
+
+def _measure(ctx: _Context, table: str, data: Any, default_node: str) -> Measure:
+    mtable = f"{table}.measure"
+    if not isinstance(data, dict):
+        raise ctx.error(_where(table, "measure"), f"expected a table {{kind = ..., ...}}, got {_type_name(data)}",
+                        table=table, key="measure")
+    kind = data.get("kind")
+    if kind not in MEASURE_KINDS:
+        raise ctx.error(_where(mtable, "kind"), f"expected one of {', '.join(MEASURE_KINDS)}, got "
+                        f"{_type_name(kind)}", table=table, key="measure")
+    required, optional = MEASURE_KINDS[kind]
+    _check_keys(ctx, mtable, data, ("kind", "node", "ideal_opamps") + required + optional)
+    for key in required:
+        if key not in data:
+            raise ctx.error(_where(mtable, key), f"measure kind {kind!r} needs {key!r}", table=table, key="measure")
+    node = _string(ctx, mtable, data, "node", default=default_node)
+    _node_exists(ctx, mtable, "node", node)  # type: ignore[arg-type]
+    ideal = data.get("ideal_opamps", False)
+    if not isinstance(ideal, bool):
+        raise ctx.error(_where(mtable, "ideal_opamps"), f"expected true or false, got {_type_name(ideal)}",
+                        table=table, key="measure")
+    options: dict[str, Any] = {}
+    circuit = ctx.circuit
+    assert circuit is not None
+    params = _params(circuit)
+    elements = {e.name.lower() for e in circuit.elements}
+    for key in required + optional:
+        if key not in data:
+            continue
+        value = data[key]
+        if key in ("at_hz", "from_hz", "to_hz", "near_hz"):
+            options[key] = _number(ctx, mtable, key, value, positive=True)
+        elif key in ("from", "to"):
+            options[key] = _number(ctx, mtable, key, value)
+        elif key == "param":
+            if not isinstance(value, str) or value.lower() not in params:
+                raise ctx.error(_where(mtable, key), f"no .param {value!r} in the netlist", table=table, key="measure")
+            options[key] = value
+        elif key == "pole":
+            if value not in ("real", "complex", "any"):
+                raise ctx.error(_where(mtable, key), f'expected "real", "complex" or "any", got {_type_name(value)}',
+                                table=table, key="measure")
+            options[key] = value
+        elif key == "reference":
+            if value not in ("peak", "ideal_peak"):
+                raise ctx.error(_where(mtable, key), f'expected "peak" or "ideal_peak", got {_type_name(value)}',
+                                table=table, key="measure")
+            options[key] = value
+        elif key == "edge":
+            if value not in ("low", "high"):
+                raise ctx.error(_where(mtable, key), f'expected "low" or "high", got {_type_name(value)}',
+                                table=table, key="measure")
+            options[key] = value
+        elif key == "values":
+            if not isinstance(value, dict):
+                raise ctx.error(_where(mtable, key), f"expected a table of substitutions, got {_type_name(value)}",
+                                table=table, key="measure")
+            substitutions = {}
+            for name, raw in value.items():
+                if name.lower() not in params and name.lower() not in elements:
+                    raise ctx.error(_where(mtable, f"values.{name}"),
+                                    f"no element or .param named {name!r}", table=table, key="measure")
+                substitutions[name] = _number(ctx, mtable, f"values.{name}", raw)
+            options[key] = substitutions
+    if kind in ("slope",) and not options["from_hz"] < options["to_hz"]:
+        raise ctx.error(_where(mtable, "to_hz"), "expected from_hz < to_hz", table=table, key="measure")
+    if kind == "dc_slope" and options["from"] == options["to"]:
+        raise ctx.error(_where(mtable, "to"), "expected from != to", table=table, key="measure")
+    return Measure(kind=kind, node=node, options=options, ideal_opamps=ideal)  # type: ignore[arg-type]
+
+
+def _spec_section(ctx: _Context, data: Any, io: IoSpec) -> Spec:
+    if data is None:
+        return Spec()
+    if not isinstance(data, dict):
+        raise ctx.error("[spec]", f"expected a table, got {_type_name(data)}")
+    table = "spec"
+    conditions: dict[str, Any] = {}
+    targets: list[Target] = []
+    circuit = ctx.circuit
+    assert circuit is not None
+    known = {e.name.lower() for e in circuit.elements} | set(_params(circuit))
+    known |= {f"{e.name}.{inner.name}".lower() for e in circuit.elements if e.letter == "X"
+              for definition in [circuit.subcircuit(getattr(e, "subcircuit", ""))] if definition
+              for inner in definition.elements}
+    for key, value in data.items():
+        if key in SPEC_CONDITIONS:
+            if key == "band_hz":
+                low, high = _pair(ctx, table, key, value)
+                if low < 0:
+                    raise ctx.error(_where(table, key), "band edges must be >= 0 Hz", table=table, key=key)
+                conditions[key] = (low, high)
+            elif key == "rails_v":
+                conditions[key] = _pair(ctx, table, key, value)
+            elif key == "force_range_n":
+                conditions[key] = _pair(ctx, table, key, value, positive=True)
+            else:
+                conditions[key] = _number(ctx, table, key, value, positive=True)
+            continue
+        if not isinstance(value, dict):
+            raise ctx.error(_where(table, key),
+                            f"unknown key (operating conditions are {', '.join(SPEC_CONDITIONS)}; "
+                            "anything else must be a target table {target = ..., tolerance = ..., formula = ...})",
+                            table=table, key=key)
+        ttable = f"{table}.{key}"
+        _check_keys(ctx, ttable, value, TARGET_KEYS)
+        target, low, high, tolerance_text = _bounds(ctx, ttable, value)
+        formula = _formula(ctx, ttable, value["formula"], known) if "formula" in value else None
+        measure = _measure(ctx, ttable, value["measure"], io.output) if "measure" in value else None
+        if formula is None and measure is None:
+            raise ctx.error(_where(ttable), "a target needs a formula or a measure (or both)", table=ttable)
+        unit = _string(ctx, ttable, value, "unit", default="") or ""
+        note = _string(ctx, ttable, value, "note", default="") or ""
+        targets.append(Target(name=key, target=target, low=low, high=high, tolerance_text=tolerance_text,
+                              unit=unit, formula=formula, measure=measure, note=note))
+    return Spec(targets=tuple(targets), **conditions)
+
+
+def _element_names(circuit: Circuit) -> dict[str, Any]:
+    return {e.name.lower(): e for e in circuit.elements}
+
+
+def _tolerances_section(ctx: _Context, data: Any) -> tuple[ToleranceRule, ...]:
+    if data is None:
+        return ()
+    table = "tolerances"
+    if not isinstance(data, dict):
+        raise ctx.error("[tolerances]", f"expected a table, got {_type_name(data)}")
+    circuit = ctx.circuit
+    assert circuit is not None
+    names = [e.name for e in circuit.elements if e.primary_field is not None] + [n for n, _ in circuit.params]
+    rules = []
+    for pattern, raw in data.items():
+        rule_table = f"{table}.{pattern}"
+        distribution, sigmas = "gaussian", 3.0
+        if isinstance(raw, dict):
+            _check_keys(ctx, rule_table, raw, ("tolerance", "distribution", "sigmas"))
+            if "tolerance" not in raw:
+                raise ctx.error(_where(rule_table, "tolerance"), "missing required key", table=table, key=pattern)
+            text = raw["tolerance"]
+            distribution = raw.get("distribution", "gaussian")
+            if distribution not in DISTRIBUTIONS:
+                raise ctx.error(_where(rule_table, "distribution"),
+                                f"expected one of {', '.join(DISTRIBUTIONS)}, got {_type_name(distribution)}",
+                                table=table, key=pattern)
+            if "sigmas" in raw:
+                sigmas = _number(ctx, rule_table, "sigmas", raw["sigmas"], positive=True)
+        else:
+            text = raw
+        try:
+            relative = parse_tolerance(text)
+        except ValueParseError as error:
+            raise ctx.error(_where(table, pattern), error.message, table=table, key=pattern) from None
+        rule = ToleranceRule(pattern, Tolerance(relative, distribution, sigmas))
+        if not any(rule.matches(name) for name in names):
+            raise ctx.error(_where(table, pattern),
+                            f"pattern {pattern!r} matches no element or .param of the netlist",
+                            table=table, key=pattern)
+        rules.append(rule)
+    return tuple(rules)
+
+
+def _parts_section(ctx: _Context, data: Any) -> Parts:
+    if data is None:
+        return Parts()
+    table = "parts"
+    if not isinstance(data, dict):
+        raise ctx.error("[parts]", f"expected a table, got {_type_name(data)}")
+    _check_keys(ctx, table, data, ("opamps", "diodes", "fsr", "off_board", "package", "packages"))
+    circuit = ctx.circuit
+    assert circuit is not None
+    elements = _element_names(circuit)
+    opamps: dict[str, str] = {}
+    for name, model in (data.get("opamps") or {}).items():
+        element = elements.get(name.lower())
+        if not isinstance(element, OpAmp):
+            raise ctx.error(_where("parts.opamps", name), f"{name!r} is not an op-amp instance of the netlist",
+                            table="parts.opamps", key=name)
+        if not isinstance(model, str) or model.upper() != element.model.upper():
+            raise ctx.error(_where("parts.opamps", name),
+                            f"the netlist makes {name} a {element.model}, not {_type_name(model)}",
+                            table="parts.opamps", key=name)
+        opamps[element.name] = model
+    diodes: dict[str, str] = {}
+    for name, part in (data.get("diodes") or {}).items():
+        element = elements.get(name.lower())
+        if not isinstance(element, Diode):
+            raise ctx.error(_where("parts.diodes", name), f"{name!r} is not a diode of the netlist",
+                            table="parts.diodes", key=name)
+        if not isinstance(part, str) or not part:
+            raise ctx.error(_where("parts.diodes", name), f"expected a part number string, got {_type_name(part)}",
+                            table="parts.diodes", key=name)
+        if circuit.model(element.model) is None:
+            raise ctx.error(_where("parts.diodes", name), f"the netlist has no .model {element.model} for {name}",
+                            table="parts.diodes", key=name)
+        diodes[element.name] = part
+    off_board = _string_list(ctx, table, "off_board", data["off_board"]) if "off_board" in data else ()
+    for name in off_board:
+        if name.lower() not in elements:
+            raise ctx.error(_where(table, "off_board"), f"unknown element {name!r}", table=table, key="off_board")
+    package = _string(ctx, table, data, "package", default="0603")
+    if package not in PACKAGE_RATINGS_W:
+        raise ctx.error(_where(table, "package"), f"unknown package {package!r} (known: {', '.join(PACKAGE_RATINGS_W)})",
+                        table=table, key="package")
+    packages: dict[str, str] = {}
+    for name, code in (data.get("packages") or {}).items():
+        if name.lower() not in elements:
+            raise ctx.error(_where("parts.packages", name), f"unknown element {name!r}", table="parts.packages", key=name)
+        if code not in PACKAGE_RATINGS_W:
+            raise ctx.error(_where("parts.packages", name), f"unknown package {_type_name(code)} "
+                            f"(known: {', '.join(PACKAGE_RATINGS_W)})", table="parts.packages", key=name)
+        packages[name.upper()] = code
+    fsr = _fsr_part(ctx, data["fsr"]) if "fsr" in data else None
+    return Parts(opamps=opamps, diodes=diodes, fsr=fsr, off_board=tuple(off_board), package=package,  # type: ignore[arg-type]
+                 packages=packages)
+
+
+def _fsr_part(ctx: _Context, data: Any) -> FsrPart:
+    table = "parts.fsr"
+    if not isinstance(data, dict):
+        raise ctx.error("[parts.fsr]", f"expected a table, got {_type_name(data)}")
+    _check_keys(ctx, table, data, ("element", "sensor", "active_area_cm2", "active_diameter_mm",
+                                   "force_param", "max_force_n"))
+    circuit = ctx.circuit
+    assert circuit is not None
+    element = _string(ctx, table, data, "element", required=True)
+    found = _element_names(circuit).get(element.lower())  # type: ignore[union-attr]
+    if found is None or found.letter != "R":
+        raise ctx.error(_where(table, "element"), f"{element!r} is not a resistor of the netlist",
+                        table=table, key="element")
+    sensor = _string(ctx, table, data, "sensor", default="FSR") or "FSR"
+    if ("active_area_cm2" in data) == ("active_diameter_mm" in data):
+        raise ctx.error(_where(table, "active_area_cm2"), "give exactly one of active_area_cm2 or active_diameter_mm",
+                        table=table)
+    if "active_area_cm2" in data:
+        area = _number(ctx, table, "active_area_cm2", data["active_area_cm2"], positive=True)
+    else:
+        diameter = _number(ctx, table, "active_diameter_mm", data["active_diameter_mm"], positive=True)
+        area = math.pi * (diameter / 10.0) ** 2 / 4.0
+    force_param = _string(ctx, table, data, "force_param", required=True)
+    if force_param.lower() not in _params(circuit):  # type: ignore[union-attr]
+        raise ctx.error(_where(table, "force_param"), f"no .param {force_param!r} in the netlist",
+                        table=table, key="force_param")
+    max_force = _number(ctx, table, "max_force_n", data["max_force_n"], positive=True) if "max_force_n" in data else None
+    return FsrPart(element=found.name, sensor=sensor, active_area_cm2=area, force_param=force_param,  # type: ignore[arg-type]
+                   max_force_n=max_force)
+
+
+def _series_section(ctx: _Context, data: Any) -> dict[str, str]:
+    if data is None:
+        return {}
+    table = "series"
+    if not isinstance(data, dict):
+        raise ctx.error("[series]", f"expected a table, got {_type_name(data)}")
+    circuit = ctx.circuit
+    assert circuit is not None
+    elements = _element_names(circuit)
+    result = {}
+    for key, name in data.items():
+        if not (len(key) == 1 and key.upper() in "RCL") and key.lower() not in elements:
+            raise ctx.error(_where(table, key), "expected an element class (R, C, L) or an element of the netlist",
+                            table=table, key=key)
+        if not isinstance(name, str) or name.upper() not in E_SERIES:
+            raise ctx.error(_where(table, key), f"unknown E-series {_type_name(name)} (known: {', '.join(E_SERIES)})",
+                            table=table, key=key)
+        result[key.upper()] = name.upper()
+    return result
+
+
+def _checks_section(ctx: _Context, data: Any) -> ChecksConfig:
+    if data is None:
+        return ChecksConfig()
+    table = "checks"
+    if not isinstance(data, dict):
+        raise ctx.error("[checks]", f"expected a table, got {_type_name(data)}")
+    run = None
+    skip: tuple[str, ...] = ()
+    options: dict[str, dict[str, float]] = {}
+    for key, value in data.items():
+        if key in ("run", "skip"):
+            ids = _string_list(ctx, table, key, value)
+            for check_id in ids:
+                if check_id not in CHECK_IDS:
+                    raise ctx.error(_where(table, key), f"unknown check {check_id!r} (known: {', '.join(CHECK_IDS)})",
+                                    table=table, key=key)
+            if key == "run":
+                run = ids
+            else:
+                skip = ids
+            continue
+        if key not in CHECK_IDS:
+            raise ctx.error(_where(table, key), f"unknown key (run, skip, or a check id: {', '.join(CHECK_IDS)})",
+                            table=table, key=key)
+        if not isinstance(value, dict):
+            raise ctx.error(_where(table, key), f"expected a table of options, got {_type_name(value)}",
+                            table=table, key=key)
+        allowed = tuple(CHECK_OPTIONS[key])
+        _check_keys(ctx, f"{table}.{key}", value, allowed)
+        options[key] = {name: _number(ctx, f"{table}.{key}", name, raw) for name, raw in value.items()}
+    return ChecksConfig(run=run, skip=skip, options=options)
+
+
+# ------------------------------------------------------------------- loading
+def _locate(path: str | Path) -> Path:
+    path = Path(path)
+    if path.is_dir():
+        path = path / DESIGN_FILE
+    if not path.exists():
+        raise DesignError("design file not found (give a design folder or its design.toml)", source=str(path))
+    return path
+
+
+def load_design(path: str | Path) -> Design:
+    """Load and validate a design folder (or its ``design.toml``).
+
+    Parameters
+    ----------
+    path
+        ``designs/slip_stage`` or ``designs/slip_stage/design.toml``.
+
+    Returns
+    -------
+    Design
+
+    Raises
+    ------
+    circuitlab.errors.DesignError
+        When design.toml does not follow the schema (the message names the
+        file, line and key); netlist errors are raised as
+        :class:`~circuitlab.errors.NetlistError` naming the netlist file.
+
+    Examples
+    --------
+    >>> design = load_design("designs/accelerometer_rc")  # doctest: +SKIP
+    >>> design.spec.sampling_rate_hz  # doctest: +SKIP
+    2000.0
+    """
+    source = _locate(path)
+    try:
+        text = source.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise DesignError("design.toml is not UTF-8 text", source=str(source)) from None
+    ctx = _Context(source, text)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        message = str(error)
+        match = re.search(r"\(at line (\d+), column \d+\)", message)
+        line = int(match.group(1)) if match else None
+        message = re.sub(r"\s*\(at line \d+, column \d+\)", "", message)
+        raise DesignError(f"invalid TOML: {message}", source=str(source), line=line) from None
+    for key in data:
+        if key not in SECTIONS:
+            raise ctx.error(key, f"unknown table (allowed: {', '.join(SECTIONS)})", key=key)
+    name, description, netlist = _design_section(ctx, data.get("design"))
+    netlist_path = (source.parent / netlist).resolve()
+    if not netlist_path.is_file():
+        raise ctx.error("[design].netlist", f"netlist file {netlist!r} not found next to design.toml",
+                        table="design", key="netlist")
+    try:
+        circuit = Circuit.from_spice(netlist_path)
+    except CircuitlabError:
+        raise
+    ctx.circuit = circuit
+    io = _io_section(ctx, data.get("io"))
+    spec = _spec_section(ctx, data.get("spec"), io)
+    tolerances = _tolerances_section(ctx, data.get("tolerances"))
+    parts = _parts_section(ctx, data.get("parts"))
+    series = _series_section(ctx, data.get("series"))
+    checks = _checks_section(ctx, data.get("checks"))
+    if io.analysis == "dc" and io.dc_range is None and spec.force_range_n is None:
+        raise ctx.error("[io].dc_range", 'analysis = "dc" needs dc_range (or [spec] force_range_n)', table="io")
+    return Design(name=name, description=description, folder=source.parent, source=source,
+                  netlist_path=netlist_path, circuit=circuit, io=io, spec=spec, tolerances=tolerances,
+                  parts=parts, series=series, checks=checks)

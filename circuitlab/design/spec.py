@@ -1,0 +1,269 @@
+"""Evaluating a design's ``[spec]`` targets: closed forms and measurements.
+
+Each target may carry a ``formula`` (a closed form of element values and
+``.param`` names, evaluated with the whitelist expression parser) and a
+``measure`` (an analysis of the circuit: AC gain, slope, poles, corner, DC
+voltage).  Both are computed from the netlist, never typed in, and both are
+judged against the target's bounds.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from circuitlab.design.model import Design, Measure, Target
+from circuitlab.errors import AnalysisError, DesignError
+
+__all__ = ["TargetResult", "SpecReport", "evaluate_spec", "measure", "poles_hz"]
+
+
+@dataclass(frozen=True)
+class TargetResult:
+    """A target with its computed values.
+
+    Attributes
+    ----------
+    target
+        The specification target.
+    formula_value
+        Value of the closed form (``None`` without a formula).
+    measured_value
+        Value of the measurement (``None`` without a measure).
+    """
+
+    target: Target
+    formula_value: float | None
+    measured_value: float | None
+
+    @property
+    def name(self) -> str:
+        return self.target.name
+
+    @property
+    def values(self) -> tuple[float, ...]:
+        return tuple(v for v in (self.formula_value, self.measured_value) if v is not None)
+
+    @property
+    def value(self) -> float:
+        """The value judged first: the measurement if any, else the closed form."""
+        return self.measured_value if self.measured_value is not None else self.formula_value  # type: ignore[return-value]
+
+    @property
+    def passed(self) -> bool:
+        """Whether every computed value lies within the bounds."""
+        return all(self.target.accepts(v) for v in self.values)
+
+    @property
+    def margin(self) -> float:
+        """The smaller margin of the computed values (see :meth:`Target.margin`)."""
+        return min(self.target.margin(v) for v in self.values)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "unit": self.target.unit,
+            "target": self.target.target,
+            "low": self.target.low,
+            "high": self.target.high,
+            "formula": self.target.formula.text if self.target.formula else None,
+            "formula_value": self.formula_value,
+            "measure": self.target.measure.kind if self.target.measure else None,
+            "measured_value": self.measured_value,
+            "passed": self.passed,
+            "margin": None if not math.isfinite(self.margin) else self.margin,
+            "note": self.target.note,
+        }
+
+
+@dataclass(frozen=True)
+class SpecReport:
+    """All target results of a design."""
+
+    design: str
+    results: tuple[TargetResult, ...]
+
+    @property
+    def passed(self) -> bool:
+        return all(r.passed for r in self.results)
+
+    def __getitem__(self, name: str) -> TargetResult:
+        for result in self.results:
+            if result.name == name:
+                return result
+        raise KeyError(name)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"design": self.design, "passed": self.passed, "targets": [r.to_dict() for r in self.results]}
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2)
+
+    def table(self) -> str:
+        """Plain-text table: name, limits, closed form, measured, verdict."""
+        rows = [("target", "limits", "formula", "measured", "")]
+        for r in self.results:
+            rows.append((
+                r.name + (f" ({r.target.unit})" if r.target.unit else ""),
+                r.target.describe_limits(),
+                "-" if r.formula_value is None else f"{r.formula_value:.5g}",
+                "-" if r.measured_value is None else f"{r.measured_value:.5g}",
+                "ok" if r.passed else "MISSED",
+            ))
+        widths = [max(len(row[i]) for row in rows) for i in range(5)]
+        return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in rows)
+
+
+def evaluate_spec(design: Design) -> SpecReport:
+    """Compute every target of ``design`` (closed form and measurement)."""
+    env = design.formula_environment()
+    results = []
+    for target in design.spec.targets:
+        formula_value = None
+        if target.formula is not None:
+            try:
+                formula_value = float(target.formula.evaluate(env))
+            except Exception as error:  # a formula that cannot be evaluated is a design error
+                raise DesignError(f"formula {target.formula.text!r} cannot be evaluated: {error}",
+                                  source=str(design.source), element=f"[spec.{target.name}]") from None
+        measured = measure(design, target.measure, target=target) if target.measure is not None else None
+        results.append(TargetResult(target, formula_value, measured))
+    return SpecReport(design.name, tuple(results))
+
+
+# ---------------------------------------------------------------- measuring
+def _ac(design: Design, node: str, frequencies: Any, *, ideal: bool) -> np.ndarray:
+    from circuitlab.analysis.ac import ac_analysis
+
+    result = ac_analysis(design.linear_circuit(), node=node, source=design.io.input,
+                         frequencies=np.atleast_1d(np.asarray(frequencies, dtype=float)), ideal_opamps=ideal)
+    return result.response
+
+
+def _db(response: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore"):
+        return 20 * np.log10(np.abs(response))
+
+
+def poles_hz(design: Design, node: str, *, ideal_opamps: bool = True) -> list[tuple[float, float, bool]]:
+    """Poles of V(node)/input as ``(natural frequency Hz, damping ζ, is_complex)``, one per pair."""
+    from circuitlab.analysis.linear import prepare, transfer_function_zpk
+
+    flat = prepare(design.linear_circuit(), ideal_opamps=ideal_opamps)
+    _zeros, poles, _gain = transfer_function_zpk(flat, node, source=design.io.input)
+    result = []
+    for pole in poles:
+        magnitude = abs(pole)
+        if magnitude == 0:
+            continue
+        is_complex = abs(pole.imag) > 1e-6 * magnitude
+        if is_complex and pole.imag < 0:
+            continue
+        result.append((magnitude / (2 * math.pi), -pole.real / magnitude, is_complex))
+    return sorted(result)
+
+
+def _nearest(candidates: list[tuple[float, float, bool]], near: float | None) -> tuple[float, float, bool]:
+    if near is None:
+        return candidates[0]
+    return min(candidates, key=lambda c: abs(math.log(c[0] / near)))
+
+
+def measure(design: Design, spec: Measure, *, target: Target | None = None) -> float:
+    """Evaluate one measurement on ``design`` (see ``designs/README.md`` for the kinds)."""
+    kind, node, options = spec.kind, spec.node, spec.options
+    ideal = spec.ideal_opamps
+    if kind in ("gain", "gain_db", "slope", "corner", "attenuation_db") and design.io.input is None:
+        raise DesignError(f"measure {kind!r} needs [io] input (an AC source)", source=str(design.source))
+    if kind == "gain":
+        return float(np.abs(_ac(design, node, options["at_hz"], ideal=ideal))[0])
+    if kind == "gain_db":
+        return float(_db(_ac(design, node, options["at_hz"], ideal=ideal))[0])
+    if kind == "slope":
+        f1, f2 = options["from_hz"], options["to_hz"]
+        db = _db(_ac(design, node, [f1, f2], ideal=ideal))
+        return float((db[1] - db[0]) / math.log10(f2 / f1))
+    if kind in ("pole", "zeta"):
+        candidates = poles_hz(design, node, ideal_opamps=ideal)
+        wanted = options.get("pole", "any") if kind == "pole" else "complex"
+        if wanted != "any":
+            candidates = [c for c in candidates if c[2] == (wanted == "complex")]
+        if not candidates:
+            raise AnalysisError(f"V({node}) has no {'' if wanted == 'any' else wanted + ' '}pole to measure")
+        near = options.get("near_hz")
+        if near is None and kind == "pole" and target is not None and target.target is not None:
+            near = target.target
+        frequency, zeta, _ = _nearest(candidates, near)
+        return float(frequency if kind == "pole" else zeta)
+    if kind == "corner":
+        return _corner(design, node, options.get("edge", "low"), ideal=ideal,
+                       reference=options.get("reference", "peak"))
+    if kind == "attenuation_db":
+        at = options["at_hz"]
+        reference = _passband_db(design, node, at, ideal=ideal)
+        return float(reference - _db(_ac(design, node, at, ideal=ideal))[0])
+    if kind == "dc":
+        return float(_dc(design, node, options.get("values", {}), ideal=ideal))
+    if kind == "dc_slope":
+        base = dict(options.get("values", {}))
+        low = _dc(design, node, {**base, options["param"]: options["from"]}, ideal=ideal)
+        high = _dc(design, node, {**base, options["param"]: options["to"]}, ideal=ideal)
+        return float((high - low) / (options["to"] - options["from"]))
+    raise DesignError(f"unknown measure kind {kind!r}")  # pragma: no cover - validated on load
+
+
+def _dc(design: Design, node: str, values: Mapping[str, float], *, ideal: bool) -> float:
+    from circuitlab.analysis.linear import ideal_opamp_circuit
+    from circuitlab.analysis.op import operating_point
+
+    circuit = design.linear_circuit()
+    if ideal:
+        circuit = ideal_opamp_circuit(circuit)
+    return float(operating_point(circuit, values=dict(values) or None).voltage(node))
+
+
+def _passband_db(design: Design, node: str, at_hz: float, *, ideal: bool) -> float:
+    """Largest gain over the band of interest (or 1 Hz .. at_hz), dB."""
+    from circuitlab.analysis.ac import frequency_grid
+
+    band = design.spec.band_hz
+    low, high = (band if band is not None else (1.0, at_hz))
+    grid = frequency_grid(max(low, 1e-3), high, 100)
+    return float(np.max(_db(_ac(design, node, grid, ideal=ideal))))
+
+
+def _corner(design: Design, node: str, edge: str, *, ideal: bool, reference: str = "peak") -> float:
+    """−3 dB frequency (1 Hz .. 10 MHz), refined by bisection.
+
+    The level is 3.01 dB below the peak gain of the response itself
+    (``reference="peak"``) or of the same circuit with ideal op-amps
+    (``"ideal_peak"``: the nominal pass-band gain, as a datasheet or the
+    thesis quotes it).
+    """
+    from scipy.optimize import brentq
+
+    from circuitlab.analysis.ac import frequency_grid
+
+    grid = frequency_grid(1.0, 1e7, 100)
+    db = _db(_ac(design, node, grid, ideal=ideal))
+    peak = float(np.max(db if reference == "peak" or ideal else _db(_ac(design, node, grid, ideal=True))))
+    level = peak - 20 * math.log10(math.sqrt(2))
+    above = db >= level
+    indices = np.nonzero(np.diff(above.astype(int)))[0]
+    if edge == "low":
+        indices = [k for k in indices if not above[k] and above[k + 1]]
+    else:
+        indices = [k for k in indices if above[k] and not above[k + 1]]
+    if not len(indices):
+        raise AnalysisError(f"V({node}) has no {edge} -3 dB corner between 1 Hz and 10 MHz")
+    k = indices[0] if edge == "low" else indices[-1]
+
+    def excess(log_f: float) -> float:
+        return float(_db(_ac(design, node, 10**log_f, ideal=ideal))[0] - level)
+
+    return float(10 ** brentq(excess, math.log10(grid[k]), math.log10(grid[k + 1]), xtol=1e-12))
