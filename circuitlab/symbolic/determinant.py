@@ -1,0 +1,409 @@
+"""Bounded determinants of sparse polynomial matrices (memoized Laplace expansion).
+
+The determinant of an MNA matrix is computed by expanding along the sparsest
+remaining row or column and memoizing every minor under the pair of bit masks
+``(remaining rows, remaining columns)``.  Minors that different expansion paths
+reach are computed once, which is the idea behind determinant decision
+diagrams in symbolic circuit analysis.  Entries are elements of a sympy sparse
+polynomial ring (:class:`sympy.polys.rings.PolyElement`), so the arithmetic
+never touches generic :class:`sympy.Expr` trees.
+
+For an 8-section RC ladder with every R and C symbolic (17 ring generators,
+1,597 denominator terms) the expansion takes a few milliseconds; fraction-free
+elimination or :meth:`DomainMatrix.det` take seconds on the same ring because
+they build huge intermediate quotients.
+
+The expansion is bounded: a structural pass counts the distinct minors before
+any polynomial arithmetic, and the arithmetic stops as soon as a minor grows
+past a term budget.  Both raise :class:`~circuitlab.errors.AnalysisError`
+with the limit in the message.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from circuitlab.errors import AnalysisError
+
+__all__ = [
+    "DeterminantLimits",
+    "DEFAULT_LIMITS",
+    "MinorExpansion",
+    "determinant",
+    "transfer_ratio",
+]
+
+#: advice appended to every refusal
+_ADVICE = ("use numeric values (drop --symbolic / symbolic=False) or make fewer elements "
+           "symbolic (substitute numbers for some of them)")
+
+
+@dataclass(frozen=True)
+class DeterminantLimits:
+    """Size limits of a symbolic determinant.
+
+    Attributes
+    ----------
+    max_size
+        Largest matrix dimension accepted.
+    max_minors
+        Largest number of distinct minors the memoized expansion may visit
+        (counted structurally before any arithmetic).
+    max_terms
+        Largest number of terms of any single minor (checked during the
+        arithmetic); 500,000 terms of a 25-generator ring take about 150 MB.
+    max_total_terms
+        Largest number of terms held in the memo altogether.
+    """
+
+    max_size: int = 400
+    max_minors: int = 300_000
+    max_terms: int = 500_000
+    max_total_terms: int = 3_000_000
+
+
+DEFAULT_LIMITS = DeterminantLimits()
+
+
+def _bits(mask: int):
+    """Indices of the set bits of ``mask`` in increasing order."""
+    while mask:
+        low = mask & -mask
+        yield low.bit_length() - 1
+        mask ^= low
+
+
+class _PackedMonomials:
+    """Exponent vectors packed into one integer: monomial products become additions.
+
+    Each generator gets a whole number of bytes, wide enough for an upper
+    bound of its degree in any minor (the sum over rows of its largest degree
+    in the row), so packed exponents never overflow into their neighbours.
+    With one byte per generator (degrees below 256, the usual case) packing
+    and unpacking go through :meth:`int.to_bytes`.
+    """
+
+    def __init__(self, ring: Any, entries: Mapping[tuple[int, int], Any]) -> None:
+        count = len(ring.gens)
+        row_max: dict[int, list[int]] = {}
+        for (row, _column), value in entries.items():
+            maxima = row_max.setdefault(row, [0] * count)
+            for monomial in value.itermonoms():
+                for index, exponent in enumerate(monomial):
+                    if exponent > maxima[index]:
+                        maxima[index] = exponent
+        bounds = [sum(maxima[index] for maxima in row_max.values()) for index in range(count)]
+        self.ring = ring
+        self.count = count
+        self.widths = [8 * max(1, (bound.bit_length() + 7) // 8) for bound in bounds]
+        self.offsets = [sum(self.widths[:index]) for index in range(count)]
+        self.masks = [(1 << width) - 1 for width in self.widths]
+        self.byte_fields = all(width == 8 for width in self.widths)
+
+    def pack(self, value: Any) -> dict[int, Any]:
+        if self.byte_fields:
+            return {int.from_bytes(bytes(monomial), "little"): coefficient
+                    for monomial, coefficient in value.iterterms()}
+        offsets = self.offsets
+        return {sum(e << o for e, o in zip(monomial, offsets)): coefficient
+                for monomial, coefficient in value.iterterms()}
+
+    def unpack(self, packed: Mapping[int, Any]) -> Any:
+        if self.byte_fields:
+            count = self.count
+            terms = {tuple(key.to_bytes(count, "little")): coefficient
+                     for key, coefficient in packed.items()}
+        else:
+            offsets, masks = self.offsets, self.masks
+            terms = {tuple((key >> o) & m for o, m in zip(offsets, masks)): coefficient
+                     for key, coefficient in packed.items()}
+        if not terms:
+            return self.ring.zero
+        if self.ring.domain.is_ZZ:
+            return self.ring.dtype(terms)
+        return self.ring.from_dict(terms)
+
+
+def _accumulate(accumulator: dict[int, Any], entry: Mapping[int, Any], minor: Mapping[int, Any],
+                sign: int) -> None:
+    """accumulator += sign * entry * minor (packed polynomials, zeros left in place)."""
+    get = accumulator.get
+    for key_e, coefficient_e in entry.items():
+        factor = coefficient_e if sign > 0 else -coefficient_e
+        if factor == 1:
+            for key, coefficient in minor.items():
+                key += key_e
+                accumulator[key] = get(key, 0) + coefficient
+        elif factor == -1:
+            for key, coefficient in minor.items():
+                key += key_e
+                accumulator[key] = get(key, 0) - coefficient
+        else:
+            for key, coefficient in minor.items():
+                key += key_e
+                accumulator[key] = get(key, 0) + coefficient * factor
+
+
+class MinorExpansion:
+    """Memoized Laplace expansion of one sparse square (or bordered) matrix.
+
+    Parameters
+    ----------
+    entries
+        Non-zero entries ``{(row, column): PolyElement}``; zero entries are
+        dropped.  Row and column indices are ``0 .. size-1``.
+    size
+        Matrix dimension.
+    ring
+        The polynomial ring of the entries.
+    limits
+        Size limits; see :class:`DeterminantLimits`.
+
+    Notes
+    -----
+    Minors are keyed by the bit masks of their rows and columns, so several
+    determinants of sub-matrices of the same matrix (``det(A)`` and the
+    bordered matrix of a Cramer solve) share their memo.  Internally a
+    polynomial is a ``{packed exponents: coefficient}`` dict (see
+    :class:`_PackedMonomials`); :meth:`minor` converts back to ``ring``.
+    """
+
+    def __init__(
+        self,
+        entries: Mapping[tuple[int, int], Any],
+        size: int,
+        ring: Any,
+        *,
+        limits: DeterminantLimits = DEFAULT_LIMITS,
+    ) -> None:
+        if size > limits.max_size:
+            raise AnalysisError(
+                f"the symbolic matrix has dimension {size}, above the limit of {limits.max_size}; "
+                + _ADVICE
+            )
+        self.size = size
+        self.ring = ring
+        self.limits = limits
+        kept = {}
+        self.row_pattern = [0] * size
+        self.column_pattern = [0] * size
+        for (row, column), value in entries.items():
+            if not value:
+                continue
+            if not (0 <= row < size and 0 <= column < size):
+                raise ValueError(f"entry ({row}, {column}) outside a {size}x{size} matrix")
+            kept[(row, column)] = value
+            self.row_pattern[row] |= 1 << column
+            self.column_pattern[column] |= 1 << row
+        self.packing = _PackedMonomials(ring, kept)
+        self.entries: dict[tuple[int, int], dict[int, Any]] = {
+            key: self.packing.pack(value) for key, value in kept.items()}
+        self.one = {0: ring.domain.one}
+        self.memo: dict[tuple[int, int], dict[int, Any]] = {}
+        self.total_terms = 0
+
+    # ----------------------------------------------------------- pivoting
+    def _pivot(self, rows: int, columns: int) -> tuple[bool, int, int]:
+        """The sparsest line of the minor: (is_row, index, pattern within the minor)."""
+        best_count = self.size + 1
+        best = (True, -1, 0)
+        for i in _bits(rows):
+            pattern = self.row_pattern[i] & columns
+            count = pattern.bit_count()
+            if count < best_count:
+                best_count, best = count, (True, i, pattern)
+                if count <= 1:
+                    return best
+        for j in _bits(columns):
+            pattern = self.column_pattern[j] & rows
+            count = pattern.bit_count()
+            if count < best_count:
+                best_count, best = count, (False, j, pattern)
+                if count <= 1:
+                    return best
+        return best
+
+    # ---------------------------------------------------------- structure
+    def count_minors(self, *roots: tuple[int, int], cap: int | None = None) -> int:
+        """Number of distinct minors the expansion of the ``(rows, columns)`` roots visits.
+
+        Stops counting (and returns a number above ``cap``) once ``cap`` is exceeded.
+        """
+        cap = self.limits.max_minors if cap is None else cap
+        seen: set[tuple[int, int]] = set(self.memo)
+        stack = list(roots)
+        while stack:
+            key = stack.pop()
+            if key in seen or key[0] == 0:
+                continue
+            seen.add(key)
+            if len(seen) > cap:
+                return len(seen)
+            rows_left, columns_left = key
+            is_row, index, pattern = self._pivot(rows_left, columns_left)
+            bit = 1 << index
+            for other in _bits(pattern):
+                other_bit = 1 << other
+                if is_row:
+                    stack.append((rows_left ^ bit, columns_left ^ other_bit))
+                else:
+                    stack.append((rows_left ^ other_bit, columns_left ^ bit))
+        return len(seen)
+
+    def check_size(self, *roots: tuple[int, int]) -> int:
+        """Count the minors of the ``(rows, columns)`` roots and refuse past the limit."""
+        count = self.count_minors(*roots)
+        if count > self.limits.max_minors:
+            raise AnalysisError(
+                f"the symbolic determinant needs more than {self.limits.max_minors:,} distinct "
+                f"minors (matrix dimension {self.size}, {len(self.entries)} non-zero entries); "
+                + _ADVICE
+            )
+        return count
+
+    # --------------------------------------------------------- arithmetic
+    def minor(self, rows: int, columns: int) -> Any:
+        """Determinant (a ``ring`` element) of the sub-matrix on the row and column bit masks."""
+        if rows.bit_count() != columns.bit_count():
+            raise ValueError("a minor needs as many rows as columns")
+        return self.packing.unpack(self._minor(rows, columns))
+
+    def _minor(self, rows: int, columns: int) -> dict[int, Any]:
+        if rows == 0:
+            return self.one
+        key = (rows, columns)
+        cached = self.memo.get(key)
+        if cached is not None:
+            return cached
+        is_row, index, pattern = self._pivot(rows, columns)
+        accumulator: dict[int, Any] = {}
+        if pattern:
+            bit = 1 << index
+            rank = ((rows if is_row else columns) & (bit - 1)).bit_count()
+            for other in _bits(pattern):
+                other_bit = 1 << other
+                if is_row:
+                    sub = self._minor(rows ^ bit, columns ^ other_bit)
+                    entry = self.entries[(index, other)]
+                    position = (columns & (other_bit - 1)).bit_count()
+                else:
+                    sub = self._minor(rows ^ other_bit, columns ^ bit)
+                    entry = self.entries[(other, index)]
+                    position = (rows & (other_bit - 1)).bit_count()
+                if sub:
+                    _accumulate(accumulator, entry, sub, -1 if (rank + position) & 1 else 1)
+        result = {k: v for k, v in accumulator.items() if v}
+        terms = len(result)
+        if terms > self.limits.max_terms:
+            raise AnalysisError(
+                f"a minor of the symbolic determinant exceeds the limit of "
+                f"{self.limits.max_terms:,} terms (matrix dimension {self.size}); " + _ADVICE
+            )
+        self.total_terms += terms
+        if self.total_terms > self.limits.max_total_terms:
+            raise AnalysisError(
+                f"the symbolic determinant holds more than {self.limits.max_total_terms:,} terms "
+                f"in its minors (matrix dimension {self.size}); " + _ADVICE
+            )
+        self.memo[key] = result
+        return result
+
+    def full_mask(self, count: int | None = None) -> int:
+        """Bit mask of the first ``count`` indices (default: all)."""
+        return (1 << (self.size if count is None else count)) - 1
+
+
+def determinant(
+    entries: Mapping[tuple[int, int], Any],
+    size: int,
+    ring: Any,
+    *,
+    limits: DeterminantLimits = DEFAULT_LIMITS,
+) -> Any:
+    """Determinant of a sparse polynomial matrix.
+
+    Parameters
+    ----------
+    entries
+        Non-zero entries ``{(row, column): PolyElement}`` of the ``size x size`` matrix.
+    size
+        Dimension.
+    ring
+        The :func:`sympy.polys.rings.ring` the entries belong to.
+    limits
+        Refusal limits (:class:`DeterminantLimits`).
+
+    Returns
+    -------
+    PolyElement
+        The determinant, an element of ``ring``.
+
+    Raises
+    ------
+    AnalysisError
+        When the expansion would exceed ``limits``.
+
+    Examples
+    --------
+    >>> from sympy.polys.rings import ring
+    >>> from sympy import ZZ
+    >>> R, a, b, c, d = ring("a,b,c,d", ZZ)
+    >>> determinant({(0, 0): a, (0, 1): b, (1, 0): c, (1, 1): d}, 2, R)
+    a*d - b*c
+    """
+    expansion = MinorExpansion(entries, size, ring, limits=limits)
+    mask = expansion.full_mask()
+    expansion.check_size((mask, mask))
+    return expansion.minor(mask, mask)
+
+
+def transfer_ratio(
+    entries: Mapping[tuple[int, int], Any],
+    size: int,
+    excitation: Mapping[int, Any],
+    selector: Mapping[int, Any],
+    ring: Any,
+    *,
+    limits: DeterminantLimits = DEFAULT_LIMITS,
+) -> tuple[Any, Any]:
+    """Numerator and denominator of ``c^T A^-1 b`` by Cramer's rule.
+
+    With ``A`` the ``size x size`` matrix of ``entries``, ``b`` the
+    ``excitation`` vector and ``c`` the output ``selector``::
+
+        c^T A^-1 b = -det([[A, b], [c^T, 0]]) / det(A)
+
+    Both determinants come from one memoized expansion of the bordered
+    matrix, so they share every common minor.
+
+    Returns
+    -------
+    (numerator, denominator)
+        Elements of ``ring``; ``denominator`` is ``det(A)``.
+
+    Raises
+    ------
+    AnalysisError
+        When ``det(A)`` is identically zero (a singular circuit) or a limit is exceeded.
+    """
+    bordered = dict(entries)
+    for row, value in excitation.items():
+        if value:
+            bordered[(row, size)] = value
+    for column, value in selector.items():
+        if value:
+            bordered[(size, column)] = value
+    expansion = MinorExpansion(bordered, size + 1, ring, limits=limits)
+    inner = expansion.full_mask(size)
+    outer = expansion.full_mask(size + 1)
+    expansion.check_size((inner, inner), (outer, outer))
+    denominator = expansion.minor(inner, inner)
+    if not denominator:
+        raise AnalysisError(
+            "the circuit matrix is singular (its determinant is identically zero): check for "
+            "floating nodes, loops of sources or an op-amp without negative feedback"
+        )
+    numerator = -expansion.minor(outer, outer)
+    return numerator, denominator

@@ -1,0 +1,337 @@
+"""Symbolic modified nodal analysis: the element stamps over a polynomial ring.
+
+The elements stamp themselves (:meth:`circuitlab.netlist.elements.Element.stamp`)
+with sympy values.  This module chooses those values and turns the collected
+``G + s C`` entries into elements of a sparse polynomial ring
+``ZZ[s, symbols...]`` so that the determinant code never works on generic
+expressions:
+
+* a resistor is stamped through an internal *conductance* generator
+  ``G_R1 = 1/R1`` (its stamp computes ``1/value`` and ``1/(1/G) = G``), which
+  keeps nodal entries polynomial; :mod:`circuitlab.symbolic.transfer` maps the
+  conductances back to resistances at the end;
+* every other entry that still has a denominator (the single-pole op-amp row
+  holds ``A0/(2 pi GBW)``, numeric values are rationals) is made polynomial by
+  scaling its row with the least common multiple of the row's denominators.
+  Scaling a row scales ``det(A)`` and every Cramer numerator alike, so ratios
+  are unchanged;
+* ``pi`` is a ring generator (a symbol named ``pi``) in symbolic mode and the
+  exact rational value of the double ``math.pi`` in numeric mode.
+
+Element symbols (symbolic mode) are named after their designators with dots
+replaced by underscores (``X1.R2`` -> ``X1_R2``, see
+:func:`circuitlab.netlist.flatten.symbolic_values`); a library op-amp ``X1``
+contributes ``A0_X1`` and ``GBW_X1``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+import sympy
+from sympy.polys.domains import ZZ
+from sympy.polys.fields import field as fraction_field
+
+from circuitlab.errors import AnalysisError
+from circuitlab.netlist.circuit import FlatCircuit, symbol_name
+from circuitlab.netlist.elements import CurrentSource, OpAmp, VoltageSource
+
+__all__ = [
+    "LAPLACE",
+    "PI_SYMBOL",
+    "ElementSymbols",
+    "PolynomialMna",
+    "element_values",
+    "build_mna",
+    "exact_rational",
+]
+
+#: the Laplace variable
+LAPLACE = sympy.Symbol("s")
+#: stand-in generator for pi in symbolic mode (printed as ``pi``; sympify reads it as sympy.pi)
+PI_SYMBOL = sympy.Symbol("pi", positive=True)
+#: exact rational value of the double closest to pi (numeric mode)
+PI_RATIONAL = sympy.Rational(Fraction(math.pi))
+
+
+def exact_rational(value: Any, *, element: str | None = None) -> sympy.Rational:
+    """The exact rational of a netlist number: ``1e-08`` -> ``1/100000000``.
+
+    Floats go through their shortest round-trip decimal (``repr``), which is
+    the number as written in the netlist for every value read from text.
+    """
+    if isinstance(value, sympy.Rational):
+        return value
+    if isinstance(value, int) and not isinstance(value, bool):
+        return sympy.Integer(value)
+    if isinstance(value, Fraction):
+        return sympy.Rational(value.numerator, value.denominator)
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise AnalysisError(
+            f"value {value!r} is not a single number (a batch of values cannot be "
+            "used in a transfer function)", element=element) from None
+    if not math.isfinite(number):
+        raise AnalysisError(f"value {number!r} is not finite", element=element)
+    fraction = Fraction(repr(number))
+    return sympy.Rational(fraction.numerator, fraction.denominator)
+
+
+@dataclass(frozen=True, eq=False)
+class ElementSymbols:
+    """The values an analysis stamps, and what the symbols stand for.
+
+    Attributes
+    ----------
+    overrides
+        Per element path (lower case): the values handed to its ``stamp``.
+    symbols
+        Designator -> sympy symbol of the result (``"R1"``, ``"X1.R2"``,
+        and ``"X1.A0"`` / ``"X1.GBW"`` for library op-amps).
+    nominal
+        Symbol -> exact rational netlist value.
+    conductances
+        Internal conductance symbol -> resistance symbol.
+    opamp_gains
+        Per library op-amp with a finite gain: (A0 symbol, GBW symbol).
+    """
+
+    overrides: Mapping[str, Mapping[str, Any]]
+    symbols: Mapping[str, sympy.Symbol] = field(default_factory=dict)
+    nominal: Mapping[sympy.Symbol, sympy.Rational] = field(default_factory=dict)
+    conductances: Mapping[sympy.Symbol, sympy.Symbol] = field(default_factory=dict)
+    opamp_gains: tuple[tuple[sympy.Symbol, sympy.Symbol], ...] = ()
+
+
+_SILENT_SOURCE = {"dc": 0, "ac_magnitude": 0, "ac_phase": 0}
+
+
+def element_values(flat: FlatCircuit, *, symbolic: bool, ideal_opamps: bool) -> ElementSymbols:
+    """Choose the value every element of ``flat`` (numeric domain) is stamped with.
+
+    Parameters
+    ----------
+    flat
+        A circuit flattened in the numeric domain (its values are the nominal values).
+    symbolic
+        Every element value becomes its own symbol; otherwise exact rationals.
+    ideal_opamps
+        Stamp library op-amps as nullors.
+
+    Raises
+    ------
+    AnalysisError
+        For elements a linear transfer function cannot hold (diodes).
+    """
+    overrides: dict[str, dict[str, Any]] = {}
+    symbols: dict[str, sympy.Symbol] = {}
+    nominal: dict[sympy.Symbol, sympy.Rational] = {}
+    conductances: dict[sympy.Symbol, sympy.Symbol] = {}
+    opamp_gains: list[tuple[sympy.Symbol, sympy.Symbol]] = []
+    for flat_element in flat.elements:
+        element = flat_element.element
+        path = flat_element.path
+        key = path.lower()
+        values = flat_element.values
+        if not element.linear:
+            raise AnalysisError(
+                f"{element.kind} {path} is nonlinear: a transfer function needs a linear circuit "
+                "(linearize it at an operating point, or remove it)", element=path)
+        if isinstance(element, (VoltageSource, CurrentSource)):
+            overrides[key] = dict(_SILENT_SOURCE)
+            continue
+        if isinstance(element, OpAmp):
+            if ideal_opamps or element.level == "ideal":
+                overrides[key] = {"ideal": True}
+                continue
+            a0 = exact_rational(values["a0"], element=path)
+            gbw = exact_rational(values["gbw"], element=path)
+            if symbolic:
+                name = symbol_name(path)
+                a0_symbol = sympy.Symbol(f"A0_{name}", positive=True)
+                gbw_symbol = sympy.Symbol(f"GBW_{name}", positive=True)
+                symbols[f"{path}.A0"] = a0_symbol
+                symbols[f"{path}.GBW"] = gbw_symbol
+                nominal[a0_symbol] = a0
+                nominal[gbw_symbol] = gbw
+                opamp_gains.append((a0_symbol, gbw_symbol))
+                overrides[key] = {"a0": a0_symbol, "gbw": gbw_symbol}
+            else:
+                overrides[key] = {"a0": a0, "gbw": gbw}
+            continue
+        primary = element.primary_field
+        if primary is None or primary not in values:
+            continue
+        number = exact_rational(values[primary], element=path)
+        if not symbolic:
+            overrides[key] = {primary: number}
+            continue
+        symbol = sympy.Symbol(symbol_name(path), positive=True)
+        symbols[path] = symbol
+        nominal[symbol] = number
+        if element.letter == "R":
+            conductance = sympy.Dummy(f"G_{symbol.name}", positive=True)
+            conductances[conductance] = symbol
+            overrides[key] = {primary: 1 / conductance}
+        else:
+            overrides[key] = {primary: symbol}
+    return ElementSymbols(overrides, symbols, nominal, conductances, tuple(opamp_gains))
+
+
+class _Collector:
+    """A stamper that sums the ``G`` and ``C`` entries as sympy values."""
+
+    def __init__(self) -> None:
+        self.entries: dict[str, dict[tuple[int, int], Any]] = {"G": {}, "C": {}}
+
+    def add(self, matrix: str, row: int, column: int, value: Any) -> None:
+        if row < 0 or column < 0:
+            return
+        store = self.entries[matrix]
+        store[(row, column)] = store.get((row, column), 0) + value
+
+    def add_source(self, row: int, *, dc: Any = 0, ac: Any = 0, name: str = "") -> None:
+        """Excitations are built per source by :meth:`PolynomialMna.excitation`."""
+
+
+@dataclass(frozen=True, eq=False)
+class PolynomialMna:
+    """The MNA matrix ``A = G + s C`` with polynomial entries.
+
+    Attributes
+    ----------
+    flat
+        The flattened circuit.
+    ring
+        ``ZZ[s, generators...]`` (a :func:`sympy.polys.rings.ring`).
+    generators
+        The sympy symbols of the ring generators, ``s`` first.
+    entries
+        Non-zero entries ``{(row, column): PolyElement}`` of the row-scaled matrix.
+    row_scale
+        The polynomial each row was multiplied by (``ring.one`` for most rows).
+    """
+
+    flat: FlatCircuit
+    ring: Any
+    generators: tuple[sympy.Symbol, ...]
+    entries: Mapping[tuple[int, int], Any]
+    row_scale: tuple[Any, ...]
+
+    @property
+    def size(self) -> int:
+        """Number of MNA unknowns."""
+        return self.flat.size
+
+    def excitation(self, source: str) -> dict[int, Any]:
+        """Right-hand side of a unit AC excitation of the independent source ``source``."""
+        flat_element = _find_source(self.flat, source)
+        element = flat_element.element
+        vector: dict[int, int] = {}
+        if isinstance(element, VoltageSource):
+            vector[self.flat.branch_index[flat_element.path.lower()][0]] = 1
+        else:  # current flows from n+ through the source to n-
+            plus, minus = (self.flat.node(n) for n in flat_element.nodes)
+            if plus >= 0:
+                vector[plus] = vector.get(plus, 0) - 1
+            if minus >= 0:
+                vector[minus] = vector.get(minus, 0) + 1
+        return {row: self.row_scale[row] * value for row, value in vector.items() if value}
+
+    def selector(self, node: str, reference: str | None = None) -> dict[int, Any]:
+        """Output selector ``c`` with ``c . x = V(node) - V(reference)``."""
+        vector: dict[int, int] = {}
+        index = self.flat.node(node)
+        if index >= 0:
+            vector[index] = 1
+        if reference is not None:
+            other = self.flat.node(reference)
+            if other >= 0:
+                vector[other] = vector.get(other, 0) - 1
+        vector = {k: v for k, v in vector.items() if v}
+        if not vector:
+            where = f"V({node}, {reference})" if reference else f"V({node})"
+            raise AnalysisError(f"the output {where} is identically zero (ground or the same node)")
+        return {k: self.ring(v) for k, v in vector.items()}
+
+
+def _find_source(flat: FlatCircuit, source: str):
+    for flat_element in flat.sources:
+        if flat_element.path.lower() == source.lower():
+            return flat_element
+    names = ", ".join(f.path for f in flat.sources) or "none"
+    raise AnalysisError(f"no independent source named {source!r} (sources: {names})")
+
+
+def build_mna(flat: FlatCircuit, values: ElementSymbols) -> PolynomialMna:
+    """Stamp ``flat`` with ``values`` and convert ``G + s C`` to polynomial entries.
+
+    Parameters
+    ----------
+    flat
+        A circuit flattened in the numeric domain.
+    values
+        From :func:`element_values`.
+
+    Returns
+    -------
+    PolynomialMna
+    """
+    collector = _Collector()
+    flat.stamp(collector, values.overrides)
+    generators: list[sympy.Symbol] = [LAPLACE]
+    seen = {LAPLACE}
+    uses_pi = False
+    combined: dict[tuple[int, int], Any] = {}
+    symbolic = bool(values.symbols)
+    for name, store in collector.entries.items():
+        for key, value in store.items():
+            value = sympy.sympify(value) if not isinstance(value, sympy.Basic) else value
+            if value.has(sympy.pi):
+                if symbolic:
+                    value = value.xreplace({sympy.pi: PI_SYMBOL})
+                    uses_pi = True
+                else:
+                    value = value.xreplace({sympy.pi: PI_RATIONAL})
+            if value == 0:
+                continue
+            term = value if name == "G" else LAPLACE * value
+            combined[key] = combined[key] + term if key in combined else term
+    conductance_of = {resistance: conductance for conductance, resistance in values.conductances.items()}
+    named = sorted(values.nominal, key=lambda symbol: (symbol.name.lower(), symbol.name))
+    ordered = [conductance_of.get(symbol, symbol) for symbol in named]
+    free = set().union(*(v.free_symbols for v in combined.values())) if combined else set()
+    for symbol in ordered:
+        if symbol in free and symbol not in seen:
+            generators.append(symbol)
+            seen.add(symbol)
+    extra = free - seen - {PI_SYMBOL}
+    if extra:  # pragma: no cover - every symbol comes from `values`
+        raise AnalysisError(f"unexpected symbols in the stamps: {sorted(map(str, extra))}")
+    if uses_pi:
+        generators.append(PI_SYMBOL)
+    field_, *_gens = fraction_field(generators, ZZ)
+    ring = field_.ring
+    fractions: dict[tuple[int, int], Any] = {}
+    for key, value in combined.items():
+        fraction = field_.from_expr(value)
+        if fraction:
+            fractions[key] = fraction
+    size = flat.size
+    row_scale = [ring.one] * size
+    for (row, _column), fraction in fractions.items():
+        if fraction.denom != ring.one:
+            row_scale[row] = row_scale[row].lcm(fraction.denom)
+    entries = {}
+    for (row, column), fraction in fractions.items():
+        scale = row_scale[row]
+        if scale == ring.one:
+            entries[(row, column)] = fraction.numer
+        else:
+            entries[(row, column)] = fraction.numer * scale.exquo(fraction.denom)
+    return PolynomialMna(flat, ring, tuple(generators), entries, tuple(row_scale))

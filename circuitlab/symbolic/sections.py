@@ -1,0 +1,472 @@
+"""First- and second-order sections: poles, zeros, natural frequency, damping, Q.
+
+A polynomial in ``s`` is split into sections
+
+* first order ``a1 s + a0``: corner ``w0 = a0 / a1`` (rad/s);
+* second order ``a2 s^2 + a1 s + a0``: ``w0 = sqrt(a0 / a2)``,
+  ``zeta = a1 / (2 sqrt(a0 a2))`` and ``Q = 1 / (2 zeta)``;
+
+symbolically by factoring over the integers in all symbols (the slip stage
+with ideal op-amps gives ``(R1 C1 s + 1)(R2 R3 C2 C3 s^2 + R2 (C2 + C3) s + 1)``),
+numerically from the roots (real roots give first-order sections, conjugate
+pairs second-order ones).  A transfer function is written as
+
+    H(s) = gain * prod(numerator sections, monic) / prod(denominator sections, monic)
+
+so ``gain`` is the ratio of the leading coefficients in ``s`` (the
+high-frequency gain when numerator and denominator have the same degree).
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import sympy
+
+from circuitlab.errors import AnalysisError
+from circuitlab.symbolic.mna import LAPLACE, PI_SYMBOL
+
+if TYPE_CHECKING:  # pragma: no cover
+    import numpy as np
+
+    from circuitlab.symbolic.transfer import TransferFunctionResult
+
+__all__ = [
+    "Section",
+    "Factorization",
+    "second_order_parameters",
+    "first_order_corner",
+    "numeric_roots",
+    "polynomial_sections",
+    "factorize",
+    "denominator_sections",
+    "numerator_sections",
+    "MAX_FACTOR_TERMS",
+]
+
+#: largest polynomial (in terms) factored symbolically
+MAX_FACTOR_TERMS = 3000
+
+
+def _is_symbolic(*values: Any) -> bool:
+    return any(isinstance(v, sympy.Basic) and v.free_symbols for v in values)
+
+
+def _sqrt(value: Any) -> Any:
+    if isinstance(value, sympy.Basic):
+        return sympy.sqrt(value)
+    return math.sqrt(value)
+
+
+def second_order_parameters(a2: Any, a1: Any, a0: Any) -> tuple[Any, Any, Any]:
+    """``(w0, zeta, Q)`` of ``a2 s^2 + a1 s + a0``.
+
+    ``w0 = sqrt(a0/a2)`` (rad/s), ``zeta = a1 / (2 sqrt(a0 a2))``,
+    ``Q = 1/(2 zeta) = sqrt(a0 a2) / a1``.  Symbolic coefficients give sympy
+    expressions, numbers give floats.
+
+    Examples
+    --------
+    >>> second_order_parameters(1.0, 2.0, 4.0)
+    (2.0, 0.5, 1.0)
+    """
+    if not _is_symbolic(a2, a1, a0):
+        a2, a1, a0 = float(a2), float(a1), float(a0)
+        if a2 == 0:
+            raise AnalysisError("not a second-order polynomial (a2 = 0)")
+        if a0 / a2 <= 0:
+            raise AnalysisError("a0/a2 <= 0: real roots of opposite signs, no natural frequency")
+        w0 = math.sqrt(a0 / a2)
+        zeta = a1 / (2 * math.sqrt(a0 * a2)) if a0 * a2 > 0 else math.inf
+        q = 1 / (2 * zeta) if zeta else math.inf
+        return w0, zeta, q
+    a2, a1, a0 = (sympy.sympify(v) for v in (a2, a1, a0))
+    w0 = sympy.sqrt(a0 / a2)
+    zeta = a1 / (2 * sympy.sqrt(a0 * a2))
+    q = sympy.sqrt(a0 * a2) / a1
+    return w0, zeta, q
+
+
+def first_order_corner(a1: Any, a0: Any) -> Any:
+    """Corner frequency ``w0 = a0 / a1`` (rad/s) of ``a1 s + a0``."""
+    if not _is_symbolic(a1, a0):
+        return float(a0) / float(a1)
+    return sympy.sympify(a0) / sympy.sympify(a1)
+
+
+@dataclass(frozen=True)
+class Section:
+    """A polynomial factor of ``s`` of a numerator or denominator.
+
+    Attributes
+    ----------
+    coefficients
+        Coefficients in descending powers of ``s`` (sympy expressions or
+        floats): ``(a1, a0)`` or ``(a2, a1, a0)``; higher orders are kept
+        when a symbolic polynomial does not factor further.
+    multiplicity
+        How many times the factor occurs.
+    """
+
+    coefficients: tuple[Any, ...]
+    multiplicity: int = 1
+
+    @property
+    def order(self) -> int:
+        """Degree in ``s``."""
+        return len(self.coefficients) - 1
+
+    @property
+    def is_symbolic(self) -> bool:
+        """Whether the coefficients hold symbols."""
+        return _is_symbolic(*self.coefficients)
+
+    @property
+    def w0(self) -> Any:
+        """Natural (order 2) or corner (order 1) angular frequency in rad/s."""
+        if self.order == 1:
+            return first_order_corner(*self.coefficients)
+        if self.order == 2:
+            return second_order_parameters(*self.coefficients)[0]
+        raise AnalysisError(f"w0 of a section of order {self.order} is not defined")
+
+    @property
+    def f0(self) -> Any:
+        """``w0 / (2 pi)`` in Hz."""
+        w0 = self.w0
+        return w0 / (2 * sympy.pi) if isinstance(w0, sympy.Basic) else w0 / (2 * math.pi)
+
+    @property
+    def zeta(self) -> Any:
+        """Damping ratio of a second-order section."""
+        self._need_second_order("zeta")
+        return second_order_parameters(*self.coefficients)[1]
+
+    @property
+    def Q(self) -> Any:  # noqa: N802 - the usual name of the quality factor
+        """Quality factor ``1/(2 zeta)`` of a second-order section."""
+        self._need_second_order("Q")
+        return second_order_parameters(*self.coefficients)[2]
+
+    def _need_second_order(self, what: str) -> None:
+        if self.order != 2:
+            raise AnalysisError(f"{what} is defined for second-order sections (this one has order {self.order})")
+
+    @property
+    def polynomial(self) -> Any:
+        """The section as a sympy expression in ``s``."""
+        n = self.order
+        return sum((sympy.sympify(c) * LAPLACE ** (n - k) for k, c in enumerate(self.coefficients)),
+                   sympy.Integer(0))
+
+    def roots(self) -> tuple[Any, ...]:
+        """Roots of the section (each once; see :attr:`multiplicity`)."""
+        if self.is_symbolic:
+            if self.order > 2:
+                raise AnalysisError(
+                    f"a symbolic factor of order {self.order} has no closed-form roots here; "
+                    "substitute values first")
+            solutions = sympy.roots(sympy.Poly(self.polynomial, LAPLACE))
+            listed: list[Any] = []
+            for root, count in solutions.items():
+                listed += [root] * count
+            return tuple(listed)
+        return tuple(numeric_roots([float(c) for c in self.coefficients]))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description (strings for symbolic values, floats otherwise)."""
+        def convert(value: Any) -> Any:
+            if isinstance(value, sympy.Basic):
+                return str(value) if value.free_symbols else float(value)
+            return float(value)
+
+        data: dict[str, Any] = {"order": self.order, "multiplicity": self.multiplicity,
+                                "coefficients": [convert(c) for c in self.coefficients]}
+        if self.order in (1, 2):
+            try:
+                data["w0"] = convert(self.w0)
+                data["f0"] = convert(self.f0)
+            except (AnalysisError, ZeroDivisionError):
+                pass
+        if self.order == 2:
+            try:
+                data["zeta"] = convert(self.zeta)
+                data["Q"] = convert(self.Q)
+            except (AnalysisError, ZeroDivisionError):
+                pass
+        return data
+
+
+@dataclass(frozen=True)
+class Factorization:
+    """``H(s) = gain * prod(numerator) / prod(denominator)`` with monic sections.
+
+    Attributes
+    ----------
+    gain
+        Ratio of the leading coefficients in ``s`` of numerator and denominator.
+    numerator, denominator
+        The sections (:class:`Section`, coefficients not normalized; they are
+        made monic when the product is formed).
+    """
+
+    gain: Any
+    numerator: tuple[Section, ...]
+    denominator: tuple[Section, ...]
+
+    def second_order(self) -> tuple[Section, ...]:
+        """The second-order sections of the denominator."""
+        return tuple(section for section in self.denominator if section.order == 2)
+
+    def first_order(self) -> tuple[Section, ...]:
+        """The first-order sections of the denominator."""
+        return tuple(section for section in self.denominator if section.order == 1)
+
+    def expression(self) -> Any:
+        """The factored transfer function as a sympy expression."""
+        def product(sections: tuple[Section, ...]) -> Any:
+            total = sympy.Integer(1)
+            for section in sections:
+                lead = sympy.sympify(section.coefficients[0])
+                total *= (section.polynomial / lead) ** section.multiplicity
+            return total
+
+        return sympy.sympify(self.gain) * product(self.numerator) / product(self.denominator)
+
+
+def numeric_roots(coefficients: Sequence[float]) -> "np.ndarray":
+    """Roots of a real polynomial (descending powers), robust to widely spread roots.
+
+    Zero roots are counted exactly from trailing zero coefficients; the rest
+    come from the companion matrix of the polynomial rescaled to unit
+    geometric-mean root magnitude, then two Newton steps on the rescaled
+    polynomial.  Sorted by magnitude, then imaginary part.
+    """
+    import numpy as np
+
+    values = [float(c) for c in coefficients]
+    while values and values[0] == 0:
+        values.pop(0)
+    if not values:
+        raise AnalysisError("the zero polynomial has no roots")
+    zeros_at_origin = 0
+    while len(values) > 1 and values[-1] == 0:
+        values.pop()
+        zeros_at_origin += 1
+    degree = len(values) - 1
+    roots: list[complex] = [0j] * zeros_at_origin
+    if degree > 0:
+        scale = abs(values[-1] / values[0]) ** (1.0 / degree)
+        if not (scale > 0 and math.isfinite(scale)):
+            scale = 1.0
+        scaled = [c * scale ** (degree - k) for k, c in enumerate(values)]
+        lead = scaled[0]
+        scaled = [c / lead for c in scaled]
+        found = np.roots(scaled)
+        derivative = [c * (degree - k) for k, c in enumerate(scaled[:-1])]
+        polished = []
+        for z in found:
+            z = complex(z)
+            for _ in range(2):
+                p = _horner(scaled, z)
+                dp = _horner(derivative, z)
+                if dp == 0:
+                    break
+                step = p / dp
+                if not cmath.isfinite(step) or abs(step) > 1e-3 * max(abs(z), 1e-300):
+                    break
+                z -= step
+            polished.append(z * scale)
+        roots += _conjugate_symmetric(polished)
+    result = np.array(roots, dtype=complex)
+    order = np.lexsort((result.imag, np.abs(result)))
+    return result[order]
+
+
+def _horner(coefficients: Sequence[float], z: complex) -> complex:
+    total = 0j
+    for c in coefficients:
+        total = total * z + c
+    return total
+
+
+def _conjugate_symmetric(roots: list[complex]) -> list[complex]:
+    """Make nearly real roots real and pair the others as exact conjugates."""
+    cleaned: list[complex] = []
+    pending = list(roots)
+    while pending:
+        z = pending.pop(0)
+        if abs(z.imag) <= 1e-10 * abs(z):
+            cleaned.append(complex(z.real, 0.0))
+            continue
+        partner = min(range(len(pending)), key=lambda i: abs(pending[i] - z.conjugate()),
+                      default=None)
+        if partner is not None and abs(pending[partner] - z.conjugate()) <= 1e-6 * abs(z):
+            other = pending.pop(partner)
+            mean = (z + other.conjugate()) / 2
+            cleaned += [mean, mean.conjugate()]
+        else:
+            cleaned.append(z)
+    return cleaned
+
+
+def _sections_from_roots(roots: "np.ndarray") -> tuple[Section, ...]:
+    sections: list[Section] = []
+    origin = sum(1 for z in roots if z == 0)
+    if origin:
+        sections.append(Section((1.0, 0.0), origin))
+    used = [False] * len(roots)
+    for i, z in enumerate(roots):
+        if used[i] or z == 0:
+            continue
+        used[i] = True
+        if z.imag == 0:
+            sections.append(Section((1.0, -z.real)))
+            continue
+        for j in range(i + 1, len(roots)):
+            if not used[j] and roots[j] == z.conjugate():
+                used[j] = True
+                break
+        sections.append(Section((1.0, -2 * z.real, abs(z) ** 2)))
+    return tuple(sections)
+
+
+def polynomial_sections(polynomial: Any, *, symbolic: bool | None = None) -> tuple[Any, tuple[Section, ...]]:
+    """Split a ring polynomial in ``s`` (generator 0) into sections.
+
+    Parameters
+    ----------
+    polynomial
+        A :class:`sympy.polys.rings.PolyElement` whose first generator is ``s``
+        (as held by a transfer-function result).
+    symbolic
+        Factor symbolically (default: when the ring has generators besides ``s``).
+
+    Returns
+    -------
+    (leading coefficient, sections)
+        The leading coefficient in ``s`` (sympy expression or float) and the
+        sections.
+
+    Raises
+    ------
+    AnalysisError
+        When the polynomial is too large to factor symbolically
+        (:data:`MAX_FACTOR_TERMS`).
+    """
+    ring = polynomial.ring
+    if symbolic is None:
+        symbolic = ring.ngens > 1
+    if not polynomial:
+        raise AnalysisError("the zero polynomial has no sections")
+    if not symbolic:
+        if ring.ngens > 1:
+            raise AnalysisError("numeric sections need numeric coefficients: substitute values first")
+        coefficients = _univariate_coefficients(polynomial)
+        roots = numeric_roots(coefficients)
+        return float(coefficients[0]), _sections_from_roots(roots)
+    if len(polynomial) > MAX_FACTOR_TERMS:
+        raise AnalysisError(
+            f"the polynomial has {len(polynomial):,} terms, above the limit of "
+            f"{MAX_FACTOR_TERMS:,} for symbolic factoring; substitute values for some symbols")
+    _content, factors = polynomial.factor_list()
+    sections: list[Section] = []
+    for factor, multiplicity in factors:
+        degree = factor.degree(0)
+        if degree <= 0:
+            continue
+        coefficients = _coefficients_in_s(factor)
+        if _is_negative_lead(coefficients[0]):
+            coefficients = tuple(-c for c in coefficients)
+        sections.append(Section(tuple(_to_expression(c) for c in coefficients), multiplicity))
+    sections.sort(key=lambda section: section.order)
+    lead = _to_expression(_coefficients_in_s(polynomial)[0])
+    return lead, tuple(sections)
+
+
+def _is_negative_lead(polynomial: Any) -> bool:
+    return bool(polynomial) and polynomial.LC < 0
+
+
+def _univariate_coefficients(polynomial: Any) -> list[Any]:
+    degree = polynomial.degree(0)
+    coefficients = [0] * (degree + 1)
+    for (exponent, *_rest), value in polynomial.terms():
+        coefficients[degree - exponent] = value
+    return coefficients
+
+
+def _coefficients_in_s(polynomial: Any) -> tuple[Any, ...]:
+    """Coefficients (ring elements without ``s``) in descending powers of ``s``."""
+    ring = polynomial.ring
+    degree = polynomial.degree(0)
+    groups: list[dict[tuple[int, ...], Any]] = [{} for _ in range(degree + 1)]
+    for monomial, value in polynomial.terms():
+        groups[degree - monomial[0]][(0,) + monomial[1:]] = value
+    return tuple(ring.from_dict(group) if group else ring.zero for group in groups)
+
+
+def _to_expression(polynomial: Any) -> Any:
+    expression = polynomial.as_expr()
+    if PI_SYMBOL in expression.free_symbols:
+        expression = expression.xreplace({PI_SYMBOL: sympy.pi})
+    return expression
+
+
+def factorize(result: "TransferFunctionResult", *, symbolic: bool | None = None) -> Factorization:
+    """Factor a transfer function into sections.
+
+    Parameters
+    ----------
+    result
+        A transfer-function result.
+    symbolic
+        Factor symbolically (default: when the result is symbolic); with
+        ``False`` a symbolic result is evaluated at its netlist values first.
+
+    Returns
+    -------
+    Factorization
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> from circuitlab.symbolic.transfer import transfer_function
+    >>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 1u\\n")
+    >>> f = factorize(transfer_function(rc, node="out", symbolic=True))
+    >>> f.denominator[0].w0
+    1/(C1*R1)
+    """
+    if symbolic is None:
+        symbolic = result.is_symbolic
+    if not symbolic and result.is_symbolic:
+        result = result.substitute()
+    lead_n, numerator = polynomial_sections(result.ring_numerator, symbolic=symbolic)
+    lead_d, denominator = polynomial_sections(result.ring_denominator, symbolic=symbolic)
+    if symbolic:
+        gain = sympy.cancel(sympy.sympify(lead_n) / lead_d)
+    else:
+        gain = lead_n / lead_d
+    return Factorization(gain, numerator, denominator)
+
+
+def denominator_sections(result: "TransferFunctionResult", *, symbolic: bool | None = None) -> tuple[Section, ...]:
+    """Sections of the denominator (the poles) of ``result``; see :func:`factorize`."""
+    if symbolic is None:
+        symbolic = result.is_symbolic
+    if not symbolic and result.is_symbolic:
+        result = result.substitute()
+    return polynomial_sections(result.ring_denominator, symbolic=symbolic)[1]
+
+
+def numerator_sections(result: "TransferFunctionResult", *, symbolic: bool | None = None) -> tuple[Section, ...]:
+    """Sections of the numerator (the zeros) of ``result``; see :func:`factorize`."""
+    if symbolic is None:
+        symbolic = result.is_symbolic
+    if not symbolic and result.is_symbolic:
+        result = result.substitute()
+    return polynomial_sections(result.ring_numerator, symbolic=symbolic)[1]
