@@ -47,10 +47,12 @@ __all__ = [
     "ngspice_deck",
     "run_ngspice",
     "read_raw",
+    "read_raw_plots",
     "ngspice_ac",
     "ngspice_op",
     "ngspice_dc",
     "ngspice_tran",
+    "parse_sweep",
 ]
 
 #: Seconds an ngspice run may take before it is stopped.
@@ -113,8 +115,8 @@ def ngspice_deck(circuit: Circuit, control: Sequence[str]) -> str:
 def _first_line(lines: list[str], pattern: re.Pattern[str]) -> str | None:
     for index, line in enumerate(lines):
         if line and pattern.search(line):
-            if line.endswith(":") and index + 1 < len(lines) and lines[index + 1]:
-                line += " " + lines[index + 1]
+            if line.endswith(":"):  # "Error on line 4 or its substitute:" / the card / the reason
+                line = " ".join([line, ": ".join(more for more in lines[index + 1:index + 3] if more)])
             return " ".join(line.split())
     return None
 
@@ -139,12 +141,13 @@ def run_ngspice(
     *,
     outputs: Sequence[str],
     timeout: float = DEFAULT_TIMEOUT,
-) -> dict[str, "RawPlot"]:
+) -> dict[str, list["RawPlot"]]:
     """Run ngspice on ``circuit`` with the control lines ``control``.
 
     ``control`` may use ``{raw:NAME}`` placeholders; each is replaced by the
-    path of a raw file in the temporary folder, and the plot written there is
-    returned under ``NAME`` (``outputs`` lists the names expected).
+    path of a raw file in the temporary folder, and the plots written there
+    (several with ``set appendwrite``) are returned under ``NAME``
+    (``outputs`` lists the names expected).
 
     Raises
     ------
@@ -181,7 +184,7 @@ def run_ngspice(
             if detail is None:
                 detail = f"no result written (exit status {completed.returncode})"
             raise EngineError(f"ngspice failed: {detail}")
-        return {name: read_raw(path) for name, path in raw_paths.items()}
+        return {name: read_raw_plots(path) for name, path in raw_paths.items()}
 
 
 # ------------------------------------------------------------------ raw files
@@ -220,10 +223,25 @@ class RawPlot:
 
 def read_raw(path: str | Path) -> RawPlot:
     """Read the first plot of an ngspice raw file (binary or ASCII)."""
+    return read_raw_plots(path)[0]
+
+
+def read_raw_plots(path: str | Path) -> list[RawPlot]:
+    """Read every plot of an ngspice raw file (``set appendwrite`` puts several in one file)."""
     data = Path(path).read_bytes()
+    plots: list[RawPlot] = []
+    position = 0
+    while position < len(data) and data[position:].strip():
+        plot, position = _read_plot(data, position, path)
+        plots.append(plot)
+    if not plots:
+        raise EngineError(f"empty ngspice raw file {path}")
+    return plots
+
+
+def _read_plot(data: bytes, position: int, path: str | Path) -> tuple[RawPlot, int]:
     header: dict[str, str] = {}
     names: list[str] = []
-    position = 0
     in_variables = False
     while True:
         end = data.find(b"\n", position)
@@ -240,6 +258,8 @@ def read_raw(path: str | Path) -> RawPlot:
             fields = stripped.split()
             names.append(fields[1].lower())
             continue
+        if not stripped:
+            continue
         key, _, value = line.partition(":")
         header[key.strip().lower()] = value.strip()
         in_variables = key.strip().lower() == "variables"
@@ -250,25 +270,32 @@ def read_raw(path: str | Path) -> RawPlot:
         raise EngineError(f"ngspice raw file {path}: expected {count} variables, read {len(names)}")
     if kind == "binary":
         width = 2 if complex_data else 1
-        values = np.frombuffer(data, dtype="<f8", count=points * count * width, offset=position)
+        size = points * count * width
+        values = np.frombuffer(data, dtype="<f8", count=size, offset=position)
+        position += 8 * size
         values = values.reshape(points, count, width)
         array = values[..., 0] + 1j * values[..., 1] if complex_data else values[..., 0].copy()
     else:
-        tokens = data[position:].decode("latin-1").split()
         array = np.zeros((points, count), dtype=complex if complex_data else float)
-        index = 0
         for point in range(points):
-            index += 1  # the point number
             for variable in range(count):
-                token = tokens[index]
-                index += 1
+                fields: list[str] = []
+                while not fields:  # points are separated by blank lines
+                    if position >= len(data):
+                        raise EngineError(f"truncated ngspice raw file {path}")
+                    end = data.find(b"\n", position)
+                    end = len(data) if end < 0 else end
+                    fields = data[position:end].decode("latin-1").split()
+                    position = end + 1
+                token = fields[-1]  # the first line of a point starts with its index
                 if complex_data:
                     real, _, imag = token.partition(",")
                     array[point, variable] = complex(float(real), float(imag or 0.0))
                 else:
                     array[point, variable] = float(token)
-    return RawPlot(title=header.get("title", ""), plotname=header.get("plotname", ""),
+    plot = RawPlot(title=header.get("title", ""), plotname=header.get("plotname", ""),
                    names=tuple(names), data=np.ascontiguousarray(array.T))
+    return plot, position
 
 
 # ------------------------------------------------------------------ names
@@ -364,7 +391,7 @@ def ngspice_ac(
         f"ac dec {int(points_per_decade)} {_number(fstart)} {_number(fstop)}",
         "write {raw:ac} " + " ".join(_node_vector(n) for n in vectors),
     ]
-    plot = run_ngspice(circuit, control, outputs=["ac"], timeout=timeout)["ac"]
+    plot = run_ngspice(circuit, control, outputs=["ac"], timeout=timeout)["ac"][0]
     frequency = np.real(plot.vector("frequency")).astype(float)
     response = np.zeros(frequency.shape, dtype=complex)
     if not is_ground(node):
@@ -391,7 +418,7 @@ def ngspice_op(circuit: Circuit, *, timeout: float = DEFAULT_TIMEOUT):
     from circuitlab.analysis.op import OperatingPoint
 
     flat = circuit.flatten()
-    plot = run_ngspice(circuit, ["op", "write {raw:op} all"], outputs=["op"], timeout=timeout)["op"]
+    plot = run_ngspice(circuit, ["op", "write {raw:op} all"], outputs=["op"], timeout=timeout)["op"][0]
     solution = _solution_from_plot(flat, plot, point=0)
     return OperatingPoint(flat=flat, solution=solution, info={"method": "ngspice", "engine": "ngspice"})
 
@@ -414,15 +441,144 @@ def _solution_from_plot(flat: FlatCircuit, plot: RawPlot, *, point: int | slice)
     return np.moveaxis(np.array(rows, dtype=float), 0, -1)
 
 
+def parse_sweep(sweep: str | tuple[str, Any]) -> tuple[str, np.ndarray, bool]:
+    """``"NAME=start:stop:points[:log]"`` or ``(NAME, values)`` -> (name, values, logarithmic)."""
+    if isinstance(sweep, str):
+        name, equals, spec = sweep.partition("=")
+        fields = spec.split(":")
+        if not equals or not name.strip() or len(fields) not in (3, 4) or (
+                len(fields) == 4 and fields[3].strip().lower() not in ("log", "lin")):
+            raise AnalysisError(f"cannot read sweep {sweep!r} (expected NAME=start:stop:points[:log])")
+        from circuitlab.values import try_parse_value
+
+        numbers = [try_parse_value(field) for field in fields[:3]]
+        if any(number is None for number in numbers) or numbers[2] != int(numbers[2]) or numbers[2] < 1:
+            raise AnalysisError(f"cannot read sweep {sweep!r} (start and stop are numbers, "
+                                "points a whole number >= 1)")
+        start, stop, points = numbers[0], numbers[1], int(numbers[2])
+        logarithmic = len(fields) == 4 and fields[3].strip().lower() == "log"
+        if logarithmic:
+            if start <= 0 or stop <= 0:
+                raise AnalysisError(f"a logarithmic sweep needs positive start and stop ({sweep!r})")
+            values = np.geomspace(start, stop, points)
+        else:
+            values = np.linspace(start, stop, points)
+        return name.strip(), values, logarithmic
+    try:
+        name, values = sweep
+    except (TypeError, ValueError):
+        raise AnalysisError("sweep must be 'NAME=start:stop:points[:log]' or (NAME, values)") from None
+    values = np.atleast_1d(np.asarray(values, dtype=float))
+    if values.ndim != 1 or values.size < 1 or not np.all(np.isfinite(values)):
+        raise AnalysisError("sweep values must be a one-dimensional array of finite numbers")
+    return str(name), values, False
+
+
+def _signal_vectors(flat: FlatCircuit, names: Sequence[str]) -> tuple[list[str], list[list[str]]]:
+    """circuitlab signal keys (``v(node)``, ``i(element)``) and the ngspice names to look for."""
+    keys, candidates = [], []
+    for name in names:
+        text = name.strip()
+        lower = text.lower()
+        if lower.startswith("i(") and lower.endswith(")"):
+            flat_element = flat.element(text[2:-1])
+            if not flat_element.element.branch_count:
+                raise AnalysisError(f"{flat_element.path} has no branch current "
+                                    "(only voltage sources, inductors and controlled voltage sources)")
+            keys.append(f"i({flat_element.path.lower()})")
+            candidates.append(_branch_vector(flat_element))
+            continue
+        if lower.startswith("v(") and lower.endswith(")"):
+            text = text[2:-1]
+        flat.node(text)  # raises TopologyError for an unknown node
+        if is_ground(text):
+            raise AnalysisError("the ground node is not a signal (it is 0 V by definition)")
+        keys.append(f"v({text.lower()})")
+        candidates.append([_node_vector(text)])
+    return keys, candidates
+
+
+def _pick(plot: RawPlot, candidates: list[str]) -> np.ndarray:
+    for name in candidates:
+        if plot.has(name):
+            return np.real(plot.vector(name))
+    raise EngineError(f"ngspice wrote no vector {candidates[0]!r}")
+
+
+def _write_command(raw: str, candidates: list[list[str]]) -> str:
+    if any(len(c) > 1 for c in candidates):  # branch currents: their ngspice names vary
+        return f"write {raw} all"
+    return f"write {raw} " + " ".join(c[0] for c in candidates)
+
+
 def ngspice_dc(
     circuit: Circuit,
     *,
-    sweep: str | tuple,
-    node: str | Sequence[str],
+    sweep: str | tuple[str, Any],
+    node: str | Sequence[str] | None = None,
     timeout: float = DEFAULT_TIMEOUT,
 ):
-    """DC sweep in ngspice; see :func:`circuitlab.analysis.dc_sweep.dc_sweep`."""
-    raise AnalysisError("the ngspice DC sweep is not available yet")  # replaced below when ready
+    """DC sweep of an independent source or a ``.param`` in ngspice.
+
+    Parameters
+    ----------
+    circuit
+        The circuit (its own analysis cards are ignored).
+    sweep
+        ``"NAME=start:stop:points[:log]"`` or ``(NAME, values)``; NAME is a
+        top-level independent source (its DC value is swept) or a ``.param``.
+    node
+        Node name(s) to return (``"out"``, ``"v(out)"``) or branch currents
+        (``"i(V1)"``); default every node voltage.
+    timeout
+        Seconds before the run is stopped.
+
+    Returns
+    -------
+    circuitlab.analysis.dc_sweep.DcSweepResult
+        Signals keyed ``v(node)`` / ``i(element)``.  A linear sweep of a
+        source runs ngspice's own ``dc`` command (each point starts from the
+        previous solution); logarithmic sweeps, explicit values and
+        ``.param`` sweeps run one ``op`` per point (``alter`` or
+        ``alterparam`` + ``reset``).
+    """
+    from circuitlab.analysis.dc_sweep import DcSweepResult
+
+    name, values, logarithmic = parse_sweep(sweep)
+    flat = circuit.flatten()
+    names = [node] if isinstance(node, str) else list(node) if node is not None else list(flat.nodes)
+    keys, candidates = _signal_vectors(flat, names)
+    source = next((e for e in circuit.elements if e.name.lower() == name.lower()
+                   and e.letter in ("V", "I")), None)
+    if source is None and circuit.param(name) is None:
+        raise AnalysisError(f"no independent source or .param named {name!r} to sweep",
+                            source=circuit.source)
+    signals: dict[str, np.ndarray] = {}
+    linear = source is not None and values.size >= 2 and np.allclose(
+        np.diff(values), (values[-1] - values[0]) / (values.size - 1), rtol=1e-9, atol=0)
+    if linear and values[-1] != values[0]:
+        step = (values[-1] - values[0]) / (values.size - 1)
+        control = [f"dc {source.name} {_number(values[0])} {_number(values[-1])} {_number(step)}",
+                   _write_command("{raw:dc}", candidates)]
+        plot = run_ngspice(circuit, control, outputs=["dc"], timeout=timeout)["dc"][0]
+        swept = np.real(plot.data[0])
+        if swept.size == values.size and np.allclose(swept, values, rtol=1e-9,
+                                                     atol=1e-12 * np.max(np.abs(values))):
+            signals = {key: _pick(plot, c) for key, c in zip(keys, candidates)}
+    if not signals:  # one operating point per value
+        control = ["set appendwrite"]
+        write = _write_command("{raw:dc}", candidates)
+        for value in values:
+            if source is not None:
+                control += [f"alter {source.name} dc = {_number(value)}", "op", write]
+            else:
+                control += [f"alterparam {name} = {_number(value)}", "reset", "op", write]
+        plots = run_ngspice(circuit, control, outputs=["dc"], timeout=timeout)["dc"]
+        if len(plots) != values.size:
+            raise EngineError(f"ngspice solved {len(plots)} of the {values.size} sweep points")
+        signals = {key: np.array([_pick(p, c)[0] for p in plots]) for key, c in zip(keys, candidates)}
+    return DcSweepResult(parameter=name, values=values, signals=signals,
+                         metadata={"engine": "ngspice", "log": logarithmic, "title": circuit.title})
 
 
 def ngspice_tran(
@@ -430,9 +586,69 @@ def ngspice_tran(
     *,
     stop: float,
     step: float,
-    nodes: Sequence[str],
+    nodes: Sequence[str] | None = None,
+    start: float = 0.0,
+    max_step: float | None = None,
+    uic: bool = False,
+    method: str | None = None,
     timeout: float = DEFAULT_TIMEOUT,
-    **options: Any,
 ):
-    """Transient analysis in ngspice; see :func:`circuitlab.analysis.tran.transient`."""
-    raise AnalysisError("the ngspice transient is not available yet")  # replaced below when ready
+    """Transient analysis ``tran step stop [start [max_step]] [uic]`` in ngspice.
+
+    Parameters
+    ----------
+    circuit
+        The circuit; its ``.ic`` and ``.options`` cards are kept, its
+        analysis cards ignored.
+    stop, step
+        Stop time and output step in seconds (as ngspice, ``step`` also caps
+        the internal step unless ``max_step`` is given).
+    nodes
+        Node names (``"env"``, ``"v(env)"``) or branch currents (``"i(V1)"``);
+        default every node voltage.
+    start
+        Time from which results are kept.
+    max_step
+        Largest internal step.
+    uic
+        Skip the initial operating point and start from the ``.ic`` / ``ic=``
+        values (ngspice ``uic``).
+    method
+        Integration method, ``"trap"`` or ``"gear"`` (ngspice ``.options method=``).
+    timeout
+        Seconds before the run is stopped.
+
+    Returns
+    -------
+    circuitlab.analysis.tran.TransientResult
+        At ngspice's own time points (use ``.resample(step)`` for a uniform grid).
+    """
+    from circuitlab.analysis.tran import TransientResult
+
+    if not (stop > 0):
+        raise AnalysisError(f"the stop time must be positive (got {stop!r})")
+    if not (step > 0):
+        raise AnalysisError(f"the time step must be positive (got {step!r})")
+    if not (0 <= start < stop):
+        raise AnalysisError(f"need 0 <= start < stop (got start={start!r}, stop={stop!r})")
+    if max_step is not None and not (max_step > 0):
+        raise AnalysisError(f"the maximum step must be positive (got {max_step!r})")
+    if method is not None and method.lower() not in ("trap", "gear"):
+        raise AnalysisError(f"unknown integration method {method!r} (use 'trap' or 'gear')")
+    flat = circuit.flatten()
+    keys, candidates = _signal_vectors(flat, list(nodes) if nodes is not None else list(flat.nodes))
+    command = f"tran {_number(step)} {_number(stop)}"
+    if start or max_step is not None:
+        command += f" {_number(start)}"
+    if max_step is not None:
+        command += f" {_number(max_step)}"
+    if uic:
+        command += " uic"
+    control = [f"option method={method.lower()}"] if method else []
+    control += [command, _write_command("{raw:tran}", candidates)]
+    plot = run_ngspice(circuit, control, outputs=["tran"], timeout=timeout)["tran"][0]
+    time = np.real(plot.vector("time"))
+    signals = {key: _pick(plot, c) for key, c in zip(keys, candidates)}
+    return TransientResult(time=time, signals=signals,
+                           metadata={"engine": "ngspice", "title": circuit.title, "stop": stop,
+                                     "step": step, "points": int(time.size)})
