@@ -1,0 +1,637 @@
+"""Report figures drawn on :class:`matplotlib.figure.Figure` objects.
+
+No pyplot state is used, so the functions work under any backend (and
+headless, with the Agg canvas attached here); every function returns the
+:class:`~matplotlib.figure.Figure`, which :func:`figure_bytes` encodes as PNG
+or SVG and :func:`save_figure` writes atomically.
+
+Figures
+-------
+* :func:`bode_figure` — magnitude and phase, the −3 dB points marked and the
+  specification limits drawn (:class:`SpecLimit`).
+* :func:`family_figure` — a family of responses over one element value
+  (thesis Fig. 4.16 for R4), optionally with the op-amp open-loop line.
+* :func:`gbw_figure` — the op-amp open-loop gain ``A0/(1 + j f/fp)`` with
+  ``fp = GBW/A0`` against the noise gain (closed-loop gain seen by the
+  op-amp) of every stage; their crossing is the stage's closed-loop bandwidth.
+* :func:`rw_family_figure` — ``Vout(F)`` for several bridge resistances
+  (thesis Fig. 2.10) from a :class:`~circuitlab.analysis.explore.RwExploration`.
+* :func:`curve_family_figure` — any family of curves ``y(x)``.
+* :func:`histogram_figure` — Monte Carlo samples with limits.
+* :func:`transient_figure` — node voltages against time (e.g. the envelope
+  response to a burst), with optional sample instants.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from circuitlab.errors import CircuitlabError
+
+__all__ = [
+    "SpecLimit",
+    "StageGain",
+    "new_figure",
+    "figure_bytes",
+    "save_figure",
+    "level_crossings",
+    "minus_3db_points",
+    "open_loop_gain",
+    "bode_figure",
+    "family_figure",
+    "gbw_figure",
+    "rw_family_figure",
+    "curve_family_figure",
+    "histogram_figure",
+    "transient_figure",
+]
+
+_MINUS_3DB = 20.0 * math.log10(math.sqrt(0.5))  # -3.0103 dB
+_LIMIT_COLOR = "#c0392b"
+_BAND_COLOR = "#2e86c1"
+
+
+@dataclass(frozen=True)
+class SpecLimit:
+    """A specification limit to draw on a frequency-response figure.
+
+    Attributes
+    ----------
+    label
+        Legend text (``"fc1 1060 Hz ± 2%"``).
+    kind
+        ``"frequency"`` (accepted band of a corner frequency, shaded
+        vertically, with the target as a dashed line), ``"gain_db"``
+        (accepted magnitude band: an error bar at ``at_hz``, or a horizontal
+        band across the plot when ``at_hz`` is ``None``), ``"band"`` (band of
+        interest, lightly shaded) or ``"line"`` (a vertical line at ``target``,
+        e.g. the Nyquist frequency).
+    low, high
+        Bounds (Hz or dB); ``None`` is unbounded.
+    target
+        Nominal value (Hz or dB) or ``None``.
+    at_hz
+        Frequency of a ``gain_db`` limit.
+    """
+
+    label: str
+    kind: str
+    low: float | None = None
+    high: float | None = None
+    target: float | None = None
+    at_hz: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("frequency", "gain_db", "band", "line"):
+            raise CircuitlabError(f"unknown limit kind {self.kind!r} (frequency, gain_db, band, line)")
+
+
+@dataclass(frozen=True)
+class StageGain:
+    """The noise gain of one op-amp stage for :func:`gbw_figure`.
+
+    Attributes
+    ----------
+    name
+        Op-amp designator (``"X1"``).
+    frequency
+        Frequencies, Hz.
+    noise_gain
+        Complex noise gain ``1/β(f)`` (ideal op-amp), same length.
+    a0, gbw
+        Open-loop DC gain (V/V) and gain-bandwidth product (Hz) of its model.
+    """
+
+    name: str
+    frequency: np.ndarray
+    noise_gain: np.ndarray
+    a0: float
+    gbw: float
+
+    @property
+    def closed_loop_bandwidth(self) -> float:
+        """Highest frequency where the open-loop gain falls to the noise gain (Hz), ``nan`` if none."""
+        open_loop = np.abs(open_loop_gain(self.frequency, self.a0, self.gbw))
+        difference = 20 * np.log10(open_loop) - 20 * np.log10(np.abs(self.noise_gain))
+        crossings = level_crossings(self.frequency, difference, 0.0)
+        return float(crossings[-1]) if crossings.size else float("nan")
+
+
+# ---------------------------------------------------------------------------
+# Figure plumbing
+# ---------------------------------------------------------------------------
+
+
+def new_figure(*, rows: int = 1, columns: int = 1, size: tuple[float, float] = (7.5, 4.5),
+               sharex: bool = False, height_ratios: Sequence[float] | None = None) -> tuple[Any, Any]:
+    """A new :class:`~matplotlib.figure.Figure` with an Agg canvas and its axes array.
+
+    Returns
+    -------
+    (figure, axes)
+        ``axes`` is a numpy array of shape ``(rows, columns)`` squeezed like
+        :func:`matplotlib.pyplot.subplots` (a single Axes for 1×1).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=size, layout="constrained")
+    FigureCanvasAgg(figure)
+    gridspec = {"height_ratios": list(height_ratios)} if height_ratios is not None else None
+    axes = figure.subplots(rows, columns, sharex=sharex, gridspec_kw=gridspec)
+    return figure, axes
+
+
+def figure_bytes(figure: Any, format: str = "png", *, dpi: int = 110) -> bytes:
+    """Encode ``figure`` as ``"png"`` or ``"svg"`` bytes (deterministic metadata)."""
+    format = format.lower()
+    if format not in ("png", "svg"):
+        raise CircuitlabError(f"unknown figure format {format!r} (png or svg)")
+    buffer = io.BytesIO()
+    metadata = {"Software": "circuitlab"} if format == "png" else {"Date": None, "Creator": "circuitlab"}
+    figure.savefig(buffer, format=format, dpi=dpi, metadata=metadata)
+    return buffer.getvalue()
+
+
+def save_figure(figure: Any, path: str | Path, *, dpi: int = 110, inputs: Sequence[Any] = ()) -> Path:
+    """Write ``figure`` atomically; the format follows the suffix (``.png`` or ``.svg``)."""
+    from circuitlab.io.files import atomic_write_bytes
+
+    target = Path(path)
+    suffix = target.suffix.lower().lstrip(".")
+    if suffix not in ("png", "svg"):
+        raise CircuitlabError(f"figure file must end in .png or .svg, got {target.name!r}", source=str(target))
+    return atomic_write_bytes(target, figure_bytes(figure, suffix, dpi=dpi), inputs=inputs)
+
+
+# ---------------------------------------------------------------------------
+# Small numerics
+# ---------------------------------------------------------------------------
+
+
+def level_crossings(frequency: Any, values_db: Any, level_db: float) -> np.ndarray:
+    """Frequencies where ``values_db`` crosses ``level_db`` (interpolated in log-frequency)."""
+    frequency = np.asarray(frequency, dtype=float)
+    values = np.asarray(values_db, dtype=float) - level_db
+    log_f = np.log10(frequency)
+    found = []
+    finite = np.isfinite(values)
+    for k in np.nonzero(np.diff(np.signbit(values)) & finite[:-1] & finite[1:])[0]:
+        v0, v1 = values[k], values[k + 1]
+        t = v0 / (v0 - v1) if v0 != v1 else 0.0
+        found.append(10 ** (log_f[k] + t * (log_f[k + 1] - log_f[k])))
+    return np.array(found)
+
+
+def minus_3db_points(frequency: Any, response: Any, *, reference_db: float | None = None) -> np.ndarray:
+    """−3 dB frequencies of a response relative to ``reference_db`` (default: its peak)."""
+    with np.errstate(divide="ignore"):
+        magnitude_db = 20 * np.log10(np.abs(np.asarray(response)))
+    peak = float(np.nanmax(magnitude_db)) if reference_db is None else float(reference_db)
+    return level_crossings(frequency, magnitude_db, peak + _MINUS_3DB)
+
+
+def open_loop_gain(frequency: Any, a0: float, gbw: float) -> np.ndarray:
+    """Single-pole open-loop gain ``A0/(1 + j f/fp)`` with ``fp = GBW/A0`` (complex)."""
+    if not (a0 > 0 and gbw > 0):
+        raise CircuitlabError(f"open-loop gain needs A0 > 0 and GBW > 0 (got {a0!r}, {gbw!r})")
+    return a0 / (1 + 1j * np.asarray(frequency, dtype=float) * a0 / gbw)
+
+
+def _hz(value: float) -> str:
+    from circuitlab.values import format_engineering
+
+    return format_engineering(value, "Hz", digits=4)
+
+
+def _decorate_frequency_axes(axes: Sequence[Any]) -> None:
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.grid(True, which="major", alpha=0.35)
+        ax.grid(True, which="minor", alpha=0.12)
+
+
+# ---------------------------------------------------------------------------
+# Frequency-response figures
+# ---------------------------------------------------------------------------
+
+
+def _draw_limits(magnitude_ax: Any, phase_ax: Any | None, limits: Sequence[SpecLimit]) -> None:
+    for index, limit in enumerate(limits):
+        if limit.kind in ("frequency", "band"):
+            low = limit.low if limit.low is not None else limit.target
+            high = limit.high if limit.high is not None else limit.target
+            if low is None or high is None:
+                continue
+            color = _LIMIT_COLOR if limit.kind == "frequency" else _BAND_COLOR
+            alpha = 0.18 if limit.kind == "frequency" else 0.07
+            for ax in (magnitude_ax, phase_ax):
+                if ax is None:
+                    continue
+                ax.axvspan(low, high, color=color, alpha=alpha, lw=0,
+                           label=limit.label if ax is magnitude_ax else None)
+                if limit.kind == "frequency" and limit.target is not None:
+                    ax.axvline(limit.target, color=color, lw=0.8, ls="--", alpha=0.8)
+        elif limit.kind == "line" and limit.target is not None:
+            for ax in (magnitude_ax, phase_ax):
+                if ax is not None:
+                    ax.axvline(limit.target, color="#7d3c98", lw=1.2, ls="-.",
+                               label=limit.label if ax is magnitude_ax else None)
+        elif limit.kind == "gain_db":
+            if limit.at_hz is not None:
+                low = limit.low if limit.low is not None else limit.target
+                high = limit.high if limit.high is not None else limit.target
+                if low is None or high is None:
+                    continue
+                center = limit.target if limit.target is not None else 0.5 * (low + high)
+                magnitude_ax.errorbar([limit.at_hz], [center], yerr=[[center - low], [high - center]],
+                                      fmt="s", ms=4, color=_LIMIT_COLOR, capsize=5, lw=1.5, label=limit.label,
+                                      zorder=5)
+            else:
+                if limit.low is not None and limit.high is not None:
+                    magnitude_ax.axhspan(limit.low, limit.high, color=_LIMIT_COLOR, alpha=0.12, lw=0,
+                                         label=limit.label)
+                else:
+                    bound = limit.low if limit.low is not None else limit.high
+                    if bound is not None:
+                        magnitude_ax.axhline(bound, color=_LIMIT_COLOR, lw=1.0, ls=":", label=limit.label)
+        del index
+
+
+def bode_figure(
+    frequency: Any,
+    response: Any,
+    *,
+    title: str = "",
+    label: str | None = None,
+    limits: Sequence[SpecLimit] = (),
+    mark_minus_3db: bool = True,
+    reference_db: float | None = None,
+    unwrap: bool = True,
+    size: tuple[float, float] = (8.0, 6.0),
+) -> Any:
+    """Bode magnitude and phase of one complex response with its −3 dB points and limits.
+
+    Parameters
+    ----------
+    frequency, response
+        Frequencies (Hz) and complex response of the same length.
+    title, label
+        Figure title and curve label.
+    limits
+        Specification limits to draw (see :class:`SpecLimit`).
+    mark_minus_3db
+        Mark and annotate every frequency where the magnitude crosses the
+        peak (or ``reference_db``) minus 3.01 dB.
+    reference_db
+        Reference level of the −3 dB points; default the peak magnitude.
+    unwrap
+        Unwrap the phase along frequency.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    frequency = np.asarray(frequency, dtype=float)
+    response = np.asarray(response, dtype=complex)
+    if response.shape != frequency.shape:
+        raise CircuitlabError("bode_figure needs one response with the frequency's length")
+    figure, (magnitude_ax, phase_ax) = new_figure(rows=2, sharex=True, size=size, height_ratios=(3, 2))
+    with np.errstate(divide="ignore"):
+        magnitude_db = 20 * np.log10(np.abs(response))
+    phase = np.degrees(np.unwrap(np.angle(response)) if unwrap else np.angle(response))
+    _draw_limits(magnitude_ax, phase_ax, limits)
+    magnitude_ax.plot(frequency, magnitude_db, color="black", lw=1.6, label=label or "|H|")
+    phase_ax.plot(frequency, phase, color="black", lw=1.4)
+    if mark_minus_3db:
+        peak = float(np.nanmax(magnitude_db)) if reference_db is None else float(reference_db)
+        level = peak + _MINUS_3DB
+        points = level_crossings(frequency, magnitude_db, level)
+        magnitude_ax.axhline(level, color="#7f8c8d", lw=0.8, ls=":")
+        for k, point in enumerate(points):
+            magnitude_ax.plot([point], [level], "o", color="#e67e22", ms=6, zorder=6,
+                              label="−3 dB points" if k == 0 else None)
+            magnitude_ax.annotate(f"−3 dB: {_hz(point)}", (point, level), xytext=(8, -16),
+                                  textcoords="offset points", fontsize=8, color="#a04000")
+            phase_value = float(np.interp(np.log10(point), np.log10(frequency), phase))
+            phase_ax.plot([point], [phase_value], "o", color="#e67e22", ms=5, zorder=6)
+            phase_ax.axvline(point, color="#e67e22", lw=0.6, ls=":")
+    finite = magnitude_db[np.isfinite(magnitude_db)]
+    if finite.size:
+        top = float(finite.max())
+        magnitude_ax.set_ylim(max(float(finite.min()), top - 140.0) - 5.0, top + 10.0)
+    magnitude_ax.set_ylabel("magnitude (dB)")
+    phase_ax.set_ylabel("phase (deg)")
+    phase_ax.set_xlabel("frequency (Hz)")
+    _decorate_frequency_axes((magnitude_ax, phase_ax))
+    magnitude_ax.set_xlim(frequency[0], frequency[-1])
+    magnitude_ax.legend(loc="lower right", fontsize=8, framealpha=0.85)
+    if title:
+        magnitude_ax.set_title(title)
+    return figure
+
+
+def family_figure(
+    frequency: Any,
+    responses: Any,
+    labels: Sequence[str],
+    *,
+    title: str = "",
+    parameter: str = "",
+    open_loop: tuple[float, float] | None = None,
+    highlight: int | None = None,
+    size: tuple[float, float] = (8.0, 6.0),
+) -> Any:
+    """Magnitude and phase of a family of responses (rows of ``responses``).
+
+    Parameters
+    ----------
+    frequency
+        Frequencies, Hz, shape ``(n_freq,)``.
+    responses
+        Complex responses, shape ``(n_members, n_freq)`` (batch first).
+    labels
+        One legend label per member.
+    parameter
+        Name of the varied quantity (legend title).
+    open_loop
+        ``(A0, GBW)``: also draw the op-amp open-loop gain line, as thesis
+        Fig. 4.16 does.
+    highlight
+        Index of the nominal member (drawn thicker, black).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    frequency = np.asarray(frequency, dtype=float)
+    responses = np.atleast_2d(np.asarray(responses, dtype=complex))
+    if responses.shape[-1] != frequency.size or responses.shape[0] != len(labels):
+        raise CircuitlabError("family_figure: responses must be (len(labels), len(frequency))")
+    figure, (magnitude_ax, phase_ax) = new_figure(rows=2, sharex=True, size=size, height_ratios=(3, 2))
+    colors = _colors(len(labels))
+    with np.errstate(divide="ignore"):
+        magnitude = 20 * np.log10(np.abs(responses))
+    phase = np.degrees(np.unwrap(np.angle(responses), axis=-1))
+    for k, label in enumerate(labels):
+        nominal = highlight is not None and k == highlight
+        style = {"color": "black" if nominal else colors[k], "lw": 2.2 if nominal else 1.3}
+        magnitude_ax.plot(frequency, magnitude[k], label=label + (" (nominal)" if nominal else ""), **style)
+        phase_ax.plot(frequency, phase[k], **style)
+    if open_loop is not None:
+        a0, gbw = open_loop
+        magnitude_ax.plot(frequency, 20 * np.log10(np.abs(open_loop_gain(frequency, a0, gbw))), color="#7d3c98",
+                          lw=1.4, ls="--", label=f"op-amp open loop (GBW {_hz(gbw)})")
+    finite = magnitude[np.isfinite(magnitude)]
+    if finite.size:
+        top = float(finite.max())
+        if open_loop is not None:
+            top = max(top, 20 * math.log10(open_loop[0]))
+        magnitude_ax.set_ylim(max(float(finite.min()), float(finite.max()) - 140.0) - 5.0, top + 8.0)
+    magnitude_ax.set_ylabel("magnitude (dB)")
+    phase_ax.set_ylabel("phase (deg)")
+    phase_ax.set_xlabel("frequency (Hz)")
+    _decorate_frequency_axes((magnitude_ax, phase_ax))
+    magnitude_ax.set_xlim(frequency[0], frequency[-1])
+    magnitude_ax.legend(loc="lower right", fontsize=8, title=parameter or None, title_fontsize=8,
+                        framealpha=0.85)
+    if title:
+        magnitude_ax.set_title(title)
+    return figure
+
+
+def gbw_figure(
+    stages: Sequence[StageGain],
+    *,
+    overall: tuple[Any, Any] | None = None,
+    band_hz: tuple[float, float] | None = None,
+    title: str = "Op-amp open-loop gain against each stage's closed-loop gain",
+    size: tuple[float, float] = (8.0, 5.0),
+) -> Any:
+    """Open-loop gain line of each op-amp model against the stages' noise gains.
+
+    For every stage the open-loop gain ``|A0/(1 + j f/fp)|`` (``fp = GBW/A0``)
+    and the noise gain ``|1/β(f)|`` are drawn; where they meet is the stage's
+    closed-loop bandwidth (≈ GBW / noise gain), marked with its frequency.
+    ``overall`` = ``(frequency, response)`` also draws the whole transfer
+    function as the thesis' Fig. 4.16 does; ``band_hz`` shades the band of
+    interest.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    figure, ax = new_figure(size=size)
+    if band_hz is not None:
+        ax.axvspan(band_hz[0], band_hz[1], color=_BAND_COLOR, alpha=0.08, lw=0,
+                   label=f"band of interest {_hz(band_hz[0])} – {_hz(band_hz[1])}")
+    colors = _colors(max(len(stages), 1))
+    drawn_models: set[tuple[float, float]] = set()
+    frequency_all: list[np.ndarray] = []
+    for k, stage in enumerate(stages):
+        frequency = np.asarray(stage.frequency, dtype=float)
+        frequency_all.append(frequency)
+        key = (float(stage.a0), float(stage.gbw))
+        if key not in drawn_models:
+            drawn_models.add(key)
+            ax.plot(frequency, 20 * np.log10(np.abs(open_loop_gain(frequency, *key))), color="#7d3c98", lw=1.8,
+                    label=f"open loop A0/(1+jf/fp): A0 = {key[0]:.3g}, GBW = {_hz(key[1])}")
+        noise_db = 20 * np.log10(np.abs(stage.noise_gain))
+        ax.plot(frequency, noise_db, color=colors[k], lw=1.5, ls="--", label=f"{stage.name} noise gain 1/β")
+        bandwidth = stage.closed_loop_bandwidth
+        if math.isfinite(bandwidth):
+            level = float(np.interp(np.log10(bandwidth), np.log10(frequency), noise_db))
+            ax.plot([bandwidth], [level], "o", color=colors[k], ms=6, zorder=5)
+            ax.annotate(f"{stage.name}: closed-loop BW {_hz(bandwidth)}", (bandwidth, level), xytext=(6, 6),
+                        textcoords="offset points", fontsize=8, color=colors[k])
+    if overall is not None:
+        frequency, response = (np.asarray(overall[0], dtype=float), np.asarray(overall[1], dtype=complex))
+        frequency_all.append(frequency)
+        with np.errstate(divide="ignore"):
+            ax.plot(frequency, 20 * np.log10(np.abs(response)), color="black", lw=1.6, label="|H| of the design")
+    if frequency_all:
+        low = min(float(f[0]) for f in frequency_all)
+        high = max(float(f[-1]) for f in frequency_all)
+        ax.set_xlim(low, high)
+    top = max((20 * math.log10(s.a0) for s in stages), default=100.0)
+    ax.set_ylim(-40.0, top + 10.0)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("gain (dB)")
+    _decorate_frequency_axes((ax,))
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.85)
+    ax.set_title(title)
+    return figure
+
+
+# ---------------------------------------------------------------------------
+# Other figures
+# ---------------------------------------------------------------------------
+
+
+def _colors(count: int) -> list[Any]:
+    from matplotlib import colormaps
+
+    cmap = colormaps["viridis"]
+    if count <= 1:
+        return [cmap(0.35)]
+    return [cmap(0.05 + 0.85 * k / (count - 1)) for k in range(count)]
+
+
+def curve_family_figure(
+    x: Any,
+    curves: Any,
+    labels: Sequence[str],
+    *,
+    xlabel: str,
+    ylabel: str,
+    title: str = "",
+    highlight: int | None = None,
+    bands: Sequence[tuple[float, float, str]] = (),
+    xscale: str = "linear",
+    ax: Any = None,
+    size: tuple[float, float] = (7.5, 4.8),
+) -> Any:
+    """A family of curves ``curves[k](x)`` with optional shaded x-bands ``(low, high, label)``."""
+    x = np.asarray(x, dtype=float)
+    curves = np.atleast_2d(np.asarray(curves, dtype=float))
+    if curves.shape != (len(labels), x.size):
+        raise CircuitlabError("curve_family_figure: curves must be (len(labels), len(x))")
+    if ax is None:
+        figure, ax = new_figure(size=size)
+    else:
+        figure = ax.figure
+    shades = ("#d6eaf8", "#fdebd0", "#e8f8f5", "#f5eef8")
+    for k, (low, high, label) in enumerate(bands):
+        ax.axvspan(low, high, color=shades[k % len(shades)], alpha=0.9, lw=0, label=label, zorder=0)
+    colors = _colors(len(labels))
+    for k, label in enumerate(labels):
+        nominal = highlight is not None and k == highlight
+        ax.plot(x, curves[k], color="black" if nominal else colors[k], lw=2.4 if nominal else 1.5, label=label)
+    ax.set_xscale(xscale)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, framealpha=0.85)
+    if title:
+        ax.set_title(title)
+    return figure
+
+
+def rw_family_figure(
+    exploration: Any,
+    *,
+    rw: Sequence[float] | None = None,
+    highlight: Sequence[float] = (),
+    ax: Any = None,
+    title: str | None = None,
+) -> Any:
+    """``Vout(F)`` of the FSR bridge for several ``Rw`` (thesis Fig. 2.10).
+
+    Parameters
+    ----------
+    exploration
+        A :class:`~circuitlab.analysis.explore.RwExploration` (its model gives
+        the curves, its bands are shaded).
+    rw
+        Resistances to draw (default: 1 kΩ, 2.2 kΩ, 30 kΩ and the best).
+    highlight
+        Resistances drawn thick (default the best candidate).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from circuitlab.values import format_engineering
+
+    chosen = sorted(set(rw)) if rw is not None else sorted({1e3, 2.2e3, 30e3, exploration.best.rw})
+    highlight = tuple(highlight) or (exploration.best.rw,)
+    low, high = exploration.force_range
+    force = np.linspace(low, high, 300)
+    curves = exploration.vout(force[None, :], np.array(chosen)[:, None])
+    labels = []
+    for value in chosen:
+        item = exploration.evaluate(value)
+        fom = f"{item.fom:.3g} V" if exploration.figure_of_merit == "span" else f"{-item.fom * 1e3:.3g} mN"
+        labels.append(f"Rw = {format_engineering(value, 'Ω', digits=3)} (FOM {fom})")
+    nominal = next((k for k, value in enumerate(chosen) if any(abs(value - h) < 1e-6 * h for h in highlight)), None)
+    bands = [(lo, hi, f"band {lo:g}–{hi:g} N") for lo, hi in exploration.bands]
+    figure = curve_family_figure(
+        force, curves, labels, xlabel="force F (N)", ylabel="Vout (V)",
+        title=title if title is not None else f"FSR bridge output for several Rw ({exploration.series} ranking)",
+        highlight=nominal, bands=bands, ax=ax)
+    return figure
+
+
+def histogram_figure(
+    samples: Any,
+    *,
+    label: str,
+    unit: str = "",
+    limits: tuple[float | None, float | None] | None = None,
+    nominal: float | None = None,
+    bins: int = 50,
+    size: tuple[float, float] = (7.0, 4.2),
+) -> Any:
+    """Histogram of Monte Carlo samples with the accepted limits and the nominal value."""
+    samples = np.asarray(samples, dtype=float).ravel()
+    samples = samples[np.isfinite(samples)]
+    if samples.size == 0:
+        raise CircuitlabError("histogram_figure: no finite samples")
+    figure, ax = new_figure(size=size)
+    ax.hist(samples, bins=int(bins), color="#5dade2", edgecolor="white")
+    if limits is not None:
+        for bound in limits:
+            if bound is not None:
+                ax.axvline(bound, color=_LIMIT_COLOR, lw=1.5, ls="--")
+        inside = np.ones(samples.size, dtype=bool)
+        if limits[0] is not None:
+            inside &= samples >= limits[0]
+        if limits[1] is not None:
+            inside &= samples <= limits[1]
+        ax.set_title(f"{label}: {samples.size} samples, {100 * inside.mean():.1f} % within limits")
+    else:
+        ax.set_title(f"{label}: {samples.size} samples")
+    if nominal is not None:
+        ax.axvline(nominal, color="black", lw=1.2, label="nominal")
+    ax.set_xlabel(f"{label} ({unit})" if unit else label)
+    ax.set_ylabel("count")
+    ax.grid(True, alpha=0.3)
+    return figure
+
+
+def transient_figure(
+    time: Any,
+    signals: Mapping[str, Any],
+    *,
+    title: str = "",
+    sample_rate: float | None = None,
+    sampled: str | None = None,
+    size: tuple[float, float] = (8.0, 4.8),
+) -> Any:
+    """Signals against time (ms axis); ``sampled`` is marked at ``sample_rate`` instants."""
+    time = np.asarray(time, dtype=float)
+    figure, ax = new_figure(size=size)
+    colors = _colors(max(len(signals), 1))
+    for k, (name, values) in enumerate(signals.items()):
+        values = np.asarray(values, dtype=float)
+        thick = name == sampled
+        ax.plot(time * 1e3, values, lw=2.0 if thick else 0.8, color="black" if thick else colors[k],
+                alpha=1.0 if thick else 0.75, label=name)
+    if sample_rate is not None and sampled is not None and sampled in signals:
+        instants = np.arange(time[0], time[-1], 1.0 / sample_rate)
+        ax.plot(instants * 1e3, np.interp(instants, time, np.asarray(signals[sampled], dtype=float)), ".",
+                color=_LIMIT_COLOR, ms=4, label=f"{sampled} sampled at {_hz(sample_rate)}")
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel("voltage (V)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right", framealpha=0.85)
+    if title:
+        ax.set_title(title)
+    return figure
