@@ -155,16 +155,19 @@ class Target:
         scale = abs(bound) if bound else 1.0
         return (value - bound) / scale if self.low is not None else (bound - value) / scale
 
-    def describe_limits(self) -> str:
-        """``1060 ± 2%``, ``≥ 20``, ``[3.6, 3.9]``."""
+    def describe_limits(self, unit: str | None = None) -> str:
+        """``1060 Hz ± 2%``, ``≥ 20 dB``, ``[3.6, 3.9] V`` (``unit`` defaults to the target's)."""
+        unit = self.unit if unit is None else unit
+        u = f" {unit}" if unit else ""
         if self.target is not None and self.tolerance_text:
-            return f"{self.target:g} ± {self.tolerance_text}"
+            percent = self.tolerance_text.endswith("%")
+            return f"{self.target:g}{u} ± {self.tolerance_text}" + ("" if percent else u)
         if self.low is not None and self.high is not None:
-            return f"[{self.low:g}, {self.high:g}]"
+            return f"[{self.low:g}, {self.high:g}]{u}"
         if self.low is not None:
-            return f"≥ {self.low:g}"
+            return f"≥ {self.low:g}{u}"
         if self.high is not None:
-            return f"≤ {self.high:g}"
+            return f"≤ {self.high:g}{u}"
         return "-"
 
 

@@ -602,8 +602,8 @@ def _checks_section(ctx: _Context, data: Any) -> ChecksConfig:
         if key in ("run", "skip"):
             ids = _string_list(ctx, table, key, value)
             for check_id in ids:
-                if check_id not in CHECK_IDS:
-                    raise ctx.error(_where(table, key), f"unknown check {check_id!r} (known: {', '.join(CHECK_IDS)})",
+                if check_id not in CHECK_IDS + ("spec",):
+                    raise ctx.error(_where(table, key), f"unknown check {check_id!r} (known: {', '.join(CHECK_IDS)}, spec)",
                                     table=table, key=key)
             if key == "run":
                 run = ids

@@ -110,7 +110,7 @@ class SpecReport:
         for r in self.results:
             rows.append((
                 r.name + (f" ({r.target.unit})" if r.target.unit else ""),
-                r.target.describe_limits(),
+                r.target.describe_limits(""),
                 "-" if r.formula_value is None else f"{r.formula_value:.5g}",
                 "-" if r.measured_value is None else f"{r.measured_value:.5g}",
                 "ok" if r.passed else "MISSED",
@@ -155,9 +155,19 @@ def poles_hz(design: Design, node: str, *, ideal_opamps: bool = True) -> list[tu
     from circuitlab.analysis.linear import prepare, transfer_function_zpk
 
     flat = prepare(design.linear_circuit(), ideal_opamps=ideal_opamps)
-    _zeros, poles, _gain = transfer_function_zpk(flat, node, source=design.io.input)
-    result = []
+    zeros, poles, _gain = transfer_function_zpk(flat, node, source=design.io.input)
+    # a mode the output cannot see (e.g. the envelope RC once the rectifier is opened) shows up
+    # as a pole cancelled by an equal zero: drop such pairs
+    remaining = list(zeros)
+    kept = []
     for pole in poles:
+        match = next((i for i, z in enumerate(remaining) if abs(z - pole) <= 1e-6 * max(abs(pole), 1.0)), None)
+        if match is None:
+            kept.append(pole)
+        else:
+            remaining.pop(match)
+    result = []
+    for pole in kept:
         magnitude = abs(pole)
         if magnitude == 0:
             continue

@@ -1,0 +1,58 @@
+"""``common-mode``: op-amp input voltages vs the input common-mode range (VCMMIN/VCMMAX).
+
+The TL07x input range reaches its positive rail but not its negative one
+(about −11.5 V at ±15 V; near the negative rail the output phase-reverses).
+Each input's excursion is its DC voltage (over the DC sweep for a DC design)
+plus the peak AC signal at that node.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from circuitlab.checks.context import CheckContext, format_v
+from circuitlab.checks.finding import Finding
+
+ID = "common-mode"
+
+
+def applies(context: CheckContext) -> str | None:
+    if not context.opamps:
+        return "the design has no op-amps"
+    if not any(o.common_mode for o in context.opamps):
+        return "no op-amp model with a common-mode range"
+    return None
+
+
+def check(context: CheckContext) -> list[Finding]:
+    minimum = context.design.check_options(ID)["min_margin_v"]
+    ac = context.has_ac_input and context.spec.input_amplitude_v is not None and context.spec.band_hz is not None
+    findings = []
+    for opamp in context.opamps:
+        limits = opamp.common_mode
+        if limits is None:
+            continue
+        low_limit, high_limit = limits
+        uppers, lowers = [], []
+        for node in (opamp.inp, opamp.inn):
+            dc = context.dc_voltages(node) if node != "0" else np.zeros(1)
+            peak = context.peak_amplitude(node) if ac and node != "0" else 0.0
+            uppers.append(float(np.max(dc)) + peak)
+            lowers.append(float(np.min(dc)) - peak)
+        upper, lower = max(uppers), min(lowers)
+        margin = min(high_limit - upper, lower - low_limit)
+        severity = "fail" if margin < 0 else "warning" if margin < minimum else "pass"
+        findings.append(Finding(
+            ID, severity, margin, minimum, "V",
+            f"{opamp.path}'s inputs span {format_v(lower)} .. {format_v(upper)} inside its "
+            f"{format_v(low_limit)} .. {format_v(high_limit)} common-mode range "
+            f"({format_v(margin)} to spare; a {opamp.model} input range does not reach its negative rail)."
+            if opamp.model.upper().startswith("TL07") else
+            f"{opamp.path}'s inputs span {format_v(lower)} .. {format_v(upper)} inside its "
+            f"{format_v(low_limit)} .. {format_v(high_limit)} common-mode range ({format_v(margin)} to spare).",
+            (opamp.path,), margin=margin / (0.5 * (high_limit - low_limit)),
+            suggestion=None if severity == "pass" else
+            "bias the inputs towards mid-supply or use a rail-to-rail-input op-amp",
+            details={"input_low_v": lower, "input_high_v": upper, "vcmmin_v": low_limit, "vcmmax_v": high_limit},
+        ))
+    return findings

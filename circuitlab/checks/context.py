@@ -1,0 +1,236 @@
+"""Shared computations of the design-rule checks (built once per run).
+
+A :class:`CheckContext` holds the design, its linear view (rectifier diodes
+opened, see :meth:`Design.linear_circuit`), the flattened circuit with the
+real op-amp models and with ideal ones, AC solutions over the band of
+interest and the DC operating point(s).  Every check reads from it, so a
+run of all checks solves each system once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from circuitlab.analysis.linear import prepare, solve_stacked
+from circuitlab.analysis.mna import assemble
+from circuitlab.design.model import Design
+from circuitlab.errors import AnalysisError
+from circuitlab.netlist.circuit import FlatCircuit, FlatElement
+
+__all__ = ["CheckContext", "OpAmpInfo", "LIBRARY_RAILS_V"]
+
+#: Supply rails at which the library op-amp swing and common-mode figures are specified.
+LIBRARY_RAILS_V = (-15.0, 15.0)
+
+
+@dataclass(frozen=True)
+class OpAmpInfo:
+    """An op-amp of the flat circuit with its model values and rail-adjusted limits."""
+
+    path: str
+    model: str
+    level: str
+    inp: str
+    inn: str
+    out: str
+    values: dict[str, float]
+    rails: tuple[float, float] | None
+
+    def _adjusted(self, key_low: str, key_high: str) -> tuple[float, float] | None:
+        if key_low not in self.values or key_high not in self.values:
+            return None
+        low, high = float(self.values[key_low]), float(self.values[key_high])
+        if self.rails is None:
+            return low, high
+        # the library figures are specified at +/-15 V: keep the same distance to each rail
+        return self.rails[0] + (low - LIBRARY_RAILS_V[0]), self.rails[1] - (LIBRARY_RAILS_V[1] - high)
+
+    @property
+    def swing(self) -> tuple[float, float] | None:
+        """(VOMIN, VOMAX) at the design's rails, or ``None`` for models without a swing limit."""
+        return self._adjusted("vomin", "vomax")
+
+    @property
+    def common_mode(self) -> tuple[float, float] | None:
+        """(VCMMIN, VCMMAX) at the design's rails, or ``None``."""
+        return self._adjusted("vcmmin", "vcmmax")
+
+
+class CheckContext:
+    """Everything the checks share for one design."""
+
+    def __init__(self, design: Design) -> None:
+        self.design = design
+        self.spec = design.spec
+        self.io = design.io
+        self.linear = design.linear_circuit()
+        self.notes: list[str] = []
+
+    # ---------------------------------------------------------------- flat
+    @cached_property
+    def flat(self) -> FlatCircuit:
+        return prepare(self.linear)
+
+    @cached_property
+    def flat_ideal(self) -> FlatCircuit:
+        return prepare(self.linear, ideal_opamps=True)
+
+    @cached_property
+    def opamps(self) -> tuple[OpAmpInfo, ...]:
+        result = []
+        for flat in self.flat.opamps():
+            element = flat.element
+            values = {k.lower(): float(v) for k, v in flat.values.items() if np.ndim(v) == 0}
+            result.append(OpAmpInfo(flat.path, element.model, element.level, *flat.nodes, values=values,
+                                    rails=self.spec.rails_v))
+        return tuple(result)
+
+    @property
+    def has_ac_input(self) -> bool:
+        return self.io.input is not None
+
+    # ---------------------------------------------------------------- AC
+    @cached_property
+    def band_grid(self) -> np.ndarray:
+        """Frequencies over the band of interest (50 per decade, both edges included)."""
+        from circuitlab.analysis.ac import frequency_grid
+
+        if self.spec.band_hz is None:
+            raise AnalysisError("no [spec] band_hz")
+        low, high = self.spec.band_hz
+        low = max(low, min(1.0, high / 10))
+        return frequency_grid(low, high, 50)
+
+    def _solve(self, flat: FlatCircuit, rhs: np.ndarray, frequencies: np.ndarray) -> np.ndarray:
+        system = assemble(flat)
+        omega = 2 * np.pi * np.asarray(frequencies, dtype=float)
+        matrices = system.G[None, :, :] + 1j * omega[:, None, None] * system.C[None, :, :]
+        return solve_stacked(matrices, np.broadcast_to(rhs, matrices.shape[:-1]), what="AC")
+
+    def _input_rhs(self, flat: FlatCircuit) -> np.ndarray:
+        system = assemble(flat)
+        b = system.excitation(self.io.input)
+        if not np.any(b):
+            b = np.zeros(flat.size, dtype=complex)
+            for row, _dc, _ac in system.source_rows[self.io.input.lower()]:
+                b[row] = 1.0
+        return b
+
+    def response(self, node: str, frequencies: np.ndarray | None = None, *, ideal: bool = False) -> np.ndarray:
+        """Complex V(node)/V(input) over ``frequencies`` (default: the band grid)."""
+        frequencies = self.band_grid if frequencies is None else np.atleast_1d(np.asarray(frequencies, float))
+        key = (ideal, frequencies.tobytes())
+        cache = self.__dict__.setdefault("_responses", {})
+        if key not in cache:
+            flat = self.flat_ideal if ideal else self.flat
+            cache[key] = self._solve(flat, self._input_rhs(flat), frequencies)
+        flat = self.flat_ideal if ideal else self.flat
+        index = flat.node(node)
+        solution = cache[key]
+        return solution[:, index] if index >= 0 else np.zeros(solution.shape[0], dtype=complex)
+
+    def peak_amplitude(self, node: str) -> float:
+        """Largest |V(node)| over the band for the expected input amplitude (V)."""
+        amplitude = self.spec.input_amplitude_v or 0.0
+        return float(amplitude * np.max(np.abs(self.response(node))))
+
+    def noise_gain(self, path: str, frequencies: np.ndarray | None = None) -> np.ndarray:
+        """Noise gain of op-amp ``path``: V(out) per volt in series with its + input, ideal network."""
+        frequencies = self.band_grid if frequencies is None else np.atleast_1d(np.asarray(frequencies, float))
+        flat = self.flat_ideal
+        row = flat.branch_index[path.lower()][0]
+        rhs = np.zeros(flat.size, dtype=complex)
+        rhs[row] = -1.0  # ideal row: V+ - V- = b; a source vn in series with V+ gives b = -vn
+        out = flat.node(next(o.out for o in self.opamps if o.path == path))
+        return self._solve(flat, rhs, frequencies)[:, out]
+
+    def impedance(self, node: str, frequencies: np.ndarray) -> np.ndarray:
+        """Impedance from ``node`` to ground with the independent sources zeroed (real op-amps)."""
+        flat = self.flat
+        index = flat.node(node)
+        rhs = np.zeros(flat.size, dtype=complex)
+        rhs[index] = 1.0
+        frequencies = np.atleast_1d(np.asarray(frequencies, dtype=float))
+        dc = frequencies == 0
+        result = np.empty(frequencies.shape, dtype=complex)
+        if np.any(~dc):
+            result[~dc] = self._solve(flat, rhs, frequencies[~dc])[:, index]
+        if np.any(dc):
+            system = assemble(flat)
+            result[dc] = solve_stacked(system.G, rhs, what="DC")[index]
+        return result
+
+    # ---------------------------------------------------------------- DC
+    @cached_property
+    def dc_sweep_values(self) -> np.ndarray | None:
+        """Values of the DC-swept ``.param`` for a DC design (``None`` for AC designs)."""
+        if self.io.analysis != "dc":
+            return None
+        fsr = self.design.parts.fsr
+        span = self.io.dc_range
+        if fsr is not None and fsr.force_param.lower() == (self.io.dc_param or "").lower():
+            span = self.spec.force_range_n or span
+            if fsr.max_force_n is not None and span is not None:
+                span = (span[0], max(span[1], fsr.max_force_n))
+        assert span is not None
+        low, high = span
+        if low > 0 and high / low > 10:
+            return np.geomspace(low, high, 41)
+        return np.linspace(low, high, 41)
+
+    @cached_property
+    def operating_point(self):
+        """DC operating point (batched over :attr:`dc_sweep_values` for DC designs)."""
+        from circuitlab.analysis.op import operating_point
+
+        values = None
+        if self.dc_sweep_values is not None:
+            values = {self.io.dc_param: self.dc_sweep_values}
+        circuit = self.design.circuit
+        if circuit is not self.linear and values is None:
+            try:
+                return operating_point(circuit)
+            except (ImportError, AnalysisError):
+                self.notes.append("DC operating point of the circuit without its rectifier diodes")
+        return operating_point(self.linear, values=values)
+
+    def dc_voltages(self, node: str) -> np.ndarray:
+        """DC voltage of ``node`` at every DC point (1-D)."""
+        return np.atleast_1d(np.asarray(self.operating_point.voltage(node), dtype=float))
+
+    # ------------------------------------------------------------ helpers
+    def elements_at(self, node: str, *, letters: str = "RC") -> tuple[str, ...]:
+        """Designators of the elements of the given letters connected to ``node``."""
+        key = node.lower()
+        return tuple(f.path for f in self.flat.elements
+                     if f.element.letter in letters and key in (n.lower() for n in f.nodes))
+
+    def value_of(self, flat: FlatElement) -> Any:
+        primary = flat.element.primary_field
+        return flat.values.get(primary) if primary else None
+
+
+def format_hz(value: float) -> str:
+    from circuitlab.values import format_engineering
+
+    return format_engineering(value, "Hz", digits=3)
+
+
+def format_v(value: float) -> str:
+    from circuitlab.values import format_engineering
+
+    return format_engineering(value, "V", digits=3)
+
+
+def db(value: Any) -> Any:
+    with np.errstate(divide="ignore"):
+        return 20 * np.log10(np.abs(value))
+
+
+def isfinite(value: float) -> bool:
+    return math.isfinite(value)

@@ -1,0 +1,91 @@
+"""``diode-drop``: the expected signal at a rectifier diode vs the diode's forward voltage.
+
+The forward voltage comes from the diode's ``.model`` card (``IS``, ``N``,
+``RS``) at a relevant current: the current the envelope load draws when it
+follows the signal peak, ``I = Vpeak / R_load``, where ``R_load`` is the DC
+resistance from the cathode to ground (R6 for the slip stage):
+``Vf = N·Vt·ln(1 + I/IS) + I·RS``.  The fraction ``Vf/Vpeak`` of the signal
+never reaches the envelope; a precision rectifier (the diode inside an
+op-amp's feedback loop) divides the drop by the loop gain.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from circuitlab.checks.context import CheckContext, format_v
+from circuitlab.checks.finding import Finding
+
+ID = "diode-drop"
+BOLTZMANN_OVER_CHARGE = 8.617333262e-5  # V/K
+
+PRECISION_RECTIFIER = (
+    "use a precision rectifier: drive the diode from a spare TL074 section with the feedback taken "
+    "from the cathode (the drop is divided by the loop gain), e.g. designs/slip_stage/precision_rectifier.cir"
+)
+
+
+def applies(context: CheckContext) -> str | None:
+    if not context.design.diode_names():
+        return "the design has no diodes"
+    if not context.has_ac_input or context.spec.input_amplitude_v is None or context.spec.band_hz is None:
+        return "needs an AC input, [spec] band_hz and input_amplitude_v"
+    return None
+
+
+def forward_voltage(current: float, *, saturation_current: float, emission: float, series_resistance: float,
+                    temperature_c: float = 27.0) -> float:
+    """Diode forward voltage at ``current`` (A) from the SPICE diode equation."""
+    thermal = BOLTZMANN_OVER_CHARGE * (temperature_c + 273.15)
+    return emission * thermal * math.log1p(current / saturation_current) + current * series_resistance
+
+
+def check(context: CheckContext) -> list[Finding]:
+    options = context.design.check_options(ID)
+    circuit = context.design.circuit
+    amplitude = context.spec.input_amplitude_v
+    findings = []
+    for name in context.design.diode_names():
+        diode = circuit.element(name)
+        model = circuit.model(diode.model)
+        parameters = model.parameter_values() if model is not None else {}
+        area = float(diode.area.evaluate(context.design.param_values)) if diode.area is not None else 1.0
+        saturation = parameters.get("IS", 1e-14) * area
+        emission = parameters.get("N", 1.0)
+        series = parameters.get("RS", 0.0) / area
+        anode, cathode = diode.nodes
+        gain = float(np.max(np.abs(context.response(anode)))) if anode != "0" else 0.0
+        peak = amplitude * gain
+        if peak <= 0:
+            continue
+        load = float(np.real(context.impedance(cathode, [0.0])[0])) if cathode != "0" else 0.0
+        if not load > 0:
+            continue
+
+        def vf(signal: float) -> float:
+            return forward_voltage(signal / load, saturation_current=saturation, emission=emission,
+                                   series_resistance=series, temperature_c=options["temperature_c"])
+
+        drop = vf(peak)
+        loss = min(drop / peak, 1.0)
+        drop_1ma = forward_voltage(1e-3, saturation_current=saturation, emission=emission,
+                                   series_resistance=series, temperature_c=options["temperature_c"])
+        # input amplitude at which half of the signal survives (vf(v) = v/2)
+        from scipy.optimize import brentq
+
+        half = brentq(lambda v: vf(v) - 0.5 * v, 1e-6, 1e3) / gain
+        severity = "fail" if loss >= options["fail_loss"] else "warning" if loss >= options["warn_loss"] else "pass"
+        findings.append(Finding(
+            ID, severity, peak, drop, "V",
+            f"The expected {format_v(peak)} peak at {name}'s anode meets a {format_v(drop)} forward drop "
+            f"({model.name if model else 'default model'} at {peak / load * 1e6:.3g} µA = peak/{load / 1e3:.4g} kΩ), "
+            f"so about {100 * loss:.0f} % of the signal never reaches the envelope.",
+            (name,) + context.elements_at(cathode), margin=1 - loss / options["fail_loss"],
+            suggestion=None if severity == "pass" else PRECISION_RECTIFIER,
+            details={"peak_v": peak, "forward_voltage_v": drop, "current_a": peak / load, "load_ohm": load,
+                     "signal_loss_fraction": loss, "forward_voltage_at_1ma_v": drop_1ma,
+                     "input_amplitude_for_half_signal_v": half},
+        ))
+    return findings

@@ -1,0 +1,55 @@
+"""``e-series``: component values that are not in the E-series the design declares ([series])."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from circuitlab.checks.context import CheckContext
+from circuitlab.checks.finding import Finding
+from circuitlab.values import format_spice, in_series, nearest_in_series
+
+ID = "e-series"
+
+
+def applies(context: CheckContext) -> str | None:
+    if not context.design.series:
+        return "no [series] declared"
+    return None
+
+
+def _checked(context: CheckContext):
+    design = context.design
+    off_board = design.off_board
+    for flat in context.flat.elements:
+        if flat.element.letter not in "RCL" or "." in flat.path or flat.path.upper() in off_board:
+            continue
+        series = design.series_of(flat.path)
+        value = context.value_of(flat)
+        if series is None or value is None or np.ndim(value):
+            continue
+        yield flat.path, float(value), series
+
+
+def check(context: CheckContext) -> list[Finding]:
+    rtol = context.design.check_options(ID)["rtol"]
+    findings = []
+    checked = []
+    for name, value, series in _checked(context):
+        checked.append(name)
+        if value > 0 and in_series(value, series, rtol=rtol):
+            continue
+        nearest = nearest_in_series(value, series) if value > 0 else float("nan")
+        error = value / nearest - 1 if value > 0 else float("nan")
+        findings.append(Finding(
+            ID, "warning", value, nearest, "",
+            f"{name} = {format_spice(value)} is not an {series} value (nearest {format_spice(nearest)}, "
+            f"{100 * error:+.1f} %), so it cannot be bought as specified.",
+            (name,), suggestion=f"use {format_spice(nearest)} or declare a finer series for {name} in [series]",
+            details={"series": series, "nearest": nearest, "relative_error": error},
+        ))
+    if not findings and checked:
+        findings.append(Finding(ID, "pass", None, None, "",
+                                f"All {len(checked)} checked values are in their declared series "
+                                f"({', '.join(f'{k} {v}' for k, v in context.design.series.items())}).",
+                                tuple(checked)))
+    return findings

@@ -1,0 +1,94 @@
+"""``nyquist``: filter corners at or above the Nyquist frequency of the sampling rate.
+
+Corners are the poles of V(output)/V(input) with ideal op-amps (the passive
+network's natural frequencies, one per complex pair); the elements involved
+are those whose value moves the corner (|d ln f / d ln x| > 0.1).  A corner
+at or above ``fs/2`` fails when the ADC samples that node directly; when it
+samples an envelope behind a rectifier the analog stage still works, but it
+has no faithful discrete-time equivalent at ``fs`` (warning).  Corners
+above ``near_fraction·fs/2`` are reported as info with their Tustin image
+``(fs/π)·atan(π f/fs)`` (where a bilinear equivalent without prewarping
+would put them).
+"""
+
+from __future__ import annotations
+
+import math
+
+from circuitlab.checks.context import CheckContext, format_hz
+from circuitlab.checks.finding import Finding
+
+ID = "nyquist"
+
+
+def applies(context: CheckContext) -> str | None:
+    if context.spec.sampling_rate_hz is None:
+        return "no [spec] sampling_rate_hz"
+    if not context.has_ac_input:
+        return "the design has no AC input ([io] input)"
+    return None
+
+
+def _poles(design, node):
+    from circuitlab.design.spec import poles_hz
+
+    return poles_hz(design, node, ideal_opamps=True)
+
+
+def _involved(context: CheckContext, node: str, poles) -> list[tuple[str, ...]]:
+    design = context.design
+    involved: list[list[str]] = [[] for _ in poles]
+    for name, value in design.element_values.items():
+        flat = context.flat.element(name)
+        if flat.element.letter not in "RCL" or "." in name:
+            continue
+        try:
+            moved = _poles(design.with_values({name: float(value) * 1.01}), node)
+        except Exception:  # noqa: BLE001 - a perturbation that breaks the circuit moves nothing useful
+            continue
+        for index, (frequency, _zeta, is_complex) in enumerate(poles):
+            same = [p for p in moved if p[2] == is_complex]
+            if not same:
+                continue
+            nearest = min(same, key=lambda p: abs(math.log(p[0] / frequency)))
+            sensitivity = math.log(nearest[0] / frequency) / math.log(1.01)
+            if abs(sensitivity) > 0.1:
+                involved[index].append(name)
+    return [tuple(names) for names in involved]
+
+
+def check(context: CheckContext) -> list[Finding]:
+    near = context.design.check_options(ID)["near_fraction"]
+    fs = context.spec.sampling_rate_hz
+    nyquist = fs / 2
+    node = context.io.output
+    direct = context.io.sampled_node == node or not context.design.diode_names()
+    poles = _poles(context.design, node)
+    involved = _involved(context, node, poles)
+    findings = []
+    for (frequency, zeta, is_complex), elements in zip(poles, involved):
+        kind = f"complex pole pair (ζ = {zeta:.3f})" if is_complex else "real pole"
+        details = {"corner_hz": frequency, "zeta": zeta if is_complex else None, "nyquist_hz": nyquist,
+                   "ratio_to_nyquist": frequency / nyquist}
+        if frequency >= nyquist:
+            severity = "fail" if direct else "warning"
+            text = (f"The {format_hz(frequency)} {kind} of V({node}) lies at or above the {format_hz(nyquist)} "
+                    f"Nyquist frequency of {format_hz(fs)} sampling: "
+                    + ("the sampled signal cannot represent it." if direct else
+                       f"the stage has no faithful discrete-time equivalent at {format_hz(fs)}, simulate it at "
+                       "a high internal rate and sample the envelope."))
+            suggestion = "simulate the analog stage at tens of kHz and decimate, or raise the sampling rate"
+        elif frequency >= near * nyquist:
+            severity = "info"
+            tustin = fs / math.pi * math.atan(math.pi * frequency / fs)
+            details["tustin_image_hz"] = tustin
+            text = (f"The {format_hz(frequency)} {kind} of V({node}) is {frequency / nyquist:.0%} of Nyquist: "
+                    f"a bilinear equivalent without prewarping would put it at {format_hz(tustin)}.")
+            suggestion = "prewarp at this corner (or simulate at a higher rate) when discretizing"
+        else:
+            severity = "pass"
+            text = f"The {format_hz(frequency)} {kind} of V({node}) is well below the {format_hz(nyquist)} Nyquist frequency."
+            suggestion = None
+        findings.append(Finding(ID, severity, frequency, nyquist, "Hz", text, elements,
+                                margin=1 - frequency / nyquist, suggestion=suggestion, details=details))
+    return findings
