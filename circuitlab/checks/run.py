@@ -194,12 +194,16 @@ def spec_findings(design: Design) -> list[Finding]:
     for result in report.results:
         target = result.target
         value = result.value
+        if value != value and result.formula_value is not None:
+            value = result.formula_value
         center = target.target if target.target is not None else value
         limit = target.low if (value < center and target.low is not None) or target.high is None else target.high
         computed = []
         if result.formula_value is not None:
             computed.append(f"closed form {target.formula.text} = {result.formula_value:.5g}")
-        if result.measured_value is not None:
+        if result.error is not None:
+            computed.append(f"{target.measure.kind} of V({target.measure.node}) could not be measured: {result.error}")
+        elif result.measured_value is not None:
             computed.append(f"{target.measure.kind} of V({target.measure.node}) = {result.measured_value:.5g}")
         verdict = "within" if result.passed else "outside"
         explanation = (f"{target.name} {verdict} {target.describe_limits()}: " + "; ".join(computed)

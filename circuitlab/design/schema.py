@@ -44,6 +44,7 @@ from circuitlab.design.model import (
 )
 from circuitlab.errors import CircuitlabError, DesignError, ValueParseError
 from circuitlab.expressions import Expression
+from circuitlab.io.bom import parse_tolerance
 from circuitlab.netlist.circuit import Circuit
 from circuitlab.netlist.elements import Diode, OpAmp
 from circuitlab.values import E_SERIES, try_parse_value
@@ -60,8 +61,8 @@ MEASURE_KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "gain": (("at_hz",), ()),
     "gain_db": (("at_hz",), ()),
     "slope": (("from_hz", "to_hz"), ()),
-    "pole": ((), ("pole", "near_hz")),
-    "zeta": ((), ("near_hz",)),
+    "pole": ((), ("pole", "near_hz", "after")),
+    "zeta": ((), ("near_hz", "after")),
     "corner": ((), ("edge", "reference")),
     "attenuation_db": (("at_hz",), ()),
     "dc": ((), ("values",)),
@@ -179,22 +180,6 @@ def _string_list(ctx: _Context, table: str, key: str, value: Any) -> tuple[str, 
         raise ctx.error(_where(table, key), f"expected a list of strings, got {_type_name(value)}",
                         table=table, key=key)
     return tuple(value)
-
-
-def parse_tolerance(text: Any) -> float:
-    """``"1%"``, ``"±1 %"``, ``"+/-0.5%"`` -> relative tolerance (0.01); raises ValueParseError."""
-    if isinstance(text, bool) or not isinstance(text, str):
-        raise ValueParseError(f'expected a percentage like "1%", got {_type_name(text)}')
-    cleaned = text.strip().replace("±", "").replace("+/-", "").replace(" ", "")
-    if not cleaned.endswith("%"):
-        raise ValueParseError(f'expected a percentage like "1%", got "{text}"')
-    try:
-        value = float(cleaned[:-1])
-    except ValueError:
-        raise ValueParseError(f'cannot read "{text}" as a percentage') from None
-    if not (math.isfinite(value) and value >= 0):
-        raise ValueParseError(f'a tolerance must be >= 0 %, got "{text}"')
-    return value / 100.0
 
 
 # ------------------------------------------------------------------ sections
@@ -354,6 +339,12 @@ def _measure(ctx: _Context, table: str, data: Any, default_node: str) -> Measure
             options[key] = _number(ctx, mtable, key, value, positive=True)
         elif key in ("from", "to"):
             options[key] = _number(ctx, mtable, key, value)
+        elif key == "after":
+            if not isinstance(value, str):
+                raise ctx.error(_where(mtable, key), f"expected a node name, got {_type_name(value)}",
+                                table=table, key="measure")
+            _node_exists(ctx, mtable, key, value)
+            options[key] = value
         elif key == "param":
             if not isinstance(value, str) or value.lower() not in params:
                 raise ctx.error(_where(mtable, key), f"no .param {value!r} in the netlist", table=table, key="measure")

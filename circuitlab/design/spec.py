@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from circuitlab.design.model import Design, Measure, Target
-from circuitlab.errors import AnalysisError, DesignError
+from circuitlab.errors import AnalysisError, CircuitlabError, DesignError
 
 __all__ = ["TargetResult", "SpecReport", "evaluate_spec", "measure", "poles_hz"]
 
@@ -34,12 +34,15 @@ class TargetResult:
     formula_value
         Value of the closed form (``None`` without a formula).
     measured_value
-        Value of the measurement (``None`` without a measure).
+        Value of the measurement (``None`` without a measure, NaN when it failed).
+    error
+        Why the measurement failed, if it did.
     """
 
     target: Target
     formula_value: float | None
     measured_value: float | None
+    error: str | None = None
 
     @property
     def name(self) -> str:
@@ -76,6 +79,7 @@ class TargetResult:
             "measure": self.target.measure.kind if self.target.measure else None,
             "measured_value": self.measured_value,
             "passed": self.passed,
+            "error": self.error,
             "margin": None if not math.isfinite(self.margin) else self.margin,
             "note": self.target.note,
         }
@@ -131,8 +135,13 @@ def evaluate_spec(design: Design) -> SpecReport:
             except Exception as error:  # a formula that cannot be evaluated is a design error
                 raise DesignError(f"formula {target.formula.text!r} cannot be evaluated: {error}",
                                   source=str(design.source), element=f"[spec.{target.name}]") from None
-        measured = measure(design, target.measure, target=target) if target.measure is not None else None
-        results.append(TargetResult(target, formula_value, measured))
+        measured, problem = None, None
+        if target.measure is not None:
+            try:
+                measured = measure(design, target.measure, target=target)
+            except CircuitlabError as error:
+                measured, problem = float("nan"), str(error)
+        results.append(TargetResult(target, formula_value, measured, problem))
     return SpecReport(design.name, tuple(results))
 
 
@@ -150,15 +159,18 @@ def _db(response: np.ndarray) -> np.ndarray:
         return 20 * np.log10(np.abs(response))
 
 
-def poles_hz(design: Design, node: str, *, ideal_opamps: bool = True) -> list[tuple[float, float, bool]]:
-    """Poles of V(node)/input as ``(natural frequency Hz, damping ζ, is_complex)``, one per pair."""
+def _raw_poles(design: Design, node: str, ideal_opamps: bool) -> list[complex]:
     from circuitlab.analysis.linear import prepare, transfer_function_zpk
 
     flat = prepare(design.linear_circuit(), ideal_opamps=ideal_opamps)
     zeros, poles, _gain = transfer_function_zpk(flat, node, source=design.io.input)
     # a mode the output cannot see (e.g. the envelope RC once the rectifier is opened) shows up
     # as a pole cancelled by an equal zero: drop such pairs
-    remaining = list(zeros)
+    return _without(list(poles), list(zeros))
+
+
+def _without(poles: list[complex], others: list[complex]) -> list[complex]:
+    remaining = list(others)
     kept = []
     for pole in poles:
         match = next((i for i, z in enumerate(remaining) if abs(z - pole) <= 1e-6 * max(abs(pole), 1.0)), None)
@@ -166,8 +178,12 @@ def poles_hz(design: Design, node: str, *, ideal_opamps: bool = True) -> list[tu
             kept.append(pole)
         else:
             remaining.pop(match)
+    return kept
+
+
+def _describe(poles: list[complex]) -> list[tuple[float, float, bool]]:
     result = []
-    for pole in kept:
+    for pole in poles:
         magnitude = abs(pole)
         if magnitude == 0:
             continue
@@ -176,6 +192,28 @@ def poles_hz(design: Design, node: str, *, ideal_opamps: bool = True) -> list[tu
             continue
         result.append((magnitude / (2 * math.pi), -pole.real / magnitude, is_complex))
     return sorted(result)
+
+
+def poles_hz(design: Design, node: str, *, ideal_opamps: bool = True) -> list[tuple[float, float, bool]]:
+    """Poles of V(node)/input as ``(natural frequency Hz, damping ζ, is_complex)``, one per pair."""
+    return _describe(_raw_poles(design, node, ideal_opamps))
+
+
+def stage_poles(design: Design, node: str, after: str, *, ideal_opamps: bool = True) -> list[complex]:
+    """Poles of V(node)/input that V(after)/input does not have: the stages between the two nodes."""
+    return _without(_raw_poles(design, node, ideal_opamps), _raw_poles(design, after, ideal_opamps))
+
+
+def _section(poles: list[complex], node: str, after: str) -> tuple[float, float]:
+    """(natural frequency Hz, damping) of a first- or second-order section."""
+    if len(poles) == 1:
+        return abs(poles[0]) / (2 * math.pi), 1.0
+    if len(poles) != 2:
+        raise AnalysisError(f"the stages between V({after}) and V({node}) have {len(poles)} poles, "
+                            "not a first- or second-order section")
+    product = (poles[0] * poles[1]).real
+    omega = math.sqrt(abs(product))
+    return omega / (2 * math.pi), float(-(poles[0] + poles[1]).real / (2 * omega))
 
 
 def _nearest(candidates: list[tuple[float, float, bool]], near: float | None) -> tuple[float, float, bool]:
@@ -198,6 +236,10 @@ def measure(design: Design, spec: Measure, *, target: Target | None = None) -> f
         f1, f2 = options["from_hz"], options["to_hz"]
         db = _db(_ac(design, node, [f1, f2], ideal=ideal))
         return float((db[1] - db[0]) / math.log10(f2 / f1))
+    if kind in ("pole", "zeta") and "after" in options:
+        frequency, zeta = _section(stage_poles(design, node, options["after"], ideal_opamps=ideal),
+                                   node, options["after"])
+        return float(frequency if kind == "pole" else zeta)
     if kind in ("pole", "zeta"):
         candidates = poles_hz(design, node, ideal_opamps=ideal)
         wanted = options.get("pole", "any") if kind == "pole" else "complex"

@@ -1,0 +1,39 @@
+"""``circuitlab validate DESIGN --bom BOM.csv``: check a PCB's component values against its design.
+
+Exit status 0 when the BOM introduces no failure, 1 when it does (a missed
+specification target, a check that now fails, a wrong part), 2 on a bad
+BOM (unknown or duplicate designators, missing parts, unreadable values).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("design", help="design folder (or its design.toml)")
+    parser.add_argument("--bom", required=True, help="bill of materials CSV: designator,value,tolerance[,package]")
+    parser.add_argument("--ignore", action="append", default=[], metavar="PATTERN",
+                        help="skip BOM designators matching this glob (repeatable), e.g. 'C10*' for decoupling")
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    parser.add_argument("-o", "--output", help="write the JSON report to this file")
+
+
+def run(args: argparse.Namespace) -> int:
+    from circuitlab.checks.validate import validate_bom
+    from circuitlab.design import load_design
+    from circuitlab.io.bom import read_bom
+
+    design = load_design(args.design)
+    bom = read_bom(args.bom)
+    report = validate_bom(design, bom, ignore=args.ignore)
+    if args.output:
+        from circuitlab.io.files import atomic_write_text
+
+        atomic_write_text(args.output, report.to_json() + "\n",
+                          inputs=[design.source, design.netlist_path, args.bom])
+    if args.json:
+        print(report.to_json())
+    else:
+        print(report.table())
+    return report.exit_code

@@ -1,0 +1,246 @@
+"""Reading a PCB bill of materials (CSV).
+
+Format (header row required, column names case-insensitive, extra columns
+ignored)::
+
+    designator,value,tolerance,package
+    R1,15k,1%,0603
+    "C1,C2,C3",10n,5%,0603
+    R7-R9,10k,1%,0603
+    D1,1N4148,,SOD-323
+
+* ``designator``: one designator, or several separated by commas, spaces or
+  semicolons (quote the field when it contains commas), or a range
+  ``R7-R9`` (same prefix, increasing numbers).
+* ``value``: a SPICE number or RKM code for R, C and L (``15k``, ``4k7``,
+  ``10nF``, ``1.5 kΩ``); a part number for D, U and X (``1N4148``, ``TL074``).
+* ``tolerance``: ``1%``, ``±1 %``, ``+/-0.5%``; may be empty.
+* ``package``: optional (``0603``...).
+
+Every problem is a :class:`BomError` naming the file and line:
+``bom.csv:7: R12: duplicate designator (first listed at line 3)``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from circuitlab.errors import DesignError, ValueParseError
+from circuitlab.values import try_parse_value
+
+__all__ = ["BomError", "BomRow", "Bom", "read_bom", "expand_designators", "parse_bom_value", "parse_tolerance"]
+
+REQUIRED_COLUMNS = ("designator", "value", "tolerance")
+OPTIONAL_COLUMNS = ("package",)
+_DESIGNATOR = re.compile(r"^([A-Za-z][A-Za-z_]*?)(\d+)$")
+_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_.]*$")
+
+
+class BomError(DesignError):
+    """A bill of materials that cannot be read or does not match the design."""
+
+
+@dataclass(frozen=True)
+class BomRow:
+    """One designator of the BOM (a multi-designator line gives one row per designator).
+
+    Attributes
+    ----------
+    designator
+        Upper-case designator (``R4``).
+    value_text
+        The value as written.
+    value
+        The number for R, C and L parts; ``None`` for part numbers.
+    tolerance
+        Relative tolerance (0.01 for 1 %), or ``None`` when the cell is empty.
+    package
+        Package code, or ``None``.
+    line
+        Line of the CSV file.
+    """
+
+    designator: str
+    value_text: str
+    value: float | None
+    tolerance: float | None
+    package: str | None
+    line: int
+
+
+@dataclass(frozen=True)
+class Bom:
+    """A bill of materials: rows in file order plus the file it came from."""
+
+    rows: tuple[BomRow, ...]
+    source: str
+
+    def __iter__(self):
+        return iter(self.rows)
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def row(self, designator: str) -> BomRow | None:
+        for row in self.rows:
+            if row.designator == designator.upper():
+                return row
+        return None
+
+    @property
+    def designators(self) -> tuple[str, ...]:
+        return tuple(row.designator for row in self.rows)
+
+
+def expand_designators(text: str) -> list[str]:
+    """``"R1,R2"``, ``"R1 R2"``, ``"R7-R9"`` -> ``["R1", "R2"]`` / ``["R7", "R8", "R9"]`` (upper case).
+
+    Raises
+    ------
+    ValueParseError
+        On an empty list, a malformed name or a backwards range.
+    """
+    names: list[str] = []
+    for token in re.split(r"[,;\s]+", text.strip()):
+        if not token:
+            continue
+        if "-" in token:
+            first, _, last = token.partition("-")
+            start, end = _DESIGNATOR.match(first), _DESIGNATOR.match(last)
+            if not start or not end or start.group(1).upper() != end.group(1).upper():
+                raise ValueParseError(f"cannot read range {token!r} (expected e.g. R7-R9)")
+            low, high = int(start.group(2)), int(end.group(2))
+            if high < low:
+                raise ValueParseError(f"range {token!r} runs backwards")
+            names += [f"{start.group(1).upper()}{n}" for n in range(low, high + 1)]
+            continue
+        if not _NAME.match(token):
+            raise ValueParseError(f"cannot read designator {token!r}")
+        names.append(token.upper())
+    if not names:
+        raise ValueParseError("empty designator")
+    return names
+
+
+def parse_bom_value(designator: str, text: str) -> float | None:
+    """The number of an R/C/L value (``"4k7"``, ``"10 nF"``, ``"1.5 kΩ"``); ``None`` for other parts."""
+    if designator[:1].upper() not in "RCL":
+        return None
+    cleaned = text.strip().replace(" ", "")
+    value = try_parse_value(cleaned)
+    if value is None or not value > 0:
+        raise ValueParseError(f"cannot read {text!r} as a component value (expected e.g. 15k, 4k7, 10nF)")
+    return value
+
+
+def parse_tolerance(text: Any) -> float:
+    """``"1%"``, ``"±1 %"``, ``"+/-0.5%"`` -> relative tolerance (0.01); raises ValueParseError."""
+    if isinstance(text, bool) or not isinstance(text, str):
+        raise ValueParseError(f'expected a percentage like "1%", got {type(text).__name__}')
+    cleaned = text.strip().replace("±", "").replace("+/-", "").replace(" ", "")
+    if not cleaned.endswith("%"):
+        raise ValueParseError(f'expected a percentage like "1%", got "{text}"')
+    try:
+        value = float(cleaned[:-1])
+    except ValueError:
+        raise ValueParseError(f'cannot read "{text}" as a percentage') from None
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueParseError(f'a tolerance must be >= 0 %, got "{text}"')
+    return value / 100.0
+
+
+def _tolerance(text: str) -> float | None:
+    if not text.strip():
+        return None
+    return parse_tolerance(text)
+
+
+def read_bom(path_or_text: str | Path, *, name: str | None = None) -> Bom:
+    """Read a BOM CSV file (or CSV text containing a newline).
+
+    Parameters
+    ----------
+    path_or_text
+        File path, or CSV text.
+    name
+        Name used in error messages for text input.
+
+    Returns
+    -------
+    Bom
+
+    Raises
+    ------
+    BomError
+        Missing header columns, unreadable designators, values or
+        tolerances, duplicate designators, empty file.
+    """
+    if isinstance(path_or_text, Path) or "\n" not in str(path_or_text):
+        path = Path(path_or_text)
+        source = str(path)
+        if not path.is_file():
+            raise BomError("BOM file not found", source=source)
+        raw = path.read_bytes()
+        if b"\x00" in raw[:4096]:
+            raise BomError("this is a binary file, not a CSV bill of materials", source=source)
+        text = raw.decode("utf-8-sig", errors="replace")
+    else:
+        text, source = str(path_or_text), name or "<string>"
+    lines = [line for line in text.splitlines()]
+    reader = csv.reader(io.StringIO(text))
+    header: list[str] | None = None
+    header_line = 0
+    rows: list[BomRow] = []
+    first_seen: dict[str, int] = {}
+    for record in reader:
+        line = reader.line_num
+        if not record or all(not cell.strip() for cell in record) or record[0].lstrip().startswith("#"):
+            continue
+        if header is None:
+            header = [cell.strip().lower() for cell in record]
+            header_line = line
+            missing = [c for c in REQUIRED_COLUMNS if c not in header]
+            if missing:
+                raise BomError(f"missing column {missing[0]!r}: the header row must name "
+                               f"{', '.join(REQUIRED_COLUMNS)} (and optionally package)", source=source, line=line)
+            duplicated = [c for c in header if c and header.count(c) > 1]
+            if duplicated:
+                raise BomError(f"column {duplicated[0]!r} appears twice in the header", source=source, line=line)
+            continue
+        cells = {key: (record[i].strip() if i < len(record) else "") for i, key in enumerate(header)}
+        designator_text = cells["designator"]
+        try:
+            designators = expand_designators(designator_text)
+        except ValueParseError as error:
+            raise BomError(error.message, source=source, line=line) from None
+        value_text = cells["value"]
+        tolerance_text = cells["tolerance"]
+        package = cells.get("package") or None
+        if not value_text:
+            raise BomError("empty value", source=source, line=line, element=designators[0])
+        try:
+            tolerance = _tolerance(tolerance_text)
+        except ValueParseError as error:
+            raise BomError(error.message, source=source, line=line, element=designators[0]) from None
+        for designator in designators:
+            if designator in first_seen:
+                raise BomError(f"duplicate designator (first listed at line {first_seen[designator]})",
+                               source=source, line=line, element=designator)
+            first_seen[designator] = line
+            try:
+                value = parse_bom_value(designator, value_text)
+            except ValueParseError as error:
+                raise BomError(error.message, source=source, line=line, element=designator) from None
+            rows.append(BomRow(designator, value_text, value, tolerance, package, line))
+    if header is None:
+        raise BomError("the BOM is empty (expected a header row: designator,value,tolerance[,package])",
+                       source=source, line=1 if lines else None)
+    if not rows:
+        raise BomError("the BOM has a header but no parts", source=source, line=header_line)
+    return Bom(rows=tuple(rows), source=source)
