@@ -81,19 +81,26 @@ def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str) -> np.nda
 
 
 def transfer_function_zpk(
-    flat: FlatCircuit, node: str, *, reference: str | None = None, source: str | None = None
+    flat: FlatCircuit,
+    node: str,
+    *,
+    reference: str | None = None,
+    source: str | None = None,
+    values: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """Numeric zeros, poles (rad/s) and gain of V(node)/source from the MNA pencil.
 
     Poles are the finite generalized eigenvalues of ``(-G, C)``; zeros those of
     the system pencil ``[[G, b], [c, 0]]`` against ``[[C, 0], [0, 0]]``; the gain
-    matches the MNA solution at a test frequency.
+    matches the MNA solution at a test frequency.  ``values`` overrides
+    per-element values by path (as :func:`circuitlab.analysis.mna.assemble`),
+    e.g. the small-signal conductance of a diode.
     """
     import scipy.linalg
 
     from circuitlab.analysis.mna import assemble, unit_excitation
 
-    system = assemble(flat)
+    system = assemble(flat, values)
     if system.batch_shape:
         raise AnalysisError("transfer_function_zpk takes a single circuit, not a batch")
     b = _source_vector(system) if source is None else unit_excitation(flat, source)
