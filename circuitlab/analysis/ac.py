@@ -18,16 +18,21 @@ __all__ = ["frequency_grid", "AcResult", "ac_analysis"]
 
 
 def frequency_grid(fstart: float = 1.0, fstop: float = 1e6, points_per_decade: int = 50) -> np.ndarray:
-    """Logarithmic grid as SPICE ``.ac dec``: ``points_per_decade`` per decade, both ends included."""
+    """Logarithmic grid as ngspice's ``.ac dec``: both ends included.
+
+    As ngspice 39 does it, the number of steps is ``floor(decades * points_per_decade)``
+    and the steps are equal on a log scale, so a range that is not a whole number of
+    decades gets slightly wider steps (1 Hz to 500 Hz at 10 per decade: 27 points).
+    A range shorter than one step gives its two ends (where ngspice itself hangs).
+    """
     if not (fstart > 0 and fstop > fstart):
         raise AnalysisError(f"need 0 < fstart < fstop (got fstart={fstart}, fstop={fstop})")
     if points_per_decade < 1:
         raise AnalysisError(f"points per decade must be >= 1 (got {points_per_decade})")
     decades = np.log10(fstop / fstart)
-    count = int(np.floor(decades * points_per_decade + 1e-9)) + 1
-    grid = fstart * 10.0 ** (np.arange(count) / points_per_decade)
-    if grid[-1] < fstop * (1 - 1e-9):
-        grid = np.append(grid, fstop)
+    steps = max(int(np.floor(decades * points_per_decade + 1e-9)), 1)
+    grid = fstart * 10.0 ** (decades * np.arange(steps + 1) / steps)
+    grid[-1] = fstop
     return grid
 
 
