@@ -387,17 +387,22 @@ def ngspice_ac(
     vectors = [n for n in (node, reference) if n is not None and not is_ground(n)]
     if not vectors:
         raise AnalysisError(f"output V({node}) is identically zero (ground)")
+    steps = int(np.floor(np.log10(fstop / fstart) * points_per_decade + 1e-9))
+    # ngspice 39 never finishes an `ac dec` sweep shorter than one step, and `ac lin 2` gives
+    # one point: take the two ends of `ac lin 3` (the builtin grid is the two ends too)
+    sweep = f"dec {int(points_per_decade)}" if steps >= 1 else "lin 3"
     control = [
-        f"ac dec {int(points_per_decade)} {_number(fstart)} {_number(fstop)}",
+        f"ac {sweep} {_number(fstart)} {_number(fstop)}",
         "write {raw:ac} " + " ".join(_node_vector(n) for n in vectors),
     ]
     plot = run_ngspice(circuit, control, outputs=["ac"], timeout=timeout)["ac"][0]
-    frequency = np.real(plot.vector("frequency")).astype(float)
+    keep = slice(None) if steps >= 1 else [0, -1]
+    frequency = np.real(plot.vector("frequency")).astype(float)[keep]
     response = np.zeros(frequency.shape, dtype=complex)
     if not is_ground(node):
-        response = response + plot.vector(_node_vector(node))
+        response = response + plot.vector(_node_vector(node))[keep]
     if reference is not None and not is_ground(reference):
-        response = response - plot.vector(_node_vector(reference))
+        response = response - plot.vector(_node_vector(reference))[keep]
 
     def zpk():
         raise AnalysisError("poles and zeros are not available from ngspice (use the builtin engine)")
