@@ -108,9 +108,26 @@ def test_to_control_matches_sampled_response() -> None:
 def test_frequency_grid_is_spice_ac_dec() -> None:
     grid = frequency_grid(1, 1e6, 50)
     assert grid.size == 301
-    assert grid[0] == 1 and grid[-1] == pytest.approx(1e6, rel=1e-12)
+    assert grid[0] == 1 and grid[-1] == 1e6
     np.testing.assert_allclose(np.diff(np.log10(grid)), 1 / 50, rtol=1e-9)
     assert frequency_grid(10, 1e3, 1).tolist() == pytest.approx([10, 100, 1000])
+    # not a whole number of decades: floor(decades * ppd) equal steps, both ends kept
+    partial = frequency_grid(1, 500, 10)
+    assert partial.size == 27 and partial[-1] == 500
+    np.testing.assert_allclose(np.diff(np.log10(partial)), np.log10(500) / 26, rtol=1e-9)
+    assert frequency_grid(1, 1.1, 10).tolist() == [1, 1.1]
+
+
+@needs_ngspice
+@pytest.mark.ngspice
+@pytest.mark.parametrize("fstart, fstop, ppd", [(1, 500, 10), (3, 1e6, 7), (2.5, 7.7e4, 13),
+                                                (1, 1e3 * (1 - 1e-8), 10), (0.1, 1e9, 100), (1, 1.1, 10)])
+def test_frequency_grid_matches_ngspice(fstart: float, fstop: float, ppd: int) -> None:
+    from circuitlab.analysis.ngspice import ngspice_ac
+
+    circuit = Circuit.from_spice(DATA / "rc_lowpass.cir")
+    theirs = ngspice_ac(circuit, node="out", fstart=fstart, fstop=fstop, points_per_decade=ppd)
+    np.testing.assert_allclose(frequency_grid(fstart, fstop, ppd), theirs.frequency, rtol=1e-12)
 
 
 def test_csv_header_and_rows() -> None:
