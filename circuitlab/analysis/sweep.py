@@ -1,0 +1,338 @@
+"""Families of responses over element values or ``.param`` values.
+
+Every combination of the swept values is one entry of a numpy batch axis:
+the circuit is flattened once with ``values={"R4": array, ...}`` and the
+AC sweep (:func:`ac_family`) or the DC operating points (:func:`dc_family`)
+are solved in one stacked call, as the Monte Carlo analyses do.
+
+Shapes: a family over axes of lengths ``(n1, n2, ...)`` has responses of
+shape ``(n1, n2, ..., n_freq)`` (AC) or ``(n1, n2, ..., n_x)`` (DC).
+
+Examples
+--------
+>>> from circuitlab.netlist.circuit import Circuit
+>>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 1u\\n")
+>>> family = ac_family(rc, [SweepAxis.parse("R1=1k,2k")], node="out", frequencies=[159.15494309189535])
+>>> [round(float(x), 3) for x in family.magnitude_db[:, 0]]
+[-3.01, -6.99]
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from circuitlab.errors import AnalysisError, ValueParseError
+from circuitlab.netlist.circuit import Circuit
+from circuitlab.values import format_spice, parse_value
+
+__all__ = ["SweepAxis", "AcFamily", "DcFamily", "ac_family", "dc_family"]
+
+
+@dataclass(frozen=True)
+class SweepAxis:
+    """One swept name and its values.
+
+    Attributes
+    ----------
+    name
+        Element designator (``R4``, ``X1.R2``) or ``.param`` name (``RW``, ``F``).
+    values
+        The values, shape ``(n,)``.
+    log
+        Whether the values were spaced logarithmically (plots use a log axis).
+    """
+
+    name: str
+    values: np.ndarray
+    log: bool = False
+
+    def __post_init__(self) -> None:
+        values = np.atleast_1d(np.asarray(self.values, dtype=float))
+        if values.ndim != 1 or values.size == 0:
+            raise AnalysisError(f"sweep of {self.name}: need a non-empty list of values")
+        if not np.all(np.isfinite(values)):
+            raise AnalysisError(f"sweep of {self.name}: values must be finite")
+        values.setflags(write=False)
+        object.__setattr__(self, "values", values)
+
+    @classmethod
+    def parse(cls, text: str) -> "SweepAxis":
+        """Parse ``NAME=start:stop:points[:log]`` or ``NAME=v1,v2,...`` (SPICE numbers).
+
+        Examples
+        --------
+        >>> SweepAxis.parse("R4=1k:10k:3:log").values.tolist()
+        [1000.0, 3162.2776601683795, 10000.0]
+        >>> SweepAxis.parse("RW=1k,2.2k,30k").values.tolist()
+        [1000.0, 2200.0, 30000.0]
+        """
+        name, sep, spec = text.partition("=")
+        name, spec = name.strip(), spec.strip()
+        if not sep or not name or not spec:
+            raise ValueParseError(f"expected NAME=start:stop:points[:log] or NAME=v1,v2,..., got {text!r}")
+        try:
+            if ":" in spec:
+                parts = spec.split(":")
+                if len(parts) not in (3, 4) or (len(parts) == 4 and parts[3].strip().lower() not in ("log", "lin")):
+                    raise ValueParseError(f"expected start:stop:points[:log], got {spec!r}")
+                start, stop = parse_value(parts[0]), parse_value(parts[1])
+                try:
+                    points = int(parts[2])
+                except ValueError:
+                    raise ValueParseError(f"the number of points must be an integer, got {parts[2]!r}") from None
+                if points < 1:
+                    raise ValueParseError(f"need at least 1 point, got {points}")
+                log = len(parts) == 4 and parts[3].strip().lower() == "log"
+                if log:
+                    if start <= 0 or stop <= 0:
+                        raise ValueParseError("a log sweep needs start and stop > 0")
+                    values = np.geomspace(start, stop, points)
+                else:
+                    values = np.linspace(start, stop, points)
+                return cls(name, values, log)
+            values = [parse_value(v) for v in spec.split(",") if v.strip()]
+        except ValueParseError as error:
+            raise ValueParseError(f"--param {name}: {error.message}") from None
+        if not values:
+            raise ValueParseError(f"--param {name}: no values")
+        positive = all(v > 0 for v in values)
+        log = positive and len(values) > 2 and max(values) / min(values) > 10
+        return cls(name, np.array(values), log)
+
+    def label(self, value: float) -> str:
+        return f"{self.name}={format_spice(float(value))}"
+
+
+def _grid(axes: Sequence[SweepAxis]) -> tuple[tuple[int, ...], dict[str, np.ndarray]]:
+    names = [axis.name.lower() for axis in axes]
+    if len(set(names)) != len(names):
+        raise AnalysisError("each name may be swept only once")
+    shape = tuple(axis.values.size for axis in axes)
+    if not axes:
+        return (), {}
+    mesh = np.meshgrid(*(axis.values for axis in axes), indexing="ij")
+    return shape, {axis.name: grid.reshape(-1) for axis, grid in zip(axes, mesh)}
+
+
+@dataclass(frozen=True)
+class AcFamily:
+    """AC responses over a grid of element / ``.param`` values.
+
+    Attributes
+    ----------
+    axes
+        The swept axes (the family's leading dimensions, in order).
+    frequency
+        Frequencies in Hz, shape ``(n_freq,)``.
+    response
+        Complex ``V(node)/V(input)``, shape ``(n1, n2, ..., n_freq)``.
+    node
+        The output node.
+    title
+        Title of the circuit.
+    """
+
+    axes: tuple[SweepAxis, ...]
+    frequency: np.ndarray
+    response: np.ndarray
+    node: str
+    title: str = ""
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(axis.values.size for axis in self.axes)
+
+    @property
+    def magnitude_db(self) -> np.ndarray:
+        with np.errstate(divide="ignore"):
+            return 20 * np.log10(np.abs(self.response))
+
+    def phase_deg(self, *, unwrap: bool = True) -> np.ndarray:
+        phase = np.angle(self.response)
+        return np.degrees(np.unwrap(phase, axis=-1) if unwrap else phase)
+
+    def combinations(self) -> list[dict[str, float]]:
+        """The swept values of each family member, in C order of the leading axes."""
+        return [dict(zip((a.name for a in self.axes), values))
+                for values in itertools.product(*(a.values.tolist() for a in self.axes))]
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """Long-format CSV: one column per swept name, then ``freq_hz,mag_db,phase_deg``."""
+        names = [axis.name for axis in self.axes]
+        lines = [",".join(names + ["freq_hz", "mag_db", "phase_deg"])]
+        magnitude = self.magnitude_db.reshape(-1, self.frequency.size)
+        phase = self.phase_deg().reshape(-1, self.frequency.size)
+        for row, combination in enumerate(self.combinations() or [{}]):
+            prefix = [f"{combination[n]:.10g}" for n in names]
+            for f, m, p in zip(self.frequency, magnitude[row], phase[row]):
+                lines.append(",".join(prefix + [f"{f:.10g}", f"{m:.10g}", f"{p:.10g}"]))
+        text = "\n".join(lines) + "\n"
+        if path is not None:
+            from circuitlab.io.files import atomic_write_text
+
+            atomic_write_text(path, text, inputs=inputs)
+        return text
+
+    def plot(self, *, axes=None, phase: bool = True):
+        """Bode plot of every family member; returns the matplotlib axes."""
+        import matplotlib.pyplot as plt
+
+        if axes is None:
+            _figure, axes = plt.subplots(2 if phase else 1, 1, sharex=True, figsize=(7, 5 if phase else 3.5),
+                                         squeeze=False)
+            axes = axes[:, 0]
+        magnitude = self.magnitude_db.reshape(-1, self.frequency.size)
+        phases = self.phase_deg().reshape(-1, self.frequency.size)
+        for row, combination in enumerate(self.combinations() or [{}]):
+            label = ", ".join(a.label(combination[a.name]) for a in self.axes) or None
+            axes[0].semilogx(self.frequency, magnitude[row], label=label)
+            if phase:
+                axes[1].semilogx(self.frequency, phases[row])
+        axes[0].set_ylabel(f"|V({self.node})| (dB)")
+        if phase:
+            axes[1].set_ylabel("phase (deg)")
+        axes[-1].set_xlabel("frequency (Hz)")
+        for ax in axes:
+            ax.grid(True, which="both", alpha=0.3)
+        if self.axes:
+            axes[0].legend(fontsize="small")
+        axes[0].set_title(self.title)
+        return axes
+
+
+@dataclass(frozen=True)
+class DcFamily:
+    """DC transfer curves ``V(node)`` against a swept ``variable``, over a grid of other values.
+
+    ``output`` has shape ``(n1, n2, ..., n_x)``: the family axes first, the
+    variable last.
+    """
+
+    axes: tuple[SweepAxis, ...]
+    variable: SweepAxis
+    output: np.ndarray
+    node: str
+    title: str = ""
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    def combinations(self) -> list[dict[str, float]]:
+        return [dict(zip((a.name for a in self.axes), values))
+                for values in itertools.product(*(a.values.tolist() for a in self.axes))]
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = (),
+               value_column: str = "vout") -> str:
+        """Long-format CSV: swept family names, the variable, then ``vout`` (V(node))."""
+        names = [axis.name for axis in self.axes]
+        lines = [",".join(names + [self.variable.name, value_column])]
+        curves = self.output.reshape(-1, self.variable.values.size)
+        for row, combination in enumerate(self.combinations() or [{}]):
+            prefix = [f"{combination[n]:.10g}" for n in names]
+            for x, y in zip(self.variable.values, curves[row]):
+                lines.append(",".join(prefix + [f"{x:.10g}", f"{y:.10g}"]))
+        text = "\n".join(lines) + "\n"
+        if path is not None:
+            from circuitlab.io.files import atomic_write_text
+
+            atomic_write_text(path, text, inputs=inputs)
+        return text
+
+    def plot(self, *, ax=None, xlabel: str | None = None):
+        """One curve per family member; returns the matplotlib axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _figure, ax = plt.subplots(figsize=(7, 4))
+        curves = self.output.reshape(-1, self.variable.values.size)
+        for row, combination in enumerate(self.combinations() or [{}]):
+            label = ", ".join(a.label(combination[a.name]) for a in self.axes) or None
+            ax.plot(self.variable.values, curves[row], label=label)
+        if self.variable.log:
+            ax.set_xscale("log")
+        ax.set_xlabel(xlabel or self.variable.name)
+        ax.set_ylabel(f"V({self.node}) (V)")
+        ax.grid(True, alpha=0.3)
+        if self.axes:
+            ax.legend(fontsize="small")
+        ax.set_title(self.title)
+        return ax
+
+
+def _as_axes(axes: Sequence[SweepAxis] | Mapping[str, Any]) -> tuple[SweepAxis, ...]:
+    if isinstance(axes, Mapping):
+        return tuple(SweepAxis(name, values) for name, values in axes.items())
+    return tuple(axes)
+
+
+def ac_family(
+    circuit: Circuit,
+    axes: Sequence[SweepAxis] | Mapping[str, Any],
+    *,
+    node: str,
+    reference: str | None = None,
+    source: str | None = None,
+    frequencies: Any = None,
+    fstart: float = 1.0,
+    fstop: float = 1e6,
+    points_per_decade: int = 50,
+    ideal_opamps: bool = False,
+) -> AcFamily:
+    """AC responses of ``V(node)`` for every combination of the swept values.
+
+    Parameters
+    ----------
+    circuit
+        A linear circuit (for a design, its :meth:`~circuitlab.design.Design.linear_circuit`).
+    axes
+        :class:`SweepAxis` objects, or a mapping name -> values.
+    node, reference, source, frequencies, fstart, fstop, points_per_decade, ideal_opamps
+        As for :func:`circuitlab.analysis.ac.ac_analysis`.
+    """
+    from circuitlab.analysis.ac import ac_analysis
+
+    axes = _as_axes(axes)
+    shape, values = _grid(axes)
+    result = ac_analysis(circuit, node=node, reference=reference, source=source, frequencies=frequencies,
+                         fstart=fstart, fstop=fstop, points_per_decade=points_per_decade,
+                         values=values or None, ideal_opamps=ideal_opamps)
+    response = np.asarray(result.response)
+    response = np.broadcast_to(response, (math.prod(shape),) + result.frequency.shape) if shape else response
+    return AcFamily(axes=axes, frequency=result.frequency, response=response.reshape(shape + result.frequency.shape),
+                    node=node, title=circuit.title)
+
+
+def dc_family(
+    circuit: Circuit,
+    variable: SweepAxis,
+    axes: Sequence[SweepAxis] | Mapping[str, Any] = (),
+    *,
+    node: str,
+    reference: str | None = None,
+) -> DcFamily:
+    """DC transfer curves ``V(node)`` over ``variable`` for every combination of ``axes``.
+
+    Linear circuits are solved as one batch; circuits with diodes point by point.
+    """
+    from circuitlab.analysis.op import operating_point
+
+    axes = _as_axes(axes)
+    shape, values = _grid(tuple(axes) + (variable,))
+    flat = circuit.flatten(check=False)
+    if flat.is_linear:
+        op = operating_point(circuit, values=values)
+        output = np.asarray(op.voltage(node, reference), dtype=float)
+        output = np.broadcast_to(output, (math.prod(shape),))
+    else:
+        output = np.array([
+            float(operating_point(circuit, values={k: float(v[i]) for k, v in values.items()}).voltage(node, reference))
+            for i in range(math.prod(shape))
+        ])
+    return DcFamily(axes=axes, variable=variable, output=np.array(output).reshape(shape), node=node,
+                    title=circuit.title)

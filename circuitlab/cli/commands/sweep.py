@@ -1,0 +1,122 @@
+"""``circuitlab sweep DESIGN --param NAME=start:stop:points[:log] ...``: families of responses.
+
+For an AC design (the slip stage, the accelerometer RC) every combination of
+the swept element / ``.param`` values gives one AC response of the output
+node (like thesis Fig. 4.16 over R4); for a DC design (the FSR force
+channel, ``[io] analysis = "dc"``) it gives DC transfer curves ``Vout(F)``
+over the design's swept ``.param`` (like Fig. 2.10 over Rw).  DESIGN may
+also be a plain netlist (then ``--node`` is required and the analysis is AC).
+
+CSV (long format): the swept names, then ``freq_hz,mag_db,phase_deg`` (AC)
+or the DC variable and ``vout`` (DC).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("design", help="design folder (or its design.toml), or a SPICE netlist")
+    parser.add_argument("--param", action="append", default=[], metavar="NAME=SPEC",
+                        help="swept element or .param: NAME=start:stop:points[:log] or NAME=v1,v2,... (repeatable)")
+    parser.add_argument("--node", help="output node (default: the design's [io] output)")
+    parser.add_argument("--analysis", choices=("ac", "dc"), help="override the design's analysis")
+    parser.add_argument("--fstart", type=float, default=1.0, help="AC start frequency, Hz (default 1)")
+    parser.add_argument("--fstop", type=float, default=1e6, help="AC stop frequency, Hz (default 1e6)")
+    parser.add_argument("--ppd", type=int, default=50, help="AC points per decade (default 50)")
+    parser.add_argument("--points", type=int, default=50,
+                        help="points of the DC variable when it is not given with --param (default 50)")
+    parser.add_argument("--ideal-opamps", action="store_true", help="replace op-amps by ideal ones (AC)")
+    parser.add_argument("-o", "--output", help="write the CSV here (default: print it)")
+    parser.add_argument("--plot", help="write a PNG/SVG plot of the family here")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import numpy as np
+
+    from circuitlab.analysis.sweep import SweepAxis, ac_family, dc_family
+    from circuitlab.errors import CircuitlabError
+
+    axes = [SweepAxis.parse(text) for text in args.param]
+    target = Path(args.design)
+    inputs: list[Path] = []
+    if target.is_dir() or target.suffix.lower() == ".toml":
+        from circuitlab.design import load_design
+
+        design = load_design(target)
+        inputs = [design.source, design.netlist_path]
+        circuit = design.linear_circuit()
+        node = args.node or design.io.output
+        analysis = args.analysis or design.io.analysis
+        source = design.io.input
+        dc_param, dc_range = design.io.dc_param, design.io.dc_range or design.spec.force_range_n
+    else:
+        from circuitlab.netlist.circuit import Circuit
+
+        circuit = Circuit.from_spice(target)
+        inputs = [target]
+        if not args.node:
+            raise CircuitlabError("--node is required when sweeping a plain netlist")
+        node, analysis, source, dc_param, dc_range = args.node, args.analysis or "ac", None, None, None
+    if analysis == "ac":
+        if not axes:
+            raise CircuitlabError("give at least one --param NAME=start:stop:points[:log]")
+        family = ac_family(circuit, axes, node=node, source=source, fstart=args.fstart, fstop=args.fstop,
+                           points_per_decade=args.ppd, ideal_opamps=args.ideal_opamps)
+        xlabel = None
+    else:
+        variable = next((a for a in axes if dc_param and a.name.lower() == dc_param.lower()), None)
+        if variable is None:
+            if dc_param is None or dc_range is None:
+                raise CircuitlabError("a DC sweep needs the swept .param: give it with --param NAME=start:stop:points")
+            low, high = dc_range
+            values = np.linspace(low, high, args.points)
+            variable = SweepAxis(dc_param, values)
+        axes = [a for a in axes if a is not variable]
+        family = dc_family(circuit, variable, axes, node=node)
+        xlabel = "force F (N)" if design_has_force(args, dc_param, target) else None
+    text = family.to_csv(args.output, inputs=inputs) if args.output else family.to_csv()
+    if not args.output:
+        print(text, end="")
+    if args.plot:
+        _plot(family, args.plot, inputs, xlabel)
+    return 0
+
+
+def design_has_force(args: argparse.Namespace, dc_param: str | None, target) -> bool:
+    if dc_param is None:
+        return False
+    try:
+        from circuitlab.design import load_design
+
+        design = load_design(target)
+    except Exception:  # noqa: BLE001 - only a label
+        return False
+    fsr = design.parts.fsr
+    return fsr is not None and fsr.force_param.lower() == dc_param.lower()
+
+
+def _plot(family, path: str, inputs, xlabel) -> None:
+    import io
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from circuitlab.io.files import atomic_write_bytes
+
+    if hasattr(family, "frequency"):
+        axes = family.plot()
+        figure = axes[0].figure
+    else:
+        figure = family.plot(xlabel=xlabel).figure
+    buffer = io.BytesIO()
+    suffix = Path(path).suffix.lower().lstrip(".") or "png"
+    figure.savefig(buffer, format=suffix, dpi=120, bbox_inches="tight")
+    plt.close(figure)
+    atomic_write_bytes(path, buffer.getvalue(), inputs=inputs)
