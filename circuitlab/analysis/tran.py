@@ -1,7 +1,552 @@
-"""Transient analysis (work in progress: the result object is final)."""
+"""Transient analysis: companion models, trapezoidal / BDF2 integration, adaptive step.
+
+:func:`transient` integrates ``G x + C dx/dt = b(t) + N c(u)`` (see
+:mod:`circuitlab.analysis.nonlinear`) from the DC operating point (or from
+``.ic`` / ``uic`` initial conditions).  The time loop runs in a compiled
+kernel (:mod:`circuitlab.analysis.tran_kernel`): the linear part is solved
+with cached LU factors, the nonlinear devices by a Newton iteration on their
+port voltages only.
+
+Step control as in SPICE: the step never exceeds ``max_step`` (by default the
+output ``step``, as ngspice's ``tran tstep tstop``), ends exactly on source
+breakpoints (PULSE/PWL corners, the SIN delay), restarts at first order after
+them, and is chosen from a local-truncation-error estimate
+(``reltol``, ``vntol``, ``abstol``, ``trtol``).
+
+Examples
+--------
+>>> from circuitlab.netlist.circuit import Circuit
+>>> rc = Circuit.from_spice("rc\\nV1 in 0 PULSE(0 1 0 1n)\\nR1 in out 1k\\nC1 out 0 1u\\n")
+>>> result = transient(rc, stop=5e-3, step=10e-6)
+>>> round(float(result.at(1e-3)["v(out)"]), 3)   # 1 - exp(-1)
+0.632
+"""
 
 from __future__ import annotations
 
-from circuitlab.analysis.results_time import TransientResult
+import contextlib
+import math
+import re
+import sys
+import time as _time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
-__all__ = ["TransientResult"]
+import numpy as np
+
+from circuitlab.analysis.results_time import TransientResult, signal_key
+from circuitlab.errors import AnalysisError, ConvergenceError, NetlistError
+
+__all__ = ["TransientResult", "transient", "parse_tran_directive", "parse_initial_conditions",
+           "METHODS"]
+
+#: integration methods by name
+METHODS = {"trapezoidal": 0, "trap": 0, "bdf2": 1, "gear": 1, "gear2": 1}
+
+_CACHE_SLOTS = 12
+_NUMBER = r"[^\s=()]+"
+
+
+def parse_tran_directive(directives: Sequence[str]) -> dict[str, Any]:
+    """``.tran tstep tstop [tstart [tmax]] [uic]`` of a netlist as ``{"step", "stop", ...}``."""
+    from circuitlab.values import parse_value
+
+    for card in directives:
+        words = card.split()
+        if not words or words[0].lower() != ".tran":
+            continue
+        uic = any(w.lower() == "uic" for w in words[1:])
+        numbers = [w for w in words[1:] if w.lower() != "uic"]
+        if len(numbers) < 2:
+            raise NetlistError(".tran needs a step and a stop time", element=".tran")
+        result: dict[str, Any] = {"step": parse_value(numbers[0]), "stop": parse_value(numbers[1]),
+                                  "uic": uic}
+        if len(numbers) > 2:
+            result["start"] = parse_value(numbers[2])
+        if len(numbers) > 3:
+            result["max_step"] = parse_value(numbers[3])
+        return result
+    return {}
+
+
+def parse_initial_conditions(directives: Sequence[str], env: Mapping[str, Any] | None = None) -> dict[str, float]:
+    """Node voltages of the ``.ic v(node)=value ...`` cards (node names as written)."""
+    from circuitlab.expressions import Expression
+    from circuitlab.values import try_parse_value
+
+    result: dict[str, float] = {}
+    pattern = re.compile(r"v\(\s*([^)\s,]+)\s*\)\s*=\s*(\{[^}]*\}|" + _NUMBER + ")", re.IGNORECASE)
+    for card in directives:
+        words = card.split(None, 1)
+        if not words or words[0].lower() != ".ic":
+            continue
+        body = words[1] if len(words) > 1 else ""
+        matches = list(pattern.finditer(body))
+        leftover = pattern.sub("", body).strip()
+        if leftover or not matches:
+            raise NetlistError(f"cannot read {card.strip()!r}: use .ic v(node)=value ...",
+                               element=".ic")
+        for match in matches:
+            node, text = match.group(1), match.group(2)
+            number = try_parse_value(text)
+            if number is None:
+                number = float(Expression.parse(text.strip("{}")).evaluate(env))
+            result[node] = float(number)
+    return result
+
+
+def _parse_options(directives: Sequence[str]) -> dict[str, Any]:
+    """The transient-relevant keys of ``.options`` cards (method, tolerances, gmin)."""
+    from circuitlab.values import try_parse_value
+
+    result: dict[str, Any] = {}
+    for card in directives:
+        words = card.replace("=", " = ").split()
+        if not words or words[0].lower() not in (".options", ".option", ".opt"):
+            continue
+        k = 1
+        while k < len(words):
+            key = words[k].lower()
+            if k + 2 < len(words) + 1 and k + 1 < len(words) and words[k + 1] == "=":
+                value = words[k + 2] if k + 2 < len(words) else ""
+                k += 3
+            else:
+                value = ""
+                k += 1
+            if key == "method" and value.lower() in METHODS:
+                result["method"] = value.lower()
+            elif key in ("reltol", "abstol", "vntol", "trtol", "gmin"):
+                number = try_parse_value(value)
+                if number is not None:
+                    result[key] = number
+    return result
+
+
+def _resolve_outputs(flat: Any, system: Any, nodes: Sequence[str] | None) -> tuple[list[str], list[int]]:
+    if nodes is None:
+        names = [f"v({node})" for node in flat.nodes]
+        return names, list(range(len(flat.nodes)))
+    names: list[str] = []
+    indices: list[int] = []
+    for raw in nodes:
+        key = signal_key(raw)
+        inner = key[2:-1]
+        if key.startswith("i("):
+            try:
+                index = flat.branch_of(inner)
+            except NetlistError:
+                raise AnalysisError(f"no branch current {raw!r}: i() needs a voltage source, "
+                                    "inductor or controlled voltage source") from None
+        else:
+            index = flat.node(inner)
+            if index < 0:
+                raise AnalysisError(f"{raw!r} is the ground node (always 0 V)")
+        names.append(key)
+        indices.append(index)
+    return names, indices
+
+
+def _source_specs(system: Any, waveforms: Mapping[str, Any] | None, step: float, stop: float) -> list[Any]:
+    from circuitlab.analysis import waveforms as wf
+    from circuitlab.analysis.nonlinear import _base_directory, circuit_env
+
+    overrides = {}
+    for name, value in (waveforms or {}).items():
+        overrides[name.lower()] = value
+    known = {s.path.lower() for s in system.sources}
+    unknown = [name for name in overrides if name not in known]
+    if unknown:
+        raise AnalysisError(f"waveforms= names no independent source {unknown[0]!r} "
+                            f"(sources: {', '.join(s.path for s in system.sources) or 'none'})")
+    specs = []
+    env = None
+    base = _base_directory(system.flat)
+    for k, source in enumerate(system.sources):
+        override = overrides.get(source.path.lower())
+        if override is not None:
+            if isinstance(override, wf.WaveformSpec):
+                specs.append(override)
+            else:
+                try:
+                    times, values = override
+                except (TypeError, ValueError):
+                    raise AnalysisError(f"waveforms[{source.path!r}] must be (times, values) arrays "
+                                        "or a WaveformSpec") from None
+                specs.append(wf.pwl_from_arrays(times, values))
+            continue
+        waveform = source.element.waveform
+        if waveform is None:
+            specs.append(wf.constant(system.dc_values[k]))
+            continue
+        if env is None:
+            env = circuit_env(system.flat.circuit)
+        try:
+            specs.append(wf.compile_waveform(waveform, element=source.path, step=step, stop=stop,
+                                             env=env, base_directory=base))
+        except NetlistError as error:
+            origin = source.element.origin
+            raise error.located(source=origin.source if origin else None,
+                                line=origin.line if origin else None, element=source.path) from None
+    return specs
+
+
+def transient(
+    circuit: Any,
+    *,
+    stop: float | None = None,
+    step: float | None = None,
+    start: float = 0.0,
+    max_step: float | None = None,
+    nodes: Sequence[str] | None = None,
+    method: str = "trapezoidal",
+    uic: bool | None = None,
+    initial_conditions: Mapping[str, float] | None = None,
+    waveforms: Mapping[str, Any] | None = None,
+    values: Mapping[str, Any] | None = None,
+    reltol: float | None = None,
+    vntol: float | None = None,
+    abstol: float | None = None,
+    trtol: float | None = None,
+    gmin: float | None = None,
+    max_newton: int = 30,
+    progress: Callable[[float], None] | None = None,
+) -> TransientResult:
+    """Transient response of ``circuit``.
+
+    Parameters
+    ----------
+    circuit
+        A :class:`~circuitlab.netlist.circuit.Circuit` or flattened circuit.
+    stop
+        Stop time (s); default from the netlist's ``.tran`` card.
+    step
+        Output step (s); also the default maximum internal step, as in
+        ngspice's ``tran tstep tstop``.  Default from ``.tran``, else
+        ``stop / 500``.  The result holds every accepted time point; use
+        :meth:`TransientResult.resample` for a uniform grid.
+    start
+        Results before this time are dropped (SPICE ``tstart``).
+    max_step
+        Largest internal step; default ``min(step, (stop - start) / 50)`` (ngspice).
+    nodes
+        Signals to keep: node names or ``"v(node)"`` / ``"i(V1)"``; default
+        every node voltage.
+    method
+        ``"trapezoidal"`` (default) or ``"bdf2"`` (Gear-2); ``.options
+        method=gear`` in the netlist selects BDF2 too.
+    uic
+        Skip the operating point: start from ``.ic`` values (and grounded
+        capacitors' ``ic=``), everything else at 0.  Default from ``.tran ... uic``.
+    initial_conditions
+        Node -> voltage, added to the netlist's ``.ic`` card.  Without
+        ``uic`` these nodes are held during the operating point, as SPICE does.
+    waveforms
+        Source name -> ``(times, values)`` arrays (or a
+        :class:`~circuitlab.analysis.waveforms.WaveformSpec`) replacing that
+        source's waveform.
+    values
+        Element or ``.param`` substitutions (one circuit, no batch).
+    reltol, vntol, abstol, trtol, gmin
+        SPICE tolerances; defaults 1e-3, 1e-6 V, 1e-12 A, 7, 1e-12 S (or the
+        netlist's ``.options``).
+    max_newton
+        Newton iterations per time step before the step is cut.
+    progress
+        Called with the fraction done (0..1) now and then.
+
+    Returns
+    -------
+    TransientResult
+        ``metadata`` has the step statistics (accepted, rejected, Newton
+        iterations, factorizations), the method and the timing.
+    """
+    from circuitlab.analysis.linear import prepare
+    from circuitlab.analysis.nonlinear import DEFAULT_GMIN, build_system, circuit_env, solve_dc
+
+    started = _time.perf_counter()
+    flat = prepare(circuit, values=values)
+    directives = flat.circuit.directives
+    tran = parse_tran_directive(directives)
+    options = _parse_options(directives)
+    stop = tran.get("stop") if stop is None else stop
+    if stop is None:
+        raise AnalysisError("no stop time: give stop= or a .tran card")
+    stop = float(stop)
+    if not math.isfinite(stop) or stop <= 0:
+        raise AnalysisError(f"the stop time must be positive (got {stop:g} s)")
+    if step is None:
+        step = tran.get("step", stop / 500)
+    step = float(step)
+    if not step > 0 or not math.isfinite(step):
+        raise AnalysisError(f"the output step must be positive (got {step:g} s)")
+    start = float(tran.get("start", start) if start == 0.0 else start)
+    if not 0 <= start < stop:
+        raise AnalysisError(f"the start time must lie in [0, stop) (got {start:g} s)")
+    if max_step is None:
+        max_step = tran.get("max_step")
+    if max_step is None:
+        max_step = min(step, (stop - start) / 50)
+    max_step = float(max_step)
+    if not max_step > 0:
+        raise AnalysisError(f"the maximum step must be positive (got {max_step:g} s)")
+    if uic is None:
+        uic = bool(tran.get("uic", False))
+    method_name = (options.get("method", method) if method == "trapezoidal" else method).lower()
+    if method_name not in METHODS:
+        raise AnalysisError(f"unknown integration method {method!r} (use 'trapezoidal' or 'bdf2')")
+    reltol = float(options.get("reltol", 1e-3) if reltol is None else reltol)
+    vntol = float(options.get("vntol", 1e-6) if vntol is None else vntol)
+    abstol = float(options.get("abstol", 1e-12) if abstol is None else abstol)
+    trtol = float(options.get("trtol", 7.0) if trtol is None else trtol)
+    gmin = float(options.get("gmin", DEFAULT_GMIN) if gmin is None else gmin)
+    if min(reltol, vntol, abstol, trtol) <= 0:
+        raise AnalysisError("tolerances must be positive")
+
+    system = build_system(flat, gmin=gmin)
+    n = system.size
+    specs = _source_specs(system, waveforms, step, stop)
+    source_now = np.array([spec.value(0.0) for spec in specs], dtype=float)
+    env = circuit_env(flat.circuit) if flat.circuit.params else None
+    ics = parse_initial_conditions(directives, env)
+    ics.update(initial_conditions or {})
+    hold: dict[int, float] = {}
+    for node, value in ics.items():
+        index = flat.node(node)
+        if index >= 0:
+            hold[index] = float(value)
+    # ------------------------------------------------------------ initial point
+    if uic:
+        x0 = np.zeros(n)
+        for index, value in hold.items():
+            x0[index] = value
+        for element in flat.elements:
+            if element.element.letter == "C" and element.values.get("initial_condition") is not None:
+                a, b = (flat.node(m) for m in element.nodes)
+                v = float(element.values["initial_condition"])
+                if b < 0 and a >= 0 and a not in hold:
+                    x0[a] = v
+                elif a < 0 and b >= 0 and b not in hold:
+                    x0[b] = -v
+                elif a >= 0 and b >= 0 and a not in hold:
+                    x0[a] = x0[b] + v
+        op_info: dict[str, Any] = {"method": "uic"}
+    else:
+        b0 = system.rhs(source_now)
+        x0, op_info = solve_dc(system, b0, hold=hold or None, reltol=1e-9, vntol=1e-12,
+                               abstol=1e-18, where="transient initial operating point")
+    names, out_indices = _resolve_outputs(flat, system, nodes)
+    result_time, result_values, stats = _integrate(
+        system, specs, x0, stop=stop, max_step=max_step, method=METHODS[method_name],
+        reltol=reltol, vntol=vntol, abstol=abstol, trtol=trtol, max_newton=max_newton,
+        out_indices=out_indices, progress=progress)
+    if start > 0:
+        keep = result_time >= start
+        first = int(np.argmax(keep))
+        if result_time[first] > start and first > 0:
+            interpolated = result_values[first - 1] + (result_values[first] - result_values[first - 1]) * (
+                (start - result_time[first - 1]) / (result_time[first] - result_time[first - 1]))
+            result_time = np.concatenate([[start], result_time[keep]])
+            result_values = np.vstack([interpolated[None, :], result_values[keep]])
+        else:
+            result_time = result_time[keep]
+            result_values = result_values[keep]
+    signals = {name: result_values[:, k] for k, name in enumerate(names)}
+    metadata = {
+        "engine": "circuitlab",
+        "title": flat.circuit.title,
+        "method": "bdf2" if METHODS[method_name] else "trapezoidal",
+        "stop": stop,
+        "step": step,
+        "max_step": max_step,
+        "uic": bool(uic),
+        "operating_point": op_info.get("method"),
+        "reltol": reltol,
+        "vntol": vntol,
+        "abstol": abstol,
+        "trtol": trtol,
+        **stats,
+        "seconds": _time.perf_counter() - started,
+    }
+    return TransientResult(time=result_time, signals=signals, metadata=metadata)
+
+
+def _integrate(system: Any, specs: Sequence[Any], x0: np.ndarray, *, stop: float, max_step: float,
+               method: int, reltol: float, vntol: float, abstol: float, trtol: float,
+               max_newton: int, out_indices: Sequence[int],
+               progress: Callable[[float], None] | None) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    from circuitlab.analysis import devices
+    from circuitlab.analysis.waveforms import pack_waveforms
+
+    loaded = _time.perf_counter()
+    from circuitlab.analysis import tran_kernel as kernel
+
+    import_seconds = _time.perf_counter() - loaded
+    n = system.size
+    P = system.port_count
+    packed = pack_waveforms(specs)
+    S = len(specs)
+    E = np.zeros((n, S))
+    for source, row, coefficient in system.source_rows:
+        E[row, source] += coefficient
+    dyn = np.flatnonzero(np.any(system.C != 0, axis=0)).astype(np.int64)
+    U = np.ascontiguousarray(system.C[:, dyn])
+    r = dyn.size
+    lte_port = np.zeros(P, dtype=np.int64)
+    for j, port in enumerate(system.ports):
+        if port.kind == devices.DIODE and (system.parameters[j, 4] > 0 or system.parameters[j, 7] > 0):
+            lte_port[j] = 1
+    abstol_dyn = np.where(system.is_node[dyn], vntol, abstol).astype(float)
+    h_min = max(max_step * 1e-9, 1e-18)
+    opts = np.array([reltol, vntol, trtol, max_step, h_min, stop, abstol,
+                     min(reltol, 1e-6), min(vntol, 1e-9)], dtype=float)
+    iopts = np.array([method, max_newton], dtype=np.int64)
+    fstate = np.zeros(kernel.F.SIZE)
+    istate = np.zeros(kernel.I.SIZE, dtype=np.int64)
+    fstate[kernel.F.T] = 0.0
+    fstate[kernel.F.H_NEXT] = max_step / 16.0
+    fstate[kernel.F.NEXT_BREAK] = -1.0
+    istate[kernel.I.RESTART] = 1
+    istate[kernel.I.HISTORY] = 1
+    istate[kernel.I.FAIL_PORT] = -1
+    istate[kernel.I.FAIL_UNKNOWN] = -1
+    y_hist = np.zeros((3, r))
+    y_hist[:] = x0[dyn]
+    ydot = np.zeros(r)
+    h_hist = np.full(2, max_step)
+    u0 = system.port_voltages(x0) if P else np.zeros(0)
+    u_hist = np.zeros((3, P))
+    q_hist = np.zeros((3, P))
+    if P:
+        _, _, q0, _ = system.evaluate(u0)
+        u_hist[:] = u0
+        q_hist[:] = q0
+    iq = np.zeros(P)
+    K = _CACHE_SLOTS
+    outs = np.array(out_indices, dtype=np.int64)
+    O = outs.size
+    c_key = np.full(K, -1.0)
+    c_pyv = np.zeros((K, r, S))
+    c_pyz = np.zeros((K, r, r))
+    c_puv = np.zeros((K, P, S))
+    c_puz = np.zeros((K, P, r))
+    c_s = np.zeros((K, P, P))
+    c_yz = np.zeros((K, r, P))
+    c_pov = np.zeros((K, O, S))
+    c_poz = np.zeros((K, O, r))
+    c_zo = np.zeros((K, O, P))
+    capacity = int(stop / max_step * 1.02) + 1024
+    out_t = np.empty(capacity)
+    out_v = np.empty((capacity, O))
+    out_t[0] = 0.0
+    out_v[0] = x0[outs]
+    istate[kernel.I.OUT_COUNT] = 1
+    cursor = np.zeros(S, dtype=np.int64)
+    system_G = np.ascontiguousarray(system.G)
+    system_C = np.ascontiguousarray(system.C)
+    N = np.ascontiguousarray(system.injection.reshape(n, P))
+    parameters = np.ascontiguousarray(system.parameters.reshape(P, devices.PARAMETER_COUNT))
+    chunks = 64 if progress is not None else 8
+    chunk = stop / chunks
+    misses_before = sum(kernel.run.stats.cache_misses.values())
+    kernel_started = _time.perf_counter()
+    first_call_seconds = None
+    target = min(stop, chunk)
+    while True:
+        call_started = _time.perf_counter()
+        with _without_scipy_linalg(first_call_seconds is None):
+            status = kernel.run(
+                system_G, system_C, E, U, N, dyn, system.plus, system.minus, system.kinds,
+                parameters, system.vcrit, lte_port,
+                packed.kind, packed.parameters, packed.offset, packed.length, packed.reset,
+                packed.times, packed.values, cursor, abstol_dyn, opts, iopts,
+                fstate, istate, y_hist, ydot, h_hist, u_hist, q_hist, iq,
+                c_key, c_pyv, c_pyz, c_puv, c_puz, c_s, c_yz, c_pov, c_poz, c_zo,
+                out_t, out_v, outs, target)
+        if first_call_seconds is None:
+            first_call_seconds = _time.perf_counter() - call_started
+        if status == kernel.STATUS.DONE:
+            break
+        if status == kernel.STATUS.CHUNK:
+            if progress is not None:
+                progress(fstate[kernel.F.T] / stop)
+            target = min(stop, target + chunk)
+            continue
+        if status == kernel.STATUS.FULL:
+            extra = max(capacity // 2, 1024)
+            out_t = np.concatenate([out_t, np.empty(extra)])
+            out_v = np.concatenate([out_v, np.empty((extra, O))])
+            capacity += extra
+            continue
+        _raise_failure(system, status, fstate, istate, kernel)
+    if progress is not None:
+        progress(1.0)
+    count = int(istate[kernel.I.OUT_COUNT])
+    compiled = sum(kernel.run.stats.cache_misses.values()) > misses_before
+    stats = {
+        "accepted_steps": int(istate[kernel.I.ACCEPTED]),
+        "rejected_steps": int(istate[kernel.I.REJECTED]),
+        "lte_rejections": int(istate[kernel.I.LTE_REJECTED]),
+        "newton_iterations": int(istate[kernel.I.NEWTON]),
+        "factorizations": int(istate[kernel.I.FACTORIZATIONS]),
+        "unknowns": n,
+        "nonlinear_ports": P,
+        "kernel_import_seconds": import_seconds,
+        "kernel_first_call_seconds": first_call_seconds,
+        "kernel_seconds": _time.perf_counter() - kernel_started,
+        "kernel_compiled": compiled,
+    }
+    return out_t[:count].copy(), out_v[:count].copy(), stats
+
+
+@contextlib.contextmanager
+def _without_scipy_linalg(active: bool):
+    """Keep numba from importing scipy.linalg while it loads the cached kernel.
+
+    The first numba compilation or cache load in a process imports all of
+    numba's implementation registries; one of them probes for BLAS by
+    importing ``scipy.linalg`` (about 0.3-0.4 s here), which the transient
+    kernel never uses.  While the kernel loads, ``scipy.linalg`` is marked
+    unavailable, so numba records "no BLAS" (its only effect: ``np.convolve``
+    and ``np.correlate`` compiled later in the same process use a plain loop;
+    ``np.dot`` and ``np.linalg`` still find scipy when they are compiled).
+    Nothing changes when scipy.linalg is already imported.
+    """
+    if not active or "scipy.linalg" in sys.modules or "numba.np.arraymath" in sys.modules:
+        yield
+        return
+    sys.modules["scipy.linalg"] = None  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        if sys.modules.get("scipy.linalg", 0) is None:
+            del sys.modules["scipy.linalg"]
+
+
+def _raise_failure(system: Any, status: int, fstate: np.ndarray, istate: np.ndarray, kernel: Any) -> None:
+    when = fstate[kernel.F.T]
+    if status == kernel.STATUS.SINGULAR:
+        raise AnalysisError(f"singular transient matrix at t = {when:.6g} s: check for floating "
+                            "nodes, loops of sources or capacitor-only cut sets",
+                            source=system.flat.circuit.source)
+    port = int(istate[kernel.I.FAIL_PORT])
+    unknown = int(istate[kernel.I.FAIL_UNKNOWN])
+    element = None
+    where = ""
+    reason = "no convergence"
+    if 0 <= port < system.port_count:
+        element = system.ports[port].element
+        node_index = system.ports[port].plus
+        reason = f"Newton does not converge for the {system.ports[port].label}"
+        if node_index >= 0:
+            where = f" at {system.describe_unknown(node_index)}"
+    elif unknown >= 0:
+        reason = "the local truncation error stays above tolerance"
+        dyn = np.flatnonzero(np.any(system.C != 0, axis=0))
+        if unknown < dyn.size:
+            unknown = int(dyn[unknown])
+        else:  # a port voltage
+            unknown = system.ports[unknown - dyn.size].plus
+        where = f" at {system.describe_unknown(unknown)}"
+        element = system.element_at(unknown)
+    raise ConvergenceError(f"time step too small at t = {when:.6g} s: {reason}{where}",
+                           element=element, source=system.flat.circuit.source)

@@ -56,14 +56,18 @@ E1 out 0 p 0 1
 """
 
 _TL074 = """\
-.subckt TL074 inp inn out params: A0=2e5 GBW=3e6 SR=13e6 VOMAX=13.5 VOMIN=-13.5
-* TL074 behavioural model (datasheet typ.): single pole at GBW/A0, slew-rate
-* limit as a clamped integrator current, output swing about 1.5 V inside +/-15 V
-* (ngspice pastes a {...} value into a B expression unparenthesized: keep the parentheses)
-B1 0 p I = {SR/(6.283185307179586*GBW)} * tanh((v(inp)-v(inn)) / ({SR/(6.283185307179586*GBW)}))
+.subckt TL074 inp inn out params: A0=2e5 GBW=3e6 SR=13e6 VOMAX=13.5 VOMIN=-13.5 VCMMIN=-11.5 VCMMAX=15
+* TL074 behavioural model (datasheet typ.), the equations circuitlab solves natively:
+*   Cp dp/dt = Imax tanh((v+ - v-)/Imax) - p/A0 - Iclamp(p),  out = p
+*   Cp = 1/(2 pi GBW): unity-gain transconductance, DC gain A0, pole GBW/A0;
+*   Imax = SR*Cp: the slew rate; Iclamp = 1000*Imax*(max(p-VOMAX,0)+min(p-VOMIN,0)) holds p
+*   within 1 mV of the swing limits (no integrator wind-up, fast recovery from clipping).
+*   VCMMIN/VCMMAX (input common-mode range) are used by design checks only.
+B1 0 p I = ({SR/(6.283185307179586*GBW)})*tanh((v(inp)-v(inn))/({SR/(6.283185307179586*GBW)}))
 Rp p 0 {A0}
 Cp p 0 {1/(6.283185307179586*GBW)}
-Bo out 0 V = max(min(v(p), {VOMAX}), {VOMIN})
+B2 p 0 I = ({1000*SR/(6.283185307179586*GBW)})*(max(v(p)-({VOMAX}),0)+min(v(p)-({VOMIN}),0))
+E1 out 0 p 0 1
 .ends TL074
 """
 

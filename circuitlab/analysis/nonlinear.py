@@ -1,0 +1,680 @@
+"""Nonlinear circuits: the split into a linear MNA part plus a few nonlinear ports,
+and the DC operating point by Newton-Raphson.
+
+A flattened circuit becomes a :class:`NonlinearSystem`::
+
+    G x + C dx/dt = b(t) + N c(u),        u = x[plus] - x[minus]
+
+``G`` and ``C`` hold every linear element (resistors, capacitors,
+inductors, sources, controlled sources, single-pole op-amps, diode series
+resistances); each nonlinear *port* ``j`` has a controlling voltage ``u_j``
+and an output ``c_j(u_j)`` (plus a charge ``q_j(u_j)``) entering the
+equations through column ``j`` of ``N`` (see :mod:`circuitlab.analysis.devices`).
+
+* A diode with ``RS > 0`` gets an internal anode node (``D1#anode``); its
+  junction is one port.
+* A ``limited`` op-amp (TL074) is written on its output branch row as
+  ``V(out) + A0/wp dV(out)/dt = A0 Imax tanh(vd/Vlin) - A0 Iclamp(V(out))``
+  (two ports: the input stage and the output clamp), the exact equations of
+  its ngspice subcircuit in :mod:`circuitlab.models.opamps`.
+
+The DC solver is Newton-Raphson on the full MNA system with SPICE junction
+limiting (pnjlim) and step damping; when it fails it falls back to gmin
+stepping, then to source stepping, and finally raises a
+:class:`~circuitlab.errors.ConvergenceError` naming the node and element that
+did not settle.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from circuitlab.analysis import devices
+from circuitlab.errors import AnalysisError, ConvergenceError, NetlistError
+from circuitlab.netlist.circuit import FlatCircuit, FlatElement
+from circuitlab.netlist.elements import CurrentSource, Diode, OpAmp, VoltageSource
+
+__all__ = [
+    "NonlinearSystem",
+    "Port",
+    "build_system",
+    "solve_dc",
+    "solve_operating_point",
+    "circuit_env",
+    "DEFAULT_GMIN",
+    "CLAMP_FACTOR",
+]
+
+DEFAULT_GMIN = 1e-12
+#: op-amp output clamp conductance in units of the slewing current per volt:
+#: the output overshoots its swing limit by 1 mV at full drive
+CLAMP_FACTOR = 1000.0
+
+
+@dataclass(frozen=True)
+class Port:
+    """One nonlinear port: what it controls and who owns it (for messages)."""
+
+    element: str
+    kind: int
+    plus: int
+    minus: int
+    label: str
+
+
+@dataclass(frozen=True)
+class NonlinearSystem:
+    """Linear MNA matrices plus nonlinear ports of a flat circuit (numeric, unbatched).
+
+    Attributes
+    ----------
+    flat
+        The flattened circuit.
+    names
+        Labels of the unknowns: ``flat.unknown_names`` then internal nodes.
+    G, C
+        Linear conductance and capacitance matrices, ``(n, n)``.
+    sources
+        Independent sources (flat elements) in order.
+    source_rows
+        ``(source index, row, coefficient)`` triples: ``b[row] += coefficient * value(source)``.
+    dc_values, has_dc
+        DC value of each source and whether it was given explicitly.
+    injection
+        ``N``, shape ``(n, P)``.
+    plus, minus
+        Port controlling unknowns (``-1`` is ground), shape ``(P,)``.
+    kinds, parameters, vcrit
+        Port device kind, parameter rows ``(P, 12)`` and pnjlim critical voltages.
+    ports
+        :class:`Port` descriptions.
+    is_node
+        Whether each unknown is a node voltage (else a branch current).
+    """
+
+    flat: FlatCircuit
+    names: tuple[str, ...]
+    G: np.ndarray
+    C: np.ndarray
+    sources: tuple[FlatElement, ...]
+    source_rows: tuple[tuple[int, int, float], ...]
+    dc_values: np.ndarray
+    has_dc: np.ndarray
+    injection: np.ndarray
+    plus: np.ndarray
+    minus: np.ndarray
+    kinds: np.ndarray
+    parameters: np.ndarray
+    vcrit: np.ndarray
+    ports: tuple[Port, ...]
+    is_node: np.ndarray
+    gmin: float = DEFAULT_GMIN
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def size(self) -> int:
+        return self.G.shape[0]
+
+    @property
+    def port_count(self) -> int:
+        return len(self.ports)
+
+    def rhs(self, values: np.ndarray) -> np.ndarray:
+        """Right-hand side ``b`` for source values ``values`` (one per source)."""
+        b = np.zeros(self.size)
+        for source, row, coefficient in self.source_rows:
+            b[row] += coefficient * values[source]
+        return b
+
+    def port_voltages(self, x: np.ndarray) -> np.ndarray:
+        """``u = x[plus] - x[minus]`` with ground as zero."""
+        extended = np.append(x, 0.0)
+        return extended[self.plus] - extended[self.minus]
+
+    def evaluate(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(c, dc/du, q, dq/du)`` of every port."""
+        count = len(u)
+        c = np.empty(count)
+        g = np.empty(count)
+        q = np.empty(count)
+        cq = np.empty(count)
+        for j in range(count):
+            c[j], g[j], q[j], cq[j] = devices.evaluate_port(int(self.kinds[j]), float(u[j]),
+                                                            self.parameters[j])
+        return c, g, q, cq
+
+    def incidence(self) -> np.ndarray:
+        """``K`` with ``u = K x``, shape ``(P, n)``."""
+        K = np.zeros((self.port_count, self.size))
+        for j in range(self.port_count):
+            if self.plus[j] >= 0:
+                K[j, self.plus[j]] += 1
+            if self.minus[j] >= 0:
+                K[j, self.minus[j]] -= 1
+        return K
+
+    def describe_unknown(self, index: int) -> str:
+        """Human label of unknown ``index``: ``node 'out'`` or ``branch current of V1``."""
+        name = self.names[index]
+        if name.startswith("v("):
+            return f"node {name[2:-1]!r}"
+        return f"branch current of {name[2:-1]}"
+
+    def element_at(self, index: int) -> str | None:
+        """An element connected to unknown ``index`` (a nonlinear one if possible)."""
+        for port in self.ports:
+            if index in (port.plus, port.minus):
+                return port.element
+        name = self.names[index]
+        if name.startswith("i("):
+            return name[2:-1]
+        node = name[2:-1].lower()
+        for flat in self.flat.elements:
+            if any(n.lower() == node for n in flat.nodes):
+                return flat.path
+        if "#" in node:
+            return name[2:-1].split("#")[0]
+        return None
+
+
+class _DenseStamper:
+    def __init__(self, size: int) -> None:
+        self.G = np.zeros((size, size))
+        self.C = np.zeros((size, size))
+
+    def add(self, matrix: str, row: int, column: int, value: Any) -> None:
+        if row >= 0 and column >= 0:
+            value = float(np.asarray(value, dtype=float))
+            (self.G if matrix == "G" else self.C)[row, column] += value
+
+    def add_source(self, row: int, *, dc: Any = 0, ac: Any = 0, name: str = "") -> None:
+        pass  # sources are collected separately (their value changes with time)
+
+
+def circuit_env(circuit: Any) -> dict[str, Any]:
+    """Global ``.param`` values of ``circuit`` (numeric)."""
+    if not circuit.params:
+        return {}
+    from circuitlab.netlist.flatten import _Evaluator
+
+    return _Evaluator("numeric").resolve(circuit.params, {}, {}, "")
+
+
+def _scalar(value: Any, what: str, path: str) -> float:
+    array = np.asarray(value, dtype=float)
+    if array.ndim:
+        raise AnalysisError(f"{what} is a batch of values: nonlinear analyses take one circuit "
+                            "at a time (loop over the samples)", element=path)
+    return float(array)
+
+
+def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN) -> NonlinearSystem:
+    """Split ``flat`` into linear MNA matrices and nonlinear ports.
+
+    Parameters
+    ----------
+    flat
+        A numeric flattened circuit (no batch axis).
+    gmin
+        Conductance in parallel with every junction (SPICE GMIN).
+    """
+    from circuitlab.models.diodes import diode_model
+
+    if flat.domain != "numeric":
+        raise AnalysisError("nonlinear analyses need a numeric circuit")
+    names = list(flat.unknown_names)
+    base = flat.size
+    # internal anode nodes of diodes with a series resistance
+    env: dict[str, Any] | None = None
+    diode_data: dict[str, tuple[dict[str, float], int]] = {}
+    for element in flat.elements:
+        if isinstance(element.element, Diode):
+            if env is None:
+                env = circuit_env(flat.circuit)
+            try:
+                model = diode_model(flat.circuit, element.element.model, element=element.path, env=env)
+            except NetlistError as error:
+                raise error.located(element=element.path) from None
+            area = _scalar(element.values.get("area", 1.0), "the diode area", element.path)
+            parameters = model.instance(area)
+            internal = -2
+            if parameters["rs"] > 0:
+                internal = len(names)
+                names.append(f"v({element.path}#anode)")
+            diode_data[element.path.lower()] = (parameters, internal)
+    size = len(names)
+    stamper = _DenseStamper(size)
+    sources: list[FlatElement] = []
+    source_rows: list[tuple[int, int, float]] = []
+    dc_values: list[float] = []
+    has_dc: list[bool] = []
+    plus: list[int] = []
+    minus: list[int] = []
+    kinds: list[int] = []
+    rows: list[np.ndarray] = []
+    vcrit: list[float] = []
+    ports: list[Port] = []
+    injection_columns: list[dict[int, float]] = []
+
+    def add_port(path: str, kind: int, p: int, m: int, row: np.ndarray, critical: float,
+                 column: dict[int, float], label: str) -> None:
+        plus.append(p)
+        minus.append(m)
+        kinds.append(kind)
+        rows.append(row)
+        vcrit.append(critical)
+        injection_columns.append(column)
+        ports.append(Port(path, kind, p, m, label))
+
+    for element in flat.elements:
+        nodes = tuple(flat.node(n) for n in element.nodes)
+        branches = flat.branch_index[element.path.lower()]
+        device = element.element
+        if isinstance(device, Diode):
+            parameters, internal = diode_data[element.path.lower()]
+            anode, cathode = nodes
+            junction = anode
+            if internal >= 0:
+                junction = internal
+                conductance = 1.0 / parameters["rs"]
+                stamper.add("G", anode, anode, conductance)
+                stamper.add("G", internal, internal, conductance)
+                stamper.add("G", anode, internal, -conductance)
+                stamper.add("G", internal, anode, -conductance)
+            row = np.zeros(devices.PARAMETER_COUNT)
+            row[:12] = [parameters["is"], parameters["vte"], parameters["bv"], gmin,
+                        parameters["cjo"], parameters["vj"], parameters["m"], parameters["tt"],
+                        parameters["fc"], parameters["f1"], parameters["f2"], parameters["f3"]]
+            column: dict[int, float] = {}
+            if junction >= 0:
+                column[junction] = column.get(junction, 0.0) - 1.0
+            if cathode >= 0:
+                column[cathode] = column.get(cathode, 0.0) + 1.0
+            add_port(element.path, devices.DIODE, junction, cathode, row, parameters["vcrit"], column,
+                     f"diode {element.path} ({element.nodes[0]} -> {element.nodes[1]})")
+            continue
+        if isinstance(device, OpAmp) and device.level == "limited" and not element.values.get("ideal"):
+            inp, inn, out = nodes
+            k = branches[0]
+            values = {key: _scalar(v, f"op-amp parameter {key}", element.path)
+                      for key, v in element.values.items() if key != "ideal"}
+            a0, gbw, slew = values["a0"], values["gbw"], values["sr"]
+            vomax, vomin = values["vomax"], values["vomin"]
+            if not (a0 > 0 and gbw > 0 and slew > 0 and vomax > vomin):
+                raise AnalysisError("op-amp needs A0, GBW, SR > 0 and VOMAX > VOMIN",
+                                    element=element.path)
+            capacitance = 1.0 / (2 * math.pi * gbw)
+            imax = slew * capacitance
+            stamper.add("G", out, k, 1.0)
+            stamper.add("G", k, out, 1.0)
+            stamper.add("C", k, out, a0 * capacitance)
+            drive = np.zeros(devices.PARAMETER_COUNT)
+            drive[0], drive[1] = imax, imax
+            add_port(element.path, devices.DRIVE, inp, inn, drive, 0.0, {k: a0},
+                     f"op-amp {element.path} input stage")
+            clamp = np.zeros(devices.PARAMETER_COUNT)
+            clamp[0], clamp[1], clamp[2] = vomax, vomin, CLAMP_FACTOR * imax
+            add_port(element.path, devices.CLAMP, out, -1, clamp, 0.0, {k: -a0},
+                     f"op-amp {element.path} output swing")
+            continue
+        scope = element.path.rpartition(".")[0]
+
+        def branch_of(name: str, scope: str = scope) -> int:
+            if scope and f"{scope}.{name}".lower() in flat.branch_index:
+                return flat.branch_of(f"{scope}.{name}")
+            return flat.branch_of(name)
+
+        device.stamp(stamper, nodes, branches, element.values, branch_of)
+        if isinstance(device, (VoltageSource, CurrentSource)):
+            index = len(sources)
+            sources.append(element)
+            given = "dc" in element.values and element.values["dc"] is not None
+            dc_values.append(_scalar(element.values.get("dc", 0.0) or 0.0, "the source value",
+                                     element.path))
+            has_dc.append(bool(given))
+            if isinstance(device, VoltageSource):
+                source_rows.append((index, branches[0], 1.0))
+            else:
+                if nodes[0] >= 0:
+                    source_rows.append((index, nodes[0], -1.0))
+                if nodes[1] >= 0:
+                    source_rows.append((index, nodes[1], 1.0))
+    count = len(ports)
+    injection = np.zeros((size, count))
+    for j, column in enumerate(injection_columns):
+        for row_index, value in column.items():
+            injection[row_index, j] += value
+    is_node = np.array([name.startswith("v(") for name in names], dtype=bool)
+    return NonlinearSystem(
+        flat=flat,
+        names=tuple(names),
+        G=stamper.G,
+        C=stamper.C,
+        sources=tuple(sources),
+        source_rows=tuple(source_rows),
+        dc_values=np.array(dc_values, dtype=float),
+        has_dc=np.array(has_dc, dtype=bool),
+        injection=injection,
+        plus=np.array(plus, dtype=np.int64),
+        minus=np.array(minus, dtype=np.int64),
+        kinds=np.array(kinds, dtype=np.int64),
+        parameters=np.array(rows, dtype=float).reshape(count, devices.PARAMETER_COUNT),
+        vcrit=np.array(vcrit, dtype=float),
+        ports=tuple(ports),
+        is_node=is_node,
+        gmin=gmin,
+    )
+
+
+# ---------------------------------------------------------------- DC Newton
+@dataclass
+class _NewtonOutcome:
+    x: np.ndarray
+    converged: bool
+    iterations: int
+    worst_unknown: int
+    worst_port: int
+
+
+def _newton(
+    system: NonlinearSystem,
+    b: np.ndarray,
+    x0: np.ndarray,
+    *,
+    shunt: float,
+    clamp_rows: np.ndarray | None,
+    clamp_values: np.ndarray | None,
+    reltol: float,
+    vntol: float,
+    abstol: float,
+    max_iterations: int,
+) -> _NewtonOutcome:
+    """Newton-Raphson on ``G x - b - N c(K x) = 0`` with junction limiting and damping."""
+    n = system.size
+    G = system.G.copy()
+    rhs_base = b.copy()
+    if shunt:
+        node_rows = np.flatnonzero(system.is_node)
+        G[node_rows, node_rows] += shunt
+    if clamp_rows is not None and clamp_rows.size:
+        G[clamp_rows, clamp_rows] += _IC_CONDUCTANCE
+        rhs_base[clamp_rows] += _IC_CONDUCTANCE * clamp_values
+    N = system.injection
+    K = system.incidence()
+    x = x0.copy()
+    u_used = system.port_voltages(x)
+    tolerance_abs = np.where(system.is_node, vntol, abstol)
+    worst_unknown = 0
+    worst_port = -1
+    previous_residual = math.inf
+    for iteration in range(1, max_iterations + 1):
+        u_new = system.port_voltages(x)
+        limited_any = False
+        u = u_new.copy()
+        for j in range(len(u)):
+            if iteration > 1 or x0.any():
+                u[j], limited = devices.limit_port(int(system.kinds[j]), float(u_new[j]),
+                                                   float(u_used[j]), system.parameters[j],
+                                                   float(system.vcrit[j]))
+            else:  # first iteration from zero: start junctions at vcrit (SPICE MODEINITJCT)
+                if system.kinds[j] == devices.DIODE:
+                    u[j], limited = float(system.vcrit[j]), True
+                else:
+                    limited = False
+            limited_any |= limited
+        c, g, _, _ = system.evaluate(u)
+        J = G - (N * g) @ K
+        rhs = rhs_base + N @ (c - g * u)
+        try:
+            x_new = np.linalg.solve(J, rhs)
+        except np.linalg.LinAlgError:
+            raise AnalysisError("the DC matrix is singular: check for floating nodes or loops "
+                                "of sources") from None
+        if not np.all(np.isfinite(x_new)):
+            return _NewtonOutcome(x, False, iteration, int(np.argmax(~np.isfinite(x_new))), -1)
+        delta = x_new - x
+        # damping: shrink steps that make the (unlimited) residual grow a lot
+        residual = _residual_norm(system, G, rhs_base, x_new)
+        factor = 1.0
+        while residual > 10 * previous_residual and factor > 1 / 64 and not limited_any:
+            factor /= 2
+            residual = _residual_norm(system, G, rhs_base, x + factor * delta)
+        x_new = x + factor * delta
+        previous_residual = residual
+        scale = np.maximum(np.abs(x_new), np.abs(x))
+        allowed = reltol * scale + tolerance_abs
+        excess = np.abs(x_new - x) / allowed
+        worst_unknown = int(np.argmax(excess))
+        converged = bool(np.all(excess <= 1.0)) and not limited_any and factor == 1.0
+        # device currents must agree with their linearization
+        u_next = system.port_voltages(x_new)
+        c_next, _, _, _ = system.evaluate(u_next)
+        predicted = c + g * (u_next - u)
+        device_excess = np.abs(c_next - predicted) / (reltol * np.maximum(np.abs(c_next),
+                                                                           np.abs(predicted)) + abstol)
+        if device_excess.size:
+            worst_port = int(np.argmax(device_excess))
+            converged = converged and bool(np.all(device_excess <= 1.0))
+        u_used = u
+        x = x_new
+        if converged:
+            return _NewtonOutcome(x, True, iteration, worst_unknown, worst_port)
+    return _NewtonOutcome(x, False, max_iterations, worst_unknown, worst_port)
+
+
+_IC_CONDUCTANCE = 1e4  # holds .ic / nodeset nodes during the operating point (SPICE uses 1e4 too)
+
+
+def _residual_norm(system: NonlinearSystem, G: np.ndarray, b: np.ndarray, x: np.ndarray) -> float:
+    c, _, _, _ = system.evaluate(system.port_voltages(x))
+    r = G @ x - b - system.injection @ c
+    return float(np.max(np.abs(r))) if r.size else 0.0
+
+
+def solve_dc(
+    system: NonlinearSystem,
+    b: np.ndarray,
+    *,
+    initial: np.ndarray | None = None,
+    hold: Mapping[int, float] | None = None,
+    reltol: float = 1e-6,
+    vntol: float = 1e-9,
+    abstol: float = 1e-15,
+    max_iterations: int = 100,
+    gmin_steps: int = 10,
+    source_steps: int = 40,
+    where: str = "DC operating point",
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """Solve the DC equations of ``system`` for the right-hand side ``b``.
+
+    Parameters
+    ----------
+    system
+        The split circuit.
+    b
+        Source right-hand side (see :meth:`NonlinearSystem.rhs`).
+    initial
+        Starting guess (length ``system.size``); zeros by default.
+    hold
+        Unknown index -> voltage held through a large conductance (``.ic``).
+    reltol, vntol, abstol
+        Convergence tolerances (relative, node voltage in V, branch current in A).
+    max_iterations
+        Newton iterations per attempt.
+    gmin_steps
+        Decades of gmin stepping (from ``1e-12 * 10**gmin_steps`` S down).
+    source_steps
+        Maximum number of source-stepping increments.
+    where
+        What is being solved, for error messages.
+
+    Returns
+    -------
+    (x, info)
+        The solution and ``{"method": ..., "iterations": ...}``.
+    """
+    n = system.size
+    x0 = np.zeros(n) if initial is None else np.asarray(initial, dtype=float).copy()
+    rows = np.array(sorted(hold), dtype=np.int64) if hold else None
+    held = np.array([hold[k] for k in sorted(hold)], dtype=float) if hold else None
+    options = dict(clamp_rows=rows, clamp_values=held, reltol=reltol, vntol=vntol, abstol=abstol,
+                   max_iterations=max_iterations)
+    total = 0
+    if system.port_count == 0:
+        outcome = _newton(system, b, x0, shunt=0.0, **options)
+        if not outcome.converged:  # linear: a single solve must do
+            raise ConvergenceError(f"{where}: the linear DC solve failed")
+        return outcome.x, {"method": "linear", "iterations": outcome.iterations}
+    outcome = _newton(system, b, x0, shunt=0.0, **options)
+    total += outcome.iterations
+    if outcome.converged:
+        return outcome.x, {"method": "newton", "iterations": total}
+    last = outcome
+    # gmin stepping: a shunt conductance on every node, reduced decade by decade
+    x = x0.copy()
+    shunt = system.gmin * 10.0 ** gmin_steps
+    ok = True
+    factor = 10.0
+    while shunt > system.gmin * 1.0001 and ok:
+        attempt = _newton(system, b, x, shunt=shunt, **options)
+        total += attempt.iterations
+        if attempt.converged:
+            x = attempt.x
+            shunt /= factor
+        else:
+            if factor < 1.5:
+                ok = False
+                last = attempt
+                break
+            shunt *= factor
+            factor = math.sqrt(factor)
+            shunt /= factor
+    if ok:
+        attempt = _newton(system, b, x, shunt=0.0, **options)
+        total += attempt.iterations
+        if attempt.converged:
+            return attempt.x, {"method": "gmin stepping", "iterations": total}
+        last = attempt
+    # source stepping: ramp every source from zero
+    x = np.zeros(n)
+    scale = 0.0
+    increment = 0.1
+    steps = 0
+    while scale < 1.0 and steps < source_steps * 4:
+        steps += 1
+        target = min(1.0, scale + increment)
+        attempt = _newton(system, target * b, x, shunt=0.0, **options)
+        total += attempt.iterations
+        if attempt.converged:
+            x = attempt.x
+            scale = target
+            increment = min(increment * 1.5, 0.5)
+        else:
+            last = attempt
+            increment /= 4
+            if increment < 1e-6:
+                break
+    if scale >= 1.0:
+        return x, {"method": "source stepping", "iterations": total}
+    node = system.describe_unknown(last.worst_unknown)
+    element = system.ports[last.worst_port].element if last.worst_port >= 0 else \
+        system.element_at(last.worst_unknown)
+    raise ConvergenceError(
+        f"{where} did not converge (Newton, gmin stepping and source stepping all failed); "
+        f"the {node} does not settle", element=element, source=system.flat.circuit.source)
+
+
+def source_values(system: NonlinearSystem, *, time: float | None = None,
+                  waveforms: Sequence[Any] | None = None) -> np.ndarray:
+    """Source values at DC (``time=None``: DC value, else the waveform at ``time``).
+
+    As ngspice: a DC analysis uses a source's DC value when given and its
+    transient function at t = 0 otherwise; the transient's initial point uses
+    the transient function at t = 0.
+    """
+    values = system.dc_values.copy()
+    if waveforms is None:
+        return values
+    for k, spec in enumerate(waveforms):
+        if spec is None:
+            continue
+        if time is not None or not system.has_dc[k]:
+            values[k] = spec.value(0.0 if time is None else time)
+    return values
+
+
+def solve_operating_point(flat: FlatCircuit, **options: Any):
+    """DC operating point of a nonlinear circuit.
+
+    Parameters
+    ----------
+    flat
+        Flattened circuit (numeric, one sample).
+    **options
+        ``reltol`` (1e-6), ``vntol`` (1e-9 V), ``abstol`` (1e-15 A),
+        ``max_iterations`` (100), ``gmin`` (1e-12 S), ``gmin_steps`` (10),
+        ``source_steps`` (40), ``initial`` (dict node -> guess voltage,
+        like ``.nodeset``).  Unknown options raise ``TypeError``.
+
+    Returns
+    -------
+    circuitlab.analysis.op.OperatingPoint
+        With ``info`` = method, iterations, and ``internal`` voltages of
+        diode anode nodes behind RS.
+    """
+    from circuitlab.analysis.op import OperatingPoint
+
+    known = {"reltol", "vntol", "abstol", "max_iterations", "gmin", "gmin_steps", "source_steps",
+             "initial"}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise TypeError(f"unknown operating-point options: {', '.join(unknown)} "
+                        f"(known: {', '.join(sorted(known))})")
+    gmin = float(options.pop("gmin", DEFAULT_GMIN))
+    guesses = options.pop("initial", None)
+    system = build_system(flat, gmin=gmin)
+    waveforms = _dc_waveforms(system)
+    b = system.rhs(source_values(system, waveforms=waveforms))
+    initial = None
+    if guesses:
+        initial = np.zeros(system.size)
+        for node, value in guesses.items():
+            index = flat.node(node)
+            if index >= 0:
+                initial[index] = float(value)
+    x, info = solve_dc(system, b, initial=initial, **options)
+    internal = {system.names[k]: float(x[k]) for k in range(flat.size, system.size)}
+    info = {**info, "internal": internal}
+    return OperatingPoint(flat=flat, solution=x[:flat.size], info=info)
+
+
+def _dc_waveforms(system: NonlinearSystem) -> list[Any]:
+    """Waveform specs of sources without a DC value (their t = 0 value is the DC value)."""
+    from circuitlab.analysis.waveforms import compile_waveform
+
+    specs: list[Any] = []
+    env = None
+    for k, source in enumerate(system.sources):
+        waveform = source.element.waveform
+        if waveform is None or system.has_dc[k]:
+            specs.append(None)
+            continue
+        if env is None:
+            env = circuit_env(system.flat.circuit)
+        specs.append(compile_waveform(waveform, element=source.path, step=1.0, stop=1.0, env=env,
+                                      base_directory=_base_directory(system.flat)))
+    return specs
+
+
+def _base_directory(flat: FlatCircuit) -> str | None:
+    import os
+
+    source = flat.circuit.source
+    if source and os.path.exists(source):
+        return os.path.dirname(os.path.abspath(source))
+    return None

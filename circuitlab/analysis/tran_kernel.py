@@ -1,0 +1,697 @@
+"""The compiled time loop of the transient analysis (numba, cached on disk).
+
+Per time step the linear part is one solve with a factored matrix
+``A = G + a0 C`` (``a0`` the integration coefficient of the step), taken
+from a small cache of factorizations keyed by ``a0``; steps are restricted to
+``h_max / 2**k`` (except those cut at breakpoints) so that few distinct
+matrices occur.  With ``x = x_lin + Z c(u)`` (``Z = A^-1 N``) the nonlinear
+devices reduce to a Newton iteration on the port voltages only::
+
+    u - u_lin - S c(u) = 0,      S = K Z      (P x P, P = number of ports)
+
+Integration: trapezoidal (order 2) or BDF2/Gear-2 with variable step, both
+started (and restarted after each breakpoint) with a backward-Euler step.
+The local truncation error is estimated from third divided differences of
+the dynamic unknowns and controls the step (SPICE-like, with ``trtol``).
+
+All state lives in arrays owned by :mod:`circuitlab.analysis.tran`, so the
+loop can return every so often (progress bar, growing output buffers) and
+resume where it stopped.
+"""
+
+from __future__ import annotations
+
+import math
+import types
+
+import numba
+import numpy as np
+
+from circuitlab.analysis import devices as _devices
+from circuitlab.analysis import waveforms as _waveforms
+
+__all__ = ["run", "STATUS", "F", "I"]
+
+_jit = numba.njit(cache=True, nogil=True)
+
+
+def _rebind(function, namespace):
+    """A copy of ``function`` whose globals are ``namespace`` (compiled callees)."""
+    copy = types.FunctionType(function.__code__, namespace, function.__name__,
+                              function.__defaults__)
+    copy.__qualname__ = function.__qualname__
+    copy.__module__ = function.__module__
+    return _jit(copy)
+
+
+# The device and waveform equations are written once, as plain Python in
+# circuitlab.analysis.devices / waveforms; here they are compiled with their
+# callees resolved to the compiled versions.
+_namespace: dict = {"math": math}
+_namespace.update({name: getattr(_devices, name) for name in ("DIODE", "DRIVE", "CLAMP", "EXP_LIMIT")})
+for _name in ("_exp", "_dexp"):
+    _namespace[_name] = _rebind(getattr(_devices, _name), _namespace)
+for _name in ("diode_current", "diode_charge", "drive_current", "clamp_current", "pnjlim"):
+    _namespace[_name] = _rebind(getattr(_devices, _name), _namespace)
+_evaluate_port = _rebind(_devices.evaluate_port, _namespace)
+_limit_port = _rebind(_devices.limit_port, _namespace)
+
+_wave_namespace: dict = {"math": math}
+for _name in ("sin_value", "pulse_value", "pwl_local_time", "first_greater", "pulse_next_corner"):
+    _wave_namespace[_name] = _rebind(getattr(_waveforms, _name), _wave_namespace)
+for _name in ("pwl_value", "pwl_next_corner"):
+    _wave_namespace[_name] = _rebind(getattr(_waveforms, _name), _wave_namespace)
+_sin_value = _wave_namespace["sin_value"]
+_pulse_value = _wave_namespace["pulse_value"]
+_pwl_value = _wave_namespace["pwl_value"]
+_pulse_next_corner = _wave_namespace["pulse_next_corner"]
+_pwl_next_corner = _wave_namespace["pwl_next_corner"]
+
+
+class STATUS:
+    """Return codes of :func:`run`."""
+
+    DONE = 0          # reached the stop time
+    CHUNK = 1         # reached the end of this chunk
+    FULL = 2          # output buffer full
+    TOO_SMALL = -1    # time step too small (Newton or LTE)
+    SINGULAR = -2     # singular companion matrix
+
+
+class F:
+    """Indices into the float state vector."""
+
+    T = 0
+    H_NEXT = 1
+    H_PREV = 2
+    NEXT_BREAK = 3
+    H_CUT = 4         # step size before the last breakpoint cut
+    FAIL_TIME = 5
+    SIZE = 8
+
+
+class I:  # noqa: E742 - short name for an index table
+    """Indices into the integer state vector."""
+
+    HISTORY = 0       # accepted points usable for LTE/BDF2 since the last restart
+    RESTART = 1       # next step restarts at first order
+    ACCEPTED = 2
+    REJECTED = 3
+    NEWTON = 4        # total Newton iterations
+    OUT_COUNT = 5
+    CACHE_NEXT = 6
+    FACTORIZATIONS = 7
+    FAIL_PORT = 8
+    FAIL_UNKNOWN = 9
+    BREAKPOINT_SOURCE = 10
+    LTE_REJECTED = 11
+    SIZE = 16
+
+
+
+# plain integer constants for the compiled code (numba cannot read class attributes)
+ST_DONE, ST_CHUNK, ST_FULL, ST_TOO_SMALL, ST_SINGULAR = (STATUS.DONE, STATUS.CHUNK, STATUS.FULL,
+                                                         STATUS.TOO_SMALL, STATUS.SINGULAR)
+F_T, F_H_NEXT, F_H_PREV, F_NEXT_BREAK, F_H_CUT, F_FAIL_TIME = (F.T, F.H_NEXT, F.H_PREV,
+                                                               F.NEXT_BREAK, F.H_CUT, F.FAIL_TIME)
+I_HISTORY, I_RESTART, I_ACCEPTED, I_REJECTED, I_NEWTON, I_OUT_COUNT = (
+    I.HISTORY, I.RESTART, I.ACCEPTED, I.REJECTED, I.NEWTON, I.OUT_COUNT)
+I_CACHE_NEXT, I_FACTORIZATIONS, I_FAIL_PORT, I_FAIL_UNKNOWN = (
+    I.CACHE_NEXT, I.FACTORIZATIONS, I.FAIL_PORT, I.FAIL_UNKNOWN)
+I_BREAKPOINT_SOURCE, I_LTE_REJECTED = I.BREAKPOINT_SOURCE, I.LTE_REJECTED
+
+
+@_jit
+def _source_value(k, t, kind, par, pwl_t, pwl_v, off, length, cursor):
+    kk = kind[k]
+    if kk == 0:
+        return par[k, 0]
+    if kk == 1:
+        return _sin_value(t, par[k])
+    if kk == 2:
+        return _pulse_value(t, par[k])
+    value, cur = _pwl_value(t, par[k], pwl_t, pwl_v, off[k], length[k], cursor[k])
+    cursor[k] = cur
+    return value
+
+
+@_jit
+def _next_breakpoint(t, kind, par, pwl_t, off, length, reset, which):
+    """Earliest source corner after ``t``; ``which[0]`` = 1 if a source restarting
+    the integration has a corner there."""
+    best = math.inf
+    flag = 0
+    for k in range(kind.shape[0]):
+        kk = kind[k]
+        c = math.inf
+        if kk == 1:
+            if par[k, 3] > t:
+                c = par[k, 3]
+        elif kk == 2:
+            c = _pulse_next_corner(t, par[k])
+        elif kk == 3:
+            c = _pwl_next_corner(t, par[k], pwl_t, off[k], length[k])
+        if c < best - 1e-15 * abs(best):
+            best = c
+            flag = reset[k]
+        elif c <= best + 1e-15 * abs(best) and reset[k] == 1:
+            flag = 1
+    which[0] = flag
+    return best
+
+
+@_jit
+def _lu_factor(a, piv):
+    """In-place LU with partial pivoting; returns False if singular."""
+    n = a.shape[0]
+    for k in range(n):
+        p = k
+        big = abs(a[k, k])
+        for i in range(k + 1, n):
+            v = abs(a[i, k])
+            if v > big:
+                big = v
+                p = i
+        piv[k] = p
+        if big == 0.0:
+            return False
+        if p != k:
+            for j in range(n):
+                tmp = a[k, j]
+                a[k, j] = a[p, j]
+                a[p, j] = tmp
+        inv = 1.0 / a[k, k]
+        for i in range(k + 1, n):
+            a[i, k] *= inv
+            f = a[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= f * a[k, j]
+    return True
+
+
+@_jit
+def _lu_solve(a, piv, b):
+    """Solve in place: ``b`` becomes ``A^-1 b``."""
+    n = a.shape[0]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= a[i, j] * b[j]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= a[i, j] * b[j]
+        b[i] = s / a[i, i]
+
+
+@_jit
+def _factor(slot, a0, G, C, E, U, N, dyn, plus, minus, outs, c_key, c_pyv, c_pyz, c_puv, c_puz,
+            c_s, c_yz, c_pov, c_poz, c_zo):
+    """Factor ``A = G + a0 C`` and store the projections of ``A^-1 [E U N]`` for slot ``slot``."""
+    n = G.shape[0]
+    S = E.shape[1]
+    r = U.shape[1]
+    P = N.shape[1]
+    O = outs.shape[0]
+    lu = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            lu[i, j] = G[i, j] + a0 * C[i, j]
+    piv = np.empty(n, dtype=np.int64)
+    if not _lu_factor(lu, piv):
+        c_key[slot] = -1.0
+        return False
+    col = np.empty(n)
+    for group in range(3):
+        count = S if group == 0 else (r if group == 1 else P)
+        for m in range(count):
+            for i in range(n):
+                if group == 0:
+                    col[i] = E[i, m]
+                elif group == 1:
+                    col[i] = U[i, m]
+                else:
+                    col[i] = N[i, m]
+            _lu_solve(lu, piv, col)
+            for d in range(r):
+                v = col[dyn[d]]
+                if group == 0:
+                    c_pyv[slot, d, m] = v
+                elif group == 1:
+                    c_pyz[slot, d, m] = v
+                else:
+                    c_yz[slot, d, m] = v
+            for j in range(P):
+                v = 0.0
+                if plus[j] >= 0:
+                    v += col[plus[j]]
+                if minus[j] >= 0:
+                    v -= col[minus[j]]
+                if group == 0:
+                    c_puv[slot, j, m] = v
+                elif group == 1:
+                    c_puz[slot, j, m] = v
+                else:
+                    c_s[slot, j, m] = v
+            for o in range(O):
+                v = col[outs[o]]
+                if group == 0:
+                    c_pov[slot, o, m] = v
+                elif group == 1:
+                    c_poz[slot, o, m] = v
+                else:
+                    c_zo[slot, o, m] = v
+    c_key[slot] = a0
+    return True
+
+
+@_jit
+def _snap(h, h_max):
+    """Largest h_max / 2**k not above h."""
+    if h >= h_max:
+        return h_max
+    k = math.ceil(math.log2(h_max / h) - 1e-12)
+    return h_max * 2.0 ** (-k)
+
+
+@_jit
+def _solve_small(J, F, P):
+    """Gaussian elimination with partial pivoting on a P x P system (in place, F -> solution)."""
+    for k in range(P):
+        p = k
+        big = abs(J[k, k])
+        for i in range(k + 1, P):
+            if abs(J[i, k]) > big:
+                big = abs(J[i, k])
+                p = i
+        if big == 0.0:
+            return False
+        if p != k:
+            for j in range(P):
+                tmp = J[k, j]
+                J[k, j] = J[p, j]
+                J[p, j] = tmp
+            tmp = F[k]
+            F[k] = F[p]
+            F[p] = tmp
+        for i in range(k + 1, P):
+            f = J[i, k] / J[k, k]
+            if f != 0.0:
+                for j in range(k, P):
+                    J[i, j] -= f * J[k, j]
+                F[i] -= f * F[k]
+    for i in range(P - 1, -1, -1):
+        s = F[i]
+        for j in range(i + 1, P):
+            s -= J[i, j] * F[j]
+        F[i] = s / J[i, i]
+    return True
+
+
+@_jit
+def run(
+    G, C, E, U, N, dyn, plus, minus, kinds, port_par, vcrit, lte_port,
+    src_kind, src_par, src_off, src_len, src_reset, pwl_t, pwl_v, src_cursor,
+    abstol_dyn, opts, iopts,
+    fstate, istate, y_hist, ydot, h_hist, u_hist, q_hist, iq,
+    c_key, c_pyv, c_pyz, c_puv, c_puz, c_s, c_yz, c_pov, c_poz, c_zo,
+    out_t, out_v, outs, t_chunk,
+):
+    """Advance the transient from ``fstate[F_T]`` to ``t_chunk`` (or the stop time).
+
+    The state is reduced to the dynamic unknowns ``y = x[dyn]`` (the columns
+    of ``C`` that are not zero, so that ``C x = U y``), their derivatives
+    ``ydot`` and the port voltages and charges.
+
+    ``opts`` = [reltol, vntol, trtol, h_max, h_min, t_stop, abstol, newton_reltol,
+    newton_vntol]; ``iopts`` = [method (0 trapezoidal, 1 BDF2), max Newton iterations].
+    Returns a :class:`STATUS` code.
+    """
+    S_count = src_kind.shape[0]
+    r = U.shape[1]
+    P = N.shape[1]
+    reltol = opts[0]
+    trtol = opts[2]
+    h_max = opts[3]
+    h_min = opts[4]
+    t_stop = opts[5]
+    newton_reltol = opts[7]
+    newton_vntol = opts[8]
+    method = iopts[0]
+    max_newton = iopts[1]
+    K = c_key.shape[0]
+    n_out = outs.shape[0]
+    cap = out_t.shape[0]
+
+    values = np.empty(S_count)
+    z = np.empty(r)
+    y_new = np.empty(r)
+    u_lin = np.empty(P)
+    u = np.empty(P)
+    hq = np.empty(P)
+    ctot = np.empty(P)
+    dtot = np.empty(P)
+    qv = np.empty(P)
+    Fv = np.empty(P)
+    Jm = np.empty((P, P))
+    which = np.empty(1, dtype=np.int64)
+
+    t = fstate[F_T]
+    eps_t = 1e-12 * h_max
+    while True:
+        if t >= t_stop - eps_t:
+            fstate[F_T] = t
+            return ST_DONE
+        if t >= t_chunk - eps_t:
+            fstate[F_T] = t
+            return ST_CHUNK
+        if istate[I_OUT_COUNT] >= cap:
+            fstate[F_T] = t
+            return ST_FULL
+        # ---------------------------------------------------------- step size
+        h = fstate[F_H_NEXT]
+        if h > h_max:
+            h = h_max
+        h_proposed = h
+        bp = fstate[F_NEXT_BREAK]
+        if bp <= t + eps_t:
+            bp = _next_breakpoint(t + eps_t, src_kind, src_par, pwl_t, src_off, src_len,
+                                  src_reset, which)
+            fstate[F_NEXT_BREAK] = bp
+            istate[I_BREAKPOINT_SOURCE] = which[0]
+        target = t_stop
+        if bp < target:
+            target = bp
+        landing = False
+        h_matrix = h
+        remaining = target - t
+        if remaining <= h * (1.0 + 1e-9):
+            h = remaining
+            landing = True
+            if abs(h - h_matrix) > 1e-9 * h_matrix:
+                h_matrix = h
+        elif remaining < 1.5 * h and target == bp:
+            # avoid a sliver of a step just before the breakpoint
+            h = 0.5 * remaining
+            h_matrix = h
+        if h < h_min and not landing:
+            fstate[F_FAIL_TIME] = t
+            return ST_TOO_SMALL
+        # ------------------------------------------------------- coefficients
+        restart = istate[I_RESTART] == 1 or istate[I_HISTORY] < 1
+        history = istate[I_HISTORY]
+        a1 = 0.0
+        a2 = 0.0
+        use_bdf2 = False
+        if restart:
+            a0 = 1.0 / h_matrix
+        elif method == 0:
+            a0 = 2.0 / h_matrix
+        else:
+            if history >= 2:
+                use_bdf2 = True
+                omega = h_matrix / h_hist[0]
+                a0 = (1.0 + 2.0 * omega) / (h_matrix * (1.0 + omega))
+                a1 = -(1.0 + omega) / h_matrix
+                a2 = omega * omega / (h_matrix * (1.0 + omega))
+            else:
+                a0 = 1.0 / h_matrix
+                restart = True
+        # --------------------------------------------------- factorization
+        slot = -1
+        for k in range(K):
+            if c_key[k] == a0:
+                slot = k
+                break
+        if slot < 0:
+            slot = istate[I_CACHE_NEXT]
+            istate[I_CACHE_NEXT] = (slot + 1) % K
+            istate[I_FACTORIZATIONS] += 1
+            if not _factor(slot, a0, G, C, E, U, N, dyn, plus, minus, outs, c_key, c_pyv, c_pyz,
+                           c_puv, c_puz, c_s, c_yz, c_pov, c_poz, c_zo):
+                fstate[F_FAIL_TIME] = t
+                return ST_SINGULAR
+        # --------------------------------------------- sources and history
+        t_new = t + h
+        if landing and target == bp:
+            t_new = bp
+        elif landing:
+            t_new = t_stop
+        for k in range(S_count):
+            values[k] = _source_value(k, t_new, src_kind, src_par, pwl_t, pwl_v, src_off,
+                                      src_len, src_cursor)
+        if use_bdf2:
+            for d in range(r):
+                z[d] = -(a1 * y_hist[0, d] + a2 * y_hist[1, d])
+        elif restart:
+            for d in range(r):
+                z[d] = a0 * y_hist[0, d]
+        else:
+            for d in range(r):
+                z[d] = a0 * y_hist[0, d] + ydot[d]
+        pyv = c_pyv[slot]
+        pyz = c_pyz[slot]
+        for d in range(r):
+            s = 0.0
+            for m in range(S_count):
+                s += pyv[d, m] * values[m]
+            for m in range(r):
+                s += pyz[d, m] * z[m]
+            y_new[d] = s
+        # ------------------------------------------------- nonlinear ports
+        iterations = 0
+        if P > 0:
+            puv = c_puv[slot]
+            puz = c_puz[slot]
+            for j in range(P):
+                s = 0.0
+                for m in range(S_count):
+                    s += puv[j, m] * values[m]
+                for m in range(r):
+                    s += puz[j, m] * z[m]
+                u_lin[j] = s
+                # charge history
+                if use_bdf2:
+                    hq[j] = a1 * q_hist[0, j] + a2 * q_hist[1, j]
+                elif restart:
+                    hq[j] = -a0 * q_hist[0, j]
+                else:
+                    hq[j] = -a0 * q_hist[0, j] - iq[j]
+                # predictor: linear extrapolation of the port voltage
+                if history >= 2 and not restart:
+                    u[j] = u_hist[0, j] + (u_hist[0, j] - u_hist[1, j]) * h / h_hist[0]
+                else:
+                    u[j] = u_hist[0, j]
+            Sm = c_s[slot]
+            converged = False
+            for it in range(max_newton):
+                iterations += 1
+                for j in range(P):
+                    c, g, q, cq = _evaluate_port(kinds[j], u[j], port_par[j])
+                    ctot[j] = c + a0 * q + hq[j]
+                    dtot[j] = g + a0 * cq
+                    qv[j] = q
+                small = True
+                for j in range(P):
+                    s = u[j] - u_lin[j]
+                    for m in range(P):
+                        s -= Sm[j, m] * ctot[m]
+                        Jm[j, m] = -Sm[j, m] * dtot[m]
+                    Jm[j, j] += 1.0
+                    Fv[j] = -s
+                    if not (abs(s) <= newton_reltol * abs(u[j]) + newton_vntol):
+                        small = False
+                if small:
+                    converged = True
+                    break
+                if P == 1:
+                    if Jm[0, 0] == 0.0:
+                        break
+                    Fv[0] = Fv[0] / Jm[0, 0]
+                elif not _solve_small(Jm, Fv, P):
+                    break
+                finite = True
+                for j in range(P):
+                    new = u[j] + Fv[j]
+                    if not math.isfinite(new):
+                        finite = False
+                        break
+                    limited_value, limited = _limit_port(kinds[j], new, u[j], port_par[j], vcrit[j])
+                    u[j] = limited_value
+                if not finite:
+                    break
+            istate[I_NEWTON] += iterations
+            if not converged:
+                istate[I_REJECTED] += 1
+                worst = 0
+                worst_value = -1.0
+                for j in range(P):
+                    value = abs(Fv[j]) if math.isfinite(Fv[j]) else math.inf
+                    if value > worst_value:
+                        worst_value = value
+                        worst = j
+                istate[I_FAIL_PORT] = worst
+                istate[I_FAIL_UNKNOWN] = -1
+                if h / 8.0 < h_min:
+                    fstate[F_FAIL_TIME] = t
+                    return ST_TOO_SMALL
+                fstate[F_H_NEXT] = _snap(h / 8.0, h_max)
+                continue
+            yz = c_yz[slot]
+            for d in range(r):
+                s = y_new[d]
+                for m in range(P):
+                    s += yz[d, m] * ctot[m]
+                y_new[d] = s
+        # --------------------------------------------------- finite check
+        finite = True
+        for d in range(r):
+            if not math.isfinite(y_new[d]):
+                finite = False
+                istate[I_FAIL_UNKNOWN] = d
+                istate[I_FAIL_PORT] = -1
+                break
+        if not finite:
+            istate[I_REJECTED] += 1
+            if h / 8.0 < h_min:
+                fstate[F_FAIL_TIME] = t
+                return ST_TOO_SMALL
+            fstate[F_H_NEXT] = _snap(h / 8.0, h_max)
+            continue
+        # ---------------------------------------------------------- LTE
+        factor = 2.0
+        if not restart and history >= 3:
+            h1 = h
+            h2 = h_hist[0]
+            h3 = h_hist[1]
+            i1 = 1.0 / h1
+            i2 = 1.0 / h2
+            i3 = 1.0 / h3
+            i12 = 1.0 / (h1 + h2)
+            i23 = 1.0 / (h2 + h3)
+            i123 = 1.0 / (h1 + h2 + h3)
+            if use_bdf2:
+                coefficient = (2.0 / 9.0) * 6.0 * h1 * h1 * h1 * i123
+            else:
+                coefficient = (1.0 / 12.0) * 6.0 * h1 * h1 * h1 * i123
+            err = 0.0
+            worst_i = -1
+            for d in range(r + P):
+                if d < r:
+                    xa = y_new[d]
+                    xb = y_hist[0, d]
+                    xc = y_hist[1, d]
+                    xd = y_hist[2, d]
+                    absolute = abstol_dyn[d]
+                else:
+                    j = d - r
+                    if lte_port[j] == 0:
+                        continue
+                    xa = u[j]
+                    xb = u_hist[0, j]
+                    xc = u_hist[1, j]
+                    xd = u_hist[2, j]
+                    absolute = opts[1]
+                d2a = ((xa - xb) * i1 - (xb - xc) * i2) * i12
+                d2b = ((xb - xc) * i2 - (xc - xd) * i3) * i23
+                lte = coefficient * (d2a - d2b)
+                ax = abs(xa)
+                bx = abs(xb)
+                tol = trtol * (reltol * (ax if ax > bx else bx) + absolute)
+                ratio = abs(lte) / tol
+                if ratio > err:
+                    err = ratio
+                    worst_i = d
+            if err > 1.0:
+                factor = 0.9 * err ** (-1.0 / 3.0)
+                if factor < 0.125:
+                    factor = 0.125
+                h_try = _snap(h * factor, h_max)
+                if h_try >= h:
+                    h_try = _snap(h * 0.5, h_max)
+                istate[I_REJECTED] += 1
+                istate[I_LTE_REJECTED] += 1
+                if h_try < h_min:
+                    fstate[F_FAIL_TIME] = t
+                    istate[I_FAIL_UNKNOWN] = worst_i
+                    istate[I_FAIL_PORT] = -1
+                    return ST_TOO_SMALL
+                fstate[F_H_NEXT] = h_try
+                continue
+            if err > 0.0:
+                factor = 0.9 * err ** (-1.0 / 3.0)
+                if factor > 2.0:
+                    factor = 2.0
+        # --------------------------------------------------------- accept
+        for j in range(P):
+            iq[j] = a0 * qv[j] + hq[j]
+            q_hist[1, j] = q_hist[0, j]
+            q_hist[0, j] = qv[j]
+            u_hist[2, j] = u_hist[1, j]
+            u_hist[1, j] = u_hist[0, j]
+            u_hist[0, j] = u[j]
+        for d in range(r):
+            if use_bdf2:
+                ydot[d] = a0 * y_new[d] + a1 * y_hist[0, d] + a2 * y_hist[1, d]
+            elif restart:
+                ydot[d] = a0 * (y_new[d] - y_hist[0, d])
+            else:
+                ydot[d] = a0 * (y_new[d] - y_hist[0, d]) - ydot[d]
+            y_hist[2, d] = y_hist[1, d]
+            y_hist[1, d] = y_hist[0, d]
+            y_hist[0, d] = y_new[d]
+        h_hist[1] = h_hist[0]
+        h_hist[0] = h
+        if istate[I_HISTORY] < 3:
+            istate[I_HISTORY] += 1
+        istate[I_RESTART] = 0
+        istate[I_ACCEPTED] += 1
+        t = t_new
+        fstate[F_T] = t
+        k_out = istate[I_OUT_COUNT]
+        out_t[k_out] = t
+        pov = c_pov[slot]
+        poz = c_poz[slot]
+        zo = c_zo[slot]
+        for o in range(n_out):
+            s = 0.0
+            for m in range(S_count):
+                s += pov[o, m] * values[m]
+            for m in range(r):
+                s += poz[o, m] * z[m]
+            for m in range(P):
+                s += zo[o, m] * ctot[m]
+            out_v[k_out, o] = s
+        istate[I_OUT_COUNT] = k_out + 1
+        # --------------------------------------------------- next step size
+        h_next = h * factor
+        if h_next > h_max:
+            h_next = h_max
+        if landing and target == bp:
+            if istate[I_BREAKPOINT_SOURCE] == 1:
+                istate[I_RESTART] = 1
+                istate[I_HISTORY] = 1
+            fstate[F_NEXT_BREAK] = _next_breakpoint(t + eps_t, src_kind, src_par, pwl_t, src_off,
+                                                    src_len, src_reset, which)
+            if istate[I_RESTART] == 1:
+                # SPICE: the step after a breakpoint is at most a tenth of the step
+                # proposed before it and of the distance to the next breakpoint
+                limit = 0.1 * h_proposed
+                gap = fstate[F_NEXT_BREAK] - t
+                if 0.1 * gap < limit:
+                    limit = 0.1 * gap
+                if h_next > limit:
+                    h_next = limit
+            istate[I_BREAKPOINT_SOURCE] = which[0]
+        if h_next < h_max:
+            h_next = _snap(h_next, h_max)
+        fstate[F_H_NEXT] = h_next
+        fstate[F_H_PREV] = h

@@ -1,0 +1,253 @@
+"""SPICE level-1 junction diode: model parameters from ``.model NAME D(...)`` cards.
+
+Supported parameters (SPICE names, SI units, defaults as in ngspice):
+
+=====  =========================================  ========
+IS     saturation current (A)                     1e-14
+N      emission coefficient                       1
+RS     series resistance (ohm)                    0
+CJO    zero-bias junction capacitance (F)         0
+VJ     junction potential (V)                     1
+M      grading coefficient                        0.5
+TT     transit time (s)                           0
+BV     reverse breakdown voltage (V, positive)    none
+IBV    current at the breakdown voltage (A)       1e-3
+FC     forward-bias depletion capacitance coeff.  0.5
+=====  =========================================  ========
+
+Aliases accepted: ``CJ0``/``CJ`` for CJO, ``PB`` for VJ, ``MJ`` for M,
+``LEVEL=1``.  Vendor bookkeeping fields (``IAVE``, ``VPK``) are ignored.  Any
+other parameter (``IKF``, ``ISR``, ``XTI``, temperature coefficients...) is
+named in a :class:`~circuitlab.errors.NetlistError`, because silently dropping
+it would simulate a different part.
+
+The simulation temperature is the nominal 27 degC (TNOM), where the ngspice
+temperature adjustments are the identity.  The thermal voltage uses the
+constants of ngspice 39 (CODATA 2014), so operating points agree with it to
+well below a microvolt.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+from circuitlab.errors import NetlistError
+
+__all__ = [
+    "DiodeModel",
+    "DIODE_LIBRARY",
+    "BOLTZMANN",
+    "CHARGE",
+    "NOMINAL_TEMPERATURE",
+    "THERMAL_VOLTAGE",
+    "diode_model",
+    "from_parameters",
+    "lookup",
+]
+
+#: physical constants as compiled into ngspice 39 (CODATA 2014)
+BOLTZMANN = 1.38064852e-23
+CHARGE = 1.6021766208e-19
+NOMINAL_TEMPERATURE = 300.15
+THERMAL_VOLTAGE = BOLTZMANN / CHARGE * NOMINAL_TEMPERATURE
+
+_ALIASES = {"CJ0": "CJO", "CJ": "CJO", "PB": "VJ", "MJ": "M"}
+_IGNORED = {"IAVE", "VPK"}
+_FIELDS = {"IS": "saturation_current", "N": "emission_coefficient", "RS": "series_resistance",
+           "CJO": "junction_capacitance", "VJ": "junction_potential", "M": "grading_coefficient",
+           "TT": "transit_time", "BV": "breakdown_voltage", "IBV": "breakdown_current",
+           "FC": "depletion_coefficient"}
+
+
+@dataclass(frozen=True)
+class DiodeModel:
+    """Parameters of a SPICE level-1 diode (per unit area).
+
+    Attributes
+    ----------
+    name
+        Model name as written in the netlist.
+    saturation_current, emission_coefficient, series_resistance, junction_capacitance,
+    junction_potential, grading_coefficient, transit_time, breakdown_voltage,
+    breakdown_current, depletion_coefficient
+        IS, N, RS, CJO, VJ, M, TT, BV (``None``: no breakdown), IBV, FC.
+    """
+
+    name: str = "D"
+    saturation_current: float = 1e-14
+    emission_coefficient: float = 1.0
+    series_resistance: float = 0.0
+    junction_capacitance: float = 0.0
+    junction_potential: float = 1.0
+    grading_coefficient: float = 0.5
+    transit_time: float = 0.0
+    breakdown_voltage: float | None = None
+    breakdown_current: float = 1e-3
+    depletion_coefficient: float = 0.5
+
+    def __post_init__(self) -> None:
+        checks = [
+            ("IS", self.saturation_current > 0, "must be positive"),
+            ("N", self.emission_coefficient > 0, "must be positive"),
+            ("RS", self.series_resistance >= 0, "must not be negative"),
+            ("CJO", self.junction_capacitance >= 0, "must not be negative"),
+            ("VJ", self.junction_potential > 0, "must be positive"),
+            ("M", 0 <= self.grading_coefficient < 1, "must be in [0, 1)"),
+            ("TT", self.transit_time >= 0, "must not be negative"),
+            ("IBV", self.breakdown_current > 0, "must be positive"),
+            ("FC", 0 <= self.depletion_coefficient < 1, "must be in [0, 1)"),
+        ]
+        if self.breakdown_voltage is not None:
+            checks.append(("BV", self.breakdown_voltage > 0, "must be positive"))
+        for name, ok, what in checks:
+            if not ok:
+                raise NetlistError(f"diode model {self.name}: {name} {what}", element=f".model {self.name}")
+
+    @property
+    def thermal_voltage(self) -> float:
+        """N * kT/q at 27 degC (V)."""
+        return self.emission_coefficient * THERMAL_VOLTAGE
+
+    def instance(self, area: float = 1.0) -> dict[str, float]:
+        """Area-scaled, derived parameters of one diode, as the solvers use them.
+
+        Keys: ``is``, ``vte`` (N kT/q), ``rs``, ``cjo``, ``vj``, ``m``, ``tt``,
+        ``fc``, ``bv`` (effective breakdown voltage matched to IBV, or ``inf``),
+        ``vcrit`` (pnjlim critical voltage), ``f1``, ``f2``, ``f3``.
+        """
+        if not area > 0:
+            raise NetlistError(f"diode area must be positive (got {area})")
+        saturation = self.saturation_current * area
+        vte = self.thermal_voltage
+        vj, m, fc = self.junction_potential, self.grading_coefficient, self.depletion_coefficient
+        xfc = math.log(1 - fc)
+        breakdown = math.inf
+        if self.breakdown_voltage is not None:
+            breakdown = _matched_breakdown(self.breakdown_voltage, self.breakdown_current,
+                                           saturation, THERMAL_VOLTAGE, vte)
+        return {
+            "is": saturation,
+            "vte": vte,
+            "rs": self.series_resistance / area,
+            "cjo": self.junction_capacitance * area,
+            "vj": vj,
+            "m": m,
+            "tt": self.transit_time,
+            "fc": fc,
+            "bv": breakdown,
+            "vcrit": vte * math.log(vte / (math.sqrt(2.0) * saturation)),
+            "f1": vj * (1 - math.exp((1 - m) * xfc)) / (1 - m),
+            "f2": math.exp((1 + m) * xfc),
+            "f3": 1 - fc * (1 + m),
+        }
+
+    def to_spice(self) -> str:
+        """The ``.model`` card of this diode."""
+        parts = []
+        for spice_name, attribute in _FIELDS.items():
+            value = getattr(self, attribute)
+            default = next(f.default for f in fields(self) if f.name == attribute)
+            if value is not None and value != default:
+                parts.append(f"{spice_name}={value:.10g}")
+        return f".model {self.name} D({' '.join(parts)})"
+
+
+def _matched_breakdown(bv: float, ibv: float, saturation: float, vt: float, vte: float) -> float:
+    """Breakdown voltage adjusted so the reverse current at -BV is IBV (as ngspice diotemp).
+
+    ``vt`` is kT/q, ``vte`` the breakdown emission voltage (NBV = N by default).
+    IBV is not scaled by the area (ngspice level 1).
+    """
+    current = ibv
+    if current < saturation * bv / vt:
+        return bv
+    tolerance = 1e-3 * current
+    x = bv - vte * math.log(1 + current / saturation)
+    for _ in range(25):
+        x = bv - vte * math.log(current / saturation + 1 - x / vt)
+        matched = saturation * (math.exp((bv - x) / vte) - 1 + x / vt)
+        if abs(matched - current) <= tolerance:
+            break
+    return x
+
+
+def from_parameters(name: str, parameters: Mapping[str, float]) -> DiodeModel:
+    """A :class:`DiodeModel` from SPICE parameter names (case-insensitive).
+
+    Raises
+    ------
+    NetlistError
+        Naming every unsupported parameter.
+    """
+    values: dict[str, Any] = {}
+    unsupported = []
+    for raw_name, value in parameters.items():
+        key = raw_name.upper()
+        key = _ALIASES.get(key, key)
+        if key in _IGNORED:
+            continue
+        if key == "LEVEL":
+            if float(value) != 1:
+                unsupported.append(f"LEVEL={value:g}")
+            continue
+        if key not in _FIELDS:
+            unsupported.append(raw_name.upper())
+            continue
+        values[_FIELDS[key]] = float(value)
+    if unsupported:
+        plural = "s" if len(unsupported) > 1 else ""
+        raise NetlistError(
+            f"diode model {name}: unsupported parameter{plural} {', '.join(unsupported)} "
+            f"(supported: {' '.join(_FIELDS)})", element=f".model {name}")
+    return DiodeModel(name=name, **values)
+
+
+#: preset diodes used when a netlist names a model it does not define
+DIODE_LIBRARY: dict[str, DiodeModel] = {
+    # the 1N4148 card of ../shared/reference/ngspice/slip_tran.cir
+    "D1N4148": DiodeModel(name="D1N4148", saturation_current=2.52e-9, emission_coefficient=1.752,
+                          series_resistance=0.568, junction_capacitance=4e-12,
+                          grading_coefficient=0.4, transit_time=20e-9),
+}
+DIODE_LIBRARY["1N4148"] = DIODE_LIBRARY["D1N4148"]
+
+
+def lookup(name: str) -> DiodeModel | None:
+    """The preset diode called ``name`` (case-insensitive), or ``None``."""
+    return DIODE_LIBRARY.get(name.upper())
+
+
+def diode_model(circuit: Any, name: str, *, element: str | None = None,
+                env: Mapping[str, Any] | None = None) -> DiodeModel:
+    """The diode model ``name`` of ``circuit`` (its ``.model`` card, else a preset).
+
+    Parameters
+    ----------
+    circuit
+        A :class:`~circuitlab.netlist.circuit.Circuit`.
+    name
+        Model name used by the diode.
+    element
+        Diode designator, for error messages.
+    env
+        ``.param`` values for model parameters written as expressions.
+    """
+    card = circuit.model(name)
+    if card is None:
+        preset = lookup(name)
+        if preset is None:
+            raise NetlistError(f"unknown diode model {name!r} (define it with .model {name} D(...))",
+                               element=element, source=getattr(circuit, "source", None))
+        return preset
+    location = {"source": card.origin.source, "line": card.origin.line} if card.origin else {}
+    if card.type != "D":
+        raise NetlistError(f"model {name} is of type {card.type}, not a diode (D)", element=element,
+                           **location)
+    try:
+        parameters = {key: float(expression.evaluate(env)) for key, expression in card.parameters}
+        return from_parameters(card.name, parameters)
+    except NetlistError as error:
+        raise error.located(**location) from None
