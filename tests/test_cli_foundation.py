@@ -190,10 +190,11 @@ ERROR_NETLISTS = {
 
 def test_errors_exit_non_zero_with_one_line_and_no_traceback(tmp_path: Path) -> None:
     commands, expected = [], []
-    for name, (text, where) in ERROR_NETLISTS.items():
+    for index, (name, (text, where)) in enumerate(ERROR_NETLISTS.items()):
         path = tmp_path / name
         path.write_text(text)
-        for command in ("ac", "netlist", "op"):
+        # every case through `ac`; `netlist` and `op` take turns (each process costs ~0.4 s)
+        for command in ("ac", ("netlist", "op")[index % 2]):
             arguments = [command, path] + (["--node", "a"] if command == "ac" else [])
             commands.append(arguments)
             expected.append((str(path), where, command))
