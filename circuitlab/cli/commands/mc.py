@@ -1,0 +1,195 @@
+"""``circuitlab mc NETLIST_OR_DESIGN --node OUT --freq F --tol R*=1% ...``: tolerance Monte Carlo.
+
+Evaluates a metric (default: the gain in dB of V(OUT) at F) for ``--n``
+sampled sets of part values.  With ``--json`` the last stdout line is a JSON
+object with at least ``n``, ``mean``, ``std`` and ``seed`` (plus ``min``,
+``max``, ``percentiles`` and, with ``--lower``/``--upper``, ``yield``).
+
+A design folder (``designs/<name>/`` holding ``design.toml``) may be given
+instead of a netlist: the netlist comes from ``[design] netlist``, the
+default output node from ``[io] output`` and the tolerances from
+``[tolerances]`` (``--tol`` entries are added after them and win).  Only
+these three keys are read here, with :mod:`tomllib`; the full schema belongs
+to :mod:`circuitlab.design`.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+METRICS = ("gain_db", "phase_deg", "peak_db", "f_peak", "f3db", "f0", "zeta", "dc_v")
+
+
+def add_common_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options shared by ``mc`` and ``wc``."""
+    parser.add_argument("netlist", metavar="NETLIST_OR_DESIGN",
+                        help="SPICE netlist, or a design folder / design.toml")
+    parser.add_argument("--node", help="output node (default: [io] output of a design)")
+    parser.add_argument("--reference", help="reference node of the output (default ground)")
+    parser.add_argument("--source", help="excite only this source (default: the netlist's AC sources)")
+    parser.add_argument("--freq", help="frequency of gain_db/phase_deg (e.g. 10k); pole-pair hint for f0/zeta")
+    parser.add_argument("--metric", default="gain_db", choices=METRICS,
+                        help="metric (default gain_db; dc_v: DC value of V(node))")
+    parser.add_argument("--at", action="append", default=[], metavar="NAME=VALUE",
+                        help="set an element or .param first (e.g. F=0.2 for the FSR force); repeatable")
+    parser.add_argument("--tol", action="append", default=[], metavar="NAME=PCT%",
+                        help="tolerance of an element, pattern (R*, X1.R2) or .param; repeatable")
+    parser.add_argument("--dist", default="gauss", choices=("gauss", "uniform", "truncated_gauss"),
+                        help="distribution of --tol entries (default gauss)")
+    parser.add_argument("--sigmas", type=float, default=3.0,
+                        help="a Gaussian tolerance spans this many sigma (default 3)")
+    parser.add_argument("--fstart", type=float, default=1.0, help="search band start for f3db/peak (Hz)")
+    parser.add_argument("--fstop", type=float, default=1e6, help="search band stop for f3db/peak (Hz)")
+    parser.add_argument("--ppd", type=int, default=20, help="search grid points per decade (default 20)")
+    parser.add_argument("--edge", choices=("first", "last"), default="first",
+                        help="f3db: first (lowest) or last crossing (default first)")
+    parser.add_argument("--method", choices=("auto", "rational", "mna"), default="auto",
+                        help="evaluator (default auto: rational if it validates against MNA)")
+    parser.add_argument("--ideal-opamps", action="store_true", help="replace op-amps by ideal ones")
+    parser.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_common_arguments(parser)
+    parser.add_argument("--n", type=int, default=10000, help="number of samples (default 10000)")
+    parser.add_argument("--seed", type=int, help="random seed (default: fresh, reported)")
+    parser.add_argument("--lower", type=float, help="lower specification limit (yield)")
+    parser.add_argument("--upper", type=float, help="upper specification limit (yield)")
+    parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    parser.add_argument("--chunk-size", type=int, default=65536, help="samples per task (default 65536)")
+    parser.add_argument("-o", "--output", help="write the samples as CSV here")
+    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                        help="progress bar on stderr (default: when stderr is a terminal)")
+
+
+def load_problem(args: argparse.Namespace):
+    """(circuit, node, tolerances, input paths) from a netlist or a design folder and the options."""
+    from pathlib import Path
+
+    from circuitlab.errors import CircuitlabError, DesignError
+    from circuitlab.netlist.circuit import Circuit
+    from circuitlab.tolerance.sampling import ToleranceSet, parse_tolerance_option, tolerances_from_mapping
+
+    path = Path(args.netlist)
+    node = args.node
+    tolerances = ToleranceSet()
+    inputs = [path]
+    if path.is_dir() or path.name == "design.toml":
+        import tomllib
+
+        toml_path = path / "design.toml" if path.is_dir() else path
+        if not toml_path.exists():
+            raise DesignError(f"{path} is a folder without design.toml", source=str(path))
+        try:
+            design = tomllib.loads(toml_path.read_text())
+        except tomllib.TOMLDecodeError as error:
+            raise DesignError(f"cannot read design.toml: {error}", source=str(toml_path)) from None
+        netlist_name = design.get("design", {}).get("netlist")
+        if not netlist_name:
+            candidate = toml_path.parent / f"{toml_path.parent.name}.cir"
+            if not candidate.exists():
+                raise DesignError("design.toml has no [design] netlist", source=str(toml_path))
+            netlist_name = candidate.name
+        netlist_path = toml_path.parent / netlist_name
+        node = node or design.get("io", {}).get("output")
+        mapping = design.get("tolerances", {})
+        if mapping:
+            try:
+                tolerances = tolerances_from_mapping(mapping, distribution=args.dist, sigmas=args.sigmas)
+            except CircuitlabError as error:
+                raise error.located(source=str(toml_path)) from None
+        inputs = [toml_path, netlist_path]
+    else:
+        netlist_path = path
+    circuit = Circuit.from_spice(netlist_path)
+    settings = {}
+    for text in args.at:
+        name, separator, value = text.partition("=")
+        if not separator or not name.strip() or not value.strip():
+            raise DesignError(f"--at {text!r} is not NAME=VALUE (e.g. F=0.2)")
+        settings[name.strip()] = value.strip()
+    if settings:
+        circuit = circuit.with_values(settings)
+    extra = [parse_tolerance_option(text, distribution=args.dist, sigmas=args.sigmas) for text in args.tol]
+    if extra:
+        tolerances = ToleranceSet(tolerances.items + tuple(extra), temperature=tolerances.temperature)
+    if not tolerances.items:
+        raise DesignError("no tolerances: give --tol NAME=PCT% (e.g. --tol 'R*=1%')")
+    if not node:
+        raise DesignError("no output node: give --node")
+    return circuit, node, tolerances, inputs
+
+
+def build_metric(args: argparse.Namespace, node: str):
+    """The metric object of the options."""
+    from circuitlab.tolerance.metrics import metric_from_name
+    from circuitlab.values import parse_value
+
+    frequency = parse_value(args.freq) if args.freq is not None else None
+    options = {}
+    if args.metric in ("peak_db", "f_peak", "f3db"):
+        options = {"fstart": args.fstart, "fstop": args.fstop, "points_per_decade": args.ppd}
+        if args.metric == "f3db":
+            options["edge"] = args.edge
+    return metric_from_name(args.metric, node=node, frequency=frequency, reference=args.reference,
+                            source=args.source, **options)
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    from circuitlab.errors import CircuitlabError
+    from circuitlab.tolerance.montecarlo import monte_carlo
+
+    if args.n < 1:
+        raise CircuitlabError(f"--n must be positive (got {args.n})")
+    if args.workers < 1:
+        raise CircuitlabError(f"--workers must be positive (got {args.workers})")
+    circuit, node, tolerances, inputs = load_problem(args)
+    metric = build_metric(args, node)
+    limits = None
+    if args.lower is not None or args.upper is not None:
+        limits = (args.lower, args.upper)
+    bar = None
+    if args.progress is not False:
+        try:
+            from circuitlab.cli.progress import Progress
+        except ImportError:  # pragma: no cover - the progress helper is part of the CLI
+            Progress = None
+        if Progress is not None:
+            bar = Progress(args.n, "mc", force=bool(args.progress))
+    executor = None
+    try:
+        if args.workers > 1:
+            from concurrent.futures import ProcessPoolExecutor
+
+            executor = ProcessPoolExecutor(args.workers)
+        result = monte_carlo(
+            circuit, tolerances, metric, n=args.n, seed=args.seed, chunk_size=args.chunk_size,
+            executor=executor, method=args.method, limits=limits, ideal_opamps=args.ideal_opamps,
+            keep_values=True if args.output else None,
+            progress=(lambda done, total: bar.set(done)) if bar is not None else None)
+    finally:
+        if bar is not None:
+            bar.close()
+        if executor is not None:
+            executor.shutdown()
+    if args.output:
+        result.to_csv(args.output, inputs=inputs)
+    if not args.json:
+        summary = result.summary()
+        unit = f" {result.unit}" if result.unit else ""
+        print(f"{result.label}: n = {result.n}, seed = {result.seed}, evaluator = {result.method}")
+        print(f"  nominal {summary['nominal']:.6g}{unit}, mean {result.mean:.6g}{unit}, "
+              f"std {result.std:.4g}{unit}")
+        print(f"  min {result.min:.6g}, max {result.max:.6g}, percentiles "
+              + ", ".join(f"{q}%: {v:.6g}" for q, v in summary["percentiles"].items()))
+        if summary["n_finite"] < result.n:
+            print(f"  {result.n - summary['n_finite']} samples without a value (no crossing found)")
+        if limits is not None:
+            print("  " + result.yield_analysis(lower=limits[0], upper=limits[1]).table()
+                  .replace("\n", "\n  "))
+        print(f"  {result.elapsed:.3g} s", file=sys.stderr)
+    else:
+        print(result.to_json())
+    return 0

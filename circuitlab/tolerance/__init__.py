@@ -1,0 +1,1 @@
+"""Tolerance analysis: Monte Carlo as an array axis, worst case, sensitivities and yield."""

@@ -1,0 +1,307 @@
+"""Distributions of component deviations.
+
+Every distribution draws *relative deviations* ``d`` (a part's value is
+``nominal * (1 + d)``) from an explicit :class:`numpy.random.Generator`, and
+knows the two numbers the worst-case analyses need: its standard deviation and
+its worst-case half-range (``bound``).
+
+=====================  ===============================================  ==========
+distribution           deviation                                        ``bound``
+=====================  ===============================================  ==========
+``Uniform(t)``         uniform in ``[-t, +t]``                          ``t``
+``Gaussian(t, k)``     normal, ``sigma = t / k`` (``k = 3``), unbounded  ``t``
+``TruncatedGaussian``  normal with ``sigma = t / k`` cut at ``±t``      ``t``
+``Custom(f)``          ``f(rng, size)``: deviations or values           given
+=====================  ===============================================  ==========
+
+Examples
+--------
+>>> import numpy as np
+>>> d = Gaussian(0.01).sample(np.random.default_rng(0), 100000)
+>>> round(float(d.std()) * 300, 1)   # sigma = 1 % / 3
+1.0
+>>> parse_tolerance("5%"), parse_tolerance("100ppm"), parse_tolerance("0.02")
+(0.05, 0.0001, 0.02)
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from circuitlab.errors import CircuitlabError
+
+__all__ = [
+    "ToleranceError",
+    "Distribution",
+    "Uniform",
+    "Gaussian",
+    "TruncatedGaussian",
+    "Custom",
+    "parse_tolerance",
+    "make_distribution",
+    "DISTRIBUTION_NAMES",
+]
+
+
+class ToleranceError(CircuitlabError):
+    """A tolerance specification that cannot be used (bad value, no matching element)."""
+
+
+_TOLERANCE_RE = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(%|ppm)?\s*$")
+
+
+def parse_tolerance(text: str | float) -> float:
+    """A tolerance as a fraction: ``"1%"`` -> 0.01, ``"50ppm"`` -> 5e-5, ``0.02`` -> 0.02.
+
+    A bare number is a fraction (``"0.01"`` is 1 %).  Negative values are errors.
+    """
+    if isinstance(text, (int, float)) and not isinstance(text, bool):
+        value = float(text)
+    else:
+        match = _TOLERANCE_RE.match(str(text))
+        if not match:
+            raise ToleranceError(f"cannot read tolerance {text!r} (use e.g. '1%', '50ppm' or 0.01)")
+        value = float(match.group(1))
+        if match.group(2) == "%":
+            value /= 100.0
+        elif match.group(2) == "ppm":
+            value /= 1e6
+    if not math.isfinite(value) or value < 0:
+        raise ToleranceError(f"tolerance must be a finite number >= 0 (got {text!r})")
+    return value
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """Base class: relative deviations of a part value."""
+
+    @property
+    def bound(self) -> float:
+        """Worst-case half-range of the deviation (used by corners and EVA)."""
+        raise NotImplementedError
+
+    @property
+    def std(self) -> float:
+        """Standard deviation of the relative deviation (used by linear propagation)."""
+        raise NotImplementedError
+
+    def sample(self, rng: np.random.Generator, size: int) -> np.ndarray:
+        """``size`` relative deviations drawn from ``rng``."""
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        """Short human-readable form, e.g. ``'gauss 1% (3 sigma)'``."""
+        raise NotImplementedError
+
+
+def _check_tolerance(tolerance: float) -> float:
+    tolerance = float(tolerance)
+    if not math.isfinite(tolerance) or tolerance < 0:
+        raise ToleranceError(f"tolerance must be a finite number >= 0 (got {tolerance!r})")
+    return tolerance
+
+
+def _percent(value: float) -> str:
+    return f"{value * 100:g}%"
+
+
+@dataclass(frozen=True)
+class Uniform(Distribution):
+    """Uniform deviation in ``[-tolerance, +tolerance]``."""
+
+    tolerance: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tolerance", _check_tolerance(self.tolerance))
+
+    @property
+    def bound(self) -> float:
+        return self.tolerance
+
+    @property
+    def std(self) -> float:
+        return self.tolerance / math.sqrt(3.0)
+
+    def sample(self, rng: np.random.Generator, size: int) -> np.ndarray:
+        return rng.uniform(-self.tolerance, self.tolerance, size)
+
+    def describe(self) -> str:
+        return f"uniform ±{_percent(self.tolerance)}"
+
+
+@dataclass(frozen=True)
+class Gaussian(Distribution):
+    """Normal deviation with ``sigma = tolerance / sigmas`` (tolerance = ``sigmas`` standard deviations)."""
+
+    tolerance: float
+    sigmas: float = 3.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tolerance", _check_tolerance(self.tolerance))
+        if not (self.sigmas > 0 and math.isfinite(self.sigmas)):
+            raise ToleranceError(f"sigmas must be a positive number (got {self.sigmas!r})")
+        object.__setattr__(self, "sigmas", float(self.sigmas))
+
+    @property
+    def sigma(self) -> float:
+        """Standard deviation of the deviation."""
+        return self.tolerance / self.sigmas
+
+    @property
+    def bound(self) -> float:
+        return self.tolerance
+
+    @property
+    def std(self) -> float:
+        return self.sigma
+
+    def sample(self, rng: np.random.Generator, size: int) -> np.ndarray:
+        deviation = rng.standard_normal(size)
+        deviation *= self.sigma
+        return deviation
+
+    def describe(self) -> str:
+        return f"gauss ±{_percent(self.tolerance)} ({self.sigmas:g} sigma)"
+
+
+@dataclass(frozen=True)
+class TruncatedGaussian(Distribution):
+    """Normal deviation (``sigma = tolerance / sigmas``) restricted to ``[-tolerance, +tolerance]``.
+
+    This is what binned parts look like: the distribution of the process,
+    with everything outside the tolerance band sorted out.  Sampling is by
+    inverse CDF, so it takes exactly ``size`` uniform draws.
+    """
+
+    tolerance: float
+    sigmas: float = 3.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tolerance", _check_tolerance(self.tolerance))
+        if not (self.sigmas > 0 and math.isfinite(self.sigmas)):
+            raise ToleranceError(f"sigmas must be a positive number (got {self.sigmas!r})")
+        object.__setattr__(self, "sigmas", float(self.sigmas))
+
+    @property
+    def sigma(self) -> float:
+        """Standard deviation of the underlying (untruncated) normal."""
+        return self.tolerance / self.sigmas
+
+    @property
+    def bound(self) -> float:
+        return self.tolerance
+
+    @property
+    def std(self) -> float:
+        k = self.sigmas
+        density = math.exp(-0.5 * k * k) / math.sqrt(2 * math.pi)
+        mass = math.erf(k / math.sqrt(2))
+        return self.sigma * math.sqrt(max(0.0, 1 - 2 * k * density / mass))
+
+    def sample(self, rng: np.random.Generator, size: int) -> np.ndarray:
+        from scipy.special import ndtr, ndtri
+
+        edge = float(ndtr(-self.sigmas))
+        uniform = rng.uniform(edge, 1.0 - edge, size)
+        return ndtri(uniform) * self.sigma
+
+    def describe(self) -> str:
+        return f"truncated gauss ±{_percent(self.tolerance)} ({self.sigmas:g} sigma)"
+
+
+@dataclass(frozen=True)
+class Custom(Distribution):
+    """A user-supplied sampler ``sampler(rng, size) -> array``.
+
+    Parameters
+    ----------
+    sampler
+        Called with a :class:`numpy.random.Generator` and a sample count; must
+        return ``size`` numbers and draw only from that generator (that keeps
+        results reproducible and independent of chunking).  For process pools
+        it must be picklable (a module-level function).
+    kind
+        ``"relative"``: the sampler returns deviations ``d`` (value =
+        ``nominal * (1 + d)``); ``"value"``: it returns part values.
+    bound
+        Worst-case half-range of the relative deviation (for corners and EVA);
+        default: estimated as the largest absolute deviation of 4096 draws
+        from a fixed seed.
+    std
+        Standard deviation of the relative deviation; default estimated the
+        same way.
+    """
+
+    sampler: Callable[[np.random.Generator, int], Any]
+    kind: str = "relative"
+    bound_value: float | None = None
+    std_value: float | None = None
+    nominal: float | None = None  # set when kind == "value" is resolved against a part
+
+    def __post_init__(self) -> None:
+        if not callable(self.sampler):
+            raise ToleranceError("a custom sampler must be callable as sampler(rng, size)")
+        if self.kind not in ("relative", "value"):
+            raise ToleranceError(f"custom sampler kind must be 'relative' or 'value' (got {self.kind!r})")
+
+    def _estimate(self) -> np.ndarray:
+        if self.kind == "value" and self.nominal is None:
+            raise ToleranceError("a value sampler needs its part's nominal value to estimate bounds")
+        return self.sample(np.random.default_rng(20240611), 4096)
+
+    @property
+    def bound(self) -> float:
+        if self.bound_value is not None:
+            return float(self.bound_value)
+        return float(np.max(np.abs(self._estimate())))
+
+    @property
+    def std(self) -> float:
+        if self.std_value is not None:
+            return float(self.std_value)
+        return float(np.std(self._estimate()))
+
+    def sample(self, rng: np.random.Generator, size: int) -> np.ndarray:
+        drawn = np.asarray(self.sampler(rng, size), dtype=float)
+        if drawn.shape != (size,):
+            drawn = np.broadcast_to(drawn, (size,)) if drawn.ndim == 0 else drawn.reshape(-1)
+        if drawn.shape != (size,):
+            raise ToleranceError(f"custom sampler returned {drawn.size} values instead of {size}")
+        if self.kind == "value":
+            if self.nominal is None:
+                raise ToleranceError("a value sampler must be resolved against a part first")
+            return drawn / self.nominal - 1.0
+        return drawn
+
+    def describe(self) -> str:
+        name = getattr(self.sampler, "__name__", "sampler")
+        return f"custom {name} ({self.kind})"
+
+
+#: accepted distribution names (CLI ``--dist`` and design.toml ``distribution``)
+DISTRIBUTION_NAMES: dict[str, str] = {
+    "gauss": "gauss", "gaussian": "gauss", "normal": "gauss",
+    "uniform": "uniform", "flat": "uniform",
+    "truncated_gauss": "truncated_gauss", "truncated-gauss": "truncated_gauss",
+    "truncgauss": "truncated_gauss", "truncnorm": "truncated_gauss",
+}
+
+
+def make_distribution(name: str, tolerance: float | str, *, sigmas: float = 3.0) -> Distribution:
+    """A distribution by name (``gauss``, ``uniform``, ``truncated_gauss``) and tolerance."""
+    key = DISTRIBUTION_NAMES.get(str(name).strip().lower())
+    if key is None:
+        known = ", ".join(sorted(set(DISTRIBUTION_NAMES.values())))
+        raise ToleranceError(f"unknown distribution {name!r} (use one of: {known})")
+    value = parse_tolerance(tolerance)
+    if key == "uniform":
+        return Uniform(value)
+    if key == "gauss":
+        return Gaussian(value, sigmas)
+    return TruncatedGaussian(value, sigmas)

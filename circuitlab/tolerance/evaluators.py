@@ -1,0 +1,630 @@
+"""Batched response evaluators: the Monte Carlo axis through the circuit equations.
+
+Two interchangeable evaluators give, for a block of factor samples
+``value / nominal`` of shape ``(n, k)``, the response ``V(node)`` to the AC
+sources at shared or per-sample frequencies, the poles, and DC outputs.
+
+``MnaEvaluator`` (general)
+    Assembles the batched MNA matrices (``circuit.flatten(values=arrays)``)
+    and solves them (``numpy.linalg.solve`` on a stack); handles everything the
+    analyses handle, including .param tolerances and nonlinear circuits
+    (linearized at the operating point).
+
+``RationalEvaluator`` (fast)
+    The transfer function as a rational function of ``s`` whose coefficients
+    are polynomials in the element values, evaluated for all samples with one
+    small matrix product.  It rests on a property of MNA: every R, C, L and
+    controlled-source value enters ``G + sC`` through a rank-one stamp, so the
+    determinant ``D = det(G + sC)`` and the numerator
+    ``N = -det([[G + sC, b], [c^T, 0]])`` (``H = N / D`` by Cramer's rule)
+    are *multilinear* in the variables ``x_i`` (``1/R``, ``C``, ``L``, gains)
+    and in the capacitive stamps ``s * C_j`` of the fixed parts.  Evaluating
+    both determinants at the ``2^V`` corners ``x_i ∈ {0, nominal_i}`` (``V``
+    variables, at a real reference frequency ``s0``) and applying the Möbius
+    transform gives the exact coefficient of every monomial; structurally
+    zero monomials (noise at the rounding level) are dropped.  A sample then
+    needs only the products of its normalized values for the monomials that
+    remain (22 for the slip stage).  The model is validated against
+    ``MnaEvaluator`` on random and corner samples at the frequencies the
+    metric uses before it is used (relative error <= ``RATIONAL_RTOL``); when
+    validation fails, or the circuit has more than ``max_variables``
+    variables, the MNA evaluator is used instead.
+
+Both return complex responses with the batch axis first.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from circuitlab.analysis.linear import output_vector
+from circuitlab.analysis.mna import assemble
+from circuitlab.errors import AnalysisError, warn_numerical
+from circuitlab.tolerance.sampling import ResolvedTolerances
+
+__all__ = [
+    "RATIONAL_RTOL",
+    "MnaEvaluator",
+    "RationalEvaluator",
+    "build_evaluator",
+    "characteristic_frequency",
+]
+
+#: acceptance tolerance of the rational model against batched MNA solves
+RATIONAL_RTOL = 1e-9
+RATIONAL_LETTERS = frozenset("RCLEGFH")
+CONDITION_LIMIT = 1e13
+
+
+# ------------------------------------------------------------------ helpers
+class _DenseStamper:
+    def __init__(self, size: int) -> None:
+        self.G = np.zeros((size, size))
+        self.C = np.zeros((size, size))
+
+    def add(self, matrix: str, row: int, column: int, value: Any) -> None:
+        if row >= 0 and column >= 0:
+            (self.G if matrix == "G" else self.C)[row, column] += float(value)
+
+    def add_source(self, row: int, *, dc: Any = 0, ac: Any = 0, name: str = "") -> None:
+        pass
+
+
+def _element_stamp(flat, flat_element, values: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """Dense (G, C) contribution of one flat element with the given values."""
+    stamper = _DenseStamper(flat.size)
+    nodes = tuple(flat.node(n) for n in flat_element.nodes)
+    branches = flat.branch_index[flat_element.path.lower()]
+    scope = flat_element.path.rpartition(".")[0]
+
+    def branch_of(name: str) -> int:
+        if scope and f"{scope}.{name}".lower() in flat.branch_index:
+            return flat.branch_of(f"{scope}.{name}")
+        return flat.branch_of(name)
+
+    flat_element.element.stamp(stamper, nodes, branches, values, branch_of)
+    return stamper.G, stamper.C
+
+
+def _excitation(system, source: str | None) -> np.ndarray:
+    b = system.excitation(source) if source is not None else system.b_ac
+    if not np.any(b):
+        raise AnalysisError("no AC excitation: give a source an 'ac 1' value or name one with source=")
+    return np.asarray(b, dtype=complex)
+
+
+def characteristic_frequency(G: np.ndarray, C: np.ndarray) -> float:
+    """Geometric mean of the finite pole magnitudes (rad/s); 1 if there are none.
+
+    Poles are ``-1/mu`` for the nonzero eigenvalues ``mu`` of ``G^-1 C``
+    (numpy only: no scipy import on the Monte Carlo path).
+    """
+    try:
+        mu = np.linalg.eigvals(np.linalg.solve(G, C))
+    except np.linalg.LinAlgError:
+        return 1.0
+    magnitude = np.abs(mu)
+    if not magnitude.size or magnitude.max() == 0:
+        return 1.0
+    magnitude = magnitude[magnitude > 1e-12 * magnitude.max()]
+    return float(np.exp(-np.mean(np.log(magnitude))))
+
+
+def _check_conditioning(matrix: np.ndarray, what: str) -> None:
+    condition = float(np.linalg.cond(matrix))
+    if not np.isfinite(condition) or condition > CONDITION_LIMIT:
+        warn_numerical(f"the nominal {what} matrix is ill-conditioned (condition number "
+                       f"{condition:.3g}): Monte Carlo results may have lost most of their digits")
+
+
+def _solve(matrices: np.ndarray, rhs: np.ndarray, what: str) -> np.ndarray:
+    try:
+        return np.linalg.solve(matrices, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        raise AnalysisError(f"the {what} matrix of a sample is singular: check for floating nodes, "
+                            "loops of sources or tolerances that reach zero") from None
+
+
+def nominal_linearization(circuit: Any) -> dict[str, dict[str, Any]] | None:
+    """Small-signal values of the nonlinear devices at the nominal operating point (None if linear).
+
+    Monte Carlo keeps these fixed: the devices are linearized once, at the
+    nominal operating point, not per sample.
+    """
+    flat = circuit.flatten()
+    if flat.is_linear:
+        return None
+    try:
+        from circuitlab.analysis.small_signal import linearize
+    except ImportError:
+        raise AnalysisError("the circuit has nonlinear devices and no small-signal linearization "
+                            "is available (circuitlab.analysis.small_signal)") from None
+    return {key.lower(): dict(value) for key, value in linearize(flat).items()}
+
+
+# -------------------------------------------------------------------- MNA
+@dataclass(frozen=True)
+class MnaEvaluator:
+    """Batched MNA solves of ``circuit`` with toleranced values (general evaluator)."""
+
+    circuit: Any
+    resolved: ResolvedTolerances
+    node: str
+    reference: str | None = None
+    source: str | None = None
+    ideal_opamps: bool = False
+    method: str = field(default="mna", init=False)
+
+    overrides: Mapping[str, Mapping[str, Any]] | None = field(default=None, init=False)
+
+    def __post_init__(self) -> None:
+        if self.ideal_opamps:
+            from circuitlab.analysis.linear import ideal_opamp_circuit
+
+            object.__setattr__(self, "circuit", ideal_opamp_circuit(self.circuit))
+        object.__setattr__(self, "overrides", nominal_linearization(self.circuit))
+
+    def bind(self, factors: np.ndarray, extra_values: Mapping[str, Any] | None = None) -> "_BoundMna":
+        """Assemble the batch of ``factors`` (shape ``(n, k)``)."""
+        return _BoundMna(self, np.asarray(factors, dtype=float), extra_values)
+
+    def nominal(self) -> "_BoundMna":
+        """The nominal circuit as a batch of one."""
+        return self.bind(np.ones((1, self.resolved.size)))
+
+
+class _BoundMna:
+    def __init__(self, evaluator: MnaEvaluator, factors: np.ndarray,
+                 extra_values: Mapping[str, Any] | None) -> None:
+        self.evaluator = evaluator
+        self.n = factors.shape[0]
+        values = evaluator.resolved.values(factors)
+        if extra_values:
+            values.update(extra_values)
+        self.values = values
+        flat = evaluator.circuit.flatten(values)
+        self.flat = flat
+        system = assemble(flat, evaluator.overrides)
+        batch = system.batch_shape
+        self.G = np.broadcast_to(system.G, batch + system.G.shape[-2:]) if batch else system.G[None]
+        self.C = np.broadcast_to(system.C, self.G.shape) if batch else system.C[None]
+        self.system = system
+        self.c = output_vector(flat, evaluator.node, evaluator.reference)
+        self._b = None
+
+    @property
+    def b(self) -> np.ndarray:
+        if self._b is None:
+            b = _excitation(self.system, self.evaluator.source)
+            self._b = np.broadcast_to(b, self.G.shape[:-1]) if b.ndim > 1 else np.broadcast_to(
+                b, self.G.shape[:-1])
+        return self._b
+
+    def response(self, frequencies: np.ndarray) -> np.ndarray:
+        """Response at shared frequencies (shape ``(m,)``) -> ``(n, m)``; or per sample ``(n, m)``."""
+        frequencies = np.asarray(frequencies, dtype=float)
+        omega = 2 * np.pi * frequencies
+        if omega.ndim == 1:
+            omega = np.broadcast_to(omega, (self.G.shape[0], omega.size))
+        matrices = self.G[:, None] + 1j * omega[..., None, None] * self.C[:, None]
+        rhs = np.broadcast_to(self.b[:, None, :], matrices.shape[:-1])
+        solution = _solve(matrices, rhs, "AC")
+        return solution @ self.c
+
+    response_at = response
+
+    def dc_output(self) -> np.ndarray:
+        """DC value of the output, shape ``(n,)`` (capacitors open, inductors shorted)."""
+        b = np.broadcast_to(self.system.b_dc, self.G.shape[:-1]).astype(float)
+        return _solve(np.ascontiguousarray(self.G), b, "DC") @ self.c
+
+    def poles(self, count: int | None = None) -> np.ndarray:
+        """Finite poles (rad/s) per sample, shape ``(n, count)``; ``count`` defaults to the nominal order."""
+        mu = np.linalg.eigvals(_solve_matrix(self.G, self.C))
+        order = np.argsort(-np.abs(mu), axis=-1)
+        mu = np.take_along_axis(mu, order, axis=-1)
+        if count is None:
+            scale = np.max(np.abs(mu), axis=-1, keepdims=True)
+            finite = np.abs(mu) > 1e-12 * scale
+            count = int(np.max(np.sum(finite, axis=-1)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return -1.0 / mu[:, :count]
+
+
+def _solve_matrix(G: np.ndarray, C: np.ndarray) -> np.ndarray:
+    try:
+        return np.linalg.solve(G, C)
+    except np.linalg.LinAlgError:
+        raise AnalysisError("the DC matrix of a sample is singular: poles cannot be computed") from None
+
+
+# --------------------------------------------------------------- rational
+@dataclass(frozen=True)
+class RationalEvaluator:
+    """``H(s) = N(s, x) / D(s, x)`` with coefficients multilinear in the normalized values ``x``.
+
+    Attributes
+    ----------
+    paths
+        Toleranced element paths (variables ``x_0 .. x_{k-1}``).
+    inverse
+        Per variable: True when ``x = nominal / value`` (resistors: the
+        conductance ratio), False when ``x = value / nominal``.
+    s0
+        Reference angular frequency (rad/s): polynomials are in ``s / s0``.
+    plan
+        Monomial construction: rows ``(target, parent, variable)`` with
+        ``m[target] = m[parent] * x[variable]`` (``m[0] = 1``).
+    numerator, denominator
+        Coefficients, shape ``(T, degree + 1)`` (monomial, power of ``s/s0``).
+    """
+
+    paths: tuple[str, ...]
+    inverse: np.ndarray
+    s0: float
+    plan: np.ndarray
+    monomial_masks: np.ndarray
+    numerator: np.ndarray
+    denominator: np.ndarray
+    node: str
+    reference: str | None = None
+    source: str | None = None
+    method: str = field(default="rational", init=False)
+
+    @property
+    def terms(self) -> int:
+        """Number of monomials evaluated per sample."""
+        return int(self.monomial_masks.size)
+
+    def bind(self, factors: np.ndarray, extra_values: Mapping[str, Any] | None = None) -> "_BoundRational":
+        if extra_values:
+            raise AnalysisError("the rational evaluator takes no extra values; use method='mna'")
+        return _BoundRational(self, np.asarray(factors, dtype=float))
+
+    def nominal(self) -> "_BoundRational":
+        return self.bind(np.ones((1, len(self.paths))))
+
+    def coefficients_at(self, frequencies: np.ndarray) -> np.ndarray:
+        """Weights ``(4 m, T)``: rows Re N, Im N, Re D, Im D for each frequency."""
+        sigma = 1j * 2 * np.pi * np.asarray(frequencies, dtype=float) / self.s0
+        rows = []
+        for table in (self.numerator, self.denominator):
+            powers = sigma[:, None] ** np.arange(table.shape[1])[None, :]  # (m, degree+1)
+            weights = powers @ table.T  # (m, T)
+            rows += [weights.real, weights.imag]
+        return np.concatenate(rows, axis=0)
+
+
+SUB_BLOCK = 2048  # samples per monomial block: table in cache, GEMM below BLAS threading
+
+
+class _BoundRational:
+    def __init__(self, evaluator: RationalEvaluator, factors: np.ndarray) -> None:
+        self.evaluator = evaluator
+        self.n = factors.shape[0]
+        columns = factors.T  # (k, n); contiguous rows when factors come from the sampler
+        inverse = evaluator.inverse
+        self.x = [1.0 / columns[j] if inverse[j] else columns[j] for j in range(columns.shape[0])]
+        self._polynomials: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _weighted(self, weights: np.ndarray) -> np.ndarray:
+        """``weights @ monomials`` for all samples, shape ``(rows, n)``, built block by block."""
+        plan = self.evaluator.plan
+        out = np.empty((weights.shape[0], self.n))
+        weights = np.ascontiguousarray(weights)
+        for start in range(0, self.n, SUB_BLOCK):
+            stop = min(start + SUB_BLOCK, self.n)
+            monomials = np.empty((self.evaluator.terms, stop - start))
+            monomials[0] = 1.0
+            x = [row[start:stop] for row in self.x]
+            for target, parent, variable in plan:
+                np.multiply(monomials[parent], x[variable], out=monomials[target])
+            out[:, start:stop] = weights @ monomials
+        return out
+
+    def response(self, frequencies: np.ndarray) -> np.ndarray:
+        frequencies = np.asarray(frequencies, dtype=float)
+        if frequencies.ndim == 2:
+            return self.response_at(frequencies)
+        m = frequencies.size
+        values = self._weighted(self.evaluator.coefficients_at(frequencies))  # (4m, n)
+        numerator = values[:m] + 1j * values[m:2 * m]
+        denominator = values[2 * m:3 * m] + 1j * values[3 * m:]
+        return (numerator / denominator).T
+
+    def polynomials(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-sample coefficients of N and D in powers of ``s/s0``: ``(n, dN+1)``, ``(n, dD+1)``."""
+        if self._polynomials is None:
+            numerator = self.evaluator.numerator.T  # (dN+1, T)
+            denominator = self.evaluator.denominator.T  # real: G, C and s0 are real
+            rows = numerator.shape[0]
+            if np.iscomplexobj(numerator):
+                both = self._weighted(np.concatenate([numerator.real, numerator.imag, denominator]))
+                num, den = both[:rows] + 1j * both[rows:2 * rows], both[2 * rows:]
+            else:
+                both = self._weighted(np.concatenate([numerator, denominator]))
+                num, den = both[:rows], both[rows:]
+            self._polynomials = (num.T, den.T)
+        return self._polynomials
+
+    def response_at(self, frequencies: np.ndarray) -> np.ndarray:
+        """Response at per-sample frequencies, shape ``(n, m)``."""
+        numerator, denominator = self.polynomials()
+        sigma = 1j * 2 * np.pi * np.asarray(frequencies, dtype=float) / self.evaluator.s0
+        return _horner(numerator, sigma) / _horner(denominator, sigma)
+
+    def dc_output(self) -> np.ndarray:
+        raise AnalysisError("the rational evaluator gives AC responses only")
+
+    def poles(self, count: int | None = None) -> np.ndarray:
+        """Roots of D per sample (rad/s), shape ``(n, degree)``."""
+        _numerator, denominator = self.polynomials()
+        degree = denominator.shape[1] - 1
+        if degree == 0:
+            return np.zeros((self.n, 0), dtype=complex)
+        lead = denominator[:, -1:]
+        companion = np.zeros((self.n, degree, degree))
+        companion[:, 0, :] = -denominator[:, -2::-1] / lead
+        if degree > 1:
+            companion[:, np.arange(1, degree), np.arange(degree - 1)] = 1.0
+        roots = np.linalg.eigvals(companion) * self.evaluator.s0
+        order = np.argsort(np.abs(roots), axis=-1)
+        roots = np.take_along_axis(roots, order, axis=-1)
+        return roots if count is None else roots[:, :count]
+
+
+def _horner(coefficients: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """sum_j coefficients[:, j] sigma^j for sigma of shape (n, m)."""
+    result = np.zeros(sigma.shape, dtype=complex) + coefficients[:, -1:]
+    for j in range(coefficients.shape[1] - 2, -1, -1):
+        result = result * sigma + coefficients[:, j:j + 1]
+    return result
+
+
+def _mobius(values: np.ndarray, bits: int) -> np.ndarray:
+    """Coefficients of the multilinear polynomial with the given values at the 0/1 corners."""
+    values = np.array(values, dtype=values.dtype)
+    for bit in range(bits):
+        view = values.reshape(-1, 2, 1 << bit)
+        view[:, 1, :] -= view[:, 0, :]
+    return values
+
+
+def _rank_one(matrix: np.ndarray) -> bool:
+    if not matrix.any():
+        return True
+    singular = np.linalg.svd(matrix, compute_uv=False)
+    return bool(singular[1] <= 1e-12 * singular[0]) if singular.size > 1 else True
+
+
+class _NotRational(Exception):
+    pass
+
+
+def _build_rational(circuit: Any, resolved: ResolvedTolerances, *, node: str, reference: str | None,
+                    source: str | None, ideal_opamps: bool, max_variables: int,
+                    prune: float) -> RationalEvaluator:
+    from circuitlab.analysis.linear import prepare
+
+    flat = prepare(circuit, ideal_opamps=ideal_opamps)
+    overrides = nominal_linearization(flat.circuit) or {}
+    system = assemble(flat, overrides or None)
+    b = _excitation(system, source)
+    c = output_vector(flat, node, reference)
+    size = flat.size
+    tolerance_index = {path.lower(): j for j, path in enumerate(resolved.paths)}
+    deltas_g: list[np.ndarray] = []
+    deltas_c: list[np.ndarray] = []
+    inverse: list[bool] = []
+    fixed_c: list[np.ndarray] = []
+    order: list[int] = []  # flat position of each toleranced variable in resolved order
+    variable_of: dict[int, int] = {}
+    for flat_element in flat.elements:
+        key = flat_element.path.lower()
+        if key in tolerance_index:
+            element = flat_element.element
+            if element.letter not in RATIONAL_LETTERS:
+                raise _NotRational(f"{flat_element.path} ({element.kind}) is not a rank-one stamp")
+            field_name = element.primary_field
+            nominal = float(flat_element.values[field_name])
+            is_resistor = element.letter == "R"
+
+            def stamp_at(x: float, flat_element=flat_element, field_name=field_name,
+                         nominal=nominal, is_resistor=is_resistor):
+                value = (nominal / x if x != 0 else math.inf) if is_resistor else nominal * x
+                return _element_stamp(flat, flat_element, {**flat_element.values, field_name: value})
+
+            g0, c0 = stamp_at(0.0)
+            g1, c1 = stamp_at(1.0)
+            g2, c2 = stamp_at(2.0)
+            dg, dc = g1 - g0, c1 - c0
+            if not (np.allclose(g2 - g0, 2 * dg, rtol=1e-12, atol=0)
+                    and np.allclose(c2 - c0, 2 * dc, rtol=1e-12, atol=0)):
+                raise _NotRational(f"{flat_element.path}: stamp is not affine in its value")
+            if dg.any() and dc.any():
+                raise _NotRational(f"{flat_element.path}: value enters both G and C")
+            if not (_rank_one(dg) and _rank_one(dc)):
+                raise _NotRational(f"{flat_element.path}: stamp is not rank one")
+            variable_of[tolerance_index[key]] = len(order)
+            order.append(tolerance_index[key])
+            deltas_g.append(dg)
+            deltas_c.append(dc)
+            inverse.append(is_resistor)
+        else:
+            values = {**flat_element.values, **overrides.get(key, {})}
+            _g, c_part = _element_stamp(flat, flat_element, values)
+            if c_part.any():
+                if not _rank_one(c_part):
+                    raise _NotRational(f"{flat_element.path}: capacitive stamp is not rank one")
+                fixed_c.append(c_part)
+    if len(order) != resolved.size:
+        missing = set(range(resolved.size)) - set(order)
+        raise _NotRational(f"toleranced values {[resolved.paths[j] for j in missing]} are not elements")
+    k = len(order)
+    q = len(fixed_c)
+    total = k + q
+    if total > max_variables:
+        raise _NotRational(f"{total} variables (> {max_variables})")
+    s0 = characteristic_frequency(system.G, system.C)
+    # variables in resolved order first, then the fixed capacitive stamps
+    permutation = [variable_of[j] for j in range(k)]
+    dg_all = [deltas_g[i] for i in permutation] + [np.zeros((size, size))] * q
+    dc_all = [deltas_c[i] for i in permutation] + fixed_c
+    inverse_resolved = np.array([inverse[i] for i in permutation], dtype=bool)
+    capacitive = np.array([bool(d.any()) for d in dc_all])
+    g_base = system.G - sum(dg_all)
+    c_base = system.C - sum(dc_all)
+    if np.abs(c_base).max(initial=0.0) > 1e-12 * max(np.abs(system.C).max(initial=0.0), 1e-300):
+        raise _NotRational("capacitive stamps are not all accounted for")
+    stacked = np.stack([dg + s0 * dcap for dg, dcap in zip(dg_all, dc_all)]).reshape(total, -1)
+    corners = ((np.arange(1 << total)[:, None] >> np.arange(total)[None, :]) & 1).astype(float)
+    complex_b = bool(np.any(b.imag))
+    d_values = np.empty(1 << total)
+    n_values = np.empty(1 << total, dtype=complex)
+    batch = max(1, 2 ** 20 // max(size * size, 1))
+    reference_log = None
+    for start in range(0, 1 << total, batch):
+        p = corners[start:start + batch]
+        matrices = (g_base.reshape(-1) + p @ stacked).reshape(-1, size, size)
+        bordered = np.zeros((matrices.shape[0], size + 1, size + 1))
+        bordered[:, :size, :size] = matrices
+        bordered[:, size, :size] = c
+        bordered[:, :size, size] = b.real
+        sign_d, log_d = np.linalg.slogdet(matrices)
+        sign_n, log_n = np.linalg.slogdet(bordered)
+        if complex_b:
+            bordered[:, :size, size] = b.imag
+            sign_i, log_i = np.linalg.slogdet(bordered)
+        if reference_log is None:
+            nominal_matrix = (g_base.reshape(-1) + stacked.sum(axis=0)).reshape(size, size)
+            reference_log = float(np.linalg.slogdet(nominal_matrix)[1])
+            if not np.isfinite(reference_log):
+                raise _NotRational("the nominal matrix is singular at s0")
+        d_values[start:start + batch] = sign_d * np.exp(log_d - reference_log)
+        numerator = -sign_n * np.exp(log_n - reference_log)
+        if complex_b:
+            numerator = numerator - 1j * sign_i * np.exp(log_i - reference_log)
+        n_values[start:start + batch] = numerator
+    d_coefficients = _mobius(d_values, total)
+    n_coefficients = _mobius(n_values, total)
+    if not complex_b:
+        n_coefficients = n_coefficients.real
+    keep_d = np.abs(d_coefficients) > prune * np.abs(d_coefficients).max()
+    keep_n = np.abs(n_coefficients) > prune * np.abs(n_coefficients).max(initial=0.0)
+    if not keep_d.any():
+        raise _NotRational("the determinant vanishes")
+    masks = np.arange(1 << total)
+    tolerance_bits = (1 << k) - 1
+    capacitive_bits = int(sum(1 << i for i in range(total) if capacitive[i]))
+    degree = np.array([bin(int(m) & capacitive_bits).count("1") for m in masks])
+    support = sorted(set((masks[keep_d] & tolerance_bits).tolist())
+                     | set((masks[keep_n] & tolerance_bits).tolist()))
+    # monomials: every needed mask and its chain of parents (mask without its highest bit)
+    needed = {0}
+    for mask in support:
+        while mask and mask not in needed:
+            needed.add(mask)
+            mask &= ~(1 << (mask.bit_length() - 1))
+    monomial_masks = np.array(sorted(needed, key=lambda m: (bin(m).count("1"), m)))
+    row_of = {int(m): i for i, m in enumerate(monomial_masks)}
+    plan = []
+    for mask in monomial_masks[1:]:
+        top = int(mask).bit_length() - 1
+        plan.append((row_of[int(mask)], row_of[int(mask) & ~(1 << top)], top))
+    plan_array = np.array(plan, dtype=np.intp).reshape(-1, 3)
+
+    def table(coefficients: np.ndarray, keep: np.ndarray) -> np.ndarray:
+        if not keep.any():
+            return np.zeros((monomial_masks.size, 1), dtype=coefficients.dtype)
+        top = int(degree[keep].max())
+        out = np.zeros((monomial_masks.size, top + 1), dtype=coefficients.dtype)
+        for mask in masks[keep]:
+            out[row_of[int(mask) & tolerance_bits], degree[mask]] += coefficients[mask]
+        return out
+
+    return RationalEvaluator(
+        paths=resolved.paths,
+        inverse=inverse_resolved,
+        s0=s0,
+        plan=plan_array,
+        monomial_masks=monomial_masks,
+        numerator=table(n_coefficients, keep_n),
+        denominator=table(d_coefficients, keep_d),
+        node=node,
+        reference=reference,
+        source=source,
+    )
+
+
+def _validation_factors(resolved: ResolvedTolerances) -> np.ndarray:
+    low, high = resolved.bounds()
+    rng = np.random.default_rng(7)
+    k = resolved.size
+    spread_low = np.minimum(low, 0.9)
+    spread_high = np.maximum(high, 1.1)
+    random = spread_low + (spread_high - spread_low) * rng.random((12, k))
+    return np.vstack([np.ones(k), low, high, np.where(np.arange(k) % 2, low, high), random])
+
+
+def validate(candidate: RationalEvaluator, reference: MnaEvaluator, frequencies: Sequence[float],
+             resolved: ResolvedTolerances) -> float:
+    """Largest relative deviation of ``candidate`` from ``reference`` on test samples."""
+    factors = _validation_factors(resolved)
+    frequencies = np.asarray(frequencies, dtype=float)
+    exact = reference.bind(factors).response(frequencies)
+    approximate = candidate.bind(factors).response(frequencies)
+    scale = np.abs(exact)
+    floor = 1e-12 * scale.max(axis=-1, keepdims=True)
+    return float(np.max(np.abs(approximate - exact) / np.maximum(scale, floor)))
+
+
+def build_evaluator(
+    circuit: Any,
+    resolved: ResolvedTolerances,
+    *,
+    node: str,
+    reference: str | None = None,
+    source: str | None = None,
+    method: str = "auto",
+    frequencies: Sequence[float] = (),
+    ideal_opamps: bool = False,
+    max_variables: int = 16,
+) -> MnaEvaluator | RationalEvaluator:
+    """The fastest evaluator that is accurate for ``circuit`` at ``frequencies``.
+
+    Parameters
+    ----------
+    method
+        ``"auto"`` (rational if it validates, else MNA), ``"rational"``
+        (error if it cannot be built or validated) or ``"mna"``.
+    frequencies
+        Frequencies (Hz) at which the rational model is validated.
+    """
+    if method not in ("auto", "rational", "mna"):
+        raise AnalysisError(f"unknown evaluation method {method!r} (use auto, rational or mna)")
+    mna = MnaEvaluator(circuit, resolved, node, reference, source, ideal_opamps)
+    if method == "mna":
+        _check_conditioning(mna.nominal().G[0], "DC")
+        return mna
+    frequencies = list(frequencies) or list(np.logspace(0, 6, 13))
+    reason = ""
+    for prune in (1e-12, 1e-15):
+        try:
+            candidate = _build_rational(circuit, resolved, node=node, reference=reference,
+                                        source=source, ideal_opamps=ideal_opamps,
+                                        max_variables=max_variables, prune=prune)
+        except _NotRational as error:
+            reason = str(error)
+            break
+        error = validate(candidate, mna, frequencies, resolved)
+        if error <= RATIONAL_RTOL:
+            return candidate
+        reason = f"rational model deviates by {error:.2g} from MNA"
+    if method == "rational":
+        raise AnalysisError(f"the rational evaluator cannot be used: {reason}")
+    return mna

@@ -1,0 +1,507 @@
+"""Response metrics evaluated for a whole batch of samples at once.
+
+A metric is a small frozen object: ``metric.evaluate(evaluator, factors)``
+returns one number per sample (shape ``(n,)``) or a curve per sample
+(``(n, m)``, e.g. :class:`DcTransfer`).  Evaluators come from
+:mod:`circuitlab.tolerance.evaluators`.
+
+==================  ==============================================================
+metric              value per sample
+==================  ==============================================================
+``GainDb``          ``20 log10 |H(f)|`` at one frequency (dB)
+``PhaseDeg``        phase of ``H(f)`` (degrees, in (-180, 180])
+``PeakDb``          maximum of ``|H|`` over a band (grid, then golden-section refinement)
+``PeakFrequency``   frequency of that maximum (Hz)
+``F3db``            frequency where ``|H|`` falls ``drop_db`` below a reference
+                    (default: the sample's own peak); grid bracketing, then
+                    vectorized Illinois root finding on the exact response (Hz)
+``F0`` / ``Zeta``   natural frequency (Hz) / damping of a pole pair, tracked per
+                    sample from the nominal pair (the complex pair with the
+                    smallest damping, or the one nearest ``near`` Hz)
+``DcOutput``        DC value of ``V(node)``
+``DcTransfer``      ``V(node)`` over a sweep of a ``.param`` (e.g. ``F`` of the FSR
+                    law), shape ``(n, m)``
+==================  ==============================================================
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
+
+import numpy as np
+
+from circuitlab.errors import AnalysisError
+
+__all__ = [
+    "Metric",
+    "GainDb",
+    "PhaseDeg",
+    "PeakDb",
+    "PeakFrequency",
+    "F3db",
+    "F0",
+    "Zeta",
+    "DcOutput",
+    "DcTransfer",
+    "ResponseMetric",
+    "METRIC_NAMES",
+    "metric_from_name",
+]
+
+DB_HALF_POWER = 10 * math.log10(2.0)  # 3.0103 dB
+GOLDEN = (math.sqrt(5) - 1) / 2
+
+
+def _db(response: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore"):
+        return 20 * np.log10(np.abs(response))
+
+
+@dataclass(frozen=True)
+class Metric:
+    """Base class of metrics: an output ``V(node) - V(reference)`` of ``source``."""
+
+    node: str
+    reference: str | None = field(default=None, kw_only=True)
+    source: str | None = field(default=None, kw_only=True)
+
+    name: ClassVar[str] = "metric"
+    unit: ClassVar[str] = ""
+    domain: ClassVar[str] = "ac"  # "ac" or "dc"
+
+    def validation_frequencies(self) -> tuple[float, ...]:
+        """Frequencies (Hz) at which a fast evaluator must agree with MNA."""
+        return ()
+
+    def prepare(self, evaluator: Any) -> "Metric":
+        """A copy with nominal-dependent options filled in (default: itself)."""
+        return self
+
+    def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
+        """Metric of every sample; ``factors`` has shape ``(n, k)``."""
+        raise NotImplementedError
+
+    def label(self) -> str:
+        """Human-readable description (for tables and plots)."""
+        return f"{self.name} of V({self.node})"
+
+
+def _positive(value: float, what: str) -> float:
+    value = float(value)
+    if not (value > 0 and math.isfinite(value)):
+        raise AnalysisError(f"{what} must be a positive frequency in Hz (got {value!r})")
+    return value
+
+
+@dataclass(frozen=True)
+class GainDb(Metric):
+    """``20 log10 |H(frequency)|`` in dB."""
+
+    frequency: float = 1e3
+    name: ClassVar[str] = "gain_db"
+    unit: ClassVar[str] = "dB"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "frequency", _positive(self.frequency, "frequency"))
+
+    def validation_frequencies(self) -> tuple[float, ...]:
+        return (self.frequency,)
+
+    def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
+        return _db(evaluator.bind(factors).response(np.array([self.frequency]))[:, 0])
+
+    def label(self) -> str:
+        return f"gain of V({self.node}) at {self.frequency:g} Hz"
+
+
+@dataclass(frozen=True)
+class PhaseDeg(Metric):
+    """Phase of ``H(frequency)`` in degrees, wrapped to (-180, 180]."""
+
+    frequency: float = 1e3
+    name: ClassVar[str] = "phase_deg"
+    unit: ClassVar[str] = "deg"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "frequency", _positive(self.frequency, "frequency"))
+
+    def validation_frequencies(self) -> tuple[float, ...]:
+        return (self.frequency,)
+
+    def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
+        return np.degrees(np.angle(evaluator.bind(factors).response(np.array([self.frequency]))[:, 0]))
+
+    def label(self) -> str:
+        return f"phase of V({self.node}) at {self.frequency:g} Hz"
+
+
+def _grid(fstart: float, fstop: float, points_per_decade: int) -> np.ndarray:
+    from circuitlab.analysis.ac import frequency_grid
+
+    return frequency_grid(fstart, fstop, points_per_decade)
+
+
+def _refine_peak(bound: Any, grid: np.ndarray, magnitude_db: np.ndarray,
+                 iterations: int = 60) -> tuple[np.ndarray, np.ndarray]:
+    """Per-sample peak (dB) and its frequency: grid maximum, then golden-section search in log f."""
+    n, m = magnitude_db.shape
+    index = np.argmax(magnitude_db, axis=1)
+    rows = np.arange(n)
+    peak = magnitude_db[rows, index].copy()
+    frequency = grid[index].copy()
+    interior = (index > 0) & (index < m - 1)
+    if not interior.any():
+        return peak, frequency
+    log_grid = np.log10(grid)
+    lo = log_grid[np.clip(index - 1, 0, m - 1)][interior]
+    hi = log_grid[np.clip(index + 1, 0, m - 1)][interior]
+    sub = _Subset(bound, interior)
+
+    def value(x: np.ndarray) -> np.ndarray:
+        return _db(sub.response_at(10.0 ** x))
+
+    a = hi - GOLDEN * (hi - lo)
+    b = lo + GOLDEN * (hi - lo)
+    fa, fb = value(a), value(b)
+    for _ in range(iterations):
+        left = fa > fb  # maximum in [lo, b]
+        hi = np.where(left, b, hi)
+        lo = np.where(left, lo, a)
+        new_a = hi - GOLDEN * (hi - lo)
+        new_b = lo + GOLDEN * (hi - lo)
+        a_next = np.where(left, new_a, b)
+        b_next = np.where(left, a, new_b)
+        evaluate = np.where(left, a_next, b_next)
+        fe = value(evaluate)
+        fa, fb = np.where(left, fe, fb), np.where(left, fa, fe)
+        a, b = a_next, b_next
+        if np.max(hi - lo) < 1e-12:
+            break
+    best = np.where(fa > fb, a, b)
+    refined = np.maximum(fa, fb)
+    better = refined > peak[interior]
+    peak[interior] = np.where(better, refined, peak[interior])
+    frequency[interior] = np.where(better, 10.0 ** best, frequency[interior])
+    return peak, frequency
+
+
+class _Subset:
+    """Per-sample frequency evaluation restricted to the samples in ``mask``."""
+
+    def __init__(self, bound: Any, mask: np.ndarray) -> None:
+        self.bound = bound
+        self.mask = mask
+        self.all = bool(mask.all())
+
+    def response_at(self, frequency: np.ndarray) -> np.ndarray:
+        """``frequency`` has one entry per selected sample."""
+        full = np.ones(self.mask.size)
+        if self.all:
+            return self.bound.response_at(frequency[:, None])[:, 0]
+        # evaluate every sample (the batch is shared), at a harmless frequency where unselected
+        reference = float(np.median(frequency)) if frequency.size else 1.0
+        full[:] = reference
+        full[self.mask] = frequency
+        return self.bound.response_at(full[:, None])[:, 0][self.mask]
+
+
+@dataclass(frozen=True)
+class PeakDb(Metric):
+    """Maximum of ``|H|`` in dB over ``fstart .. fstop`` (refined between grid points)."""
+
+    fstart: float = 1.0
+    fstop: float = 1e6
+    points_per_decade: int = 20
+    name: ClassVar[str] = "peak_db"
+    unit: ClassVar[str] = "dB"
+
+    def validation_frequencies(self) -> tuple[float, ...]:
+        return tuple(_grid(self.fstart, self.fstop, max(2, self.points_per_decade // 4)))
+
+    def _peak(self, evaluator: Any, factors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        bound = evaluator.bind(factors)
+        grid = _grid(self.fstart, self.fstop, self.points_per_decade)
+        return _refine_peak(bound, grid, _db(bound.response(grid)))
+
+    def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
+        return self._peak(evaluator, factors)[0]
+
+    def label(self) -> str:
+        return f"peak gain of V({self.node}) in {self.fstart:g}-{self.fstop:g} Hz"
+
+
+@dataclass(frozen=True)
+class PeakFrequency(PeakDb):
+    """Frequency (Hz) of the maximum of ``|H|`` over ``fstart .. fstop``."""
+
+    name: ClassVar[str] = "f_peak"
+    unit: ClassVar[str] = "Hz"
+
+    def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
+        return self._peak(evaluator, factors)[1]
+
+    def label(self) -> str:
+        return f"frequency of the peak of V({self.node})"
+
+
+@dataclass(frozen=True)
+class F3db(Metric):
+    """Frequency (Hz) where ``|H|`` is ``drop_db`` below the reference level.
+
+    Parameters
+    ----------
+    fstart, fstop, points_per_decade
+        Search grid.
+    reference_db
+        Reference level in dB; ``None`` (default): each sample's own peak
+        over the grid (refined).
+    drop_db
+        Distance below the reference (3.0103 dB: half power).
+    edge
+        ``"first"`` (lowest-frequency crossing, the corner of a high-pass)
+        or ``"last"`` (highest, the corner of a low-pass).  Samples without a
+        crossing give NaN.
+    """
+
+    fstart: float = 1.0
+    fstop: float = 1e6
+    points_per_decade: int = 20
+    reference_db: float | None = None
+    drop_db: float = DB_HALF_POWER
+    edge: str = "first"
+    name: ClassVar[str] = "f3db"
+    unit: ClassVar[str] = "Hz"
+
+    def __post_init__(self) -> None:
+        if self.edge not in ("first", "last"):
+            raise AnalysisError(f"edge must be 'first' or 'last' (got {self.edge!r})")
+
+    def validation_frequencies(self) -> tuple[float, ...]:
+        return tuple(_grid(self.fstart, self.fstop, max(2, self.points_per_decade // 4)))
+
+    def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
+        bound = evaluator.bind(factors)
+        grid = _grid(self.fstart, self.fstop, self.points_per_decade)
+        magnitude = _db(bound.response(grid))
+        if self.reference_db is None:
+            reference = _refine_peak(bound, grid, magnitude)[0]
+        else:
+            reference = np.full(magnitude.shape[0], float(self.reference_db))
+        level = reference - self.drop_db
+        return crossing_frequency(bound, grid, magnitude, level, edge=self.edge)
+
+    def label(self) -> str:
+        return f"-{self.drop_db:.3g} dB frequency of V({self.node}) ({self.edge} crossing)"
+
+
+def crossing_frequency(bound: Any, grid: np.ndarray, magnitude_db: np.ndarray, level_db: np.ndarray,
+                       *, edge: str = "first", tolerance: float = 1e-13,
+                       iterations: int = 100) -> np.ndarray:
+    """Per-sample frequency where the magnitude crosses ``level_db`` (Illinois method in log f)."""
+    n, m = magnitude_db.shape
+    above = magnitude_db > level_db[:, None]
+    change = above[:, 1:] != above[:, :-1]
+    has = change.any(axis=1)
+    if edge == "first":
+        index = np.argmax(change, axis=1)
+    else:
+        index = m - 2 - np.argmax(change[:, ::-1], axis=1)
+    result = np.full(n, np.nan)
+    if not has.any():
+        return result
+    rows = np.nonzero(has)[0]
+    index = index[has]
+    log_grid = np.log10(grid)
+    lo, hi = log_grid[index], log_grid[index + 1]
+    target = level_db[has]
+    g_lo = magnitude_db[rows, index] - target
+    g_hi = magnitude_db[rows, index + 1] - target
+    sub = _Subset(bound, has)
+    side = np.zeros(rows.size, dtype=int)
+    x = lo
+    for _ in range(iterations):
+        denominator = g_hi - g_lo
+        safe = np.where(denominator != 0, denominator, 1.0)
+        x = np.where(denominator != 0, (lo * g_hi - hi * g_lo) / safe, 0.5 * (lo + hi))
+        x = np.clip(x, np.minimum(lo, hi), np.maximum(lo, hi))
+        g = _db(sub.response_at(10.0 ** x)) - target
+        replace_hi = g * g_hi > 0
+        replace_lo = ~replace_hi & (g * g_lo > 0)
+        exact = ~replace_hi & ~replace_lo
+        # Illinois: halve the value kept at an end retained twice in a row
+        g_lo = np.where(replace_hi & (side == -1), 0.5 * g_lo, g_lo)
+        g_hi = np.where(replace_lo & (side == 1), 0.5 * g_hi, g_hi)
+        hi, g_hi = np.where(replace_hi, x, hi), np.where(replace_hi, g, g_hi)
+        lo, g_lo = np.where(replace_lo, x, lo), np.where(replace_lo, g, g_lo)
+        lo, hi = np.where(exact, x, lo), np.where(exact, x, hi)
+        side = np.where(replace_hi, -1, np.where(replace_lo, 1, side))
+        if np.max(np.abs(hi - lo)) < tolerance:
+            break
+    result[rows] = 10.0 ** x
+    return result
+
+
+@dataclass(frozen=True)
+class _PolePair(Metric):
+    near: float | None = None
+    nominal_omega: float | None = None
+    name: ClassVar[str] = "pole_pair"
+
+    def prepare(self, evaluator: Any) -> "_PolePair":
+        poles = evaluator.nominal().poles()[0]
+        poles = poles[np.isfinite(poles)]
+        if self.near is not None:
+            target = 2 * math.pi * _positive(self.near, "near")
+            choice = poles[np.argmin(np.abs(np.log(np.abs(poles) / target)))]
+        else:
+            complex_poles = poles[np.abs(poles.imag) > 1e-9 * np.abs(poles)]
+            if complex_poles.size == 0:
+                raise AnalysisError("the nominal circuit has no complex pole pair; "
+                                    "give near= (Hz) to pick a pair of real poles")
+            damping = -complex_poles.real / np.abs(complex_poles)
+            choice = complex_poles[np.argmin(damping)]
+        return replace(self, nominal_omega=float(abs(choice)))
+
+    def _pairs(self, evaluator: Any, factors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        prepared = self if self.nominal_omega is not None else self.prepare(evaluator)
+        poles = evaluator.bind(factors).poles()
+        distance = np.abs(np.log(np.abs(poles) / prepared.nominal_omega))
+        distance = np.where(np.isfinite(distance), distance, np.inf)
+        order = np.argsort(distance, axis=1)[:, :2]
+        pair = np.take_along_axis(poles, order, axis=1)
+        first, second = pair[:, 0], pair[:, 1]
+        conjugate = np.abs(first.imag) > 1e-9 * np.abs(first)
+        omega = np.where(conjugate, np.abs(first), np.sqrt(np.abs(first.real * second.real)))
+        zeta = np.where(conjugate, -first.real / np.abs(first),
+                        -(first.real + second.real) / (2 * np.where(omega > 0, omega, 1.0)))
+        return omega, zeta
+
+
+@dataclass(frozen=True)
+class F0(_PolePair):
+    """Natural frequency (Hz) of a pole pair (second-order section)."""
+
+    name: ClassVar[str] = "f0"
+    unit: ClassVar[str] = "Hz"
+
+    def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
+        return self._pairs(evaluator, factors)[0] / (2 * math.pi)
+
+    def label(self) -> str:
+        return "natural frequency of the pole pair"
+
+
+@dataclass(frozen=True)
+class Zeta(_PolePair):
+    """Damping ratio of a pole pair (second-order section)."""
+
+    name: ClassVar[str] = "zeta"
+    unit: ClassVar[str] = ""
+
+    def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
+        return self._pairs(evaluator, factors)[1]
+
+    def label(self) -> str:
+        return "damping ratio of the pole pair"
+
+
+@dataclass(frozen=True)
+class DcOutput(Metric):
+    """DC value of ``V(node)`` (V)."""
+
+    name: ClassVar[str] = "dc_v"
+    unit: ClassVar[str] = "V"
+    domain: ClassVar[str] = "dc"
+
+    def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
+        return np.real(evaluator.bind(factors).dc_output())
+
+    def label(self) -> str:
+        return f"DC V({self.node})"
+
+
+@dataclass(frozen=True)
+class DcTransfer(Metric):
+    """``V(node)`` at DC over a sweep of a ``.param`` (e.g. the force ``F``): shape ``(n, m)``."""
+
+    parameter: str = "F"
+    values: tuple[float, ...] = ()
+    name: ClassVar[str] = "dc_transfer"
+    unit: ClassVar[str] = "V"
+    domain: ClassVar[str] = "dc"
+
+    def __post_init__(self) -> None:
+        values = tuple(float(v) for v in np.atleast_1d(np.asarray(self.values, dtype=float)))
+        if not values:
+            raise AnalysisError("DcTransfer needs the sweep values")
+        object.__setattr__(self, "values", values)
+
+    def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
+        factors = np.asarray(factors, dtype=float)
+        n = factors.shape[0]
+        m = len(self.values)
+        sweep = np.asarray(self.values)[None, :]
+        expanded = np.repeat(factors, m, axis=0)
+        bound = evaluator.bind(expanded, {self.parameter: np.tile(sweep[0], n)})
+        return np.real(bound.dc_output()).reshape(n, m)
+
+    def label(self) -> str:
+        return f"DC V({self.node}) over {self.parameter}"
+
+
+@dataclass(frozen=True)
+class ResponseMetric(Metric):
+    """A custom metric ``function(response) -> (n,)`` of the responses at ``frequencies`` (shape (n, m))."""
+
+    frequencies: tuple[float, ...] = (1e3,)
+    function: Callable[[np.ndarray], np.ndarray] | None = None
+    title: str = "custom"
+    name: ClassVar[str] = "custom"
+
+    def validation_frequencies(self) -> tuple[float, ...]:
+        return tuple(self.frequencies)
+
+    def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
+        if self.function is None:
+            raise AnalysisError("ResponseMetric needs function=")
+        response = evaluator.bind(factors).response(np.asarray(self.frequencies, dtype=float))
+        return np.asarray(self.function(response), dtype=float)
+
+    def label(self) -> str:
+        return self.title
+
+
+#: metric names accepted by the CLI ``--metric``
+METRIC_NAMES = ("gain_db", "phase_deg", "peak_db", "f_peak", "f3db", "f0", "zeta", "dc_v")
+
+
+def metric_from_name(name: str, *, node: str, frequency: float | None = None,
+                     reference: str | None = None, source: str | None = None,
+                     **options: Any) -> Metric:
+    """A metric from its CLI name (see :data:`METRIC_NAMES`)."""
+    common = {"reference": reference, "source": source}
+    key = name.strip().lower()
+    if key in ("gain_db", "gain"):
+        if frequency is None:
+            raise AnalysisError("gain_db needs a frequency (--freq)")
+        return GainDb(node, frequency=frequency, **common)
+    if key in ("phase_deg", "phase"):
+        if frequency is None:
+            raise AnalysisError("phase_deg needs a frequency (--freq)")
+        return PhaseDeg(node, frequency=frequency, **common)
+    if key == "peak_db":
+        return PeakDb(node, **options, **common)
+    if key == "f_peak":
+        return PeakFrequency(node, **options, **common)
+    if key == "f3db":
+        return F3db(node, **options, **common)
+    if key == "f0":
+        return F0(node, near=frequency, **common)
+    if key == "zeta":
+        return Zeta(node, near=frequency, **common)
+    if key == "dc_v":
+        return DcOutput(node, **common)
+    raise AnalysisError(f"unknown metric {name!r} (use one of: {', '.join(METRIC_NAMES)})")

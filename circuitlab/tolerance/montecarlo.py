@@ -1,0 +1,450 @@
+"""Monte Carlo tolerance analysis as an array axis.
+
+:func:`monte_carlo` draws ``n`` sets of part values (:mod:`.sampling`),
+evaluates a metric (:mod:`.metrics`) for all of them in chunks through a
+batched evaluator (:mod:`.evaluators`) and returns a frozen
+:class:`MonteCarloResult`.
+
+* Memory stays bounded: samples are evaluated ``chunk_size`` at a time; only
+  the metric values (8 bytes per sample) are kept, plus the sampled factors
+  when ``keep_values`` (default: when ``n * k <= 5e6``).  Streaming sums give
+  metric/element correlations and failure drivers without the factors.
+* Results depend only on ``seed`` and the sample index: random blocks are
+  fixed (:data:`~circuitlab.tolerance.sampling.RANDOM_BLOCK`) and keyed by
+  block index, so any ``chunk_size`` and any ``executor`` (a
+  :class:`concurrent.futures.Executor`: process pool, Dask, Ray) give the
+  same samples.  The seed is recorded in the result.
+
+Examples
+--------
+>>> from circuitlab.netlist.circuit import Circuit
+>>> from circuitlab.tolerance.metrics import GainDb
+>>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 100n\\n")
+>>> result = monte_carlo(rc, {"R1": "1%", "C1": "5%"}, GainDb("out", frequency=1591.55), n=20000, seed=1)
+>>> round(result.nominal_value, 3), round(result.mean, 2), result.seed
+(-3.01, -3.01, 1)
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from circuitlab.errors import AnalysisError
+from circuitlab.tolerance.distributions import ToleranceError
+from circuitlab.tolerance.evaluators import build_evaluator
+from circuitlab.tolerance.metrics import Metric
+from circuitlab.tolerance.sampling import ResolvedTolerances, as_tolerance_set
+
+__all__ = ["MonteCarloResult", "monte_carlo", "DEFAULT_CHUNK", "KEEP_VALUES_LIMIT", "new_seed"]
+
+DEFAULT_CHUNK = 65536
+KEEP_VALUES_LIMIT = 5_000_000
+
+
+def new_seed() -> int:
+    """A fresh random seed (128-bit entropy from the OS) to record in a result."""
+    return int(np.random.SeedSequence().entropy)
+
+
+@dataclass(frozen=True)
+class _ChunkOutput:
+    start: int
+    values: np.ndarray
+    factors: np.ndarray | None
+    sums: dict[str, np.ndarray]
+    redrawn: int
+
+
+def _evaluate_chunk(evaluator: Any, resolved: ResolvedTolerances, metric: Metric, seed: int,
+                    keep: bool, limits: tuple[float | None, float | None] | None,
+                    bounds: tuple[int, int]) -> _ChunkOutput:
+    """Draw and evaluate samples ``start .. stop - 1`` (module level: picklable for pools)."""
+    start, stop = bounds
+    factors, redrawn = resolved.sample(seed, start, stop)
+    values = np.asarray(metric.evaluate(evaluator, factors), dtype=float)
+    sums: dict[str, np.ndarray] = {}
+    if values.ndim == 1:
+        columns = factors.T  # (k, n)
+        finite = np.isfinite(values)
+        if not finite.all():
+            columns = columns[:, finite]
+        v = values[finite] if not finite.all() else values
+        # no BLAS here: multithreaded GEMV on a busy machine costs more than it saves
+        sums = {"count": np.array(float(v.size)), "f": columns.sum(axis=1),
+                "ff": np.einsum("ij,ij->i", columns, columns), "fv": np.einsum("ij,j->i", columns, v),
+                "v": np.array(v.sum()), "vv": np.array(np.einsum("i,i->", v, v))}
+        if limits is not None:
+            lower, upper = limits
+            low = values < lower if lower is not None else np.zeros(values.shape, bool)
+            high = values > upper if upper is not None else np.zeros(values.shape, bool)
+            sums["low"] = np.array(float(low.sum()))
+            sums["high"] = np.array(float(high.sum()))
+            sums["nonfinite"] = np.array(float((~np.isfinite(values)).sum()))
+            sums["f_low"] = factors[low].sum(axis=0)
+            sums["f_high"] = factors[high].sum(axis=0)
+            sums["all_f"] = factors.sum(axis=0)
+            sums["all_ff"] = (factors * factors).sum(axis=0)
+            sums["all_count"] = np.array(float(values.size))
+    return _ChunkOutput(start, values, np.array(factors, dtype=float) if keep else None, sums, redrawn)
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """Samples of a metric over the tolerance distribution.
+
+    Attributes
+    ----------
+    metric
+        Metric name (``gain_db`` ...); ``label`` describes it, ``unit`` its unit.
+    samples
+        Metric of every sample, shape ``(n,)`` (or ``(n, m)`` for curves).
+    nominal_value
+        Metric of the nominal circuit.
+    paths, nominal
+        Toleranced elements and their nominal values.
+    factors
+        Sampled ``value / nominal``, shape ``(n, k)``, or ``None`` when not kept.
+    seed
+        The seed: ``monte_carlo(..., seed=result.seed)`` reproduces the samples.
+    chunk_size, block_size
+        Evaluation chunk and random-block sizes.
+    method
+        ``"rational"`` or ``"mna"`` (the evaluator used).
+    redrawn
+        Samples redrawn because a R, C or L value came out ``<= 0``.
+    elapsed
+        Wall time of the run (s).
+    streamed
+        Streaming sums (metric/element moments) used when factors are not kept.
+    limits
+        ``(lower, upper)`` passed to :func:`monte_carlo`, if any.
+    tolerances
+        One row per element (distribution, bounds) for reports.
+    """
+
+    metric: str
+    label: str
+    unit: str
+    samples: np.ndarray
+    nominal_value: Any
+    paths: tuple[str, ...]
+    nominal: np.ndarray
+    factors: np.ndarray | None
+    seed: int
+    chunk_size: int
+    block_size: int
+    method: str
+    redrawn: int = 0
+    elapsed: float = 0.0
+    streamed: Mapping[str, np.ndarray] = field(default_factory=dict)
+    limits: tuple[float | None, float | None] | None = None
+    tolerances: tuple[Mapping[str, Any], ...] = ()
+
+    # ------------------------------------------------------------ statistics
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.samples.shape[0])
+
+    @property
+    def finite(self) -> np.ndarray:
+        """The samples whose metric is finite (e.g. an f3db that was found)."""
+        return self.samples[np.isfinite(self.samples)] if self.samples.ndim == 1 else self.samples
+
+    @property
+    def mean(self) -> float:
+        """Mean of the finite samples."""
+        return float(np.mean(self.finite, axis=0)) if self.samples.ndim == 1 else np.mean(self.samples, axis=0)
+
+    @property
+    def std(self) -> float:
+        """Sample standard deviation (ddof = 1) of the finite samples."""
+        if self.samples.ndim != 1:
+            return np.std(self.samples, axis=0, ddof=1)
+        finite = self.finite
+        return float(np.std(finite, ddof=1)) if finite.size > 1 else float("nan")
+
+    @property
+    def min(self) -> float:
+        return float(np.min(self.finite)) if self.finite.size else float("nan")
+
+    @property
+    def max(self) -> float:
+        return float(np.max(self.finite)) if self.finite.size else float("nan")
+
+    def percentile(self, q: float | Sequence[float]) -> Any:
+        """Percentile(s) ``q`` (0-100) of the finite samples."""
+        return np.percentile(self.finite, q, axis=0)
+
+    @property
+    def values(self) -> dict[str, np.ndarray]:
+        """Sampled part values by element (needs ``factors``)."""
+        if self.factors is None:
+            raise AnalysisError("the sampled values were not kept (monte_carlo(..., keep_values=True))")
+        return {path: self.nominal[j] * self.factors[:, j] for j, path in enumerate(self.paths)}
+
+    def correlations(self) -> dict[str, float]:
+        """Pearson correlation of the metric with each element's value (ranked by magnitude)."""
+        if self.samples.ndim != 1:
+            raise AnalysisError("correlations need a scalar metric")
+        if self.factors is not None:
+            mask = np.isfinite(self.samples)
+            f = self.factors[mask]
+            v = self.samples[mask]
+            count = float(v.size)
+            sums = {"count": count, "f": f.sum(0), "ff": (f * f).sum(0), "fv": f.T @ v,
+                    "v": v.sum(), "vv": (v * v).sum()}
+        else:
+            sums = self.streamed
+        count = float(sums["count"])
+        mean_f = sums["f"] / count
+        mean_v = float(sums["v"]) / count
+        cov = sums["fv"] / count - mean_f * mean_v
+        var_f = sums["ff"] / count - mean_f ** 2
+        var_v = float(sums["vv"]) / count - mean_v ** 2
+        with np.errstate(invalid="ignore", divide="ignore"):
+            r = cov / np.sqrt(np.maximum(var_f, 0) * max(var_v, 0))
+        pairs = sorted(zip(self.paths, np.nan_to_num(r)), key=lambda item: -abs(item[1]))
+        return {path: float(value) for path, value in pairs}
+
+    def summary(self, percentiles: Sequence[float] = (0.135, 2.5, 50.0, 97.5, 99.865)) -> dict[str, Any]:
+        """Plain dictionary: n, mean, std, min, max, percentiles, seed, method..."""
+        if self.samples.ndim != 1:
+            raise AnalysisError("summary() needs a scalar metric")
+        finite = self.finite
+        data: dict[str, Any] = {
+            "metric": self.metric, "unit": self.unit, "label": self.label,
+            "n": self.n, "n_finite": int(finite.size),
+            "mean": self.mean, "std": self.std, "min": self.min, "max": self.max,
+            "nominal": float(self.nominal_value),
+            "percentiles": {f"{q:g}": float(v) for q, v in
+                            zip(percentiles, np.percentile(finite, percentiles))} if finite.size else {},
+            "seed": self.seed, "method": self.method, "chunk_size": self.chunk_size,
+            "block_size": self.block_size, "redrawn": self.redrawn, "elapsed_s": self.elapsed,
+            "elements": list(self.paths),
+        }
+        return data
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (with a yield block when limits were given)."""
+        data = self.summary()
+        if self.limits is not None:
+            data["yield"] = self.yield_analysis(lower=self.limits[0], upper=self.limits[1]).to_dict()
+        return data
+
+    def to_json(self) -> str:
+        """One-line JSON of :meth:`to_dict`."""
+        return json.dumps(_jsonable(self.to_dict()))
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV ``sample,<metric>[,<element>...]`` (element values when kept); atomic when ``path`` given."""
+        header = ["sample"]
+        columns: list[np.ndarray] = [np.arange(self.n)]
+        if self.samples.ndim == 1:
+            header.append(self.metric)
+            columns.append(self.samples)
+        else:
+            header += [f"{self.metric}_{j}" for j in range(self.samples.shape[1])]
+            columns += list(self.samples.T)
+        if self.factors is not None:
+            for j, name in enumerate(self.paths):
+                header.append(name)
+                columns.append(self.nominal[j] * self.factors[:, j])
+        table = np.column_stack(columns)
+        lines = [",".join(header)]
+        formats = ["%d"] + ["%.12g"] * (table.shape[1] - 1)
+        import io
+
+        buffer = io.StringIO()
+        np.savetxt(buffer, table, delimiter=",", fmt=formats)
+        text = lines[0] + "\n" + buffer.getvalue()
+        if path is not None:
+            from circuitlab.io.files import atomic_write_text
+
+            atomic_write_text(path, text, inputs=list(inputs))
+        return text
+
+    # --------------------------------------------------------------- yield
+    def yield_analysis(self, *, lower: float | None = None, upper: float | None = None,
+                       confidence: float = 0.95):
+        """Yield against ``lower``/``upper`` limits (see :func:`circuitlab.tolerance.yield_.yield_analysis`)."""
+        from circuitlab.tolerance.yield_ import yield_analysis
+
+        drivers_sums = None
+        if self.factors is None and self.limits == (lower, upper) and "low" in self.streamed:
+            drivers_sums = self.streamed
+        return yield_analysis(self.samples, lower=lower, upper=upper, confidence=confidence,
+                              factors=self.factors, paths=self.paths, streamed=drivers_sums,
+                              metric=self.metric, unit=self.unit)
+
+    # ---------------------------------------------------------------- plots
+    def plot(self, *, ax=None, kind: str = "histogram", element: str | None = None, bins: int = 80,
+             max_points: int = 20000):
+        """Histogram of the metric, or a scatter plot of the metric against ``element``'s value."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _figure, ax = plt.subplots(figsize=(6, 4))
+        if kind == "histogram":
+            ax.hist(self.finite, bins=bins, color="C0", alpha=0.8)
+            ax.axvline(float(self.nominal_value), color="k", lw=1, label="nominal")
+            if self.limits is not None:
+                for limit in self.limits:
+                    if limit is not None:
+                        ax.axvline(limit, color="C3", lw=1.5, ls="--")
+            ax.set_xlabel(f"{self.label} ({self.unit})" if self.unit else self.label)
+            ax.set_ylabel("samples")
+            ax.set_title(f"Monte Carlo, n = {self.n}, seed = {self.seed}")
+        elif kind == "scatter":
+            if element is None:
+                element = next(iter(self.correlations()))
+            values = self.values[self._path(element)]
+            step = max(1, self.n // max_points)
+            ax.plot(values[::step], self.samples[::step], ".", ms=2, alpha=0.5)
+            ax.set_xlabel(element)
+            ax.set_ylabel(f"{self.metric} ({self.unit})" if self.unit else self.metric)
+        else:
+            raise AnalysisError(f"unknown plot kind {kind!r} (use 'histogram' or 'scatter')")
+        ax.grid(True, alpha=0.3)
+        return ax
+
+    def _path(self, element: str) -> str:
+        for path in self.paths:
+            if path.lower() == element.lower():
+                return path
+        raise AnalysisError(f"{element!r} is not a toleranced element ({', '.join(self.paths)})")
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    return value
+
+
+def monte_carlo(
+    circuit: Any,
+    tolerances: Any,
+    metric: Metric,
+    *,
+    n: int,
+    seed: int | None = None,
+    chunk_size: int = DEFAULT_CHUNK,
+    executor: Executor | None = None,
+    method: str = "auto",
+    keep_values: bool | None = None,
+    limits: tuple[float | None, float | None] | None = None,
+    ideal_opamps: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> MonteCarloResult:
+    """Monte Carlo analysis of ``metric`` over the part tolerances.
+
+    Parameters
+    ----------
+    circuit
+        A :class:`~circuitlab.netlist.circuit.Circuit` (or a netlist path).
+    tolerances
+        A :class:`~circuitlab.tolerance.sampling.ToleranceSet`, a mapping
+        ``{"R*": "1%", "C*": "5%"}`` or a list of tolerance entries.
+    metric
+        A :class:`~circuitlab.tolerance.metrics.Metric` such as
+        ``GainDb("out", frequency=10e3)``.
+    n
+        Number of samples.
+    seed
+        Seed of the random streams; ``None`` draws a fresh one (recorded in
+        the result).
+    chunk_size
+        Samples evaluated per task (memory ~ ``chunk_size`` x a few hundred bytes).
+    executor
+        Any :class:`concurrent.futures.Executor`; chunks are mapped over it.
+        Everything sent must be picklable (custom samplers and metric
+        functions: module-level functions).  Results equal the serial ones.
+    method
+        ``"auto"``, ``"rational"`` or ``"mna"`` (see :mod:`.evaluators`).
+    keep_values
+        Keep the sampled factors (default: when ``n * k <= 5e6``).
+    limits
+        ``(lower, upper)`` specification limits; enables the yield block of
+        :meth:`MonteCarloResult.to_dict` and failure drivers without kept factors.
+    ideal_opamps
+        Replace every op-amp with an ideal one.
+    progress
+        Called as ``progress(done, n)`` after every chunk.
+
+    Returns
+    -------
+    MonteCarloResult
+    """
+    started = time.perf_counter()
+    n = int(n)
+    if n < 1:
+        raise ToleranceError(f"n must be a positive number of samples (got {n})")
+    chunk_size = int(chunk_size)
+    if chunk_size < 1:
+        raise ToleranceError(f"chunk_size must be positive (got {chunk_size})")
+    if not isinstance(metric, Metric):
+        raise AnalysisError(f"metric must be a circuitlab.tolerance.metrics.Metric (got {metric!r})")
+    if isinstance(circuit, (str, Path)):
+        from circuitlab.netlist.circuit import Circuit
+
+        circuit = Circuit.from_spice(circuit)
+    if seed is None:
+        seed = new_seed()
+    seed = int(seed)
+    if seed < 0:
+        raise ToleranceError(f"seed must be >= 0 (got {seed})")
+    resolved = as_tolerance_set(tolerances).resolve(circuit)
+    if limits is not None:
+        limits = (None if limits[0] is None else float(limits[0]),
+                  None if limits[1] is None else float(limits[1]))
+    evaluator = build_evaluator(
+        circuit, resolved, node=metric.node, reference=metric.reference, source=metric.source,
+        method="mna" if metric.domain == "dc" else method,
+        frequencies=metric.validation_frequencies(), ideal_opamps=ideal_opamps)
+    prepared = metric.prepare(evaluator)
+    nominal_value = prepared.evaluate(evaluator, np.ones((1, resolved.size)))[0]
+    keep = (n * resolved.size <= KEEP_VALUES_LIMIT) if keep_values is None else bool(keep_values)
+    task = functools.partial(_evaluate_chunk, evaluator, resolved, prepared, seed, keep, limits)
+    ranges = [(start, min(start + chunk_size, n)) for start in range(0, n, chunk_size)]
+    outputs: list[_ChunkOutput] = []
+    done = 0
+    iterator = map(task, ranges) if executor is None else executor.map(task, ranges)
+    for output in iterator:
+        outputs.append(output)
+        done += output.values.shape[0]
+        if progress is not None:
+            progress(done, n)
+    samples = outputs[0].values if len(outputs) == 1 else np.concatenate([o.values for o in outputs])
+    factors = None
+    if keep:
+        factors = outputs[0].factors if len(outputs) == 1 else np.concatenate([o.factors for o in outputs])
+    streamed: dict[str, np.ndarray] = {}
+    for output in outputs:
+        for key, value in output.sums.items():
+            streamed[key] = streamed[key] + value if key in streamed else np.array(value, dtype=float)
+    return MonteCarloResult(
+        metric=prepared.name, label=prepared.label(), unit=prepared.unit, samples=samples,
+        nominal_value=nominal_value, paths=resolved.paths, nominal=resolved.nominal,
+        factors=factors, seed=seed, chunk_size=chunk_size, block_size=resolved.block_size,
+        method=evaluator.method, redrawn=sum(o.redrawn for o in outputs),
+        elapsed=time.perf_counter() - started, streamed=streamed, limits=limits,
+        tolerances=tuple(resolved.describe()),
+    )

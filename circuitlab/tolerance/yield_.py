@@ -1,0 +1,208 @@
+"""Yield against specification limits: Wilson interval, Cpk and failure drivers.
+
+Examples
+--------
+>>> import numpy as np
+>>> samples = np.random.default_rng(0).normal(10.0, 1.0, 100000)
+>>> result = yield_analysis(samples, lower=8.0, upper=12.0)
+>>> round(result.yield_fraction, 2), round(result.cpk, 2)
+(0.95, 0.67)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from circuitlab.errors import AnalysisError
+
+__all__ = ["YieldResult", "yield_analysis", "wilson_interval"]
+
+
+def wilson_interval(passed: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion ``passed / n``."""
+    if n <= 0:
+        return (float("nan"), float("nan"))
+    if not 0 < confidence < 1:
+        raise AnalysisError(f"confidence must be between 0 and 1 (got {confidence})")
+    from scipy.special import ndtri
+
+    z = float(ndtri(0.5 + confidence / 2))
+    p = passed / n
+    denominator = 1 + z * z / n
+    center = (p + z * z / (2 * n)) / denominator
+    half = z / denominator * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return (max(0.0, center - half), min(1.0, center + half))
+
+
+@dataclass(frozen=True)
+class YieldResult:
+    """Yield of a Monte Carlo run against limits.
+
+    Attributes
+    ----------
+    n, passed
+        Samples and samples within the limits (non-finite metrics fail).
+    yield_fraction
+        ``passed / n``.
+    interval
+        Wilson interval at ``confidence``.
+    cp, cpk
+        Process capability ``(USL - LSL) / 6 sigma`` (both limits) and
+        ``min(USL - mean, mean - LSL) / 3 sigma``.
+    below, above
+        Samples below the lower and above the upper limit.
+    drivers
+        ``(element, r_low, r_high)`` ranked by ``max(|r_low|, |r_high|)``:
+        point-biserial correlation of "fails low" / "fails high" with the
+        element's value.  Empty when the factors were not available.
+    """
+
+    n: int
+    passed: int
+    yield_fraction: float
+    interval: tuple[float, float]
+    confidence: float
+    lower: float | None
+    upper: float | None
+    mean: float
+    std: float
+    cp: float | None
+    cpk: float | None
+    below: int
+    above: int
+    drivers: tuple[tuple[str, float, float], ...] = ()
+    metric: str = ""
+    unit: str = ""
+    samples: np.ndarray | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "n": self.n, "passed": self.passed, "yield": self.yield_fraction,
+            "interval": list(self.interval), "confidence": self.confidence,
+            "lower": self.lower, "upper": self.upper, "below": self.below, "above": self.above,
+            "cp": self.cp, "cpk": self.cpk,
+            "drivers": [{"element": e, "r_low": lo, "r_high": hi} for e, lo, hi in self.drivers],
+        }
+
+    def table(self) -> str:
+        """Text summary for terminals and reports."""
+        lines = [f"yield {self.yield_fraction * 100:.4g} % ({self.passed}/{self.n}), "
+                 f"{self.confidence * 100:g} % Wilson interval "
+                 f"[{self.interval[0] * 100:.4g} %, {self.interval[1] * 100:.4g} %]"]
+        if self.cpk is not None:
+            lines.append(f"Cpk {self.cpk:.3g}" + (f", Cp {self.cp:.3g}" if self.cp is not None else ""))
+        if self.drivers:
+            lines.append("failure drivers (correlation with failing low / high):")
+            for element, low, high in self.drivers:
+                lines.append(f"  {element:<12} {low:+.3f} {high:+.3f}")
+        return "\n".join(lines)
+
+    def plot(self, *, ax=None, bins: int = 80):
+        """Histogram of the metric with the limits (needs the samples)."""
+        import matplotlib.pyplot as plt
+
+        if self.samples is None:
+            raise AnalysisError("this yield result holds no samples to plot")
+        if ax is None:
+            _figure, ax = plt.subplots(figsize=(6, 4))
+        finite = self.samples[np.isfinite(self.samples)]
+        ax.hist(finite, bins=bins, color="C0", alpha=0.8)
+        for limit in (self.lower, self.upper):
+            if limit is not None:
+                ax.axvline(limit, color="C3", ls="--", lw=1.5)
+        ax.set_xlabel(f"{self.metric} ({self.unit})" if self.unit else self.metric)
+        ax.set_ylabel("samples")
+        ax.set_title(f"yield {self.yield_fraction * 100:.3g} %")
+        return ax
+
+
+def _point_biserial(count: float, f_sum: np.ndarray, ff_sum: np.ndarray,
+                    f_fail: np.ndarray, total: float) -> np.ndarray:
+    """Correlation of a 0/1 indicator with each column, from sums."""
+    p = count / total
+    if p <= 0 or p >= 1:
+        return np.zeros_like(f_sum)
+    mean = f_sum / total
+    variance = np.maximum(ff_sum / total - mean ** 2, 0)
+    covariance = f_fail / total - p * mean
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = covariance / np.sqrt(variance * p * (1 - p))
+    return np.nan_to_num(r)
+
+
+def yield_analysis(
+    samples: np.ndarray,
+    *,
+    lower: float | None = None,
+    upper: float | None = None,
+    confidence: float = 0.95,
+    factors: np.ndarray | None = None,
+    paths: Sequence[str] = (),
+    streamed: Mapping[str, np.ndarray] | None = None,
+    metric: str = "",
+    unit: str = "",
+) -> YieldResult:
+    """Yield of ``samples`` against ``lower`` and/or ``upper``.
+
+    ``factors`` (shape ``(n, k)``, element value / nominal) or the streamed
+    sums of :func:`~circuitlab.tolerance.montecarlo.monte_carlo` give the
+    failure drivers.
+    """
+    samples = np.asarray(samples, dtype=float)
+    if samples.ndim != 1:
+        raise AnalysisError("yield needs one metric value per sample")
+    if lower is None and upper is None:
+        raise AnalysisError("give a lower and/or an upper limit")
+    if lower is not None and upper is not None and lower > upper:
+        raise AnalysisError(f"lower limit {lower} is above the upper limit {upper}")
+    n = samples.size
+    finite = np.isfinite(samples)
+    below_mask = samples < lower if lower is not None else np.zeros(n, bool)
+    above_mask = samples > upper if upper is not None else np.zeros(n, bool)
+    failed = below_mask | above_mask | ~finite
+    passed = int(n - failed.sum())
+    values = samples[finite]
+    mean = float(values.mean()) if values.size else float("nan")
+    std = float(values.std(ddof=1)) if values.size > 1 else float("nan")
+    cp = cpk = None
+    if values.size > 1 and std > 0:
+        sides = []
+        if upper is not None:
+            sides.append((upper - mean) / (3 * std))
+        if lower is not None:
+            sides.append((mean - lower) / (3 * std))
+        cpk = float(min(sides))
+        if upper is not None and lower is not None:
+            cp = float((upper - lower) / (6 * std))
+    drivers: tuple[tuple[str, float, float], ...] = ()
+    if factors is not None and len(paths):
+        f = np.asarray(factors, dtype=float)
+        total = float(n)
+        f_sum, ff_sum = f.sum(0), (f * f).sum(0)
+        r_low = _point_biserial(float(below_mask.sum()), f_sum, ff_sum, f[below_mask].sum(0), total)
+        r_high = _point_biserial(float(above_mask.sum()), f_sum, ff_sum, f[above_mask].sum(0), total)
+        drivers = _rank(paths, r_low, r_high)
+    elif streamed is not None and len(paths):
+        total = float(streamed["all_count"])
+        r_low = _point_biserial(float(streamed["low"]), streamed["all_f"], streamed["all_ff"],
+                                streamed["f_low"], total)
+        r_high = _point_biserial(float(streamed["high"]), streamed["all_f"], streamed["all_ff"],
+                                 streamed["f_high"], total)
+        drivers = _rank(paths, r_low, r_high)
+    return YieldResult(
+        n=n, passed=passed, yield_fraction=passed / n if n else float("nan"),
+        interval=wilson_interval(passed, n, confidence), confidence=confidence,
+        lower=lower, upper=upper, mean=mean, std=std, cp=cp, cpk=cpk,
+        below=int(below_mask.sum()), above=int(above_mask.sum()), drivers=drivers,
+        metric=metric, unit=unit, samples=samples,
+    )
+
+
+def _rank(paths: Sequence[str], r_low: np.ndarray, r_high: np.ndarray) -> tuple[tuple[str, float, float], ...]:
+    rows = [(str(p), float(lo), float(hi)) for p, lo, hi in zip(paths, r_low, r_high)]
+    return tuple(sorted(rows, key=lambda row: -max(abs(row[1]), abs(row[2]))))
