@@ -408,3 +408,57 @@ def test_sos_export_matches_zpk_response_including_delay(method):
     n = 64
     _, (h_ref,) = sig.dimpulse((filt.z, filt.p, filt.k, 1 / fs), n=n)
     np.testing.assert_allclose(filt.impulse_response(n), h_ref[:, 0], rtol=1e-9, atol=1e-14)
+
+
+def test_origin_pole_zero_pair_is_cancelled():
+    wc = 2 * np.pi * 10.0
+    filt = discretize([0.0], [0.0, -wc], wc, 1_000.0, method="zoh")  # = wc/(s + wc)
+    plain = discretize([], [-wc], wc, 1_000.0, method="zoh")
+    f = np.array([0.0, 10.0, 300.0])
+    np.testing.assert_allclose(filt.frequency_response(f), plain.frequency_response(f), rtol=1e-13)
+    assert any("cancelled" in note for note in filt.notes)
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@st.composite
+def stable_systems(draw):
+    """Real stable systems with distinct poles, corners between 1 and 100 Hz; fs = 2 kHz."""
+    n_real = draw(st.integers(0, 3))
+    n_pairs = draw(st.integers(0 if n_real else 1, 2))
+    corner = st.floats(1.0, 100.0)
+    poles = [-2 * np.pi * draw(corner) * (1 + 0.01 * i) for i in range(n_real)]
+    for i in range(n_pairs):
+        w = 2 * np.pi * draw(corner) * (1 + 0.013 * i)
+        zeta = draw(st.floats(0.1, 0.9))
+        poles += [w * (-zeta + 1j * math.sqrt(1 - zeta**2)), w * (-zeta - 1j * math.sqrt(1 - zeta**2))]
+    n_zero = draw(st.integers(0, n_real))  # real zeros only, never more than the poles
+    zeros = [draw(st.sampled_from([0.0, -2 * np.pi * 3.0, 2 * np.pi * 40.0])) for _ in range(n_zero)]
+    return np.array(zeros, float), np.array(poles, complex), draw(st.floats(0.1, 10.0))
+
+
+@settings(max_examples=30, deadline=None)
+@given(stable_systems())
+def test_property_tustin_zoh_impulse_oracles(system):
+    z, p, k = system
+    fs = 2_000.0
+    T = 1 / fs
+    f = np.geomspace(0.5, 900.0, 40)
+    tustin = discretize(z, p, k, fs, method="tustin")
+    zr, pr, kr = sig.bilinear_zpk(z, p, k, fs)
+    _, h_ref = sig.freqz_zpk(zr, pr, kr, worN=f, fs=fs)
+    np.testing.assert_allclose(tustin.frequency_response(f), h_ref, rtol=1e-9, atol=1e-14)
+    n = 300
+    t = np.arange(n) * T
+    step_sp, step_d = residue_response(z, p, k, t, extra_pole_at_zero=True)
+    analog_step = step_sp + step_d
+    zoh = discretize(z, p, k, fs, method="zoh")
+    scale = max(np.max(np.abs(analog_step)), 1e-300)
+    assert np.max(np.abs(zoh.step_response(n) - analog_step)) <= 1e-7 * scale
+    imp_sp, direct = residue_response(z, p, k, t)
+    impulse = discretize(z, p, k, fs, method="impulse", discontinuity_correction=False)
+    expected = T * imp_sp
+    expected[0] += direct
+    assert np.max(np.abs(impulse.impulse_response(n) - expected)) <= 1e-7 * np.max(np.abs(expected))

@@ -605,8 +605,88 @@ def _transmission_zeros(A: NDArray, B: NDArray, C: NDArray, D: NDArray) -> NDArr
     alpha, beta = eig(M, N, right=False, homogeneous_eigvals=True)
     scale = max(np.linalg.norm(M, 1), 1.0)
     finite = np.abs(beta) > 1e-9 * np.abs(alpha) / scale + 1e-300
-    finite &= np.abs(alpha) < 1e8 * np.abs(beta)
+    finite &= np.abs(alpha) < 1e8 * scale * np.abs(beta)
     return alpha[finite] / beta[finite]
+
+
+def _delta_form(A: NDArray, T: float) -> tuple[NDArray, NDArray, NDArray]:
+    """``e^(A T)``, ``Phi = (e^(A T) - I) / T`` and ``Gamma = int_0^T e^(A tau) dtau``.
+
+    ``Phi = A Gamma / T`` has no cancellation, so the discrete model stays well
+    conditioned however fast the sampling (the delta operator, w = (z - 1) / T).
+    """
+    from scipy.linalg import expm
+
+    n = A.shape[0]
+    block = np.zeros((2 * n, 2 * n))
+    block[:n, :n] = A * T
+    block[:n, n:] = np.eye(n) * T
+    E = expm(block)
+    Ad, Gamma = E[:n, :n], E[:n, n:]
+    return Ad, A @ Gamma / T, Gamma
+
+
+def _refine_zeros(
+    A: NDArray,
+    B: NDArray,
+    C: NDArray,
+    D: NDArray,
+    zeros: NDArray[np.complex128],
+    poles: NDArray[np.complex128],
+    max_iterations: int = 100,
+) -> NDArray[np.complex128]:
+    """Polish the zeros of ``G(w) = C (wI - A)^-1 B + D`` (poles ``poles``) together.
+
+    The pencil's eigenvalues can be much less accurate than the model itself for
+    zeros far outside the spectrum of ``A`` (the sampling zeros of a fast-sampled
+    hold equivalent).  The Ehrlich-Aberth iteration on the numerator
+    ``N = G * prod(w - poles)`` (``N'/N = G'/G + sum 1/(w - pole)``), started
+    from the pencil's zeros, brings all of them to the accuracy the model
+    supports without two estimates collapsing onto one root.  If it breaks down
+    the pencil's values are returned unchanged (the caller checks the result).
+    """
+    n = A.shape[0]
+    m = zeros.size
+    if n == 0 or m == 0:
+        return zeros
+    eye = np.eye(n)
+    b = B[:, 0].astype(complex)
+    c = C[0].astype(complex)
+    d = complex(D[0, 0])
+
+    def log_derivative(w: complex) -> complex:
+        x = np.linalg.solve(w * eye - A, b)
+        y = np.linalg.solve(w * eye - A, x)
+        value = complex(c @ x + d)
+        if value == 0:
+            return complex("inf")
+        return complex(-(c @ y)) / value + complex(np.sum(1.0 / (w - poles)))
+
+    scale = max(float(np.max(np.abs(zeros))), float(np.max(np.abs(poles), initial=0.0)), 1.0)
+    # start slightly off the real axis: real starting points of a real function
+    # would stay real and could never reach a complex pair
+    turn = np.exp(1j * (0.3 + 0.7 * np.arange(m) / max(m, 1)))
+    w = np.array(zeros, dtype=complex) + 1e-4 * np.maximum(np.abs(zeros), 1e-6 * scale) * turn
+    try:
+        with np.errstate(all="ignore"):
+            for _ in range(max_iterations):
+                largest = 0.0
+                for i in range(m):
+                    ratio = log_derivative(w[i])
+                    if not np.isfinite(ratio):
+                        continue  # exactly on a root
+                    others = np.delete(w, i)
+                    correction = ratio - (np.sum(1.0 / (w[i] - others)) if others.size else 0.0)
+                    step = 1.0 / correction
+                    if not np.isfinite(step):
+                        raise FloatingPointError
+                    w[i] -= step
+                    largest = max(largest, abs(step) / max(abs(w[i]), 1e-3 * scale))
+                if largest < 1e-12:
+                    break
+    except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError):
+        return zeros
+    return w if np.all(np.isfinite(w)) else zeros
 
 
 def _ss_response(A, B, C, D, point: complex) -> complex:
@@ -639,22 +719,28 @@ def _pair_conjugates(roots: NDArray[np.complex128]) -> NDArray[np.complex128]:
 
 
 def _zpk_from_discrete_ss(
-    A: NDArray,
-    B: NDArray,
+    Phi: NDArray,
+    Bw: NDArray,
     C: NDArray,
     D: NDArray,
     poles: NDArray,
+    T: float,
     *,
+    poles_s: NDArray,
     n_at_one: int = 0,
     snap_one: int = 0,
     prefix_scale: float = 1.0,
 ) -> tuple[NDArray, float, list[str]]:
-    """Zeros and gain of ``H(z) = prefix_scale (z - 1)**n_at_one G(z)``, ``G = (A, B, C, D)``.
+    """Zeros and gain of ``H(z) = prefix_scale (z - 1)**n_at_one G(z)``.
 
-    ``snap_one`` zeros of ``G`` nearest to 1 (within 1e-4) are set to exactly 1.
+    ``G(z) = C (w I - Phi)^-1 Bw + D`` with ``w = (z - 1) / T`` (delta form of the
+    discrete model ``(I + T Phi, T Bw, C, D)``); its zeros are found in ``w``
+    and mapped to ``z = 1 + T w``.  ``snap_one`` zeros nearest to 1 (within
+    1e-4) are set to exactly 1.
     """
     notes: list[str] = []
-    zeros = _transmission_zeros(A, B, C, D)
+    delta_poles = np.expm1(poles_s * T) / T
+    zeros = 1.0 + T * _refine_zeros(Phi, Bw, C, D, _transmission_zeros(Phi, Bw, C, D), delta_poles)
     if snap_one and zeros.size:
         order = [i for i in np.argsort(np.abs(zeros - 1.0))[:snap_one] if abs(zeros[i] - 1.0) < 1e-4]
         zeros = np.concatenate([np.ones(len(order), complex), _pair_conjugates(np.delete(zeros, order))])
@@ -667,7 +753,8 @@ def _zpk_from_discrete_ss(
         notes.append(f"{n_at_one} discrete zero(s) exactly at z = 1 (exact factor of the hold)")
 
     def response(point: complex) -> complex:
-        return prefix_scale * (point - 1.0) ** n_at_one * _ss_response(A, B, C, D, point)
+        w = (point - 1.0) / T
+        return prefix_scale * (point - 1.0) ** n_at_one * _ss_response(Phi, Bw, C, D, w)
 
     # gain from a point on the unit circle far from every root
     theta = np.linspace(0.05, 0.95, 37) * np.pi
@@ -799,7 +886,6 @@ def _response_peak_frequency(zeros, poles, gain, fs) -> float:
 
 
 def _via_state_space(zeros, poles, gain, fs, method, discontinuity_correction):
-    from scipy.linalg import expm
     from scipy.signal import cont2discrete
 
     if zeros.size > poles.size:
@@ -820,17 +906,20 @@ def _via_state_space(zeros, poles, gain, fs, method, discontinuity_correction):
     if c:
         keep = np.ones(zeros.size, bool)
         keep[np.flatnonzero(zeros == 0)[:c]] = False
-        Ag, Bg, Cg, Dg = _state_space_from_zpk(zeros[keep], poles, gain)
-        Ad = expm(Ag * T)
+        Ag, Bg, Cg, _ = _state_space_from_zpk(zeros[keep], poles, gain)
+        _, Phi, _ = _delta_form(Ag, T)
         zd, k, more = _zpk_from_discrete_ss(
-            Ad, Bg, Cg, np.zeros((1, 1)), pd, n_at_one=c, prefix_scale=T ** (1 - c)
+            Phi, Bg / T, Cg, np.zeros((1, 1)), pd, T, poles_s=poles, n_at_one=c,
+            prefix_scale=T ** (1 - c),
         )
         return zd, pd, k, notes + more
     A, B, C, D = _state_space_from_zpk(zeros, poles, gain)
-    if method in ("zoh", "foh"):
-        Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), T, method=method)
+    Ad, Phi, Gamma = _delta_form(A, T)
+    if method == "zoh":
+        Bd, Cd, Dd = Gamma @ B, C, D
+    elif method == "foh":
+        _, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), T, method="foh")
     else:  # impulse
-        Ad = expm(A * T)
         Bd = Ad @ B * T
         Cd = C
         jump = C @ B * T
@@ -841,7 +930,7 @@ def _via_state_space(zeros, poles, gain, fs, method, discontinuity_correction):
         if abs(D[0, 0]) > 0:
             notes.append("proper system: direct term D added to h[0] (Dirac area)")
     snap = 1 if (method == "foh" and m == 1) else 0
-    zd, k, more = _zpk_from_discrete_ss(Ad, Bd, Cd, Dd, pd, snap_one=snap)
+    zd, k, more = _zpk_from_discrete_ss(Phi, Bd / T, Cd, Dd, pd, T, poles_s=poles, snap_one=snap)
     return zd, pd, k, notes + more
 
 
@@ -894,7 +983,8 @@ def discretize(
         Analog roots in rad/s (s-domain), real or in conjugate pairs.  Zeros at
         infinity are implied by ``len(poles) > len(zeros)``.  Roots whose
         magnitude is below 1e-9 of the largest root are taken to be at
-        ``s = 0`` exactly.
+        ``s = 0`` exactly; pole-zero pairs at ``s = 0`` are cancelled (other
+        near-cancellations are kept as given).
     gain
         Real gain of ``H(s) = gain * prod(s - zeros) / prod(s - poles)``.
     fs
@@ -966,6 +1056,10 @@ def discretize(
     scale = float(np.max(np.abs(np.concatenate([z, p])), initial=0.0))
     z = _snap_origin(_check_conjugate(z, "zeros", scale), scale)
     p = _snap_origin(_check_conjugate(p, "poles", scale), scale)
+    cancelled = min(int(np.sum(z == 0)), int(np.sum(p == 0)))
+    if cancelled:
+        z = np.delete(z, np.flatnonzero(z == 0)[:cancelled])
+        p = np.delete(p, np.flatnonzero(p == 0)[:cancelled])
     if z.size > p.size:
         raise SpecificationError(
             f"improper analog system ({z.size} zeros, {p.size} poles): it has no causal "
@@ -984,6 +1078,8 @@ def discretize(
             z, p, gain, fs, method,
             True if discontinuity_correction is None else bool(discontinuity_correction),
         )
+    if cancelled:
+        notes.insert(0, f"{cancelled} pole-zero pair(s) at s = 0 cancelled")
     filt = DiscreteFilter(
         z=_readonly(zd), p=_readonly(pd), k=float(k), fs=fs, method=method, prewarp=prewarp,
         analog_zeros=_readonly(z), analog_poles=_readonly(p), analog_gain=gain,
