@@ -208,7 +208,13 @@ def open_loop_gain(frequency: Any, a0: float, gbw: float) -> np.ndarray:
 def _hz(value: float) -> str:
     from circuitlab.values import format_engineering
 
-    return format_engineering(value, "Hz", digits=4)
+    return format_engineering(float(f"{value:.4g}"), "Hz", digits=4)
+
+
+def _hz3(value: float) -> str:
+    from circuitlab.values import format_engineering
+
+    return format_engineering(float(f"{value:.3g}"), "Hz", digits=3)
 
 
 def _decorate_frequency_axes(axes: Sequence[Any]) -> None:
@@ -245,6 +251,11 @@ def _draw_limits(magnitude_ax: Any, phase_ax: Any | None, limits: Sequence[SpecL
                     ax.axvline(limit.target, color="#7d3c98", lw=1.2, ls="-.",
                                label=limit.label if ax is magnitude_ax else None)
         elif limit.kind == "gain_db":
+            if limit.at_hz is not None and (limit.low is None) != (limit.high is None):
+                bound = limit.high if limit.high is not None else limit.low
+                magnitude_ax.plot([limit.at_hz], [bound], "v" if limit.high is not None else "^", ms=9,
+                                  color=_LIMIT_COLOR, label=limit.label, zorder=5)
+                continue
             if limit.at_hz is not None:
                 low = limit.low if limit.low is not None else limit.target
                 high = limit.high if limit.high is not None else limit.target
@@ -265,6 +276,16 @@ def _draw_limits(magnitude_ax: Any, phase_ax: Any | None, limits: Sequence[SpecL
         del index
 
 
+def _phase_deg(response: np.ndarray, magnitude_db: np.ndarray, unwrap: bool) -> np.ndarray:
+    phase = np.degrees(np.unwrap(np.angle(response), axis=-1) if unwrap else np.angle(response))
+    if unwrap and phase.size:
+        at_peak = phase[..., [int(np.nanargmax(magnitude_db))]] if phase.ndim == 1 else None
+        if at_peak is not None:
+            turns = np.ceil((at_peak - 180.0) / 360.0)
+            phase = phase - 360.0 * turns
+    return phase
+
+
 def bode_figure(
     frequency: Any,
     response: Any,
@@ -275,6 +296,7 @@ def bode_figure(
     mark_minus_3db: bool = True,
     reference_db: float | None = None,
     unwrap: bool = True,
+    reference: tuple[Any, str] | None = None,
     size: tuple[float, float] = (8.0, 6.0),
 ) -> Any:
     """Bode magnitude and phase of one complex response with its −3 dB points and limits.
@@ -293,7 +315,12 @@ def bode_figure(
     reference_db
         Reference level of the −3 dB points; default the peak magnitude.
     unwrap
-        Unwrap the phase along frequency.
+        Unwrap the phase along frequency (then shifted by a multiple of 360°
+        so that the phase at the peak of the magnitude lies in (−180°, 180°]).
+    reference
+        ``(response, label)`` of a second response drawn thin and dashed
+        (e.g. the same circuit with ideal op-amps, against which limits
+        measured with ideal op-amps are judged).
 
     Returns
     -------
@@ -306,8 +333,14 @@ def bode_figure(
     figure, (magnitude_ax, phase_ax) = new_figure(rows=2, sharex=True, size=size, height_ratios=(3, 2))
     with np.errstate(divide="ignore"):
         magnitude_db = 20 * np.log10(np.abs(response))
-    phase = np.degrees(np.unwrap(np.angle(response)) if unwrap else np.angle(response))
+    phase = _phase_deg(response, magnitude_db, unwrap)
     _draw_limits(magnitude_ax, phase_ax, limits)
+    if reference is not None:
+        other = np.asarray(reference[0], dtype=complex)
+        with np.errstate(divide="ignore"):
+            other_db = 20 * np.log10(np.abs(other))
+        magnitude_ax.plot(frequency, other_db, color="#7f8c8d", lw=1.0, ls="--", label=reference[1])
+        phase_ax.plot(frequency, _phase_deg(other, other_db, unwrap), color="#7f8c8d", lw=1.0, ls="--")
     magnitude_ax.plot(frequency, magnitude_db, color="black", lw=1.6, label=label or "|H|")
     phase_ax.plot(frequency, phase, color="black", lw=1.4)
     if mark_minus_3db:
@@ -379,7 +412,7 @@ def family_figure(
     colors = _colors(len(labels))
     with np.errstate(divide="ignore"):
         magnitude = 20 * np.log10(np.abs(responses))
-    phase = np.degrees(np.unwrap(np.angle(responses), axis=-1))
+    phase = np.array([_phase_deg(row, row_db, True) for row, row_db in zip(responses, magnitude)])
     for k, label in enumerate(labels):
         nominal = highlight is not None and k == highlight
         style = {"color": "black" if nominal else colors[k], "lw": 2.2 if nominal else 1.3}
@@ -432,10 +465,22 @@ def gbw_figure(
     if band_hz is not None:
         ax.axvspan(band_hz[0], band_hz[1], color=_BAND_COLOR, alpha=0.08, lw=0,
                    label=f"band of interest {_hz(band_hz[0])} – {_hz(band_hz[1])}")
-    colors = _colors(max(len(stages), 1))
+    # stages with the same model and the same noise gain (e.g. two buffers) share one curve and label
+    groups: list[tuple[StageGain, list[str]]] = []
+    for stage in stages:
+        for first, names in groups:
+            if (first.a0, first.gbw) == (stage.a0, stage.gbw) and first.frequency.shape == stage.frequency.shape \
+                    and np.allclose(first.frequency, stage.frequency) \
+                    and np.allclose(np.abs(first.noise_gain), np.abs(stage.noise_gain), rtol=1e-6):
+                names.append(stage.name)
+                break
+        else:
+            groups.append((stage, [stage.name]))
+    colors = _colors(max(len(groups), 1))
     drawn_models: set[tuple[float, float]] = set()
     frequency_all: list[np.ndarray] = []
-    for k, stage in enumerate(stages):
+    for k, (stage, names) in enumerate(groups):
+        name = ", ".join(names)
         frequency = np.asarray(stage.frequency, dtype=float)
         frequency_all.append(frequency)
         key = (float(stage.a0), float(stage.gbw))
@@ -444,12 +489,12 @@ def gbw_figure(
             ax.plot(frequency, 20 * np.log10(np.abs(open_loop_gain(frequency, *key))), color="#7d3c98", lw=1.8,
                     label=f"open loop A0/(1+jf/fp): A0 = {key[0]:.3g}, GBW = {_hz(key[1])}")
         noise_db = 20 * np.log10(np.abs(stage.noise_gain))
-        ax.plot(frequency, noise_db, color=colors[k], lw=1.5, ls="--", label=f"{stage.name} noise gain 1/β")
+        ax.plot(frequency, noise_db, color=colors[k], lw=1.5, ls="--", label=f"{name} noise gain 1/β")
         bandwidth = stage.closed_loop_bandwidth
         if math.isfinite(bandwidth):
             level = float(np.interp(np.log10(bandwidth), np.log10(frequency), noise_db))
             ax.plot([bandwidth], [level], "o", color=colors[k], ms=6, zorder=5)
-            ax.annotate(f"{stage.name}: closed-loop BW {_hz(bandwidth)}", (bandwidth, level), xytext=(6, 6),
+            ax.annotate(f"{name}: closed-loop BW {_hz3(bandwidth)}", (bandwidth, level), xytext=(6, 6),
                         textcoords="offset points", fontsize=8, color=colors[k])
     if overall is not None:
         frequency, response = (np.asarray(overall[0], dtype=float), np.asarray(overall[1], dtype=complex))

@@ -1,0 +1,79 @@
+"""``circuitlab report DESIGN -o DIR``: self-contained HTML report plus PNG/SVG figures.
+
+Example::
+
+    circuitlab report designs/slip_stage -o slip_report
+
+Runs with the built-in engine only.  Progress messages go to stderr; the
+paths written are printed on stdout (or one JSON object with ``--json``).
+The output folder must lie outside the design folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+
+def _family(text: str) -> tuple[str, list[float]]:
+    from circuitlab.values import try_parse_value
+
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"expected NAME=V1,V2,..., got {text!r}")
+    name, _, values_text = text.partition("=")
+    values = []
+    for part in values_text.split(","):
+        value = try_parse_value(part.strip())
+        if value is None or value <= 0:
+            raise argparse.ArgumentTypeError(f"cannot read {part!r} as a positive value in --family")
+        values.append(value)
+    if not name.strip() or not values:
+        raise argparse.ArgumentTypeError(f"expected NAME=V1,V2,..., got {text!r}")
+    return name.strip(), values
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("design", help="design folder (or its design.toml)")
+    parser.add_argument("-o", "--output", required=True, metavar="DIR",
+                        help="output folder (created; must be outside the design folder)")
+    parser.add_argument("--family", type=_family, metavar="NAME=V1,V2,...",
+                        help="element and values of the family figure (default chosen from the circuit)")
+    parser.add_argument("--no-transient", action="store_true", help="skip the envelope response to a burst")
+    parser.add_argument("--no-svg", action="store_true", help="write PNG figure files only")
+    parser.add_argument("--json", action="store_true", help="print the written paths as one JSON object")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
+
+
+def run(args: argparse.Namespace) -> int:
+    from circuitlab.report.build import build_report
+
+    started = time.perf_counter()
+
+    def progress(message: str) -> None:
+        if not args.quiet:
+            print(f"circuitlab report: [{time.perf_counter() - started:5.1f} s] {message}", file=sys.stderr,
+                  flush=True)
+
+    result = build_report(args.design, args.output, family=args.family, transient=not args.no_transient,
+                          formats=("png",) if args.no_svg else ("png", "svg"), progress=progress)
+    for note in result.notes:
+        progress(f"note: {note}")
+    if args.json:
+        import json
+
+        print(json.dumps({
+            "folder": str(result.folder),
+            "html": str(result.html),
+            "figures": {name: [str(png), str(svg)] for name, (png, svg) in result.figures.items()},
+            "files": [str(p) for p in result.files],
+            "notes": list(result.notes),
+            "seconds": round(result.seconds, 3),
+        }, indent=2))
+    else:
+        print(result.html)
+        for path in result.files:
+            if path != result.html:
+                print(path)
+    progress(f"done: {result.html}")
+    return 0
