@@ -1,0 +1,409 @@
+"""Sensitivities, extreme-value analysis, corners, and their comparison with Monte Carlo.
+
+* :func:`sensitivities` — ``dM / d ln x_i`` of a metric ``M`` for every
+  toleranced element, by central differences with every element perturbed in
+  *one* batched evaluation (rows ``x_i * exp(±h)``), or symbolically
+  (``method="symbolic"``: derivatives of the symbolic transfer function of
+  :mod:`circuitlab.symbolic.transfer`, for gain and phase metrics).  The
+  normalized sensitivity is ``(dM/M) / (dx/x)``.
+* :func:`extreme_value_analysis` — linear worst case: ``M ± sum |dM/dln x_i| * tol_i``
+  (each element at the limit of its tolerance band, correlated parts combined).
+* :func:`corners` — all ``2^k`` corners when ``k <= 12`` (one batch),
+  otherwise the two sensitivity-signed corners.
+* :func:`worst_case` — all of the above plus the first-order standard deviation
+  ``sqrt(S^T Cov S)`` and, if given, the Monte Carlo extremes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from circuitlab.errors import AnalysisError
+from circuitlab.tolerance.evaluators import build_evaluator
+from circuitlab.tolerance.metrics import GainDb, Metric, PhaseDeg
+from circuitlab.tolerance.sampling import ResolvedTolerances, as_tolerance_set
+
+__all__ = [
+    "SensitivityResult",
+    "ExtremeValueResult",
+    "CornerResult",
+    "WorstCaseResult",
+    "sensitivities",
+    "extreme_value_analysis",
+    "corners",
+    "worst_case",
+    "MAX_EXHAUSTIVE_CORNERS",
+]
+
+MAX_EXHAUSTIVE_CORNERS = 12
+
+
+@dataclass(frozen=True)
+class _Problem:
+    circuit: Any
+    tolerances: Any
+    resolved: ResolvedTolerances
+    metric: Metric
+    evaluator: Any
+
+
+def _setup(circuit: Any, tolerances: Any, metric: Metric, method: str, ideal_opamps: bool) -> _Problem:
+    if isinstance(circuit, str):
+        from circuitlab.netlist.circuit import Circuit
+
+        circuit = Circuit.from_spice(circuit)
+    tolerances = as_tolerance_set(tolerances)
+    resolved = tolerances.resolve(circuit)
+    evaluator = build_evaluator(
+        circuit, resolved, node=metric.node, reference=metric.reference, source=metric.source,
+        method="mna" if metric.domain == "dc" else method,
+        frequencies=metric.validation_frequencies(), ideal_opamps=ideal_opamps)
+    return _Problem(circuit, tolerances, resolved, metric.prepare(evaluator), evaluator)
+
+
+def _evaluate(problem: _Problem, factors: np.ndarray) -> np.ndarray:
+    values = np.asarray(problem.metric.evaluate(problem.evaluator, np.asarray(factors, dtype=float)))
+    if values.ndim != 1:
+        raise AnalysisError("worst-case analysis needs a scalar metric (one value per sample)")
+    return values
+
+
+@dataclass(frozen=True)
+class SensitivityResult:
+    """Sensitivities of one metric to every toleranced element.
+
+    Attributes
+    ----------
+    paths
+        Toleranced elements.
+    nominal_value
+        Metric of the nominal circuit.
+    derivative
+        ``dM / d ln x`` (metric units per unit relative change), shape ``(k,)``.
+    normalized
+        ``(dM / M) / (dx / x)``; NaN when ``M`` is 0.
+    method
+        ``"numeric"`` (central differences, step ``step`` in ``ln x``) or ``"symbolic"``.
+    """
+
+    metric: str
+    unit: str
+    paths: tuple[str, ...]
+    nominal_value: float
+    derivative: np.ndarray
+    normalized: np.ndarray
+    method: str
+    step: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"metric": self.metric, "unit": self.unit, "nominal": self.nominal_value,
+                "method": self.method, "step": self.step,
+                "elements": {p: {"derivative": float(d), "normalized": _finite(s)}
+                             for p, d, s in zip(self.paths, self.derivative, self.normalized)}}
+
+    def table(self) -> str:
+        lines = [f"{'element':<12} {'dM/dlnx':>14} {'normalized':>12}"]
+        order = np.argsort(-np.abs(self.derivative))
+        for j in order:
+            lines.append(f"{self.paths[j]:<12} {self.derivative[j]:>14.6g} {self.normalized[j]:>12.6g}")
+        return "\n".join(lines)
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def sensitivities(
+    circuit: Any,
+    tolerances: Any,
+    metric: Metric,
+    *,
+    step: float = 1e-4,
+    method: str = "numeric",
+    evaluator_method: str = "auto",
+    ideal_opamps: bool = False,
+) -> SensitivityResult:
+    """Sensitivities of ``metric`` to every toleranced element.
+
+    Parameters
+    ----------
+    step
+        Relative step ``h`` of the central differences (rows ``x * exp(±h)``).
+    method
+        ``"numeric"`` or ``"symbolic"`` (gain_db / phase_deg metrics; uses
+        :func:`circuitlab.symbolic.transfer.transfer_function`).
+    evaluator_method
+        Evaluator of the numeric differences (``auto``, ``rational``, ``mna``).
+    """
+    problem = _setup(circuit, tolerances, metric, evaluator_method, ideal_opamps)
+    return _sensitivities(problem, step=step, method=method, ideal_opamps=ideal_opamps)
+
+
+def _sensitivities(problem: _Problem, *, step: float, method: str, ideal_opamps: bool) -> SensitivityResult:
+    k = problem.resolved.size
+    metric = problem.metric
+    if method == "numeric":
+        if not (0 < step < 0.1):
+            raise AnalysisError(f"the sensitivity step must be in (0, 0.1) (got {step})")
+        factors = np.ones((2 * k + 1, k))
+        for j in range(k):
+            factors[1 + 2 * j, j] = math.exp(step)
+            factors[2 + 2 * j, j] = math.exp(-step)
+        values = _evaluate(problem, factors)
+        nominal = float(values[0])
+        derivative = (values[1::2] - values[2::2]) / (2 * step)
+    elif method == "symbolic":
+        nominal = float(_evaluate(problem, np.ones((1, k)))[0])
+        derivative = _symbolic_derivatives(problem, ideal_opamps)
+        step = None
+    else:
+        raise AnalysisError(f"unknown sensitivity method {method!r} (use numeric or symbolic)")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        normalized = derivative / nominal if nominal != 0 else np.full(k, np.nan)
+    return SensitivityResult(metric.name, metric.unit, problem.resolved.paths, nominal,
+                             np.asarray(derivative, dtype=float), np.asarray(normalized, dtype=float),
+                             method, step)
+
+
+def _symbolic_derivatives(problem: _Problem, ideal_opamps: bool) -> np.ndarray:
+    """d(gain_db or phase_deg)/d ln x from the symbolic transfer function."""
+    import sympy
+
+    from circuitlab.netlist.circuit import symbol_name
+    from circuitlab.symbolic.transfer import transfer_function
+
+    metric = problem.metric
+    if not isinstance(metric, (GainDb, PhaseDeg)):
+        raise AnalysisError("symbolic sensitivities are available for gain_db and phase_deg metrics")
+    if any(letter == "param" for letter in problem.resolved.letters):
+        raise AnalysisError("symbolic sensitivities need element tolerances (not .param)")
+    result = transfer_function(problem.circuit, node=metric.node, reference=metric.reference,
+                               source=metric.source, symbolic=True, ideal_opamps=ideal_opamps)
+    numerator = result.numerator.as_expr()
+    denominator = result.denominator.as_expr()
+    generators = {str(g): g for g in result.generators}
+    s = next((g for g in result.generators if str(g) == "s"), sympy.Symbol("s"))
+    substitutions: dict[Any, Any] = {s: sympy.I * 2 * sympy.pi * sympy.nsimplify(metric.frequency)}
+    nominal = getattr(result, "nominal", {}) or {}
+    for key, value in dict(nominal).items():
+        symbol = key if isinstance(key, sympy.Symbol) else generators.get(str(key))
+        if symbol is not None:
+            substitutions[symbol] = sympy.nsimplify(value) if not isinstance(value, sympy.Basic) else value
+    derivatives = []
+    for path in problem.resolved.paths:
+        symbol = generators.get(symbol_name(path))
+        if symbol is None:
+            derivatives.append(0.0)
+            continue
+        log_derivative = symbol * (sympy.diff(numerator, symbol) / numerator
+                                   - sympy.diff(denominator, symbol) / denominator)
+        value = complex(sympy.N(log_derivative.subs(substitutions), 30))
+        derivatives.append(20 / math.log(10) * value.real if isinstance(metric, GainDb)
+                           else math.degrees(value.imag))
+    return np.array(derivatives)
+
+
+@dataclass(frozen=True)
+class ExtremeValueResult:
+    """Linear extreme-value bounds ``low <= M <= high``.
+
+    ``contributions`` holds each element's ``(down, up)`` change of the
+    metric at the limits of its tolerance band (first order).
+    """
+
+    nominal_value: float
+    low: float
+    high: float
+    contributions: Mapping[str, tuple[float, float]]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"nominal": self.nominal_value, "low": self.low, "high": self.high,
+                "contributions": {k: list(v) for k, v in self.contributions.items()}}
+
+
+def _eva(sensitivity: SensitivityResult, resolved: ResolvedTolerances) -> ExtremeValueResult:
+    low_factor, high_factor = resolved.bounds()
+    down = sensitivity.derivative * np.log(low_factor)
+    up = sensitivity.derivative * np.log(high_factor)
+    low = sensitivity.nominal_value + float(np.sum(np.minimum(down, up)))
+    high = sensitivity.nominal_value + float(np.sum(np.maximum(down, up)))
+    return ExtremeValueResult(sensitivity.nominal_value, low, high,
+                              {p: (float(d), float(u)) for p, d, u in zip(resolved.paths, down, up)})
+
+
+def extreme_value_analysis(circuit: Any, tolerances: Any, metric: Metric, *, step: float = 1e-4,
+                           method: str = "auto", ideal_opamps: bool = False) -> ExtremeValueResult:
+    """Linear worst case from the sensitivities and the tolerance bands."""
+    problem = _setup(circuit, tolerances, metric, method, ideal_opamps)
+    return _eva(_sensitivities(problem, step=step, method="numeric", ideal_opamps=ideal_opamps),
+                problem.resolved)
+
+
+@dataclass(frozen=True)
+class CornerResult:
+    """Metric at the corners of the tolerance box.
+
+    Attributes
+    ----------
+    exhaustive
+        True when all ``2^k`` corners were evaluated.
+    low, high
+        Smallest and largest metric over the corners evaluated.
+    low_corner, high_corner
+        ``{element: "-" | "+"}`` of those corners.
+    count
+        Number of corners evaluated.
+    """
+
+    nominal_value: float
+    low: float
+    high: float
+    low_corner: Mapping[str, str]
+    high_corner: Mapping[str, str]
+    exhaustive: bool
+    count: int
+    values: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"nominal": self.nominal_value, "low": self.low, "high": self.high,
+                "low_corner": dict(self.low_corner), "high_corner": dict(self.high_corner),
+                "exhaustive": self.exhaustive, "count": self.count}
+
+
+def _corners(problem: _Problem, derivative: np.ndarray | None, nominal: float) -> CornerResult:
+    resolved = problem.resolved
+    k = resolved.size
+    low_factor, high_factor = resolved.bounds()
+    if k <= MAX_EXHAUSTIVE_CORNERS:
+        signs = np.array(list(itertools.product((0, 1), repeat=k)), dtype=bool)
+        exhaustive = True
+    else:
+        if derivative is None:
+            raise AnalysisError("more than 12 toleranced elements: corners need the sensitivities")
+        up = derivative >= 0
+        signs = np.array([~up, up])
+        exhaustive = False
+    factors = np.where(signs, high_factor, low_factor)
+    values = _evaluate(problem, factors)
+    finite = np.where(np.isfinite(values), values, np.nan)
+    low_index = int(np.nanargmin(finite))
+    high_index = int(np.nanargmax(finite))
+
+    def corner(index: int) -> dict[str, str]:
+        return {p: ("+" if signs[index, j] else "-") for j, p in enumerate(resolved.paths)}
+
+    return CornerResult(nominal, float(values[low_index]), float(values[high_index]),
+                        corner(low_index), corner(high_index), exhaustive, int(values.size), values)
+
+
+def corners(circuit: Any, tolerances: Any, metric: Metric, *, method: str = "auto",
+            ideal_opamps: bool = False) -> CornerResult:
+    """Metric at the tolerance-box corners (all ``2^k`` when ``k <= 12``)."""
+    problem = _setup(circuit, tolerances, metric, method, ideal_opamps)
+    k = problem.resolved.size
+    derivative = None
+    if k > MAX_EXHAUSTIVE_CORNERS:
+        derivative = _sensitivities(problem, step=1e-4, method="numeric",
+                                    ideal_opamps=ideal_opamps).derivative
+    nominal = float(_evaluate(problem, np.ones((1, k)))[0])
+    return _corners(problem, derivative, nominal)
+
+
+@dataclass(frozen=True)
+class WorstCaseResult:
+    """Sensitivities, EVA, corners, linear statistics and Monte Carlo extremes of one metric."""
+
+    metric: str
+    label: str
+    unit: str
+    nominal_value: float
+    sensitivity: SensitivityResult
+    eva: ExtremeValueResult
+    corners: CornerResult
+    linear_mean: float
+    linear_std: float
+    monte_carlo: Mapping[str, Any] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        data = {"metric": self.metric, "label": self.label, "unit": self.unit,
+                "nominal": self.nominal_value, "sensitivities": self.sensitivity.to_dict()["elements"],
+                "sensitivity_method": self.sensitivity.method,
+                "eva": self.eva.to_dict(), "corners": self.corners.to_dict(),
+                "linear": {"mean": self.linear_mean, "std": self.linear_std}}
+        if self.monte_carlo is not None:
+            data["monte_carlo"] = dict(self.monte_carlo)
+        return data
+
+    def to_json(self) -> str:
+        from circuitlab.tolerance.montecarlo import _jsonable
+
+        return json.dumps(_jsonable(self.to_dict()))
+
+    def table(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        lines = [f"{self.label}: nominal {self.nominal_value:.6g}{unit}", "",
+                 "sensitivities (" + self.sensitivity.method + "):", self.sensitivity.table(), "",
+                 f"{'analysis':<26} {'low':>14} {'high':>14}",
+                 f"{'extreme value (linear)':<26} {self.eva.low:>14.6g} {self.eva.high:>14.6g}",
+                 f"{'corners (' + ('all ' if self.corners.exhaustive else '') + str(self.corners.count) + ')':<26} "
+                 f"{self.corners.low:>14.6g} {self.corners.high:>14.6g}",
+                 f"{'linear ±3 sigma':<26} {self.linear_mean - 3 * self.linear_std:>14.6g} "
+                 f"{self.linear_mean + 3 * self.linear_std:>14.6g}"]
+        if self.monte_carlo is not None:
+            mc = self.monte_carlo
+            lines.append(f"{'Monte Carlo min/max (n=' + str(mc['n']) + ')':<26} {mc['min']:>14.6g} {mc['max']:>14.6g}")
+            lines.append(f"{'Monte Carlo ±3 sigma':<26} {mc['mean'] - 3 * mc['std']:>14.6g} "
+                         f"{mc['mean'] + 3 * mc['std']:>14.6g}")
+        lines.append("")
+        lines.append("low corner:  " + " ".join(f"{p}{s}" for p, s in self.corners.low_corner.items()))
+        lines.append("high corner: " + " ".join(f"{p}{s}" for p, s in self.corners.high_corner.items()))
+        return "\n".join(lines)
+
+
+def worst_case(
+    circuit: Any,
+    tolerances: Any,
+    metric: Metric,
+    *,
+    step: float = 1e-4,
+    sensitivity_method: str = "numeric",
+    method: str = "auto",
+    monte_carlo: Any = None,
+    seed: int | None = None,
+    ideal_opamps: bool = False,
+) -> WorstCaseResult:
+    """Sensitivities, EVA, corners and linear statistics of ``metric``.
+
+    Parameters
+    ----------
+    monte_carlo
+        A :class:`~circuitlab.tolerance.montecarlo.MonteCarloResult` to
+        compare with, or a sample count to run one (with ``seed``).
+    """
+    problem = _setup(circuit, tolerances, metric, method, ideal_opamps)
+    sensitivity = _sensitivities(problem, step=step, method=sensitivity_method, ideal_opamps=ideal_opamps)
+    eva = _eva(sensitivity, problem.resolved)
+    corner = _corners(problem, sensitivity.derivative, sensitivity.nominal_value)
+    covariance = problem.resolved.covariance()
+    linear_std = float(np.sqrt(max(sensitivity.derivative @ covariance @ sensitivity.derivative, 0.0)))
+    linear_mean = sensitivity.nominal_value + float(
+        sensitivity.derivative @ np.log(problem.resolved.mean_factors()))
+    summary = None
+    if monte_carlo is not None:
+        if isinstance(monte_carlo, (int, np.integer)):
+            from circuitlab.tolerance.montecarlo import monte_carlo as run
+
+            monte_carlo = run(problem.circuit, problem.tolerances, metric, n=int(monte_carlo),
+                              seed=seed, method=method, ideal_opamps=ideal_opamps)
+        summary = {"n": monte_carlo.n, "mean": monte_carlo.mean, "std": monte_carlo.std,
+                   "min": monte_carlo.min, "max": monte_carlo.max, "seed": monte_carlo.seed}
+    return WorstCaseResult(problem.metric.name, problem.metric.label(), problem.metric.unit,
+                           sensitivity.nominal_value, sensitivity, eva, corner, linear_mean,
+                           linear_std, summary)
