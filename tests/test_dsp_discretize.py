@@ -462,3 +462,22 @@ def test_property_tustin_zoh_impulse_oracles(system):
     expected = T * imp_sp
     expected[0] += direct
     assert np.max(np.abs(impulse.impulse_response(n) - expected)) <= 1e-7 * np.max(np.abs(expected))
+
+
+def test_matched_gain_not_inflated_when_corners_exceed_nyquist():
+    """Regression: with op-amp poles added (two zeros at infinity -> z = -1) the
+    automatic gain frequency was the analog peak just below Nyquist, next to the
+    double zero at z = -1, which inflated the response by ~100 dB elsewhere."""
+    z, p, k = slip_stage_zpk()
+    gbw = 2 * np.pi * 3e6
+    p = np.concatenate([p, [-gbw / 67.67, -gbw * 6.3]])
+    k = k * (gbw / 67.67) * gbw * 6.3
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumericalWarning)
+        filt = discretize(z, p, k, 2_000.0, method="matched")
+    f = np.linspace(10, 990, 200)
+    analog_peak = np.max(np.abs(analog_frequency_response(z, p, k, f)))
+    assert np.max(np.abs(filt.frequency_response(f))) <= 2 * analog_peak
+    assert filt.gain_frequency <= 500.0
+    h_match = filt.frequency_response([filt.gain_frequency])[0]
+    assert abs(h_match) == pytest.approx(abs(analog_frequency_response(z, p, k, [filt.gain_frequency])[0]), rel=1e-12)

@@ -31,7 +31,8 @@ methods users expect:
     analog system has neither poles nor zeros at ``s = 0`` (low-pass); else the
     Nyquist frequency (``z = -1`` against the analog response at
     ``omega = pi fs``) when it is non-zero there (high-pass); else the peak of
-    the analog response below Nyquist (band-pass); or a frequency chosen with
+    the analog response up to ``fs / 4`` (band-pass; higher up the zeros at
+    ``z = -1`` dominate the discrete response); or a frequency chosen with
     ``gain_frequency``.
 ``"impulse"``
     Impulse invariance with the usual ``T = 1 / fs`` scaling:
@@ -861,7 +862,7 @@ def _matched(zeros, poles, gain, fs, gain_frequency, matched_delay):
         elif n_nyquist == 0 and usable(nyquist) and a_nyq > 1e-3 * a_peak:
             f_match, reason = nyquist, "Nyquist frequency (z = -1)"
         else:
-            f_match, reason = peak_ref, "peak of the analog response below Nyquist"
+            f_match, reason = peak_ref, "peak of the analog response up to fs/4"
     ratio = ratio_at(f_match)
     if f_match == 0.0:
         k = float(ratio.real)  # both responses are real at DC
@@ -877,9 +878,13 @@ def _matched(zeros, poles, gain, fs, gain_frequency, matched_delay):
 
 
 def _response_peak_frequency(zeros, poles, gain, fs) -> float:
-    """Frequency of the largest analog |H| on a log grid below Nyquist."""
+    """Frequency of the largest analog |H| on a log grid up to fs/4.
+
+    Above fs/4 the zeros mapped to z = -1 pull the discrete response down, and a
+    gain matched there would inflate the response everywhere else.
+    """
     nyquist = fs / 2
-    grid = np.geomspace(nyquist * 1e-5, nyquist * 0.999, 2000)
+    grid = np.geomspace(nyquist * 1e-5, nyquist * 0.5, 2000)
     mag = np.abs(analog_frequency_response(zeros, poles, gain, grid))
     mag[~np.isfinite(mag)] = 0.0
     return float(grid[int(np.argmax(mag))])
@@ -998,7 +1003,7 @@ def discretize(
     gain_frequency
         Matched only: frequency in Hz (``0`` = DC, ``fs/2`` = Nyquist) where the
         gain is matched.  Default: chosen automatically (DC, else Nyquist, else
-        the analog response peak).
+        the analog response peak up to fs/4).
     matched_delay
         Matched only: leave one zero at infinity at ``z = inf`` (one sample of
         delay) instead of mapping it to ``z = -1``.  Default ``False``.
