@@ -81,6 +81,11 @@ class CheckContext:
         return prepare(self.linear, ideal_opamps=True)
 
     @cached_property
+    def flat_open(self) -> FlatCircuit:
+        """Every diode opened (also those of precision rectifiers): the envelope's discharge network."""
+        return prepare(self.design.linear_circuit(conducting_precision=False))
+
+    @cached_property
     def opamps(self) -> tuple[OpAmpInfo, ...]:
         result = []
         for flat in self.flat.opamps():
@@ -150,8 +155,8 @@ class CheckContext:
         return self._solve(flat, rhs, frequencies)[:, out]
 
     def impedance(self, node: str, frequencies: np.ndarray) -> np.ndarray:
-        """Impedance from ``node`` to ground with the independent sources zeroed (real op-amps)."""
-        flat = self.flat
+        """Impedance from ``node`` to ground, sources zeroed, every diode open (real op-amps)."""
+        flat = self.flat_open
         index = flat.node(node)
         rhs = np.zeros(flat.size, dtype=complex)
         rhs[index] = 1.0

@@ -23,7 +23,7 @@ BOLTZMANN_OVER_CHARGE = 8.617333262e-5  # V/K
 
 PRECISION_RECTIFIER = (
     "use a precision rectifier: drive the diode from a spare TL074 section with the feedback taken "
-    "from the cathode (the drop is divided by the loop gain), e.g. designs/slip_stage/precision_rectifier.cir"
+    "from the cathode (the drop is divided by the loop gain), as in designs/slip_stage_precision"
 )
 
 
@@ -56,7 +56,10 @@ def check(context: CheckContext) -> list[Finding]:
         emission = parameters.get("N", 1.0)
         series = parameters.get("RS", 0.0) / area
         anode, cathode = diode.nodes
-        gain = float(np.max(np.abs(context.response(anode)))) if anode != "0" else 0.0
+        loop = context.design.precision_rectifiers().get(name)
+        opamp = next((o for o in context.opamps if o.path == loop), None)
+        signal_node = opamp.inp if opamp is not None else anode
+        gain = float(np.max(np.abs(context.response(signal_node)))) if signal_node != "0" else 0.0
         peak = amplitude * gain
         if peak <= 0:
             continue
@@ -69,14 +72,36 @@ def check(context: CheckContext) -> list[Finding]:
                                    series_resistance=series, temperature_c=options["temperature_c"])
 
         drop = vf(peak)
+        loop_gain = 1.0
+        if opamp is not None:
+            # inside the loop the drop is divided by the open-loop gain at the band edge
+            f_high = context.spec.band_hz[1]
+            if opamp.level == "ideal" or "a0" not in opamp.values:
+                loop_gain = float("inf")
+            else:
+                a0, gbw = opamp.values["a0"], opamp.values["gbw"]
+                loop_gain = abs(a0 / (1 + 1j * f_high * a0 / gbw))
+            drop = drop / loop_gain
         loss = min(drop / peak, 1.0)
         drop_1ma = forward_voltage(1e-3, saturation_current=saturation, emission=emission,
                                    series_resistance=series, temperature_c=options["temperature_c"])
         # input amplitude at which half of the signal survives (vf(v) = v/2)
         from scipy.optimize import brentq
 
-        half = brentq(lambda v: vf(v) - 0.5 * v, 1e-6, 1e3) / gain
+        half = brentq(lambda v: vf(v) / loop_gain - 0.5 * v, 1e-9, 1e3) / gain
         severity = "fail" if loss >= options["fail_loss"] else "warning" if loss >= options["warn_loss"] else "pass"
+        if opamp is not None:
+            findings.append(Finding(
+                ID, severity, peak, drop, "V",
+                f"{name} sits inside {opamp.path}'s feedback loop (precision rectifier): its "
+                f"{format_v(vf(peak))} forward drop is divided by the open-loop gain ({loop_gain:.3g} at the "
+                f"band edge), leaving {format_v(drop)} against a {format_v(peak)} peak ({100 * loss:.2g} % lost).",
+                (name, opamp.path) + context.elements_at(cathode), margin=1 - loss / options["fail_loss"],
+                details={"peak_v": peak, "forward_voltage_v": vf(peak), "effective_drop_v": drop,
+                         "loop_gain": loop_gain, "load_ohm": load, "signal_loss_fraction": loss,
+                         "input_amplitude_for_half_signal_v": half},
+            ))
+            continue
         findings.append(Finding(
             ID, severity, peak, drop, "V",
             f"The expected {format_v(peak)} peak at {name}'s anode meets a {format_v(drop)} forward drop "

@@ -20,7 +20,7 @@ from typing import Any
 from circuitlab.errors import DesignError, ValueParseError
 from circuitlab.expressions import Expression
 from circuitlab.netlist.circuit import Circuit
-from circuitlab.netlist.elements import Diode, OpAmp, SubcircuitInstance
+from circuitlab.netlist.elements import Diode, OpAmp, SubcircuitInstance, VoltageSource
 
 __all__ = [
     "Tolerance",
@@ -381,15 +381,22 @@ class Design:
         env.update(self.element_values)
         return env
 
-    def linear_circuit(self) -> Circuit:
-        """The circuit up to the rectifiers: nonlinear elements (diodes) removed.
+    def linear_circuit(self, *, conducting_precision: bool = True) -> Circuit:
+        """The circuit up to the rectifiers, for the linear analyses.
 
-        Used by the linear analyses of the checks and the specification.  An
-        op-amp output drives the rectifier in every shipped design, so opening
-        the diode changes nothing upstream of it; the envelope node then only
-        sees its own R and C.
+        Plain rectifier diodes are opened: an op-amp output drives the
+        rectifier in every shipped design, so opening the diode changes
+        nothing upstream of it, and the envelope node then only sees its own
+        R and C.  A precision rectifier's diode (anode at an op-amp output,
+        cathode at that op-amp's inverting input) is replaced by a short when
+        ``conducting_precision`` is true: the loop then makes the envelope
+        follow the signal, as it does while the diode conducts.
         """
-        return _linear_view(self.circuit)
+        return _linear_view(self.circuit, conducting_precision=conducting_precision)
+
+    def precision_rectifiers(self) -> dict[str, str]:
+        """Diodes inside an op-amp's feedback loop: diode name -> op-amp name."""
+        return _precision_rectifiers(self.circuit)
 
     def evaluate_spec(self):
         """Evaluate every ``[spec]`` target: see :func:`circuitlab.design.spec.evaluate_spec`."""
@@ -398,14 +405,48 @@ class Design:
         return evaluate_spec(self)
 
 
-def _linear_view(circuit: Circuit) -> Circuit:
+def _precision_rectifiers(circuit: Circuit) -> dict[str, str]:
+    found = {}
+    opamps = [e for e in circuit.elements if isinstance(e, OpAmp)]
+    for element in circuit.elements:
+        if not isinstance(element, Diode):
+            continue
+        anode, cathode = (n.lower() for n in element.nodes)
+        for opamp in opamps:
+            _inp, inn, out = (n.lower() for n in opamp.nodes)
+            if out == anode and inn == cathode:
+                found[element.name] = opamp.name
+    return found
+
+
+def _linear_view(circuit: Circuit, *, conducting_precision: bool = True) -> Circuit:
     if all(element.linear for element in circuit.elements) and all(
         element.linear for definition in circuit.subcircuits for element in definition.elements
     ):
         return circuit
+    all_precision = _precision_rectifiers(circuit)
+    precision = all_precision if conducting_precision else {}
+    dropped: set[str] = set()
+    if not conducting_precision:
+        # the op-amp of an opened precision rectifier drives nothing but its diode: drop it too
+        # (left in place it would sit open-loop and make the matrices ill-conditioned)
+        for diode_name, opamp_name in all_precision.items():
+            out = circuit.element(opamp_name).nodes[2].lower()
+            users = [e.name for e in circuit.elements if out in (n.lower() for n in e.nodes)]
+            if set(users) <= {diode_name, opamp_name}:
+                dropped.add(opamp_name)
+    elements = []
+    for element in circuit.elements:
+        if element.name in dropped:
+            continue
+        if element.name in precision:
+            elements.append(VoltageSource(element.name, element.nodes, dc=Expression.constant(0.0),
+                                          origin=element.origin))
+        elif element.linear:
+            elements.append(element)
     return replace(
         circuit,
-        elements=tuple(e for e in circuit.elements if e.linear),
+        elements=tuple(elements),
         subcircuits=tuple(
             replace(s, elements=tuple(e for e in s.elements if e.linear)) for s in circuit.subcircuits
         ),
