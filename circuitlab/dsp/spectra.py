@@ -131,6 +131,30 @@ def _segments(
     return segs
 
 
+def _prepare(
+    x: ArrayLike,
+    fs: float,
+    window_seconds: float | None,
+    nperseg: int | None,
+    overlap: float,
+    window: str | tuple | ArrayLike,
+    detrend: str | bool | None,
+) -> tuple[float, NDArray[np.float64], NDArray[np.float64], str, int, int, int]:
+    """Validate the options and cut ``x`` into detrended segments (shared by Welch and spectrogram)."""
+    fs = float(fs)
+    if not (np.isfinite(fs) and fs > 0):
+        raise SpecificationError(f"fs must be positive, got {fs}")
+    data = _as_channels(x)
+    length = _segment_length(data.shape[1], fs, window_seconds, nperseg)
+    if not (0 <= overlap < 1):
+        raise SpecificationError(f"overlap must be in [0, 1), got {overlap}")
+    noverlap = int(np.floor(overlap * length))
+    step = length - noverlap
+    win, win_name = _window(window, length)
+    segs = _segments(data, length, step, detrend)
+    return fs, segs, win, win_name, length, noverlap, step
+
+
 def _scale(
     power: NDArray[np.float64], window: NDArray[np.float64], fs: float, length: int, scaling: str
 ) -> NDArray[np.float64]:
@@ -296,17 +320,9 @@ def welch_psd(
     >>> result.psd.shape, float(result.peak_frequency()[0])
     ((1, 96), 20.0)
     """
-    fs = float(fs)
-    if not (np.isfinite(fs) and fs > 0):
-        raise SpecificationError(f"fs must be positive, got {fs}")
-    data = _as_channels(x)
-    length = _segment_length(data.shape[1], fs, window_seconds, nperseg)
-    if not (0 <= overlap < 1):
-        raise SpecificationError(f"overlap must be in [0, 1), got {overlap}")
-    noverlap = int(np.floor(overlap * length))
-    step = length - noverlap
-    win, win_name = _window(window, length)
-    segs = _segments(data, length, step, detrend)
+    fs, segs, win, win_name, length, noverlap, step = _prepare(
+        x, fs, window_seconds, nperseg, overlap, window, detrend
+    )
     spectra = np.fft.rfft(segs * win, axis=-1)
     power = np.mean(spectra.real**2 + spectra.imag**2, axis=1)
     psd = _scale(power, win, fs, length, scaling)
@@ -401,17 +417,9 @@ def spectrogram(
     Spectrogram
         ``power`` has shape ``(n_channels, n_freqs, n_times)``.
     """
-    fs = float(fs)
-    if not (np.isfinite(fs) and fs > 0):
-        raise SpecificationError(f"fs must be positive, got {fs}")
-    data = _as_channels(x)
-    length = _segment_length(data.shape[1], fs, window_seconds, nperseg)
-    if not (0 <= overlap < 1):
-        raise SpecificationError(f"overlap must be in [0, 1), got {overlap}")
-    noverlap = int(np.floor(overlap * length))
-    step = length - noverlap
-    win, win_name = _window(window, length)
-    segs = _segments(data, length, step, detrend)
+    fs, segs, win, win_name, length, noverlap, step = _prepare(
+        x, fs, window_seconds, nperseg, overlap, window, detrend
+    )
     spectra = np.fft.rfft(segs * win, axis=-1)
     power = _scale(spectra.real**2 + spectra.imag**2, win, fs, length, scaling)
     times = (length / 2 + step * np.arange(segs.shape[1])) / fs
