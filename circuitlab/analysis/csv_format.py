@@ -7,6 +7,8 @@ third of that.  Numbers are written with 10 significant digits.
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 __all__ = ["format_columns", "interpolate_columns"]
@@ -22,6 +24,10 @@ def format_columns(table: np.ndarray) -> str:
     rows, columns = table.shape
     if rows == 0:
         return ""
+    if table.size > 50_000 and "numba" in sys.modules:  # numba already paid for: compiled path
+        from circuitlab.analysis.csv_kernel import format_table
+
+        return format_table(table)
     row = ",".join([f"%.{DIGITS}g"] * columns) + "\n"
     text = (row * rows) % tuple(table.ravel().tolist())
     return text.replace("nan", "NaN")

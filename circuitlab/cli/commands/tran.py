@@ -1,0 +1,94 @@
+"""``circuitlab tran NETLIST --stop T --step DT --node N [--node M ...] [-o out.csv]``.
+
+Transient simulation.  ``--step`` is the output step and, unless
+``--max-step`` is given, the largest internal step (as ngspice's
+``tran tstep tstop``).  The CSV has a ``time_s`` column, then one ``v(N)``
+column per ``--node``, on the uniform grid ``0, step, 2 step, ... stop``
+(``--all-points`` writes the accepted time points instead).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("netlist", help="SPICE netlist file")
+    parser.add_argument("--stop", help="stop time, e.g. 6.5 or 10m (default: the .tran card)")
+    parser.add_argument("--step", help="output step, e.g. 10u (default: the .tran card)")
+    parser.add_argument("--node", action="append", dest="nodes", metavar="N",
+                        help="node (or v(N), i(V1)) to write; repeat for more (default: all nodes)")
+    parser.add_argument("--start", default="0", help="drop results before this time (default 0)")
+    parser.add_argument("--max-step", help="largest internal step (default: the output step)")
+    parser.add_argument("--method", choices=("trap", "trapezoidal", "bdf2", "gear"),
+                        default="trapezoidal", help="integration method (default trapezoidal)")
+    parser.add_argument("--uic", action="store_true",
+                        help="skip the operating point; start from .ic values (SPICE uic)")
+    parser.add_argument("--all-points", action="store_true",
+                        help="write the accepted time points instead of the uniform output grid")
+    parser.add_argument("--engine", choices=("builtin", "ngspice"), default="builtin",
+                        help="simulation engine (default builtin)")
+    parser.add_argument("--stats", action="store_true", help="print step statistics to stderr")
+    parser.add_argument("-o", "--output", help="write CSV here (default: standard output)")
+
+
+def _time(text: str | None, what: str) -> float | None:
+    from circuitlab.errors import AnalysisError
+    from circuitlab.values import try_parse_value
+
+    if text is None:
+        return None
+    value = try_parse_value(text)
+    if value is None:
+        raise AnalysisError(f"cannot read {what} {text!r} (use a number such as 6.5, 10m or 10u)")
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    from circuitlab.analysis.tran import parse_tran_directive
+    from circuitlab.errors import AnalysisError
+    from circuitlab.netlist.circuit import Circuit
+
+    circuit = Circuit.from_spice(args.netlist)
+    card = parse_tran_directive(circuit.directives)
+    stop = _time(args.stop, "--stop")
+    step = _time(args.step, "--step")
+    stop = card.get("stop") if stop is None else stop
+    step = card.get("step") if step is None else step
+    if stop is None or step is None:
+        raise AnalysisError("give --stop and --step (the netlist has no .tran card)")
+    if not stop > 0:
+        raise AnalysisError(f"the stop time must be positive (got {stop:g} s)")
+    if not step > 0:
+        raise AnalysisError(f"the output step must be positive (got {step:g} s)")
+    start = _time(args.start, "--start") or 0.0
+    max_step = _time(args.max_step, "--max-step")
+    if args.engine == "ngspice":
+        from circuitlab.analysis.ngspice import ngspice_tran
+
+        result = ngspice_tran(circuit, stop=stop, step=step, nodes=args.nodes, start=start,
+                              max_step=max_step, uic=args.uic or bool(card.get("uic")),
+                              method="gear" if args.method in ("bdf2", "gear") else None)
+    else:
+        from circuitlab.analysis.tran import transient
+        from circuitlab.cli.progress import Progress
+
+        with Progress(1.0, "tran") as bar:
+            result = transient(circuit, stop=stop, step=step, start=start, max_step=max_step,
+                               nodes=args.nodes, method=args.method, uic=args.uic or None,
+                               progress=bar.set)
+        if args.stats:
+            meta = result.metadata
+            print(f"tran: {meta['accepted_steps']} steps accepted, {meta['rejected_steps']} rejected, "
+                  f"{meta['newton_iterations']} Newton iterations, {meta['factorizations']} "
+                  f"factorizations, kernel {meta['kernel_seconds']:.3f} s"
+                  f"{' (compiled now)' if meta['kernel_compiled'] else ''}", file=sys.stderr)
+    if not args.all_points:
+        result = result.resample(step, start=start if start else None, stop=stop)
+    if args.output:
+        result.to_csv(args.output, inputs=[args.netlist])
+    else:
+        sys.stdout.write(result.to_csv())
+    return 0
