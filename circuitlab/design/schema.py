@@ -664,7 +664,8 @@ def load_design(path: str | Path) -> Design:
         raise DesignError(f"invalid TOML: {message}", source=str(source), line=line) from None
     for key in data:
         if key not in SECTIONS:
-            raise ctx.error(key, f"unknown table (allowed: {', '.join(SECTIONS)})", key=key)
+            raise ctx.error(key, f"unknown table (allowed: {', '.join(SECTIONS)})",
+                            table=key if isinstance(data[key], dict) else "", key=None if isinstance(data[key], dict) else key)
     name, description, netlist = _design_section(ctx, data.get("design"))
     netlist_path = (source.parent / netlist).resolve()
     if not netlist_path.is_file():
