@@ -343,3 +343,15 @@ def test_cli_report(tmp_path, capsys):
     assert status == 2 and "refusing" in captured.err and "Traceback" not in captured.err
     assert len(captured.err.strip().splitlines()) <= 2
     assert not (folder / "inside").exists()
+
+
+def test_accelerometer_monte_carlo_mean(reports):
+    result = _report(reports, "accelerometer_rc")
+    if "monte_carlo" not in result.figures:
+        pytest.skip("tolerance module not available")
+    page = _text(result)
+    mean = float(re.search(r"mean ([\d.]+) Hz", page).group(1))
+    # E[1/(2π R C)] with R uniform ±15 % and C gaussian (10 % = 3 σ): E[1/R] = ln(1.15/0.85)/(0.3 R0),
+    # E[1/C] ≈ (1 + σ²)/C0; 2000 samples give a standard error of about 1 Hz
+    expected = 1 / (2 * math.pi * 32e3 * 10e-9) * math.log(1.15 / 0.85) / 0.3 * (1 + (0.1 / 3) ** 2)
+    assert mean == pytest.approx(expected, abs=4.0)

@@ -15,6 +15,8 @@ network):
   family with the resistor-choice ranking (:func:`circuitlab.analysis.explore.explore_rw`);
 * the op-amp open-loop gain line ``A0/(1 + jf/fp)`` against the noise gain
   of every op-amp stage;
+* for AC designs a tolerance Monte Carlo histogram of the −3 dB frequency
+  (:func:`circuitlab.tolerance.montecarlo.monte_carlo`, fixed seed);
 * for designs with an envelope node the transient envelope response to a
   sine burst (:func:`circuitlab.analysis.tran.transient`), at the
   specification's input amplitude and at one that drives the output to 2 V.
@@ -589,6 +591,70 @@ def _gbw_section(b: _Builder, overall: tuple[np.ndarray, np.ndarray] | None) -> 
     return gains
 
 
+# --------------------------------------------------------------- Monte Carlo
+
+
+def _monte_carlo_section(b: _Builder, frequency: np.ndarray, response: np.ndarray, *, samples: int = 2000,
+                         seed: int = 1) -> None:
+    from circuitlab.report import html
+    from circuitlab.report.figures import histogram_figure
+    from circuitlab.tolerance.metrics import F3db
+    from circuitlab.tolerance.montecarlo import monte_carlo
+
+    design = b.design
+    circuit = design.linear_circuit()
+    tolerances: dict[str, Any] = {}
+    for element in circuit.elements:
+        tolerance = design.tolerance_of(element.name)
+        if tolerance is not None and element.letter in "RCL" and tolerance.relative > 0:
+            distribution = "gauss" if tolerance.distribution == "gaussian" else tolerance.distribution
+            tolerances[element.name] = {"tolerance": tolerance.relative, "distribution": distribution,
+                                        "sigmas": tolerance.sigmas}
+    if not tolerances:
+        b.notes.append("No component tolerances declared: the Monte Carlo histogram is omitted.")
+        return
+    with np.errstate(divide="ignore"):
+        magnitude_db = 20 * np.log10(np.abs(response))
+    edge = "first" if magnitude_db[0] < float(np.max(magnitude_db)) - 3.0103 else "last"
+    metric = F3db(design.io.output, edge=edge, fstart=float(frequency[0]), fstop=float(frequency[-1]))
+    result = monte_carlo(circuit, tolerances, metric, n=samples, seed=seed)
+    wanted = "low" if edge == "first" else "high"
+    limits = None
+    matched = None
+    for target in design.spec.targets:
+        measure = target.measure
+        if (measure is not None and measure.kind == "corner" and measure.node.lower() == design.io.output.lower()
+                and measure.options.get("edge", "low") == wanted and measure.options.get("reference", "peak") == "peak"
+                and not measure.ideal_opamps):
+            limits, matched = (target.low, target.high), target
+            break
+    values = np.asarray(result.samples, dtype=float)
+    finite = values[np.isfinite(values)]
+    corner = "lower" if edge == "first" else "upper"
+    figure = histogram_figure(values, label=f"{corner} −3 dB frequency of V({design.io.output})", unit="Hz",
+                              limits=limits, nominal=float(result.nominal_value))
+    b.body.append(html.heading("Tolerance Monte Carlo", anchor="monte-carlo"))
+    tolerance_text = ", ".join(f"{name} ±{100 * spec['tolerance']:g} % ({spec['distribution']})"
+                               for name, spec in tolerances.items())
+    inside = ""
+    if limits is not None and finite.size:
+        ok = np.ones(finite.size, dtype=bool)
+        if limits[0] is not None:
+            ok &= finite >= limits[0]
+        if limits[1] is not None:
+            ok &= finite <= limits[1]
+        inside = (f" {100 * ok.mean():.1f} % of the samples meet the target {matched.name} "
+                  f"({_limits_text(matched)}).")
+    b.body.append(html.paragraph(
+        f"{samples} samples (seed {result.seed}, {result.method} evaluator) of the {corner} −3 dB frequency "
+        f"(3.01 dB below each sample's own peak) under the declared tolerances: {tolerance_text}. "
+        f"Nominal {_fmt(float(result.nominal_value), 'Hz')}, mean {_fmt(float(np.mean(finite)), 'Hz')}, "
+        f"standard deviation {_fmt(float(np.std(finite)), 'Hz')}, 0.5–99.5 % range "
+        f"{_fmt(float(np.percentile(finite, 0.5)), 'Hz')} – {_fmt(float(np.percentile(finite, 99.5)), 'Hz')}."
+        + inside))
+    b.body.append(b.write_figure("monte_carlo", figure, f"Distribution of the {corner} −3 dB frequency"))
+
+
 # --------------------------------------------------------------- DC designs
 
 
@@ -739,6 +805,7 @@ def build_report(
     *,
     family: tuple[str, Sequence[float]] | None = None,
     transient: bool = True,
+    monte_carlo_samples: int = 2000,
     formats: Sequence[str] = ("png", "svg"),
     progress: Callable[[str], None] | None = None,
 ) -> ReportResult:
@@ -757,6 +824,9 @@ def build_report(
         circuit (see the module docstring).
     transient
         Run the burst transient for designs with an envelope node.
+    monte_carlo_samples
+        Samples of the tolerance Monte Carlo of the −3 dB frequency (AC
+        designs; seed 1, recorded in the report); 0 skips it.
     formats
         Figure files written besides the embedded PNG: ``"png"`` and/or ``"svg"``.
     progress
@@ -853,6 +923,14 @@ def build_report(
             if opamps:
                 open_loop = (opamps[0].values["a0"], opamps[0].values["gbw"])
             _family_section(b, frequency, chosen, open_loop)
+        if monte_carlo_samples:
+            say("tolerance Monte Carlo")
+            mark = len(b.body)
+            try:
+                _monte_carlo_section(b, frequency, response, samples=int(monte_carlo_samples))
+            except ImportError:
+                del b.body[mark:]
+                b.notes.append("The tolerance module is not available: the Monte Carlo histogram is omitted.")
         if transient and design.io.envelope and design.io.input:
             say("transient burst")
             mark = len(b.body)
