@@ -313,18 +313,26 @@ class _BoundRational:
         self._polynomials: tuple[np.ndarray, np.ndarray] | None = None
 
     def _weighted(self, weights: np.ndarray) -> np.ndarray:
-        """``weights @ monomials`` for all samples, shape ``(rows, n)``, built block by block."""
+        """``monomials^T @ weights^T`` for all samples, shape ``(n, rows)``, built block by block.
+
+        Blocks are small enough for the monomial table to stay in cache and
+        for each matrix product to stay below OpenBLAS's threading threshold
+        (threads cost more than they give on a shared machine).
+        """
         plan = self.evaluator.plan
-        out = np.empty((weights.shape[0], self.n))
-        weights = np.ascontiguousarray(weights)
-        for start in range(0, self.n, SUB_BLOCK):
-            stop = min(start + SUB_BLOCK, self.n)
-            monomials = np.empty((self.evaluator.terms, stop - start))
+        terms = self.evaluator.terms
+        transposed = np.ascontiguousarray(weights.T)  # (T, rows)
+        rows = transposed.shape[1]
+        out = np.empty((self.n, rows))
+        block = int(max(128, min(SUB_BLOCK, 400_000 // max(terms * rows, 1))))
+        for start in range(0, self.n, block):
+            stop = min(start + block, self.n)
+            monomials = np.empty((terms, stop - start))
             monomials[0] = 1.0
             x = [row[start:stop] for row in self.x]
             for target, parent, variable in plan:
                 np.multiply(monomials[parent], x[variable], out=monomials[target])
-            out[:, start:stop] = weights @ monomials
+            out[start:stop] = monomials.T @ transposed
         return out
 
     def response(self, frequencies: np.ndarray) -> np.ndarray:
@@ -332,10 +340,10 @@ class _BoundRational:
         if frequencies.ndim == 2:
             return self.response_at(frequencies)
         m = frequencies.size
-        values = self._weighted(self.evaluator.coefficients_at(frequencies))  # (4m, n)
-        numerator = values[:m] + 1j * values[m:2 * m]
-        denominator = values[2 * m:3 * m] + 1j * values[3 * m:]
-        return (numerator / denominator).T
+        values = self._weighted(self.evaluator.coefficients_at(frequencies))  # (n, 4m)
+        numerator = values[:, :m] + 1j * values[:, m:2 * m]
+        denominator = values[:, 2 * m:3 * m] + 1j * values[:, 3 * m:]
+        return numerator / denominator
 
     def polynomials(self) -> tuple[np.ndarray, np.ndarray]:
         """Per-sample coefficients of N and D in powers of ``s/s0``: ``(n, dN+1)``, ``(n, dD+1)``."""
@@ -345,11 +353,11 @@ class _BoundRational:
             rows = numerator.shape[0]
             if np.iscomplexobj(numerator):
                 both = self._weighted(np.concatenate([numerator.real, numerator.imag, denominator]))
-                num, den = both[:rows] + 1j * both[rows:2 * rows], both[2 * rows:]
+                num, den = both[:, :rows] + 1j * both[:, rows:2 * rows], both[:, 2 * rows:]
             else:
                 both = self._weighted(np.concatenate([numerator, denominator]))
-                num, den = both[:rows], both[rows:]
-            self._polynomials = (num.T, den.T)
+                num, den = both[:, :rows], both[:, rows:]
+            self._polynomials = (num, den)
         return self._polynomials
 
     def response_at(self, frequencies: np.ndarray) -> np.ndarray:

@@ -65,8 +65,21 @@ class _ChunkOutput:
     redrawn: int
 
 
+def _moment_sums(deviations: np.ndarray, centered: np.ndarray) -> dict[str, np.ndarray]:
+    """Sums for correlations of ``centered`` metric values with element ``deviations`` (k, n).
+
+    Both are shifted (factor - 1, metric - nominal) so the raw-moment formulas
+    keep their digits.  No BLAS: multithreaded GEMV on a busy machine costs
+    more than it saves.
+    """
+    return {"count": np.array(float(centered.size)), "f": deviations.sum(axis=1),
+            "ff": np.einsum("ij,ij->i", deviations, deviations),
+            "fv": np.einsum("ij,j->i", deviations, centered),
+            "v": np.array(centered.sum()), "vv": np.array(np.einsum("i,i->", centered, centered))}
+
+
 def _evaluate_chunk(evaluator: Any, resolved: ResolvedTolerances, metric: Metric, seed: int,
-                    keep: bool, limits: tuple[float | None, float | None] | None,
+                    keep: bool, limits: tuple[float | None, float | None] | None, shift: float,
                     bounds: tuple[int, int]) -> _ChunkOutput:
     """Draw and evaluate samples ``start .. stop - 1`` (module level: picklable for pools)."""
     start, stop = bounds
@@ -74,26 +87,23 @@ def _evaluate_chunk(evaluator: Any, resolved: ResolvedTolerances, metric: Metric
     values = np.asarray(metric.evaluate(evaluator, factors), dtype=float)
     sums: dict[str, np.ndarray] = {}
     if values.ndim == 1:
-        columns = factors.T  # (k, n)
+        deviations = factors.T - 1.0  # (k, n)
         finite = np.isfinite(values)
-        if not finite.all():
-            columns = columns[:, finite]
-        v = values[finite] if not finite.all() else values
-        # no BLAS here: multithreaded GEMV on a busy machine costs more than it saves
-        sums = {"count": np.array(float(v.size)), "f": columns.sum(axis=1),
-                "ff": np.einsum("ij,ij->i", columns, columns), "fv": np.einsum("ij,j->i", columns, v),
-                "v": np.array(v.sum()), "vv": np.array(np.einsum("i,i->", v, v))}
+        if finite.all():
+            sums = _moment_sums(deviations, values - shift)
+        else:
+            sums = _moment_sums(deviations[:, finite], values[finite] - shift)
         if limits is not None:
             lower, upper = limits
             low = values < lower if lower is not None else np.zeros(values.shape, bool)
             high = values > upper if upper is not None else np.zeros(values.shape, bool)
             sums["low"] = np.array(float(low.sum()))
             sums["high"] = np.array(float(high.sum()))
-            sums["nonfinite"] = np.array(float((~np.isfinite(values)).sum()))
-            sums["f_low"] = factors[low].sum(axis=0)
-            sums["f_high"] = factors[high].sum(axis=0)
-            sums["all_f"] = factors.sum(axis=0)
-            sums["all_ff"] = (factors * factors).sum(axis=0)
+            sums["nonfinite"] = np.array(float((~finite).sum()))
+            sums["f_low"] = deviations[:, low].sum(axis=1)
+            sums["f_high"] = deviations[:, high].sum(axis=1)
+            sums["all_f"] = deviations.sum(axis=1)
+            sums["all_ff"] = np.einsum("ij,ij->i", deviations, deviations)
             sums["all_count"] = np.array(float(values.size))
     return _ChunkOutput(start, values, np.array(factors, dtype=float) if keep else None, sums, redrawn)
 
@@ -199,11 +209,8 @@ class MonteCarloResult:
             raise AnalysisError("correlations need a scalar metric")
         if self.factors is not None:
             mask = np.isfinite(self.samples)
-            f = self.factors[mask]
-            v = self.samples[mask]
-            count = float(v.size)
-            sums = {"count": count, "f": f.sum(0), "ff": (f * f).sum(0), "fv": f.T @ v,
-                    "v": v.sum(), "vv": (v * v).sum()}
+            sums = _moment_sums(self.factors[mask].T - 1.0,
+                                self.samples[mask] - float(self.nominal_value))
         else:
             sums = self.streamed
         count = float(sums["count"])
@@ -422,7 +429,8 @@ def monte_carlo(
     prepared = metric.prepare(evaluator)
     nominal_value = prepared.evaluate(evaluator, np.ones((1, resolved.size)))[0]
     keep = (n * resolved.size <= KEEP_VALUES_LIMIT) if keep_values is None else bool(keep_values)
-    task = functools.partial(_evaluate_chunk, evaluator, resolved, prepared, seed, keep, limits)
+    shift = float(nominal_value) if np.ndim(nominal_value) == 0 and np.isfinite(nominal_value) else 0.0
+    task = functools.partial(_evaluate_chunk, evaluator, resolved, prepared, seed, keep, limits, shift)
     ranges = [(start, min(start + chunk_size, n)) for start in range(0, n, chunk_size)]
     outputs: list[_ChunkOutput] = []
     done = 0

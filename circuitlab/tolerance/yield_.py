@@ -181,7 +181,7 @@ def yield_analysis(
             cp = float((upper - lower) / (6 * std))
     drivers: tuple[tuple[str, float, float], ...] = ()
     if factors is not None and len(paths):
-        f = np.asarray(factors, dtype=float)
+        f = np.asarray(factors, dtype=float) - 1.0  # deviations: the sums keep their digits
         total = float(n)
         f_sum, ff_sum = f.sum(0), (f * f).sum(0)
         r_low = _point_biserial(float(below_mask.sum()), f_sum, ff_sum, f[below_mask].sum(0), total)
