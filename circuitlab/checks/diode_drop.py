@@ -86,9 +86,10 @@ def check(context: CheckContext) -> list[Finding]:
         drop_1ma = forward_voltage(1e-3, saturation_current=saturation, emission=emission,
                                    series_resistance=series, temperature_c=options["temperature_c"])
         # input amplitude at which half of the signal survives (vf(v) = v/2)
-        from scipy.optimize import brentq
+        from circuitlab.design.spec import bisect_root
 
-        half = brentq(lambda v: vf(v) / loop_gain - 0.5 * v, 1e-9, 1e3) / gain
+        # log-domain bisection: the signal at which the envelope keeps half of it
+        half = 10 ** bisect_root(lambda x: vf(10**x) / loop_gain - 0.5 * 10**x, -9.0, 3.0, xtol=1e-10) / gain
         severity = "fail" if loss >= options["fail_loss"] else "warning" if loss >= options["warn_loss"] else "pass"
         if opamp is not None:
             findings.append(Finding(

@@ -20,7 +20,7 @@ import numpy as np
 from circuitlab.design.model import Design, Measure, Target
 from circuitlab.errors import AnalysisError, CircuitlabError, DesignError
 
-__all__ = ["TargetResult", "SpecReport", "evaluate_spec", "measure", "poles_hz"]
+__all__ = ["TargetResult", "SpecReport", "evaluate_spec", "measure", "poles_hz", "stage_poles", "bisect_root"]
 
 
 @dataclass(frozen=True)
@@ -297,8 +297,6 @@ def _corner(design: Design, node: str, edge: str, *, ideal: bool, reference: str
     (``"ideal_peak"``: the nominal pass-band gain, as a datasheet or the
     thesis quotes it).
     """
-    from scipy.optimize import brentq
-
     from circuitlab.analysis.ac import frequency_grid
 
     grid = frequency_grid(1.0, 1e7, 100)
@@ -318,4 +316,29 @@ def _corner(design: Design, node: str, edge: str, *, ideal: bool, reference: str
     def excess(log_f: float) -> float:
         return float(_db(_ac(design, node, 10**log_f, ideal=ideal))[0] - level)
 
-    return float(10 ** brentq(excess, math.log10(grid[k]), math.log10(grid[k + 1]), xtol=1e-12))
+    return float(10 ** bisect_root(excess, math.log10(grid[k]), math.log10(grid[k + 1]), xtol=1e-12))
+
+
+def bisect_root(function, low: float, high: float, *, xtol: float = 1e-12, iterations: int = 200) -> float:
+    """Root of ``function`` in ``[low, high]`` by bisection (the signs at the ends must differ).
+
+    (scipy.optimize costs a second to import; a corner or a diode current needs no more than this.)
+    """
+    f_low = function(low)
+    if f_low == 0:
+        return low
+    f_high = function(high)
+    if f_high == 0:
+        return high
+    if (f_low > 0) == (f_high > 0):
+        raise AnalysisError("bisection needs a sign change between the interval ends")
+    for _ in range(iterations):
+        middle = 0.5 * (low + high)
+        f_middle = function(middle)
+        if f_middle == 0 or high - low < xtol:
+            return middle
+        if (f_middle > 0) == (f_low > 0):
+            low, f_low = middle, f_middle
+        else:
+            high = middle
+    return 0.5 * (low + high)
