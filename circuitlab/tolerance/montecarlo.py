@@ -174,7 +174,9 @@ class MonteCarloResult:
     @property
     def mean(self) -> float:
         """Mean of the finite samples."""
-        return float(np.mean(self.finite, axis=0)) if self.samples.ndim == 1 else np.mean(self.samples, axis=0)
+        if self.samples.ndim != 1:
+            return np.mean(self.samples, axis=0)
+        return float(np.mean(self.finite)) if self.finite.size else float("nan")
 
     @property
     def std(self) -> float:
