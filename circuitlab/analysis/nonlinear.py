@@ -189,8 +189,11 @@ class _DenseStamper:
 
     def add(self, matrix: str, row: int, column: int, value: Any) -> None:
         if row >= 0 and column >= 0:
-            value = float(np.asarray(value, dtype=float))
-            (self.G if matrix == "G" else self.C)[row, column] += value
+            array = np.asarray(value, dtype=float)
+            if array.ndim:
+                raise AnalysisError("element values are a batch (Monte Carlo axis): nonlinear "
+                                    "and transient analyses take one circuit at a time")
+            (self.G if matrix == "G" else self.C)[row, column] += float(array)
 
     def add_source(self, row: int, *, dc: Any = 0, ac: Any = 0, name: str = "") -> None:
         pass  # sources are collected separately (their value changes with time)

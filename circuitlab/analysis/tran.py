@@ -44,6 +44,7 @@ __all__ = ["TransientResult", "transient", "parse_tran_directive", "parse_initia
 METHODS = {"trapezoidal": 0, "trap": 0, "bdf2": 1, "gear": 1, "gear2": 1}
 
 _CACHE_SLOTS = 12
+_JUNCTION_REFERENCE_CONDUCTANCE = 1e-4  # S, see _integrate
 _NUMBER = r"[^\s=()]+"
 
 
@@ -329,6 +330,8 @@ def transient(
                     x0[b] = -v
                 elif a >= 0 and b >= 0 and a not in hold:
                     x0[a] = x0[b] + v
+            elif element.element.letter == "L" and element.values.get("initial_condition") is not None:
+                x0[flat.branch_index[element.path.lower()][0]] = float(element.values["initial_condition"])
         op_info: dict[str, Any] = {"method": "uic"}
     else:
         b0 = system.rhs(source_now)
@@ -396,6 +399,18 @@ def _integrate(system: Any, specs: Sequence[Any], x0: np.ndarray, *, stop: float
         if port.kind == devices.DIODE and (system.parameters[j, 4] > 0 or system.parameters[j, 7] > 0):
             lte_port[j] = 1
     abstol_dyn = np.where(system.is_node[dyn], vntol, abstol).astype(float)
+    # a reference conductance across each junction moves to the linear part (and is
+    # subtracted from the device current): the matrix stays regular for nodes that
+    # connect only through diodes (series strings, bridges)
+    gref = np.zeros(P)
+    system_G = np.array(system.G, dtype=float)
+    for j, port in enumerate(system.ports):
+        if port.kind == devices.DIODE:
+            gref[j] = _JUNCTION_REFERENCE_CONDUCTANCE
+            for a, sa in ((port.plus, 1.0), (port.minus, -1.0)):
+                for b, sb in ((port.plus, 1.0), (port.minus, -1.0)):
+                    if a >= 0 and b >= 0:
+                        system_G[a, b] += sa * sb * gref[j]
     h_min = max(max_step * 1e-9, 1e-18)
     opts = np.array([reltol, vntol, trtol, max_step, h_min, stop, abstol,
                      min(reltol, 1e-6), min(vntol, 1e-9)], dtype=float)
@@ -441,7 +456,6 @@ def _integrate(system: Any, specs: Sequence[Any], x0: np.ndarray, *, stop: float
     out_v[0] = x0[outs]
     istate[kernel.I.OUT_COUNT] = 1
     cursor = np.zeros(S, dtype=np.int64)
-    system_G = np.ascontiguousarray(system.G)
     system_C = np.ascontiguousarray(system.C)
     N = np.ascontiguousarray(system.injection.reshape(n, P))
     parameters = np.ascontiguousarray(system.parameters.reshape(P, devices.PARAMETER_COUNT))
@@ -456,7 +470,7 @@ def _integrate(system: Any, specs: Sequence[Any], x0: np.ndarray, *, stop: float
         with _without_scipy_linalg(first_call_seconds is None):
             status = kernel.run(
                 system_G, system_C, E, U, N, dyn, system.plus, system.minus, system.kinds,
-                parameters, system.vcrit, lte_port,
+                parameters, system.vcrit, lte_port, gref,
                 packed.kind, packed.parameters, packed.offset, packed.length, packed.reset,
                 packed.times, packed.values, cursor, abstol_dyn, opts, iopts,
                 fstate, istate, y_hist, ydot, h_hist, u_hist, q_hist, iq,

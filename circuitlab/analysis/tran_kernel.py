@@ -318,7 +318,7 @@ def _solve_small(J, F, P):
 
 @_jit
 def run(
-    G, C, E, U, N, dyn, plus, minus, kinds, port_par, vcrit, lte_port,
+    G, C, E, U, N, dyn, plus, minus, kinds, port_par, vcrit, lte_port, gref,
     src_kind, src_par, src_off, src_len, src_reset, pwl_t, pwl_v, src_cursor,
     abstol_dyn, opts, iopts,
     fstate, istate, y_hist, ydot, h_hist, u_hist, q_hist, iq,
@@ -326,6 +326,10 @@ def run(
     out_t, out_v, outs, t_chunk,
 ):
     """Advance the transient from ``fstate[F_T]`` to ``t_chunk`` (or the stop time).
+
+    ``G`` already holds a reference conductance ``gref`` across each junction
+    port (subtracted again from the device current), so that ``A`` stays
+    regular when nodes hang between diodes only.
 
     The state is reduced to the dynamic unknowns ``y = x[dyn]`` (the columns
     of ``C`` that are not zero, so that ``C x = U y``), their derivatives
@@ -496,8 +500,8 @@ def run(
                 iterations += 1
                 for j in range(P):
                     c, g, q, cq = _evaluate_port(kinds[j], u[j], port_par[j])
-                    ctot[j] = c + a0 * q + hq[j]
-                    dtot[j] = g + a0 * cq
+                    ctot[j] = c - gref[j] * u[j] + a0 * q + hq[j]
+                    dtot[j] = g - gref[j] + a0 * cq
                     qv[j] = q
                 small = True
                 for j in range(P):
