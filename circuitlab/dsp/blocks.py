@@ -773,25 +773,39 @@ class SlipStage:
                 "because the rate is too low for its corners; simulate at a higher rate"
             )
         filtered = filt.filter(data, axis=-1)
-        filtered.setflags(write=False)
-        envelope = self.detector.simulate(filtered, fs, state=state)
         limits = self.opamp_limits
         if limits:
-            peak = float(np.max(np.abs(filtered), initial=0.0))
             slope = float(np.max(np.abs(np.diff(filtered, axis=-1)), initial=0.0)) * fs
-            swing = min(abs(limits.get("vomax", math.inf)), abs(limits.get("vomin", math.inf)))
-            if peak > 0.9 * swing:
-                notes.append(f"rectifier input reaches {peak:.3g} V, near the op-amp swing limit "
-                             f"{swing:g} V (not in the linear model)")
-                warn_numerical(f"the filtered signal reaches {peak:.3g} V, beyond 90 % of the op-amp "
-                               f"output swing {swing:g} V, because the input is too large; the linear "
-                               "model does not clip")
             rate = limits.get("slew_rate", math.inf)
             if slope > 0.5 * rate:
                 notes.append(f"rectifier input slews at {slope:.3g} V/s, near the op-amp slew rate "
                              f"{rate:.3g} V/s (not in the linear model)")
+        filtered, clip_note = self.clip_to_swing(filtered)
+        if clip_note:
+            notes.append(clip_note)
+        filtered.setflags(write=False)
+        envelope = self.detector.simulate(filtered, fs, state=state)
         return SlipStageResult(filtered=filtered, envelope=envelope, filter=filt, error_report=report,
                                fs=fs, notes=tuple(notes))
+
+    def clip_to_swing(self, y: ArrayLike) -> tuple[NDArray[np.float64], str]:
+        """Clip a rectifier-input signal to the op-amps' output swing.
+
+        The linear model does not saturate; the last op-amp's output does
+        (``VOMIN``..``VOMAX`` of the library model, e.g. +/-13.5 V for the
+        TL074 at +/-15 V).  Returns the clipped copy and a note ("" when
+        nothing was clipped or the op-amps have no swing limit).
+        """
+        values = np.array(y, dtype=float)
+        low = self.opamp_limits.get("vomin", -math.inf)
+        high = self.opamp_limits.get("vomax", math.inf)
+        outside = (values > high) | (values < low)
+        if not outside.any():
+            return values, ""
+        share = float(outside.mean())
+        np.clip(values, low, high, out=values)
+        return values, (f"rectifier input clipped to the op-amp swing {low:g}..{high:g} V in "
+                        f"{100 * share:.3g} % of the samples (the linear model does not saturate)")
 
     def summary(self) -> str:
         """Multi-line description of the stage."""

@@ -1,0 +1,77 @@
+"""``circuitlab slip-compare -o DIR``: analog slip stage vs discrete equivalents vs digital pipeline.
+
+Runs :func:`circuitlab.dsp.compare.compare_slip_detection` on seeded synthetic
+trials and writes into ``DIR`` (created if needed, every file atomically):
+``summary.csv`` (per detector and trial set: mean delay, std, TPR, FP %),
+``trials.csv`` (per detector and trial), ``error_reports.csv``,
+``delays.png``, ``false_positives.png``, ``responses.png``,
+``example_trial.png``, ``warnings.txt`` and ``summary.md`` (rule, tables,
+thesis figures next to ours, explanations).  Progress goes to stderr; the
+table is printed on stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Declare the options of ``circuitlab slip-compare``."""
+    parser.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
+    parser.add_argument("--protocol", choices=("fsr", "mems"), default="fsr",
+                        help="trial protocol (default fsr: the analog stage's use case)")
+    parser.add_argument("--trials", type=int, metavar="N",
+                        help="scoring trials per set (default 6 for fsr, 2 for mems)")
+    parser.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
+    parser.add_argument("--calibration-trials", type=int, metavar="N",
+                        help="calibration trials per set (default 3 for fsr, 1 for mems)")
+    parser.add_argument("--internal-rate", type=float, metavar="HZ",
+                        help="analog simulation rate, a multiple of the DAQ rate "
+                             "(default ~100 kHz for fsr, 38 kHz for mems)")
+    parser.add_argument("--margin", type=float, default=1.5,
+                        help="threshold = margin x largest non-slip window mean in calibration (1.5)")
+    parser.add_argument("--netlist", help="slip-stage netlist (default: brief sec. 3 values, TL074, 1N4148)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``circuitlab slip-compare``; returns the exit status."""
+    import os
+    import time
+
+    from circuitlab.errors import CircuitlabError
+
+    from circuitlab.dsp.blocks import slip_stage
+    from circuitlab.dsp.compare import compare_slip_detection
+
+    if os.path.exists(args.output) and not os.path.isdir(args.output):
+        raise CircuitlabError(f"{args.output} exists and is not a folder")
+    n_trials = args.trials if args.trials is not None else (6 if args.protocol == "fsr" else 2)
+    stage = slip_stage(args.netlist) if args.netlist else None
+    started = time.perf_counter()
+    interactive = sys.stderr.isatty()
+
+    def progress(done: int, total: int, what: str) -> None:
+        elapsed = time.perf_counter() - started
+        text = f"circuitlab slip-compare: {done}/{total} trials ({what}), {elapsed:.1f} s"
+        if interactive:
+            print("\r" + text.ljust(78), end="" if done < total else "\n", file=sys.stderr, flush=True)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    result = compare_slip_detection(
+        protocol=args.protocol, n_trials=n_trials, seed=args.seed,
+        calibration_trials=args.calibration_trials, internal_rate=args.internal_rate,
+        stage=stage, margin=args.margin, progress=progress,
+    )
+    written = result.write(args.output, inputs=[args.netlist] if args.netlist else [])
+    print(result.table_markdown())
+    print()
+    print(result.thesis_markdown())
+    print()
+    print(f"analog stage simulated at {result.internal_rate:g} Hz (Tustin equivalent, "
+          f"{result.internal_reports['signal band'].max_magnitude_error_db:.3g} dB max error over "
+          f"{result.internal_reports['signal band'].band[0]:g}-{result.internal_reports['signal band'].band[1]:g} Hz)"
+          f" + diode/RC envelope model; DAQ rate {result.fs_daq:g} Hz; {result.elapsed_s:.1f} s")
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
