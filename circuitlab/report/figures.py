@@ -154,6 +154,12 @@ def figure_bytes(figure: Any, format: str = "png", *, dpi: int = 110) -> bytes:
     format = format.lower()
     if format not in ("png", "svg"):
         raise CircuitlabError(f"unknown figure format {format!r} (png or svg)")
+    engine = figure.get_layout_engine()
+    if engine is not None and not getattr(figure, "_circuitlab_frozen", False):
+        # lay the figure out once, then freeze it: saving PNG and SVG need not redo the layout
+        figure.draw_without_rendering()
+        figure.set_layout_engine("none")
+        figure._circuitlab_frozen = True
     buffer = io.BytesIO()
     metadata = {"Software": "circuitlab"} if format == "png" else {"Date": None, "Creator": "circuitlab"}
     figure.savefig(buffer, format=format, dpi=dpi, metadata=metadata)
@@ -217,11 +223,26 @@ def _hz3(value: float) -> str:
     return format_engineering(float(f"{value:.3g}"), "Hz", digits=3)
 
 
+def _frequency_label(value: float, _position: Any = None) -> str:
+    if value <= 0:
+        return ""
+    for scale, prefix in ((1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, ""), (1e-3, "m")):
+        if value >= scale * 0.999:
+            return f"{value / scale:g}{prefix}"
+    return f"{value:g}"
+
+
 def _decorate_frequency_axes(axes: Sequence[Any]) -> None:
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
     for ax in axes:
         ax.set_xscale("log")
+        # minor grid at 2 and 5 per decade only: every tick costs drawing time
+        ax.xaxis.set_minor_locator(LogLocator(base=10.0, subs=(2.0, 5.0)))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.xaxis.set_major_formatter(FuncFormatter(_frequency_label))  # 1k, 10k, 1M: no mathtext
         ax.grid(True, which="major", alpha=0.35)
-        ax.grid(True, which="minor", alpha=0.12)
+        ax.grid(True, which="minor", axis="x", alpha=0.15)
 
 
 # ---------------------------------------------------------------------------
