@@ -99,6 +99,11 @@ class Distribution:
         """Short human-readable form, e.g. ``'gauss 1% (3 sigma)'``."""
         raise NotImplementedError
 
+    def fill_factors(self, rng: np.random.Generator, out: np.ndarray) -> None:
+        """``out[:] = 1 + sample(rng, out.size)``, in place where the law allows it (the sampler's path)."""
+        out[:] = self.sample(rng, out.size)
+        out += 1.0
+
 
 def _check_tolerance(tolerance: float) -> float:
     tolerance = float(tolerance)
@@ -130,6 +135,11 @@ class Uniform(Distribution):
 
     def sample(self, rng: np.random.Generator, size: int) -> np.ndarray:
         return rng.uniform(-self.tolerance, self.tolerance, size)
+
+    def fill_factors(self, rng: np.random.Generator, out: np.ndarray) -> None:
+        rng.random(out=out)
+        out *= 2 * self.tolerance
+        out += 1.0 - self.tolerance
 
     def describe(self) -> str:
         return f"uniform ±{_percent(self.tolerance)}"
@@ -165,6 +175,11 @@ class Gaussian(Distribution):
         deviation = rng.standard_normal(size)
         deviation *= self.sigma
         return deviation
+
+    def fill_factors(self, rng: np.random.Generator, out: np.ndarray) -> None:
+        rng.standard_normal(out=out)
+        out *= self.sigma
+        out += 1.0
 
     def describe(self) -> str:
         return f"gauss ±{_percent(self.tolerance)} ({self.sigmas:g} sigma)"

@@ -218,6 +218,11 @@ class _BoundMna:
 
     response_at = response
 
+    def magnitude_db(self, frequencies: np.ndarray) -> np.ndarray:
+        """``20 log10 |H|`` at shared frequencies, ``(n, m)``."""
+        with np.errstate(divide="ignore"):
+            return 20.0 * np.log10(np.abs(self.response(frequencies)))
+
     def dc_output(self) -> np.ndarray:
         """DC value of the output, shape ``(n,)`` (capacitors open, inductors shorted)."""
         b = np.broadcast_to(self.system.b_dc, self.G.shape[:-1]).astype(float)
@@ -344,6 +349,18 @@ class _BoundRational:
         numerator = values[:, :m] + 1j * values[:, m:2 * m]
         denominator = values[:, 2 * m:3 * m] + 1j * values[:, 3 * m:]
         return numerator / denominator
+
+    def magnitude_db(self, frequencies: np.ndarray) -> np.ndarray:
+        """``20 log10 |H|`` at shared frequencies, ``(n, m)``, without complex temporaries."""
+        frequencies = np.asarray(frequencies, dtype=float)
+        m = frequencies.size
+        values = self._weighted(self.evaluator.coefficients_at(frequencies))
+        np.square(values, out=values)
+        numerator = values[:, :m] + values[:, m:2 * m]
+        denominator = values[:, 2 * m:3 * m] + values[:, 3 * m:]
+        numerator /= denominator
+        with np.errstate(divide="ignore"):
+            return 10.0 * np.log10(numerator)
 
     def polynomials(self) -> tuple[np.ndarray, np.ndarray]:
         """Per-sample coefficients of N and D in powers of ``s/s0``: ``(n, dN+1)``, ``(n, dD+1)``."""

@@ -111,7 +111,7 @@ class GainDb(Metric):
         return (self.frequency,)
 
     def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
-        return _db(evaluator.bind(factors).response(np.array([self.frequency]))[:, 0])
+        return evaluator.bind(factors).magnitude_db(np.array([self.frequency]))[:, 0]
 
     def label(self) -> str:
         return f"gain of V({self.node}) at {self.frequency:g} Hz"

@@ -359,10 +359,12 @@ class ResolvedTolerances:
     # ----------------------------------------------------------- sampling
     def _draw(self, rng: np.random.Generator, size: int) -> np.ndarray:
         """Factors of ``size`` samples, laid out ``(k, size)`` (one contiguous row per element)."""
-        factors = np.ones((self.size, size))
+        factors = np.empty((self.size, size))
         for column, distribution in enumerate(self.individual):
             if distribution is not None:
-                factors[column] += distribution.sample(rng, size)
+                distribution.fill_factors(rng, factors[column])
+            else:
+                factors[column] = 1.0
         for group, distribution in self.commons:
             common = 1.0 + distribution.sample(rng, size)
             for column in group:
