@@ -151,7 +151,9 @@ def _next_breakpoint(t, kind, par, pwl_t, off, length, reset, which):
             c = _pulse_next_corner(t, par[k])
         elif kk == 3:
             c = _pwl_next_corner(t, par[k], pwl_t, off[k], length[k])
-        if c < best - 1e-15 * abs(best):
+        if c == math.inf:
+            continue
+        if best == math.inf or c < best - 1e-15 * abs(best):
             best = c
             flag = reset[k]
         elif c <= best + 1e-15 * abs(best) and reset[k] == 1:
