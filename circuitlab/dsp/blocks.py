@@ -848,7 +848,7 @@ def _envelope_load(flat: Any, node: str, diode_path: str) -> tuple[float, float]
     from circuitlab.netlist.elements import Capacitor, Resistor
 
     index = flat.node(node)
-    conductance = 0.0
+    resistances: list[float] = []
     capacitance = 0.0
     for element in flat.elements:
         if element.path.lower() == diode_path.lower():
@@ -864,12 +864,13 @@ def _envelope_load(flat: Any, node: str, diode_path: str) -> tuple[float, float]
                 "model covers a diode into a parallel R || C only", element=element.path)
         value = float(element.values["value"])
         if isinstance(kind, Resistor):
-            conductance += 1.0 / value
+            resistances.append(value)
         else:
             capacitance += value
-    if conductance <= 0 or capacitance <= 0:
+    if not resistances or capacitance <= 0:
         raise SpecificationError(f"envelope node {node} needs both a resistor and a capacitor to ground")
-    return 1.0 / conductance, capacitance
+    resistance = resistances[0] if len(resistances) == 1 else 1.0 / sum(1.0 / r for r in resistances)
+    return resistance, capacitance
 
 
 def slip_stage(
