@@ -104,3 +104,25 @@ def test_parameter_tolerances_fall_back_to_mna():
     omega = 2 * np.pi * 100.0
     expected = 1 / (1 + 1j * omega * 1e3 * factors[:, 0] * 1e-6)
     assert np.max(np.abs(response / expected - 1)) < 1e-12
+
+
+def test_nonlinear_design_is_linearized_at_the_nominal_operating_point():
+    """designs/slip_stage (TL074 + 1N4148 envelope): the diode sits behind the op-amp output, so
+    V(out) has the slip_ac.cir response (ngspice: 36.356 dB at 10 kHz); both evaluators agree."""
+    from conftest import DESIGNS
+
+    netlist = DESIGNS / "slip_stage" / "slip_stage.cir"
+    if not netlist.exists():
+        pytest.skip("the slip stage design is not present")
+    pytest.importorskip("circuitlab.analysis.small_signal")
+    circuit = Circuit.from_spice(netlist)
+    resolved = tolerances_from_mapping({"R*": "1%", "C*": "5%"}).resolve(circuit)
+    assert "R6" in resolved.paths and "C6" in resolved.paths  # the envelope parts match R*, C* too
+    fast = build_evaluator(circuit, resolved, node="out", method="rational", frequencies=[1e4])
+    exact = MnaEvaluator(circuit, resolved, "out")
+    factors = random_factors(resolved, n=32)
+    frequencies = np.array([1e3, 1e4, 1e5])
+    ratio = fast.bind(factors).response(frequencies) / exact.bind(factors).response(frequencies)
+    assert np.max(np.abs(ratio - 1)) < 1e-9
+    nominal = fast.nominal().magnitude_db(np.array([1e4]))[0, 0]
+    assert abs(nominal - 36.356) <= 0.0005 + 1e-9

@@ -52,3 +52,21 @@ def test_failure_drivers_of_a_divider():
     assert data["yield"]["passed"] == yield_result.passed
     with pytest.raises(Exception):
         yield_analysis(result.samples)
+
+
+def test_histogram_and_scatter_plots_show_the_samples():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    circuit = Circuit.from_spice("divider\nV1 in 0 dc 5\nR1 in out 10k\nR2 out 0 10k\n")
+    result = monte_carlo(circuit, {"R*": "1%"}, DcOutput("out"), n=5000, seed=1, limits=(2.49, 2.51))
+    ax = result.plot(bins=40)
+    counts = [patch.get_height() for patch in ax.patches]
+    assert len(counts) == 40 and sum(counts) == 5000
+    ax = result.plot(kind="scatter", element="R2")
+    x, y = ax.lines[0].get_data()
+    # the scatter shows the sampled R2 values against the metric of the same sample
+    values = result.values
+    assert np.allclose(x, values["R2"][: x.size]) and np.allclose(y, result.samples[: y.size])
+    ax = result.yield_analysis(lower=2.49, upper=2.51).plot(bins=30)
+    assert sum(p.get_height() for p in ax.patches) == 5000

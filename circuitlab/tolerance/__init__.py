@@ -1,1 +1,30 @@
-"""Tolerance analysis: Monte Carlo as an array axis, worst case, sensitivities and yield."""
+"""Tolerance analysis: Monte Carlo as an array axis, worst case, sensitivities and yield.
+
+Modules (import from them directly; this package imports nothing on its own):
+
+* :mod:`.distributions` — ``Uniform``, ``Gaussian`` (tol = k sigma), ``TruncatedGaussian``,
+  ``Custom(sampler)``; ``parse_tolerance("1%")``.
+* :mod:`.sampling` — ``Tolerance(pattern, distribution)``, ``SameReel``,
+  ``MatchedNetwork``, ``TemperatureCoefficient``, ``ToleranceSet``,
+  ``tolerances_from_mapping({"R*": "1%", "C*": "5%"})`` (the design.toml
+  ``[tolerances]`` table); reproducible per-block random streams.
+* :mod:`.evaluators` — batched responses: the rational model (coefficients
+  multilinear in the part values, validated against MNA) or batched MNA solves.
+* :mod:`.metrics` — ``GainDb``, ``PhaseDeg``, ``PeakDb``, ``PeakFrequency``, ``F3db``,
+  ``F0``, ``Zeta``, ``DcOutput``, ``DcTransfer``, ``ResponseMetric``.
+* :mod:`.montecarlo` — ``monte_carlo(circuit, tolerances, metric, n=, seed=,
+  chunk_size=, executor=, method=, keep_values=, limits=) -> MonteCarloResult``.
+* :mod:`.worstcase` — ``sensitivities``, ``extreme_value_analysis``, ``corners``,
+  ``worst_case(...) -> WorstCaseResult``.
+* :mod:`.yield_` — ``yield_analysis``, ``wilson_interval``, ``YieldResult``.
+
+Example
+-------
+>>> from circuitlab.netlist.circuit import Circuit
+>>> from circuitlab.tolerance.metrics import GainDb
+>>> from circuitlab.tolerance.montecarlo import monte_carlo
+>>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 100n\\n")
+>>> result = monte_carlo(rc, {"R1": "1%", "C1": "5%"}, GainDb("out", frequency=1591.55), n=10000, seed=1)
+>>> result.method, result.seed
+('rational', 1)
+"""

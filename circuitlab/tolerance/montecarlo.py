@@ -430,6 +430,7 @@ def monte_carlo(
         frequencies=metric.validation_frequencies(), ideal_opamps=ideal_opamps)
     prepared = metric.prepare(evaluator)
     nominal_value = prepared.evaluate(evaluator, np.ones((1, resolved.size)))[0]
+    nominal_value = float(nominal_value) if np.ndim(nominal_value) == 0 else np.asarray(nominal_value)
     keep = (n * resolved.size <= KEEP_VALUES_LIMIT) if keep_values is None else bool(keep_values)
     shift = float(nominal_value) if np.ndim(nominal_value) == 0 and np.isfinite(nominal_value) else 0.0
     task = functools.partial(_evaluate_chunk, evaluator, resolved, prepared, seed, keep, limits, shift)
