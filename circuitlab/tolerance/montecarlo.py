@@ -166,7 +166,7 @@ class MonteCarloResult:
         """Number of samples."""
         return int(self.samples.shape[0])
 
-    @property
+    @functools.cached_property
     def finite(self) -> np.ndarray:
         """The samples whose metric is finite (e.g. an f3db that was found)."""
         return self.samples[np.isfinite(self.samples)] if self.samples.ndim == 1 else self.samples
