@@ -452,7 +452,9 @@ def _newton(
         scale = np.maximum(np.abs(x_new), np.abs(x))
         allowed = reltol * scale + tolerance_abs
         excess = np.abs(x_new - x) / allowed
-        worst_unknown = int(np.argmax(excess))
+        # report a node voltage if one has not settled (more telling than a branch current)
+        node_excess = np.where(system.is_node, excess, -1.0)
+        worst_unknown = int(np.argmax(node_excess if node_excess.max() > 1.0 else excess))
         converged = bool(np.all(excess <= 1.0)) and not limited_any and factor == 1.0
         # device currents must agree with their linearization
         u_next = system.port_voltages(x_new)

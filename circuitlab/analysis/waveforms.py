@@ -389,8 +389,8 @@ def compile_waveform(
         period = args[6] if len(args) > 6 and args[6] != 0 else stop
         if min(rise, fall, width, period) < 0 or delay < 0:
             raise NetlistError("PULSE times must not be negative", **where)
-        if period < rise + width + fall:
-            period = max(period, rise + width + fall)
+        if period <= 0:
+            raise NetlistError("PULSE period must be positive", **where)
         return WaveformSpec(PULSE, (v1, v2, delay, rise, fall, width, period, 0.0))
     if function == "PWL":
         delay = _number(_parse(options.pop("td")), env, "PWL td", element) if "td" in options else 0.0
