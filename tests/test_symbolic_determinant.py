@@ -15,6 +15,7 @@ from circuitlab.symbolic.determinant import (
     DeterminantLimits,
     MinorExpansion,
     determinant,
+    transfer_factors,
     transfer_ratio,
 )
 
@@ -146,3 +147,30 @@ def test_minor_count_limit_refuses_before_any_arithmetic() -> None:
 def test_dimension_limit() -> None:
     with pytest.raises(AnalysisError, match="above the limit of 3"):
         MinorExpansion({(0, 0): A}, 4, RING, limits=DeterminantLimits(max_size=3))
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_block_factors_multiply_to_the_determinants(seed: int) -> None:
+    rng = random.Random(1000 + seed)
+    size = rng.randint(1, 7)
+    entries = {}
+    for row in range(size):  # sparse, often reducible patterns
+        for column in range(size):
+            if (row == column and rng.random() < 0.9) or rng.random() < rng.choice([0.1, 0.25]):
+                entries[(row, column)] = rng.choice([S, A, B, S * A + 1, RING(-2), S**2 + B])
+    row, column = rng.randrange(size), rng.randrange(size)
+    matrix = _domain_matrix(entries, size)
+    expected_denominator = DOMAIN.to_sympy(matrix.det())
+    if expected_denominator == 0:
+        with pytest.raises(AnalysisError, match="singular"):
+            transfer_factors(entries, size, {row: RING.one}, {column: RING.one}, RING)
+        return
+    numerator_factors, denominator_factors = transfer_factors(
+        entries, size, {row: RING.one}, {column: RING.one}, RING)
+    assert sympy.expand(sympy.Mul(*[f.as_expr() for f in denominator_factors]) - expected_denominator) == 0
+    # Cramer: the numerator is det(A) times x[column] of A x = e_row
+    replaced = [list(r) for r in matrix.to_Matrix().tolist()]
+    for i in range(size):
+        replaced[i][column] = 1 if i == row else 0
+    expected_numerator = sympy.Matrix(replaced).det(method="bareiss")
+    assert sympy.expand(sympy.Mul(*[f.as_expr() for f in numerator_factors]) - expected_numerator) == 0

@@ -33,6 +33,7 @@ __all__ = [
     "MinorExpansion",
     "determinant",
     "transfer_ratio",
+    "transfer_factors",
 ]
 
 #: advice appended to every refusal
@@ -310,6 +311,112 @@ class MinorExpansion:
         self.memo[key] = result
         return result
 
+    # ------------------------------------------------- block triangular form
+    def _matching(self, rows: int, columns: int) -> dict[int, int] | None:
+        """A perfect row -> column matching of the minor's non-zero pattern, or ``None``."""
+        owner: dict[int, int] = {}  # column -> row
+
+        def augment(row: int, visited: set[int]) -> bool:
+            for column in _bits(self.row_pattern[row] & columns):
+                if column in visited:
+                    continue
+                visited.add(column)
+                if column not in owner or augment(owner[column], visited):
+                    owner[column] = row
+                    return True
+            return False
+
+        for row in _bits(rows):
+            if not augment(row, set()):
+                return None
+        return {row: column for column, row in owner.items()}
+
+    def blocks(self, rows: int, columns: int) -> list[tuple[int, int]] | None:
+        """Diagonal blocks of a block-triangular permutation of the minor.
+
+        Returns ``(row mask, column mask)`` per block (the strongly connected
+        components of the matched pattern, Dulmage-Mendelsohn fine
+        decomposition), or ``None`` when the minor is structurally singular.
+        The minor is ``+-`` the product of the block minors (:meth:`factored_minor`).
+        """
+        matching = self._matching(rows, columns)
+        if matching is None:
+            return None
+        matched_row = {column: row for row, column in matching.items()}
+        order = list(_bits(rows))
+        successors = {
+            row: [matched_row[column] for column in _bits(self.row_pattern[row] & columns)
+                  if matched_row[column] != row]
+            for row in order
+        }
+        index: dict[int, int] = {}
+        low: dict[int, int] = {}
+        on_stack: set[int] = set()
+        stack: list[int] = []
+        components: list[list[int]] = []
+        counter = 0
+        for root in order:
+            if root in index:
+                continue
+            work = [(root, 0)]
+            while work:
+                vertex, position = work.pop()
+                if position == 0:
+                    index[vertex] = low[vertex] = counter
+                    counter += 1
+                    stack.append(vertex)
+                    on_stack.add(vertex)
+                for k in range(position, len(successors[vertex])):
+                    successor = successors[vertex][k]
+                    if successor not in index:
+                        work.append((vertex, k + 1))
+                        work.append((successor, 0))
+                        break
+                    if successor in on_stack:
+                        low[vertex] = min(low[vertex], index[successor])
+                else:
+                    if low[vertex] == index[vertex]:
+                        component = []
+                        while True:
+                            member = stack.pop()
+                            on_stack.discard(member)
+                            component.append(member)
+                            if member == vertex:
+                                break
+                        components.append(component)
+                    if work:
+                        parent = work[-1][0]
+                        low[parent] = min(low[parent], low[vertex])
+        result = []
+        for component in components:
+            row_mask = sum(1 << row for row in component)
+            column_mask = sum(1 << matching[row] for row in component)
+            result.append((row_mask, column_mask))
+        return result
+
+    def _block_sign(self, blocks: list[tuple[int, int]]) -> int:
+        """Sign relating the minor to the product of its block minors."""
+        def parity(masks: list[int]) -> int:
+            sequence = [i for mask in masks for i in _bits(mask)]
+            inversions = 0
+            for k, value in enumerate(sequence):
+                inversions += sum(1 for later in sequence[k + 1:] if later < value)
+            return inversions & 1
+
+        return -1 if parity([r for r, _ in blocks]) ^ parity([c for _, c in blocks]) else 1
+
+    def factored_minor(self, rows: int, columns: int) -> tuple[int, list[Any]]:
+        """``(sign, factors)`` with the minor equal to ``sign * prod(factors)`` (ring elements).
+
+        The factors are the minors of the diagonal blocks (:meth:`blocks`); a
+        structurally singular minor gives ``(1, [ring.zero])``.
+        """
+        blocks = self.blocks(rows, columns)
+        if blocks is None:
+            return 1, [self.ring.zero]
+        factors = [self.packing.unpack(self._minor(r, c)) for r, c in blocks]
+        return self._block_sign(blocks), factors
+
     def full_mask(self, count: int | None = None) -> int:
         """Bit mask of the first ``count`` indices (default: all)."""
         return (1 << (self.size if count is None else count)) - 1
@@ -407,3 +514,76 @@ def transfer_ratio(
         )
     numerator = -expansion.minor(outer, outer)
     return numerator, denominator
+
+
+def transfer_factors(
+    entries: Mapping[tuple[int, int], Any],
+    size: int,
+    excitation: Mapping[int, Any],
+    selector: Mapping[int, Any],
+    ring: Any,
+    *,
+    limits: DeterminantLimits = DEFAULT_LIMITS,
+) -> tuple[list[Any], list[Any]]:
+    """Factored numerator and denominator of ``c^T A^-1 b``.
+
+    The denominator ``det(A)`` is the product of the determinants of the
+    diagonal blocks of the block-triangular form of ``A`` (a cascade of
+    buffered stages gives one factor per stage).  The numerator is
+    ``sum_j c_j det(A with column j replaced by b)``, factored the same way
+    when ``c`` has a single entry.  All minors share one memo.
+
+    Returns
+    -------
+    (numerator factors, denominator factors)
+        Lists of ``ring`` elements whose products are the numerator and the
+        denominator.
+
+    Raises
+    ------
+    AnalysisError
+        When ``det(A)`` is identically zero (a singular circuit) or a limit is exceeded.
+    """
+    augmented = dict(entries)
+    for row, value in excitation.items():
+        if value:
+            augmented[(row, size)] = value
+    expansion = MinorExpansion(augmented, size + 1, ring, limits=limits)
+    rows = expansion.full_mask(size)
+    columns = rows
+    denominator_blocks = expansion.blocks(rows, columns)
+    singular = AnalysisError(
+        "the circuit matrix is singular (its determinant is identically zero): check for "
+        "floating nodes, loops of sources or an op-amp without negative feedback")
+    if denominator_blocks is None:
+        raise singular
+    replaced = {j: columns ^ (1 << j) | (1 << size) for j, value in selector.items() if value}
+    numerator_blocks = {j: expansion.blocks(rows, mask) for j, mask in replaced.items()}
+    roots = list(denominator_blocks)
+    for found in numerator_blocks.values():
+        roots += found or []
+    expansion.check_size(*roots)
+    sign, denominator = expansion.factored_minor(rows, columns)
+    if any(not factor for factor in denominator):
+        raise singular
+    denominator[0] = denominator[0] * sign
+    terms = []
+    for j, mask in replaced.items():
+        if numerator_blocks[j] is None:
+            continue
+        sign_j, factors = expansion.factored_minor(rows, mask)
+        if (size - 1 - j) & 1:
+            sign_j = -sign_j
+        factors[0] = factors[0] * (selector[j] * sign_j)
+        terms.append(factors)
+    if not terms:
+        return [ring.zero], denominator
+    if len(terms) == 1:
+        return terms[0], denominator
+    total = ring.zero
+    for factors in terms:
+        product = ring.one
+        for factor in factors:
+            product *= factor
+        total += product
+    return [total], denominator

@@ -335,7 +335,24 @@ def _sections_from_roots(roots: "np.ndarray") -> tuple[Section, ...]:
     return tuple(sections)
 
 
-def polynomial_sections(polynomial: Any, *, symbolic: bool | None = None) -> tuple[Any, tuple[Section, ...]]:
+def _split(polynomial: Any, hints: Sequence[Any]) -> list[Any]:
+    """Pieces of ``polynomial`` whose product is it, splitting off the hints that divide it exactly."""
+    pieces: list[Any] = []
+    rest = polynomial
+    for hint in hints:
+        if hint.ring != rest.ring or hint.is_ground or rest.degree(0) < hint.degree(0):
+            continue
+        quotient, remainder = rest.div(hint)
+        if not remainder:
+            pieces.append(hint)
+            rest = quotient
+    if not rest.is_ground:
+        pieces.append(rest)
+    return pieces
+
+
+def polynomial_sections(polynomial: Any, *, symbolic: bool | None = None,
+                        hints: Sequence[Any] = ()) -> tuple[Any, tuple[Section, ...]]:
     """Split a ring polynomial in ``s`` (generator 0) into sections.
 
     Parameters
@@ -345,6 +362,9 @@ def polynomial_sections(polynomial: Any, *, symbolic: bool | None = None) -> tup
         (as held by a transfer-function result).
     symbolic
         Factor symbolically (default: when the ring has generators besides ``s``).
+    hints
+        Known factors (same ring); those that divide exactly are split off
+        before the (costly) multivariate factoring of what remains.
 
     Returns
     -------
@@ -369,11 +389,15 @@ def polynomial_sections(polynomial: Any, *, symbolic: bool | None = None) -> tup
         coefficients = _univariate_coefficients(polynomial)
         roots = numeric_roots(coefficients)
         return float(coefficients[0]), _sections_from_roots(roots)
-    if len(polynomial) > MAX_FACTOR_TERMS:
-        raise AnalysisError(
-            f"the polynomial has {len(polynomial):,} terms, above the limit of "
-            f"{MAX_FACTOR_TERMS:,} for symbolic factoring; substitute values for some symbols")
-    _content, factors = polynomial.factor_list()
+    factors = []
+    for piece in _split(polynomial, hints):
+        if piece.degree(0) <= 0:
+            continue
+        if len(piece) > MAX_FACTOR_TERMS:
+            raise AnalysisError(
+                f"a polynomial factor has {len(piece):,} terms, above the limit of "
+                f"{MAX_FACTOR_TERMS:,} for symbolic factoring; substitute values for some symbols")
+        factors += piece.factor_list()[1]
     sections: list[Section] = []
     for factor, multiplicity in factors:
         degree = factor.degree(0)
@@ -383,6 +407,10 @@ def polynomial_sections(polynomial: Any, *, symbolic: bool | None = None) -> tup
         if _is_negative_lead(coefficients[0]):
             coefficients = tuple(-c for c in coefficients)
         sections.append(Section(tuple(_to_expression(c) for c in coefficients), multiplicity))
+    merged: dict[tuple[Any, ...], int] = {}
+    for section in sections:
+        merged[section.coefficients] = merged.get(section.coefficients, 0) + section.multiplicity
+    sections = [Section(coefficients, count) for coefficients, count in merged.items()]
     sections.sort(key=lambda section: section.order)
     lead = _to_expression(_coefficients_in_s(polynomial)[0])
     return lead, tuple(sections)
@@ -445,8 +473,10 @@ def factorize(result: "TransferFunctionResult", *, symbolic: bool | None = None)
         symbolic = result.is_symbolic
     if not symbolic and result.is_symbolic:
         result = result.substitute()
-    lead_n, numerator = polynomial_sections(result.ring_numerator, symbolic=symbolic)
-    lead_d, denominator = polynomial_sections(result.ring_denominator, symbolic=symbolic)
+    lead_n, numerator = polynomial_sections(result.ring_numerator, symbolic=symbolic,
+                                            hints=result.numerator_hints)
+    lead_d, denominator = polynomial_sections(result.ring_denominator, symbolic=symbolic,
+                                              hints=result.denominator_hints)
     if symbolic:
         gain = sympy.cancel(sympy.sympify(lead_n) / lead_d)
     else:
@@ -460,7 +490,8 @@ def denominator_sections(result: "TransferFunctionResult", *, symbolic: bool | N
         symbolic = result.is_symbolic
     if not symbolic and result.is_symbolic:
         result = result.substitute()
-    return polynomial_sections(result.ring_denominator, symbolic=symbolic)[1]
+    return polynomial_sections(result.ring_denominator, symbolic=symbolic,
+                               hints=result.denominator_hints)[1]
 
 
 def numerator_sections(result: "TransferFunctionResult", *, symbolic: bool | None = None) -> tuple[Section, ...]:
@@ -469,4 +500,5 @@ def numerator_sections(result: "TransferFunctionResult", *, symbolic: bool | Non
         symbolic = result.is_symbolic
     if not symbolic and result.is_symbolic:
         result = result.substitute()
-    return polynomial_sections(result.ring_numerator, symbolic=symbolic)[1]
+    return polynomial_sections(result.ring_numerator, symbolic=symbolic,
+                               hints=result.numerator_hints)[1]

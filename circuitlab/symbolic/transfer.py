@@ -37,7 +37,7 @@ from circuitlab.errors import AnalysisError
 from circuitlab.netlist.circuit import Circuit, FlatCircuit
 from circuitlab.netlist.elements import OpAmp
 from circuitlab.symbolic import sections as _sections
-from circuitlab.symbolic.determinant import DEFAULT_LIMITS, DeterminantLimits, transfer_ratio
+from circuitlab.symbolic.determinant import DEFAULT_LIMITS, DeterminantLimits, transfer_factors
 from circuitlab.symbolic.mna import (
     LAPLACE,
     PI_RATIONAL,
@@ -163,21 +163,21 @@ def _canonical(numerator: Any, denominator: Any) -> tuple[Any, Any]:
 
 
 def _resistances(generators: tuple[sympy.Symbol, ...], numerator: Any, denominator: Any,
-                 conductances: Mapping[sympy.Symbol, sympy.Symbol]) -> tuple[Any, Any]:
+                 conductances: Mapping[sympy.Symbol, sympy.Symbol],
+                 highest: Sequence[int] | None = None) -> tuple[Any, Any]:
     """Rewrite the conductance generators ``G = 1/R`` as resistances.
 
     Both polynomials are multiplied by ``R^k`` with ``k`` the highest degree of
-    ``G`` in either, so a monomial ``G^e`` becomes ``R^(k - e)``.
+    ``G`` in either (or ``highest[i]``), so a monomial ``G^e`` becomes ``R^(k - e)``.
     """
     positions = [i for i, g in enumerate(generators) if g in conductances]
-    if not positions:
-        return numerator, denominator
-    highest = {i: 0 for i in positions}
-    for polynomial in (numerator, denominator):
-        for monomial in polynomial.itermonoms():
-            for i in positions:
-                if monomial[i] > highest[i]:
-                    highest[i] = monomial[i]
+    if highest is None:
+        highest = [0] * len(generators)
+        for polynomial in (numerator, denominator):
+            for monomial in polynomial.itermonoms():
+                for i in positions:
+                    if monomial[i] > highest[i]:
+                        highest[i] = monomial[i]
     new_ring = _ring([conductances.get(g, g) for g in generators], numerator.ring.domain)
 
     def convert(polynomial: Any) -> Any:
@@ -190,6 +190,116 @@ def _resistances(generators: tuple[sympy.Symbol, ...], numerator: Any, denominat
         return _rebuild(new_ring, terms)
 
     return convert(numerator), convert(denominator)
+
+
+def _factor_resistances(generators: tuple[sympy.Symbol, ...], numerator_factors: list[Any],
+                        denominator_factors: list[Any],
+                        conductances: Mapping[sympy.Symbol, sympy.Symbol]) -> tuple[list[Any], list[Any]]:
+    """:func:`_resistances` factor by factor, with the monomial ``R^(K_den - K_num)`` it implies.
+
+    ``f(G)`` with ``G = 1/R`` is ``f_R(R) / R^k`` (``k`` the degree of ``G`` in ``f``),
+    so the ratio of the products gains ``prod R^(sum k_den - sum k_num)``.
+    """
+    positions = [i for i, g in enumerate(generators) if g in conductances]
+    count = len(generators)
+    balance = [0] * count
+    converted: list[list[Any]] = [[], []]
+    for side, factors in enumerate((numerator_factors, denominator_factors)):
+        for factor in factors:
+            highest = [0] * count
+            for monomial in factor.itermonoms():
+                for i in positions:
+                    if monomial[i] > highest[i]:
+                        highest[i] = monomial[i]
+            for i in positions:
+                balance[i] += highest[i] if side == 1 else -highest[i]
+            new, _ = _resistances(generators, factor, factor.ring.zero, conductances, highest)
+            converted[side].append(new)
+    ring = converted[1][0].ring if converted[1] else _ring(
+        [conductances.get(g, g) for g in generators], ZZ)
+    if any(balance):
+        upper = tuple(max(b, 0) for b in balance)
+        lower = tuple(max(-b, 0) for b in balance)
+        if any(upper):
+            converted[0].append(_rebuild(ring, {upper: ring.domain.one}))
+        if any(lower):
+            converted[1].append(_rebuild(ring, {lower: ring.domain.one}))
+    return converted[0], converted[1]
+
+
+def _primitive(factor: Any) -> tuple[Any, Any]:
+    """``(content, primitive part)`` with a positive leading coefficient."""
+    content, primitive = factor.primitive()
+    if primitive.LC < 0:
+        content, primitive = -content, -primitive
+    return content, primitive
+
+
+def _cancel_common_factors(numerator_factors: list[Any],
+                           denominator_factors: list[Any]) -> tuple[list[Any], list[Any]]:
+    """Cancel factors that occur identically (up to a constant) above and below."""
+    ring = denominator_factors[0].ring
+    constant = QQ.one
+    above: list[Any] = []
+    below: list[Any] = []
+    for side, factors in ((above, numerator_factors), (below, denominator_factors)):
+        for factor in factors:
+            if not factor:
+                return [ring.zero], [ring.one]
+            if factor.is_ground:
+                value = QQ.convert(factor.LC)
+                constant = constant * value if side is above else constant / value
+                continue
+            content, primitive = _primitive(factor)
+            content = QQ.convert(content)
+            constant = constant * content if side is above else constant / content
+            side.append(primitive)
+    remaining_below = list(below)
+    kept_above = []
+    for factor in above:
+        for k, other in enumerate(remaining_below):
+            if factor == other:
+                del remaining_below[k]
+                break
+        else:
+            kept_above.append(factor)
+    top = [ring(int(constant.numerator))] if constant.numerator != 1 else []
+    bottom = [ring(int(constant.denominator))] if constant.denominator != 1 else []
+    return (top + kept_above) or [ring.one], (bottom + remaining_below) or [ring.one]
+
+
+def _product(factors: list[Any]) -> Any:
+    product = factors[0]
+    for factor in factors[1:]:
+        product = product * factor
+    return product
+
+
+def _hints(factors: list[Any], ring: PolyRing) -> tuple[Any, ...]:
+    """Factors with ``s`` moved into ``ring`` (integer, primitive): splitting hints for sections."""
+    if ring.ngens == 1 or ring.domain != ZZ:
+        return ()
+    position = {symbol: i for i, symbol in enumerate(ring.symbols)}
+    hints = []
+    for factor in factors:
+        if factor.is_ground or factor.degree(0) <= 0:
+            continue
+        symbols = factor.ring.symbols
+        used = {i for monomial in factor.itermonoms() for i, e in enumerate(monomial) if e}
+        if any(symbols[i] not in position for i in used):
+            continue
+        scale = 1
+        for value in factor.itercoeffs():
+            scale = math.lcm(scale, int(getattr(value, "denominator", 1)))
+        terms = {}
+        for monomial, value in factor.iterterms():
+            exponents = [0] * ring.ngens
+            for i, e in enumerate(monomial):
+                if e:
+                    exponents[position[symbols[i]]] = e
+            terms[tuple(exponents)] = int(value * scale)
+        hints.append(_primitive(_rebuild(ring, terms))[1])
+    return tuple(hints)
 
 
 def _number_text(value: Any, numeric: bool) -> str:
@@ -284,6 +394,10 @@ class TransferFunctionResult:
         Whether op-amps were taken ideal.
     title
         Title of the circuit.
+    numerator_hints, denominator_hints
+        Polynomial factors found from the block-triangular structure of the
+        MNA matrix (one per buffered stage), used to split the polynomials
+        before symbolic factoring; each is checked by exact division.
     """
 
     ring_numerator: Any
@@ -296,6 +410,8 @@ class TransferFunctionResult:
     opamp_gains: tuple[tuple[sympy.Symbol, sympy.Symbol], ...] = ()
     ideal_opamps: bool = False
     title: str = ""
+    numerator_hints: tuple[Any, ...] = ()
+    denominator_hints: tuple[Any, ...] = ()
 
     # ------------------------------------------------------------ views
     @property
@@ -414,7 +530,8 @@ class TransferFunctionResult:
             numeric = self._numeric()
             target = numeric.ring_denominator if polynomial is self.ring_denominator else numeric.ring_numerator
             return _sections.numeric_roots(_sections._univariate_coefficients(target))
-        _lead, found = _sections.polynomial_sections(polynomial, symbolic=True)
+        hints = self.denominator_hints if polynomial is self.ring_denominator else self.numerator_hints
+        _lead, found = _sections.polynomial_sections(polynomial, symbolic=True, hints=hints)
         roots: list[Any] = []
         for section in found:
             roots += list(section.roots()) * section.multiplicity
@@ -480,8 +597,13 @@ class TransferFunctionResult:
         if PI_SYMBOL in self.generators and not remaining:
             mapping.setdefault(PI_SYMBOL, PI_RATIONAL)
         exact = all(isinstance(v, sympy.Rational) for v in mapping.values())
+        numerator_hints: list[Any] = []
+        denominator_hints: list[Any] = []
         if exact:
-            numerator, denominator = self._evaluate_exact(mapping)
+            numerator, denominator, extra = self._evaluate_exact(
+                mapping, self.numerator_hints + self.denominator_hints)
+            numerator_hints = extra[:len(self.numerator_hints)]
+            denominator_hints = extra[len(self.numerator_hints):]
         else:
             numerator, denominator = self._substitute_expressions(mapping)
         numerator, denominator = _drop_generators(numerator, denominator)
@@ -491,14 +613,18 @@ class TransferFunctionResult:
         nominal = {k: v for k, v in self.nominal.items() if k in ring_symbols}
         gains = tuple(pair for pair in self.opamp_gains if pair[0] in ring_symbols or pair[1] in ring_symbols)
         return TransferFunctionResult(numerator, denominator, self.node, self.reference, self.source,
-                                      symbols, nominal, gains, self.ideal_opamps, self.title)
+                                      symbols, nominal, gains, self.ideal_opamps, self.title,
+                                      _hints(numerator_hints, denominator.ring),
+                                      _hints(denominator_hints, denominator.ring))
 
-    def _evaluate_exact(self, mapping: Mapping[sympy.Symbol, Any]) -> tuple[Any, Any]:
+    def _evaluate_exact(self, mapping: Mapping[sympy.Symbol, Any],
+                        extra: Sequence[Any] = ()) -> tuple[Any, Any, list[Any]]:
+        """Numerator, denominator (and ``extra`` polynomials) with generators set to rationals."""
         ring = self.ring_denominator.ring
         values = {i: QQ(int(mapping[g].p), int(mapping[g].q))
                   for i, g in enumerate(ring.symbols) if g in mapping}
         if not values:
-            return self.ring_numerator, self.ring_denominator
+            return self.ring_numerator, self.ring_denominator, list(extra)
         keep = [i for i in range(ring.ngens) if i not in values]
         new_ring = _ring([ring.symbols[i] for i in keep], QQ)
         powers: dict[tuple[int, int], Any] = {}
@@ -518,7 +644,8 @@ class TransferFunctionResult:
                 terms[reduced] = terms.get(reduced, QQ.zero) + coefficient
             return _rebuild(new_ring, {k: v for k, v in terms.items() if v})
 
-        return evaluate(self.ring_numerator), evaluate(self.ring_denominator)
+        return (evaluate(self.ring_numerator), evaluate(self.ring_denominator),
+                [evaluate(p) for p in extra if p.ring == ring])
 
     def _substitute_expressions(self, mapping: Mapping[sympy.Symbol, Any]) -> tuple[Any, Any]:
         numerator = self.ring_numerator.as_expr().xreplace(mapping)
@@ -567,7 +694,7 @@ class TransferFunctionResult:
         symbols = {k: v for k, v in self.symbols.items() if v not in gains}
         nominal = {k: v for k, v in self.nominal.items() if k not in gains}
         if PI_SYMBOL in denominator.ring.symbols:  # pragma: no cover - pi cancels with the gains
-            numerator, denominator = TransferFunctionResult(
+            numerator, denominator, _ = TransferFunctionResult(
                 numerator, denominator, self.node)._evaluate_exact({PI_SYMBOL: PI_RATIONAL})
             numerator, denominator = _canonical(*_drop_generators(numerator, denominator))
         return TransferFunctionResult(numerator, denominator, self.node, self.reference, self.source,
@@ -774,13 +901,18 @@ def transfer_function(
     mna = build_mna(flat, values)
     selector = mna.selector(node, reference)
     excitation = mna.excitation(source_name)
-    numerator, denominator = transfer_ratio(mna.entries, mna.size, excitation, selector,
-                                            mna.ring, limits=limits)
-    numerator, denominator = _resistances(mna.generators, numerator, denominator,
-                                          values.conductances)
+    numerator_factors, denominator_factors = transfer_factors(
+        mna.entries, mna.size, excitation, selector, mna.ring, limits=limits)
+    numerator_factors, denominator_factors = _factor_resistances(
+        mna.generators, numerator_factors, denominator_factors, values.conductances)
+    numerator_factors, denominator_factors = _cancel_common_factors(numerator_factors,
+                                                                    denominator_factors)
+    numerator = _product(numerator_factors)
+    denominator = _product(denominator_factors)
     numerator, denominator = _drop_generators(numerator, denominator)
     numerator, denominator = _canonical(numerator, denominator)
     return TransferFunctionResult(
         numerator, denominator, node, reference, source_name, dict(values.symbols),
         dict(values.nominal), values.opamp_gains, ideal_opamps, flat.circuit.title,
+        _hints(numerator_factors, denominator.ring), _hints(denominator_factors, denominator.ring),
     )
