@@ -1,5 +1,6 @@
 """Execute notebooks/analog_vs_digital_slip.ipynb (nbclient) and check its key figures.
 
+The notebook prints one ``SUMMARY {json}`` line (the convention of tests/test_notebooks.py).
 Oracles: the notebook must run without an error output; its Tustin error figures are
 recomputed here with scipy.signal.bilinear_zpk against the builtin AC analysis (stacked MNA
 solve, checked against ngspice in test_ac_numeric), and its outcome count follows from the
@@ -58,8 +59,10 @@ def test_notebook_key_figures(executed) -> None:  # noqa: ANN001
     from circuitlab.dsp.blocks import THESIS_SLIP_STAGE_NETLIST, analog_block
     from circuitlab.netlist.circuit import Circuit
 
-    streams = [o.text for o in _outputs(executed) if o.output_type == "stream" and o.name == "stdout"]
-    key = json.loads(streams[-1].strip().splitlines()[-1])
+    lines = [line for o in _outputs(executed) if o.output_type == "stream" and o.name == "stdout"
+             for line in o.text.splitlines() if line.startswith("SUMMARY ")]
+    assert len(lines) == 1
+    key = json.loads(lines[0][len("SUMMARY "):])
     zpk = analog_block(Circuit.from_spice(THESIS_SLIP_STAGE_NETLIST), "out").zpk
     linear = Circuit.from_spice(THESIS_SLIP_STAGE_NETLIST.replace("D1 out env D1N4148\n", ""))
     for fs, band, name in ((2000.0, (1.0, 900.0), "tustin_error_db_at_2khz"),
