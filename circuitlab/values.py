@@ -144,8 +144,9 @@ def format_engineering(value: float, unit: str = "", *, digits: int = 4) -> str:
     value = float(value)
     if not math.isfinite(value):
         return f"{value} {unit}".strip()
-    scale, prefix, _spice = _choose_prefix(value)
-    mantissa = f"{value / scale:.{digits}g}"
+    rounded = float(f"{value:.{digits}g}")  # round first: 999999.9 -> 1 M, not 1e+03 k
+    scale, prefix, _spice = _choose_prefix(rounded)
+    mantissa = f"{rounded / scale:.{digits}g}"
     return f"{mantissa} {prefix}{unit}".rstrip()
 
 
