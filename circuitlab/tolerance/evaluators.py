@@ -201,8 +201,7 @@ class _BoundMna:
     def b(self) -> np.ndarray:
         if self._b is None:
             b = _excitation(self.system, self.evaluator.source)
-            self._b = np.broadcast_to(b, self.G.shape[:-1]) if b.ndim > 1 else np.broadcast_to(
-                b, self.G.shape[:-1])
+            self._b = np.broadcast_to(b, self.G.shape[:-1])
         return self._b
 
     def response(self, frequencies: np.ndarray) -> np.ndarray:

@@ -198,12 +198,10 @@ class _Subset:
 
     def response_at(self, frequency: np.ndarray) -> np.ndarray:
         """``frequency`` has one entry per selected sample."""
-        full = np.ones(self.mask.size)
         if self.all:
             return self.bound.response_at(frequency[:, None])[:, 0]
-        # evaluate every sample (the batch is shared), at a harmless frequency where unselected
-        reference = float(np.median(frequency)) if frequency.size else 1.0
-        full[:] = reference
+        # the batch is bound as a whole: unselected samples are evaluated at a harmless frequency
+        full = np.full(self.mask.size, float(np.median(frequency)) if frequency.size else 1.0)
         full[self.mask] = frequency
         return self.bound.response_at(full[:, None])[:, 0][self.mask]
 
