@@ -137,6 +137,18 @@ def test_ac_is_an_ac_result_in_degrees() -> None:
 
 @needs_ngspice
 @pytest.mark.ngspice
+def test_ac_of_a_node_inside_a_subcircuit() -> None:
+    from circuitlab.analysis.ac import ac_analysis
+    from circuitlab.analysis.ngspice import ngspice_ac
+
+    circuit = Circuit.from_spice(DATA / "slip_stage.cir")
+    theirs = ngspice_ac(circuit, node="X2.p", reference="X1.p", fstart=10, fstop=1e5, points_per_decade=5)
+    ours = ac_analysis(circuit, node="X2.p", reference="X1.p", fstart=10, fstop=1e5, points_per_decade=5)
+    np.testing.assert_allclose(theirs.response, ours.response, rtol=1e-9)
+
+
+@needs_ngspice
+@pytest.mark.ngspice
 def test_reference_node() -> None:
     from circuitlab.analysis.ngspice import ngspice_ac
 
