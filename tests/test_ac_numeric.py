@@ -205,6 +205,32 @@ def test_builtin_grid_matches_ngspice_grid(name: str) -> None:
     np.testing.assert_allclose(frequency_grid(1, 1e6, ppd), frequency, rtol=1e-12)
 
 
+DECKS = ("opamp_library", "sallen_key_hp", "nested_filters")   # run through `circuitlab netlist`
+
+
+@pytest.mark.parametrize("name", DECKS)
+def test_checked_in_decks_are_the_netlists(name: str) -> None:
+    deck = Circuit.from_spice(DATA / f"{name}.deck.cir")
+    assert deck == Circuit.from_spice(DATA / f"{name}.cir")
+
+
+@needs_ngspice
+@pytest.mark.ngspice
+def test_ngspice_reproduces_the_checked_in_files(tmp_path) -> None:
+    """tests/data/make_reference.sh's runs, redone: same numbers as the checked-in files."""
+    import shutil
+    import subprocess
+
+    for name in sorted(REFERENCES):
+        deck = f"{name}.deck.cir" if name in DECKS else f"{name}.cir"
+        shutil.copy(DATA / deck, tmp_path / deck)
+        subprocess.run([shutil.which("ngspice"), "-b", "-n", deck], cwd=tmp_path, check=True,
+                       capture_output=True, timeout=60)
+        fresh = np.loadtxt(tmp_path / f"{name}.ngspice.txt", skiprows=1)
+        stored = np.loadtxt(DATA / f"{name}.ngspice.txt", skiprows=1)
+        np.testing.assert_allclose(fresh, stored, rtol=1e-12, atol=1e-300, err_msg=name)
+
+
 # ------------------------------------------------------------------ live ngspice
 @needs_ngspice
 @pytest.mark.ngspice
