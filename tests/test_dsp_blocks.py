@@ -230,3 +230,24 @@ def test_block_discretize_and_serialization() -> None:
     assert block.minus_3db_frequencies()[0] == pytest.approx(100.0 * math.sqrt(g / (1 - g)), rel=1e-5)
     half_power = block.minus_3db_frequencies(level_db=-10 * math.log10(2))[0]
     assert half_power == pytest.approx(100.0, rel=1e-5)  # passband gain taken on a grid
+
+
+def test_discrete_engine_agrees_with_the_transient_engine() -> None:
+    """Tustin + diode/RC model against the whole netlist in circuitlab.analysis.tran (own engine)."""
+    from circuitlab.dsp.trials import generate_trial
+
+    trial = generate_trial("fsr", seed=7, fs=100e3, roughness_um=3.2, speed_cm_s=4.0)
+    window = (trial.time >= 0.85) & (trial.time < 1.15)  # 150 ms hold, 150 ms of slip
+    x = trial.signals[:, window] - trial.signals[:, window][:, :1]
+    stage = slip_stage()
+    fs = 100e3
+    tran = stage.simulate(x, fs, engine="tran")
+    discrete = stage.simulate(x, fs)
+    assert tran.engine == "tran" and tran.filter is None and discrete.engine == "discrete"
+    slip = np.arange(x.shape[1]) / fs >= 0.15 + 0.02
+    # the two read the samples differently above ~fs/4 (PWL vs Tustin), hence percent-level agreement
+    assert np.std(discrete.filtered[0, slip]) == pytest.approx(np.std(tran.filtered[0, slip]), rel=0.03)
+    assert np.mean(discrete.envelope.output[0, slip]) == pytest.approx(
+        np.mean(tran.envelope.output[0, slip]), rel=0.03)
+    with pytest.raises(SpecificationError, match="unknown engine"):
+        stage.simulate(x, fs, engine="spice")

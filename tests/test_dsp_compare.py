@@ -149,7 +149,7 @@ def test_error_reports_against_mna(comparison, analog_zpk) -> None:  # noqa: ANN
     assert expected < 0.1  # the brief's faithfulness requirement for (b)
     text = " ".join(comparison.notes)
     assert "Nyquist" in text and "1.061 kHz" in text and "670 Hz" in text
-    assert "transient engine was not used" in text
+    assert "circuitlab.analysis.tran) was not used" in text
 
 
 def test_write_folder(comparison, tmp_path: Path) -> None:  # noqa: ANN001
@@ -173,11 +173,14 @@ def test_write_folder(comparison, tmp_path: Path) -> None:  # noqa: ANN001
 
 def test_reproducible_and_seeded() -> None:
     detectors = (DetectorSpec("analog", "b", "analog"), DetectorSpec("c2d-tustin", "c", "tustin", method="tustin"))
-    runs = [compare_slip_detection(n_trials=1, seed=s, calibration_trials=1, detectors=detectors)
-            for s in (11, 11, 12)]
+    runs = [compare_slip_detection(n_trials=1, seed=11, calibration_trials=1, detectors=detectors)
+            for _ in range(2)]
     assert runs[0].outcomes == runs[1].outcomes
     assert runs[0].thresholds == runs[1].thresholds
-    assert {o.seed for o in runs[0].outcomes}.isdisjoint({o.seed for o in runs[2].outcomes})
+    # the documented seed stream: SeedSequence(seed).spawn(2)[0] -> one child per set
+    children = np.random.SeedSequence(11).spawn(2)[0].spawn(3)
+    expected = [int(child.generate_state(1)[0]) for child in children]
+    assert [o.seed for o in runs[0].outcomes if o.detector == "analog"] == expected
 
 
 def test_mems_protocol_smoke() -> None:

@@ -627,21 +627,26 @@ class SlipStageResult:
     envelope
         The envelope (capacitor voltage) as an :class:`~circuitlab.dsp.envelope.EnvelopeResult`.
     filter
-        The discrete equivalent of the linear block that was used.
+        The discrete equivalent of the linear block that was used (``engine="discrete"``;
+        ``None`` with the transient engine).
     error_report
-        Discrete versus analog response of the block over ``band``.
+        Discrete versus analog response of the block over ``band`` (``None`` with the
+        transient engine).
     fs
         Simulation rate (Hz).
     notes
         What was simulated and any limit reached (op-amp swing, slew rate).
+    engine
+        ``"discrete"`` or ``"tran"``.
     """
 
     filtered: NDArray[np.float64]
     envelope: EnvelopeResult
-    filter: DiscreteFilter
-    error_report: DiscretizationErrorReport
+    filter: DiscreteFilter | None
+    error_report: DiscretizationErrorReport | None
     fs: float
     notes: tuple[str, ...] = ()
+    engine: str = "discrete"
 
     def sampled(self, fs: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Envelope sampled at ``fs`` (an integer divisor of the simulation rate): ``(time, values)``."""
@@ -694,6 +699,10 @@ class SlipStage:
         (``{"vomax": .., "vomin": .., "slew_rate": ..}``; empty for ideal ones).
     description
         Where the stage came from.
+    circuit
+        The flattened circuit (for ``simulate(engine="tran")``), or ``None``.
+    source
+        The input source of the circuit (``None``: its only independent voltage source).
     """
 
     block: AnalogBlock
@@ -702,6 +711,8 @@ class SlipStage:
     envelope_node: str | None = "env"
     opamp_limits: Mapping[str, float] = field(default_factory=dict)
     description: str = ""
+    circuit: Any = field(default=None, repr=False)
+    source: str | None = None
 
     def with_rectifier(self, rectifier: str, **options: Any) -> SlipStage:
         """The same stage with another rectifier (``"diode"``, ``"ideal_drop"``, ``"precision"``)."""
@@ -724,14 +735,23 @@ class SlipStage:
         band: tuple[float, float] = (1.0, 10e3),
         state: EnvelopeState | None = None,
         max_error_db: float = 0.1,
+        engine: str = "discrete",
     ) -> SlipStageResult:
         """Run the stage over input samples ``x`` taken at ``fs``.
 
-        The linear block runs as its discrete equivalent at ``fs`` (Tustin by
-        default); a :class:`~circuitlab.errors.NumericalWarning` says when its
-        response differs from the analog one by more than ``max_error_db``
-        over ``band`` (clipped to 0.45 fs) -- use a higher ``fs``.  Then the
-        diode + RC envelope model runs sample by sample at ``fs``.
+        ``engine="discrete"`` (default): the linear block runs as its discrete
+        equivalent at ``fs`` (Tustin by default); a
+        :class:`~circuitlab.errors.NumericalWarning` says when its response
+        differs from the analog one by more than ``max_error_db`` over
+        ``band`` (clipped to 0.45 fs) -- use a higher ``fs``.  Its output is
+        clipped to the op-amp swing, then the diode + RC envelope model runs
+        sample by sample at ``fs``.
+
+        ``engine="tran"``: the whole netlist (op-amp slew and swing, diode
+        with its capacitances) runs in :func:`circuitlab.analysis.tran.transient`
+        with ``x`` as a PWL source (linear between samples, maximum step
+        ``1/fs``), and the rectifier input and envelope are read back at the
+        sample times.  About a hundred times slower.
 
         Parameters
         ----------
@@ -744,9 +764,12 @@ class SlipStage:
         band
             Band (Hz) of the error report.
         state
-            Envelope state to continue from (the filter always starts at rest).
+            Envelope state to continue from (the filter always starts at rest;
+            discrete engine only).
         max_error_db
             Faithfulness limit for the warning.
+        engine
+            ``"discrete"`` or ``"tran"``.
 
         Returns
         -------
@@ -760,6 +783,10 @@ class SlipStage:
         if not np.all(np.isfinite(data)):
             raise SpecificationError("x contains NaN or infinite samples")
         fs = float(fs)
+        if engine == "tran":
+            return self._simulate_transient(data, fs)
+        if engine != "discrete":
+            raise SpecificationError(f"unknown engine {engine!r}: use 'discrete' or 'tran'")
         filt = self.filter_for(fs, method=method, prewarp=prewarp, check=False)
         f_lo, f_hi = float(band[0]), min(float(band[1]), 0.45 * fs)
         if not f_lo < f_hi:
@@ -787,6 +814,45 @@ class SlipStage:
         envelope = self.detector.simulate(filtered, fs, state=state)
         return SlipStageResult(filtered=filtered, envelope=envelope, filter=filt, error_report=report,
                                fs=fs, notes=tuple(notes))
+
+    def _simulate_transient(self, data: NDArray[np.float64], fs: float) -> SlipStageResult:
+        from circuitlab.analysis.tran import transient
+        from circuitlab.netlist.elements import VoltageSource
+
+        if self.circuit is None:
+            raise SpecificationError("engine='tran' needs the stage's circuit (build it with slip_stage)")
+        source = self.source
+        if source is None:
+            sources = [f.path for f in self.circuit.elements if isinstance(f.element, VoltageSource)]
+            if len(sources) != 1:
+                raise SpecificationError(
+                    f"engine='tran' needs source= to name the input among {', '.join(sources) or 'no sources'}")
+            source = sources[0]
+        t = np.arange(data.shape[1]) / fs
+        nodes = [self.rectifier_input] + ([self.envelope_node] if self.envelope_node else [])
+        filtered = np.empty_like(data)
+        envelope = np.empty_like(data)
+        points = 0
+        for c in range(data.shape[0]):
+            result = transient(self.circuit, stop=float(t[-1]), step=1.0 / fs, nodes=nodes,
+                               waveforms={source: (t, data[c])})
+            points += result.time.size
+            filtered[c] = np.interp(t, result.time, result.voltage(self.rectifier_input))
+            if self.envelope_node:
+                envelope[c] = np.interp(t, result.time, result.voltage(self.envelope_node))
+        if self.envelope_node and self.detector.rectifier == "diode":
+            v = envelope[:, -1].copy()
+            final = EnvelopeState(capacitor_voltage=v, junction_voltage=np.full_like(v, np.nan),
+                                  net_current=np.full_like(v, np.nan))
+            envelope.setflags(write=False)
+            env_result = EnvelopeResult(output=envelope, fs=fs, final_state=final, detector=self.detector)
+        else:
+            env_result = self.detector.simulate(filtered, fs)
+        filtered.setflags(write=False)
+        notes = (f"whole netlist in circuitlab.analysis.tran.transient ({points} time points for "
+                 f"{data.shape[0]} channel(s)), read back at {fs:g} Hz",)
+        return SlipStageResult(filtered=filtered, envelope=env_result, filter=None, error_report=None,
+                               fs=fs, notes=notes, engine="tran")
 
     def clip_to_swing(self, y: ArrayLike) -> tuple[NDArray[np.float64], str]:
         """Clip a rectifier-input signal to the op-amps' output swing.
@@ -961,4 +1027,4 @@ def slip_stage(
     description = "brief sec. 3 values (THESIS_SLIP_STAGE_NETLIST)" if text_default else (
         getattr(flat.circuit, "title", "") or "netlist")
     return SlipStage(block=block, detector=detector, rectifier_input=node, envelope_node=envelope_node,
-                     opamp_limits=limits, description=description)
+                     opamp_limits=limits, description=description, circuit=flat, source=source)

@@ -25,12 +25,15 @@ them with the thesis metrics (:func:`circuitlab.dsp.metrics.evaluate_detection`)
     ZOH, FOH, matched, impulse), fed with the DAQ-rate signals, followed by the
     same diode + RC model at the DAQ rate and the same software threshold.
 
-The analog simulation does not use the transient engine
+By default the analog simulation does not use the transient engine
 (:mod:`circuitlab.analysis.tran`): the linear part of the stage is exactly
 linear (the diode loads an op-amp output, :func:`~circuitlab.dsp.blocks.analog_block`
 checks it), so its discrete equivalent at 100 kHz plus the scalar diode/RC
-model is the same circuit at a fraction of the cost; what it leaves out (op-amp
-slew rate and swing, diode charge storage) is reported when approached.
+model is the same circuit at about 1/100 of the cost (0.1 s against ~10 s per
+FSR trial); the op-amp swing is applied as a clip, the slew rate is reported
+when approached, the diode's charge storage is left out.  ``analog_engine="tran"``
+runs the whole netlist in the transient engine instead (the summary says which
+was used).
 
 Trials
 ------
@@ -736,7 +739,7 @@ def _render_trial(
     protocol: str, trial_set: str, set_kwargs: Mapping[str, Any], index: int, seed: int, *,
     stage: SlipStage, precision: SlipStage, detectors: Sequence[DetectorSpec], internal_rate: float,
     factor: int, fs_daq: float, digital_pipeline: Any, c2d_filters: Mapping[str, Any],
-    keep_example: bool,
+    keep_example: bool, analog_engine: str = "discrete",
 ) -> _Rendered:
     from circuitlab.dsp.trials import generate_trial
 
@@ -754,7 +757,7 @@ def _render_trial(
     # (b) analog stage at the internal rate, envelope sampled at the DAQ rate
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        analog = stage.simulate(trial.signals, internal_rate)
+        analog = stage.simulate(trial.signals, internal_rate, engine=analog_engine)
         analog_precision = precision.detector.simulate(analog.filtered, internal_rate)
     envelopes["analog"] = np.asarray(analog.envelope.output[:, ::factor])
     envelopes["analog-precision"] = np.asarray(analog_precision.output[:, ::factor])
@@ -826,6 +829,7 @@ def compare_slip_detection(
     margin: float = DEFAULT_MARGIN,
     post_slip_exclusion: float = DEFAULT_POST_SLIP_EXCLUSION,
     detectors: Sequence[DetectorSpec] | None = None,
+    analog_engine: str = "discrete",
     progress: Callable[[int, int, str], None] | None = None,
 ) -> SlipComparison:
     """Run the comparison (see the module documentation).
@@ -851,6 +855,11 @@ def compare_slip_detection(
         The threshold rule.
     detectors
         Default :func:`default_detectors`.
+    analog_engine
+        ``"discrete"`` (default: the stage's Tustin equivalent at the internal
+        rate + the diode/RC model) or ``"tran"`` (the whole netlist in the
+        transient engine, with op-amp slew/swing and diode capacitance; about
+        10 s per FSR trial).
     progress
         Called as ``progress(done, total, what)`` after each trial.
 
@@ -924,8 +933,11 @@ def compare_slip_detection(
     calibration_seeds = [s.generate_state(int(calibration_trials)) for s in calibration_stream.spawn(len(sets))]
     total = len(sets) * (n_trials + int(calibration_trials))
     done = 0
+    if analog_engine not in ("discrete", "tran"):
+        raise SpecificationError(f"unknown analog_engine {analog_engine!r}: use 'discrete' or 'tran'")
     common = dict(stage=stage, precision=precision, detectors=detectors, internal_rate=internal_rate,
-                  factor=factor, fs_daq=fs_daq, digital_pipeline=pipeline, c2d_filters=c2d_filters)
+                  factor=factor, fs_daq=fs_daq, digital_pipeline=pipeline, c2d_filters=c2d_filters,
+                  analog_engine=analog_engine)
 
     # calibration
     calibration_max = {d.label: 0.0 for d in detectors}
@@ -1006,7 +1018,8 @@ def compare_slip_detection(
                     np.mean([o.false_positive_excluding_tail_percent for o in mine])),
                 threshold=thresholds[d.label]))
 
-    notes.extend(_explanations(stage, fs_daq, internal_rate, daq_reports, internal_reports, protocol))
+    notes.extend(_explanations(stage, fs_daq, internal_rate, daq_reports, internal_reports, protocol,
+                               analog_engine))
     notes.extend(_faithfulness_notes(stage, fs_daq, c2d_filters))
     return SlipComparison(
         protocol=protocol, n_trials=n_trials, seed=int(seed), fs_daq=float(fs_daq),
@@ -1043,7 +1056,8 @@ def _faithfulness_notes(stage: SlipStage, fs_daq: float, filters: Mapping[str, A
 
 def _explanations(stage: SlipStage, fs_daq: float, internal_rate: float,
                   daq_reports: Mapping[str, DiscretizationErrorReport],
-                  internal_reports: Mapping[str, DiscretizationErrorReport], protocol: str) -> list[str]:
+                  internal_reports: Mapping[str, DiscretizationErrorReport], protocol: str,
+                  analog_engine: str = "discrete") -> list[str]:
     block = stage.block
     nyquist = fs_daq / 2
     edges = block.minus_3db_frequencies()
@@ -1059,14 +1073,21 @@ def _explanations(stage: SlipStage, fs_daq: float, internal_rate: float,
             at_edge.append(f"{label} {20 * np.log10(abs(r.discrete[-1])):.1f} dB")
     with np.errstate(divide="ignore"):
         analog_edge = 20 * np.log10(abs(block.frequency_response(np.array([0.45 * fs_daq]))[0]))
+    if analog_engine == "tran":
+        first = (f"Analog simulation (b): the whole netlist in the transient engine "
+                 f"(circuitlab.analysis.tran, TL074 slew rate and swing, 1N4148 with its capacitances), the "
+                 f"trial as a PWL source sampled at {internal_rate:g} Hz, read back at that rate.")
+    else:
+        first = (f"Analog simulation (b): the linear block runs as its Tustin equivalent at {internal_rate:g} Hz "
+                 f"(max error {internal_reports['signal band'].max_magnitude_error_db:.3g} dB over "
+                 f"{internal_reports['signal band'].band[0]:g}-{internal_reports['signal band'].band[1]:g} Hz, "
+                 f"{internal_reports['full band'].max_magnitude_error_db:.3g} dB up to 0.45 fs where the op-amp's "
+                 "closed-loop pole sits), clipped to the op-amp swing, followed by the sample-by-sample diode + RC "
+                 "envelope model (circuitlab.dsp.envelope); the transient engine (circuitlab.analysis.tran) was "
+                 "not used: the chain is exactly linear up to the diode, which an op-amp output drives, and the "
+                 "transient takes about 10 s per FSR trial against 0.1 s (analog_engine='tran' runs it).")
     lines = [
-        f"Analog simulation (b): the linear block runs as its Tustin equivalent at {internal_rate:g} Hz "
-        f"(max error {internal_reports['signal band'].max_magnitude_error_db:.3g} dB over "
-        f"{internal_reports['signal band'].band[0]:g}-{internal_reports['signal band'].band[1]:g} Hz, "
-        f"{internal_reports['full band'].max_magnitude_error_db:.3g} dB up to 0.45 fs where the op-amp's "
-        "closed-loop pole sits), followed by the sample-by-sample diode + RC envelope model "
-        "(circuitlab.dsp.envelope); the transient engine was not used (the chain is exactly linear up "
-        "to the diode, which an op-amp output drives).",
+        first,
         f"Why (c) cannot be faithful at {fs_daq:g} Hz: the stage's pole corners are {corner_text}; "
         f"its pass band (-3 dB from {_format_hz(low)} to {_format_hz(high)}) lies almost entirely above the "
         f"{nyquist:g} Hz Nyquist frequency, so a discrete filter at {fs_daq:g} Hz can at best reproduce the "

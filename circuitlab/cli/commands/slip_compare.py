@@ -32,6 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--margin", type=float, default=1.5,
                         help="threshold = margin x largest non-slip window mean in calibration (1.5)")
     parser.add_argument("--netlist", help="slip-stage netlist (default: brief sec. 3 values, TL074, 1N4148)")
+    parser.add_argument("--analog-engine", choices=("discrete", "tran"), default="discrete",
+                        help="analog simulation: Tustin equivalent + diode/RC model (default, ~0.1 s/trial) "
+                             "or the whole netlist in the transient engine (~10 s/trial)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -62,16 +65,20 @@ def run(args: argparse.Namespace) -> int:
     result = compare_slip_detection(
         protocol=args.protocol, n_trials=n_trials, seed=args.seed,
         calibration_trials=args.calibration_trials, internal_rate=args.internal_rate,
-        stage=stage, margin=args.margin, progress=progress,
+        stage=stage, margin=args.margin, analog_engine=args.analog_engine, progress=progress,
     )
     written = result.write(args.output, inputs=[args.netlist] if args.netlist else [])
     print(result.table_markdown())
     print()
     print(result.thesis_markdown())
     print()
-    print(f"analog stage simulated at {result.internal_rate:g} Hz (Tustin equivalent, "
-          f"{result.internal_reports['signal band'].max_magnitude_error_db:.3g} dB max error over "
-          f"{result.internal_reports['signal band'].band[0]:g}-{result.internal_reports['signal band'].band[1]:g} Hz)"
-          f" + diode/RC envelope model; DAQ rate {result.fs_daq:g} Hz; {result.elapsed_s:.1f} s")
+    if args.analog_engine == "tran":
+        how = "whole netlist in the transient engine"
+    else:
+        report = result.internal_reports["signal band"]
+        how = (f"Tustin equivalent, {report.max_magnitude_error_db:.3g} dB max error over "
+               f"{report.band[0]:g}-{report.band[1]:g} Hz, + diode/RC envelope model")
+    print(f"analog stage simulated at {result.internal_rate:g} Hz ({how}); DAQ rate {result.fs_daq:g} Hz; "
+          f"{result.elapsed_s:.1f} s")
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
