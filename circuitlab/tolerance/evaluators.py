@@ -305,6 +305,7 @@ class RationalEvaluator:
 
 
 SUB_BLOCK = 2048  # samples per monomial block: table in cache, GEMM below BLAS threading
+FEW_FREQUENCIES = 4  # up to this many shared frequencies: weights x monomials; more: Horner
 
 
 class _BoundRational:
@@ -344,6 +345,8 @@ class _BoundRational:
         if frequencies.ndim == 2:
             return self.response_at(frequencies)
         m = frequencies.size
+        if m > FEW_FREQUENCIES:  # a sweep: per-sample polynomials, then Horner (no wide GEMM)
+            return self.response_at(np.broadcast_to(frequencies, (self.n, m)))
         values = self._weighted(self.evaluator.coefficients_at(frequencies))  # (n, 4m)
         numerator = values[:, :m] + 1j * values[:, m:2 * m]
         denominator = values[:, 2 * m:3 * m] + 1j * values[:, 3 * m:]
@@ -353,6 +356,9 @@ class _BoundRational:
         """``20 log10 |H|`` at shared frequencies, ``(n, m)``, without complex temporaries."""
         frequencies = np.asarray(frequencies, dtype=float)
         m = frequencies.size
+        if m > FEW_FREQUENCIES:
+            with np.errstate(divide="ignore"):
+                return 20.0 * np.log10(np.abs(self.response(frequencies)))
         values = self._weighted(self.evaluator.coefficients_at(frequencies))
         np.square(values, out=values)
         numerator = values[:, :m] + values[:, m:2 * m]

@@ -43,6 +43,10 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ppd", type=int, default=20, help="search grid points per decade (default 20)")
     parser.add_argument("--edge", choices=("first", "last"), default="first",
                         help="f3db: first (lowest) or last crossing (default first)")
+    parser.add_argument("--reference-db", type=float,
+                        help="f3db: reference level in dB (default: each sample's own peak)")
+    parser.add_argument("--drop-db", type=float, default=3.0103,
+                        help="f3db: distance below the reference (default 3.0103 dB)")
     parser.add_argument("--method", choices=("auto", "rational", "mna"), default="auto",
                         help="evaluator (default auto: rational if it validates against MNA)")
     parser.add_argument("--ideal-opamps", action="store_true", help="replace op-amps by ideal ones")
@@ -130,7 +134,7 @@ def build_metric(args: argparse.Namespace, node: str):
     if args.metric in ("peak_db", "f_peak", "f3db"):
         options = {"fstart": args.fstart, "fstop": args.fstop, "points_per_decade": args.ppd}
         if args.metric == "f3db":
-            options["edge"] = args.edge
+            options.update(edge=args.edge, reference_db=args.reference_db, drop_db=args.drop_db)
     return metric_from_name(args.metric, node=node, frequency=frequency, reference=args.reference,
                             source=args.source, **options)
 
