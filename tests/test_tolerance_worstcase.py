@@ -17,7 +17,7 @@ import pytest
 
 from conftest import SHARED
 from circuitlab.netlist.circuit import Circuit
-from circuitlab.tolerance.metrics import DcOutput, F3db, GainDb
+from circuitlab.tolerance.metrics import DcOutput, F3db, GainDb, PhaseDeg
 from circuitlab.tolerance.montecarlo import monte_carlo
 from circuitlab.tolerance.worstcase import corners, extreme_value_analysis, sensitivities, worst_case
 
@@ -81,6 +81,11 @@ def test_symbolic_and_numeric_sensitivities_agree():
     expected = 20 / math.log(10) * (beta * (1 - beta) / (1 / gain + beta)).real
     index = symbolic.paths.index("R5")
     assert symbolic.derivative[index] == pytest.approx(expected, rel=1e-9)
+    phase = PhaseDeg("out", frequency=2e3)
+    numeric = sensitivities(circuit, {"R*": "1%", "C*": "5%"}, phase)
+    symbolic = sensitivities(circuit, {"R*": "1%", "C*": "5%"}, phase, method="symbolic")
+    scale = np.max(np.abs(symbolic.derivative))
+    assert np.max(np.abs(numeric.derivative - symbolic.derivative)) < 1e-6 * scale
 
 
 def test_more_than_twelve_parts_use_sensitivity_signed_corners():

@@ -186,6 +186,21 @@ def _symbolic_derivatives(problem: _Problem, ideal_opamps: bool) -> np.ndarray:
         raise AnalysisError("symbolic sensitivities need element tolerances (not .param)")
     result = transfer_function(problem.circuit, node=metric.node, reference=metric.reference,
                                source=metric.source, symbolic=True, ideal_opamps=ideal_opamps)
+    try:
+        from circuitlab.symbolic.sensitivity import sensitivity as symbolic_sensitivity
+    except ImportError:  # pragma: no cover - older symbolic package: differentiate here
+        symbolic_sensitivity = None
+    if symbolic_sensitivity is not None:
+        derivatives = []
+        for path in problem.resolved.paths:
+            if isinstance(metric, GainDb):
+                item = symbolic_sensitivity(result, path, "magnitude", frequency=metric.frequency,
+                                            symbolic=False)
+                derivatives.append(20 / math.log(10) * float(item.value))
+            else:
+                item = symbolic_sensitivity(result, path, "H", frequency=metric.frequency, symbolic=False)
+                derivatives.append(math.degrees(complex(item.value).imag))
+        return np.array(derivatives)
     numerator = result.numerator.as_expr()
     denominator = result.denominator.as_expr()
     generators = {str(g): g for g in result.generators}
