@@ -70,14 +70,36 @@ def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str) -> np.nda
             f"the {what} matrix is singular: check for floating nodes or loops of sources"
         ) from None
     if matrices.shape[-1] <= 200:
-        condition = np.linalg.cond(matrices)
-        worst = float(np.max(condition)) if condition.size else 0.0
+        worst = _worst_condition(matrices)
         if not np.isfinite(worst) or worst > CONDITION_LIMIT:
             warn_numerical(
                 f"the {what} matrix is ill-conditioned (condition number {worst:.3g} > "
                 f"{CONDITION_LIMIT:.0e}): results may have lost most of their digits"
             )
     return solution
+
+
+def _worst_condition(matrices: np.ndarray, samples: int = 16) -> float:
+    """Condition number of the row- and column-equilibrated matrices, on a spread sample.
+
+    Equilibration removes the harmless spread of scales in MNA rows (conductances
+    of 1e-5 S next to op-amp gains of 1e5); sampling at most ``samples`` matrices of
+    the stack (first, last and evenly between) keeps the check cheap for
+    frequency sweeps and Monte Carlo batches.
+    """
+    n = matrices.shape[-1]
+    stack = matrices.reshape(-1, n, n)
+    if stack.shape[0] == 0:
+        return 0.0
+    picked = stack[np.unique(np.linspace(0, stack.shape[0] - 1, min(samples, stack.shape[0])).astype(int))]
+    magnitude = np.abs(picked)
+    rows = magnitude.max(axis=-1, keepdims=True)
+    rows[rows == 0] = 1.0
+    scaled = picked / rows
+    columns = np.abs(scaled).max(axis=-2, keepdims=True)
+    columns[columns == 0] = 1.0
+    scaled = scaled / columns
+    return float(np.max(np.linalg.cond(scaled)))
 
 
 def transfer_function_zpk(
