@@ -21,6 +21,8 @@ resume where it stopped.
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import math
 import types
 
@@ -318,386 +320,407 @@ def _solve_small(J, F, P):
     return True
 
 
-@_jit
-def run(
-    G, C, E, U, N, dyn, plus, minus, kinds, port_par, vcrit, lte_port, gref,
-    src_kind, src_par, src_off, src_len, src_reset, pwl_t, pwl_v, src_cursor,
-    abstol_dyn, opts, iopts,
-    fstate, istate, y_hist, ydot, h_hist, u_hist, q_hist, iq,
-    c_key, c_pyv, c_pyz, c_puv, c_puz, c_s, c_yz, c_pov, c_poz, c_zo,
-    out_t, out_v, outs, t_chunk,
-):
-    """Advance the transient from ``fstate[F_T]`` to ``t_chunk`` (or the stop time).
+def _dependency_fingerprint() -> int:
+    """A hash of the device and waveform sources the kernel compiles in.
 
-    ``G`` already holds a reference conductance ``gref`` across each junction
-    port (subtracted again from the device current), so that ``A`` stays
-    regular when nodes hang between diodes only.
-
-    The state is reduced to the dynamic unknowns ``y = x[dyn]`` (the columns
-    of ``C`` that are not zero, so that ``C x = U y``), their derivatives
-    ``ydot`` and the port voltages and charges.
-
-    ``opts`` = [reltol, vntol, trtol, h_max, h_min, t_stop, abstol, newton_reltol,
-    newton_vntol]; ``iopts`` = [method (0 trapezoidal, 1 BDF2), max Newton iterations].
-    Returns a :class:`STATUS` code.
+    numba's on-disk cache of a function is invalidated when *its* file changes, not when
+    a callee's file does; the kernel is therefore a closure over this fingerprint, which
+    numba hashes into the cache key, so editing devices.py or waveforms.py recompiles it.
     """
-    S_count = src_kind.shape[0]
-    r = U.shape[1]
-    P = N.shape[1]
-    reltol = opts[0]
-    trtol = opts[2]
-    h_max = opts[3]
-    h_min = opts[4]
-    t_stop = opts[5]
-    newton_reltol = opts[7]
-    newton_vntol = opts[8]
-    method = iopts[0]
-    max_newton = iopts[1]
-    K = c_key.shape[0]
-    n_out = outs.shape[0]
-    cap = out_t.shape[0]
+    digest = hashlib.sha256()
+    for module in (_devices, _waveforms):
+        digest.update(inspect.getsource(module).encode())
+    return int.from_bytes(digest.digest()[:7], "little")
 
-    values = np.empty(S_count)
-    z = np.empty(r)
-    y_new = np.empty(r)
-    u_lin = np.empty(P)
-    u = np.empty(P)
-    hq = np.empty(P)
-    ctot = np.empty(P)
-    dtot = np.empty(P)
-    qv = np.empty(P)
-    Fv = np.empty(P)
-    Jm = np.empty((P, P))
-    which = np.empty(1, dtype=np.int64)
 
-    t = fstate[F_T]
-    eps_t = 1e-12 * h_max
-    while True:
-        if t >= t_stop - eps_t:
-            fstate[F_T] = t
-            return ST_DONE
-        if t >= t_chunk - eps_t:
-            fstate[F_T] = t
-            return ST_CHUNK
-        if istate[I_OUT_COUNT] >= cap:
-            fstate[F_T] = t
-            return ST_FULL
-        # ---------------------------------------------------------- step size
-        h = fstate[F_H_NEXT]
-        if h > h_max:
-            h = h_max
-        h_proposed = h
-        bp = fstate[F_NEXT_BREAK]
-        if bp <= t + eps_t:
-            bp = _next_breakpoint(t + eps_t, src_kind, src_par, pwl_t, src_off, src_len,
-                                  src_reset, which)
-            fstate[F_NEXT_BREAK] = bp
-            istate[I_BREAKPOINT_SOURCE] = which[0]
-        target = t_stop
-        if bp < target:
-            target = bp
-        landing = False
-        h_matrix = h
-        remaining = target - t
-        if remaining <= h * (1.0 + 1e-9):
-            h = remaining
-            landing = True
-            if abs(h - h_matrix) > 1e-9 * h_matrix:
-                h_matrix = h
-        elif remaining < 1.5 * h and target == bp:
-            # avoid a sliver of a step just before the breakpoint
-            h = 0.5 * remaining
+def _make_run(fingerprint: int):
+    @_jit
+    def run(
+        G, C, E, U, N, dyn, plus, minus, kinds, port_par, vcrit, lte_port, gref,
+        src_kind, src_par, src_off, src_len, src_reset, pwl_t, pwl_v, src_cursor,
+        abstol_dyn, opts, iopts,
+        fstate, istate, y_hist, ydot, h_hist, u_hist, q_hist, iq,
+        c_key, c_pyv, c_pyz, c_puv, c_puz, c_s, c_yz, c_pov, c_poz, c_zo,
+        out_t, out_v, outs, t_chunk,
+    ):
+        """Advance the transient from ``fstate[F_T]`` to ``t_chunk`` (or the stop time).
+
+        ``G`` already holds a reference conductance ``gref`` across each junction
+        port (subtracted again from the device current), so that ``A`` stays
+        regular when nodes hang between diodes only.
+
+        The state is reduced to the dynamic unknowns ``y = x[dyn]`` (the columns
+        of ``C`` that are not zero, so that ``C x = U y``), their derivatives
+        ``ydot`` and the port voltages and charges.
+
+        ``opts`` = [reltol, vntol, trtol, h_max, h_min, t_stop, abstol, newton_reltol,
+        newton_vntol]; ``iopts`` = [method (0 trapezoidal, 1 BDF2), max Newton iterations].
+        Returns a :class:`STATUS` code.
+        """
+        if fingerprint < 0:  # never: ties the compiled code (and its cache) to the sources
+            return ST_SINGULAR
+        S_count = src_kind.shape[0]
+        r = U.shape[1]
+        P = N.shape[1]
+        reltol = opts[0]
+        trtol = opts[2]
+        h_max = opts[3]
+        h_min = opts[4]
+        t_stop = opts[5]
+        newton_reltol = opts[7]
+        newton_vntol = opts[8]
+        method = iopts[0]
+        max_newton = iopts[1]
+        K = c_key.shape[0]
+        n_out = outs.shape[0]
+        cap = out_t.shape[0]
+
+        values = np.empty(S_count)
+        z = np.empty(r)
+        y_new = np.empty(r)
+        u_lin = np.empty(P)
+        u = np.empty(P)
+        hq = np.empty(P)
+        ctot = np.empty(P)
+        dtot = np.empty(P)
+        qv = np.empty(P)
+        Fv = np.empty(P)
+        Jm = np.empty((P, P))
+        which = np.empty(1, dtype=np.int64)
+
+        t = fstate[F_T]
+        eps_t = 1e-12 * h_max
+        while True:
+            if t >= t_stop - eps_t:
+                fstate[F_T] = t
+                return ST_DONE
+            if t >= t_chunk - eps_t:
+                fstate[F_T] = t
+                return ST_CHUNK
+            if istate[I_OUT_COUNT] >= cap:
+                fstate[F_T] = t
+                return ST_FULL
+            # ---------------------------------------------------------- step size
+            h = fstate[F_H_NEXT]
+            if h > h_max:
+                h = h_max
+            h_proposed = h
+            bp = fstate[F_NEXT_BREAK]
+            if bp <= t + eps_t:
+                bp = _next_breakpoint(t + eps_t, src_kind, src_par, pwl_t, src_off, src_len,
+                                      src_reset, which)
+                fstate[F_NEXT_BREAK] = bp
+                istate[I_BREAKPOINT_SOURCE] = which[0]
+            target = t_stop
+            if bp < target:
+                target = bp
+            landing = False
             h_matrix = h
-        if h < h_min and not landing:
-            fstate[F_FAIL_TIME] = t
-            return ST_TOO_SMALL
-        # ------------------------------------------------------- coefficients
-        restart = istate[I_RESTART] == 1 or istate[I_HISTORY] < 1
-        history = istate[I_HISTORY]
-        a1 = 0.0
-        a2 = 0.0
-        use_bdf2 = False
-        if restart:
-            a0 = 1.0 / h_matrix
-        elif method == 0:
-            a0 = 2.0 / h_matrix
-        else:
-            if history >= 2:
-                use_bdf2 = True
-                omega = h_matrix / h_hist[0]
-                a0 = (1.0 + 2.0 * omega) / (h_matrix * (1.0 + omega))
-                a1 = -(1.0 + omega) / h_matrix
-                a2 = omega * omega / (h_matrix * (1.0 + omega))
-            else:
-                a0 = 1.0 / h_matrix
-                restart = True
-        # --------------------------------------------------- factorization
-        slot = -1
-        for k in range(K):
-            if c_key[k] == a0:
-                slot = k
-                break
-        if slot < 0:
-            slot = istate[I_CACHE_NEXT]
-            istate[I_CACHE_NEXT] = (slot + 1) % K
-            istate[I_FACTORIZATIONS] += 1
-            if not _factor(slot, a0, G, C, E, U, N, dyn, plus, minus, outs, c_key, c_pyv, c_pyz,
-                           c_puv, c_puz, c_s, c_yz, c_pov, c_poz, c_zo):
+            remaining = target - t
+            if remaining <= h * (1.0 + 1e-9):
+                h = remaining
+                landing = True
+                if abs(h - h_matrix) > 1e-9 * h_matrix:
+                    h_matrix = h
+            elif remaining < 1.5 * h and target == bp:
+                # avoid a sliver of a step just before the breakpoint
+                h = 0.5 * remaining
+                h_matrix = h
+            if h < h_min and not landing:
                 fstate[F_FAIL_TIME] = t
-                return ST_SINGULAR
-        # --------------------------------------------- sources and history
-        t_new = t + h
-        if landing and target == bp:
-            t_new = bp
-        elif landing:
-            t_new = t_stop
-        for k in range(S_count):
-            values[k] = _source_value(k, t_new, src_kind, src_par, pwl_t, pwl_v, src_off,
-                                      src_len, src_cursor)
-        if use_bdf2:
+                return ST_TOO_SMALL
+            # ------------------------------------------------------- coefficients
+            restart = istate[I_RESTART] == 1 or istate[I_HISTORY] < 1
+            history = istate[I_HISTORY]
+            a1 = 0.0
+            a2 = 0.0
+            use_bdf2 = False
+            if restart:
+                a0 = 1.0 / h_matrix
+            elif method == 0:
+                a0 = 2.0 / h_matrix
+            else:
+                if history >= 2:
+                    use_bdf2 = True
+                    omega = h_matrix / h_hist[0]
+                    a0 = (1.0 + 2.0 * omega) / (h_matrix * (1.0 + omega))
+                    a1 = -(1.0 + omega) / h_matrix
+                    a2 = omega * omega / (h_matrix * (1.0 + omega))
+                else:
+                    a0 = 1.0 / h_matrix
+                    restart = True
+            # --------------------------------------------------- factorization
+            slot = -1
+            for k in range(K):
+                if c_key[k] == a0:
+                    slot = k
+                    break
+            if slot < 0:
+                slot = istate[I_CACHE_NEXT]
+                istate[I_CACHE_NEXT] = (slot + 1) % K
+                istate[I_FACTORIZATIONS] += 1
+                if not _factor(slot, a0, G, C, E, U, N, dyn, plus, minus, outs, c_key, c_pyv, c_pyz,
+                               c_puv, c_puz, c_s, c_yz, c_pov, c_poz, c_zo):
+                    fstate[F_FAIL_TIME] = t
+                    return ST_SINGULAR
+            # --------------------------------------------- sources and history
+            t_new = t + h
+            if landing and target == bp:
+                t_new = bp
+            elif landing:
+                t_new = t_stop
+            for k in range(S_count):
+                values[k] = _source_value(k, t_new, src_kind, src_par, pwl_t, pwl_v, src_off,
+                                          src_len, src_cursor)
+            if use_bdf2:
+                for d in range(r):
+                    z[d] = -(a1 * y_hist[0, d] + a2 * y_hist[1, d])
+            elif restart:
+                for d in range(r):
+                    z[d] = a0 * y_hist[0, d]
+            else:
+                for d in range(r):
+                    z[d] = a0 * y_hist[0, d] + ydot[d]
+            pyv = c_pyv[slot]
+            pyz = c_pyz[slot]
             for d in range(r):
-                z[d] = -(a1 * y_hist[0, d] + a2 * y_hist[1, d])
-        elif restart:
-            for d in range(r):
-                z[d] = a0 * y_hist[0, d]
-        else:
-            for d in range(r):
-                z[d] = a0 * y_hist[0, d] + ydot[d]
-        pyv = c_pyv[slot]
-        pyz = c_pyz[slot]
-        for d in range(r):
-            s = 0.0
-            for m in range(S_count):
-                s += pyv[d, m] * values[m]
-            for m in range(r):
-                s += pyz[d, m] * z[m]
-            y_new[d] = s
-        # ------------------------------------------------- nonlinear ports
-        iterations = 0
-        if P > 0:
-            puv = c_puv[slot]
-            puz = c_puz[slot]
-            for j in range(P):
                 s = 0.0
                 for m in range(S_count):
-                    s += puv[j, m] * values[m]
+                    s += pyv[d, m] * values[m]
                 for m in range(r):
-                    s += puz[j, m] * z[m]
-                u_lin[j] = s
-                # charge history
-                if use_bdf2:
-                    hq[j] = a1 * q_hist[0, j] + a2 * q_hist[1, j]
-                elif restart:
-                    hq[j] = -a0 * q_hist[0, j]
-                else:
-                    hq[j] = -a0 * q_hist[0, j] - iq[j]
-                # predictor: linear extrapolation of the port voltage
-                if history >= 2 and not restart:
-                    u[j] = u_hist[0, j] + (u_hist[0, j] - u_hist[1, j]) * h / h_hist[0]
-                else:
-                    u[j] = u_hist[0, j]
-            Sm = c_s[slot]
-            converged = False
-            for it in range(max_newton):
-                iterations += 1
+                    s += pyz[d, m] * z[m]
+                y_new[d] = s
+            # ------------------------------------------------- nonlinear ports
+            iterations = 0
+            if P > 0:
+                puv = c_puv[slot]
+                puz = c_puz[slot]
                 for j in range(P):
-                    c, g, q, cq = _evaluate_port(kinds[j], u[j], port_par[j])
-                    ctot[j] = c - gref[j] * u[j] + a0 * q + hq[j]
-                    dtot[j] = g - gref[j] + a0 * cq
-                    qv[j] = q
-                small = True
-                for j in range(P):
-                    s = u[j] - u_lin[j]
+                    s = 0.0
+                    for m in range(S_count):
+                        s += puv[j, m] * values[m]
+                    for m in range(r):
+                        s += puz[j, m] * z[m]
+                    u_lin[j] = s
+                    # charge history
+                    if use_bdf2:
+                        hq[j] = a1 * q_hist[0, j] + a2 * q_hist[1, j]
+                    elif restart:
+                        hq[j] = -a0 * q_hist[0, j]
+                    else:
+                        hq[j] = -a0 * q_hist[0, j] - iq[j]
+                    # predictor: linear extrapolation of the port voltage
+                    if history >= 2 and not restart:
+                        u[j] = u_hist[0, j] + (u_hist[0, j] - u_hist[1, j]) * h / h_hist[0]
+                    else:
+                        u[j] = u_hist[0, j]
+                Sm = c_s[slot]
+                converged = False
+                for it in range(max_newton):
+                    iterations += 1
+                    for j in range(P):
+                        c, g, q, cq = _evaluate_port(kinds[j], u[j], port_par[j])
+                        ctot[j] = c - gref[j] * u[j] + a0 * q + hq[j]
+                        dtot[j] = g - gref[j] + a0 * cq
+                        qv[j] = q
+                    small = True
+                    for j in range(P):
+                        s = u[j] - u_lin[j]
+                        for m in range(P):
+                            s -= Sm[j, m] * ctot[m]
+                            Jm[j, m] = -Sm[j, m] * dtot[m]
+                        Jm[j, j] += 1.0
+                        Fv[j] = -s
+                        if not (abs(s) <= newton_reltol * abs(u[j]) + newton_vntol):
+                            small = False
+                    if small:
+                        converged = True
+                        break
+                    if P == 1:
+                        if Jm[0, 0] == 0.0:
+                            break
+                        Fv[0] = Fv[0] / Jm[0, 0]
+                    elif not _solve_small(Jm, Fv, P):
+                        break
+                    finite = True
+                    for j in range(P):
+                        new = u[j] + Fv[j]
+                        if not math.isfinite(new):
+                            finite = False
+                            break
+                        limited_value, limited = _limit_port(kinds[j], new, u[j], port_par[j], vcrit[j])
+                        u[j] = limited_value
+                    if not finite:
+                        break
+                istate[I_NEWTON] += iterations
+                if not converged:
+                    istate[I_REJECTED] += 1
+                    worst = 0
+                    worst_value = -1.0
+                    for j in range(P):
+                        value = abs(Fv[j]) if math.isfinite(Fv[j]) else math.inf
+                        if value > worst_value:
+                            worst_value = value
+                            worst = j
+                    istate[I_FAIL_PORT] = worst
+                    istate[I_FAIL_UNKNOWN] = -1
+                    if h / 8.0 < h_min:
+                        fstate[F_FAIL_TIME] = t
+                        return ST_TOO_SMALL
+                    fstate[F_H_NEXT] = _snap(h / 8.0, h_max)
+                    continue
+                yz = c_yz[slot]
+                for d in range(r):
+                    s = y_new[d]
                     for m in range(P):
-                        s -= Sm[j, m] * ctot[m]
-                        Jm[j, m] = -Sm[j, m] * dtot[m]
-                    Jm[j, j] += 1.0
-                    Fv[j] = -s
-                    if not (abs(s) <= newton_reltol * abs(u[j]) + newton_vntol):
-                        small = False
-                if small:
-                    converged = True
+                        s += yz[d, m] * ctot[m]
+                    y_new[d] = s
+            # --------------------------------------------------- finite check
+            finite = True
+            for d in range(r):
+                if not math.isfinite(y_new[d]):
+                    finite = False
+                    istate[I_FAIL_UNKNOWN] = d
+                    istate[I_FAIL_PORT] = -1
                     break
-                if P == 1:
-                    if Jm[0, 0] == 0.0:
-                        break
-                    Fv[0] = Fv[0] / Jm[0, 0]
-                elif not _solve_small(Jm, Fv, P):
-                    break
-                finite = True
-                for j in range(P):
-                    new = u[j] + Fv[j]
-                    if not math.isfinite(new):
-                        finite = False
-                        break
-                    limited_value, limited = _limit_port(kinds[j], new, u[j], port_par[j], vcrit[j])
-                    u[j] = limited_value
-                if not finite:
-                    break
-            istate[I_NEWTON] += iterations
-            if not converged:
+            if not finite:
                 istate[I_REJECTED] += 1
-                worst = 0
-                worst_value = -1.0
-                for j in range(P):
-                    value = abs(Fv[j]) if math.isfinite(Fv[j]) else math.inf
-                    if value > worst_value:
-                        worst_value = value
-                        worst = j
-                istate[I_FAIL_PORT] = worst
-                istate[I_FAIL_UNKNOWN] = -1
                 if h / 8.0 < h_min:
                     fstate[F_FAIL_TIME] = t
                     return ST_TOO_SMALL
                 fstate[F_H_NEXT] = _snap(h / 8.0, h_max)
                 continue
-            yz = c_yz[slot]
-            for d in range(r):
-                s = y_new[d]
-                for m in range(P):
-                    s += yz[d, m] * ctot[m]
-                y_new[d] = s
-        # --------------------------------------------------- finite check
-        finite = True
-        for d in range(r):
-            if not math.isfinite(y_new[d]):
-                finite = False
-                istate[I_FAIL_UNKNOWN] = d
-                istate[I_FAIL_PORT] = -1
-                break
-        if not finite:
-            istate[I_REJECTED] += 1
-            if h / 8.0 < h_min:
-                fstate[F_FAIL_TIME] = t
-                return ST_TOO_SMALL
-            fstate[F_H_NEXT] = _snap(h / 8.0, h_max)
-            continue
-        # ---------------------------------------------------------- LTE
-        factor = 2.0
-        if not restart and history >= 3:
-            h1 = h
-            h2 = h_hist[0]
-            h3 = h_hist[1]
-            i1 = 1.0 / h1
-            i2 = 1.0 / h2
-            i3 = 1.0 / h3
-            i12 = 1.0 / (h1 + h2)
-            i23 = 1.0 / (h2 + h3)
-            i123 = 1.0 / (h1 + h2 + h3)
-            if use_bdf2:
-                coefficient = (2.0 / 9.0) * 6.0 * h1 * h1 * h1 * i123
-            else:
-                coefficient = (1.0 / 12.0) * 6.0 * h1 * h1 * h1 * i123
-            err = 0.0
-            worst_i = -1
-            for d in range(r + P):
-                if d < r:
-                    xa = y_new[d]
-                    xb = y_hist[0, d]
-                    xc = y_hist[1, d]
-                    xd = y_hist[2, d]
-                    absolute = abstol_dyn[d]
+            # ---------------------------------------------------------- LTE
+            factor = 2.0
+            if not restart and history >= 3:
+                h1 = h
+                h2 = h_hist[0]
+                h3 = h_hist[1]
+                i1 = 1.0 / h1
+                i2 = 1.0 / h2
+                i3 = 1.0 / h3
+                i12 = 1.0 / (h1 + h2)
+                i23 = 1.0 / (h2 + h3)
+                i123 = 1.0 / (h1 + h2 + h3)
+                if use_bdf2:
+                    coefficient = (2.0 / 9.0) * 6.0 * h1 * h1 * h1 * i123
                 else:
-                    j = d - r
-                    if lte_port[j] == 0:
-                        continue
-                    xa = u[j]
-                    xb = u_hist[0, j]
-                    xc = u_hist[1, j]
-                    xd = u_hist[2, j]
-                    absolute = opts[1]
-                d2a = ((xa - xb) * i1 - (xb - xc) * i2) * i12
-                d2b = ((xb - xc) * i2 - (xc - xd) * i3) * i23
-                lte = coefficient * (d2a - d2b)
-                ax = abs(xa)
-                bx = abs(xb)
-                tol = trtol * (reltol * (ax if ax > bx else bx) + absolute)
-                ratio = abs(lte) / tol
-                if ratio > err:
-                    err = ratio
-                    worst_i = d
-            if err > 1.0:
-                factor = 0.9 * err ** (-1.0 / 3.0)
-                if factor < 0.125:
-                    factor = 0.125
-                h_try = _snap(h * factor, h_max)
-                if h_try >= h:
-                    h_try = _snap(h * 0.5, h_max)
-                istate[I_REJECTED] += 1
-                istate[I_LTE_REJECTED] += 1
-                if h_try < h_min:
-                    fstate[F_FAIL_TIME] = t
-                    istate[I_FAIL_UNKNOWN] = worst_i
-                    istate[I_FAIL_PORT] = -1
-                    return ST_TOO_SMALL
-                fstate[F_H_NEXT] = h_try
-                continue
-            if err > 0.0:
-                factor = 0.9 * err ** (-1.0 / 3.0)
-                if factor > 2.0:
-                    factor = 2.0
-        # --------------------------------------------------------- accept
-        for j in range(P):
-            iq[j] = a0 * qv[j] + hq[j]
-            q_hist[1, j] = q_hist[0, j]
-            q_hist[0, j] = qv[j]
-            u_hist[2, j] = u_hist[1, j]
-            u_hist[1, j] = u_hist[0, j]
-            u_hist[0, j] = u[j]
-        for d in range(r):
-            if use_bdf2:
-                ydot[d] = a0 * y_new[d] + a1 * y_hist[0, d] + a2 * y_hist[1, d]
-            elif restart:
-                ydot[d] = a0 * (y_new[d] - y_hist[0, d])
-            else:
-                ydot[d] = a0 * (y_new[d] - y_hist[0, d]) - ydot[d]
-            y_hist[2, d] = y_hist[1, d]
-            y_hist[1, d] = y_hist[0, d]
-            y_hist[0, d] = y_new[d]
-        h_hist[1] = h_hist[0]
-        h_hist[0] = h
-        if istate[I_HISTORY] < 3:
-            istate[I_HISTORY] += 1
-        istate[I_RESTART] = 0
-        istate[I_ACCEPTED] += 1
-        t = t_new
-        fstate[F_T] = t
-        k_out = istate[I_OUT_COUNT]
-        out_t[k_out] = t
-        pov = c_pov[slot]
-        poz = c_poz[slot]
-        zo = c_zo[slot]
-        for o in range(n_out):
-            s = 0.0
-            for m in range(S_count):
-                s += pov[o, m] * values[m]
-            for m in range(r):
-                s += poz[o, m] * z[m]
-            for m in range(P):
-                s += zo[o, m] * ctot[m]
-            out_v[k_out, o] = s
-        istate[I_OUT_COUNT] = k_out + 1
-        # --------------------------------------------------- next step size
-        h_next = h * factor
-        if h_next > h_max:
-            h_next = h_max
-        if landing and target == bp:
-            if istate[I_BREAKPOINT_SOURCE] == 1:
-                istate[I_RESTART] = 1
-                istate[I_HISTORY] = 1
-            fstate[F_NEXT_BREAK] = _next_breakpoint(t + eps_t, src_kind, src_par, pwl_t, src_off,
-                                                    src_len, src_reset, which)
-            if istate[I_RESTART] == 1:
-                # SPICE: the step after a breakpoint is at most a tenth of the step
-                # proposed before it and of the distance to the next breakpoint
-                limit = 0.1 * h_proposed
-                gap = fstate[F_NEXT_BREAK] - t
-                if 0.1 * gap < limit:
-                    limit = 0.1 * gap
-                if h_next > limit:
-                    h_next = limit
-            istate[I_BREAKPOINT_SOURCE] = which[0]
-        if h_next < h_max:
-            h_next = _snap(h_next, h_max)
-        fstate[F_H_NEXT] = h_next
-        fstate[F_H_PREV] = h
+                    coefficient = (1.0 / 12.0) * 6.0 * h1 * h1 * h1 * i123
+                err = 0.0
+                worst_i = -1
+                for d in range(r + P):
+                    if d < r:
+                        xa = y_new[d]
+                        xb = y_hist[0, d]
+                        xc = y_hist[1, d]
+                        xd = y_hist[2, d]
+                        absolute = abstol_dyn[d]
+                    else:
+                        j = d - r
+                        if lte_port[j] == 0:
+                            continue
+                        xa = u[j]
+                        xb = u_hist[0, j]
+                        xc = u_hist[1, j]
+                        xd = u_hist[2, j]
+                        absolute = opts[1]
+                    d2a = ((xa - xb) * i1 - (xb - xc) * i2) * i12
+                    d2b = ((xb - xc) * i2 - (xc - xd) * i3) * i23
+                    lte = coefficient * (d2a - d2b)
+                    ax = abs(xa)
+                    bx = abs(xb)
+                    tol = trtol * (reltol * (ax if ax > bx else bx) + absolute)
+                    ratio = abs(lte) / tol
+                    if ratio > err:
+                        err = ratio
+                        worst_i = d
+                if err > 1.0:
+                    factor = 0.9 * err ** (-1.0 / 3.0)
+                    if factor < 0.125:
+                        factor = 0.125
+                    h_try = _snap(h * factor, h_max)
+                    if h_try >= h:
+                        h_try = _snap(h * 0.5, h_max)
+                    istate[I_REJECTED] += 1
+                    istate[I_LTE_REJECTED] += 1
+                    if h_try < h_min:
+                        fstate[F_FAIL_TIME] = t
+                        istate[I_FAIL_UNKNOWN] = worst_i
+                        istate[I_FAIL_PORT] = -1
+                        return ST_TOO_SMALL
+                    fstate[F_H_NEXT] = h_try
+                    continue
+                if err > 0.0:
+                    factor = 0.9 * err ** (-1.0 / 3.0)
+                    if factor > 2.0:
+                        factor = 2.0
+            # --------------------------------------------------------- accept
+            for j in range(P):
+                iq[j] = a0 * qv[j] + hq[j]
+                q_hist[1, j] = q_hist[0, j]
+                q_hist[0, j] = qv[j]
+                u_hist[2, j] = u_hist[1, j]
+                u_hist[1, j] = u_hist[0, j]
+                u_hist[0, j] = u[j]
+            for d in range(r):
+                if use_bdf2:
+                    ydot[d] = a0 * y_new[d] + a1 * y_hist[0, d] + a2 * y_hist[1, d]
+                elif restart:
+                    ydot[d] = a0 * (y_new[d] - y_hist[0, d])
+                else:
+                    ydot[d] = a0 * (y_new[d] - y_hist[0, d]) - ydot[d]
+                y_hist[2, d] = y_hist[1, d]
+                y_hist[1, d] = y_hist[0, d]
+                y_hist[0, d] = y_new[d]
+            h_hist[1] = h_hist[0]
+            h_hist[0] = h
+            if istate[I_HISTORY] < 3:
+                istate[I_HISTORY] += 1
+            istate[I_RESTART] = 0
+            istate[I_ACCEPTED] += 1
+            t = t_new
+            fstate[F_T] = t
+            k_out = istate[I_OUT_COUNT]
+            out_t[k_out] = t
+            pov = c_pov[slot]
+            poz = c_poz[slot]
+            zo = c_zo[slot]
+            for o in range(n_out):
+                s = 0.0
+                for m in range(S_count):
+                    s += pov[o, m] * values[m]
+                for m in range(r):
+                    s += poz[o, m] * z[m]
+                for m in range(P):
+                    s += zo[o, m] * ctot[m]
+                out_v[k_out, o] = s
+            istate[I_OUT_COUNT] = k_out + 1
+            # --------------------------------------------------- next step size
+            h_next = h * factor
+            if h_next > h_max:
+                h_next = h_max
+            if landing and target == bp:
+                if istate[I_BREAKPOINT_SOURCE] == 1:
+                    istate[I_RESTART] = 1
+                    istate[I_HISTORY] = 1
+                fstate[F_NEXT_BREAK] = _next_breakpoint(t + eps_t, src_kind, src_par, pwl_t, src_off,
+                                                        src_len, src_reset, which)
+                if istate[I_RESTART] == 1:
+                    # SPICE: the step after a breakpoint is at most a tenth of the step
+                    # proposed before it and of the distance to the next breakpoint
+                    limit = 0.1 * h_proposed
+                    gap = fstate[F_NEXT_BREAK] - t
+                    if 0.1 * gap < limit:
+                        limit = 0.1 * gap
+                    if h_next > limit:
+                        h_next = limit
+                istate[I_BREAKPOINT_SOURCE] = which[0]
+            if h_next < h_max:
+                h_next = _snap(h_next, h_max)
+            fstate[F_H_NEXT] = h_next
+            fstate[F_H_PREV] = h
+
+    return run
+
+
+run = _make_run(_dependency_fingerprint())
