@@ -14,6 +14,7 @@ from circuitlab.errors import AnalysisError
 from circuitlab.symbolic.determinant import (
     DeterminantLimits,
     MinorExpansion,
+    bareiss_determinant,
     determinant,
     transfer_factors,
     transfer_ratio,
@@ -174,3 +175,12 @@ def test_block_factors_multiply_to_the_determinants(seed: int) -> None:
         replaced[i][column] = 1 if i == row else 0
     expected_numerator = sympy.Matrix(replaced).det(method="bareiss")
     assert sympy.expand(sympy.Mul(*[f.as_expr() for f in numerator_factors]) - expected_numerator) == 0
+
+
+@pytest.mark.parametrize("seed", range(15))
+def test_bareiss_matches_the_memoized_expansion(seed: int) -> None:
+    rng = random.Random(5000 + seed)
+    size = rng.randint(1, 7)
+    entries = _random_entries(rng, size, 0.5)
+    dense = [[entries.get((i, j), RING.zero) for j in range(size)] for i in range(size)]
+    assert bareiss_determinant(dense, RING) == determinant(entries, size, RING)

@@ -19,6 +19,7 @@ from circuitlab.analysis.ac import ac_analysis
 from circuitlab.analysis.linear import transfer_function_zpk
 from circuitlab.errors import AnalysisError, TopologyError
 from circuitlab.netlist.circuit import Circuit
+from circuitlab.symbolic.determinant import DeterminantLimits
 from circuitlab.symbolic.transfer import LAPLACE as s
 from circuitlab.symbolic.transfer import transfer_function
 
@@ -260,6 +261,39 @@ def test_to_dict_expression_parses_back() -> None:
     numeric = transfer_function(Circuit.from_spice(CIRCUITS["rc"][0]), node="out").to_dict()
     assert sympy.cancel(sympy.sympify(numeric["expression"]) - 1000 / (s + 1000)) == 0
     assert numeric["num"] == [1000.0] and numeric["den"] == [1.0, 1000.0]
+
+
+def grid_text(size: int) -> str:
+    lines = ["rc grid", "V1 in 0 ac 1", "Rin in g0_0 1k"]
+    k = 0
+    for i in range(size):
+        for j in range(size):
+            k += 1
+            lines.append(f"C{k} g{i}_{j} 0 {k}n")
+            if i + 1 < size:
+                k += 1
+                lines.append(f"R{k} g{i}_{j} g{i + 1}_{j} {k}k")
+            if j + 1 < size:
+                k += 1
+                lines.append(f"R{k} g{i}_{j} g{i}_{j + 1} {k}k")
+    return "\n".join(lines) + "\n"
+
+
+def test_numeric_large_matrices_fall_back_to_fraction_free_elimination() -> None:
+    circuit = Circuit.from_spice(grid_text(4))
+    expected = ac_analysis(circuit, node="g3_3", frequencies=FREQUENCIES).response
+    forced = transfer_function(circuit, node="g3_3", limits=DeterminantLimits(max_numeric_minors=10))
+    default = transfer_function(circuit, node="g3_3")
+    assert forced.den == default.den and forced.num == default.num
+    assert _relative_error(forced.evaluate(FREQUENCIES), expected) < 1e-9
+
+
+def test_symbolic_size_guard_refuses_with_advice() -> None:
+    circuit = Circuit.from_spice(grid_text(3))
+    with pytest.raises(AnalysisError, match=r"limit of 2,000 terms.*numeric values"):
+        transfer_function(circuit, node="g2_2", symbolic=True, limits=DeterminantLimits(max_terms=2000))
+    with pytest.raises(AnalysisError, match=r"more than 50 distinct minors"):
+        transfer_function(circuit, node="g2_2", symbolic=True, limits=DeterminantLimits(max_minors=50))
 
 
 # ------------------------------------------------------------------ errors

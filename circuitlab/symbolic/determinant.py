@@ -34,6 +34,7 @@ __all__ = [
     "determinant",
     "transfer_ratio",
     "transfer_factors",
+    "bareiss_determinant",
 ]
 
 #: advice appended to every refusal
@@ -57,12 +58,16 @@ class DeterminantLimits:
         arithmetic); 500,000 terms of a 25-generator ring take about 150 MB.
     max_total_terms
         Largest number of terms held in the memo altogether.
+    max_numeric_minors
+        Numeric (univariate) matrices whose expansion visits more minors than
+        this use fraction-free elimination instead (no refusal).
     """
 
     max_size: int = 400
     max_minors: int = 300_000
     max_terms: int = 500_000
     max_total_terms: int = 3_000_000
+    max_numeric_minors: int = 5_000
 
 
 DEFAULT_LIMITS = DeterminantLimits()
@@ -405,21 +410,67 @@ class MinorExpansion:
 
         return -1 if parity([r for r, _ in blocks]) ^ parity([c for _, c in blocks]) else 1
 
-    def factored_minor(self, rows: int, columns: int) -> tuple[int, list[Any]]:
+    def factored_minor(self, rows: int, columns: int, *, eliminate: bool = False) -> tuple[int, list[Any]]:
         """``(sign, factors)`` with the minor equal to ``sign * prod(factors)`` (ring elements).
 
         The factors are the minors of the diagonal blocks (:meth:`blocks`); a
-        structurally singular minor gives ``(1, [ring.zero])``.
+        structurally singular minor gives ``(1, [ring.zero])``.  With
+        ``eliminate`` the blocks are computed by fraction-free elimination
+        (:func:`bareiss_determinant`) instead of the memoized expansion.
         """
         blocks = self.blocks(rows, columns)
         if blocks is None:
             return 1, [self.ring.zero]
-        factors = [self.packing.unpack(self._minor(r, c)) for r, c in blocks]
+        if eliminate:
+            factors = [bareiss_determinant(self.dense(r, c), self.ring) for r, c in blocks]
+        else:
+            factors = [self.packing.unpack(self._minor(r, c)) for r, c in blocks]
         return self._block_sign(blocks), factors
+
+    def dense(self, rows: int, columns: int) -> list[list[Any]]:
+        """The sub-matrix on the row and column masks as dense lists of ring elements."""
+        zero = self.ring.zero
+        column_list = list(_bits(columns))
+        return [[self.packing.unpack(self.entries[(i, j)]) if (i, j) in self.entries else zero
+                 for j in column_list] for i in _bits(rows)]
 
     def full_mask(self, count: int | None = None) -> int:
         """Bit mask of the first ``count`` indices (default: all)."""
         return (1 << (self.size if count is None else count)) - 1
+
+
+def bareiss_determinant(matrix: list[list[Any]], ring: Any) -> Any:
+    """Determinant by fraction-free (Bareiss) elimination with row pivoting.
+
+    ``O(n^3)`` ring operations with exact divisions; used for numeric
+    (univariate) matrices too large for the memoized expansion.  On
+    multivariate rings the intermediate minors grow quickly, which is why the
+    symbolic path uses :class:`MinorExpansion`.
+    """
+    size = len(matrix)
+    if size == 0:
+        return ring.one
+    work = [list(row) for row in matrix]
+    sign = 1
+    previous = ring.one
+    for k in range(size - 1):
+        if not work[k][k]:
+            swap = next((i for i in range(k + 1, size) if work[i][k]), None)
+            if swap is None:
+                return ring.zero
+            work[k], work[swap] = work[swap], work[k]
+            sign = -sign
+        pivot = work[k][k]
+        for i in range(k + 1, size):
+            factor = work[i][k]
+            row_i, row_k = work[i], work[k]
+            for j in range(k + 1, size):
+                value = row_i[j] * pivot - factor * row_k[j]
+                row_i[j] = value.exquo(previous) if previous != ring.one and value else value
+            row_i[k] = ring.zero
+        previous = pivot
+    result = work[size - 1][size - 1]
+    return result if sign > 0 else -result
 
 
 def determinant(
@@ -533,6 +584,10 @@ def transfer_factors(
     ``sum_j c_j det(A with column j replaced by b)``, factored the same way
     when ``c`` has a single entry.  All minors share one memo.
 
+    A univariate ring (numeric values, only ``s``) whose expansion would visit
+    more than ``limits.max_numeric_minors`` minors uses :func:`bareiss_determinant`
+    per block instead.
+
     Returns
     -------
     (numerator factors, denominator factors)
@@ -562,8 +617,12 @@ def transfer_factors(
     roots = list(denominator_blocks)
     for found in numerator_blocks.values():
         roots += found or []
-    expansion.check_size(*roots)
-    sign, denominator = expansion.factored_minor(rows, columns)
+    eliminate = False
+    if ring.ngens == 1:  # numeric: fraction-free elimination of the blocks past the limit
+        eliminate = expansion.count_minors(*roots, cap=limits.max_numeric_minors) > limits.max_numeric_minors
+    else:
+        expansion.check_size(*roots)
+    sign, denominator = expansion.factored_minor(rows, columns, eliminate=eliminate)
     if any(not factor for factor in denominator):
         raise singular
     denominator[0] = denominator[0] * sign
@@ -571,7 +630,7 @@ def transfer_factors(
     for j, mask in replaced.items():
         if numerator_blocks[j] is None:
             continue
-        sign_j, factors = expansion.factored_minor(rows, mask)
+        sign_j, factors = expansion.factored_minor(rows, mask, eliminate=eliminate)
         if (size - 1 - j) & 1:
             sign_j = -sign_j
         factors[0] = factors[0] * (selector[j] * sign_j)

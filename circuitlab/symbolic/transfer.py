@@ -23,6 +23,7 @@ AC magnitude and phase are not included, other sources are switched off.
 from __future__ import annotations
 
 import math
+import operator
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -91,6 +92,21 @@ def _drop_generators(numerator: Any, denominator: Any) -> tuple[Any, Any]:
     return convert(numerator), convert(denominator)
 
 
+def _lowest(terms: Mapping[tuple[int, ...], Any], count: int) -> list[int]:
+    """Smallest exponent of each of ``count`` generators over the monomials of ``terms``."""
+    if not terms:
+        return [0] * count
+    return [min(column) for column in zip(*terms.keys())]
+
+
+def _highest(polynomial: Any) -> list[int]:
+    """Largest exponent of every generator in ``polynomial`` (zeros for the zero polynomial)."""
+    monomials = list(polynomial.keys())
+    if not monomials:
+        return [0] * polynomial.ring.ngens
+    return [max(column) for column in zip(*monomials)]
+
+
 def _integer_terms(polynomial: Any, scale: int) -> dict[tuple[int, ...], int]:
     if polynomial.ring.domain == ZZ and scale == 1:
         return {m: int(c) for m, c in polynomial.iterterms()}
@@ -122,15 +138,11 @@ def _canonical(numerator: Any, denominator: Any) -> tuple[Any, Any]:
     numerator_terms = _integer_terms(numerator, scale)
     denominator_terms = _integer_terms(denominator, scale)
     count = len(generators)
-    lowest = list(next(iter(denominator_terms)))
-    for terms in (numerator_terms, denominator_terms):
-        for monomial in terms:
-            for index in range(count):
-                if monomial[index] < lowest[index]:
-                    lowest[index] = monomial[index]
+    lowest = [min(a, b) for a, b in zip(_lowest(numerator_terms, count),
+                                        _lowest(denominator_terms, count))]
     if any(lowest):
         def shift(terms: dict) -> dict:
-            return {tuple(e - l for e, l in zip(m, lowest)): c for m, c in terms.items()}
+            return {tuple(map(operator.sub, m, lowest)): c for m, c in terms.items()}
 
         numerator_terms, denominator_terms = shift(numerator_terms), shift(denominator_terms)
     numerator = _rebuild(integer_ring, numerator_terms)
@@ -172,22 +184,17 @@ def _resistances(generators: tuple[sympy.Symbol, ...], numerator: Any, denominat
     """
     positions = [i for i, g in enumerate(generators) if g in conductances]
     if highest is None:
-        highest = [0] * len(generators)
-        for polynomial in (numerator, denominator):
-            for monomial in polynomial.itermonoms():
-                for i in positions:
-                    if monomial[i] > highest[i]:
-                        highest[i] = monomial[i]
+        highest = [max(a, b) for a, b in zip(_highest(numerator), _highest(denominator))]
     new_ring = _ring([conductances.get(g, g) for g in generators], numerator.ring.domain)
+    # e -> offset + sign * e: R^k G^e = R^(k - e) on conductance positions, unchanged elsewhere
+    offsets = [highest[i] if i in positions else 0 for i in range(len(generators))]
+    signs = [-1 if i in positions else 1 for i in range(len(generators))]
 
     def convert(polynomial: Any) -> Any:
-        terms = {}
-        for monomial, value in polynomial.iterterms():
-            exponents = list(monomial)
-            for i in positions:
-                exponents[i] = highest[i] - exponents[i]
-            terms[tuple(exponents)] = value
-        return _rebuild(new_ring, terms)
+        if not positions:
+            return _rebuild(new_ring, dict(polynomial.iterterms()))
+        return _rebuild(new_ring, {tuple(map(operator.add, offsets, map(operator.mul, signs, m))): c
+                                   for m, c in polynomial.iterterms()})
 
     return convert(numerator), convert(denominator)
 
@@ -206,11 +213,7 @@ def _factor_resistances(generators: tuple[sympy.Symbol, ...], numerator_factors:
     converted: list[list[Any]] = [[], []]
     for side, factors in enumerate((numerator_factors, denominator_factors)):
         for factor in factors:
-            highest = [0] * count
-            for monomial in factor.itermonoms():
-                for i in positions:
-                    if monomial[i] > highest[i]:
-                        highest[i] = monomial[i]
+            highest = _highest(factor)
             for i in positions:
                 balance[i] += highest[i] if side == 1 else -highest[i]
             new, _ = _resistances(generators, factor, factor.ring.zero, conductances, highest)
@@ -279,24 +282,26 @@ def _hints(factors: list[Any], ring: PolyRing) -> tuple[Any, ...]:
     """Factors with ``s`` moved into ``ring`` (integer, primitive): splitting hints for sections."""
     if ring.ngens == 1 or ring.domain != ZZ:
         return ()
+    useful = [f for f in factors if not f.is_ground and f.degree(0) > 0]
+    if len(useful) < 2:  # a single factor in s is the whole polynomial: nothing to split
+        return ()
     position = {symbol: i for i, symbol in enumerate(ring.symbols)}
     hints = []
-    for factor in factors:
-        if factor.is_ground or factor.degree(0) <= 0:
-            continue
+    for factor in useful:
         symbols = factor.ring.symbols
-        used = {i for monomial in factor.itermonoms() for i, e in enumerate(monomial) if e}
+        used = [i for i, e in enumerate(_highest(factor)) if e]
         if any(symbols[i] not in position for i in used):
             continue
         scale = 1
-        for value in factor.itercoeffs():
-            scale = math.lcm(scale, int(getattr(value, "denominator", 1)))
+        if factor.ring.domain != ZZ:
+            for value in factor.itercoeffs():
+                scale = math.lcm(scale, int(getattr(value, "denominator", 1)))
+        targets = [(i, position[symbols[i]]) for i in used]
         terms = {}
         for monomial, value in factor.iterterms():
             exponents = [0] * ring.ngens
-            for i, e in enumerate(monomial):
-                if e:
-                    exponents[position[symbols[i]]] = e
+            for source, target in targets:
+                exponents[target] = monomial[source]
             terms[tuple(exponents)] = int(value * scale)
         hints.append(_primitive(_rebuild(ring, terms))[1])
     return tuple(hints)
