@@ -35,7 +35,7 @@ def signal_key(name: str) -> str:
 def _normalize_signals(signals: Mapping[str, Any], length: int, what: str) -> dict[str, np.ndarray]:
     result: dict[str, np.ndarray] = {}
     for name, values in signals.items():
-        array = np.asarray(values, dtype=float)
+        array = np.array(values, dtype=float)  # a copy: the caller's arrays stay writable
         if array.shape[-1:] != (length,):
             raise AnalysisError(
                 f"signal {name!r} has shape {array.shape}, expected {length} values along {what}")
@@ -85,7 +85,7 @@ class TransientResult:
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        time = np.asarray(self.time, dtype=float)
+        time = np.array(self.time, dtype=float)
         if time.ndim != 1:
             raise AnalysisError("transient time must be one-dimensional")
         if time.size > 1 and np.any(np.diff(time) < 0):
@@ -223,7 +223,7 @@ class DcSweepResult:
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        values = np.asarray(self.values, dtype=float)
+        values = np.array(self.values, dtype=float)
         if values.ndim != 1:
             raise AnalysisError("sweep values must be one-dimensional")
         values.setflags(write=False)
