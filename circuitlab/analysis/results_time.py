@@ -59,8 +59,48 @@ def _csv_text(columns: Sequence[np.ndarray], header: Sequence[str]) -> str:
     return ",".join(header) + "\n" + format_columns(np.column_stack(columns))
 
 
+class _SignalTable:
+    """What both result types share: signals keyed ``v(node)`` along one axis."""
+
+    signals: Mapping[str, np.ndarray]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Signal names in order."""
+        return tuple(self.signals)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return _lookup(self.signals, name)
+
+    def __contains__(self, name: object) -> bool:
+        return isinstance(name, str) and signal_key(name) in self.signals
+
+    def _write(self, axis: np.ndarray, axis_name: str, path: Any, nodes: Sequence[str] | None,
+               inputs: Sequence[Any]) -> str:
+        names = [signal_key(n) for n in nodes] if nodes is not None else list(self.signals)
+        columns = [axis] + [_lookup(self.signals, n) for n in names]
+        text = _csv_text(columns, [axis_name] + names)
+        if path is not None:
+            from circuitlab.io.files import atomic_write_text
+
+            atomic_write_text(path, text, inputs=list(inputs))
+        return text
+
+    def _plot(self, axis: np.ndarray, ax: Any, nodes: Sequence[str] | None, **kwargs: Any) -> Any:
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        names = [signal_key(n) for n in nodes] if nodes is not None else list(self.signals)
+        for name in names:
+            ax.plot(axis, _lookup(self.signals, name), label=name, **kwargs)
+        if names:
+            ax.legend()
+        return ax
+
+
 @dataclass(frozen=True)
-class TransientResult:
+class TransientResult(_SignalTable):
     """Node voltages (and branch currents) against time.
 
     Parameters
@@ -94,18 +134,6 @@ class TransientResult:
         object.__setattr__(self, "time", time)
         object.__setattr__(self, "signals", _normalize_signals(self.signals, time.size, "time"))
         object.__setattr__(self, "metadata", dict(self.metadata))
-
-    # ------------------------------------------------------------ access
-    @property
-    def names(self) -> tuple[str, ...]:
-        """Signal names in order."""
-        return tuple(self.signals)
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return _lookup(self.signals, name)
-
-    def __contains__(self, name: object) -> bool:
-        return isinstance(name, str) and signal_key(name) in self.signals
 
     def voltage(self, node: str) -> np.ndarray:
         """The voltage of ``node`` against time."""
@@ -173,28 +201,14 @@ class TransientResult:
             Input files of the run, which must not be overwritten.
         """
         result = self.resample(step) if step is not None else self
-        names = [signal_key(n) for n in nodes] if nodes is not None else list(result.signals)
-        columns = [result.time] + [_lookup(result.signals, n) for n in names]
-        text = _csv_text(columns, ["time_s"] + names)
-        if path is not None:
-            from circuitlab.io.files import atomic_write_text
-
-            atomic_write_text(path, text, inputs=list(inputs))
-        return text
+        return result._write(result.time, "time_s", path, nodes, inputs)
 
     def plot(self, ax: Any = None, *, nodes: Sequence[str] | None = None, **kwargs: Any) -> Any:
         """Plot signals against time on ``ax`` (a new figure if ``None``); returns the axes."""
-        import matplotlib.pyplot as plt
-
-        if ax is None:
-            _, ax = plt.subplots()
+        ax = self._plot(self.time, ax, nodes, **kwargs)
         names = [signal_key(n) for n in nodes] if nodes is not None else list(self.signals)
-        for name in names:
-            ax.plot(self.time, _lookup(self.signals, name), label=name, **kwargs)
         ax.set_xlabel("time (s)")
         ax.set_ylabel("voltage (V)" if all(n.startswith("v(") for n in names) else "value")
-        if names:
-            ax.legend()
         title = self.metadata.get("title")
         if title:
             ax.set_title(str(title))
@@ -202,7 +216,7 @@ class TransientResult:
 
 
 @dataclass(frozen=True)
-class DcSweepResult:
+class DcSweepResult(_SignalTable):
     """Signals against a swept source value or ``.param``.
 
     Parameters
@@ -231,17 +245,6 @@ class DcSweepResult:
         object.__setattr__(self, "signals", _normalize_signals(self.signals, values.size, "the sweep"))
         object.__setattr__(self, "metadata", dict(self.metadata))
 
-    @property
-    def names(self) -> tuple[str, ...]:
-        """Signal names in order."""
-        return tuple(self.signals)
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        return _lookup(self.signals, name)
-
-    def __contains__(self, name: object) -> bool:
-        return isinstance(name, str) and signal_key(name) in self.signals
-
     def voltage(self, node: str) -> np.ndarray:
         """The voltage of ``node`` against the swept value."""
         return _lookup(self.signals, node)
@@ -249,27 +252,12 @@ class DcSweepResult:
     def to_csv(self, path: str | os.PathLike[str] | None = None, *,
                nodes: Sequence[str] | None = None, inputs: Sequence[Any] = ()) -> str:
         """Write (or return) CSV text: the swept value column, then one column per signal."""
-        names = [signal_key(n) for n in nodes] if nodes is not None else list(self.signals)
-        columns = [self.values] + [_lookup(self.signals, n) for n in names]
-        text = _csv_text(columns, [self.parameter] + names)
-        if path is not None:
-            from circuitlab.io.files import atomic_write_text
-
-            atomic_write_text(path, text, inputs=list(inputs))
-        return text
+        return self._write(self.values, self.parameter, path, nodes, inputs)
 
     def plot(self, ax: Any = None, *, nodes: Sequence[str] | None = None, **kwargs: Any) -> Any:
         """Plot signals against the swept value; returns the axes."""
-        import matplotlib.pyplot as plt
-
-        if ax is None:
-            _, ax = plt.subplots()
-        names = [signal_key(n) for n in nodes] if nodes is not None else list(self.signals)
-        for name in names:
-            ax.plot(self.values, _lookup(self.signals, name), label=name, **kwargs)
+        ax = self._plot(self.values, ax, nodes, **kwargs)
         ax.set_xlabel(self.parameter)
         if self.metadata.get("log"):
             ax.set_xscale("log")
-        if names:
-            ax.legend()
         return ax

@@ -278,46 +278,23 @@ def _factor(slot, a0, G, C, E, U, N, dyn, plus, minus, outs, c_key, c_pyv, c_pyz
 
 
 @_jit
+def _affine(A, B, values, z, k):
+    """Row ``k`` of ``A @ values + B @ z`` (a projection of the source and history terms)."""
+    s = 0.0
+    for m in range(values.shape[0]):
+        s += A[k, m] * values[m]
+    for m in range(z.shape[0]):
+        s += B[k, m] * z[m]
+    return s
+
+
+@_jit
 def _snap(h, h_max):
     """Largest h_max / 2**k not above h."""
     if h >= h_max:
         return h_max
     k = math.ceil(math.log2(h_max / h) - 1e-12)
     return h_max * 2.0 ** (-k)
-
-
-@_jit
-def _solve_small(J, F, P):
-    """Gaussian elimination with partial pivoting on a P x P system (in place, F -> solution)."""
-    for k in range(P):
-        p = k
-        big = abs(J[k, k])
-        for i in range(k + 1, P):
-            if abs(J[i, k]) > big:
-                big = abs(J[i, k])
-                p = i
-        if big == 0.0:
-            return False
-        if p != k:
-            for j in range(P):
-                tmp = J[k, j]
-                J[k, j] = J[p, j]
-                J[p, j] = tmp
-            tmp = F[k]
-            F[k] = F[p]
-            F[p] = tmp
-        for i in range(k + 1, P):
-            f = J[i, k] / J[k, k]
-            if f != 0.0:
-                for j in range(k, P):
-                    J[i, j] -= f * J[k, j]
-                F[i] -= f * F[k]
-    for i in range(P - 1, -1, -1):
-        s = F[i]
-        for j in range(i + 1, P):
-            s -= J[i, j] * F[j]
-        F[i] = s / J[i, i]
-    return True
 
 
 def _dependency_fingerprint() -> int:
@@ -386,6 +363,7 @@ def _make_run(fingerprint: int):
         qv = np.empty(P)
         Fv = np.empty(P)
         Jm = np.empty((P, P))
+        piv_small = np.empty(P, dtype=np.int64)
         which = np.empty(1, dtype=np.int64)
 
         t = fstate[F_T]
@@ -484,24 +462,14 @@ def _make_run(fingerprint: int):
             pyv = c_pyv[slot]
             pyz = c_pyz[slot]
             for d in range(r):
-                s = 0.0
-                for m in range(S_count):
-                    s += pyv[d, m] * values[m]
-                for m in range(r):
-                    s += pyz[d, m] * z[m]
-                y_new[d] = s
+                y_new[d] = _affine(pyv, pyz, values, z, d)
             # ------------------------------------------------- nonlinear ports
             iterations = 0
             if P > 0:
                 puv = c_puv[slot]
                 puz = c_puz[slot]
                 for j in range(P):
-                    s = 0.0
-                    for m in range(S_count):
-                        s += puv[j, m] * values[m]
-                    for m in range(r):
-                        s += puz[j, m] * z[m]
-                    u_lin[j] = s
+                    u_lin[j] = _affine(puv, puz, values, z, j)
                     # charge history
                     if use_bdf2:
                         hq[j] = a1 * q_hist[0, j] + a2 * q_hist[1, j]
@@ -540,8 +508,10 @@ def _make_run(fingerprint: int):
                         if Jm[0, 0] == 0.0:
                             break
                         Fv[0] = Fv[0] / Jm[0, 0]
-                    elif not _solve_small(Jm, Fv, P):
-                        break
+                    else:
+                        if not _lu_factor(Jm, piv_small):
+                            break
+                        _lu_solve(Jm, piv_small, Fv)
                     finite = True
                     for j in range(P):
                         new = u[j] + Fv[j]
@@ -686,11 +656,7 @@ def _make_run(fingerprint: int):
             poz = c_poz[slot]
             zo = c_zo[slot]
             for o in range(n_out):
-                s = 0.0
-                for m in range(S_count):
-                    s += pov[o, m] * values[m]
-                for m in range(r):
-                    s += poz[o, m] * z[m]
+                s = _affine(pov, poz, values, z, o)
                 for m in range(P):
                     s += zo[o, m] * ctot[m]
                 out_v[k_out, o] = s
