@@ -277,7 +277,7 @@ def _factor(slot, a0, G, C, E, U, N, dyn, plus, minus, outs, c_key, c_pyv, c_pyz
     return True
 
 
-@_jit
+@numba.njit(cache=True, nogil=True, inline="always")
 def _affine(A, B, values, z, k):
     """Row ``k`` of ``A @ values + B @ z`` (a projection of the source and history terms)."""
     s = 0.0
