@@ -268,7 +268,7 @@ def _diode_kernel(vin, h, resistance, capacitance, i_s, nvt, r_s, trapezoidal, v
                     vj = new
                     converged = True
                     break
-                if (new <= lo or new >= hi) and residual > 0.0:
+                if (new <= lo or new >= hi) and residual > 0.0 and e > 1e-280:
                     # From the left it may overshoot past the bracket: take the Newton
                     # step in the current instead (the residual is convex in Id, so
                     # that step stops short of the root).
