@@ -175,3 +175,14 @@ def test_progress_bar_is_silent_off_a_terminal_and_draws_when_forced() -> None:
 def test_batch_values_are_refused() -> None:
     with pytest.raises(AnalysisError, match="one circuit at a time"):
         transient(Circuit.from_spice(RC), stop=1e-3, values={"R1": np.array([1e3, 2e3])})
+
+
+def test_compiled_csv_writer_matches_python_formatting() -> None:
+    from circuitlab.analysis.csv_kernel import format_table
+
+    rng = np.random.default_rng(7)
+    table = rng.standard_normal((2000, 3)) * 10.0 ** rng.integers(-30, 30, (2000, 3))
+    table[:8, 0] = [0.0, -0.0, 1e-5, 0.0001, 123456789.0, 9.9999999999, 1e300, 5e-324]
+    table[:3, 1] = [np.inf, -np.inf, 1 / 3]
+    expected = "".join(",".join("%.10g" % v for v in row) + "\n" for row in table)
+    assert format_table(table) == expected

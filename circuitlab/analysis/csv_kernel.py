@@ -48,7 +48,7 @@ def _write_number(buffer, position, x):
         buffer[position + 1] = 97
         buffer[position + 2] = 78
         return position + 3
-    if x < 0:
+    if x < 0 or (x == 0.0 and math.copysign(1.0, x) < 0):  # negative, or -0 as %g writes it
         buffer[position] = 45  # '-'
         position += 1
         x = -x
