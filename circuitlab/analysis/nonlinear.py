@@ -398,7 +398,6 @@ def _newton(
     max_iterations: int,
 ) -> _NewtonOutcome:
     """Newton-Raphson on ``G x - b - N c(K x) = 0`` with junction limiting and damping."""
-    n = system.size
     G = system.G.copy()
     rhs_base = b.copy()
     if shunt:

@@ -64,14 +64,12 @@ def linearize(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, float]]:
     for j, port in enumerate(system.ports):
         key = port.element.lower()
         if port.kind == devices.DIODE:
-            element = flat.element(port.element)
             rs = 0.0
             if port.plus >= flat.size:  # internal anode node: RS between it and the anode
                 rs = 1.0 / system.G[port.plus, port.plus] if system.G[port.plus, port.plus] else 0.0
             factor = 1.0 / (1.0 + rs * g[j])
             result[key] = {"conductance": float(g[j] * factor),
                            "capacitance": float(cq[j] * factor * factor)}
-            del element
         elif port.kind == devices.DRIVE:
             drive[key] = float(g[j])
         else:

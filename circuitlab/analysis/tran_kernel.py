@@ -87,7 +87,6 @@ class F:
     H_NEXT = 1
     H_PREV = 2
     NEXT_BREAK = 3
-    H_CUT = 4         # step size before the last breakpoint cut
     FAIL_TIME = 5
     SIZE = 8
 
@@ -114,8 +113,8 @@ class I:  # noqa: E742 - short name for an index table
 # plain integer constants for the compiled code (numba cannot read class attributes)
 ST_DONE, ST_CHUNK, ST_FULL, ST_TOO_SMALL, ST_SINGULAR = (STATUS.DONE, STATUS.CHUNK, STATUS.FULL,
                                                          STATUS.TOO_SMALL, STATUS.SINGULAR)
-F_T, F_H_NEXT, F_H_PREV, F_NEXT_BREAK, F_H_CUT, F_FAIL_TIME = (F.T, F.H_NEXT, F.H_PREV,
-                                                               F.NEXT_BREAK, F.H_CUT, F.FAIL_TIME)
+F_T, F_H_NEXT, F_H_PREV, F_NEXT_BREAK, F_FAIL_TIME = (F.T, F.H_NEXT, F.H_PREV, F.NEXT_BREAK,
+                                                      F.FAIL_TIME)
 I_HISTORY, I_RESTART, I_ACCEPTED, I_REJECTED, I_NEWTON, I_OUT_COUNT = (
     I.HISTORY, I.RESTART, I.ACCEPTED, I.REJECTED, I.NEWTON, I.OUT_COUNT)
 I_CACHE_NEXT, I_FACTORIZATIONS, I_FAIL_PORT, I_FAIL_UNKNOWN = (
