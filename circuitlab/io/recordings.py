@@ -280,6 +280,8 @@ def read_recording(
     source = str(file)
     if not file.exists():
         raise FileNotFoundError(2, "no such file", source)
+    if file.is_dir():
+        raise CircuitlabError("is a folder, not a recording file", source=source)
     suffix = file.suffix.lower()
     if suffix in (".npy", ".npz"):
         time, data, names, numbers = _read_numpy(file)
