@@ -82,21 +82,35 @@ def load_problem(args: argparse.Namespace):
         import tomllib
 
         toml_path = path / "design.toml" if path.is_dir() else path
-        if not toml_path.exists():
-            raise DesignError(f"{path} is a folder without design.toml", source=str(path))
+        if not toml_path.is_file():
+            problem = "is a folder without design.toml" if path.is_dir() else "design file not found"
+            raise DesignError(problem, source=str(path))
         try:
-            design = tomllib.loads(toml_path.read_text())
+            design = tomllib.loads(toml_path.read_text(encoding="utf-8"))
+        except UnicodeDecodeError:
+            raise DesignError("design.toml is not UTF-8 text", source=str(toml_path)) from None
         except tomllib.TOMLDecodeError as error:
             raise DesignError(f"cannot read design.toml: {error}", source=str(toml_path)) from None
-        netlist_name = design.get("design", {}).get("netlist")
+
+        def text_entry(table: str, key: str) -> str | None:
+            # only the keys read here are checked; circuitlab.design has the full schema
+            section = design.get(table, {})
+            value = section.get(key) if isinstance(section, dict) else None
+            if not isinstance(section, dict) or not isinstance(value, (str, type(None))):
+                raise DesignError(f"[{table}] {key} must be a string", source=str(toml_path))
+            return value
+
+        netlist_name = text_entry("design", "netlist")
         if not netlist_name:
             candidate = toml_path.parent / f"{toml_path.parent.name}.cir"
             if not candidate.exists():
                 raise DesignError("design.toml has no [design] netlist", source=str(toml_path))
             netlist_name = candidate.name
         netlist_path = toml_path.parent / netlist_name
-        node = node or design.get("io", {}).get("output")
+        node = node or text_entry("io", "output")
         mapping = design.get("tolerances", {})
+        if not isinstance(mapping, dict):
+            raise DesignError("[tolerances] must be a table of NAME = tolerance", source=str(toml_path))
         if mapping:
             try:
                 tolerances = tolerances_from_mapping(mapping, distribution=args.dist, sigmas=args.sigmas)
