@@ -220,6 +220,23 @@ def lookup(name: str) -> DiodeModel | None:
     return DIODE_LIBRARY.get(name.upper())
 
 
+def preset_card(name: str) -> str | None:
+    """The ``.model`` card of preset ``name`` as ngspice reads it (``None`` if no preset)."""
+    from circuitlab.values import format_spice
+
+    preset = lookup(name)
+    if preset is None:
+        return None
+    parameters = [("IS", preset.saturation_current), ("N", preset.emission_coefficient),
+                  ("RS", preset.series_resistance), ("CJO", preset.junction_capacitance),
+                  ("VJ", preset.junction_potential), ("M", preset.grading_coefficient),
+                  ("TT", preset.transit_time), ("FC", preset.depletion_coefficient)]
+    if preset.breakdown_voltage is not None:
+        parameters += [("BV", preset.breakdown_voltage), ("IBV", preset.breakdown_current)]
+    text = " ".join(f"{key}={format_spice(value)}" for key, value in parameters)
+    return f".model {name} D({text})"
+
+
 def diode_model(circuit: Any, name: str, *, element: str | None = None,
                 env: Mapping[str, Any] | None = None) -> DiodeModel:
     """The diode model ``name`` of ``circuit`` (its ``.model`` card, else a preset).

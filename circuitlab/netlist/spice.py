@@ -507,6 +507,15 @@ def _parse_source(name: str, letter: str, rest: list[str], origin: Origin) -> _I
                 function, tuple(expr(t) for t in positional),
                 tuple((k.lower(), v.strip("\"'")) for k, v in pairs))
             index += 1
+        elif index + 2 < len(spec) + 1 and index + 1 < len(spec) and spec[index + 1] == "=":
+            # options written after the parentheses, as ngspice allows: PWL(...) r=0 td=1m
+            waveform = fields.get("waveform")
+            if waveform is None or index + 2 >= len(spec):
+                raise NetlistError(f"option {word!r} needs a waveform before it and a value",
+                                   source=origin.source, line=origin.line, element=name)
+            fields["waveform"] = Waveform(waveform.function, waveform.arguments,
+                                          waveform.options + ((word.lower(), spec[index + 2].strip("\"'")),))
+            index += 3
         elif function in UNSUPPORTED_WAVEFORMS:
             raise NetlistError(f"waveform {function} is not supported (use SIN, PULSE or PWL)",
                                source=origin.source, line=origin.line, element=name)
@@ -545,6 +554,24 @@ def _resolve_opamps(elements: list[Element], defined: set[str]) -> tuple[Element
     return tuple(resolved)
 
 
+def _is_written_preset(model: Model) -> bool:
+    """Whether ``model`` is exactly the card :func:`write_spice` emits for a preset diode.
+
+    Such a card stands for the preset, so reading a written netlist back gives a
+    circuit equal to the one that was written.
+    """
+    from circuitlab.models.diodes import preset_card
+
+    card = preset_card(model.name)
+    if card is None or model.type != "D":
+        return False
+    try:
+        written = _parse_model(card, Origin("<preset>", 1))
+        return written.parameter_values() == model.parameter_values()
+    except CircuitlabError:
+        return False
+
+
 def read_spice(text_or_path: str | Path, *, name: str | None = None) -> Circuit:
     """Read a SPICE netlist (text or file path) into a :class:`Circuit`."""
     text, source = _load(text_or_path, name)
@@ -562,7 +589,7 @@ def read_spice(text_or_path: str | Path, *, name: str | None = None) -> Circuit:
         elements=_resolve_opamps(elements, defined),
         subcircuits=subcircuits,
         params=tuple(reader.params),
-        models=tuple(reader.models),
+        models=tuple(m for m in reader.models if not _is_written_preset(m)),
         directives=tuple(reader.directives),
         source=source,
     )
@@ -602,7 +629,8 @@ def _format_element(element: Element, override: Expression | None = None) -> str
             waveform = element.waveform
             arguments = " ".join(format_expression(a) for a in waveform.arguments)
             options = " ".join(f"{k}={v}" for k, v in waveform.options)
-            parts.append(f"{waveform.function}({' '.join(p for p in (arguments, options) if p)})")
+            # ngspice reads keyword options (PWL r= td=) after the parentheses
+            parts.append(f"{waveform.function}({arguments})" + (f" {options}" if options else ""))
         return " ".join(parts)
     if isinstance(element, (VoltageControlledVoltageSource, VoltageControlledCurrentSource)):
         gain = override if override is not None else element.gain
@@ -664,6 +692,15 @@ def write_spice(circuit: Circuit) -> str:
             element = replace(element, subcircuit=private)
         elements.append(_format_element(element))
     lines += elements
+    from circuitlab.models.diodes import preset_card
+
+    defined_models = {model.name.lower() for model in circuit.models}
+    for diode_name in sorted({e.model for e in _all_elements(circuit) if isinstance(e, Diode)
+                              and e.model.lower() not in defined_models}, key=str.lower):
+        card = preset_card(diode_name)
+        if card is not None:  # a preset the netlist uses without defining it
+            lines.insert(1 + len(circuit.params), card)
+            defined_models.add(diode_name.lower())
     used = {e.model.upper() for e in _all_elements(circuit) if isinstance(e, OpAmp)}
     for name in sorted(used):
         lines += LIBRARY[name].spice.rstrip("\n").split("\n")

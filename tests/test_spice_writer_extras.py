@@ -1,0 +1,38 @@
+"""Writer details found in review: preset diode cards and PWL options after the parentheses."""
+
+from __future__ import annotations
+
+import pytest
+
+from circuitlab.analysis.op import operating_point
+from circuitlab.netlist.circuit import Circuit
+from conftest import needs_ngspice
+
+PRESET_NETLIST = "preset diode\nV1 a 0 dc 1\nR1 a b 1k\nD1 b 0 1N4148\n"
+PWL_NETLIST = "pwl options\nV1 a 0 PWL(0 0 1m 1 2m 0) r=0 td=1m\nR1 a 0 1k\n"
+
+
+def test_preset_diode_card_is_written_and_read_back_as_the_preset():
+    # Cause: to_spice() wrote no .model card for a preset diode, so ngspice failed on it.
+    circuit = Circuit.from_spice(PRESET_NETLIST)
+    text = circuit.to_spice()
+    assert ".model 1N4148 D(" in text
+    assert Circuit.from_spice(text) == circuit
+
+
+def test_pwl_options_after_parentheses_parse_and_round_trip():
+    # Cause: 'PWL(...) r=0 td=1m' (ngspice syntax) was rejected by the reader.
+    circuit = Circuit.from_spice(PWL_NETLIST)
+    assert dict(circuit.elements[0].waveform.options) == {"r": "0", "td": "1m"}
+    text = circuit.to_spice()
+    assert "PWL(0 0 1m 1 2m 0) r=0 td=1m" in text
+    assert Circuit.from_spice(text) == circuit
+
+
+@needs_ngspice
+def test_preset_diode_operating_point_matches_ngspice():
+    from circuitlab.analysis.ngspice import ngspice_op
+
+    circuit = Circuit.from_spice(PRESET_NETLIST)
+    reference = ngspice_op(circuit)  # runs circuit.to_spice(), which now carries the card
+    assert operating_point(circuit).voltage("b") == pytest.approx(reference.voltage("b"), abs=1e-6)
