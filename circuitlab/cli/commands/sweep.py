@@ -40,6 +40,8 @@ def run(args: argparse.Namespace) -> int:
     from circuitlab.analysis.sweep import SweepAxis, ac_family, dc_family
     from circuitlab.errors import CircuitlabError
 
+    if args.plot:
+        _plot_format(args.plot)  # refuse a bad suffix before computing
     axes = [SweepAxis.parse(text) for text in args.param]
     target = Path(args.design)
     inputs: list[Path] = []
@@ -99,10 +101,22 @@ def design_has_force(args: argparse.Namespace, dc_param: str | None, target) -> 
     return fsr is not None and fsr.force_param.lower() == dc_param.lower()
 
 
-def _plot(family, path: str, inputs, xlabel) -> None:
-    import io
+def _plot_format(path: str) -> str:
+    """Figure format (``"png"`` or ``"svg"``) from the suffix of ``path`` (none: png); others raise."""
     from pathlib import Path
 
+    from circuitlab.errors import CircuitlabError
+
+    suffix = Path(path).suffix.lower().lstrip(".") or "png"
+    if suffix not in ("png", "svg"):
+        raise CircuitlabError(f"--plot file must end in .png or .svg, got {Path(path).name!r}", source=path)
+    return suffix
+
+
+def _plot(family, path: str, inputs, xlabel) -> None:
+    import io
+
+    suffix = _plot_format(path)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -116,7 +130,6 @@ def _plot(family, path: str, inputs, xlabel) -> None:
     else:
         figure = family.plot(xlabel=xlabel).figure
     buffer = io.BytesIO()
-    suffix = Path(path).suffix.lower().lstrip(".") or "png"
     figure.savefig(buffer, format=suffix, dpi=120, bbox_inches="tight")
     plt.close(figure)
     atomic_write_bytes(path, buffer.getvalue(), inputs=inputs)
