@@ -33,6 +33,7 @@ def test_pwl_options_after_parentheses_parse_and_round_trip():
 def test_preset_diode_operating_point_matches_ngspice():
     from circuitlab.analysis.ngspice import ngspice_op
 
-    circuit = Circuit.from_spice(PRESET_NETLIST)
+    # tight ngspice tolerances: its default RELTOL = 1e-3 stops Newton microvolts short
+    circuit = Circuit.from_spice(PRESET_NETLIST + ".options reltol=1e-9 vntol=1e-12 abstol=1e-18\n")
     reference = ngspice_op(circuit)  # runs circuit.to_spice(), which now carries the card
     assert operating_point(circuit).voltage("b") == pytest.approx(reference.voltage("b"), abs=1e-6)
