@@ -99,6 +99,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         stage.add_argument("--tol-c", type=_tolerance, default=0.05, help="capacitor tolerance (default 5%%)")
 
 
+def _design_inputs(path: str) -> list:
+    """The files ``--design`` reads: the netlist and, for a folder, its design.toml (never overwritten)."""
+    from pathlib import Path
+
+    target = Path(path)
+    if not target.is_dir():
+        return [target]
+    netlists = sorted(target.glob("*.cir"))
+    return [target / "design.toml", *netlists]
+
+
 def _design_circuit(path: str):
     from pathlib import Path
 
@@ -141,7 +152,7 @@ def _run_rw(args: argparse.Namespace):
     if args.plot:
         from circuitlab.report.figures import rw_family_figure, save_figure
 
-        inputs = [args.design] if args.design else []
+        inputs = _design_inputs(args.design) if args.design else []
         save_figure(rw_family_figure(result), args.plot, inputs=inputs)
     return result
 
@@ -169,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
     if args.csv:
         from circuitlab.io.files import atomic_write_text
 
-        inputs = [args.design] if getattr(args, "design", None) else []
+        inputs = _design_inputs(args.design) if getattr(args, "design", None) else []
         atomic_write_text(args.csv, result.to_csv(), inputs=inputs)
     if args.json:
         data = result.to_dict(top=args.top) if args.target == "rw" else result.to_dict()
