@@ -37,3 +37,22 @@ def test_preset_diode_operating_point_matches_ngspice():
     circuit = Circuit.from_spice(PRESET_NETLIST + ".options reltol=1e-9 vntol=1e-12 abstol=1e-18\n")
     reference = ngspice_op(circuit)  # runs circuit.to_spice(), which now carries the card
     assert operating_point(circuit).voltage("b") == pytest.approx(reference.voltage("b"), abs=1e-6)
+
+
+CLIPPING_AMPLIFIER = "clip\nV1 in 0 dc 1\nX1 in fb out TL074\nR1 out fb 100k\nR2 fb 0 1k\n"
+
+
+def test_operating_point_applies_tl074_swing_when_the_linear_answer_exceeds_it():
+    # Cause: a circuit without diodes took the linear DC path, which ignores the TL074's
+    # output swing, and reported 101 V at the output of a gain-101 stage driven with 1 V.
+    point = operating_point(Circuit.from_spice(CLIPPING_AMPLIFIER))
+    assert point.voltage("out") == pytest.approx(13.5, abs=5e-3)
+
+
+@needs_ngspice
+def test_clipped_operating_point_matches_ngspice():
+    from circuitlab.analysis.ngspice import ngspice_op
+
+    circuit = Circuit.from_spice(CLIPPING_AMPLIFIER + ".options reltol=1e-9 vntol=1e-12\n")
+    assert operating_point(circuit).voltage("out") == pytest.approx(
+        ngspice_op(circuit).voltage("out"), abs=1e-6)

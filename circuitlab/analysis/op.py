@@ -16,6 +16,7 @@ import numpy as np
 
 from circuitlab.analysis.linear import prepare, solve_stacked
 from circuitlab.analysis.mna import assemble
+from circuitlab.errors import warn_numerical
 from circuitlab.netlist.circuit import Circuit, FlatCircuit
 
 __all__ = ["OperatingPoint", "operating_point"]
@@ -98,5 +99,32 @@ def operating_point(
     if options:
         raise TypeError(f"unknown options for a linear operating point: {', '.join(options)}")
     system = assemble(flat)
-    solution = solve_stacked(system.G, system.b_dc.astype(float), what="DC")
-    return OperatingPoint(flat=flat, solution=np.real(solution), info={"method": "linear"})
+    solution = np.real(solve_stacked(system.G, system.b_dc.astype(float), what="DC"))
+    clipped = _clipped_opamps(flat, solution)
+    if clipped:
+        if solution.ndim == 1:
+            # an output beyond its swing: the linear answer is wrong, solve with the limits
+            from circuitlab.analysis.nonlinear import solve_operating_point
+
+            return solve_operating_point(flat)
+        warn_numerical(
+            f"op-amp output(s) {', '.join(clipped)} exceed the model's output swing in some "
+            "samples; a batched operating point is linear and does not clip them"
+        )
+    return OperatingPoint(flat=flat, solution=solution, info={"method": "linear"})
+
+
+def _clipped_opamps(flat: FlatCircuit, solution: np.ndarray) -> list[str]:
+    """Op-amps with output-swing limits whose linear DC output lies outside them."""
+    clipped = []
+    for element in flat.opamps():
+        values = element.values
+        if element.element.level != "limited" or "vomax" not in values:
+            continue
+        output = flat.node(element.nodes[2])
+        if output < 0:
+            continue
+        voltage = solution[..., output]
+        if np.any(voltage > values["vomax"]) or np.any(voltage < values["vomin"]):
+            clipped.append(element.path)
+    return clipped
