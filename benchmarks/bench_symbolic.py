@@ -104,11 +104,14 @@ def median(values: list[float]) -> float:
     return statistics.median(values)
 
 
-def circuitlab_in_process(path: Path, repeat: int, *, limit: bool) -> tuple[float, int]:
+def circuitlab_in_process(path: Path, repeat: int, *, limit: bool) -> tuple[float, float, int]:
+    """Median (parse + transfer function [+ limit], determinant kernel alone) and term count."""
     from circuitlab.netlist.circuit import Circuit
+    from circuitlab.symbolic.determinant import transfer_factors
+    from circuitlab.symbolic.mna import build_mna, element_values
     from circuitlab.symbolic.transfer import transfer_function
 
-    times = []
+    times, kernel = [], []
     terms = 0
     for _ in range(repeat):
         start = time.perf_counter()
@@ -117,7 +120,13 @@ def circuitlab_in_process(path: Path, repeat: int, *, limit: bool) -> tuple[floa
             result = result.limit_ideal()
         times.append(time.perf_counter() - start)
         terms = len(result.ring_denominator)
-    return median(times), terms
+        flat = Circuit.from_spice(path).flatten()
+        mna = build_mna(flat, element_values(flat, symbolic=True, ideal_opamps=False))
+        source = result.source
+        start = time.perf_counter()
+        transfer_factors(mna.entries, mna.size, mna.excitation(source), mna.selector("out"), mna.ring)
+        kernel.append(time.perf_counter() - start)
+    return median(times), median(kernel), terms
 
 
 def whole_process(arguments: list[str], repeat: int) -> float:
@@ -183,10 +192,11 @@ def main(argv: list[str] | None = None) -> int:
         cases.append(("slip_ac", "slip_ac.cir as written (subckt op-amps)", SLIP, False, None, []))
         for key, label, path, limit, lcapy_netlist, lcapy_limits in cases:
             print(f"[bench] {label} ...", file=sys.stderr, flush=True)
-            inside, terms = circuitlab_in_process(path, args.repeat, limit=limit)
+            inside, kernel, terms = circuitlab_in_process(path, args.repeat, limit=limit)
             command = ["tf", str(path), "--node", "out", "--symbolic"]
             wall = whole_process(command, args.repeat)
             row = {"case": key, "label": label, "terms": terms, "circuitlab_s": inside,
+                   "determinant_s": kernel,
                    "circuitlab_process_s": wall, "lcapy": None, "lcapy_reference_s": None}
             skip = args.skip_lcapy or lcapy_netlist is None or (args.quick and key == "ladder8")
             if not skip:
@@ -199,9 +209,10 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(row)
         help_wall = whole_process(["--help"], args.repeat)
     print()
-    print("| case | denominator terms | circuitlab in-process | `circuitlab tf --symbolic` process "
-          "| Lcapy transfer (+ import) | Lcapy process | ratio in-process | ratio process |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("| case | denominator terms | determinant kernel | circuitlab in-process "
+          "| `circuitlab tf --symbolic` process | Lcapy transfer (+ import) | Lcapy process "
+          "| ratio in-process | ratio process |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for row in rows:
         lcapy = row["lcapy"]
         if lcapy:
@@ -216,7 +227,8 @@ def main(argv: list[str] | None = None) -> int:
             ratio_process = "-"
         else:
             transfer = process = ratio = ratio_process = "-"
-        print(f"| {row['label']} | {row['terms']:,} | {row['circuitlab_s'] * 1e3:.1f} ms | "
+        print(f"| {row['label']} | {row['terms']:,} | {row['determinant_s'] * 1e3:.1f} ms | "
+              f"{row['circuitlab_s'] * 1e3:.1f} ms | "
               f"{row['circuitlab_process_s']:.2f} s | {transfer} | {process} | {ratio} | {ratio_process} |")
     print(f"\n`circuitlab --help` (python -m circuitlab --help): {help_wall * 1e3:.0f} ms (median of {args.repeat})")
     if args.json:

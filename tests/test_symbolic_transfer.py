@@ -321,3 +321,13 @@ def test_numeric_result_refuses_symbolic_only_operations() -> None:
     symbolic = transfer_function(Circuit.from_spice(CIRCUITS["rc"][0]), node="out", symbolic=True)
     with pytest.raises(AnalysisError, match="substitute"):
         symbolic.to_control()
+
+
+def test_plot_draws_the_evaluated_response() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    result = transfer_function(Circuit.from_spice(CIRCUITS["rc"][0]), node="out", symbolic=True)
+    magnitude_axes, _phase_axes = result.plot(frequencies=[10.0, 159.15494309189535, 1e4])
+    y = magnitude_axes.get_lines()[0].get_ydata()
+    assert y[1] == pytest.approx(-10 * np.log10(2), abs=1e-9)

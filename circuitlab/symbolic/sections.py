@@ -421,6 +421,8 @@ def _is_negative_lead(polynomial: Any) -> bool:
 
 
 def _univariate_coefficients(polynomial: Any) -> list[Any]:
+    if not polynomial:
+        return [polynomial.ring.domain.zero]
     degree = polynomial.degree(0)
     coefficients = [0] * (degree + 1)
     for (exponent, *_rest), value in polynomial.terms():
@@ -431,6 +433,8 @@ def _univariate_coefficients(polynomial: Any) -> list[Any]:
 def _coefficients_in_s(polynomial: Any) -> tuple[Any, ...]:
     """Coefficients (ring elements without ``s``) in descending powers of ``s``."""
     ring = polynomial.ring
+    if not polynomial:
+        return (ring.zero,)
     degree = polynomial.degree(0)
     groups: list[dict[tuple[int, ...], Any]] = [{} for _ in range(degree + 1)]
     for monomial, value in polynomial.terms():

@@ -1,8 +1,9 @@
 """Transfer functions ``V(node) - V(reference)`` per unit of one independent source.
 
 :func:`transfer_function` stamps the circuit over ``ZZ[s, symbols...]``
-(:mod:`circuitlab.symbolic.mna`), solves it by Cramer's rule with one memoized
-Laplace expansion (:mod:`circuitlab.symbolic.determinant`) and returns a frozen
+(:mod:`circuitlab.symbolic.mna`), solves it by Cramer's rule with memoized
+Laplace expansions of the diagonal blocks of the matrix's block-triangular form
+(:mod:`circuitlab.symbolic.determinant`) and returns a frozen
 :class:`TransferFunctionResult` holding the numerator and denominator as
 exact sparse polynomials.
 
@@ -366,6 +367,32 @@ def polynomial_text(polynomial: Any, *, numeric: bool | None = None) -> str:
     return _join(pieces)
 
 
+def _has_top_level_sum(text: str) -> bool:
+    """Whether ``text`` has a ``+`` or ``-`` outside parentheses (beyond a leading sign)."""
+    depth = 0
+    for index, character in enumerate(text):
+        if character == "(":
+            depth += 1
+        elif character == ")":
+            depth -= 1
+        elif character in "+-" and depth == 0 and index > 0 and text[index - 1] == " ":
+            return True
+    return text.startswith("-")
+
+
+def _is_group(text: str) -> bool:
+    """Whether ``text`` is one parenthesized group ``(...)``."""
+    if not (text.startswith("(") and text.endswith(")")):
+        return False
+    depth = 0
+    for index, character in enumerate(text):
+        depth += character == "("
+        depth -= character == ")"
+        if depth == 0 and index < len(text) - 1:
+            return False
+    return True
+
+
 def _horner(coefficients: Sequence[float], z: Any) -> Any:
     total = 0 * z
     for c in coefficients:
@@ -719,6 +746,31 @@ class TransferFunctionResult:
     def _texts(self) -> tuple[str, str]:
         return polynomial_text(self.ring_numerator), polynomial_text(self.ring_denominator)
 
+    def plot(self, *, frequencies: Any = None, axes: Any = None, label: str | None = None) -> Any:
+        """Bode plot (magnitude in dB and phase in degrees) on two matplotlib axes; returns them.
+
+        ``frequencies`` in Hz default to 1 Hz - 1 MHz, 50 points per decade;
+        a symbolic result is drawn at its netlist values.
+        """
+        import matplotlib.pyplot as plt
+        import numpy as np
+
+        frequency = np.logspace(0, 6, 301) if frequencies is None else np.asarray(frequencies, float)
+        response = self.evaluate(frequency)
+        if axes is None:
+            _figure, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+        magnitude_axes, phase_axes = axes
+        with np.errstate(divide="ignore"):
+            magnitude_axes.semilogx(frequency, 20 * np.log10(np.abs(response)), label=label)
+        phase_axes.semilogx(frequency, np.degrees(np.unwrap(np.angle(response))))
+        magnitude_axes.set_ylabel("|H| (dB)")
+        phase_axes.set_ylabel("phase (deg)")
+        phase_axes.set_xlabel("frequency (Hz)")
+        magnitude_axes.set_title(f"{self.output} / {self.source}")
+        for ax in axes:
+            ax.grid(True, which="both", alpha=0.3)
+        return axes
+
     def numerator_text(self) -> str:
         """The numerator as sympy-parsable text (see :func:`polynomial_text`)."""
         return self._texts[0]
@@ -730,9 +782,14 @@ class TransferFunctionResult:
     def expression_text(self) -> str:
         """``(N)/(D)`` as sympy-parsable text in ``s`` and the designator symbols."""
         numerator, denominator = self.numerator_text(), self.denominator_text()
-        if denominator == "1":
+        if self.ring_denominator.is_one:
             return numerator
-        return f"({numerator})/({denominator})"
+        if _has_top_level_sum(numerator):
+            numerator = f"({numerator})"
+        if not (len(self.ring_denominator) == 1 and self.ring_denominator.is_generator) and not (
+                _is_group(denominator)):
+            denominator = f"({denominator})"
+        return f"{numerator}/{denominator}"
 
     def _description(self) -> str:
         mode = "symbolic" if self.is_symbolic else "numeric"
