@@ -82,6 +82,7 @@ def _window(text: str, fs: float, option: str) -> int:
 
 
 def _config(args: argparse.Namespace):  # noqa: ANN202
+    import math
     from dataclasses import replace
 
     from circuitlab.dsp.filters import BandPass, BandStop
@@ -100,6 +101,10 @@ def _config(args: argparse.Namespace):  # noqa: ANN202
         overrides["clip_to_nyquist"] = True
     builder, default_fs = PRESETS[args.preset]
     fs = float(args.fs) if args.fs is not None else default_fs
+    if not (math.isfinite(fs) and fs > 0.0):
+        from circuitlab.errors import SpecificationError
+
+        raise SpecificationError(f"--fs {args.fs!r} must be a positive number of Hz")
     base = builder(fs)  # the preset's values at this rate, not yet validated
     if args.window is not None:
         overrides["window"] = _window(args.window, fs, "--window")
