@@ -351,6 +351,9 @@ class _PolePair(Metric):
     def prepare(self, evaluator: Any) -> "_PolePair":
         poles = evaluator.nominal().poles()[0]
         poles = poles[np.isfinite(poles)]
+        if poles.size < 2:
+            raise AnalysisError(f"{self.name} needs a pole pair, but the nominal V({self.node}) has "
+                                f"{poles.size} finite pole{'' if poles.size == 1 else 's'}")
         if self.near is not None:
             target = 2 * math.pi * _positive(self.near, "near")
             choice = poles[np.argmin(np.abs(np.log(np.abs(poles) / target)))]
