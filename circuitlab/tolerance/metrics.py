@@ -276,6 +276,10 @@ class F3db(Metric):
     def __post_init__(self) -> None:
         if self.edge not in ("first", "last"):
             raise AnalysisError(f"edge must be 'first' or 'last' (got {self.edge!r})")
+        drop = float(self.drop_db)
+        if not math.isfinite(drop) or (self.reference_db is None and drop <= 0):
+            # below the peak by <= 0 dB there is no crossing: every sample would be NaN
+            raise AnalysisError(f"drop_db must be a positive number of dB below the peak (got {self.drop_db!r})")
 
     def validation_frequencies(self) -> tuple[float, ...]:
         return tuple(_grid(self.fstart, self.fstop, max(2, self.points_per_decade // 4)))
