@@ -228,7 +228,8 @@ def ac_analysis(
         raise AnalysisError("AC frequencies must be positive")
     b = unit_excitation(flat, source) if source is not None else system.b_ac
     if not np.any(b):
-        raise AnalysisError("no AC excitation: give a source an 'ac 1' value or name one with source=")
+        raise AnalysisError("no AC excitation: give a source an 'ac 1' value or name one with source=",
+                            source=flat.circuit.source)
     c = output_vector(flat, node, reference)
     omega = 2 * np.pi * frequency
     batch = system.batch_shape

@@ -243,7 +243,8 @@ class _CircuitLaw:
         self.reference = reference
         for name in (force_param,):
             if circuit.param(name) is None:
-                raise AnalysisError(f"the circuit has no .param {name} (the force parameter)")
+                raise AnalysisError(f"the circuit has no .param {name} (the force parameter)",
+                                    source=circuit.source)
         self.source = (f"DC operating points of {circuit.title or 'the circuit'!s}: "
                        f"V({node}) over .param {force_param} and {rw_param}")
 

@@ -150,7 +150,7 @@ def transfer_function_zpk(
 def _source_vector(system) -> np.ndarray:
     b = system.b_ac
     if not np.any(b):
-        raise AnalysisError("the circuit has no AC source (give a source 'ac 1')")
+        raise AnalysisError("the circuit has no AC source (give a source 'ac 1')", source=system.flat.circuit.source)
     return np.asarray(b, dtype=complex)
 
 

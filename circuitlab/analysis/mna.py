@@ -73,7 +73,8 @@ class MnaSystem:
         key = source.lower()
         if key not in self.source_rows:
             names = ", ".join(sorted(self.source_rows)) or "none"
-            raise AnalysisError(f"no independent source named {source!r} (sources: {names})")
+            raise AnalysisError(f"no independent source named {source!r} (sources: {names})",
+                                source=self.flat.circuit.source)
         b = np.zeros(self.batch_shape + (self.size,), dtype=complex)
         for row, dc, ac in self.source_rows[key]:
             b[..., row] += ac if kind == "ac" else dc
@@ -143,7 +144,8 @@ def unit_excitation(flat: FlatCircuit, source: str) -> np.ndarray:
     matches = [f for f in flat.sources if f.path.lower() == source.lower()]
     if not matches:
         names = ", ".join(f.path for f in flat.sources) or "none"
-        raise AnalysisError(f"no independent source named {source!r} (sources: {names})")
+        raise AnalysisError(f"no independent source named {source!r} (sources: {names})",
+                            source=flat.circuit.source)
     flat_element = matches[0]
     stamper = _CollectingStamper()
     nodes = tuple(flat.node(n) for n in flat_element.nodes)

@@ -438,7 +438,8 @@ def _excitation(flat: Any, system: Any, source: str | None) -> NDArray[np.comple
         return unit_excitation(flat, source)
     b = np.asarray(system.b_ac, dtype=complex)
     if not np.any(b):
-        raise AnalysisError("the circuit has no AC source: give a source 'ac 1' or name one with source=")
+        raise AnalysisError("the circuit has no AC source: give a source 'ac 1' or name one with source=",
+                            source=flat.circuit.source)
     return b
 
 

@@ -94,7 +94,8 @@ def _element_stamp(flat, flat_element, values: Mapping[str, Any]) -> tuple[np.nd
 def _excitation(system, source: str | None) -> np.ndarray:
     b = system.excitation(source) if source is not None else system.b_ac
     if not np.any(b):
-        raise AnalysisError("no AC excitation: give a source an 'ac 1' value or name one with source=")
+        raise AnalysisError("no AC excitation: give a source an 'ac 1' value or name one with source=",
+                            source=system.flat.circuit.source)
     return np.asarray(b, dtype=complex)
 
 
