@@ -153,7 +153,7 @@ def _accumulate(accumulator: dict[int, Any], entry: Mapping[int, Any], minor: Ma
 
 
 class MinorExpansion:
-    """Memoized Laplace expansion of one sparse square (or bordered) matrix.
+    """Memoized Laplace expansion of the minors of one sparse matrix.
 
     Parameters
     ----------
@@ -171,7 +171,7 @@ class MinorExpansion:
     -----
     Minors are keyed by the bit masks of their rows and columns, so several
     determinants of sub-matrices of the same matrix (``det(A)`` and the
-    bordered matrix of a Cramer solve) share their memo.  Internally a
+    Cramer numerators, whose column j is replaced by b) share their memo.  Internally a
     polynomial is a ``{packed exponents: coefficient}`` dict (see
     :class:`_PackedMonomials`); :meth:`minor` converts back to ``ring``.
     """
@@ -526,45 +526,33 @@ def transfer_ratio(
     *,
     limits: DeterminantLimits = DEFAULT_LIMITS,
 ) -> tuple[Any, Any]:
-    """Numerator and denominator of ``c^T A^-1 b`` by Cramer's rule.
+    """Numerator and denominator of ``c^T A^-1 b`` by Cramer's rule, multiplied out.
 
     With ``A`` the ``size x size`` matrix of ``entries``, ``b`` the
-    ``excitation`` vector and ``c`` the output ``selector``::
-
-        c^T A^-1 b = -det([[A, b], [c^T, 0]]) / det(A)
-
-    Both determinants come from one memoized expansion of the bordered
-    matrix, so they share every common minor.
+    ``excitation`` vector and ``c`` the output ``selector``, the denominator
+    is ``det(A)`` and the numerator ``sum_j c_j det(A with column j replaced by b)``;
+    see :func:`transfer_factors` for the factored form.
 
     Returns
     -------
     (numerator, denominator)
-        Elements of ``ring``; ``denominator`` is ``det(A)``.
+        Elements of ``ring``.
 
     Raises
     ------
     AnalysisError
         When ``det(A)`` is identically zero (a singular circuit) or a limit is exceeded.
     """
-    bordered = dict(entries)
-    for row, value in excitation.items():
-        if value:
-            bordered[(row, size)] = value
-    for column, value in selector.items():
-        if value:
-            bordered[(size, column)] = value
-    expansion = MinorExpansion(bordered, size + 1, ring, limits=limits)
-    inner = expansion.full_mask(size)
-    outer = expansion.full_mask(size + 1)
-    expansion.check_size((inner, inner), (outer, outer))
-    denominator = expansion.minor(inner, inner)
-    if not denominator:
-        raise AnalysisError(
-            "the circuit matrix is singular (its determinant is identically zero): check for "
-            "floating nodes, loops of sources or an op-amp without negative feedback"
-        )
-    numerator = -expansion.minor(outer, outer)
-    return numerator, denominator
+    numerator_factors, denominator_factors = transfer_factors(
+        entries, size, excitation, selector, ring, limits=limits)
+    return _product(numerator_factors, ring), _product(denominator_factors, ring)
+
+
+def _product(factors: list[Any], ring: Any) -> Any:
+    total = ring.one
+    for factor in factors:
+        total = total * factor
+    return total
 
 
 def transfer_factors(
@@ -639,10 +627,4 @@ def transfer_factors(
         return [ring.zero], denominator
     if len(terms) == 1:
         return terms[0], denominator
-    total = ring.zero
-    for factors in terms:
-        product = ring.one
-        for factor in factors:
-            product *= factor
-        total += product
-    return [total], denominator
+    return [sum((_product(factors, ring) for factors in terms), ring.zero)], denominator

@@ -488,21 +488,21 @@ def factorize(result: "TransferFunctionResult", *, symbolic: bool | None = None)
     return Factorization(gain, numerator, denominator)
 
 
-def denominator_sections(result: "TransferFunctionResult", *, symbolic: bool | None = None) -> tuple[Section, ...]:
-    """Sections of the denominator (the poles) of ``result``; see :func:`factorize`."""
+def _sections_of(result: "TransferFunctionResult", side: str, symbolic: bool | None) -> tuple[Section, ...]:
     if symbolic is None:
         symbolic = result.is_symbolic
     if not symbolic and result.is_symbolic:
         result = result.substitute()
-    return polynomial_sections(result.ring_denominator, symbolic=symbolic,
-                               hints=result.denominator_hints)[1]
+    polynomial = result.ring_denominator if side == "denominator" else result.ring_numerator
+    hints = result.denominator_hints if side == "denominator" else result.numerator_hints
+    return polynomial_sections(polynomial, symbolic=symbolic, hints=hints)[1]
+
+
+def denominator_sections(result: "TransferFunctionResult", *, symbolic: bool | None = None) -> tuple[Section, ...]:
+    """Sections of the denominator (the poles) of ``result``; see :func:`factorize`."""
+    return _sections_of(result, "denominator", symbolic)
 
 
 def numerator_sections(result: "TransferFunctionResult", *, symbolic: bool | None = None) -> tuple[Section, ...]:
     """Sections of the numerator (the zeros) of ``result``; see :func:`factorize`."""
-    if symbolic is None:
-        symbolic = result.is_symbolic
-    if not symbolic and result.is_symbolic:
-        result = result.substitute()
-    return polynomial_sections(result.ring_numerator, symbolic=symbolic,
-                               hints=result.numerator_hints)[1]
+    return _sections_of(result, "numerator", symbolic)
