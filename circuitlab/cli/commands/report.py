@@ -36,7 +36,7 @@ def _family(text: str) -> tuple[str, list[float]]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("design", help="design folder (or its design.toml)")
     parser.add_argument("-o", "--output", required=True, metavar="DIR",
-                        help="output folder (created; must be outside the design folder)")
+                        help="output folder (created inside an existing folder; must be outside the design folder)")
     parser.add_argument("--family", type=_family, metavar="NAME=V1,V2,...",
                         help="element and values of the family figure (default chosen from the circuit)")
     parser.add_argument("--no-transient", action="store_true", help="skip the envelope response to a burst")
@@ -46,8 +46,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import os
+
+    from circuitlab.errors import CircuitlabError
     from circuitlab.report.build import build_report
 
+    parent = os.path.dirname(os.path.abspath(args.output))
+    if not os.path.isdir(parent):
+        raise CircuitlabError(f"the folder {parent} that should hold the report folder does not exist",
+                              source=args.output)
     started = time.perf_counter()
 
     def progress(message: str) -> None:

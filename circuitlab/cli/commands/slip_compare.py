@@ -1,7 +1,7 @@
 """``circuitlab slip-compare -o DIR``: analog slip stage vs discrete equivalents vs digital pipeline.
 
 Runs :func:`circuitlab.dsp.compare.compare_slip_detection` on seeded synthetic
-trials and writes into ``DIR`` (created if needed, every file atomically):
+trials and writes into ``DIR`` (created if needed inside an existing folder, every file atomically):
 ``summary.csv`` (per detector and trial set: mean delay, std, TPR, FP %),
 ``trials.csv`` (per detector and trial), ``error_reports.csv``,
 ``delays.png``, ``false_positives.png``, ``responses.png``,
@@ -49,6 +49,10 @@ def run(args: argparse.Namespace) -> int:
 
     if os.path.exists(args.output) and not os.path.isdir(args.output):
         raise CircuitlabError(f"{args.output} exists and is not a folder")
+    parent = os.path.dirname(os.path.abspath(args.output))
+    if not os.path.isdir(parent):
+        raise CircuitlabError(f"the folder {parent} that should hold the output folder does not exist",
+                              source=args.output)
     n_trials = args.trials if args.trials is not None else (6 if args.protocol == "fsr" else 2)
     stage = slip_stage(args.netlist) if args.netlist else None
     started = time.perf_counter()
