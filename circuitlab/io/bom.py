@@ -185,7 +185,7 @@ def read_bom(path_or_text: str | Path, *, name: str | None = None) -> Bom:
         path = Path(path_or_text)
         source = str(path)
         if not path.is_file():
-            raise BomError("BOM file not found", source=source)
+            raise BomError("is a folder, not a BOM file" if path.is_dir() else "BOM file not found", source=source)
         raw = path.read_bytes()
         if b"\x00" in raw[:4096]:
             raise BomError("this is a binary file, not a CSV bill of materials", source=source)
