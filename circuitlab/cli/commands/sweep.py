@@ -42,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.plot:
         _plot_format(args.plot)  # refuse a bad suffix before computing
+    if args.points < 1:
+        raise CircuitlabError(f"--points must be >= 1 (got {args.points})")
     axes = [SweepAxis.parse(text) for text in args.param]
     target = Path(args.design)
     inputs: list[Path] = []
