@@ -858,6 +858,8 @@ def build_report(
         design = load_design(design)
     folder = check_output_folder(design, output_dir)
     inputs = _design_inputs(design)
+    if family is not None:
+        design.circuit.with_values({family[0]: family[1][0]})  # an unknown name raises before any file is written
     folder.mkdir(parents=True, exist_ok=True)
     b = _Builder(design=design, folder=folder, inputs=inputs, progress=say, formats=tuple(formats))
 
