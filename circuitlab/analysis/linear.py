@@ -129,7 +129,7 @@ def transfer_function_zpk(
     c = output_vector(flat, node, reference)
     G, C = system.G, system.C
     scale = _frequency_scale(G, C)
-    poles = _finite_eigenvalues(-G, C, scale)
+    poles = _polish_roots(G, C, _finite_eigenvalues(-G, C, scale), scale)
     n = G.shape[0]
     A = np.zeros((n + 1, n + 1), dtype=complex)
     B = np.zeros((n + 1, n + 1))
@@ -137,7 +137,7 @@ def transfer_function_zpk(
     A[:n, n] = -b
     A[n, :n] = c
     B[:n, :n] = C
-    zeros = _finite_eigenvalues(-A, B, scale)
+    zeros = _polish_roots(A, B, _finite_eigenvalues(-A, B, scale), scale)
     s0 = 1j * scale * 0.7311
     response = c @ scipy.linalg.solve(G + s0 * C, b)
     shape = np.prod(s0 - zeros) / np.prod(s0 - poles)
@@ -162,6 +162,36 @@ def _frequency_scale(G: np.ndarray, C: np.ndarray) -> float:
         return 1e3
     eigenvalues = eigenvalues[eigenvalues > 0]
     return float(np.exp(np.mean(np.log(eigenvalues)))) if eigenvalues.size else 1e3
+
+
+def _polish_roots(M0: np.ndarray, M1: np.ndarray, roots: np.ndarray, scale: float,
+                  iterations: int = 4) -> np.ndarray:
+    """Newton-polish roots of det(M0 + s M1) = 0 (the QZ eigenvalues lose ~1e-6 on MNA pencils).
+
+    The Newton step on the determinant is ``s -= 1 / trace((M0 + s M1)^-1 M1)``.  A
+    polished root is kept only when it stays within 1e-3 (relative) of the
+    eigenvalue it started from, so multiple or clustered roots are never moved to
+    a neighbour; roots at the origin are left to :func:`_clean`.
+    """
+    polished = np.array(roots, dtype=complex)
+    for index, start in enumerate(polished):
+        if abs(start) < 1e-9 * scale:
+            continue
+        value = start
+        try:
+            for _ in range(iterations):
+                trace = np.trace(np.linalg.solve(M0 + value * M1, M1))
+                if not np.isfinite(trace) or trace == 0:
+                    break
+                step = 1.0 / trace
+                value = value - step
+                if abs(step) <= 1e-15 * abs(value):
+                    break
+        except np.linalg.LinAlgError:
+            continue  # exactly singular: already a root to working precision
+        if np.isfinite(value) and abs(value - start) <= 1e-3 * abs(start):
+            polished[index] = value
+    return polished
 
 
 def _finite_eigenvalues(A: np.ndarray, B: np.ndarray, scale: float | None) -> np.ndarray:
