@@ -29,8 +29,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from circuitlab.cli.commands.mc import build_metric, load_problem
+    from circuitlab.errors import CircuitlabError
     from circuitlab.tolerance.worstcase import worst_case
 
+    if args.mc < 0:
+        raise CircuitlabError(f"--mc must be >= 0 samples (got {args.mc})")
     circuit, node, tolerances, _inputs = load_problem(args)
     metric = build_metric(args, node)
     result = worst_case(circuit, tolerances, metric, step=args.step,
