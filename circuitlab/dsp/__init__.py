@@ -15,4 +15,19 @@ Modules (import the one you need; nothing heavy is imported here):
 ``circuitlab.dsp.metrics``
     Detection delay, true-positive rate and false-positive percentage as the
     thesis defines them.
+``circuitlab.dsp.discretize``
+    Discrete-time equivalents of an analog ZPK (Tustin with and without
+    pre-warping, ZOH, FOH, matched pole-zero, impulse invariance) with error
+    reports and faithfulness warnings.
+``circuitlab.dsp.blocks``
+    Analog blocks of a circuit (transfer between two nodes) as ZPK, and the
+    slip stage as a linear block plus its diode envelope.
+``circuitlab.dsp.envelope``
+    Sample-by-sample diode (or precision) rectifier into an RC envelope.
+``circuitlab.dsp.trials``
+    Seeded synthetic slip trials with ground truth (MEMS and FSR protocols).
+``circuitlab.dsp.spectra``
+    Welch PSD (thesis eq. 2.3-2.5), spectrogram, band energy and band suggestion.
+``circuitlab.dsp.compare``
+    The analog-versus-discrete-versus-digital slip detection comparison.
 """
