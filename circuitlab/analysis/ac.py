@@ -211,8 +211,8 @@ def ac_analysis(
     --------
     >>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 1u\\n")
     >>> result = ac_analysis(rc, node="out", frequencies=[159.15494309189535])
-    >>> round(float(result.magnitude_db[0]), 6)
-    -3.010300
+    >>> round(float(result.magnitude_db[0]), 6)  # 10 log10(1/2) at fc = 1/(2 pi R C)
+    -3.0103
     """
     flat = prepare(circuit, values=values, ideal_opamps=ideal_opamps)
     if not flat.is_linear:
