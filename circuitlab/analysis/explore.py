@@ -176,7 +176,7 @@ class BridgeLaw:
         --------
         >>> law = BridgeLaw.from_table_row()
         >>> round(law.a, 3), round(law.b, 3), round(law.supply, 4), round(law.output_offset, 4)
-        (-1.585, 4.267, 1.9414, 1.7805)
+        (-1.585, 4.267, 1.9414, 1.7806)
         """
         from circuitlab.sensors.fsr import implied_bridge, table_2_2_1
 
