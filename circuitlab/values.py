@@ -74,7 +74,18 @@ def _normalize(text: str) -> str:
 
 
 def try_parse_value(text: str) -> float | None:
-    """Parse a SPICE number or RKM code; return ``None`` when it is not one."""
+    """Parse a SPICE number or RKM code; return ``None`` when it is not one.
+
+    Parameters
+    ----------
+    text
+        Number text as for :func:`parse_value` (``10n``, ``2.2kOhm``, ``4k7``).
+
+    Returns
+    -------
+    float or None
+        The value, or ``None`` when ``text`` is not a number (no exception).
+    """
     cleaned = _normalize(text)
     match = _SPICE_RE.match(cleaned)
     if match:
@@ -93,6 +104,16 @@ def parse_value(text: str) -> float:
     As in SPICE, the scale suffix is case-insensitive (``M`` is milli, ``MEG`` is
     mega) and trailing letters after it are ignored as units (``10nF``).  ``µ`` is
     accepted for ``u``.
+
+    Parameters
+    ----------
+    text
+        The number as written in a netlist or on the command line.
+
+    Returns
+    -------
+    float
+        The value in base units (``10nF`` gives ``1e-08``).
 
     Raises
     ------
@@ -124,7 +145,19 @@ def _choose_prefix(value: float) -> tuple[float, str, str]:
 
 
 def format_spice(value: float) -> str:
-    """Shortest SPICE text that reads back to exactly ``value`` (``15k``, ``10n``, ``1meg``)."""
+    """Shortest SPICE text that reads back to exactly ``value`` (``15k``, ``10n``, ``1meg``).
+
+    Parameters
+    ----------
+    value
+        Number to write.
+
+    Returns
+    -------
+    str
+        Text with a SPICE scale suffix such that ``parse_value(text) == value``
+        exactly; ``repr(value)`` when no suffixed form round-trips.
+    """
     value = float(value)
     if value == 0:
         return "0"
@@ -140,7 +173,23 @@ def format_spice(value: float) -> str:
 
 
 def format_engineering(value: float, unit: str = "", *, digits: int = 4) -> str:
-    """Engineering notation with an SI prefix: ``format_engineering(4.7e-9, "F") == "4.7 nF"``."""
+    """Engineering notation with an SI prefix: ``format_engineering(4.7e-9, "F") == "4.7 nF"``.
+
+    Parameters
+    ----------
+    value
+        Number to format.
+    unit
+        Unit symbol appended after the prefix (``"F"``, ``"Hz"``); may be empty.
+    digits
+        Significant digits; the value is rounded to them before the prefix is
+        chosen, so ``999999.9`` with 4 digits gives ``1 M`` rather than ``1000 k``.
+
+    Returns
+    -------
+    str
+        ``"<mantissa> <prefix><unit>"``; non-finite values are written as is.
+    """
     value = float(value)
     if not math.isfinite(value):
         return f"{value} {unit}".strip()
@@ -176,7 +225,20 @@ def _series(name: str) -> tuple[float, ...]:
 
 
 def series_values(name: str, low: float, high: float) -> list[float]:
-    """All values of series ``name`` in the closed interval [low, high]."""
+    """All values of series ``name`` in the closed interval [low, high].
+
+    Parameters
+    ----------
+    name
+        Series name, ``"E3"`` to ``"E192"`` (case-insensitive).
+    low, high
+        Positive interval ends, inclusive (to a relative 1e-12).
+
+    Returns
+    -------
+    list of float
+        Sorted series values, each rounded to 6 significant digits.
+    """
     base = _series(name)
     result = []
     for decade in range(math.floor(math.log10(low)) - 1, math.ceil(math.log10(high)) + 1):
@@ -188,7 +250,20 @@ def series_values(name: str, low: float, high: float) -> list[float]:
 
 
 def nearest_in_series(value: float, name: str) -> float:
-    """The value of series ``name`` nearest to ``value`` on a logarithmic scale."""
+    """The value of series ``name`` nearest to ``value`` on a logarithmic scale.
+
+    Parameters
+    ----------
+    value
+        Positive value to round to the series.
+    name
+        Series name, ``"E3"`` to ``"E192"``.
+
+    Returns
+    -------
+    float
+        The series member with the smallest ``|log(member / value)|``.
+    """
     if value <= 0:
         raise ValueParseError(f"{value!r} has no E-series neighbour (must be positive)")
     candidates = series_values(name, value / 10, value * 10)
@@ -196,7 +271,21 @@ def nearest_in_series(value: float, name: str) -> float:
 
 
 def in_series(value: float, name: str, *, rtol: float = 1e-3) -> bool:
-    """Whether ``value`` is a member of series ``name`` (to relative tolerance ``rtol``)."""
+    """Whether ``value`` is a member of series ``name`` (to relative tolerance ``rtol``).
+
+    Parameters
+    ----------
+    value
+        Positive component value.
+    name
+        Series name, ``"E3"`` to ``"E192"``.
+    rtol
+        Largest relative distance to the nearest member that still counts.
+
+    Returns
+    -------
+    bool
+    """
     nearest = nearest_in_series(value, name)
     return abs(nearest - value) <= rtol * abs(value)
 
