@@ -40,7 +40,19 @@ def _available_commands() -> dict[str, tuple[str, str]]:
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """Build the argument parser; fully populate only ``command``'s sub-parser."""
+    """Build the argument parser; fully populate only ``command``'s sub-parser.
+
+    Parameters
+    ----------
+    command
+        Name of the sub-command being run (a key of :data:`COMMANDS`); only its
+        module is imported and its options declared, so ``--help`` stays fast.
+        ``None`` declares the sub-commands without options.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     from circuitlab import __version__
 
     parser = argparse.ArgumentParser(
@@ -59,7 +71,20 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; return the exit status."""
+    """Run the command line; return the exit status.
+
+    Parameters
+    ----------
+    argv
+        Arguments after the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 on success, the sub-command's status (e.g. 1 for a failed check), 2
+        for a user error (printed as one line on stderr), 130 when interrupted.
+        argparse usage errors exit through :class:`SystemExit` with status 2.
+    """
     from circuitlab.errors import CircuitlabError
 
     arguments = list(sys.argv[1:] if argv is None else argv)
