@@ -42,12 +42,32 @@ GROUND_NAMES = frozenset({"0", "gnd"})
 
 
 def is_ground(node: str) -> bool:
-    """Whether ``node`` is the ground node (``0`` or its alias ``gnd``)."""
+    """Whether ``node`` is the ground node (``0`` or its alias ``gnd``).
+
+    Parameters
+    ----------
+    node
+        Node name as written in the netlist (case-insensitive).
+
+    Returns
+    -------
+    bool
+    """
     return node.lower() in GROUND_NAMES
 
 
 def symbol_name(path: str) -> str:
-    """The sympy symbol name of an element path: ``X1.R2`` -> ``X1_R2``."""
+    """The sympy symbol name of an element path: ``X1.R2`` -> ``X1_R2``.
+
+    Parameters
+    ----------
+    path
+        Element path after flattening (designators joined by ``.``).
+
+    Returns
+    -------
+    str
+    """
     return path.replace(".", "_")
 
 
@@ -88,6 +108,7 @@ class FlatElement:
 
     @property
     def origin(self) -> Origin | None:
+        """File and line of the element's card (in the subcircuit body for internals), if known."""
         return self.element.origin
 
 

@@ -87,6 +87,32 @@ class _Evaluator:
 def flatten_circuit(
     circuit: Circuit, substitutions: Mapping[str, Any], *, domain: str, check: bool
 ) -> FlatCircuit:
+    """Expand the subcircuits of ``circuit`` and evaluate every value (see :meth:`Circuit.flatten`).
+
+    Parameters
+    ----------
+    circuit
+        The circuit to flatten.
+    substitutions
+        Values by element path (``R1``, ``X1.R2``) or ``.param`` name
+        (case-insensitive); numpy arrays give a batch axis, sympy expressions
+        are used as is in the sympy domain.
+    domain
+        ``"numeric"`` (floats / arrays) or ``"sympy"``.
+    check
+        Run :func:`check_topology` on the result.
+
+    Returns
+    -------
+    FlatCircuit
+
+    Raises
+    ------
+    circuitlab.errors.NetlistError
+        When a substitution names no element or ``.param``.
+    circuitlab.errors.TopologyError
+        When ``check`` is set and the circuit cannot be solved at DC.
+    """
     evaluator = _Evaluator(domain)
     lowered = {key.lower(): value for key, value in substitutions.items()}
     param_substitutions = {k: v for k, v in lowered.items() if circuit.param(k) is not None}
@@ -273,6 +299,12 @@ def check_topology(flat_circuit: FlatCircuit) -> None:
     Checks: a ground node exists; every node has a DC path to ground; no loop
     consists only of voltage sources, inductors and op-amp outputs; current
     controlled sources name an existing voltage source.
+
+    Parameters
+    ----------
+    flat_circuit
+        The flattened circuit; errors name the file, line and element of the
+        card that causes them.
     """
     circuit = flat_circuit.circuit
     if not flat_circuit.elements:
@@ -329,7 +361,19 @@ def check_topology(flat_circuit: FlatCircuit) -> None:
 
 
 def symbolic_values(flat_circuit: FlatCircuit) -> dict[str, Any]:
-    """One sympy symbol per element primary value, named after the designator."""
+    """One sympy symbol per element primary value, named after the designator.
+
+    Parameters
+    ----------
+    flat_circuit
+        The flattened circuit.
+
+    Returns
+    -------
+    dict
+        ``{path: Symbol(path with '.' -> '_', positive=True)}`` for every
+        resistor, capacitor, inductor and controlled source.
+    """
     import sympy
 
     return {

@@ -573,7 +573,26 @@ def _is_written_preset(model: Model) -> bool:
 
 
 def read_spice(text_or_path: str | Path, *, name: str | None = None) -> Circuit:
-    """Read a SPICE netlist (text or file path) into a :class:`Circuit`."""
+    """Read a SPICE netlist (text or file path) into a :class:`Circuit`.
+
+    Parameters
+    ----------
+    text_or_path
+        Netlist text (anything with a newline) or the path of a netlist file;
+        ``.include`` files are found relative to the including file.
+    name
+        Source name used in error messages for netlist text (default ``"<string>"``).
+
+    Returns
+    -------
+    Circuit
+
+    Raises
+    ------
+    circuitlab.errors.NetlistError
+        For a missing, binary or empty file and any malformed card; the message
+        names the file, line and element.
+    """
     text, source = _load(text_or_path, name)
     reader = _Reader()
     try:
@@ -597,7 +616,19 @@ def read_spice(text_or_path: str | Path, *, name: str | None = None) -> Circuit:
 
 # ----------------------------------------------------------------- writing
 def format_expression(expression: Expression) -> str:
-    """SPICE text of an expression: a number when constant, else ``{...}``."""
+    """SPICE text of an expression: a number when constant, else ``{...}``.
+
+    Parameters
+    ----------
+    expression
+        Parsed value expression of a card.
+
+    Returns
+    -------
+    str
+        :func:`circuitlab.values.format_spice` of a constant, else the
+        expression text in braces.
+    """
     if expression.tree[0] == "num":
         return format_spice(expression.tree[1])
     return "{" + expression.text + "}"
@@ -668,6 +699,16 @@ def write_spice(circuit: Circuit) -> str:
 
     Values set on subcircuit internals (``X1.R2``) are written as a private
     copy of the subcircuit for that instance (``name__X1``).
+
+    Parameters
+    ----------
+    circuit
+        The circuit to write.
+
+    Returns
+    -------
+    str
+        Netlist text that :func:`read_spice` reads back to the same circuit.
     """
     lines = [circuit.title or "circuit"]
     lines += [f".param {k}={format_expression(v)}" for k, v in circuit.params]
