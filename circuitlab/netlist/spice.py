@@ -708,7 +708,7 @@ def write_spice(circuit: Circuit) -> str:
     Returns
     -------
     str
-        Netlist text that :func:`read_spice` reads back to the same circuit.
+        Netlist text for ngspice (and :func:`read_spice`), title first.
     """
     lines = [circuit.title or "circuit"]
     lines += [f".param {k}={format_expression(v)}" for k, v in circuit.params]
