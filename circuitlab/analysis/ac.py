@@ -24,6 +24,18 @@ def frequency_grid(fstart: float = 1.0, fstop: float = 1e6, points_per_decade: i
     and the steps are equal on a log scale, so a range that is not a whole number of
     decades gets slightly wider steps (1 Hz to 500 Hz at 10 per decade: 27 points).
     A range shorter than one step gives its two ends (where ngspice itself hangs).
+
+    Parameters
+    ----------
+    fstart, fstop
+        First and last frequency in Hz, ``0 < fstart < fstop``.
+    points_per_decade
+        Points per decade, >= 1.
+
+    Returns
+    -------
+    numpy.ndarray
+        Increasing frequencies in Hz, ``fstart`` and ``fstop`` exactly.
     """
     if not (fstart > 0 and fstop > fstart):
         raise AnalysisError(f"need 0 < fstart < fstop (got fstart={fstart}, fstop={fstop})")
@@ -202,6 +214,9 @@ def ac_analysis(
     frequencies
         Frequencies in Hz; default the ``.ac dec`` grid of ``fstart``,
         ``fstop``, ``points_per_decade``.
+    fstart, fstop, points_per_decade
+        The ``.ac dec`` grid when ``frequencies`` is not given (see
+        :func:`frequency_grid`; default 1 Hz to 1 MHz at 50 points per decade).
     values
         Element or ``.param`` substitutions; numpy arrays add a batch axis.
     ideal_opamps

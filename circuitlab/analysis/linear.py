@@ -18,7 +18,19 @@ CONDITION_LIMIT = 1e13
 
 
 def ideal_opamp_circuit(circuit: Circuit) -> Circuit:
-    """The circuit with every library op-amp replaced by an ideal (nullor) one."""
+    """The circuit with every library op-amp replaced by an ideal (nullor) one.
+
+    Parameters
+    ----------
+    circuit
+        Circuit whose :class:`~circuitlab.netlist.elements.OpAmp` elements (top
+        level and inside subcircuits) get ``level="ideal"``.
+
+    Returns
+    -------
+    Circuit
+        A new circuit; the argument is unchanged.
+    """
     def convert(elements):
         return tuple(replace(e, level="ideal") if isinstance(e, OpAmp) else e for e in elements)
 
@@ -35,7 +47,23 @@ def prepare(
     values: Mapping[str, Any] | None = None,
     ideal_opamps: bool = False,
 ) -> FlatCircuit:
-    """Flatten ``circuit`` (numeric domain) unless it already is flat."""
+    """Flatten ``circuit`` (numeric domain) unless it already is flat.
+
+    Parameters
+    ----------
+    circuit
+        Circuit, or an already flattened circuit (returned as is when no
+        ``values`` or ``ideal_opamps`` are asked for; otherwise its circuit is
+        flattened again).
+    values
+        Element path or ``.param`` substitutions (arrays give a batch axis).
+    ideal_opamps
+        Replace every op-amp by an ideal one first (:func:`ideal_opamp_circuit`).
+
+    Returns
+    -------
+    FlatCircuit
+    """
     if isinstance(circuit, FlatCircuit):
         if values or ideal_opamps:
             circuit = circuit.circuit
@@ -47,7 +75,29 @@ def prepare(
 
 
 def output_vector(flat: FlatCircuit, node: str, reference: str | None = None) -> np.ndarray:
-    """Selector ``c`` with ``c @ x = V(node) - V(reference)``."""
+    """Selector ``c`` with ``c @ x = V(node) - V(reference)``.
+
+    Parameters
+    ----------
+    flat
+        The flattened circuit (defines the unknown vector ``x``).
+    node
+        Output node.
+    reference
+        Reference node (default ground).
+
+    Returns
+    -------
+    numpy.ndarray
+        Real vector of length ``flat.size``.
+
+    Raises
+    ------
+    circuitlab.errors.TopologyError
+        For an unknown node (the message names the netlist).
+    circuitlab.errors.AnalysisError
+        When the output is identically zero (both nodes ground or the same).
+    """
     c = np.zeros(flat.size)
     index = flat.node(node)
     if index >= 0:
@@ -62,7 +112,29 @@ def output_vector(flat: FlatCircuit, node: str, reference: str | None = None) ->
 
 
 def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str) -> np.ndarray:
-    """Solve a stack of small systems at once; singular or ill-conditioned ones are reported."""
+    """Solve a stack of small systems at once; singular or ill-conditioned ones are reported.
+
+    Parameters
+    ----------
+    matrices
+        Array of shape ``stack + (n, n)`` (real or complex).
+    rhs
+        Right-hand sides, shape ``stack + (n,)`` (broadcast against ``matrices``).
+    what
+        Name of the system for messages (``"AC"``, ``"DC"``).
+
+    Returns
+    -------
+    numpy.ndarray
+        Solutions, shape ``stack + (n,)``.
+
+    Raises
+    ------
+    circuitlab.errors.AnalysisError
+        When a matrix is singular.  An ill-conditioned one (condition number of
+        the equilibrated matrix above 1e13, checked on a sample of the stack for
+        n <= 200) emits a :class:`~circuitlab.errors.NumericalWarning`.
+    """
     try:
         solution = np.linalg.solve(matrices, rhs[..., None])[..., 0]
     except np.linalg.LinAlgError:
@@ -117,6 +189,25 @@ def transfer_function_zpk(
     matches the MNA solution at a test frequency.  ``values`` overrides
     per-element values by path (as :func:`circuitlab.analysis.mna.assemble`),
     e.g. the small-signal conductance of a diode.
+
+    Parameters
+    ----------
+    flat
+        A flattened circuit without a batch axis.
+    node
+        Output node.
+    reference
+        Reference node of the output (default ground).
+    source
+        Independent source driven with a unit AC value; default the AC values
+        of the netlist's sources.
+    values
+        Per-element evaluated values by path, e.g. ``{"D1": {"conductance": g}}``.
+
+    Returns
+    -------
+    tuple
+        ``(zeros, poles, gain)``: zeros and poles in rad/s, real gain.
     """
     import scipy.linalg
 

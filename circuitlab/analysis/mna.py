@@ -60,10 +60,12 @@ class MnaSystem:
 
     @property
     def size(self) -> int:
+        """Number of unknowns ``n`` (node voltages, then branch currents)."""
         return self.G.shape[-1]
 
     @property
     def batch_shape(self) -> tuple[int, ...]:
+        """Leading batch shape of the matrices (``()`` without array-valued elements)."""
         return self.G.shape[:-2]
 
     def excitation(self, source: str | None = None, *, kind: str = "ac") -> np.ndarray:
@@ -84,8 +86,18 @@ class MnaSystem:
 def assemble(flat: FlatCircuit, values: Mapping[str, Mapping[str, Any]] | None = None) -> MnaSystem:
     """Assemble the MNA system of ``flat`` (numeric domain).
 
-    ``values`` optionally overrides per-element evaluated values by path, e.g.
-    the small-signal conductance of a diode at an operating point.
+    Parameters
+    ----------
+    flat
+        The flattened circuit; array-valued element values give every matrix
+        the broadcast batch shape of the arrays.
+    values
+        Optional per-element evaluated values by path, overriding the flat
+        circuit's, e.g. ``{"D1": {"conductance": g}}`` at an operating point.
+
+    Returns
+    -------
+    MnaSystem
     """
     stamper = _CollectingStamper()
     flat.stamp(stamper, values)
@@ -140,6 +152,23 @@ def unit_excitation(flat: FlatCircuit, source: str) -> np.ndarray:
 
     The source stamps itself with ``ac_magnitude=1`` so the sign convention is its own
     (a current source drives -1 into its first node and +1 into its second).
+
+    Parameters
+    ----------
+    flat
+        The flattened circuit.
+    source
+        Path of the independent source (case-insensitive).
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex vector of length ``flat.size``.
+
+    Raises
+    ------
+    circuitlab.errors.AnalysisError
+        When there is no such source (the message lists the sources).
     """
     matches = [f for f in flat.sources if f.path.lower() == source.lower()]
     if not matches:

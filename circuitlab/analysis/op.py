@@ -87,9 +87,19 @@ def operating_point(
 ) -> OperatingPoint:
     """DC operating point of ``circuit``.
 
-    ``values`` substitutes element or ``.param`` values (arrays give a batch).
-    Nonlinear circuits accept the Newton options of
-    :func:`circuitlab.analysis.nonlinear.solve_operating_point`.
+    Parameters
+    ----------
+    circuit
+        A circuit or flattened circuit.
+    values
+        Element or ``.param`` substitutions; numpy arrays give a batch axis.
+    **options
+        Newton options of :func:`circuitlab.analysis.nonlinear.solve_operating_point`
+        for nonlinear circuits; a linear circuit takes none (``TypeError``).
+
+    Returns
+    -------
+    OperatingPoint
     """
     flat = prepare(circuit, values=values)
     if not flat.is_linear:

@@ -107,6 +107,7 @@ class SweepAxis:
         return cls(name, np.array(values), log)
 
     def label(self, value: float) -> str:
+        """Legend text of one swept value, e.g. ``R4=1.5k``."""
         return f"{self.name}={format_spice(float(value))}"
 
 
@@ -148,14 +149,17 @@ class AcFamily:
 
     @property
     def shape(self) -> tuple[int, ...]:
+        """Family shape ``(n1, n2, ...)``: one entry per swept axis, frequency excluded."""
         return tuple(axis.values.size for axis in self.axes)
 
     @property
     def magnitude_db(self) -> np.ndarray:
+        """``20 log10 |response|`` in dB, same shape as ``response`` (``-inf`` at exact zeros)."""
         with np.errstate(divide="ignore"):
             return 20 * np.log10(np.abs(self.response))
 
     def phase_deg(self, *, unwrap: bool = True) -> np.ndarray:
+        """Phase of ``response`` in degrees, unwrapped along frequency unless ``unwrap=False``."""
         phase = np.angle(self.response)
         return np.degrees(np.unwrap(phase, axis=-1) if unwrap else phase)
 
@@ -224,6 +228,7 @@ class DcFamily:
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def combinations(self) -> list[dict[str, float]]:
+        """The swept values of each family curve, in C order of the leading axes."""
         return [dict(zip((a.name for a in self.axes), values))
                 for values in itertools.product(*(a.values.tolist() for a in self.axes))]
 
@@ -319,6 +324,24 @@ def dc_family(
     """DC transfer curves ``V(node)`` over ``variable`` for every combination of ``axes``.
 
     Linear circuits are solved as one batch; circuits with diodes point by point.
+
+    Parameters
+    ----------
+    circuit
+        The circuit (may be nonlinear).
+    variable
+        The swept quantity of each curve (a source, ``.param`` or element),
+        the last axis of the result.
+    axes
+        Family axes: :class:`SweepAxis` objects or a mapping name -> values.
+    node
+        Output node.
+    reference
+        Reference node of the output (default ground).
+
+    Returns
+    -------
+    DcFamily
     """
     from circuitlab.analysis.op import operating_point
 
