@@ -111,6 +111,11 @@ class SweepAxis:
         return f"{self.name}={format_spice(float(value))}"
 
 
+def _combinations(axes: Sequence[SweepAxis]) -> list[dict[str, float]]:
+    return [dict(zip((a.name for a in axes), values))
+            for values in itertools.product(*(a.values.tolist() for a in axes))]
+
+
 def _grid(axes: Sequence[SweepAxis]) -> tuple[tuple[int, ...], dict[str, np.ndarray]]:
     names = [axis.name.lower() for axis in axes]
     if len(set(names)) != len(names):
@@ -165,8 +170,7 @@ class AcFamily:
 
     def combinations(self) -> list[dict[str, float]]:
         """The swept values of each family member, in C order of the leading axes."""
-        return [dict(zip((a.name for a in self.axes), values))
-                for values in itertools.product(*(a.values.tolist() for a in self.axes))]
+        return _combinations(self.axes)
 
     def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
         """Long-format CSV: one column per swept name, then ``freq_hz,mag_db,phase_deg``."""
@@ -229,8 +233,7 @@ class DcFamily:
 
     def combinations(self) -> list[dict[str, float]]:
         """The swept values of each family curve, in C order of the leading axes."""
-        return [dict(zip((a.name for a in self.axes), values))
-                for values in itertools.product(*(a.values.tolist() for a in self.axes))]
+        return _combinations(self.axes)
 
     def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = (),
                value_column: str = "vout") -> str:
