@@ -609,7 +609,18 @@ def explore_rw(
 
 
 def highpass_rc_cutoff(r: Any, c: Any) -> dict[str, np.ndarray]:
-    """``{"fc": 1/(2π·R·C)}`` (Hz) of a first-order RC high-pass (or low-pass)."""
+    """``{"fc": 1/(2π·R·C)}`` (Hz) of a first-order RC high-pass (or low-pass).
+
+    Parameters
+    ----------
+    r, c
+        Resistance (ohm) and capacitance (F); arrays broadcast.
+
+    Returns
+    -------
+    dict
+        ``{"fc": array}`` in Hz.
+    """
     return {"fc": 1.0 / (2.0 * np.pi * np.asarray(r, dtype=float) * np.asarray(c, dtype=float))}
 
 
@@ -620,6 +631,18 @@ def sallen_key_highpass(r2: Any, r3: Any, c2: Any, c3: Any | None = None) -> dic
     output, R3 to ground), so ``f0 = 1/(2π·sqrt(R2·R3·C2·C3))`` and
     ``ζ = (C2 + C3)/2 · sqrt(R2/(R3·C2·C3))``, which is ``sqrt(R2/R3)`` for
     equal capacitors.
+
+    Parameters
+    ----------
+    r2, r3
+        Feedback resistor (to the output) and resistor to ground, ohm.
+    c2, c3
+        The two series capacitors, F (``c3`` defaults to ``c2``); arrays broadcast.
+
+    Returns
+    -------
+    dict
+        ``{"f0": Hz, "zeta": damping ratio}`` (arrays).
     """
     r2 = np.asarray(r2, dtype=float)
     r3 = np.asarray(r3, dtype=float)

@@ -101,6 +101,19 @@ def ngspice_deck(circuit: Circuit, control: Sequence[str]) -> str:
     Analysis and output cards (``.ac``, ``.tran``, ``.print``, ``.meas``...) and
     ``.control`` blocks of the circuit are dropped; ``.ic``, ``.nodeset``,
     ``.options``, ``.temp`` and ``.global`` are kept.
+
+    Parameters
+    ----------
+    circuit
+        The circuit to simulate.
+    control
+        Lines of the ``.control`` block (analysis and ``write`` commands);
+        ``set filetype=binary`` is put before them and ``quit`` after them.
+
+    Returns
+    -------
+    str
+        The deck text, ending in ``.end``.
     """
     kept = tuple(d for d in circuit.directives
                  if d.split(None, 1)[0].lower() in _KEPT_DIRECTIVES)
@@ -148,6 +161,22 @@ def run_ngspice(
     path of a raw file in the temporary folder, and the plots written there
     (several with ``set appendwrite``) are returned under ``NAME``
     (``outputs`` lists the names expected).
+
+    Parameters
+    ----------
+    circuit
+        The circuit to simulate (see :func:`ngspice_deck`).
+    control
+        ``.control`` lines, with ``{raw:NAME}`` placeholders for the raw files.
+    outputs
+        The placeholder names whose raw files are read back.
+    timeout
+        Seconds before ngspice is stopped.
+
+    Returns
+    -------
+    dict
+        ``{NAME: [RawPlot, ...]}`` for every name of ``outputs``.
 
     Raises
     ------
@@ -222,12 +251,38 @@ class RawPlot:
 
 
 def read_raw(path: str | Path) -> RawPlot:
-    """Read the first plot of an ngspice raw file (binary or ASCII)."""
+    """Read the first plot of an ngspice raw file (binary or ASCII).
+
+    Parameters
+    ----------
+    path
+        The raw file.
+
+    Returns
+    -------
+    RawPlot
+    """
     return read_raw_plots(path)[0]
 
 
 def read_raw_plots(path: str | Path) -> list[RawPlot]:
-    """Read every plot of an ngspice raw file (``set appendwrite`` puts several in one file)."""
+    """Read every plot of an ngspice raw file (``set appendwrite`` puts several in one file).
+
+    Parameters
+    ----------
+    path
+        The raw file (binary or ASCII).
+
+    Returns
+    -------
+    list of RawPlot
+        In file order.
+
+    Raises
+    ------
+    circuitlab.errors.EngineError
+        For an empty or truncated file.
+    """
     data = Path(path).read_bytes()
     plots: list[RawPlot] = []
     position = 0
@@ -419,6 +474,18 @@ def ngspice_op(circuit: Circuit, *, timeout: float = DEFAULT_TIMEOUT):
     node voltages, then branch currents of voltage sources, inductors,
     controlled voltage sources and op-amp outputs, with SPICE's sign
     convention (current into the element's first node).
+
+    Parameters
+    ----------
+    circuit
+        The circuit (linear or not: ngspice solves it).
+    timeout
+        Seconds before ngspice is stopped.
+
+    Returns
+    -------
+    OperatingPoint
+        With ``info["engine"] == "ngspice"``.
     """
     from circuitlab.analysis.op import OperatingPoint
 
@@ -447,7 +514,26 @@ def _solution_from_plot(flat: FlatCircuit, plot: RawPlot, *, point: int | slice)
 
 
 def parse_sweep(sweep: str | tuple[str, Any]) -> tuple[str, np.ndarray, bool]:
-    """``"NAME=start:stop:points[:log]"`` or ``(NAME, values)`` -> (name, values, logarithmic)."""
+    """``"NAME=start:stop:points[:log]"`` or ``(NAME, values)`` -> (name, values, logarithmic).
+
+    Parameters
+    ----------
+    sweep
+        Text ``NAME=start:stop:points`` (linear; ``:log`` for a geometric grid,
+        start and stop > 0; numbers may carry SPICE suffixes), or a pair of a
+        name and explicit finite values.
+
+    Returns
+    -------
+    tuple
+        ``(name, values, logarithmic)``: the swept name as written, a 1-D float
+        array and whether the grid is logarithmic.
+
+    Raises
+    ------
+    circuitlab.errors.AnalysisError
+        For malformed text or values (the message quotes the text).
+    """
     if isinstance(sweep, str):
         name, equals, spec = sweep.partition("=")
         fields = spec.split(":")
