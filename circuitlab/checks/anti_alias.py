@@ -19,6 +19,18 @@ ID = "anti-alias"
 
 
 def applies(context: CheckContext) -> str | None:
+    """Why the ``anti-alias`` check cannot run on this design, or ``None`` when it can.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`.
+
+    Returns
+    -------
+    str or None
+        The reason to skip (it needs [spec] sampling_rate_hz and an AC input), or ``None``.
+    """
     if context.spec.sampling_rate_hz is None:
         return "no [spec] sampling_rate_hz"
     if not context.has_ac_input:
@@ -32,6 +44,20 @@ def _envelope_mode(context: CheckContext) -> bool:
 
 
 def check(context: CheckContext) -> list[Finding]:
+    """Attenuation from the band of interest to ``fs/2`` at the sampled node (or of the envelope network).
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`; the
+        limits come from ``[checks.anti-alias]`` (defaults in
+        :data:`circuitlab.design.CHECK_OPTIONS`).
+
+    Returns
+    -------
+    list of Finding
+        One finding: fail when the attenuation is below ``min_attenuation_db``.
+    """
     minimum = context.design.check_options(ID)["min_attenuation_db"]
     fs = context.spec.sampling_rate_hz
     nyquist = fs / 2

@@ -17,6 +17,18 @@ ID = "common-mode"
 
 
 def applies(context: CheckContext) -> str | None:
+    """Why the ``common-mode`` check cannot run on this design, or ``None`` when it can.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`.
+
+    Returns
+    -------
+    str or None
+        The reason to skip (it needs an op-amp model with a common-mode range), or ``None``.
+    """
     if not context.opamps:
         return "the design has no op-amps"
     if not any(o.common_mode for o in context.opamps):
@@ -25,6 +37,20 @@ def applies(context: CheckContext) -> str | None:
 
 
 def check(context: CheckContext) -> list[Finding]:
+    """Margin of every op-amp input (DC plus peak AC) to the input common-mode range.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`; the
+        limits come from ``[checks.common-mode]`` (defaults in
+        :data:`circuitlab.design.CHECK_OPTIONS`).
+
+    Returns
+    -------
+    list of Finding
+        One finding per op-amp: fail outside the range, warning within ``min_margin_v`` of it.
+    """
     minimum = context.design.check_options(ID)["min_margin_v"]
     ac = context.has_ac_input and context.spec.input_amplitude_v is not None and context.spec.band_hz is not None
     findings = []

@@ -97,6 +97,7 @@ class CheckContext:
 
     @property
     def has_ac_input(self) -> bool:
+        """Whether the design names an input source (``[io] input``) for the AC checks."""
         return self.io.input is not None
 
     # ---------------------------------------------------------------- AC
@@ -216,6 +217,7 @@ class CheckContext:
                      if f.element.letter in letters and key in (n.lower() for n in f.nodes))
 
     def value_of(self, flat: FlatElement) -> Any:
+        """The evaluated primary value of ``flat`` (R, C, L, gain ...), or ``None`` without one."""
         primary = flat.element.primary_field
         return flat.values.get(primary) if primary else None
 

@@ -28,6 +28,18 @@ PRECISION_RECTIFIER = (
 
 
 def applies(context: CheckContext) -> str | None:
+    """Why the ``diode-drop`` check cannot run on this design, or ``None`` when it can.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`.
+
+    Returns
+    -------
+    str or None
+        The reason to skip (it needs a diode, an AC input, [spec] band_hz and input_amplitude_v), or ``None``.
+    """
     if not context.design.diode_names():
         return "the design has no diodes"
     if not context.has_ac_input or context.spec.input_amplitude_v is None or context.spec.band_hz is None:
@@ -37,12 +49,48 @@ def applies(context: CheckContext) -> str | None:
 
 def forward_voltage(current: float, *, saturation_current: float, emission: float, series_resistance: float,
                     temperature_c: float = 27.0) -> float:
-    """Diode forward voltage at ``current`` (A) from the SPICE diode equation."""
+    """Diode forward voltage at ``current`` (A) from the SPICE diode equation.
+
+    ``Vf = N·Vt·ln(1 + I/IS) + I·RS`` with ``Vt = kT/q``.
+
+    Parameters
+    ----------
+    current
+        Forward current, A.
+    saturation_current
+        ``IS`` of the ``.model`` card, A.
+    emission
+        Emission coefficient ``N``.
+    series_resistance
+        ``RS``, ohm.
+    temperature_c
+        Junction temperature, °C (SPICE's default 27 °C).
+
+    Returns
+    -------
+    float
+        Forward voltage, V.
+    """
     thermal = BOLTZMANN_OVER_CHARGE * (temperature_c + 273.15)
     return emission * thermal * math.log1p(current / saturation_current) + current * series_resistance
 
 
 def check(context: CheckContext) -> list[Finding]:
+    """Fraction of the peak signal lost in the forward voltage of every rectifier diode.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`; the
+        limits come from ``[checks.diode-drop]`` (defaults in
+        :data:`circuitlab.design.CHECK_OPTIONS`).
+
+    Returns
+    -------
+    list of Finding
+        One finding per diode: fail / warning when the loss reaches ``fail_loss`` / ``warn_loss``; a
+        precision rectifier divides the drop by its op-amp's loop gain.
+    """
     options = context.design.check_options(ID)
     circuit = context.design.circuit
     amplitude = context.spec.input_amplitude_v

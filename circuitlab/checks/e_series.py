@@ -12,6 +12,18 @@ ID = "e-series"
 
 
 def applies(context: CheckContext) -> str | None:
+    """Why the ``e-series`` check cannot run on this design, or ``None`` when it can.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`.
+
+    Returns
+    -------
+    str or None
+        The reason to skip (it needs a [series] table), or ``None``.
+    """
     if not context.design.series:
         return "no [series] declared"
     return None
@@ -31,6 +43,20 @@ def _checked(context: CheckContext):
 
 
 def check(context: CheckContext) -> list[Finding]:
+    """Component values that are not members of the E-series declared for them in ``[series]``.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`; the
+        limits come from ``[checks.e-series]`` (defaults in
+        :data:`circuitlab.design.CHECK_OPTIONS`).
+
+    Returns
+    -------
+    list of Finding
+        A warning per value outside its series (with the nearest member), or one pass.
+    """
     rtol = context.design.check_options(ID)["rtol"]
     findings = []
     checked = []

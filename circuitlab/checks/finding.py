@@ -65,6 +65,7 @@ class Finding:
 
     @property
     def failed(self) -> bool:
+        """Whether the severity is ``"fail"``."""
         return self.severity == "fail"
 
     def to_dict(self) -> dict[str, Any]:
@@ -97,7 +98,18 @@ def _clean(value: Any) -> Any:
 
 
 def worst_severity(findings) -> str:
-    """The worst severity among ``findings`` (``"pass"`` when empty)."""
+    """The worst severity among ``findings`` (``"pass"`` when empty).
+
+    Parameters
+    ----------
+    findings
+        Iterable of :class:`Finding`.
+
+    Returns
+    -------
+    str
+        One of :data:`SEVERITIES`, ordered ``pass < info < warning < fail``.
+    """
     worst = 0
     for finding in findings:
         worst = max(worst, SEVERITIES.index(finding.severity))

@@ -17,6 +17,18 @@ ID = "fsr-current"
 
 
 def applies(context: CheckContext) -> str | None:
+    """Why the ``fsr-current`` check cannot run on this design, or ``None`` when it can.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`.
+
+    Returns
+    -------
+    str or None
+        The reason to skip (it needs [parts.fsr]), or ``None``.
+    """
     if context.design.parts.fsr is None:
         return "no [parts.fsr]"
     return None
@@ -32,6 +44,20 @@ def _max_force(context: CheckContext) -> float:
 
 
 def check(context: CheckContext) -> list[Finding]:
+    """Current density through the FSR at the maximum force of the sweep vs the datasheet limit.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`; the
+        limits come from ``[checks.fsr-current]`` (defaults in
+        :data:`circuitlab.design.CHECK_OPTIONS`).
+
+    Returns
+    -------
+    list of Finding
+        One finding: fail above the limit (1 mA/cm² of active area by default).
+    """
     from circuitlab.analysis.op import operating_point
 
     limit = context.design.check_options(ID)["limit_ma_per_cm2"]

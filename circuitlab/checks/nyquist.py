@@ -22,6 +22,18 @@ ID = "nyquist"
 
 
 def applies(context: CheckContext) -> str | None:
+    """Why the ``nyquist`` check cannot run on this design, or ``None`` when it can.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`.
+
+    Returns
+    -------
+    str or None
+        The reason to skip (it needs [spec] sampling_rate_hz and an AC input), or ``None``.
+    """
     if context.spec.sampling_rate_hz is None:
         return "no [spec] sampling_rate_hz"
     if not context.has_ac_input:
@@ -58,6 +70,21 @@ def _involved(context: CheckContext, node: str, poles) -> list[tuple[str, ...]]:
 
 
 def check(context: CheckContext) -> list[Finding]:
+    """Filter corners (poles with ideal op-amps) at or near the Nyquist frequency ``fs/2``.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`; the
+        limits come from ``[checks.nyquist]`` (defaults in
+        :data:`circuitlab.design.CHECK_OPTIONS`).
+
+    Returns
+    -------
+    list of Finding
+        One finding per corner: fail at or above ``fs/2`` on a directly sampled node (warning behind
+        a rectifier), info above ``near_fraction·fs/2``, else pass.
+    """
     near = context.design.check_options(ID)["near_fraction"]
     fs = context.spec.sampling_rate_hz
     nyquist = fs / 2

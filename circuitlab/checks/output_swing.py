@@ -17,6 +17,18 @@ ID = "output-swing"
 
 
 def applies(context: CheckContext) -> str | None:
+    """Why the ``output-swing`` check cannot run on this design, or ``None`` when it can.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`.
+
+    Returns
+    -------
+    str or None
+        The reason to skip (it needs an op-amp model with an output swing limit), or ``None``.
+    """
     if not context.opamps:
         return "the design has no op-amps"
     if not any(o.swing for o in context.opamps):
@@ -25,6 +37,20 @@ def applies(context: CheckContext) -> str | None:
 
 
 def check(context: CheckContext) -> list[Finding]:
+    """Headroom of every op-amp output (DC plus peak AC) to its swing limits.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`; the
+        limits come from ``[checks.output-swing]`` (defaults in
+        :data:`circuitlab.design.CHECK_OPTIONS`).
+
+    Returns
+    -------
+    list of Finding
+        One finding per op-amp: fail beyond a limit, warning within ``min_headroom_v`` of it.
+    """
     minimum = context.design.check_options(ID)["min_headroom_v"]
     ac = context.has_ac_input and context.spec.input_amplitude_v is not None and context.spec.band_hz is not None
     findings = []

@@ -18,12 +18,38 @@ ID = "power"
 
 
 def applies(context: CheckContext) -> str | None:
+    """Why the ``power`` check cannot run on this design, or ``None`` when it can.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`.
+
+    Returns
+    -------
+    str or None
+        The reason to skip (it needs a resistor), or ``None``.
+    """
     if not any(f.element.letter == "R" for f in context.flat.elements):
         return "the design has no resistors"
     return None
 
 
 def check(context: CheckContext) -> list[Finding]:
+    """Resistor dissipation at the DC operating point (over the DC sweep) vs the package rating.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`; the
+        limits come from ``[checks.power]`` (defaults in
+        :data:`circuitlab.design.CHECK_OPTIONS`).
+
+    Returns
+    -------
+    list of Finding
+        A fail (above the rating) or warning (above ``derating`` of it) per resistor, or one pass.
+    """
     derating = context.design.check_options(ID)["derating"]
     op = context.operating_point
     design = context.design

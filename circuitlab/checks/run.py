@@ -74,9 +74,11 @@ class CheckReport:
         return tuple(f for f in self.findings if f.id == check_id)
 
     def counts(self) -> dict[str, int]:
+        """Number of findings of each severity (every severity present, possibly 0)."""
         return {s: sum(f.severity == s for f in self.findings) for s in SEVERITIES}
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary: design, worst, failed, counts, values, findings, skipped, notes."""
         return {
             "design": self.design,
             "worst": self.worst,
@@ -89,6 +91,7 @@ class CheckReport:
         }
 
     def to_json(self, *, indent: int | None = 2) -> str:
+        """:meth:`to_dict` as JSON text (``indent`` as for :func:`json.dumps`)."""
         return json.dumps(self.to_dict(), indent=indent, ensure_ascii=False)
 
     def table(self) -> str:
@@ -182,7 +185,19 @@ def run_checks(
 
 
 def spec_findings(design: Design) -> list[Finding]:
-    """One ``spec`` finding per ``[spec]`` target (pass when every computed value is within bounds)."""
+    """One ``spec`` finding per ``[spec]`` target (pass when every computed value is within bounds).
+
+    Parameters
+    ----------
+    design
+        The design whose specification targets are evaluated
+        (:func:`circuitlab.design.spec.evaluate_spec`).
+
+    Returns
+    -------
+    list of Finding
+        A single fail finding when the specification cannot be evaluated.
+    """
     from circuitlab.design.spec import evaluate_spec
 
     try:

@@ -13,6 +13,18 @@ ID = "slew"
 
 
 def applies(context: CheckContext) -> str | None:
+    """Why the ``slew`` check cannot run on this design, or ``None`` when it can.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`.
+
+    Returns
+    -------
+    str or None
+        The reason to skip (it needs an op-amp, an AC input, [spec] band_hz and input_amplitude_v), or ``None``.
+    """
     if not context.opamps:
         return "the design has no op-amps"
     if not context.has_ac_input:
@@ -23,6 +35,21 @@ def applies(context: CheckContext) -> str | None:
 
 
 def check(context: CheckContext) -> list[Finding]:
+    """Slew rate each op-amp output needs, ``max 2π·f·Vpeak(f)`` over the band, vs the model's SR.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`; the
+        limits come from ``[checks.slew]`` (defaults in
+        :data:`circuitlab.design.CHECK_OPTIONS`).
+
+    Returns
+    -------
+    list of Finding
+        One finding per op-amp: fail above SR, warning above ``warn_fraction`` of it; info for a
+        model without a slew-rate limit.
+    """
     warn_fraction = context.design.check_options(ID)["warn_fraction"]
     amplitude = context.spec.input_amplitude_v
     frequencies = context.band_grid

@@ -52,6 +52,7 @@ class Deviation:
     check: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary of the fields (non-finite numbers become ``None``)."""
         def clean(value: Any) -> Any:
             return None if isinstance(value, float) and not math.isfinite(value) else value
 
@@ -73,21 +74,26 @@ class ValidationReport:
 
     @property
     def failed(self) -> bool:
+        """Whether any deviation is a fail (the PCB does not meet the design)."""
         return any(d.severity == "fail" for d in self.deviations)
 
     @property
     def exit_code(self) -> int:
+        """0 when nothing fails, 1 otherwise (the ``circuitlab validate`` status)."""
         return 1 if self.failed else 0
 
     def by_kind(self, kind: str) -> tuple[Deviation, ...]:
+        """The deviations of one kind (``"value-changed"``, ``"part-mismatch"``, ``"check-failed"``...)."""
         return tuple(d for d in self.deviations if d.kind == kind)
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary: design, bom, failed, deviations, values and both check reports."""
         return {"design": self.design, "bom": self.bom, "failed": self.failed,
                 "deviations": [d.to_dict() for d in self.deviations],
                 "values": self.values, "nominal": self.nominal.to_dict(), "actual": self.actual.to_dict()}
 
     def to_json(self, *, indent: int | None = 2) -> str:
+        """:meth:`to_dict` as JSON text (``indent`` as for :func:`json.dumps`)."""
         return json.dumps(self.to_dict(), indent=indent, ensure_ascii=False)
 
     def table(self) -> str:
@@ -113,6 +119,22 @@ def _same_part(expected: str, actual: str) -> bool:
 
 def bom_substitutions(design: Design, bom: Bom, *, ignore: Sequence[str] = ()) -> tuple[dict[str, float], list[Deviation]]:
     """Match the BOM to the design: values to substitute and the part-level deviations.
+
+    Parameters
+    ----------
+    design
+        The design the PCB is built from.
+    bom
+        The bill of materials (:func:`circuitlab.io.bom.read_bom`).
+    ignore
+        Glob patterns of BOM designators to skip (e.g. ``"C10*"`` for decoupling).
+
+    Returns
+    -------
+    tuple
+        ``(values, deviations)``: the BOM values of the R, C and L parts by
+        element name, and the :class:`Deviation` list (changed values, looser
+        tolerances, unknown packages, wrong diode or op-amp parts, ...).
 
     Raises
     ------
