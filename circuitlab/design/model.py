@@ -96,6 +96,7 @@ class ToleranceRule:
     tolerance: Tolerance
 
     def matches(self, name: str) -> bool:
+        """Whether the element or ``.param`` ``name`` matches the glob pattern (case-insensitive)."""
         return fnmatch.fnmatchcase(name.upper(), self.pattern.upper())
 
 
@@ -188,6 +189,7 @@ class Spec:
         return None if self.sampling_rate_hz is None else self.sampling_rate_hz / 2
 
     def target(self, name: str) -> Target:
+        """The target called ``name`` (a key of ``[spec]``); raises :class:`DesignError` if none."""
         for item in self.targets:
             if item.name == name:
                 return item
@@ -245,6 +247,7 @@ class ChecksConfig:
     options: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
 
     def enabled(self, check_id: str) -> bool:
+        """Whether check ``check_id`` runs: not in ``skip``, and in ``run`` when that is given."""
         if check_id in self.skip:
             return False
         return self.run is None or check_id in self.run
@@ -353,9 +356,11 @@ class Design:
         return tuple(names)
 
     def opamp_names(self) -> tuple[str, ...]:
+        """Designators of the top-level library op-amps (``X`` instances), in netlist order."""
         return tuple(e.name for e in self.circuit.elements if isinstance(e, OpAmp))
 
     def diode_names(self) -> tuple[str, ...]:
+        """Designators of the top-level diodes, in netlist order."""
         return tuple(e.name for e in self.circuit.elements if isinstance(e, Diode))
 
     # ---------------------------------------------------------- evaluation

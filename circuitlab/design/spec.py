@@ -46,10 +46,12 @@ class TargetResult:
 
     @property
     def name(self) -> str:
+        """Name of the target (its key in ``[spec]``)."""
         return self.target.name
 
     @property
     def values(self) -> tuple[float, ...]:
+        """The computed values: closed form and/or measurement, whichever exist."""
         return tuple(v for v in (self.formula_value, self.measured_value) if v is not None)
 
     @property
@@ -68,6 +70,7 @@ class TargetResult:
         return min(self.target.margin(v) for v in self.values)
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary: target, limits, both values, verdict, margin (``None`` if infinite)."""
         return {
             "name": self.name,
             "unit": self.target.unit,
@@ -94,6 +97,7 @@ class SpecReport:
 
     @property
     def passed(self) -> bool:
+        """Whether every target passed."""
         return all(r.passed for r in self.results)
 
     def __getitem__(self, name: str) -> TargetResult:
@@ -103,9 +107,11 @@ class SpecReport:
         raise KeyError(name)
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary: design name, overall verdict and one entry per target."""
         return {"design": self.design, "passed": self.passed, "targets": [r.to_dict() for r in self.results]}
 
     def to_json(self) -> str:
+        """:meth:`to_dict` as indented JSON text."""
         return json.dumps(self.to_dict(), indent=2)
 
     def table(self) -> str:
@@ -124,7 +130,25 @@ class SpecReport:
 
 
 def evaluate_spec(design: Design) -> SpecReport:
-    """Compute every target of ``design`` (closed form and measurement)."""
+    """Compute every target of ``design`` (closed form and measurement).
+
+    Parameters
+    ----------
+    design
+        The design; formulas are evaluated with its element and ``.param``
+        values (:meth:`~circuitlab.design.Design.formula_environment`).
+
+    Returns
+    -------
+    SpecReport
+        A measurement that fails records NaN and the error message in its
+        result instead of raising.
+
+    Raises
+    ------
+    circuitlab.errors.DesignError
+        When a formula cannot be evaluated.
+    """
     env = design.formula_environment()
     results = []
     for target in design.spec.targets:
@@ -195,12 +219,43 @@ def _describe(poles: list[complex]) -> list[tuple[float, float, bool]]:
 
 
 def poles_hz(design: Design, node: str, *, ideal_opamps: bool = True) -> list[tuple[float, float, bool]]:
-    """Poles of V(node)/input as ``(natural frequency Hz, damping ζ, is_complex)``, one per pair."""
+    """Poles of V(node)/input as ``(natural frequency Hz, damping ζ, is_complex)``, one per pair.
+
+    Parameters
+    ----------
+    design
+        The design (its linear circuit, from ``[io] input``).
+    node
+        Output node.
+    ideal_opamps
+        Take the poles with ideal op-amps (the passive network's), the default.
+
+    Returns
+    -------
+    list of tuple
+    """
     return _describe(_raw_poles(design, node, ideal_opamps))
 
 
 def stage_poles(design: Design, node: str, after: str, *, ideal_opamps: bool = True) -> list[complex]:
-    """Poles of V(node)/input that V(after)/input does not have: the stages between the two nodes."""
+    """Poles of V(node)/input that V(after)/input does not have: the stages between the two nodes.
+
+    Parameters
+    ----------
+    design
+        The design.
+    node
+        Output node of the stages.
+    after
+        Node before the stages (its poles are removed).
+    ideal_opamps
+        Take the poles with ideal op-amps (default).
+
+    Returns
+    -------
+    list of complex
+        Poles in rad/s.
+    """
     return _without(_raw_poles(design, node, ideal_opamps), _raw_poles(design, after, ideal_opamps))
 
 
@@ -223,7 +278,22 @@ def _nearest(candidates: list[tuple[float, float, bool]], near: float | None) ->
 
 
 def measure(design: Design, spec: Measure, *, target: Target | None = None) -> float:
-    """Evaluate one measurement on ``design`` (see ``designs/README.md`` for the kinds)."""
+    """Evaluate one measurement on ``design`` (see ``designs/README.md`` for the kinds).
+
+    Parameters
+    ----------
+    design
+        The design.
+    spec
+        The ``measure = {kind = ..., ...}`` table of a target.
+    target
+        The target being measured (some kinds use its value as a search hint).
+
+    Returns
+    -------
+    float
+        The measured value in the target's unit.
+    """
     kind, node, options = spec.kind, spec.node, spec.options
     ideal = spec.ideal_opamps
     if kind in ("gain", "gain_db", "slope", "corner", "attenuation_db") and design.io.input is None:
@@ -323,6 +393,21 @@ def bisect_root(function, low: float, high: float, *, xtol: float = 1e-12, itera
     """Root of ``function`` in ``[low, high]`` by bisection (the signs at the ends must differ).
 
     (scipy.optimize costs a second to import; a corner or a diode current needs no more than this.)
+
+    Parameters
+    ----------
+    function
+        Scalar function of one float.
+    low, high
+        Interval ends; ``function`` must change sign between them.
+    xtol
+        Stop when the bracket is narrower than this (absolute).
+    iterations
+        Largest number of halvings.
+
+    Returns
+    -------
+    float
     """
     f_low = function(low)
     if f_low == 0:
