@@ -135,7 +135,18 @@ DEFAULT_INTERNAL_RATE = {"fsr": 100e3, "mems": 38e3}
 
 
 def trial_sets(protocol: str) -> tuple[tuple[str, dict[str, Any]], ...]:
-    """The trial sets of a protocol: ``(label, generator keyword arguments)``."""
+    """The trial sets of a protocol: ``(label, generator keyword arguments)``.
+
+    Parameters
+    ----------
+    protocol
+        ``"fsr"`` (one set per surface roughness) or ``"mems"`` (one per grating pitch).
+
+    Returns
+    -------
+    tuple
+        ``(label, keyword arguments of circuitlab.dsp.trials.generate_trials)`` pairs.
+    """
     if protocol == "fsr":
         return tuple((f"{r:g} um", {"roughness_um": r}) for r in FSR_ROUGHNESS_UM)
     if protocol == "mems":
@@ -186,7 +197,24 @@ class DetectorSpec:
 
 
 def default_detectors(stage: SlipStage, fs_daq: float) -> tuple[DetectorSpec, ...]:
-    """The detectors of the comparison for ``stage`` at the DAQ rate ``fs_daq``."""
+    """The detectors of the comparison for ``stage`` at the DAQ rate ``fs_daq``.
+
+    Parameters
+    ----------
+    stage
+        The analog slip stage (:func:`circuitlab.dsp.blocks.slip_stage`).
+    fs_daq
+        Sampling rate of the acquisition, Hz; the discrete equivalents run at it
+        and the pre-warped Tustin one is exact at the stage's first -3 dB corner
+        (at 0.45·fs_daq when that corner is above Nyquist).
+
+    Returns
+    -------
+    tuple of DetectorSpec
+        The digital pipeline (preset and calibrated threshold), the analog
+        stage (diode and precision rectifier) and one discrete equivalent per
+        method of :data:`circuitlab.dsp.discretize.METHODS` (plus the pre-warped Tustin).
+    """
     corners = stage.block.minus_3db_frequencies()
     prewarp = corners[0] if corners and corners[0] < 0.5 * fs_daq else 0.45 * fs_daq
     specs = [

@@ -84,7 +84,20 @@ WINDOW_SECONDS = 0.040
 
 
 def window_samples(fs: float, seconds: float = WINDOW_SECONDS) -> int:
-    """Window length in samples for a duration (40 ms: 15 at 380 Hz, 80 at 2 kHz)."""
+    """Window length in samples for a duration (40 ms: 15 at 380 Hz, 80 at 2 kHz).
+
+    Parameters
+    ----------
+    fs
+        Sampling rate, Hz.
+    seconds
+        Window duration (default the thesis' 40 ms).
+
+    Returns
+    -------
+    int
+        ``round(seconds·fs)``, at least 1.
+    """
     return max(1, int(round(seconds * fs)))
 
 

@@ -87,6 +87,16 @@ def roughness_bandwidth(roughness: float) -> float:
 
     Log-log interpolation through the thesis anchors (§2.4.2): 100 Hz at
     0.2 um, 700 Hz at 3.2 um.
+
+    Parameters
+    ----------
+    roughness
+        Arithmetic mean roughness ``Ra`` in metres (> 0).
+
+    Returns
+    -------
+    float
+        Bandwidth in Hz (extrapolated outside 0.2-3.2 um along the same power law).
     """
     if not roughness > 0:
         raise SpecificationError(f"roughness must be positive, got {roughness}")
@@ -736,6 +746,21 @@ def generate_trials(
 
     Child seeds are ``numpy.random.SeedSequence(seed).generate_state(n_trials)``
     and are recorded in each trial.
+
+    Parameters
+    ----------
+    protocol
+        A :class:`TrialProtocol`, or ``"mems"`` / ``"fsr"`` (as for :func:`generate_trial`).
+    n_trials
+        Number of trials, >= 1.
+    seed
+        Master seed of the child seeds.
+    **overrides
+        Passed to every :func:`generate_trial` (protocol fields or preset arguments).
+
+    Returns
+    -------
+    tuple of Trial
     """
     if n_trials < 1:
         raise SpecificationError("n_trials must be at least 1")
