@@ -7,8 +7,11 @@ sources at shared or per-sample frequencies, the poles, and DC outputs.
 ``MnaEvaluator`` (general)
     Assembles the batched MNA matrices (``circuit.flatten(values=arrays)``)
     and solves them (``numpy.linalg.solve`` on a stack); handles everything the
-    analyses handle, including .param tolerances and nonlinear circuits
-    (linearized at the operating point).
+    analyses handle, including .param tolerances and nonlinear circuits.  AC
+    responses of a circuit with diodes use the small-signal model at the
+    *nominal* operating point (not re-solved per sample); DC outputs come from
+    the nonlinear DC solver for every sample the linear solve cannot answer
+    (biased diodes, op-amp outputs beyond their swing; see ``dc_output``).
 
 ``RationalEvaluator`` (fast)
     The transfer function as a rational function of ``s`` whose coefficients
@@ -59,6 +62,10 @@ __all__ = [
 RATIONAL_RTOL = 1e-9
 RATIONAL_LETTERS = frozenset("RCLEGFH")
 CONDITION_LIMIT = 1e13
+#: a batched linear DC output is accepted for a circuit with diodes when it is this close to the
+#: nonlinear solution (relative, plus ``DC_ATOL`` volts) at the probe samples
+DC_RTOL = 1e-7
+DC_ATOL = 1e-9
 
 
 # ------------------------------------------------------------------ helpers
@@ -129,6 +136,20 @@ def _solve(matrices: np.ndarray, rhs: np.ndarray, what: str) -> np.ndarray:
     except np.linalg.LinAlgError:
         raise AnalysisError(f"the {what} matrix of a sample is singular: check for floating nodes, "
                             "loops of sources or tolerances that reach zero") from None
+
+
+def _clipped_samples(flat: Any, solution: np.ndarray) -> np.ndarray:
+    """Samples (shape ``(n,)``) in which a swing-limited op-amp's linear DC output is out of its swing."""
+    mask = np.zeros(solution.shape[0], dtype=bool)
+    for element in flat.opamps():
+        values = element.values
+        if element.element.level != "limited" or "vomax" not in values:
+            continue
+        output = flat.node(element.nodes[2])
+        if output >= 0:
+            voltage = solution[:, output]
+            mask |= (voltage > values["vomax"]) | (voltage < values["vomin"])
+    return mask
 
 
 def nominal_linearization(circuit: Any) -> dict[str, dict[str, Any]] | None:
@@ -224,9 +245,50 @@ class _BoundMna:
             return 20.0 * np.log10(np.abs(self.response(frequencies)))
 
     def dc_output(self) -> np.ndarray:
-        """DC value of the output, shape ``(n,)`` (capacitors open, inductors shorted)."""
+        """DC value of the output, shape ``(n,)`` (capacitors open, inductors shorted).
+
+        One batched linear solve.  Where that is not the DC answer, samples are
+        solved one by one with the nonlinear DC solver
+        (:func:`circuitlab.analysis.nonlinear.solve_dc`, warm-started): every
+        sample whose linear output of a TL074-type op-amp lies beyond its swing,
+        and every sample of a circuit with diodes unless the linearized batch
+        matches the nonlinear solution (within ``DC_RTOL``) at its first, last,
+        lowest and highest samples (a small-signal diode model carries no bias
+        current, so it only gives the DC answer for an unbiased diode).
+        """
         b = np.broadcast_to(self.system.b_dc, self.G.shape[:-1]).astype(float)
-        return _solve(np.ascontiguousarray(self.G), b, "DC") @ self.c
+        solution = _solve(np.ascontiguousarray(self.G), b, "DC")
+        output = solution @ self.c
+        redo = _clipped_samples(self.flat, np.real(solution))
+        if self.evaluator.overrides is not None and not redo.all():
+            real = np.real(output)
+            probes = np.unique([0, self.n - 1, int(np.nanargmin(real)), int(np.nanargmax(real))]
+                               if np.isfinite(real).any() else [0])
+            exact = self._nonlinear_dc(probes)
+            if np.any(np.abs(exact - real[probes]) > DC_ATOL + DC_RTOL * np.abs(exact)):
+                redo[:] = True
+        if redo.any():
+            output = np.array(output)
+            output[redo] = self._nonlinear_dc(np.flatnonzero(redo))
+        return output
+
+    def _nonlinear_dc(self, indices: np.ndarray) -> np.ndarray:
+        """Output of samples ``indices`` from the nonlinear DC solver, one sample at a time."""
+        from circuitlab.analysis.nonlinear import _dc_waveforms, build_system, solve_dc, source_values
+
+        evaluator = self.evaluator
+        result = np.empty(len(indices))
+        start = None
+        for j, i in enumerate(indices):
+            sample = {key: (value[i] if np.ndim(value) and np.shape(value)[0] == self.n else value)
+                      for key, value in self.values.items()}
+            flat = evaluator.circuit.flatten(sample)
+            system = build_system(flat)
+            b = system.rhs(source_values(system, waveforms=_dc_waveforms(system)))
+            x, _ = solve_dc(system, b, initial=start, where=f"DC operating point of sample {i}")
+            start = x
+            result[j] = float(x[:flat.size] @ output_vector(flat, evaluator.node, evaluator.reference))
+        return result
 
     def poles(self, count: int | None = None) -> np.ndarray:
         """Finite poles (rad/s) per sample, shape ``(n, count)``; ``count`` defaults to the nominal order."""
