@@ -88,6 +88,7 @@ class Bom:
         return len(self.rows)
 
     def row(self, designator: str) -> BomRow | None:
+        """The row of ``designator`` (case-insensitive), or ``None`` when the BOM does not list it."""
         for row in self.rows:
             if row.designator == designator.upper():
                 return row
@@ -95,11 +96,22 @@ class Bom:
 
     @property
     def designators(self) -> tuple[str, ...]:
+        """Upper-case designators of the rows, in file order (ranges already expanded)."""
         return tuple(row.designator for row in self.rows)
 
 
 def expand_designators(text: str) -> list[str]:
     """``"R1,R2"``, ``"R1 R2"``, ``"R7-R9"`` -> ``["R1", "R2"]`` / ``["R7", "R8", "R9"]`` (upper case).
+
+    Parameters
+    ----------
+    text
+        The designator cell of a BOM row: names separated by commas,
+        semicolons or spaces, and ``FIRST-LAST`` ranges of one prefix.
+
+    Returns
+    -------
+    list of str
 
     Raises
     ------
@@ -129,7 +141,25 @@ def expand_designators(text: str) -> list[str]:
 
 
 def parse_bom_value(designator: str, text: str) -> float | None:
-    """The number of an R/C/L value (``"4k7"``, ``"10 nF"``, ``"1.5 kΩ"``); ``None`` for other parts."""
+    """The number of an R/C/L value (``"4k7"``, ``"10 nF"``, ``"1.5 kΩ"``); ``None`` for other parts.
+
+    Parameters
+    ----------
+    designator
+        The part's designator; its first letter decides whether a value is read.
+    text
+        The value cell (spaces are ignored).
+
+    Returns
+    -------
+    float or None
+        The positive value in base units, or ``None`` for a part that is not R, C or L.
+
+    Raises
+    ------
+    circuitlab.errors.ValueParseError
+        When an R/C/L value is not a positive number.
+    """
     if designator[:1].upper() not in "RCL":
         return None
     cleaned = text.strip().replace(" ", "")
@@ -140,7 +170,18 @@ def parse_bom_value(designator: str, text: str) -> float | None:
 
 
 def parse_tolerance(text: Any) -> float:
-    """``"1%"``, ``"±1 %"``, ``"+/-0.5%"`` -> relative tolerance (0.01); raises ValueParseError."""
+    """``"1%"``, ``"±1 %"``, ``"+/-0.5%"`` -> relative tolerance (0.01); raises ValueParseError.
+
+    Parameters
+    ----------
+    text
+        The tolerance cell: a non-negative percentage with a ``%`` sign.
+
+    Returns
+    -------
+    float
+        The tolerance as a fraction.
+    """
     if isinstance(text, bool) or not isinstance(text, str):
         raise ValueParseError(f'expected a percentage like "1%", got {type(text).__name__}')
     cleaned = text.strip().replace("±", "").replace("+/-", "").replace(" ", "")
