@@ -285,7 +285,7 @@ class _BoundMna:
             flat = evaluator.circuit.flatten(sample)
             system = build_system(flat)
             b = system.rhs(source_values(system, waveforms=_dc_waveforms(system)))
-            x, _ = solve_dc(system, b, initial=start, where=f"DC operating point of sample {i}")
+            x, _ = solve_dc(system, b, initial=start, where="DC operating point of a Monte Carlo sample")
             start = x
             result[j] = float(x[:flat.size] @ output_vector(flat, evaluator.node, evaluator.reference))
         return result
