@@ -80,3 +80,26 @@ def test_clipped_samples_match_ngspice() -> None:
         sample = circuit.with_values(R1=float(values["R1"][index]), R2=float(values["R2"][index]))
         reference = ngspice_op(sample).voltage("out")
         assert abs(result.samples[index] - reference) < 1e-6
+
+
+def test_mc_on_the_slip_stage_design_says_how_the_diode_is_treated(capsys) -> None:
+    """designs/slip_stage ends in D1: V(out) at 10 kHz is the linear stage's gain (ngspice's
+    .ac of slip_ac.cir: 36.356 dB) and the result says D1 entered as a small-signal model."""
+    import json
+
+    from conftest import DESIGNS
+    from circuitlab.cli.main import main
+
+    status = main(["mc", str(DESIGNS / "slip_stage"), "--node", "out", "--freq", "10k",
+                   "--n", "1000", "--seed", "1", "--json"])
+    assert status == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert summary["nonlinear_elements"] == ["D1"]
+    assert "nominal DC operating point" in summary["nonlinear_treatment"]
+    assert abs(summary["nominal"] - 36.356) < 5e-4
+    # design.toml [tolerances] "R*" = 1 %, "C*" = 5 %: every R and C of the design
+    assert sorted(summary["elements"]) == sorted(
+        ["R1", "R2", "R3", "R4", "R5", "R6", "C1", "C2", "C3", "C6"])
+    linear = monte_carlo(Circuit.from_spice("lin\nV1 a 0 1\nR1 a 0 1k\n"), {"R1": "1%"},
+                         DcOutput("a"), n=10, seed=1)
+    assert linear.nonlinear == () and "nonlinear_treatment" not in linear.summary()

@@ -140,6 +140,10 @@ class MonteCarloResult:
         ``(lower, upper)`` passed to :func:`monte_carlo`, if any.
     tolerances
         One row per element (distribution, bounds) for reports.
+    nonlinear
+        Nonlinear elements of the circuit (diodes), empty for a linear one.
+        AC metrics use their small-signal model at the *nominal* DC operating
+        point (not re-solved per sample); DC metrics solve them per sample.
     """
 
     metric: str
@@ -159,6 +163,7 @@ class MonteCarloResult:
     streamed: Mapping[str, np.ndarray] = field(default_factory=dict)
     limits: tuple[float | None, float | None] | None = None
     tolerances: tuple[Mapping[str, Any], ...] = ()
+    nonlinear: tuple[str, ...] = ()
 
     # ------------------------------------------------------------ statistics
     @property
@@ -241,8 +246,20 @@ class MonteCarloResult:
             "seed": self.seed, "method": self.method, "chunk_size": self.chunk_size,
             "block_size": self.block_size, "redrawn": self.redrawn, "elapsed_s": self.elapsed,
             "elements": list(self.paths),
+            "nonlinear_elements": list(self.nonlinear),
         }
+        if self.nonlinear:
+            data["nonlinear_treatment"] = self.nonlinear_treatment
         return data
+
+    @property
+    def nonlinear_treatment(self) -> str:
+        """How the nonlinear elements enter this metric (empty for a linear circuit)."""
+        if not self.nonlinear:
+            return ""
+        if self.metric in ("dc_v", "dc_transfer"):
+            return "DC solved with the nonlinear device equations in every sample that needs it"
+        return "small-signal model at the nominal DC operating point (not re-solved per sample)"
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (with a yield block when limits were given)."""
@@ -458,4 +475,5 @@ def monte_carlo(
         method=evaluator.method, redrawn=sum(o.redrawn for o in outputs),
         elapsed=time.perf_counter() - started, streamed=streamed, limits=limits,
         tolerances=tuple(resolved.describe()),
+        nonlinear=tuple(f.path for f in circuit.flatten().elements if not f.element.linear),
     )

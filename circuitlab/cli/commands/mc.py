@@ -202,6 +202,8 @@ def run(args: argparse.Namespace) -> int:
               f"std {result.std:.4g}{unit}")
         print(f"  min {result.min:.6g}, max {result.max:.6g}, percentiles "
               + ", ".join(f"{q}%: {v:.6g}" for q, v in summary["percentiles"].items()))
+        if result.nonlinear:
+            print(f"  nonlinear {', '.join(result.nonlinear)}: {result.nonlinear_treatment}")
         if summary["n_finite"] < result.n:
             print(f"  {result.n - summary['n_finite']} samples without a value (no crossing found)")
         if limits is not None:
