@@ -110,6 +110,13 @@ def _design_inputs(design: Any) -> list[Path]:
 def check_output_folder(design: Any, output_dir: str | os.PathLike[str]) -> Path:
     """Resolve ``output_dir`` and refuse it when it is or lies in the design folder or is an input.
 
+    Parameters
+    ----------
+    design
+        The design (its folder and input files).
+    output_dir
+        The requested report folder.
+
     Returns
     -------
     pathlib.Path

@@ -133,6 +133,17 @@ def new_figure(*, rows: int = 1, columns: int = 1, size: tuple[float, float] = (
                sharex: bool = False, height_ratios: Sequence[float] | None = None) -> tuple[Any, Any]:
     """A new :class:`~matplotlib.figure.Figure` with an Agg canvas and its axes array.
 
+    Parameters
+    ----------
+    rows, columns
+        Grid of axes.
+    size
+        Figure size in inches ``(width, height)``.
+    sharex
+        Share the x axis between the axes.
+    height_ratios
+        Relative heights of the rows (default equal).
+
     Returns
     -------
     (figure, axes)
@@ -150,7 +161,22 @@ def new_figure(*, rows: int = 1, columns: int = 1, size: tuple[float, float] = (
 
 
 def figure_bytes(figure: Any, format: str = "png", *, dpi: int = 110) -> bytes:
-    """Encode ``figure`` as ``"png"`` or ``"svg"`` bytes (deterministic metadata)."""
+    """Encode ``figure`` as ``"png"`` or ``"svg"`` bytes (deterministic metadata).
+
+    Parameters
+    ----------
+    figure
+        A matplotlib figure; a constrained layout is computed once and then
+        frozen, so encoding it in both formats lays it out only once.
+    format
+        ``"png"`` or ``"svg"``.
+    dpi
+        Resolution of the PNG (and of raster parts of an SVG).
+
+    Returns
+    -------
+    bytes
+    """
     format = format.lower()
     if format not in ("png", "svg"):
         raise CircuitlabError(f"unknown figure format {format!r} (png or svg)")
@@ -167,7 +193,24 @@ def figure_bytes(figure: Any, format: str = "png", *, dpi: int = 110) -> bytes:
 
 
 def save_figure(figure: Any, path: str | Path, *, dpi: int = 110, inputs: Sequence[Any] = ()) -> Path:
-    """Write ``figure`` atomically; the format follows the suffix (``.png`` or ``.svg``)."""
+    """Write ``figure`` atomically; the format follows the suffix (``.png`` or ``.svg``).
+
+    Parameters
+    ----------
+    figure
+        A matplotlib figure.
+    path
+        Destination file ending in ``.png`` or ``.svg``; its folder must exist.
+    dpi
+        Resolution, as for :func:`figure_bytes`.
+    inputs
+        Input files of the run, never overwritten.
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+    """
     from circuitlab.io.files import atomic_write_bytes
 
     target = Path(path)
@@ -183,7 +226,22 @@ def save_figure(figure: Any, path: str | Path, *, dpi: int = 110, inputs: Sequen
 
 
 def level_crossings(frequency: Any, values_db: Any, level_db: float) -> np.ndarray:
-    """Frequencies where ``values_db`` crosses ``level_db`` (interpolated in log-frequency)."""
+    """Frequencies where ``values_db`` crosses ``level_db`` (interpolated in log-frequency).
+
+    Parameters
+    ----------
+    frequency
+        Increasing frequencies, Hz.
+    values_db
+        Magnitudes in dB at those frequencies (non-finite points are skipped).
+    level_db
+        The level.
+
+    Returns
+    -------
+    numpy.ndarray
+        Crossing frequencies, in increasing order.
+    """
     frequency = np.asarray(frequency, dtype=float)
     values = np.asarray(values_db, dtype=float) - level_db
     log_f = np.log10(frequency)
@@ -197,7 +255,22 @@ def level_crossings(frequency: Any, values_db: Any, level_db: float) -> np.ndarr
 
 
 def minus_3db_points(frequency: Any, response: Any, *, reference_db: float | None = None) -> np.ndarray:
-    """−3 dB frequencies of a response relative to ``reference_db`` (default: its peak)."""
+    """−3 dB frequencies of a response relative to ``reference_db`` (default: its peak).
+
+    Parameters
+    ----------
+    frequency
+        Increasing frequencies, Hz.
+    response
+        Complex (or real) response at those frequencies.
+    reference_db
+        Level the 3.01 dB are counted from; default the peak magnitude.
+
+    Returns
+    -------
+    numpy.ndarray
+        Frequencies where the magnitude crosses ``reference - 3.01 dB``.
+    """
     with np.errstate(divide="ignore"):
         magnitude_db = 20 * np.log10(np.abs(np.asarray(response)))
     peak = float(np.nanmax(magnitude_db)) if reference_db is None else float(reference_db)
@@ -205,7 +278,22 @@ def minus_3db_points(frequency: Any, response: Any, *, reference_db: float | Non
 
 
 def open_loop_gain(frequency: Any, a0: float, gbw: float) -> np.ndarray:
-    """Single-pole open-loop gain ``A0/(1 + j f/fp)`` with ``fp = GBW/A0`` (complex)."""
+    """Single-pole open-loop gain ``A0/(1 + j f/fp)`` with ``fp = GBW/A0`` (complex).
+
+    Parameters
+    ----------
+    frequency
+        Frequencies, Hz.
+    a0
+        DC open-loop gain (> 0).
+    gbw
+        Gain-bandwidth product, Hz (> 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex gain at each frequency.
+    """
     if not (a0 > 0 and gbw > 0):
         raise CircuitlabError(f"open-loop gain needs A0 > 0 and GBW > 0 (got {a0!r}, {gbw!r})")
     return a0 / (1 + 1j * np.asarray(frequency, dtype=float) * a0 / gbw)
@@ -342,6 +430,8 @@ def bode_figure(
         ``(response, label)`` of a second response drawn thin and dashed
         (e.g. the same circuit with ideal op-amps, against which limits
         measured with ideal op-amps are judged).
+    size
+        Figure size in inches.
 
     Returns
     -------
@@ -413,6 +503,8 @@ def family_figure(
         Complex responses, shape ``(n_members, n_freq)`` (batch first).
     labels
         One legend label per member.
+    title
+        Figure title.
     parameter
         Name of the varied quantity (legend title).
     open_loop
@@ -420,6 +512,8 @@ def family_figure(
         Fig. 4.16 does.
     highlight
         Index of the nominal member (drawn thicker, black).
+    size
+        Figure size in inches.
 
     Returns
     -------
@@ -477,6 +571,19 @@ def gbw_figure(
     ``overall`` = ``(frequency, response)`` also draws the whole transfer
     function as the thesis' Fig. 4.16 does; ``band_hz`` shades the band of
     interest.
+
+    Parameters
+    ----------
+    stages
+        One :class:`StageGain` per op-amp stage (model A0/GBW and noise gain).
+    overall
+        ``(frequency, response)`` of the whole chain, drawn too.
+    band_hz
+        ``(low, high)`` band of interest, shaded.
+    title
+        Figure title.
+    size
+        Figure size in inches.
 
     Returns
     -------
@@ -564,7 +671,34 @@ def curve_family_figure(
     ax: Any = None,
     size: tuple[float, float] = (7.5, 4.8),
 ) -> Any:
-    """A family of curves ``curves[k](x)`` with optional shaded x-bands ``(low, high, label)``."""
+    """A family of curves ``curves[k](x)`` with optional shaded x-bands ``(low, high, label)``.
+
+    Parameters
+    ----------
+    x
+        Abscissa, shape ``(n,)``.
+    curves
+        Ordinates, shape ``(len(labels), n)``.
+    labels
+        Legend label of each curve.
+    xlabel, ylabel, title
+        Axis labels and title (no title when empty).
+    highlight
+        Index of the curve drawn thick and black (the nominal one).
+    bands
+        ``(low, high, label)`` x-ranges shaded behind the curves.
+    xscale
+        ``"linear"`` or ``"log"``.
+    ax
+        Axes to draw into (default a new figure).
+    size
+        Size in inches of a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure of ``ax`` or the new one.
+    """
     x = np.asarray(x, dtype=float)
     curves = np.atleast_2d(np.asarray(curves, dtype=float))
     if curves.shape != (len(labels), x.size):
@@ -609,6 +743,10 @@ def rw_family_figure(
         Resistances to draw (default: 1 kΩ, 2.2 kΩ, 30 kΩ and the best).
     highlight
         Resistances drawn thick (default the best candidate).
+    ax
+        Axes to draw into (default a new figure).
+    title
+        Title (default names the ranking's E-series).
 
     Returns
     -------
@@ -645,7 +783,28 @@ def histogram_figure(
     bins: int = 50,
     size: tuple[float, float] = (7.0, 4.2),
 ) -> Any:
-    """Histogram of Monte Carlo samples with the accepted limits and the nominal value."""
+    """Histogram of Monte Carlo samples with the accepted limits and the nominal value.
+
+    Parameters
+    ----------
+    samples
+        Metric values; non-finite ones are left out.
+    label, unit
+        Name and unit of the metric (axis label and title).
+    limits
+        ``(lower, upper)`` specification limits (either may be ``None``); drawn
+        dashed, and the fraction inside them is given in the title.
+    nominal
+        Nominal value, drawn as a black line.
+    bins
+        Number of histogram bins.
+    size
+        Figure size in inches.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     samples = np.asarray(samples, dtype=float).ravel()
     samples = samples[np.isfinite(samples)]
     if samples.size == 0:
@@ -681,7 +840,28 @@ def transient_figure(
     sampled: str | None = None,
     size: tuple[float, float] = (8.0, 4.8),
 ) -> Any:
-    """Signals against time (ms axis); ``sampled`` is marked at ``sample_rate`` instants."""
+    """Signals against time (ms axis); ``sampled`` is marked at ``sample_rate`` instants.
+
+    Parameters
+    ----------
+    time
+        Time in seconds, shape ``(n,)``.
+    signals
+        Name -> voltages of the same length as ``time``.
+    title
+        Figure title (none when empty).
+    sample_rate
+        Sampling rate (Hz) of the ADC marks.
+    sampled
+        Name of the signal the ADC samples: drawn thick, with dots at the
+        sampling instants (linear interpolation).
+    size
+        Figure size in inches.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     time = np.asarray(time, dtype=float)
     figure, ax = new_figure(size=size)
     colors = _colors(max(len(signals), 1))

@@ -62,30 +62,86 @@ dd { margin: 0; }
 
 
 def escape(text: Any) -> str:
-    """``html.escape(str(text))`` (quotes escaped too)."""
+    """``html.escape(str(text))`` (quotes escaped too).
+
+    Parameters
+    ----------
+    text
+        Any value; ``None`` gives the empty string.
+
+    Returns
+    -------
+    str
+    """
     return html.escape("" if text is None else str(text), quote=True)
 
 
 def heading(text: str, *, level: int = 2, anchor: str | None = None) -> str:
-    """``<h2 id=...>text</h2>``."""
+    """``<h2 id=...>text</h2>``.
+
+    Parameters
+    ----------
+    text
+        Heading text (escaped).
+    level
+        Heading level, clamped to 1-6.
+    anchor
+        ``id`` attribute for links into the page.
+
+    Returns
+    -------
+    str
+    """
     level = min(max(int(level), 1), 6)
     ident = f' id="{escape(anchor)}"' if anchor else ""
     return f"<h{level}{ident}>{escape(text)}</h{level}>"
 
 
 def paragraph(text: str, *, css_class: str | None = None) -> str:
-    """An escaped paragraph."""
+    """An escaped paragraph.
+
+    Parameters
+    ----------
+    text
+        Paragraph text (escaped).
+    css_class
+        Optional ``class`` attribute (e.g. ``"note"``).
+
+    Returns
+    -------
+    str
+    """
     cls = f' class="{escape(css_class)}"' if css_class else ""
     return f"<p{cls}>{escape(text)}</p>"
 
 
 def preformatted(text: str) -> str:
-    """An escaped ``<pre>`` block (netlists, tables)."""
+    """An escaped ``<pre>`` block (netlists, tables).
+
+    Parameters
+    ----------
+    text
+        Preformatted text (escaped).
+
+    Returns
+    -------
+    str
+    """
     return f"<pre>{escape(text)}</pre>"
 
 
 def severity_badge(severity: str) -> str:
-    """A coloured badge for a check severity."""
+    """A coloured badge for a check severity.
+
+    Parameters
+    ----------
+    severity
+        ``"pass"``, ``"info"``, ``"warning"`` or ``"fail"`` (others look like info).
+
+    Returns
+    -------
+    str
+    """
     cls = SEVERITY_CLASSES.get(severity, "sev-info")
     return f'<span class="badge {cls}">{escape(severity)}</span>'
 
@@ -95,7 +151,18 @@ class _Raw(str):
 
 
 def raw(fragment: str) -> _Raw:
-    """Mark a fragment built with this module's functions as safe HTML for :func:`table`."""
+    """Mark a fragment built with this module's functions as safe HTML for :func:`table`.
+
+    Parameters
+    ----------
+    fragment
+        HTML already escaped where needed (never user text as is).
+
+    Returns
+    -------
+    str
+        A ``str`` subclass that :func:`table` inserts without escaping.
+    """
     return _Raw(fragment)
 
 
@@ -111,6 +178,12 @@ def table(headers: Sequence[str], rows: Iterable[Sequence[Any]], *, numeric: Seq
         Cell values (converted with ``str``).
     numeric
         Indices of right-aligned numeric columns.
+    css_class
+        Optional ``class`` attribute of the table.
+
+    Returns
+    -------
+    str
     """
     numeric_set = set(numeric)
     cls = f' class="{escape(css_class)}"' if css_class else ""
@@ -130,8 +203,21 @@ def table(headers: Sequence[str], rows: Iterable[Sequence[Any]], *, numeric: Seq
 def figure(png: bytes, caption: str, *, alt: str | None = None, links: Sequence[tuple[str, str]] = ()) -> str:
     """A ``<figure>`` with the PNG embedded as base64 and an escaped caption.
 
-    ``links`` are ``(text, relative href)`` pairs shown after the caption
-    (e.g. the separately written SVG).
+    Parameters
+    ----------
+    png
+        PNG bytes (see :func:`circuitlab.report.figures.figure_bytes`).
+    caption
+        Caption text (escaped).
+    alt
+        Alternative text (default the caption).
+    links
+        ``(text, relative href)`` pairs shown after the caption (e.g. the
+        separately written SVG).
+
+    Returns
+    -------
+    str
     """
     data = base64.b64encode(png).decode("ascii")
     link_html = "".join(f' <a href="{escape(href)}">{escape(text)}</a>' for text, href in links)
@@ -140,13 +226,38 @@ def figure(png: bytes, caption: str, *, alt: str | None = None, links: Sequence[
 
 
 def definition_list(items: Iterable[tuple[str, Any]]) -> str:
-    """``<dl>`` of escaped term/definition pairs."""
+    """``<dl>`` of escaped term/definition pairs.
+
+    Parameters
+    ----------
+    items
+        ``(term, definition)`` pairs; definitions are converted with ``str``.
+
+    Returns
+    -------
+    str
+    """
     body = "".join(f"<dt>{escape(term)}</dt><dd>{escape(value)}</dd>" for term, value in items)
     return f"<dl>{body}</dl>"
 
 
 def render_page(title: str, body: Iterable[str], *, generator: str = "circuitlab") -> str:
-    """A complete HTML5 document with inline styles around the ``body`` fragments."""
+    """A complete HTML5 document with inline styles around the ``body`` fragments.
+
+    Parameters
+    ----------
+    title
+        Page title (escaped).
+    body
+        HTML fragments made with this module, joined by newlines.
+    generator
+        Content of the ``generator`` meta tag.
+
+    Returns
+    -------
+    str
+        The page, self-contained (styles inline, figures embedded).
+    """
     content = "\n".join(body)
     return (
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
