@@ -68,14 +68,16 @@ def check(context: CheckContext) -> list[Finding]:
         upper, lower = max(uppers), min(lowers)
         margin = min(high_limit - upper, lower - low_limit)
         severity = "fail" if margin < 0 else "warning" if margin < minimum else "pass"
+        where = "inside" if margin >= 0 else "beyond"
+        spare = f"{format_v(margin)} to spare" if margin >= 0 else f"exceeded by {format_v(-margin)}"
         findings.append(Finding(
             ID, severity, margin, minimum, "V",
-            f"{opamp.path}'s inputs span {format_v(lower)} .. {format_v(upper)} inside its "
+            f"{opamp.path}'s inputs span {format_v(lower)} .. {format_v(upper)} {where} its "
             f"{format_v(low_limit)} .. {format_v(high_limit)} common-mode range "
-            f"({format_v(margin)} to spare; a {opamp.model} input range does not reach its negative rail)."
+            f"({spare}; a {opamp.model} input range does not reach its negative rail)."
             if opamp.model.upper().startswith("TL07") else
-            f"{opamp.path}'s inputs span {format_v(lower)} .. {format_v(upper)} inside its "
-            f"{format_v(low_limit)} .. {format_v(high_limit)} common-mode range ({format_v(margin)} to spare).",
+            f"{opamp.path}'s inputs span {format_v(lower)} .. {format_v(upper)} {where} its "
+            f"{format_v(low_limit)} .. {format_v(high_limit)} common-mode range ({spare}).",
             (opamp.path,), margin=margin / (0.5 * (high_limit - low_limit)),
             suggestion=None if severity == "pass" else
             "bias the inputs towards mid-supply or use a rail-to-rail-input op-amp",

@@ -73,8 +73,10 @@ def check(context: CheckContext) -> list[Finding]:
                    "vomin_v": low_limit, "vomax_v": high_limit}
         text = (f"{opamp.path} swings from {format_v(lower)} to {format_v(upper)}"
                 + (f" (DC plus a {format_v(peak)} peak)" if ac else " over the DC sweep")
-                + f" inside its {format_v(low_limit)} .. {format_v(high_limit)} output range, "
-                f"leaving {format_v(headroom)} of headroom.")
+                + (f" inside its {format_v(low_limit)} .. {format_v(high_limit)} output range, "
+                   f"leaving {format_v(headroom)} of headroom." if headroom >= 0 else
+                   f", beyond its {format_v(low_limit)} .. {format_v(high_limit)} output range by "
+                   f"{format_v(-headroom)}: the output clips."))
         if ac and peak > 0:
             gain = peak / context.spec.input_amplitude_v
             clip = (min(high_limit - float(np.max(dc)), float(np.min(dc)) - low_limit)) / gain
