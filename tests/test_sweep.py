@@ -118,3 +118,10 @@ def test_cli_sweep_ac_and_dc(tmp_path, capsys):
     assert main(["sweep", str(netlist), "--node", "out", "--param", "C1=10n,22n", "-o", str(netlist)]) == 2
     assert "refusing to overwrite" in capsys.readouterr().err
     assert main(["sweep", str(DESIGNS / "slip_stage"), "--param", "R4=1k:2k"]) == 2
+
+
+def test_legend_labels_of_a_log_axis_have_four_significant_digits():
+    axis = SweepAxis.parse("R4=1k:3.3k:4:log")
+    # geomspace(1k, 3.3k, 4): 1000 * 3.3**(k/3) = 1000, 1488.8, 2216.5, 3300 ohm
+    assert [axis.label(v) for v in axis.values] == ["R4=1k", "R4=1.489k", "R4=2.217k", "R4=3.3k"]
+    assert SweepAxis.parse("C1=10n,22n").label(22e-9) == "C1=22n"

@@ -107,8 +107,8 @@ class SweepAxis:
         return cls(name, np.array(values), log)
 
     def label(self, value: float) -> str:
-        """Legend text of one swept value, e.g. ``R4=1.5k``."""
-        return f"{self.name}={format_spice(float(value))}"
+        """Legend text of one swept value to 4 significant digits, e.g. ``R4=1.5k``, ``R4=1.489k``."""
+        return f"{self.name}={format_spice(float(f'{float(value):.4g}'))}"
 
 
 def _combinations(axes: Sequence[SweepAxis]) -> list[dict[str, float]]:
