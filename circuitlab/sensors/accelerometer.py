@@ -106,6 +106,16 @@ Order = Literal["xyz", "yxz"]
 def adxl330_nominal(supply: float) -> tuple[float, float]:
     """Nominal ADXL330 ``(sensitivity V/g, zero-g offset V)`` at ``supply`` (ratiometric).
 
+    Parameters
+    ----------
+    supply
+        Supply voltage, 1.8-3.6 V (datasheet range).
+
+    Returns
+    -------
+    tuple
+        ``(0.1·supply V/g, supply/2 V)``.
+
     Examples
     --------
     >>> adxl330_nominal(3.6)
@@ -342,10 +352,12 @@ class TiltAngles:
 
     @property
     def pitch_degrees(self) -> np.ndarray:
+        """Pitch θ in degrees."""
         return np.degrees(self.pitch)
 
     @property
     def roll_degrees(self) -> np.ndarray:
+        """Roll φ in degrees."""
         return np.degrees(self.roll)
 
 
@@ -454,7 +466,17 @@ def pitch_roll(
 def gravity_from_angles(pitch: Any, roll: Any, *, order: Order = "xyz") -> np.ndarray:
     """Gravity direction ``G`` in sensor axes (in g) for pitch θ and roll φ (eq. 2.10, 2.13).
 
-    Returns an array of shape ``broadcast(pitch, roll).shape + (3,)``.
+    Parameters
+    ----------
+    pitch, roll
+        Angles in radians; broadcast against each other.
+    order
+        Rotation order ``"xyz"`` (eq. 2.10) or ``"yxz"`` (eq. 2.13), as for :func:`pitch_roll`.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``broadcast(pitch, roll).shape + (3,)``: the ``(x, y, z)`` components.
     """
     theta, phi = np.broadcast_arrays(np.asarray(pitch, dtype=float), np.asarray(roll, dtype=float))
     if order == "xyz":

@@ -201,6 +201,20 @@ def fsr_sensitivity(force: Any, a: float, b: float, c: float, d: float, *, rw: f
 
     ``dVout/dF = −c·a·R/(F·(Rw + R)²)`` with ``R = R_FSR(F)``; ``d`` does
     not enter (kept in the signature for symmetry with :func:`fsr_output`).
+
+    Parameters
+    ----------
+    force
+        Force(s) in N, > 0; any shape.
+    a, b, c, d
+        Constants of eq. 2.1-2.2 (``c`` in V·Ω, ``d`` in V).
+    rw
+        Bridge resistance in Ω (default 2.2 kΩ).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``dVout/dF`` in V/N, the shape of ``force``.
     """
     rw = _check_rw(rw)
     force = _as_force(force)
@@ -222,6 +236,20 @@ def mean_sensitivity(
     Defined as the mean of ``dVout/dF`` over ``[F_low, F_high]`` with uniform
     weight in force, which equals the secant slope
     ``(Vout(F_high) − Vout(F_low)) / (F_high − F_low)``.
+
+    Parameters
+    ----------
+    a, b, c, d
+        Constants of eq. 2.1-2.2 (``c`` in V·Ω, ``d`` in V).
+    rw
+        Bridge resistance in Ω (default 2.2 kΩ).
+    force_range
+        ``(F_low, F_high)`` in N (default 0.2-8 N, the range of Table 2.2.1).
+
+    Returns
+    -------
+    float
+        ``S_mean`` in V/N.
 
     Examples
     --------
@@ -245,6 +273,13 @@ def mirror_parameters(
     Returns ``(−a, 2·log10(Rw) − b, −c, d − c/Rw)``; see the module
     docstring for the identity behind it.  Applying it twice returns the
     input (up to rounding).
+
+    Parameters
+    ----------
+    a, b, c, d
+        Constants of eq. 2.1-2.2 (``c`` in V·Ω, ``d`` in V).
+    rw
+        Bridge resistance in Ω (default 2.2 kΩ).
 
     Examples
     --------
@@ -379,18 +414,22 @@ class FsrFit:
 
     @property
     def a(self) -> float:
+        """Fitted exponent ``a`` of the FSR law (``parameters.a``)."""
         return self.parameters.a
 
     @property
     def b(self) -> float:
+        """Fitted constant ``b`` of the FSR law, log10(Ω) (``parameters.b``)."""
         return self.parameters.b
 
     @property
     def c(self) -> float:
+        """Fitted bridge constant ``c``, V·Ω (``parameters.c``)."""
         return self.parameters.c
 
     @property
     def d(self) -> float:
+        """Fitted offset ``d``, V (``parameters.d``)."""
         return self.parameters.d
 
     @property
@@ -840,6 +879,18 @@ def table_2_2_1_agreement(
     S_mean is not stated and no single alternative tried (log-spaced mean of
     dV/dF, secant from F = 0, other ranges, least-squares slope) reproduces
     all rows either.
+
+    Parameters
+    ----------
+    rw
+        Bridge resistance in Ω (default 2.2 kΩ, the thesis value).
+    force_range
+        ``(F_low, F_high)`` in N (default 0.2-8 N).
+
+    Returns
+    -------
+    tuple of TableAgreement
+        One per row, in table order.
     """
     rows = []
     low, high = force_range
@@ -965,7 +1016,20 @@ def hysteresis(force_load: Any, vout_load: Any, force_unload: Any, vout_unload: 
 
 
 def hysteresis_percent(force_load: Any, vout_load: Any, force_unload: Any, vout_unload: Any) -> float:
-    """``hysteresis(...).percent``: max |ΔVout| at equal F as % of full-scale output."""
+    """``hysteresis(...).percent``: max |ΔVout| at equal F as % of full-scale output.
+
+    Parameters
+    ----------
+    force_load, vout_load
+        Loading branch: force (N) and output (V), any order.
+    force_unload, vout_unload
+        Unloading branch.
+
+    Returns
+    -------
+    float
+        Hysteresis in percent (see :func:`hysteresis`).
+    """
     return hysteresis(force_load, vout_load, force_unload, vout_unload).percent
 
 
@@ -1135,7 +1199,30 @@ def bridge_output(
     reference_ratio: float = 0.5,
     output_offset: float = 0.0,
 ) -> np.ndarray:
-    """``Vout`` of the bridge and ideal difference amplifier for FSR resistance(s) ``r_fsr`` (Ω)."""
+    """``Vout`` of the bridge and ideal difference amplifier for FSR resistance(s) ``r_fsr`` (Ω).
+
+    Parameters
+    ----------
+    r_fsr
+        FSR resistance(s), Ω; any shape.
+    supply
+        Bridge supply voltage ``Vs``, V.
+    gain
+        Differential gain ``G``.
+    rw
+        Bridge resistance, Ω.
+    topology
+        ``"fsr_top"`` (FSR between supply and sense node) or ``"fsr_bottom"``.
+    reference_ratio
+        ``R_ref_bottom/(R_ref_top + R_ref_bottom)`` of the reference half-bridge.
+    output_offset
+        Voltage at the difference amplifier's reference pin, V.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``Vout`` in V, the shape of ``r_fsr``.
+    """
     _, _, vout_function = _bridge_functions(topology)
     arguments = _bridge_arguments(supply, gain, rw, reference_ratio, output_offset)
     r = np.asarray(r_fsr, dtype=float)
@@ -1186,6 +1273,17 @@ def implied_bridge(parameters: FsrParameters, *, gain: float = 2.0) -> BridgeInf
     ``d`` refer to the real FSR.  Then ``c = ∓G·Vs·Rw`` gives ``G·Vs`` and
     the topology, and ``d`` is explained either by a reference ratio ``k``
     or, with equal arms, by an output offset.
+
+    Parameters
+    ----------
+    parameters
+        Fitted :class:`FsrParameters` (either sign of ``a``).
+    gain
+        Difference-amplifier gain ``G`` assumed, to split ``G·Vs``.
+
+    Returns
+    -------
+    BridgeInference
 
     Examples
     --------

@@ -73,7 +73,22 @@ def tripod_thumb_force(mass: Any, index_force: Any, middle_force: Any, *, gravit
 def tripod_equilibrium_error(
     thumb_force: Any, index_force: Any, middle_force: Any, mass: Any, *, gravity: float = STANDARD_GRAVITY
 ) -> np.ndarray:
-    """Measured thumb force minus the eq. 2.17 prediction, N (the thesis' "error")."""
+    """Measured thumb force minus the eq. 2.17 prediction, N (the thesis' "error").
+
+    Parameters
+    ----------
+    thumb_force, index_force, middle_force
+        Measured finger forces, N; arrays broadcast.
+    mass
+        Mass of the grasped object, kg.
+    gravity
+        Gravitational acceleration, m/s² (standard gravity by default).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``thumb_force - tripod_thumb_force(mass, index_force, middle_force)``, N.
+    """
     return np.asarray(thumb_force, dtype=float) - tripod_thumb_force(mass, index_force, middle_force, gravity=gravity)
 
 
