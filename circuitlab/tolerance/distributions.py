@@ -60,6 +60,20 @@ def parse_tolerance(text: str | float) -> float:
     """A tolerance as a fraction: ``"1%"`` -> 0.01, ``"50ppm"`` -> 5e-5, ``0.02`` -> 0.02.
 
     A bare number is a fraction (``"0.01"`` is 1 %).  Negative values are errors.
+
+    Parameters
+    ----------
+    text
+        ``"<number>%"``, ``"<number>ppm"``, a bare number (text or float).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ToleranceError
+        For unreadable, negative or non-finite tolerances.
     """
     if isinstance(text, (int, float)) and not isinstance(text, bool):
         value = float(text)
@@ -309,7 +323,22 @@ DISTRIBUTION_NAMES: dict[str, str] = {
 
 
 def make_distribution(name: str, tolerance: float | str, *, sigmas: float = 3.0) -> Distribution:
-    """A distribution by name (``gauss``, ``uniform``, ``truncated_gauss``) and tolerance."""
+    """A distribution by name (``gauss``, ``uniform``, ``truncated_gauss``) and tolerance.
+
+    Parameters
+    ----------
+    name
+        Distribution name or alias (case-insensitive), see :data:`DISTRIBUTION_NAMES`.
+    tolerance
+        Half-width as a fraction or text (:func:`parse_tolerance`).
+    sigmas
+        For the Gaussian kinds: the tolerance spans this many standard deviations.
+
+    Returns
+    -------
+    Distribution
+        :class:`Uniform`, :class:`Gaussian` or :class:`TruncatedGaussian`.
+    """
     key = DISTRIBUTION_NAMES.get(str(name).strip().lower())
     if key is None:
         known = ", ".join(sorted(set(DISTRIBUTION_NAMES.values())))

@@ -111,6 +111,16 @@ def characteristic_frequency(G: np.ndarray, C: np.ndarray) -> float:
 
     Poles are ``-1/mu`` for the nonzero eigenvalues ``mu`` of ``G^-1 C``
     (numpy only: no scipy import on the Monte Carlo path).
+
+    Parameters
+    ----------
+    G, C
+        Nominal MNA conductance and capacitance matrices, ``(n, n)``.
+
+    Returns
+    -------
+    float
+        rad/s (1.0 when ``G`` is singular or the circuit has no poles).
     """
     try:
         mu = np.linalg.eigvals(np.linalg.solve(G, C))
@@ -349,11 +359,13 @@ class RationalEvaluator:
         return int(self.monomial_masks.size)
 
     def bind(self, factors: np.ndarray, extra_values: Mapping[str, Any] | None = None) -> "_BoundRational":
+        """The batch of ``factors`` (shape ``(n, k)``); ``extra_values`` are not supported here."""
         if extra_values:
             raise AnalysisError("the rational evaluator takes no extra values; use method='mna'")
         return _BoundRational(self, np.asarray(factors, dtype=float))
 
     def nominal(self) -> "_BoundRational":
+        """The nominal circuit as a batch of one."""
         return self.bind(np.ones((1, len(self.paths))))
 
     def coefficients_at(self, frequencies: np.ndarray) -> np.ndarray:
@@ -692,11 +704,29 @@ def build_evaluator(
 
     Parameters
     ----------
+    circuit
+        The circuit (nominal values).
+    resolved
+        Its tolerances (:class:`~circuitlab.tolerance.sampling.ResolvedTolerances`):
+        the columns of the factor arrays the evaluator is bound to.
+    node, reference
+        Output ``V(node) - V(reference)`` (reference default ground).
+    source
+        Excite only this source (default the netlist's AC sources).
     method
         ``"auto"`` (rational if it validates, else MNA), ``"rational"``
         (error if it cannot be built or validated) or ``"mna"``.
     frequencies
         Frequencies (Hz) at which the rational model is validated.
+    ideal_opamps
+        Replace every op-amp by an ideal one.
+    max_variables
+        Largest number of toleranced values the rational model is built for;
+        with more, ``"auto"`` falls back to MNA.
+
+    Returns
+    -------
+    MnaEvaluator or RationalEvaluator
     """
     if method not in ("auto", "rational", "mna"):
         raise AnalysisError(f"unknown evaluation method {method!r} (use auto, rational or mna)")

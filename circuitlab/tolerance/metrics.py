@@ -486,7 +486,31 @@ METRIC_NAMES = ("gain_db", "phase_deg", "peak_db", "f_peak", "f3db", "f0", "zeta
 def metric_from_name(name: str, *, node: str, frequency: float | None = None,
                      reference: str | None = None, source: str | None = None,
                      **options: Any) -> Metric:
-    """A metric from its CLI name (see :data:`METRIC_NAMES`)."""
+    """A metric from its CLI name (see :data:`METRIC_NAMES`).
+
+    Parameters
+    ----------
+    name
+        ``gain_db``, ``phase_deg``, ``peak_db``, ``f_peak``, ``f3db``, ``f0``,
+        ``zeta`` or ``dc_v`` (case-insensitive).
+    node
+        Output node.
+    frequency
+        Hz: the frequency of ``gain_db``/``phase_deg`` (required there), the
+        pole-pair hint of ``f0``/``zeta``; unused otherwise.
+    reference
+        Reference node of the output (default ground).
+    source
+        Excite only this source (default the netlist's AC sources).
+    **options
+        Fields of the search-grid metrics (``peak_db``, ``f_peak``, ``f3db``):
+        ``fstart``, ``fstop``, ``points_per_decade`` and, for ``f3db``,
+        ``edge``, ``reference_db``, ``drop_db``.
+
+    Returns
+    -------
+    Metric
+    """
     common = {"reference": reference, "source": source}
     key = name.strip().lower()
     if key in ("gain_db", "gain"):

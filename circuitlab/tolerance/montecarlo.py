@@ -193,10 +193,12 @@ class MonteCarloResult:
 
     @property
     def min(self) -> float:
+        """Smallest finite sample (NaN when there is none)."""
         return float(np.min(self.finite)) if self.finite.size else float("nan")
 
     @property
     def max(self) -> float:
+        """Largest finite sample (NaN when there is none)."""
         return float(np.max(self.finite)) if self.finite.size else float("nan")
 
     def percentile(self, q: float | Sequence[float]) -> Any:

@@ -82,7 +82,22 @@ REFERENCE_TEMPERATURE = 25.0
 
 
 def block_generator(seed: int, block: int) -> np.random.Generator:
-    """The random generator of sample block ``block`` for ``seed``."""
+    """The random generator of sample block ``block`` for ``seed``.
+
+    Parameters
+    ----------
+    seed
+        Master seed of the run.
+    block
+        Index of the block of samples (a chunk of a Monte Carlo run); each
+        block has its own stream, so results do not depend on the chunking
+        across workers.
+
+    Returns
+    -------
+    numpy.random.Generator
+        PCG64 seeded with ``SeedSequence(seed, spawn_key=(block,))``.
+    """
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(block,))))
 
 
@@ -499,7 +514,22 @@ class ResolvedTolerances:
 
 # ----------------------------------------------------------- mapping input
 def parse_tolerance_option(text: str, *, distribution: str = "gauss", sigmas: float = 3.0) -> Tolerance:
-    """A CLI option ``NAME=PCT%`` (``R*=1%``, ``C1=5%``, ``X1.R2=0.1%``) as a :class:`Tolerance`."""
+    """A CLI option ``NAME=PCT%`` (``R*=1%``, ``C1=5%``, ``X1.R2=0.1%``) as a :class:`Tolerance`.
+
+    Parameters
+    ----------
+    text
+        ``PATTERN=TOLERANCE``: an element path, glob or ``.param`` name, and a
+        tolerance as for :func:`circuitlab.tolerance.distributions.parse_tolerance`.
+    distribution
+        Distribution name (:func:`~circuitlab.tolerance.distributions.make_distribution`).
+    sigmas
+        Standard deviations spanned by a Gaussian tolerance.
+
+    Returns
+    -------
+    Tolerance
+    """
     name, separator, value = str(text).partition("=")
     if not separator or not name.strip() or not value.strip():
         raise ToleranceError(f"tolerance option {text!r} is not NAME=PCT% (e.g. R*=1%)")

@@ -103,12 +103,14 @@ class SensitivityResult:
     step: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary: metric, unit, nominal, method, step and per-element sensitivities."""
         return {"metric": self.metric, "unit": self.unit, "nominal": self.nominal_value,
                 "method": self.method, "step": self.step,
                 "elements": {p: {"derivative": float(d), "normalized": _finite(s)}
                              for p, d, s in zip(self.paths, self.derivative, self.normalized)}}
 
     def table(self) -> str:
+        """Plain-text table of the sensitivities, largest ``|dM/d ln x|`` first."""
         lines = [f"{'element':<12} {'dM/dlnx':>14} {'normalized':>12}"]
         order = np.argsort(-np.abs(self.derivative))
         for j in order:
@@ -134,6 +136,13 @@ def sensitivities(
 
     Parameters
     ----------
+    circuit
+        Circuit (or netlist path or text).
+    tolerances
+        A :class:`~circuitlab.tolerance.sampling.ToleranceSet` or what
+        :func:`~circuitlab.tolerance.sampling.as_tolerance_set` accepts.
+    metric
+        The metric (:mod:`circuitlab.tolerance.metrics`).
     step
         Relative step ``h`` of the central differences (rows ``x * exp(±h)``).
     method
@@ -141,6 +150,12 @@ def sensitivities(
         :func:`circuitlab.symbolic.transfer.transfer_function`).
     evaluator_method
         Evaluator of the numeric differences (``auto``, ``rational``, ``mna``).
+    ideal_opamps
+        Replace every op-amp by an ideal one.
+
+    Returns
+    -------
+    SensitivityResult
     """
     problem = _setup(circuit, tolerances, metric, evaluator_method, ideal_opamps)
     return _sensitivities(problem, step=step, method=method, ideal_opamps=ideal_opamps)
@@ -239,6 +254,7 @@ class ExtremeValueResult:
     contributions: Mapping[str, tuple[float, float]]
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary: nominal, low, high and the per-element contributions."""
         return {"nominal": self.nominal_value, "low": self.low, "high": self.high,
                 "contributions": {k: list(v) for k, v in self.contributions.items()}}
 
@@ -255,7 +271,23 @@ def _eva(sensitivity: SensitivityResult, resolved: ResolvedTolerances) -> Extrem
 
 def extreme_value_analysis(circuit: Any, tolerances: Any, metric: Metric, *, step: float = 1e-4,
                            method: str = "auto", ideal_opamps: bool = False) -> ExtremeValueResult:
-    """Linear worst case from the sensitivities and the tolerance bands."""
+    """Linear worst case from the sensitivities and the tolerance bands.
+
+    Parameters
+    ----------
+    circuit, tolerances, metric
+        As for :func:`sensitivities`.
+    step
+        Relative step of the numeric sensitivities.
+    method
+        Evaluator (``auto``, ``rational``, ``mna``).
+    ideal_opamps
+        Replace every op-amp by an ideal one.
+
+    Returns
+    -------
+    ExtremeValueResult
+    """
     problem = _setup(circuit, tolerances, metric, method, ideal_opamps)
     return _eva(_sensitivities(problem, step=step, method="numeric", ideal_opamps=ideal_opamps),
                 problem.resolved)
@@ -287,6 +319,7 @@ class CornerResult:
     values: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary of the fields (without the per-corner values)."""
         return {"nominal": self.nominal_value, "low": self.low, "high": self.high,
                 "low_corner": dict(self.low_corner), "high_corner": dict(self.high_corner),
                 "exhaustive": self.exhaustive, "count": self.count}
@@ -320,7 +353,24 @@ def _corners(problem: _Problem, derivative: np.ndarray | None, nominal: float) -
 
 def corners(circuit: Any, tolerances: Any, metric: Metric, *, method: str = "auto",
             ideal_opamps: bool = False) -> CornerResult:
-    """Metric at the tolerance-box corners (all ``2^k`` when ``k <= 12``)."""
+    """Metric at the tolerance-box corners (all ``2^k`` when ``k <= 12``).
+
+    With more elements only the two corners the sensitivities point to are
+    evaluated.
+
+    Parameters
+    ----------
+    circuit, tolerances, metric
+        As for :func:`sensitivities`.
+    method
+        Evaluator (``auto``, ``rational``, ``mna``).
+    ideal_opamps
+        Replace every op-amp by an ideal one.
+
+    Returns
+    -------
+    CornerResult
+    """
     problem = _setup(circuit, tolerances, metric, method, ideal_opamps)
     k = problem.resolved.size
     derivative = None
@@ -347,6 +397,7 @@ class WorstCaseResult:
     monte_carlo: Mapping[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary: nominal, sensitivities, eva, corners, linear and monte_carlo."""
         data = {"metric": self.metric, "label": self.label, "unit": self.unit,
                 "nominal": self.nominal_value, "sensitivities": self.sensitivity.to_dict()["elements"],
                 "sensitivity_method": self.sensitivity.method,
@@ -357,11 +408,13 @@ class WorstCaseResult:
         return data
 
     def to_json(self) -> str:
+        """:meth:`to_dict` as one line of JSON (non-finite numbers as ``null``)."""
         from circuitlab.tolerance.montecarlo import _jsonable
 
         return json.dumps(_jsonable(self.to_dict()))
 
     def table(self) -> str:
+        """Plain-text report: sensitivities, then low/high of each analysis."""
         unit = f" {self.unit}" if self.unit else ""
         lines = [f"{self.label}: nominal {self.nominal_value:.6g}{unit}", "",
                  "sensitivities (" + self.sensitivity.method + "):", self.sensitivity.table(), "",
@@ -398,9 +451,25 @@ def worst_case(
 
     Parameters
     ----------
+    circuit, tolerances, metric
+        As for :func:`sensitivities`.
+    step
+        Relative step of the numeric sensitivities.
+    sensitivity_method
+        ``"numeric"`` or ``"symbolic"`` (see :func:`sensitivities`).
+    method
+        Evaluator (``auto``, ``rational``, ``mna``).
     monte_carlo
         A :class:`~circuitlab.tolerance.montecarlo.MonteCarloResult` to
         compare with, or a sample count to run one (with ``seed``).
+    seed
+        Seed of that Monte Carlo run (default: fresh, recorded).
+    ideal_opamps
+        Replace every op-amp by an ideal one.
+
+    Returns
+    -------
+    WorstCaseResult
     """
     problem = _setup(circuit, tolerances, metric, method, ideal_opamps)
     sensitivity = _sensitivities(problem, step=step, method=sensitivity_method, ideal_opamps=ideal_opamps)

@@ -24,7 +24,22 @@ __all__ = ["YieldResult", "yield_analysis", "wilson_interval"]
 
 
 def wilson_interval(passed: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion ``passed / n``."""
+    """Wilson score interval of a binomial proportion ``passed / n``.
+
+    Parameters
+    ----------
+    passed
+        Number of successes, ``0 <= passed <= n``.
+    n
+        Number of trials (NaN bounds when ``n <= 0``).
+    confidence
+        Two-sided confidence level in (0, 1).
+
+    Returns
+    -------
+    tuple of float
+        ``(low, high)``, clipped to [0, 1].
+    """
     if n <= 0:
         return (float("nan"), float("nan"))
     if not 0 < confidence < 1:
@@ -81,6 +96,7 @@ class YieldResult:
     samples: np.ndarray | None = None
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary of the result (without the samples)."""
         return {
             "n": self.n, "passed": self.passed, "yield": self.yield_fraction,
             "interval": list(self.interval), "confidence": self.confidence,
@@ -152,6 +168,29 @@ def yield_analysis(
     ``factors`` (shape ``(n, k)``, element value / nominal) or the streamed
     sums of :func:`~circuitlab.tolerance.montecarlo.monte_carlo` give the
     failure drivers.
+
+    Parameters
+    ----------
+    samples
+        One metric value per sample; non-finite values count as failures.
+    lower, upper
+        Specification limits (at least one), inclusive.
+    confidence
+        Confidence of the Wilson interval.
+    factors
+        Element value / nominal per sample, shape ``(n, k)``, for the drivers.
+    paths
+        The ``k`` element paths of the factor columns.
+    streamed
+        Instead of ``factors``: the per-element sums a streamed Monte Carlo
+        run keeps (``all_count``, ``all_f``, ``all_ff``, ``low``, ``high``,
+        ``f_low``, ``f_high``).
+    metric, unit
+        Metric name and unit, recorded in the result.
+
+    Returns
+    -------
+    YieldResult
     """
     samples = np.asarray(samples, dtype=float)
     if samples.ndim != 1:
