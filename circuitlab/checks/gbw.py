@@ -20,6 +20,18 @@ ID = "gbw"
 
 
 def applies(context: CheckContext) -> str | None:
+    """Why the ``gbw`` check cannot run on this design, or ``None`` when it can.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`.
+
+    Returns
+    -------
+    str or None
+        The reason to skip (it needs an op-amp and [spec] band_hz), or ``None``.
+    """
     if not context.opamps:
         return "the design has no op-amps"
     if context.spec.band_hz is None:
@@ -28,6 +40,22 @@ def applies(context: CheckContext) -> str | None:
 
 
 def check(context: CheckContext) -> list[Finding]:
+    """Closed-loop bandwidth ``GBW/noise gain`` of every op-amp stage vs the band edge.
+
+    Parameters
+    ----------
+    context
+        The design's :class:`~circuitlab.checks.context.CheckContext`; the
+        limits come from ``[checks.gbw]`` (defaults in
+        :data:`circuitlab.design.CHECK_OPTIONS`).
+
+    Returns
+    -------
+    list of Finding
+        One finding per op-amp (fail when the loop closes below the band edge, warning when
+        the gain error there exceeds ``max_gain_error_db``; info for ideal op-amps), and one comparing
+        the output with real and ideal op-amps at the band edge.
+    """
     options = context.design.check_options(ID)
     max_error = options["max_gain_error_db"]
     f_high = context.spec.band_hz[1]
