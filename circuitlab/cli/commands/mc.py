@@ -6,11 +6,13 @@ object with at least ``n``, ``mean``, ``std`` and ``seed`` (plus ``min``,
 ``max``, ``percentiles`` and, with ``--lower``/``--upper``, ``yield``).
 
 A design folder (``designs/<name>/`` holding ``design.toml``) may be given
-instead of a netlist: the netlist comes from ``[design] netlist``, the
-default output node from ``[io] output`` and the tolerances from
-``[tolerances]`` (``--tol`` entries are added after them and win).  Only
-these three keys are read here, with :mod:`tomllib`; the full schema belongs
-to :mod:`circuitlab.design`.
+instead of a netlist.  It is loaded and validated by
+:func:`circuitlab.design.load_design`, the loader every design command uses:
+the netlist is ``[design] netlist``, the default output node ``[io] output``,
+and each part's tolerance is :meth:`~circuitlab.design.Design.tolerance_of`
+(distribution and sigmas as declared there; ``--dist`` and ``--sigmas`` apply
+to ``--tol`` entries only).  ``--tol`` entries replace the design's
+tolerance of every element or ``.param`` they match.
 """
 
 from __future__ import annotations
@@ -66,60 +68,63 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="progress bar on stderr (default: when stderr is a terminal)")
 
 
+def design_tolerances(design, *, skip: frozenset[str] = frozenset()):
+    """The ``[tolerances]`` of a loaded design as a :class:`~circuitlab.tolerance.sampling.ToleranceSet`.
+
+    Every element and ``.param`` gets exactly the tolerance
+    :meth:`circuitlab.design.Design.tolerance_of` gives it (an exact name
+    first, then the first matching glob in file order), as one exact-name
+    entry; names in ``skip`` (covered by ``--tol``) are left out.  A glob that
+    matches elements is not applied to a ``.param`` as well: ``"RW*"``
+    tolerances the resistors RW1..RW3, not the ``.param RW`` they are set
+    from (which would vary nothing once the resistors are sampled).
+    """
+    from circuitlab.tolerance.distributions import make_distribution
+    from circuitlab.tolerance.sampling import Tolerance, ToleranceSet
+
+    circuit = design.circuit
+    elements = [e.name for e in circuit.elements if e.primary_field is not None]
+    items = []
+
+    def add(name: str, tolerance) -> None:
+        if tolerance is not None and tolerance.relative > 0 and name.upper() not in skip:
+            items.append(Tolerance(name, make_distribution(tolerance.distribution, tolerance.relative,
+                                                           sigmas=tolerance.sigmas)))
+
+    for name in elements:
+        add(name, design.tolerance_of(name))
+    for name, _expression in circuit.params:
+        tolerance = design.tolerance_of(name)
+        if tolerance is None:
+            continue
+        exact = any(rule.pattern.upper() == name.upper() for rule in design.tolerances)
+        rule = next(rule for rule in design.tolerances if rule.matches(name))
+        if exact or not any(rule.matches(element) for element in elements):
+            add(name, tolerance)
+    return ToleranceSet(tuple(items))
+
+
 def load_problem(args: argparse.Namespace):
     """(circuit, node, tolerances, input paths) from a netlist or a design folder and the options."""
     from pathlib import Path
 
-    from circuitlab.errors import CircuitlabError, DesignError
+    from circuitlab.errors import DesignError
     from circuitlab.netlist.circuit import Circuit
-    from circuitlab.tolerance.sampling import ToleranceSet, parse_tolerance_option, tolerances_from_mapping
+    from circuitlab.tolerance.sampling import ToleranceSet, parse_tolerance_option
 
     path = Path(args.netlist)
-    node = args.node
-    tolerances = ToleranceSet()
-    inputs = [path]
-    if path.is_dir() or path.name == "design.toml":
-        import tomllib
+    design = None
+    if path.is_dir() or path.suffix.lower() == ".toml":
+        from circuitlab.design import load_design
 
-        toml_path = path / "design.toml" if path.is_dir() else path
-        if not toml_path.is_file():
-            problem = "is a folder without design.toml" if path.is_dir() else "design file not found"
-            raise DesignError(problem, source=str(path))
-        try:
-            design = tomllib.loads(toml_path.read_text(encoding="utf-8"))
-        except UnicodeDecodeError:
-            raise DesignError("design.toml is not UTF-8 text", source=str(toml_path)) from None
-        except tomllib.TOMLDecodeError as error:
-            raise DesignError(f"cannot read design.toml: {error}", source=str(toml_path)) from None
-
-        def text_entry(table: str, key: str) -> str | None:
-            # only the keys read here are checked; circuitlab.design has the full schema
-            section = design.get(table, {})
-            value = section.get(key) if isinstance(section, dict) else None
-            if not isinstance(section, dict) or not isinstance(value, (str, type(None))):
-                raise DesignError(f"[{table}] {key} must be a string", source=str(toml_path))
-            return value
-
-        netlist_name = text_entry("design", "netlist")
-        if not netlist_name:
-            candidate = toml_path.parent / f"{toml_path.parent.name}.cir"
-            if not candidate.exists():
-                raise DesignError("design.toml has no [design] netlist", source=str(toml_path))
-            netlist_name = candidate.name
-        netlist_path = toml_path.parent / netlist_name
-        node = node or text_entry("io", "output")
-        mapping = design.get("tolerances", {})
-        if not isinstance(mapping, dict):
-            raise DesignError("[tolerances] must be a table of NAME = tolerance", source=str(toml_path))
-        if mapping:
-            try:
-                tolerances = tolerances_from_mapping(mapping, distribution=args.dist, sigmas=args.sigmas)
-            except CircuitlabError as error:
-                raise error.located(source=str(toml_path)) from None
-        inputs = [toml_path, netlist_path]
+        design = load_design(path)
+        circuit = design.circuit
+        node = args.node or design.io.output
+        inputs = [design.source, design.netlist_path]
     else:
-        netlist_path = path
-    circuit = Circuit.from_spice(netlist_path)
+        circuit = Circuit.from_spice(path)
+        node = args.node
+        inputs = [path]
     settings = {}
     for text in args.at:
         name, separator, value = text.partition("=")
@@ -128,9 +133,12 @@ def load_problem(args: argparse.Namespace):
         settings[name.strip()] = value.strip()
     if settings:
         circuit = circuit.with_values(settings)
-    extra = [parse_tolerance_option(text, distribution=args.dist, sigmas=args.sigmas) for text in args.tol]
-    if extra:
-        tolerances = ToleranceSet(tolerances.items + tuple(extra), temperature=tolerances.temperature)
+    extra = ToleranceSet(tuple(parse_tolerance_option(text, distribution=args.dist, sigmas=args.sigmas)
+                               for text in args.tol))
+    tolerances = extra
+    if design is not None:
+        covered = frozenset(p.upper() for p in extra.resolve(circuit).paths) if extra.items else frozenset()
+        tolerances = design_tolerances(design, skip=covered) + extra
     if not tolerances.items:
         raise DesignError("no tolerances: give --tol NAME=PCT% (e.g. --tol 'R*=1%')")
     if not node:
