@@ -412,21 +412,9 @@ def spectrogram(
 
     Parameters
     ----------
-    x
-        Signal, ``(n_samples,)`` or ``(n_channels, n_samples)``, in volts.
-    fs
-        Sampling rate in Hz.
-    window_seconds, nperseg
-        Segment length in seconds or in samples (one of them), as for :func:`welch_psd`.
-    overlap
-        Fraction of a segment shared with the next one, ``0 <= overlap < 1``.
-    window
-        Window name or tuple for ``scipy.signal.get_window`` (default Hamming),
-        or the window values.
-    detrend
-        ``"constant"`` (default), ``"linear"`` or ``False``.
-    scaling
-        ``"density"`` (V²/Hz), ``"spectrum"`` (V²) or ``"thesis"`` (eq. 2.5).
+    x, fs, window_seconds, nperseg, overlap, window, detrend, scaling
+        As for :func:`welch_psd` (signal in volts, sampling rate in Hz,
+        segment length, overlap fraction, window, detrending, scaling).
 
     Returns
     -------
