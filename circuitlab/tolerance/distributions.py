@@ -119,6 +119,12 @@ class Distribution:
         out += 1.0
 
 
+def _check_sigmas(sigmas: float) -> float:
+    if not (sigmas > 0 and math.isfinite(sigmas)):
+        raise ToleranceError(f"sigmas must be a positive number (got {sigmas!r})")
+    return float(sigmas)
+
+
 def _check_tolerance(tolerance: float) -> float:
     tolerance = float(tolerance)
     if not math.isfinite(tolerance) or tolerance < 0:
@@ -168,9 +174,7 @@ class Gaussian(Distribution):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "tolerance", _check_tolerance(self.tolerance))
-        if not (self.sigmas > 0 and math.isfinite(self.sigmas)):
-            raise ToleranceError(f"sigmas must be a positive number (got {self.sigmas!r})")
-        object.__setattr__(self, "sigmas", float(self.sigmas))
+        object.__setattr__(self, "sigmas", _check_sigmas(self.sigmas))
 
     @property
     def sigma(self) -> float:
@@ -213,9 +217,7 @@ class TruncatedGaussian(Distribution):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "tolerance", _check_tolerance(self.tolerance))
-        if not (self.sigmas > 0 and math.isfinite(self.sigmas)):
-            raise ToleranceError(f"sigmas must be a positive number (got {self.sigmas!r})")
-        object.__setattr__(self, "sigmas", float(self.sigmas))
+        object.__setattr__(self, "sigmas", _check_sigmas(self.sigmas))
 
     @property
     def sigma(self) -> float:
@@ -258,13 +260,22 @@ class Custom(Distribution):
     kind
         ``"relative"``: the sampler returns deviations ``d`` (value =
         ``nominal * (1 + d)``); ``"value"``: it returns part values.
-    bound
-        Worst-case half-range of the relative deviation (for corners and EVA);
-        default: estimated as the largest absolute deviation of 4096 draws
-        from a fixed seed.
-    std
-        Standard deviation of the relative deviation; default estimated the
-        same way.
+    bound_value
+        Worst-case half-range of the relative deviation (for corners and EVA),
+        read back as :attr:`bound`; default: estimated as the largest absolute
+        deviation of 4096 draws from a fixed seed.
+    std_value
+        Standard deviation of the relative deviation, read back as
+        :attr:`std`; default estimated the same way.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> def two_bins(rng, size):   # module level, so process pools can pickle it
+    ...     return rng.choice([-0.01, 0.01], size)
+    >>> sampler = Custom(two_bins, bound_value=0.01)
+    >>> sampler.bound, sorted(set(sampler.sample(np.random.default_rng(0), 8).tolist()))
+    (0.01, [-0.01, 0.01])
     """
 
     sampler: Callable[[np.random.Generator, int], Any]
