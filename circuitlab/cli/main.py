@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 from collections.abc import Sequence
 
 # name -> (module under circuitlab.cli.commands, one-line help).
@@ -70,6 +71,32 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(command: str):
+    """A ``warnings.formatwarning`` giving ``circuitlab CMD: warning: message``.
+
+    Python's default text adds the library file, line and source text, which tell
+    a user nothing; a warning that is not circuitlab's own keeps its category.
+    Only the text changes: warnings recorded by ``catch_warnings(record=True)``
+    (``pytest.warns``) are recorded as before.
+    """
+    from circuitlab.errors import NumericalWarning
+
+    def format_warning(message, category, filename, lineno, line=None) -> str:  # noqa: ANN001, ARG001
+        kind = "" if issubclass(category, NumericalWarning) else f"{category.__name__}: "
+        return f"circuitlab {command}: warning: {kind}{' '.join(str(message).split())}\n"
+
+    return format_warning
+
+
+def _run_with_one_line_warnings(args: argparse.Namespace) -> int:
+    previous = warnings.formatwarning
+    warnings.formatwarning = _one_line_warning(args.command)
+    try:
+        return int(args._run(args) or 0)
+    finally:
+        warnings.formatwarning = previous
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status.
 
@@ -95,7 +122,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args._run(args) or 0)
+        return _run_with_one_line_warnings(args)
     except CircuitlabError as error:
         print(f"circuitlab {args.command}: error: {error}", file=sys.stderr)
         return 2
