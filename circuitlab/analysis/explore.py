@@ -913,6 +913,15 @@ def _positive(value: float, what: str) -> float:
 _DEFAULT_TOLERANCES = {"R": 0.01, "C": 0.05}
 
 
+def _capacitor_grid(capacitor: float | None, capacitor_series: str,
+                    capacitor_range: tuple[float, float]) -> tuple[np.ndarray, str]:
+    """(values searched, series name): the fixed ``capacitor`` alone, or its series over the range."""
+    if capacitor is not None:
+        return np.array([_positive(capacitor, "capacitor")]), "fixed"
+    c_series = _check_series(capacitor_series)
+    return _value_grid(c_series, _check_range(capacitor_range, "capacitor_range", "F"), "capacitor"), c_series
+
+
 def explore_highpass_rc(
     *,
     fc: float,
@@ -952,12 +961,7 @@ def explore_highpass_rc(
     fc = _positive(fc, "fc")
     r_series = _check_series(series)
     grids = {"R1": _value_grid(r_series, _check_range(resistor_range, "resistor_range", "ohm"), "resistor")}
-    if capacitor is None:
-        c_series = _check_series(capacitor_series)
-        grids["C1"] = _value_grid(c_series, _check_range(capacitor_range, "capacitor_range", "F"), "capacitor")
-    else:
-        c_series = "fixed"
-        grids["C1"] = np.array([_positive(capacitor, "capacitor")])
+    grids["C1"], c_series = _capacitor_grid(capacitor, capacitor_series, capacitor_range)
 
     def function(R1: Any, C1: Any) -> dict[str, np.ndarray]:
         return highpass_rc_cutoff(R1, C1)
@@ -1007,12 +1011,7 @@ def explore_sallen_key(
     r_series = _check_series(series)
     r_grid = _value_grid(r_series, _check_range(resistor_range, "resistor_range", "ohm"), "resistor")
     grids = {"R2": r_grid, "R3": r_grid}
-    if capacitor is None:
-        c_series = _check_series(capacitor_series)
-        grids["C"] = _value_grid(c_series, _check_range(capacitor_range, "capacitor_range", "F"), "capacitor")
-    else:
-        c_series = "fixed"
-        grids["C"] = np.array([_positive(capacitor, "capacitor")])
+    grids["C"], c_series = _capacitor_grid(capacitor, capacitor_series, capacitor_range)
 
     def search_function(R2: Any, R3: Any, C: Any) -> dict[str, np.ndarray]:
         return sallen_key_highpass(R2, R3, C, C)
