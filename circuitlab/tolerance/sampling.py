@@ -548,7 +548,8 @@ def tolerances_from_mapping(
     ----------
     mapping
         ``{pattern: spec}`` where ``spec`` is a tolerance (``"1%"``,
-        ``"50ppm"`` or a fraction) or a table with keys ``tolerance``,
+        ``"50ppm"`` or a fraction), a distribution object (``Uniform(0.05)``,
+        ``Custom(sampler)``) or a table with keys ``tolerance``,
         ``distribution`` (``gauss``, ``uniform``, ``truncated_gauss``),
         ``sigmas``, ``common`` (a tolerance shared by all matched elements:
         same reel / matched network) and ``tc`` (temperature coefficient in
@@ -574,7 +575,9 @@ def tolerances_from_mapping(
                 raise ToleranceError(f"temperature must be [t_min, t_max] in °C (got {spec!r})") from None
             temperature = (low, high)
             continue
-        if isinstance(spec, Mapping):
+        if isinstance(spec, Distribution):  # Uniform(0.05), Custom(sampler) ... given directly
+            items.append(Tolerance(pattern, spec))
+        elif isinstance(spec, Mapping):
             unknown = set(spec) - known
             if unknown:
                 raise ToleranceError(f"{pattern}: unknown tolerance keys {', '.join(sorted(unknown))} "
