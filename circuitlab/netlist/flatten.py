@@ -84,6 +84,18 @@ class _Evaluator:
         return env
 
 
+def _number_if_text(value: Any, name: str, circuit: Circuit) -> Any:
+    """Text substitutions are SPICE numbers (``"3.3k"``), parsed here: never passed on as text."""
+    if not isinstance(value, str):
+        return value
+    from circuitlab.values import parse_value
+
+    try:
+        return parse_value(value)
+    except ValueParseError as error:
+        raise error.located(source=circuit.source, element=name) from None
+
+
 def flatten_circuit(
     circuit: Circuit, substitutions: Mapping[str, Any], *, domain: str, check: bool
 ) -> FlatCircuit:
@@ -96,7 +108,8 @@ def flatten_circuit(
     substitutions
         Values by element path (``R1``, ``X1.R2``) or ``.param`` name
         (case-insensitive); numpy arrays give a batch axis, sympy expressions
-        are used as is in the sympy domain.
+        are used as is in the sympy domain, text is read as a SPICE number
+        (``"3.3k"``; anything else raises :class:`~circuitlab.errors.ValueParseError`).
     domain
         ``"numeric"`` (floats / arrays) or ``"sympy"``.
     check
@@ -114,7 +127,7 @@ def flatten_circuit(
         When ``check`` is set and the circuit cannot be solved at DC.
     """
     evaluator = _Evaluator(domain)
-    lowered = {key.lower(): value for key, value in substitutions.items()}
+    lowered = {key.lower(): _number_if_text(value, key, circuit) for key, value in substitutions.items()}
     param_substitutions = {k: v for k, v in lowered.items() if circuit.param(k) is not None}
     element_substitutions = {k: v for k, v in lowered.items() if k not in param_substitutions}
     overrides = {path.lower(): expr for path, expr in circuit.overrides}
