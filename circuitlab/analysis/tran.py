@@ -42,6 +42,8 @@ __all__ = ["TransientResult", "transient", "parse_tran_directive", "parse_initia
 
 #: integration methods by name
 METHODS = {"trapezoidal": 0, "trap": 0, "bdf2": 1, "gear": 1, "gear2": 1}
+#: most time steps one transient may take (memory: every accepted point is kept)
+MAX_STEPS = 2e7
 
 _CACHE_SLOTS = 12
 _JUNCTION_REFERENCE_CONDUCTANCE = 1e-4  # S, see _integrate
@@ -290,6 +292,16 @@ def transient(
     max_step = float(max_step)
     if not max_step > 0:
         raise AnalysisError(f"the maximum step must be positive (got {max_step:g} s)")
+    if step > stop - start:
+        raise AnalysisError(
+            f"the output step {step:g} s is longer than the simulated span {stop - start:g} s"
+        )
+    least_steps = (stop - start) / min(max_step, step)
+    if least_steps > MAX_STEPS:
+        raise AnalysisError(
+            f"stop/step asks for at least {least_steps:.3g} time steps (limit {MAX_STEPS:.0e}, "
+            "to keep memory bounded): use a larger step or max_step, or a shorter stop time"
+        )
     if uic is None:
         uic = bool(tran.get("uic", False))
     method_name = (options.get("method", method) if method == "trapezoidal" else method).lower()
