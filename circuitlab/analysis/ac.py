@@ -17,6 +17,11 @@ from circuitlab.netlist.circuit import Circuit, FlatCircuit
 __all__ = ["frequency_grid", "AcResult", "ac_analysis"]
 
 
+#: largest frequency grid and stacked-solve footprint one AC call accepts
+MAX_FREQUENCIES = 1_000_000
+MAX_STACK_BYTES = 4 * 2**30
+
+
 def frequency_grid(fstart: float = 1.0, fstop: float = 1e6, points_per_decade: int = 50) -> np.ndarray:
     """Logarithmic grid as ngspice's ``.ac dec``: both ends included.
 
@@ -43,6 +48,11 @@ def frequency_grid(fstart: float = 1.0, fstop: float = 1e6, points_per_decade: i
         raise AnalysisError(f"points per decade must be >= 1 (got {points_per_decade})")
     decades = np.log10(fstop / fstart)
     steps = max(int(np.floor(decades * points_per_decade + 1e-9)), 1)
+    if steps > MAX_FREQUENCIES:
+        raise AnalysisError(
+            f"{steps + 1:.3g} frequencies requested (limit {MAX_FREQUENCIES:.0e}): "
+            "lower the points per decade or the span"
+        )
     grid = fstart * 10.0 ** (decades * np.arange(steps + 1) / steps)
     grid[-1] = fstop
     return grid
@@ -250,6 +260,14 @@ def ac_analysis(
     batch = system.batch_shape
     G = system.G[..., None, :, :]
     C = system.C[..., None, :, :]
+    footprint = 16 * np.prod(batch, dtype=float) * omega.size * system.size**2
+    if footprint > MAX_STACK_BYTES:
+        raise AnalysisError(
+            f"the stacked AC solve would need {footprint / 2**30:.1f} GiB "
+            f"({int(np.prod(batch, dtype=float))} samples x {omega.size} frequencies x "
+            f"{system.size}^2): evaluate fewer frequencies or split the batch "
+            "(circuitlab.tolerance.monte_carlo chunks it for you)"
+        )
     matrices = G + 1j * omega.reshape((1,) * len(batch) + (-1, 1, 1)) * C
     rhs = np.broadcast_to(b[..., None, :], matrices.shape[:-1])
     solution = solve_stacked(matrices, rhs, what="AC")
