@@ -34,19 +34,6 @@ import circuitlab
 # Files still being written by the symbolic and transient helpers (their owners document them);
 # listed one by one so that any other undocumented name still fails.  Remove an entry once fixed.
 ALLOWED: dict[str, str] = {
-    # symbolic helper: circuitlab/symbolic/
-    "circuitlab.symbolic.determinant.bareiss_determinant": "symbolic helper, in progress",
-    "circuitlab.symbolic.determinant.transfer_factors": "symbolic helper, in progress",
-    "circuitlab.symbolic.determinant.transfer_ratio": "symbolic helper, in progress",
-    "circuitlab.symbolic.mna.exact_rational": "symbolic helper, in progress",
-    "circuitlab.symbolic.sections.denominator_sections": "symbolic helper, in progress",
-    "circuitlab.symbolic.sections.first_order_corner": "symbolic helper, in progress",
-    "circuitlab.symbolic.sections.numerator_sections": "symbolic helper, in progress",
-    "circuitlab.symbolic.sections.numeric_roots": "symbolic helper, in progress",
-    "circuitlab.symbolic.sections.second_order_parameters": "symbolic helper, in progress",
-    "circuitlab.symbolic.sensitivity.normalized_sensitivity": "symbolic helper, in progress",
-    "circuitlab.symbolic.sensitivity.sensitivities": "symbolic helper, in progress",
-    "circuitlab.symbolic.transfer.polynomial_text": "symbolic helper, in progress",
     # transient helper: tran*, nonlinear, dc_sweep, waveforms, devices, results_time, csv_*, models/
     "circuitlab.analysis.csv_format.format_columns": "transient helper, in progress",
     "circuitlab.analysis.csv_format.interpolate_columns": "transient helper, in progress",

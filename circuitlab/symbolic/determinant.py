@@ -446,6 +446,30 @@ def bareiss_determinant(matrix: list[list[Any]], ring: Any) -> Any:
     (univariate) matrices too large for the memoized expansion.  On
     multivariate rings the intermediate minors grow quickly, which is why the
     symbolic path uses :class:`MinorExpansion`.
+
+    Parameters
+    ----------
+    matrix
+        Dense square matrix as a list of rows; every entry is an element of
+        ``ring`` (zeros included).  The rows are copied, ``matrix`` is not
+        modified.
+    ring
+        The :func:`sympy.polys.rings.ring` of the entries (an integral domain:
+        each Bareiss step divides exactly by the previous pivot).
+
+    Returns
+    -------
+    PolyElement
+        The determinant, an element of ``ring`` (``ring.one`` for a ``0 x 0``
+        matrix, ``ring.zero`` when a pivot column is all zero).
+
+    Examples
+    --------
+    >>> from sympy import ZZ
+    >>> from sympy.polys.rings import ring
+    >>> R, s = ring("s", ZZ)
+    >>> bareiss_determinant([[s + 1, R(2)], [R(3), s]], R)   # (s + 1) s - 2 * 3
+    s**2 + s - 6
     """
     size = len(matrix)
     if size == 0:
@@ -533,15 +557,45 @@ def transfer_ratio(
     is ``det(A)`` and the numerator ``sum_j c_j det(A with column j replaced by b)``;
     see :func:`transfer_factors` for the factored form.
 
+    Parameters
+    ----------
+    entries
+        Non-zero entries ``{(row, column): PolyElement}`` of the ``size x size``
+        matrix ``A`` (an MNA matrix ``G + s C``).
+    size
+        Dimension of ``A``.
+    excitation
+        Non-zero entries ``{row: PolyElement}`` of the right-hand side ``b``
+        (the stamp of the exciting source).
+    selector
+        Non-zero entries ``{index: PolyElement}`` of the output vector ``c``
+        (``+1`` at the output node, ``-1`` at a reference node).
+    ring
+        The :func:`sympy.polys.rings.ring` all entries belong to.
+    limits
+        Refusal limits of the expansion (:class:`DeterminantLimits`).
+
     Returns
     -------
     (numerator, denominator)
-        Elements of ``ring``.
+        Elements of ``ring`` with ``c^T A^-1 b = numerator / denominator``;
+        not reduced by their common factors.
 
     Raises
     ------
     AnalysisError
         When ``det(A)`` is identically zero (a singular circuit) or a limit is exceeded.
+
+    Examples
+    --------
+    ``A^-1 = [[d, -b], [-c, a]] / (a d - b c)``, so ``e1^T A^-1 e0 = -c / (a d - b c)``:
+
+    >>> from sympy import ZZ
+    >>> from sympy.polys.rings import ring
+    >>> R, a, b, c, d = ring("a,b,c,d", ZZ)
+    >>> A = {(0, 0): a, (0, 1): b, (1, 0): c, (1, 1): d}
+    >>> transfer_ratio(A, 2, {0: R.one}, {1: R.one}, R)
+    (-c, a*d - b*c)
     """
     numerator_factors, denominator_factors = transfer_factors(
         entries, size, excitation, selector, ring, limits=limits)
@@ -576,16 +630,44 @@ def transfer_factors(
     more than ``limits.max_numeric_minors`` minors uses :func:`bareiss_determinant`
     per block instead.
 
+    Parameters
+    ----------
+    entries
+        Non-zero entries ``{(row, column): PolyElement}`` of the ``size x size``
+        matrix ``A`` (an MNA matrix ``G + s C``).
+    size
+        Dimension of ``A``.
+    excitation
+        Non-zero entries ``{row: PolyElement}`` of the right-hand side ``b``.
+    selector
+        Non-zero entries ``{index: PolyElement}`` of the output vector ``c``.
+    ring
+        The :func:`sympy.polys.rings.ring` all entries belong to.
+    limits
+        Refusal limits of the symbolic expansion, and the numeric switch to
+        elimination ``max_numeric_minors`` (:class:`DeterminantLimits`).
+
     Returns
     -------
     (numerator factors, denominator factors)
         Lists of ``ring`` elements whose products are the numerator and the
-        denominator.
+        denominator (``[ring.zero]`` for a numerator that vanishes because
+        ``b`` does not reach the output).
 
     Raises
     ------
     AnalysisError
         When ``det(A)`` is identically zero (a singular circuit) or a limit is exceeded.
+
+    Examples
+    --------
+    A lower-triangular ``A`` has one denominator factor per diagonal block:
+
+    >>> from sympy import ZZ
+    >>> from sympy.polys.rings import ring
+    >>> R, a, c, d = ring("a,c,d", ZZ)
+    >>> transfer_factors({(0, 0): a, (1, 0): c, (1, 1): d}, 2, {0: R.one}, {1: R.one}, R)
+    ([-c, 1], [a, d])
     """
     augmented = dict(entries)
     for row, value in excitation.items():

@@ -63,6 +63,36 @@ def exact_rational(value: Any, *, element: str | None = None) -> sympy.Rational:
 
     Floats go through their shortest round-trip decimal (``repr``), which is
     the number as written in the netlist for every value read from text.
+
+    Parameters
+    ----------
+    value
+        A sympy ``Rational`` (returned as is), an ``int``, a
+        :class:`fractions.Fraction`, or anything :func:`float` converts
+        (``float``, numpy scalars, a 0-d array).  SPICE text such as
+        ``"4.7k"`` must be read with :func:`circuitlab.values.parse_value`
+        first.
+    element
+        Designator the value belongs to, for the error message.
+
+    Returns
+    -------
+    sympy.Rational
+        Exact for ints, fractions and rationals; for floats the rational of
+        their shortest decimal representation.
+
+    Raises
+    ------
+    AnalysisError
+        When ``value`` is not a single number (a Monte Carlo batch, a list)
+        or is not finite.
+
+    Examples
+    --------
+    >>> exact_rational(1e-08)
+    1/100000000
+    >>> exact_rational(0.1)      # the decimal 0.1, not the binary double
+    1/10
     """
     if isinstance(value, sympy.Rational):
         return value

@@ -69,10 +69,33 @@ def second_order_parameters(a2: Any, a1: Any, a0: Any) -> tuple[Any, Any, Any]:
     ``Q = 1/(2 zeta) = sqrt(a0 a2) / a1``.  Symbolic coefficients give sympy
     expressions, numbers give floats.
 
+    Parameters
+    ----------
+    a2, a1, a0
+        Coefficients of ``s^2``, ``s`` and ``1`` (numbers or sympy
+        expressions; ``a2`` in s^2 and ``a1`` in s per unit of ``a0``).  If any
+        of them holds a symbol, all three are treated symbolically.
+
+    Returns
+    -------
+    (w0, zeta, Q)
+        Natural angular frequency in rad/s, damping ratio and quality factor
+        (floats, or sympy expressions for symbolic coefficients).  A numeric
+        ``a1 = 0`` gives ``Q = inf``.
+
+    Raises
+    ------
+    AnalysisError
+        For numeric coefficients with ``a2 = 0`` or ``a0 / a2 <= 0`` (real
+        roots of opposite signs: no natural frequency).
+
     Examples
     --------
     >>> second_order_parameters(1.0, 2.0, 4.0)
     (2.0, 0.5, 1.0)
+    >>> R, C = sympy.symbols("R C", positive=True)
+    >>> second_order_parameters(R**2 * C**2, 3 * R * C, 1)   # two RC sections, unbuffered
+    (1/(C*R), 3/2, 1/3)
     """
     if not _is_symbolic(a2, a1, a0):
         a2, a1, a0 = float(a2), float(a1), float(a0)
@@ -92,7 +115,33 @@ def second_order_parameters(a2: Any, a1: Any, a0: Any) -> tuple[Any, Any, Any]:
 
 
 def first_order_corner(a1: Any, a0: Any) -> Any:
-    """Corner frequency ``w0 = a0 / a1`` (rad/s) of ``a1 s + a0``."""
+    """Corner frequency ``w0 = a0 / a1`` (rad/s) of ``a1 s + a0``.
+
+    Parameters
+    ----------
+    a1, a0
+        Coefficients of ``s`` and ``1`` (numbers or sympy expressions).
+
+    Returns
+    -------
+    float or sympy.Expr
+        ``a0 / a1`` in rad/s (the magnitude of the real root ``-a0/a1``); a
+        float for numbers, a sympy expression when either coefficient holds a
+        symbol.
+
+    Raises
+    ------
+    ZeroDivisionError
+        For a numeric ``a1 = 0`` (not a first-order polynomial).
+
+    Examples
+    --------
+    >>> first_order_corner(1e-3, 1)          # R C = 1 ms
+    1000.0
+    >>> R, C = sympy.symbols("R C", positive=True)
+    >>> first_order_corner(R * C, 1)
+    1/(C*R)
+    """
     if not _is_symbolic(a1, a0):
         return float(a0) / float(a1)
     return sympy.sympify(a0) / sympy.sympify(a1)
@@ -245,6 +294,31 @@ def numeric_roots(coefficients: Sequence[float]) -> "np.ndarray":
     come from the companion matrix of the polynomial rescaled to unit
     geometric-mean root magnitude, then two Newton steps on the rescaled
     polynomial.  Sorted by magnitude, then imaginary part.
+
+    Parameters
+    ----------
+    coefficients
+        Real coefficients in descending powers of ``s``; leading zeros are
+        dropped.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex roots, one per degree (repeated roots repeated).  Nearly real
+        roots (``|im| <= 1e-10 |z|``) are returned as real and conjugate
+        pairs as exact conjugates.
+
+    Raises
+    ------
+    AnalysisError
+        For the zero polynomial.
+
+    Examples
+    --------
+    >>> numeric_roots([1, 3, 2])               # (s + 1)(s + 2)
+    array([-1.+0.j, -2.+0.j])
+    >>> numeric_roots([1, 0, 1, 0])            # s (s^2 + 1)
+    array([0.+0.j, 0.-1.j, 0.+1.j])
     """
     import numpy as np
 
@@ -499,10 +573,73 @@ def _sections_of(result: "TransferFunctionResult", side: str, symbolic: bool | N
 
 
 def denominator_sections(result: "TransferFunctionResult", *, symbolic: bool | None = None) -> tuple[Section, ...]:
-    """Sections of the denominator (the poles) of ``result``; see :func:`factorize`."""
+    """Sections of the denominator (the poles) of ``result``; see :func:`factorize`.
+
+    Parameters
+    ----------
+    result
+        A :class:`~circuitlab.symbolic.transfer.TransferFunctionResult`.
+    symbolic
+        Factor symbolically over the element symbols (default: when the result
+        is symbolic); with ``False`` a symbolic result is evaluated at its
+        netlist values and the sections come from the numeric roots.
+
+    Returns
+    -------
+    tuple of Section
+        The factors in ``s`` of the denominator, lowest order first (the
+        leading coefficient in ``s`` is not included; see :func:`factorize`).
+
+    Raises
+    ------
+    AnalysisError
+        When a symbolic factor is larger than :data:`MAX_FACTOR_TERMS`.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> from circuitlab.symbolic.transfer import transfer_function
+    >>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 1u\\n")
+    >>> h = transfer_function(rc, node="out", symbolic=True)
+    >>> denominator_sections(h)
+    (Section(coefficients=(C1*R1, 1), multiplicity=1),)
+    >>> denominator_sections(h, symbolic=False)[0].w0     # 1/(R1 C1) in rad/s
+    1000.0
+    """
     return _sections_of(result, "denominator", symbolic)
 
 
 def numerator_sections(result: "TransferFunctionResult", *, symbolic: bool | None = None) -> tuple[Section, ...]:
-    """Sections of the numerator (the zeros) of ``result``; see :func:`factorize`."""
+    """Sections of the numerator (the zeros) of ``result``; see :func:`factorize`.
+
+    Parameters
+    ----------
+    result
+        A :class:`~circuitlab.symbolic.transfer.TransferFunctionResult`.
+    symbolic
+        Factor symbolically over the element symbols (default: when the result
+        is symbolic); with ``False`` a symbolic result is evaluated at its
+        netlist values and the sections come from the numeric roots.
+
+    Returns
+    -------
+    tuple of Section
+        The factors in ``s`` of the numerator, lowest order first; empty when
+        the numerator does not depend on ``s`` (no finite zeros).
+
+    Raises
+    ------
+    AnalysisError
+        When a symbolic factor is larger than :data:`MAX_FACTOR_TERMS`.
+
+    Examples
+    --------
+    The RC high-pass ``s R1 C1 / (s R1 C1 + 1)`` has a zero at ``s = 0``:
+
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> from circuitlab.symbolic.transfer import transfer_function
+    >>> hp = Circuit.from_spice("hp\\nV1 in 0 ac 1\\nC1 in out 1u\\nR1 out 0 1k\\n")
+    >>> numerator_sections(transfer_function(hp, node="out", symbolic=True))
+    (Section(coefficients=(1, 0), multiplicity=1),)
+    """
     return _sections_of(result, "numerator", symbolic)

@@ -103,6 +103,22 @@ def normalized_sensitivity(y: Any, x: sympy.Symbol, *, simplify: bool = True) ->
     :func:`sympy.cancel`; other expressions (square roots of ``w0``,
     ``zeta``...) go through :func:`sympy.simplify`.
 
+    Parameters
+    ----------
+    y
+        The figure, a sympy expression (or a number, whose sensitivity is 0).
+    x
+        The sympy symbol ``y`` is differentiated by (an element value).
+    simplify
+        Simplify the result; ``False`` returns ``x * dy/dx / y`` as formed,
+        which is much cheaper for large expressions.
+
+    Returns
+    -------
+    sympy.Expr
+        ``S_x^y``: a fractional change ``dx/x`` changes ``y`` by
+        ``S dx/x``; ``0`` when ``y`` does not depend on ``x``.
+
     Examples
     --------
     >>> R2, R3, C = sympy.symbols("R2 R3 C", positive=True)
@@ -438,6 +454,45 @@ def sensitivities(
 
     Keyword options are those of :func:`sensitivity`; the keys of the returned
     dict are designators.
+
+    Parameters
+    ----------
+    result
+        A symbolic :class:`~circuitlab.symbolic.transfer.TransferFunctionResult`.
+    quantity
+        ``y``: one of :data:`QUANTITIES` (``"H"``, ``"magnitude"``, ``"w0"``,
+        ``"zeta"``, ``"Q"``, ``"pole"``).
+    parameters
+        Designators, symbol names or symbols to differentiate by; default
+        every element symbol of ``result`` (``result.symbols``), in its order.
+    **options
+        ``frequency`` (Hz), ``section``, ``pole``, ``values`` and
+        ``symbolic``, passed to :func:`sensitivity` for every parameter.
+
+    Returns
+    -------
+    dict of str to Sensitivity
+        Designator -> sensitivity, in the order of ``parameters``.
+
+    Raises
+    ------
+    TypeError
+        For an unknown keyword option.
+    AnalysisError
+        As :func:`sensitivity` (numeric result, unknown parameter or
+        quantity, undefined figure).
+
+    Examples
+    --------
+    The corner ``w0 = 1/(R1 C1)`` of an RC low-pass falls by 1 % when R1 or
+    C1 rises by 1 %:
+
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> from circuitlab.symbolic.transfer import transfer_function
+    >>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 1u\\n")
+    >>> h = transfer_function(rc, node="out", symbolic=True)
+    >>> {name: item.value for name, item in sensitivities(h, "w0").items()}
+    {'R1': -1.0, 'C1': -1.0}
     """
     unknown = set(options) - {"frequency", "section", "pole", "values", "symbolic"}
     if unknown:

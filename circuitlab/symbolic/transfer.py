@@ -333,6 +333,33 @@ def polynomial_text(polynomial: Any, *, numeric: bool | None = None) -> str:
     Coefficients of each power of ``s`` are parenthesized sums of monomials in
     the element symbols (``(C1*R1 + C1*R2 + C2*R2)*s``); numeric coefficients
     are written with ``repr(float)``.
+
+    Parameters
+    ----------
+    polynomial
+        A :class:`sympy.polys.rings.PolyElement` whose first generator is ``s``
+        (``result.ring_numerator`` / ``ring_denominator`` of a
+        :class:`TransferFunctionResult`).
+    numeric
+        Write the numbers as floats (``1000.0``); ``False`` writes exact
+        integers and fractions (``1/2``).  Default: floats when the ring has
+        no generator but ``s``, exact numbers otherwise.
+
+    Returns
+    -------
+    str
+        The polynomial, highest power of ``s`` first; ``"0"`` for the zero
+        polynomial.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 1u\\n")
+    >>> h = transfer_function(rc, node="out", symbolic=True)
+    >>> polynomial_text(h.ring_denominator)
+    'C1*R1*s + 1'
+    >>> polynomial_text(h.substitute().ring_denominator)   # 1/(R1 C1) = 1000 rad/s
+    's + 1000.0'
     """
     ring = polynomial.ring
     if numeric is None:
