@@ -36,3 +36,22 @@ def test_a_custom_sampler_and_a_distribution_in_a_mapping() -> None:
         parallel = monte_carlo(Circuit.from_spice(DIVIDER), mapping, DcOutput("out"), n=4000, seed=4,
                                chunk_size=700, executor=pool)
     assert np.array_equal(parallel.samples, result.samples)
+
+
+def test_cli_chunks_so_the_progress_bar_moves(tmp_path, capsys) -> None:
+    """One process: tasks of 8192 samples (a progress update every 8192); the samples do not
+    depend on it (same mean as explicit 65536-sample chunks, to the last bit for this RC)."""
+    import json
+
+    from circuitlab.cli.main import main
+
+    netlist = tmp_path / "rc.cir"
+    netlist.write_text("rc\nV1 in 0 ac 1\nR1 in out 1k\nC1 out 0 100n\n")
+    base = ["mc", str(netlist), "--node", "out", "--freq", "1k", "--tol", "R1=1%", "--tol", "C1=5%",
+            "--n", "20000", "--seed", "9", "--json"]
+    summaries = []
+    for extra in ([], ["--chunk-size", "65536"]):
+        assert main(base + extra) == 0
+        summaries.append(json.loads(capsys.readouterr().out.strip().splitlines()[-1]))
+    assert summaries[0]["chunk_size"] == 8192 and summaries[1]["chunk_size"] == 65536
+    assert summaries[0]["mean"] == summaries[1]["mean"] and summaries[0]["std"] == summaries[1]["std"]

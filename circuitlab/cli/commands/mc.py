@@ -62,7 +62,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lower", type=float, help="lower specification limit (yield)")
     parser.add_argument("--upper", type=float, help="upper specification limit (yield)")
     parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
-    parser.add_argument("--chunk-size", type=int, default=65536, help="samples per task (default 65536)")
+    parser.add_argument("--chunk-size", type=int,
+                        help="samples per task (default 8192 in one process, so the progress bar "
+                             "moves even for slow metrics; 65536 per task with --workers)")
     parser.add_argument("-o", "--output", help="write the samples as CSV here")
     parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                         help="progress bar on stderr (default: when stderr is a terminal)")
@@ -184,6 +186,9 @@ def run(args: argparse.Namespace) -> int:
             Progress = None
         if Progress is not None:
             bar = Progress(args.n, "mc", force=bool(args.progress))
+    chunk_size = args.chunk_size
+    if chunk_size is None:  # samples depend only on the seed and their index, not on this
+        chunk_size = 65536 if args.workers > 1 else 8192
     executor = None
     try:
         if args.workers > 1:
@@ -191,7 +196,7 @@ def run(args: argparse.Namespace) -> int:
 
             executor = ProcessPoolExecutor(args.workers)
         result = monte_carlo(
-            circuit, tolerances, metric, n=args.n, seed=args.seed, chunk_size=args.chunk_size,
+            circuit, tolerances, metric, n=args.n, seed=args.seed, chunk_size=chunk_size,
             executor=executor, method=args.method, limits=limits, ideal_opamps=args.ideal_opamps,
             keep_values=True if args.output else None,
             progress=(lambda done, total: bar.set(done)) if bar is not None else None)
