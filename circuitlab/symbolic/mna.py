@@ -48,6 +48,7 @@ __all__ = [
     "element_values",
     "build_mna",
     "exact_rational",
+    "as_sympy",
 ]
 
 #: the Laplace variable
@@ -84,8 +85,8 @@ def exact_rational(value: Any, *, element: str | None = None) -> sympy.Rational:
     Raises
     ------
     AnalysisError
-        When ``value`` is not a single number (a Monte Carlo batch, a list)
-        or is not finite.
+        When ``value`` is text, is not a single number (a Monte Carlo batch,
+        a list) or is not finite.
 
     Examples
     --------
@@ -100,6 +101,9 @@ def exact_rational(value: Any, *, element: str | None = None) -> sympy.Rational:
         return sympy.Integer(value)
     if isinstance(value, Fraction):
         return sympy.Rational(value.numerator, value.denominator)
+    if isinstance(value, (str, bytes)):
+        raise AnalysisError(f"value {value!r} is text: read SPICE numbers with "
+                            "circuitlab.values.parse_value first", element=element)
     try:
         number = float(value)
     except (TypeError, ValueError):
@@ -110,6 +114,55 @@ def exact_rational(value: Any, *, element: str | None = None) -> sympy.Rational:
         raise AnalysisError(f"value {number!r} is not finite", element=element)
     fraction = Fraction(repr(number))
     return sympy.Rational(fraction.numerator, fraction.denominator)
+
+
+def as_sympy(value: Any, *, what: str = "value") -> sympy.Basic:
+    """A number or sympy object as a sympy object, never parsing text.
+
+    Every value that enters the symbolic code from outside goes through here
+    instead of :func:`sympy.sympify`, which would parse (and evaluate) a
+    string such as ``"__import__('os')"``.
+
+    Parameters
+    ----------
+    value
+        A sympy object (returned as is), a Python or numpy number, a
+        :class:`fractions.Fraction`, or an object with a ``_sympy_`` method.
+    what
+        What ``value`` is, for the error message (``"y"``, ``"coefficient"``).
+
+    Returns
+    -------
+    sympy.Basic
+
+    Raises
+    ------
+    AnalysisError
+        For text (``str``/``bytes``) and for anything sympy cannot convert
+        without parsing (lists, arbitrary objects).
+
+    Examples
+    --------
+    >>> from fractions import Fraction
+    >>> as_sympy(Fraction(1, 3)) + as_sympy(2)
+    7/3
+    >>> as_sympy("4.7k", what="R1")
+    Traceback (most recent call last):
+    ...
+    circuitlab.errors.AnalysisError: R1 '4.7k' is text (str); ...
+    """
+    if isinstance(value, sympy.Basic):
+        return value
+    if isinstance(value, (str, bytes)):
+        raise AnalysisError(
+            f"{what} {value!r} is text ({type(value).__name__}); symbolic functions take numbers "
+            "or sympy expressions and never parse text (read SPICE numbers with "
+            "circuitlab.values.parse_value, build expressions with sympy.Symbol)")
+    try:
+        return sympy.sympify(value, strict=True)
+    except sympy.SympifyError:
+        raise AnalysisError(f"{what} {value!r} ({type(value).__name__}) is not a number or sympy "
+                            "expression") from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -321,7 +374,7 @@ def build_mna(flat: FlatCircuit, values: ElementSymbols) -> PolynomialMna:
     symbolic = bool(values.symbols)
     for name, store in collector.entries.items():
         for key, value in store.items():
-            value = sympy.sympify(value) if not isinstance(value, sympy.Basic) else value
+            value = as_sympy(value, what=f"{name} entry {key}")
             if value.has(sympy.pi):
                 if symbolic:
                     value = value.xreplace({sympy.pi: PI_SYMBOL})

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 import sympy
 
 from circuitlab.errors import AnalysisError
-from circuitlab.symbolic.mna import LAPLACE, PI_SYMBOL
+from circuitlab.symbolic.mna import LAPLACE, PI_SYMBOL, as_sympy
 
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
@@ -87,7 +87,8 @@ def second_order_parameters(a2: Any, a1: Any, a0: Any) -> tuple[Any, Any, Any]:
     ------
     AnalysisError
         For numeric coefficients with ``a2 = 0`` or ``a0 / a2 <= 0`` (real
-        roots of opposite signs: no natural frequency).
+        roots of opposite signs: no natural frequency), and for text
+        coefficients (never parsed).
 
     Examples
     --------
@@ -97,6 +98,7 @@ def second_order_parameters(a2: Any, a1: Any, a0: Any) -> tuple[Any, Any, Any]:
     >>> second_order_parameters(R**2 * C**2, 3 * R * C, 1)   # two RC sections, unbuffered
     (1/(C*R), 3/2, 1/3)
     """
+    a2, a1, a0 = (as_sympy(v, what="coefficient") for v in (a2, a1, a0))
     if not _is_symbolic(a2, a1, a0):
         a2, a1, a0 = float(a2), float(a1), float(a0)
         if a2 == 0:
@@ -107,7 +109,6 @@ def second_order_parameters(a2: Any, a1: Any, a0: Any) -> tuple[Any, Any, Any]:
         zeta = a1 / (2 * math.sqrt(a0 * a2)) if a0 * a2 > 0 else math.inf
         q = 1 / (2 * zeta) if zeta else math.inf
         return w0, zeta, q
-    a2, a1, a0 = (sympy.sympify(v) for v in (a2, a1, a0))
     w0 = sympy.sqrt(a0 / a2)
     zeta = a1 / (2 * sympy.sqrt(a0 * a2))
     q = sympy.sqrt(a0 * a2) / a1
@@ -133,6 +134,8 @@ def first_order_corner(a1: Any, a0: Any) -> Any:
     ------
     ZeroDivisionError
         For a numeric ``a1 = 0`` (not a first-order polynomial).
+    AnalysisError
+        For text coefficients (never parsed).
 
     Examples
     --------
@@ -142,9 +145,10 @@ def first_order_corner(a1: Any, a0: Any) -> Any:
     >>> first_order_corner(R * C, 1)
     1/(C*R)
     """
+    a1, a0 = as_sympy(a1, what="coefficient"), as_sympy(a0, what="coefficient")
     if not _is_symbolic(a1, a0):
         return float(a0) / float(a1)
-    return sympy.sympify(a0) / sympy.sympify(a1)
+    return a0 / a1
 
 
 @dataclass(frozen=True)
@@ -209,7 +213,8 @@ class Section:
     def polynomial(self) -> Any:
         """The section as a sympy expression in ``s``."""
         n = self.order
-        return sum((sympy.sympify(c) * LAPLACE ** (n - k) for k, c in enumerate(self.coefficients)),
+        return sum((as_sympy(c, what="coefficient") * LAPLACE ** (n - k)
+                    for k, c in enumerate(self.coefficients)),
                    sympy.Integer(0))
 
     def roots(self) -> tuple[Any, ...]:
@@ -280,11 +285,11 @@ class Factorization:
         def product(sections: tuple[Section, ...]) -> Any:
             total = sympy.Integer(1)
             for section in sections:
-                lead = sympy.sympify(section.coefficients[0])
+                lead = as_sympy(section.coefficients[0], what="coefficient")
                 total *= (section.polynomial / lead) ** section.multiplicity
             return total
 
-        return sympy.sympify(self.gain) * product(self.numerator) / product(self.denominator)
+        return as_sympy(self.gain, what="gain") * product(self.numerator) / product(self.denominator)
 
 
 def numeric_roots(coefficients: Sequence[float]) -> "np.ndarray":
@@ -556,7 +561,7 @@ def factorize(result: "TransferFunctionResult", *, symbolic: bool | None = None)
     lead_d, denominator = polynomial_sections(result.ring_denominator, symbolic=symbolic,
                                               hints=result.denominator_hints)
     if symbolic:
-        gain = sympy.cancel(sympy.sympify(lead_n) / lead_d)
+        gain = sympy.cancel(as_sympy(lead_n, what="leading coefficient") / lead_d)
     else:
         gain = lead_n / lead_d
     return Factorization(gain, numerator, denominator)

@@ -40,7 +40,7 @@ import sympy
 from sympy.polys.domains import QQ
 
 from circuitlab.errors import AnalysisError
-from circuitlab.symbolic.mna import LAPLACE, PI_RATIONAL, PI_SYMBOL, exact_rational
+from circuitlab.symbolic.mna import LAPLACE, PI_RATIONAL, PI_SYMBOL, as_sympy, exact_rational
 from circuitlab.symbolic.sections import Section, factorize
 from circuitlab.symbolic.transfer import GCD_TERM_LIMIT, TransferFunctionResult
 
@@ -107,6 +107,7 @@ def normalized_sensitivity(y: Any, x: sympy.Symbol, *, simplify: bool = True) ->
     ----------
     y
         The figure, a sympy expression (or a number, whose sensitivity is 0).
+        Text is refused, never parsed.
     x
         The sympy symbol ``y`` is differentiated by (an element value).
     simplify
@@ -119,13 +120,22 @@ def normalized_sensitivity(y: Any, x: sympy.Symbol, *, simplify: bool = True) ->
         ``S_x^y``: a fractional change ``dx/x`` changes ``y`` by
         ``S dx/x``; ``0`` when ``y`` does not depend on ``x``.
 
+    Raises
+    ------
+    AnalysisError
+        When ``y`` is text or not convertible to sympy, or ``x`` is not a
+        sympy symbol.
+
     Examples
     --------
     >>> R2, R3, C = sympy.symbols("R2 R3 C", positive=True)
     >>> normalized_sensitivity(1 / sympy.sqrt(R2 * R3 * C**2), R2)
     -1/2
     """
-    y = sympy.sympify(y)
+    y = as_sympy(y, what="y")
+    if not isinstance(x, sympy.Symbol):
+        raise AnalysisError(f"x must be a sympy Symbol (an element value), not {type(x).__name__} "
+                            f"{x!r}; text is never parsed")
     expression = x * sympy.diff(y, x) / y
     if not simplify:
         return expression
@@ -284,7 +294,8 @@ def _choose_section(result: TransferFunctionResult, section: Any, quantity: str,
 
 
 def _section_pole(section: Section, point: Mapping[sympy.Symbol, Any]) -> complex:
-    coefficients = [complex(sympy.sympify(c).xreplace(dict(point))) for c in section.coefficients]
+    coefficients = [complex(as_sympy(c, what="section coefficient").xreplace(dict(point)))
+                    for c in section.coefficients]
     if section.order == 1:
         return -coefficients[1] / coefficients[0]
     a2, a1, a0 = coefficients
@@ -433,7 +444,7 @@ def _symbolic_pole_sensitivity(result: TransferFunctionResult, symbol: sympy.Sym
     best, distance = None, math.inf
     for root in roots:
         try:
-            number = complex(sympy.sympify(root).xreplace(substitution))
+            number = complex(as_sympy(root, what="pole").xreplace(substitution))
         except (TypeError, ValueError):
             continue
         if abs(number - pole) < distance:

@@ -44,6 +44,7 @@ from circuitlab.symbolic.mna import (
     LAPLACE,
     PI_RATIONAL,
     PI_SYMBOL,
+    as_sympy,
     build_mna,
     element_values,
     exact_rational,
@@ -876,12 +877,12 @@ class TransferFunctionResult:
 def _ground_expression(value: Any) -> Any:
     if hasattr(value, "as_expr"):
         return _to_expression(value)
-    return sympy.sympify(QQ.to_sympy(value)) if not isinstance(value, int) else sympy.Integer(value)
+    return QQ.to_sympy(value) if not isinstance(value, int) else sympy.Integer(value)
 
 
 def _polynomials_of(expression: Any, generators: Sequence[sympy.Symbol]) -> tuple[Any, Any]:
     """Numerator and denominator ring polynomials of a rational sympy expression in ``s``."""
-    expression = sympy.sympify(expression).xreplace({sympy.pi: PI_SYMBOL})
+    expression = as_sympy(expression, what="expression").xreplace({sympy.pi: PI_SYMBOL})
     numerator, denominator = sympy.fraction(sympy.together(expression))
     free = (numerator.free_symbols | denominator.free_symbols) - {LAPLACE}
     ordered = [g for g in generators[1:] if g in free]
