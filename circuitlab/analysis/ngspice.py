@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from circuitlab.errors import AnalysisError, EngineError
+from circuitlab.errors import AnalysisError, CircuitlabError, EngineError
 from circuitlab.netlist.circuit import Circuit, FlatCircuit, is_ground
 
 __all__ = [
@@ -95,12 +95,55 @@ def ngspice_version() -> str:
     return match.group() if match else "ngspice (unknown version)"
 
 
+def _inline_pwl_files(circuit: Circuit) -> Circuit:
+    """``PWL(file=...)`` sources with the file's points written inline (ngspice has no file option).
+
+    The file is found as the builtin engine finds it
+    (:func:`circuitlab.analysis.waveforms.compile_waveform`): next to the
+    netlist first, then relative to the working folder.
+    """
+    from circuitlab.analysis.waveforms import read_pwl_file
+    from circuitlab.expressions import Expression
+
+    source = circuit.source
+    base = Path(source).resolve().parent if source and Path(source).is_file() else None
+
+    def inline(element: Any) -> Any:
+        waveform = getattr(element, "waveform", None)
+        if waveform is None or waveform.function.upper() != "PWL":
+            return element
+        names = [value for key, value in waveform.options if key.lower() == "file"]
+        if not names:
+            return element
+        path = Path(names[0])
+        if not path.is_absolute() and base is not None:
+            candidate = base / path
+            if candidate.exists() or not path.exists():
+                path = candidate
+        try:
+            times, values = read_pwl_file(path)
+        except CircuitlabError as error:
+            raise error.located(element=element.name) from None
+        points = tuple(Expression.constant(float(x)) for pair in zip(times, values) for x in pair)
+        options = tuple((k, v) for k, v in waveform.options if k.lower() != "file")
+        return replace(element, waveform=replace(waveform, arguments=points, options=options))
+
+    elements = tuple(inline(e) for e in circuit.elements)
+    subcircuits = tuple(replace(s, elements=tuple(inline(e) for e in s.elements))
+                        for s in circuit.subcircuits)
+    if elements == circuit.elements and subcircuits == circuit.subcircuits:
+        return circuit
+    return replace(circuit, elements=elements, subcircuits=subcircuits)
+
+
 def ngspice_deck(circuit: Circuit, control: Sequence[str]) -> str:
     """The netlist ngspice runs: the circuit's own text, its analyses replaced by ``control``.
 
     Analysis and output cards (``.ac``, ``.tran``, ``.print``, ``.meas``...) and
     ``.control`` blocks of the circuit are dropped; ``.ic``, ``.nodeset``,
-    ``.options``, ``.temp`` and ``.global`` are kept.
+    ``.options``, ``.temp`` and ``.global`` are kept.  ``PWL(file=...)``
+    sources are written with the file's points inline (ngspice 39 reads no
+    PWL file).
 
     Parameters
     ----------
@@ -115,6 +158,7 @@ def ngspice_deck(circuit: Circuit, control: Sequence[str]) -> str:
     str
         The deck text, ending in ``.end``.
     """
+    circuit = _inline_pwl_files(circuit)
     kept = tuple(d for d in circuit.directives
                  if d.split(None, 1)[0].lower() in _KEPT_DIRECTIVES)
     text = replace(circuit, directives=kept).to_spice().rstrip("\n")
