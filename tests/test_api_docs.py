@@ -31,36 +31,10 @@ import pytest
 
 import circuitlab
 
-# Files still being written by the symbolic and transient helpers (their owners document them);
-# listed one by one so that any other undocumented name still fails.  Remove an entry once fixed.
-ALLOWED: dict[str, str] = {
-    # transient helper: tran*, nonlinear, dc_sweep, waveforms, devices, results_time, csv_*, models/
-    "circuitlab.analysis.csv_format.format_columns": "transient helper, in progress",
-    "circuitlab.analysis.csv_format.interpolate_columns": "transient helper, in progress",
-    "circuitlab.analysis.csv_kernel.format_table": "transient helper, in progress",
-    "circuitlab.analysis.dc_sweep.parse_sweep": "transient helper, in progress",
-    "circuitlab.analysis.devices.clamp_current": "transient helper, in progress",
-    "circuitlab.analysis.devices.diode_charge": "transient helper, in progress",
-    "circuitlab.analysis.devices.diode_current": "transient helper, in progress",
-    "circuitlab.analysis.devices.drive_current": "transient helper, in progress",
-    "circuitlab.analysis.devices.evaluate_port": "transient helper, in progress",
-    "circuitlab.analysis.devices.limit_port": "transient helper, in progress",
-    "circuitlab.analysis.devices.pnjlim": "transient helper, in progress",
-    "circuitlab.analysis.nonlinear.NonlinearSystem.port_count": "transient helper, in progress",
-    "circuitlab.analysis.nonlinear.NonlinearSystem.size": "transient helper, in progress",
-    "circuitlab.analysis.nonlinear.circuit_env": "transient helper, in progress",
-    "circuitlab.analysis.results_time.signal_key": "transient helper, in progress",
-    "circuitlab.analysis.tran.parse_initial_conditions": "transient helper, in progress",
-    "circuitlab.analysis.tran.parse_tran_directive": "transient helper, in progress",
-    "circuitlab.analysis.waveforms.WaveformSpec.name": "transient helper, in progress",
-    "circuitlab.analysis.waveforms.constant": "transient helper, in progress",
-    "circuitlab.analysis.waveforms.pack_waveforms": "transient helper, in progress",
-    "circuitlab.analysis.waveforms.pwl_from_arrays": "transient helper, in progress",
-    "circuitlab.analysis.waveforms.read_pwl_file": "transient helper, in progress",
-    "circuitlab.models.diodes.from_parameters": "transient helper, in progress",
-    "circuitlab.models.diodes.lookup": "transient helper, in progress",
-    "circuitlab.models.opamps.lookup": "transient helper, in progress",
-}
+# Documentation debts of files still being written, listed one by one so that any other
+# undocumented name still fails.  Empty: every public name is documented; a helper that must add
+# an entry names the file's owner and removes it once fixed.
+ALLOWED: dict[str, str] = {}
 
 
 def public_modules() -> list[str]:

@@ -125,8 +125,33 @@ def _format(table, buffer):
 
 
 def format_table(table: np.ndarray) -> str:
-    """CSV body of a 2-D float array (numbers as ``%.10g``)."""
+    """CSV body of a 2-D float array (numbers as ``%.10g``).
+
+    Parameters
+    ----------
+    table
+        Array of shape ``(rows, columns)``, converted to contiguous float64.
+
+    Returns
+    -------
+    str
+        One line per row, numbers separated by commas, every line ending in a
+        newline; ``NaN`` and ``inf`` / ``-inf`` for non-finite values, as
+        :func:`circuitlab.analysis.csv_format.format_columns` writes them.
+
+    Raises
+    ------
+    ValueError
+        When ``table`` is not 2-D.
+
+    Examples
+    --------
+    >>> format_table(np.array([[0.0, 0.5], [1e-5, -2.0], [np.nan, 123456789012.0]]))
+    '0,0.5\\n1e-05,-2\\nNaN,1.23456789e+11\\n'
+    """
     table = np.ascontiguousarray(table, dtype=float)
+    if table.ndim != 2:
+        raise ValueError("format_table needs a 2-D array")
     buffer = np.empty(table.size * 18 + table.shape[0] + 16, dtype=np.uint8)
     length = _format(table, buffer)
     return buffer[:length].tobytes().decode("ascii")

@@ -27,7 +27,36 @@ __all__ = ["DcSweepResult", "dc_sweep", "parse_sweep"]
 
 
 def parse_sweep(sweep: str | tuple[str, Any]) -> tuple[str, np.ndarray, bool]:
-    """``"NAME=start:stop:points[:log]"`` or ``(NAME, values)`` -> ``(name, values, logarithmic)``."""
+    """``"NAME=start:stop:points[:log]"`` or ``(NAME, values)`` -> ``(name, values, logarithmic)``.
+
+    The same reader as :func:`circuitlab.analysis.ngspice.parse_sweep`, so a
+    sweep means the same points in both engines.
+
+    Parameters
+    ----------
+    sweep
+        Text ``NAME=start:stop:points`` (``points`` values from start to stop
+        inclusive, linear; ``:log`` for a geometric grid with start and stop
+        > 0; numbers may carry SPICE suffixes), or a pair of a name and
+        explicit finite values.
+
+    Returns
+    -------
+    (name, values, logarithmic)
+        The swept name as written, a 1-D float array of the points and
+        whether the grid is logarithmic.
+
+    Raises
+    ------
+    AnalysisError
+        For malformed text or values (the message quotes the text).
+
+    Examples
+    --------
+    >>> name, values, logarithmic = parse_sweep("R4=1k:100k:3:log")
+    >>> name, values.tolist(), logarithmic
+    ('R4', [1000.0, 10000.0, 100000.0], True)
+    """
     from circuitlab.analysis.ngspice import parse_sweep as parse
 
     return parse(sweep)

@@ -118,10 +118,12 @@ class NonlinearSystem:
 
     @property
     def size(self) -> int:
+        """Number ``n`` of unknowns (node voltages, branch currents, internal nodes)."""
         return self.G.shape[0]
 
     @property
     def port_count(self) -> int:
+        """Number ``P`` of nonlinear ports (columns of :attr:`injection`)."""
         return len(self.ports)
 
     def rhs(self, values: np.ndarray) -> np.ndarray:
@@ -200,7 +202,36 @@ class _DenseStamper:
 
 
 def circuit_env(circuit: Any) -> dict[str, Any]:
-    """Global ``.param`` values of ``circuit`` (numeric)."""
+    """Global ``.param`` values of ``circuit`` (numeric).
+
+    The environment in which waveform arguments, ``.ic`` values and
+    ``.model`` parameters written as expressions are evaluated.
+
+    Parameters
+    ----------
+    circuit
+        A :class:`~circuitlab.netlist.circuit.Circuit` (its top-level
+        ``.param`` cards are used; subcircuit parameters are not).
+
+    Returns
+    -------
+    dict
+        Lower-case parameter name -> float, evaluated in dependency order;
+        empty without ``.param`` cards.
+
+    Raises
+    ------
+    ValueParseError
+        For an expression that cannot be evaluated (unknown name, circular
+        definitions), naming the ``.param``.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> c = Circuit.from_spice("t\\n.param rload=2k gain={rload/1k}\\nV1 a 0 1\\nR1 a 0 {rload}\\n")
+    >>> circuit_env(c)
+    {'rload': 2000.0, 'gain': 2.0}
+    """
     if not circuit.params:
         return {}
     from circuitlab.netlist.flatten import _Evaluator

@@ -25,7 +25,27 @@ __all__ = ["TransientResult", "DcSweepResult", "signal_key"]
 
 
 def signal_key(name: str) -> str:
-    """Normalized signal name: ``"env"`` -> ``"v(env)"``, ``"V(Env)"`` -> ``"v(env)"``."""
+    """Normalized signal name: ``"env"`` -> ``"v(env)"``, ``"V(Env)"`` -> ``"v(env)"``.
+
+    Signals of the time-domain results are keyed by this form, so node names
+    and SPICE-style names find the same column regardless of case.
+
+    Parameters
+    ----------
+    name
+        A node name (``"out"``, ``"X1.a"``) or a signal written
+        ``v(node)`` / ``i(source)``, any case; surrounding blanks are ignored.
+
+    Returns
+    -------
+    str
+        Lower-case ``v(node)`` or ``i(name)``; a bare name is a node voltage.
+
+    Examples
+    --------
+    >>> signal_key("V(Env)"), signal_key(" i(V1) "), signal_key("X1.OUT")
+    ('v(env)', 'i(v1)', 'v(x1.out)')
+    """
     text = str(name).strip().lower()
     if len(text) > 3 and text[1] == "(" and text.endswith(")") and text[0] in "vi":
         return text

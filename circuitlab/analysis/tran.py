@@ -51,7 +51,36 @@ _NUMBER = r"[^\s=()]+"
 
 
 def parse_tran_directive(directives: Sequence[str]) -> dict[str, Any]:
-    """``.tran tstep tstop [tstart [tmax]] [uic]`` of a netlist as ``{"step", "stop", ...}``."""
+    """``.tran tstep tstop [tstart [tmax]] [uic]`` of a netlist as ``{"step", "stop", ...}``.
+
+    Parameters
+    ----------
+    directives
+        The dot-cards of a netlist (``circuit.directives``), each one card as
+        text; cards other than ``.tran`` are skipped, and only the first
+        ``.tran`` is read.
+
+    Returns
+    -------
+    dict
+        ``step`` (output step, s), ``stop`` (s) and ``uic`` (bool), plus
+        ``start`` (s) and ``max_step`` (s) when given: keyword arguments of
+        :func:`transient`.  Empty when there is no ``.tran`` card.
+
+    Raises
+    ------
+    NetlistError
+        When the card has fewer than two numbers.
+    ValueParseError
+        For a field that is not a SPICE number.
+
+    Examples
+    --------
+    >>> parse_tran_directive([".options reltol=1e-4", ".tran 10u 5m 0 1u uic"])
+    {'step': 1e-05, 'stop': 0.005, 'uic': True, 'start': 0.0, 'max_step': 1e-06}
+    >>> parse_tran_directive([".op"])
+    {}
+    """
     from circuitlab.values import parse_value
 
     for card in directives:
@@ -73,7 +102,35 @@ def parse_tran_directive(directives: Sequence[str]) -> dict[str, Any]:
 
 
 def parse_initial_conditions(directives: Sequence[str], env: Mapping[str, Any] | None = None) -> dict[str, float]:
-    """Node voltages of the ``.ic v(node)=value ...`` cards (node names as written)."""
+    """Node voltages of the ``.ic v(node)=value ...`` cards (node names as written).
+
+    Parameters
+    ----------
+    directives
+        The dot-cards of a netlist (``circuit.directives``); every ``.ic``
+        card is read, a later value of a node replacing an earlier one.
+    env
+        ``.param`` values (:func:`~circuitlab.analysis.nonlinear.circuit_env`)
+        for values written as expressions ``{...}``.
+
+    Returns
+    -------
+    dict of str to float
+        Node name (as written in the card) -> initial voltage (V).
+
+    Raises
+    ------
+    NetlistError
+        For an ``.ic`` card that is not a list of ``v(node)=value``.
+    ValueParseError
+        For an expression that cannot be evaluated (e.g. an unknown
+        ``.param``).
+
+    Examples
+    --------
+    >>> parse_initial_conditions([".ic v(out)=1.5 V(In)={vdd/2}"], {"vdd": 5.0})
+    {'out': 1.5, 'In': 2.5}
+    """
     from circuitlab.expressions import Expression
     from circuitlab.values import try_parse_value
 

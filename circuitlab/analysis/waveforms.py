@@ -211,6 +211,7 @@ class WaveformSpec:
 
     @property
     def name(self) -> str:
+        """SPICE name of the kind: ``"DC"``, ``"SIN"``, ``"PULSE"`` or ``"PWL"``."""
         return _KIND_NAMES[self.kind]
 
     def value(self, time: float | np.ndarray) -> float | np.ndarray:
@@ -255,7 +256,25 @@ class WaveformSpec:
 
 
 def constant(value: float) -> WaveformSpec:
-    """A constant (DC) waveform."""
+    """A constant (DC) waveform.
+
+    Parameters
+    ----------
+    value
+        The source value at every time (V for a voltage source, A for a
+        current source).
+
+    Returns
+    -------
+    WaveformSpec
+        Of kind ``CONSTANT``, with ``value`` as its first parameter.
+
+    Examples
+    --------
+    >>> spec = constant(2.5)
+    >>> spec.name, spec.value(1.0), spec.next_breakpoint(0.0)
+    ('DC', 2.5, inf)
+    """
     return WaveformSpec(CONSTANT, (float(value),) + (0.0,) * (PARAMETER_COUNT - 1))
 
 
@@ -264,11 +283,45 @@ def pwl_from_arrays(time: Sequence[float] | np.ndarray, values: Sequence[float] 
                     sampled: bool = True) -> WaveformSpec:
     """A PWL waveform from arrays of times (s, non-decreasing) and values.
 
+    Linear between the points, constant before the first and after the last
+    one (as SPICE ``PWL``).
+
+    Parameters
+    ----------
+    time
+        Time points (s), non-decreasing (a repeated time makes a step).
+    values
+        Source values at the time points (V or A), as many as ``time``.
+    delay
+        Shift of the whole waveform (s), SPICE ``td=``.
+    repeat
+        Time inside the table (s, ``time[0] <= repeat < time[-1]``) from which
+        the waveform repeats after its last point, SPICE ``r=``; ``None``: no
+        repetition.
+    sampled
+        The points are samples (a recording, a file): they end time steps but
+        do not restart the integration at first order, as the corners of an
+        inline ``PWL(...)`` (``sampled=False``) do.
+
+    Returns
+    -------
+    WaveformSpec
+        Of kind ``PWL``, holding read-only copies of the arrays.
+
+    Raises
+    ------
+    AnalysisError
+        For empty or mismatched arrays, non-finite numbers, decreasing times
+        or a ``repeat`` outside the table.
+
     Examples
     --------
     >>> spec = pwl_from_arrays([0, 1e-3], [0, 1])
     >>> spec.value(0.5e-3)
     0.5
+    >>> triangle = pwl_from_arrays([0, 1e-3, 2e-3], [0, 1, 0], repeat=0.0)
+    >>> triangle.value([2.5e-3, 3e-3, 4.5e-3])     # repeats every 2 ms
+    array([0.5, 1. , 0.5])
     """
     times = np.asarray(time, dtype=float).ravel()
     data = np.asarray(values, dtype=float).ravel()
@@ -287,7 +340,40 @@ def pwl_from_arrays(time: Sequence[float] | np.ndarray, values: Sequence[float] 
 
 
 def read_pwl_file(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
-    """Read a two-column (time, value) text file; raises :class:`NetlistError` on bad lines."""
+    """Read a two-column (time, value) text file; raises :class:`NetlistError` on bad lines.
+
+    Columns are separated by whitespace or commas; ``#``, ``*`` and ``;``
+    start comments and blank lines are skipped.  Columns beyond the second
+    are ignored.
+
+    Parameters
+    ----------
+    path
+        The file (as named by ``PWL(file=...)`` after resolving it next to
+        the netlist).
+
+    Returns
+    -------
+    (times, values)
+        Two 1-D float arrays: times (s) and source values (V or A), unchecked
+        (:func:`pwl_from_arrays` validates them).
+
+    Raises
+    ------
+    NetlistError
+        When the file cannot be read, or a line has fewer than two columns
+        or a field that is not a plain number (with the file and line).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> folder = tempfile.TemporaryDirectory()
+    >>> path = pathlib.Path(folder.name) / "ramp.txt"
+    >>> _ = path.write_text("# t, v\\n0, 0\\n1e-3, 2.5\\n")
+    >>> read_pwl_file(path)
+    (array([0.   , 0.001]), array([0. , 2.5]))
+    >>> folder.cleanup()
+    """
     path = Path(path)
     try:
         text = path.read_text()
@@ -446,7 +532,28 @@ class PackedWaveforms:
 
 
 def pack_waveforms(specs: Sequence[WaveformSpec]) -> PackedWaveforms:
-    """Concatenate waveform specs into the arrays the kernel reads."""
+    """Concatenate waveform specs into the arrays the kernel reads.
+
+    Parameters
+    ----------
+    specs
+        One :class:`WaveformSpec` per independent source, in source order.
+
+    Returns
+    -------
+    PackedWaveforms
+        Per source: ``kind``, the eight ``parameters``, ``offset`` and
+        ``length`` of its PWL table in the shared ``times``/``values`` arrays,
+        and ``reset`` (1 if its corners restart the integration: SIN, PULSE
+        and inline PWL).  ``times``/``values`` hold a single zero when no
+        source has a table (the arrays are never empty).
+
+    Examples
+    --------
+    >>> packed = pack_waveforms([constant(1.0), pwl_from_arrays([0, 1e-3], [0, 2])])
+    >>> packed.kind.tolist(), packed.offset.tolist(), packed.length.tolist(), packed.reset.tolist()
+    ([0, 3], [0, 0], [0, 2], [0, 0])
+    """
     count = len(specs)
     kind = np.zeros(count, dtype=np.int64)
     parameters = np.zeros((count, PARAMETER_COUNT))

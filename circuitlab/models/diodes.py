@@ -177,10 +177,36 @@ def _matched_breakdown(bv: float, ibv: float, saturation: float, vt: float, vte:
 def from_parameters(name: str, parameters: Mapping[str, float]) -> DiodeModel:
     """A :class:`DiodeModel` from SPICE parameter names (case-insensitive).
 
+    Parameters
+    ----------
+    name
+        Model name (as on the ``.model`` card), kept in the model and used in
+        messages.
+    parameters
+        SPICE parameter name -> value in SI units (``IS``, ``N``, ``RS``,
+        ``CJO``, ``VJ``, ``M``, ``TT``, ``BV``, ``IBV``, ``FC``; aliases
+        ``CJ0``/``CJ``, ``PB``, ``MJ``; ``LEVEL=1``; ``IAVE``/``VPK`` are
+        ignored).  Missing parameters take the ngspice defaults.
+
+    Returns
+    -------
+    DiodeModel
+
     Raises
     ------
     NetlistError
-        Naming every unsupported parameter.
+        Naming every unsupported parameter (or a ``LEVEL`` other than 1),
+        and for out-of-range values (``IS <= 0``, ``M >= 1``...).
+
+    Examples
+    --------
+    >>> model = from_parameters("DX", {"is": 1e-12, "n": 2, "cj0": 1e-12})
+    >>> model.saturation_current, model.emission_coefficient, model.junction_capacitance
+    (1e-12, 2.0, 1e-12)
+    >>> from_parameters("DX", {"IKF": 1, "XTI": 3})
+    Traceback (most recent call last):
+    ...
+    circuitlab.errors.NetlistError: .model DX: diode model DX: unsupported parameters IKF, XTI ...
     """
     values: dict[str, Any] = {}
     unsupported = []
@@ -216,7 +242,24 @@ DIODE_LIBRARY["1N4148"] = DIODE_LIBRARY["D1N4148"]
 
 
 def lookup(name: str) -> DiodeModel | None:
-    """The preset diode called ``name`` (case-insensitive), or ``None``."""
+    """The preset diode called ``name`` (case-insensitive), or ``None``.
+
+    Parameters
+    ----------
+    name
+        Model name as a netlist uses it (``"1N4148"``, ``"D1N4148"``).
+
+    Returns
+    -------
+    DiodeModel or None
+        The entry of :data:`DIODE_LIBRARY`, or ``None`` if there is no preset
+        of that name.
+
+    Examples
+    --------
+    >>> lookup("1n4148").saturation_current, lookup("1N4001") is None
+    (2.52e-09, True)
+    """
     return DIODE_LIBRARY.get(name.upper())
 
 

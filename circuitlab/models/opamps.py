@@ -89,5 +89,24 @@ LIBRARY: dict[str, OpAmpModel] = {
 
 
 def lookup(name: str) -> OpAmpModel | None:
-    """The library model called ``name`` (case-insensitive), or ``None``."""
+    """The library model called ``name`` (case-insensitive), or ``None``.
+
+    Parameters
+    ----------
+    name
+        Subcircuit name as an ``X`` instance uses it (``"TL074"``,
+        ``"opamp_1pole"``).
+
+    Returns
+    -------
+    OpAmpModel or None
+        The entry of :data:`LIBRARY`, or ``None`` if ``name`` is not a library
+        op-amp (the netlist must then define the subcircuit).
+
+    Examples
+    --------
+    >>> model = lookup("tl074")
+    >>> model.level, model.defaults["GBW"], lookup("LM358") is None
+    ('limited', 3000000.0, True)
+    """
     return LIBRARY.get(name.upper())
