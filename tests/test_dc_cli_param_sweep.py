@@ -44,3 +44,20 @@ def test_force_sweep_matches_ngspice(tmp_path) -> None:
     builtin, ngspice = _sweep(tmp_path, "builtin"), _sweep(tmp_path, "ngspice")
     np.testing.assert_allclose(ngspice[:, 0], builtin[:, 0], rtol=1e-9)
     assert np.max(np.abs(ngspice[:, 1] - builtin[:, 1])) < 1e-6
+
+
+@needs_ngspice
+@pytest.mark.ngspice
+def test_ngspice_dc_takes_nodes_like_dc_sweep() -> None:
+    from circuitlab.analysis.dc_sweep import dc_sweep
+    from circuitlab.analysis.ngspice import ngspice_dc
+    from circuitlab.netlist.circuit import Circuit
+
+    divider = Circuit.from_spice("div\nV1 in 0 1\nR1 in out 1k\nR2 out 0 3k\n")
+    result = ngspice_dc(divider, sweep="V1=0:2:5", nodes=["out", "i(V1)"])
+    reference = dc_sweep(divider, sweep="V1=0:2:5", nodes=["out", "i(V1)"])
+    assert result.names == reference.names == ("v(out)", "i(v1)")
+    np.testing.assert_allclose(result["out"], 0.75 * result.values, atol=1e-12)
+    np.testing.assert_allclose(result["i(V1)"], reference["i(V1)"], atol=1e-15)
+    with pytest.raises(TypeError, match="not both"):
+        ngspice_dc(divider, sweep="V1=0:2:5", nodes=["out"], node="out")

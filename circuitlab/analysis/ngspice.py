@@ -650,6 +650,7 @@ def ngspice_dc(
     circuit: Circuit,
     *,
     sweep: str | tuple[str, Any],
+    nodes: str | Sequence[str] | None = None,
     node: str | Sequence[str] | None = None,
     timeout: float = DEFAULT_TIMEOUT,
 ):
@@ -662,9 +663,12 @@ def ngspice_dc(
     sweep
         ``"NAME=start:stop:points[:log]"`` or ``(NAME, values)``; NAME is a
         top-level independent source (its DC value is swept) or a ``.param``.
-    node
+    nodes
         Node name(s) to return (``"out"``, ``"v(out)"``) or branch currents
-        (``"i(V1)"``); default every node voltage.
+        (``"i(V1)"``); default every node voltage (as
+        :func:`circuitlab.analysis.dc_sweep.dc_sweep`).
+    node
+        Older spelling of ``nodes``.
     timeout
         Seconds before the run is stopped.
 
@@ -675,10 +679,16 @@ def ngspice_dc(
         source runs ngspice's own ``dc`` command (each point starts from the
         previous solution); logarithmic sweeps, explicit values and
         ``.param`` sweeps run one ``op`` per point (``alter`` or
-        ``alterparam`` + ``reset``).
+        ``alterparam`` + ``reset``).  ngspice's ``dc`` command settles each
+        point to its default ``reltol`` (1e-3): on diode circuits its values
+        can differ from the builtin engine's (converged to 1e-6) by a few
+        1e-4 V.
     """
     from circuitlab.analysis.dc_sweep import DcSweepResult
 
+    if nodes is not None and node is not None:
+        raise TypeError("give nodes= (or its older spelling node=), not both")
+    node = nodes if nodes is not None else node
     name, values, logarithmic = parse_sweep(sweep)
     flat = circuit.flatten()
     names = [node] if isinstance(node, str) else list(node) if node is not None else list(flat.nodes)

@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     if args.engine == "ngspice":
         from circuitlab.analysis.ngspice import ngspice_dc
 
-        result = ngspice_dc(circuit, sweep=args.sweep, node=args.nodes)
+        result = ngspice_dc(circuit, sweep=args.sweep, nodes=args.nodes)
     else:
         from circuitlab.analysis.dc_sweep import dc_sweep
 
