@@ -56,39 +56,72 @@ state its definition; Table 2.2.1 is fitted over 0.2-8 N, so the table is
 compared over that range (see :func:`table_2_2_1_agreement` for how well the
 published column is reproduced: three of eight rows within the rounding of
 the published figures, one 2.7 % off, three 7-8 % off and one 34 % off).
+
+Package layout (one module per concept; imports only from ``law``)
+--------------------------------------------------------------------
+:mod:`~circuitlab.sensors.fsr.law`
+    the two laws, sensitivity, mirror, :class:`FsrParameters`;
+:mod:`~circuitlab.sensors.fsr.fitting`
+    :func:`fit_calibration` and :class:`FsrFit`;
+:mod:`~circuitlab.sensors.fsr.table`
+    Table 2.2.1 and its agreement;
+:mod:`~circuitlab.sensors.fsr.hysteresis`
+    load/unload hysteresis;
+:mod:`~circuitlab.sensors.fsr.bridge`
+    bridge constants (sympy), inferred bridge, current density.
+
+Every public name is importable from ``circuitlab.sensors.fsr``.
+
+Examples
+--------
+The mirror gives the same output at every force:
+
+>>> from circuitlab.sensors.fsr import FsrParameters
+>>> row = FsrParameters(-1.585, 4.267, -8542.0, -3.722)
+>>> force = [0.2, 1.0, 8.0]
+>>> bool(abs(row.vout(force) - row.mirrored().vout(force)).max() < 1e-12)
+True
 """
 
-from circuitlab.sensors.fsr.fitting import (
-    BridgeDerivation,
-    BridgeInference,
+from circuitlab.sensors.fsr.law import (
     DEFAULT_RW,
-    FSR400_ACTIVE_AREA_M2,
-    FSR400_ACTIVE_DIAMETER_M,
-    FSR402_ACTIVE_AREA_M2,
-    FSR402_ACTIVE_DIAMETER_M,
-    FSR_MAX_CURRENT_DENSITY_MA_PER_CM2,
-    FsrCalibrationRow,
-    FsrFit,
-    FsrParameters,
-    HysteresisResult,
     TABLE_2_2_1_FORCE_RANGE,
-    TableAgreement,
-    Topology,
-    bridge_constants,
-    bridge_output,
-    derive_bridge_constants,
-    fit_calibration,
-    fsr_current_density,
-    fsr_output,
+    FsrParameters,
     fsr_resistance,
+    fsr_output,
     fsr_sensitivity,
-    hysteresis,
-    hysteresis_percent,
-    implied_bridge,
     mean_sensitivity,
     mirror_parameters,
+)
+from circuitlab.sensors.fsr.fitting import (
+    FsrFit,
+    fit_calibration,
+)
+from circuitlab.sensors.fsr.table import (
+    FsrCalibrationRow,
+    TableAgreement,
     table_2_2_1,
     table_2_2_1_agreement,
+)
+from circuitlab.sensors.fsr.hysteresis import (
+    HysteresisResult,
+    hysteresis,
+    hysteresis_percent,
+)
+from circuitlab.sensors.fsr.bridge import (
+    FSR400_ACTIVE_DIAMETER_M,
+    FSR402_ACTIVE_DIAMETER_M,
+    FSR400_ACTIVE_AREA_M2,
+    FSR402_ACTIVE_AREA_M2,
+    FSR_MAX_CURRENT_DENSITY_MA_PER_CM2,
+    BridgeDerivation,
+    BridgeInference,
+    derive_bridge_constants,
+    bridge_constants,
+    bridge_output,
+    implied_bridge,
+    fsr_current_density,
+    Topology,  # the type alias of the topology= options, importable as before
 )
 
 __all__ = [
