@@ -86,7 +86,9 @@ def run(args: argparse.Namespace) -> int:
                   f"factorizations, kernel {meta['kernel_seconds']:.3f} s"
                   f"{' (compiled now)' if meta['kernel_compiled'] else ''}", file=sys.stderr)
     if not args.all_points:
-        result = result.resample(step, start=start if start else None, stop=stop)
+        # the grid starts at --start for both engines: ngspice writes no t = 0 point with uic
+        # (its first is at step/100), where the first sample is held
+        result = result.resample(step, start=start, stop=stop)
     if args.output:
         result.to_csv(args.output, inputs=[args.netlist])
     else:
