@@ -60,27 +60,25 @@ Examples
 ((380,), False)
 """
 
-from circuitlab.dsp.pipeline.runner import (
+# DecisionMode, FilterInitial and RectifyMode (the type aliases of the mode options) stay
+# importable from here as before; as before, they are not in __all__.
+from circuitlab.dsp.pipeline.config import DecisionMode as DecisionMode
+from circuitlab.dsp.pipeline.config import FilterInitial as FilterInitial
+from circuitlab.dsp.pipeline.config import RectifyMode as RectifyMode
+from circuitlab.dsp.pipeline.config import SlipConfig
+from circuitlab.dsp.pipeline.detection import SlipDetection
+from circuitlab.dsp.pipeline.runner import SlipPipeline, SlipStreamer, run_batch
+from circuitlab.dsp.pipeline.stages import (
     ChannelLogicStage,
     DecisionStage,
     DecisionState,
     FilterState,
     RectifierStage,
     RmsEnvelopeStage,
-    SlipConfig,
-    SlipDetection,
-    SlipPipeline,
     SlipState,
-    SlipStreamer,
     SosFilterStage,
     WindowState,
-    run_batch,
 )
-
-# the type aliases of the mode options, importable as before (not in __all__, as before)
-from circuitlab.dsp.pipeline.runner import DecisionMode as DecisionMode
-from circuitlab.dsp.pipeline.runner import FilterInitial as FilterInitial
-from circuitlab.dsp.pipeline.runner import RectifyMode as RectifyMode
 
 __all__ = [
     "SlipConfig",
