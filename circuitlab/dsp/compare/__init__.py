@@ -73,24 +73,38 @@ The thesis' figures are listed next to ours, labelled as such
 
 Package layout
 --------------
-The implementation is in :mod:`circuitlab.dsp.compare.run` (the former
-``compare.py``, renamed; the split into submodules follows).  Every public
-name is importable from ``circuitlab.dsp.compare``.
+``protocol`` imports no other submodule, ``result`` and ``_chains`` import
+``protocol``, ``run`` imports the three:
+
+:mod:`~circuitlab.dsp.compare.protocol`
+    thesis figures, trial sets, threshold-rule defaults, :class:`DetectorSpec`
+    and :func:`default_detectors`;
+:mod:`~circuitlab.dsp.compare.result`
+    :class:`TrialOutcome`, :class:`SetSummary` and :class:`SlipComparison`
+    (tables, CSV, plots, summary);
+``circuitlab.dsp.compare._chains``
+    the detector chains on one trial (private);
+:mod:`~circuitlab.dsp.compare.run`
+    :func:`compare_slip_detection`.
+
+Every public name is importable from ``circuitlab.dsp.compare``.
 """
 
-from circuitlab.dsp.compare.run import (
+from circuitlab.dsp.compare.protocol import (
     THESIS_FIGURES,
     DetectorSpec,
-    SetSummary,
-    SlipComparison,
-    TrialOutcome,
-    compare_slip_detection,
     default_detectors,
     trial_sets,
 )
+from circuitlab.dsp.compare.result import (
+    SetSummary,
+    SlipComparison,
+    TrialOutcome,
+)
+from circuitlab.dsp.compare.run import compare_slip_detection
 
 # Public constants outside __all__, importable from the package as before.
-from circuitlab.dsp.compare.run import (  # noqa: F401
+from circuitlab.dsp.compare.protocol import (  # noqa: F401
     DEFAULT_INTERNAL_RATE,
     DEFAULT_MARGIN,
     DEFAULT_POST_SLIP_EXCLUSION,
