@@ -81,20 +81,16 @@ True
 True
 """
 
-from circuitlab.dsp.discretize.methods import (
-    METHODS,
-    DiscreteFilter,
-    DiscretizationErrorReport,
-    MethodComparison,
+# Method (the type alias of the method= option) stays importable from here as before; as
+# before, it is not in __all__ (imported below from methods).
+from circuitlab.dsp.discretize.comparison import MethodComparison, compare_methods
+from circuitlab.dsp.discretize.methods import METHODS, discretize
+from circuitlab.dsp.discretize.methods import Method as Method
+from circuitlab.dsp.discretize.responses import (
     analog_frequency_response,
     analog_group_delay,
-    compare_methods,
-    discretize,
 )
-
-# Method (the type alias of the method= option) stays importable from here as before; as
-# before, it is not in __all__.
-from circuitlab.dsp.discretize.methods import Method as Method
+from circuitlab.dsp.discretize.results import DiscreteFilter, DiscretizationErrorReport
 
 __all__ = [
     "METHODS",
