@@ -62,23 +62,34 @@ Examples
 
 Package layout
 --------------
-The implementation is in :mod:`circuitlab.dsp.blocks.slip` (the former
-``blocks.py``, renamed; the split into submodules follows).  Every public
-name is importable from ``circuitlab.dsp.blocks``.
+``block`` and ``roots`` import no other submodule, ``extract`` imports both,
+``slip`` imports ``block`` and ``extract``:
+
+:mod:`~circuitlab.dsp.blocks.block`
+    the :class:`AnalogBlock` value object;
+:mod:`~circuitlab.dsp.blocks.roots`
+    :func:`cancel_common_roots` (pole-zero cancellation);
+:mod:`~circuitlab.dsp.blocks.extract`
+    :func:`analog_block` (a block of a circuit as ZPK);
+:mod:`~circuitlab.dsp.blocks.slip`
+    :data:`THESIS_SLIP_STAGE_NETLIST`, :func:`slip_stage`, :class:`SlipStage`
+    and :class:`SlipStageResult`.
+
+Every public name is importable from ``circuitlab.dsp.blocks``.
 """
 
+from circuitlab.dsp.blocks.block import AnalogBlock
+from circuitlab.dsp.blocks.roots import cancel_common_roots
+from circuitlab.dsp.blocks.extract import analog_block
 from circuitlab.dsp.blocks.slip import (
     THESIS_SLIP_STAGE_NETLIST,
-    AnalogBlock,
     SlipStage,
     SlipStageResult,
-    analog_block,
-    cancel_common_roots,
     slip_stage,
 )
 
 # Private helper imported by circuitlab.dsp.compare, importable from the package as before.
-from circuitlab.dsp.blocks.slip import _format_hz  # noqa: F401
+from circuitlab.dsp.blocks.block import _format_hz  # noqa: F401
 
 __all__ = [
     "AnalogBlock",

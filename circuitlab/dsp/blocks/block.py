@@ -1,0 +1,242 @@
+"""The analog block value object: :class:`AnalogBlock` (ZPK in rad/s, real gain).
+
+Frequency and group-delay responses, corners and -3 dB frequencies,
+discretization (:func:`circuitlab.dsp.discretize.discretize`) and method
+comparison, and its export (dict, summary, CSV, plot).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from circuitlab.dsp.discretize import (
+    METHODS,
+    DiscreteFilter,
+    MethodComparison,
+    analog_frequency_response,
+    analog_group_delay,
+    compare_methods,
+    discretize,
+)
+
+__all__ = ["AnalogBlock"]
+
+
+def _readonly(values: ArrayLike, dtype: Any = complex) -> NDArray[Any]:
+    array = np.array(values, dtype=dtype).reshape(-1)
+    array.setflags(write=False)
+    return array
+
+
+def _format_hz(value: float) -> str:
+    if value >= 1e6:
+        return f"{value / 1e6:.4g} MHz"
+    if value >= 1e3:
+        return f"{value / 1e3:.4g} kHz"
+    return f"{value:.4g} Hz"
+
+
+@dataclass(frozen=True, eq=False)
+class AnalogBlock:
+    """Analog transfer function of a block of a circuit, in ZPK form.
+
+    ``H(s) = gain * prod(s - zeros) / prod(s - poles)`` with roots in rad/s.
+
+    Attributes
+    ----------
+    zeros, poles
+        Read-only complex arrays (rad/s).
+    gain
+        Real gain.
+    node, reference
+        Output ``V(node) - V(reference)``.
+    input_node
+        Denominator node of a "between two nodes" block (``None``: the
+        transfer is from the excitation itself).
+    source
+        Independent source that excites the block (``None``: the netlist's AC sources).
+    title
+        Title of the netlist it came from.
+    notes
+        How it was obtained (cancelled pairs, linearization, independence of diodes).
+    """
+
+    zeros: NDArray[np.complex128]
+    poles: NDArray[np.complex128]
+    gain: float
+    node: str = "out"
+    reference: str | None = None
+    input_node: str | None = None
+    source: str | None = None
+    title: str = ""
+    notes: tuple[str, ...] = ()
+
+    @classmethod
+    def from_zpk(cls, zeros: ArrayLike, poles: ArrayLike, gain: float, **labels: Any) -> AnalogBlock:
+        """A block from a given analog ZPK (rad/s); ``labels`` fill the other fields."""
+        return cls(zeros=_readonly(zeros), poles=_readonly(poles), gain=float(gain), **labels)
+
+    @property
+    def zpk(self) -> tuple[NDArray[np.complex128], NDArray[np.complex128], float]:
+        """``(zeros, poles, gain)``."""
+        return self.zeros, self.poles, self.gain
+
+    @property
+    def label(self) -> str:
+        """``V(node)/V(input_node)``, ``V(node)/V1`` or ``V(node)``."""
+        out = f"V({self.node}{', ' + self.reference if self.reference else ''})"
+        if self.input_node is not None:
+            return f"{out}/V({self.input_node})"
+        if self.source is not None:
+            return f"{out}/{self.source}"
+        return out
+
+    def corners_hz(self) -> tuple[float, ...]:
+        """Distinct corner frequencies ``|root| / 2 pi`` of the non-zero poles and zeros (Hz), ascending."""
+        roots = np.concatenate([self.poles, self.zeros])
+        values = sorted({round(float(abs(r)) / (2 * math.pi), 9) for r in roots if abs(r) > 0})
+        return tuple(values)
+
+    def pole_sections(self) -> tuple[dict[str, float], ...]:
+        """Poles as sections: ``{"f_hz", "zeta"}`` per real pole or complex pair (ascending)."""
+        sections = []
+        for pole in self.poles:
+            if pole.imag < 0:
+                continue
+            magnitude = abs(pole)
+            if magnitude == 0:
+                sections.append({"f_hz": 0.0, "zeta": math.nan})
+                continue
+            sections.append({"f_hz": magnitude / (2 * math.pi), "zeta": float(-pole.real / magnitude)})
+        return tuple(sorted(sections, key=lambda s: s["f_hz"]))
+
+    def frequency_response(self, freqs: ArrayLike) -> NDArray[np.complex128]:
+        """Complex response at ``freqs`` (Hz, any shape)."""
+        return analog_frequency_response(self.zeros, self.poles, self.gain, freqs)
+
+    def group_delay(self, freqs: ArrayLike) -> NDArray[np.float64]:
+        """Group delay in seconds at ``freqs`` (Hz)."""
+        return analog_group_delay(self.zeros, self.poles, freqs)
+
+    def passband_gain(self) -> float:
+        """Largest ``|H|`` on a fine log grid spanning the corners."""
+        grid = self._grid()
+        return float(np.max(np.abs(self.frequency_response(grid))))
+
+    def minus_3db_frequencies(self, *, level_db: float = -3.0) -> tuple[float, ...]:
+        """Frequencies (Hz) where ``|H|`` crosses ``level_db`` below :meth:`passband_gain`."""
+        from scipy.optimize import brentq
+
+        grid = self._grid()
+        peak = self.passband_gain()
+        target = peak * 10 ** (level_db / 20)
+        values = np.abs(self.frequency_response(grid)) - target
+        crossings = []
+        for i in np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0):
+            crossings.append(float(brentq(
+                lambda f: float(abs(self.frequency_response(np.array([f]))[0]) - target),
+                grid[i], grid[i + 1], xtol=1e-9 * grid[i])))
+        return tuple(crossings)
+
+    def _grid(self) -> NDArray[np.float64]:
+        corners = self.corners_hz() or (1.0,)
+        return np.geomspace(min(corners) * 1e-3, max(corners) * 1e3, 4000)
+
+    def discretize(
+        self,
+        fs: float,
+        *,
+        method: str,
+        prewarp: float | None = None,
+        gain_frequency: float | None = None,
+        matched_delay: bool | None = None,
+        discontinuity_correction: bool | None = None,
+        check: bool = True,
+    ) -> DiscreteFilter:
+        """Discrete-time equivalent at ``fs`` (see :func:`circuitlab.dsp.discretize.discretize`)."""
+        return discretize(
+            self.zeros, self.poles, self.gain, fs, method=method, prewarp=prewarp,  # type: ignore[arg-type]
+            gain_frequency=gain_frequency, matched_delay=matched_delay,
+            discontinuity_correction=discontinuity_correction, check=check,
+        )
+
+    def compare_methods(
+        self,
+        fs: float,
+        *,
+        band: tuple[float, float] | None = None,
+        methods: Sequence[str] = METHODS,
+        prewarp: float | None = None,
+        n: int = 400,
+        check: bool = True,
+    ) -> MethodComparison:
+        """All methods at ``fs`` with error reports over ``band`` (default 1 Hz .. 0.45 fs)."""
+        band = (1.0, 0.45 * float(fs)) if band is None else band
+        return compare_methods(self.zeros, self.poles, self.gain, fs, band=band, methods=methods,
+                               prewarp=prewarp, n=n, check=check)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-JSON form: ``zeros``/``poles`` as ``[re, im]`` lists (rad/s), ``gain``, labels, corners."""
+        return {
+            "zeros": [[float(r.real), float(r.imag)] for r in self.zeros],
+            "poles": [[float(r.real), float(r.imag)] for r in self.poles],
+            "gain": float(self.gain),
+            "node": self.node,
+            "reference": self.reference,
+            "input_node": self.input_node,
+            "source": self.source,
+            "corners_hz": list(self.corners_hz()),
+            "notes": list(self.notes),
+        }
+
+    def summary(self) -> str:
+        """Multi-line description: label, roots, corners."""
+        lines = [f"analog block {self.label}" + (f" of '{self.title}'" if self.title else "")
+                 + f": {self.zeros.size} zeros, {self.poles.size} poles, gain {self.gain:.9g}"]
+        lines.append("  zeros (rad/s): " + (", ".join(f"{r:.6g}" for r in self.zeros) or "none"))
+        lines.append("  poles (rad/s): " + (", ".join(f"{r:.6g}" for r in self.poles) or "none"))
+        parts = []
+        for section in self.pole_sections():
+            if section["f_hz"] == 0:
+                parts.append("0 Hz (integrator)")
+            elif section["zeta"] < 1 - 1e-9:
+                parts.append(f"{_format_hz(section['f_hz'])} (pair, zeta {section['zeta']:.3g})")
+            else:
+                parts.append(_format_hz(section["f_hz"]))
+        lines.append("  pole corners: " + (", ".join(parts) or "none"))
+        lines.extend(f"  note: {note}" for note in self.notes)
+        return "\n".join(lines)
+
+    def to_csv(self, path: str | Path, *, freqs: ArrayLike | None = None) -> Path:
+        """Write ``freq_hz,mag_db,phase_deg`` of the analog response (atomically)."""
+        from circuitlab.io.files import atomic_write_text
+
+        f = self._grid()[::10] if freqs is None else np.asarray(freqs, dtype=float)
+        response = self.frequency_response(f)
+        with np.errstate(divide="ignore"):
+            mag = 20 * np.log10(np.abs(response))
+        phase = np.degrees(np.unwrap(np.angle(response)))
+        rows = ["freq_hz,mag_db,phase_deg"] + [f"{a!r},{b!r},{c!r}" for a, b, c in zip(f, mag, phase)]
+        return atomic_write_text(path, "\n".join(rows) + "\n")
+
+    def plot(self, ax: Any = None, *, freqs: ArrayLike | None = None) -> Any:
+        """Magnitude (dB) of the analog response; returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        f = self._grid()[::4] if freqs is None else np.asarray(freqs, dtype=float)
+        with np.errstate(divide="ignore"):
+            ax.semilogx(f, 20 * np.log10(np.abs(self.frequency_response(f))), label=self.label)
+        ax.set_xlabel("frequency (Hz)")
+        ax.set_ylabel("magnitude (dB)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+        return ax
