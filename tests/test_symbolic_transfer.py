@@ -210,9 +210,14 @@ def test_poles_and_zeros_match_high_precision_roots() -> None:
     oracle = np.array([complex(z) for z in mpmath.polyroots(exact, maxsteps=200, extraprec=300)])
     assert np.allclose(np.sort_complex(result.poles()), np.sort_complex(oracle), rtol=1e-12, atol=0)
     assert np.array_equal(result.zeros(), np.zeros(3))
-    # scipy's generalized eigenvalues of the MNA pencil agree to their (lower) accuracy
+    # the QZ eigenvalues of the MNA pencil, Newton-polished, agree with the exact roots
+    # (unpolished they lose ~1e-6 on the 279 krad/s pole), and complex poles come out
+    # as exact conjugate pairs, so sorting cannot pair them differently
     zeros, poles, _gain = transfer_function_zpk(circuit.flatten(), "out")
-    assert np.allclose(np.sort_complex(result.poles()), np.sort_complex(poles), rtol=1e-5, atol=0)
+    assert np.allclose(np.sort_complex(oracle), np.sort_complex(poles), rtol=1e-12, atol=0)
+    complex_poles = poles[poles.imag != 0]
+    assert sorted(complex_poles.tolist(), key=lambda z: z.imag) == sorted(
+        np.conj(complex_poles).tolist(), key=lambda z: z.imag)
     assert len(zeros) == 3
 
 

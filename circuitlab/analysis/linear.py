@@ -279,7 +279,7 @@ def _polish_roots(M0: np.ndarray, M1: np.ndarray, roots: np.ndarray, scale: floa
                 if abs(step) <= 1e-15 * abs(value):
                     break
         except np.linalg.LinAlgError:
-            continue  # exactly singular: already a root to working precision
+            pass  # exactly singular: ``value`` is a root to working precision
         if np.isfinite(value) and abs(value - start) <= 1e-3 * abs(start):
             polished[index] = value
     return polished
@@ -301,5 +301,32 @@ def _clean(values: np.ndarray) -> np.ndarray:
     values.imag[np.abs(values.imag) < 1e-9 * np.maximum(magnitude, 1e-300)] = 0.0
     tiny = magnitude < 1e-6
     values[tiny] = 0.0
+    values = _conjugate_symmetric(values)
     order = np.lexsort((values.imag, np.abs(values)))
     return values[order]
+
+
+def _conjugate_symmetric(values: np.ndarray) -> np.ndarray:
+    """Make the complex roots of a real pencil exact conjugate pairs.
+
+    The QZ eigenvalues and their Newton polish leave the two members of a pair
+    conjugate only to ~1e-16 relative, which flips their order in
+    ``np.sort_complex`` and makes ``control``/``scipy`` see a slightly complex
+    polynomial.  Each root with a positive imaginary part is paired with the
+    closest conjugate of a root with a negative one and both are replaced by
+    their average; a root without a partner (a non-real pencil) is kept as is.
+    """
+    values = np.array(values, dtype=complex)
+    upper = [int(i) for i in np.flatnonzero(values.imag > 0)]
+    lower = [int(i) for i in np.flatnonzero(values.imag < 0)]
+    for i in upper:
+        if not lower:
+            break
+        distances = [abs(values[i] - np.conj(values[j])) for j in lower]
+        best = int(np.argmin(distances))
+        if distances[best] > 1e-6 * abs(values[i]):
+            continue
+        j = lower.pop(best)
+        average = 0.5 * (values[i] + np.conj(values[j]))
+        values[i], values[j] = average, np.conj(average)
+    return values
