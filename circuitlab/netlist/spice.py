@@ -103,14 +103,21 @@ def _strip_comment(text: str) -> str:
     return "".join(out).rstrip()
 
 
-def _logical_lines(text: str, source: str) -> tuple[str, list[_Line]]:
+def _logical_lines(text: str, source: str, *, title: bool = True) -> tuple[str, list[_Line]]:
+    """The title and the logical lines (continuations joined) of ``text``.
+
+    With ``title`` the first physical line is the title (a SPICE main file);
+    without it (an ``.include`` file) every line is a card.  Each logical line
+    keeps the 1-based number of its first physical line in ``source``.
+    """
     raw = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
     if not any(line.strip() for line in raw):
         raise NetlistError("the netlist is empty", source=source)
-    title = raw[0].strip()
+    heading = raw[0].strip() if title else ""
+    first = 1 if title else 0
     lines: list[_Line] = []
     in_control = False
-    for number, line in enumerate(raw[1:], start=2):
+    for number, line in enumerate(raw[first:], start=first + 1):
         stripped = line.strip()
         if in_control:
             lines[-1] = _Line(lines[-1].text + "\n" + line.rstrip(), lines[-1].origin)
@@ -135,7 +142,7 @@ def _logical_lines(text: str, source: str) -> tuple[str, list[_Line]]:
             lines.append(_Line(content, Origin(source, number)))
     if in_control:
         raise NetlistError(".control block without .endc", source=source, line=lines[-1].origin.line)
-    return title, lines
+    return heading, lines
 
 
 def _tokens(text: str, origin: Origin) -> list[str]:
@@ -228,10 +235,7 @@ class _Reader:
         self.directives: list[str] = []
 
     def read(self, text: str, source: str, depth: int = 0, *, with_title: bool = True) -> tuple[str, list[Element]]:
-        if with_title:
-            title, lines = _logical_lines(text, source)
-        else:
-            title, lines = "", _logical_lines("\n" + text, source)[1]
+        title, lines = _logical_lines(text, source, title=with_title)
         elements: list[Element] = []
         stack: list[tuple[str, tuple[str, ...], tuple, list[Element], list, Origin]] = []
         names: dict[str, Origin] = {}
@@ -354,7 +358,7 @@ def _normalized_card(text: str) -> str:
 @functools.lru_cache(maxsize=None)
 def _library_cards(name: str) -> tuple[str, ...]:
     model = LIBRARY[name]
-    lines = _logical_lines("\n" + model.spice, "<library>")[1]
+    lines = _logical_lines(model.spice, "<library>", title=False)[1]
     return tuple(_normalized_card(line.text) for line in lines)
 
 
