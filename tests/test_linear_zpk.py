@@ -9,14 +9,12 @@ from circuitlab.analysis.ac import ac_analysis
 from circuitlab.analysis.linear import transfer_function_zpk
 from circuitlab.netlist.circuit import Circuit
 from circuitlab.symbolic.transfer import transfer_function
-from conftest import SHARED
+from conftest import REFERENCE_NGSPICE
 
 
 @pytest.fixture
 def slip() -> Circuit:
-    path = SHARED / "reference" / "ngspice" / "slip_ac.cir"
-    if not path.exists():
-        pytest.skip("../shared is not present")
+    path = REFERENCE_NGSPICE / "slip_ac.cir"
     return Circuit.from_spice(path)
 
 

@@ -23,7 +23,7 @@ from circuitlab.netlist.elements import (
     SubcircuitInstance,
     VoltageSource,
 )
-from conftest import DATA, SHARED, needs_ngspice
+from conftest import DATA, REFERENCE_NGSPICE, needs_ngspice
 
 
 def flat_values(circuit: Circuit) -> dict[str, dict[str, float]]:
@@ -209,7 +209,7 @@ ROUND_TRIP = sorted(DATA.glob("*.cir"))
 
 def round_trip_cases() -> list[Path]:
     cases = [p for p in ROUND_TRIP if not p.name.endswith(".deck.cir")]
-    shared = SHARED / "reference" / "ngspice"
+    shared = REFERENCE_NGSPICE
     # slip_tran.cir reads its stimulus with an XSPICE 'A' element, which circuitlab does not read
     cases += sorted(p for p in shared.glob("*.cir") if p.name != "slip_tran.cir") if shared.exists() else []
     return cases

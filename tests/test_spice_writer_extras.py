@@ -56,3 +56,34 @@ def test_clipped_operating_point_matches_ngspice():
     circuit = Circuit.from_spice(CLIPPING_AMPLIFIER + ".options reltol=1e-9 vntol=1e-12\n")
     assert operating_point(circuit).voltage("out") == pytest.approx(
         ngspice_op(circuit).voltage("out"), abs=1e-6)
+
+
+AREA_NETLIST = ("diode area\nV1 in 0 dc 1\nR1 in d 1k\nD1 d 0 DMOD 2\nD2 d 0 DMOD area={2*k}\n"
+                ".param k=1.5\n.model DMOD D(is=1e-14 n=1)\n.options reltol=1e-9 vntol=1e-12 abstol=1e-18\n")
+
+
+def test_diode_area_is_written_as_a_keyword_and_round_trips():
+    # Cause: the area was written positionally ('D1 d 0 DMOD 2'), which ngspice 39 refuses
+    # ("could not find a valid modelname").
+    circuit = Circuit.from_spice(AREA_NETLIST)
+    text = circuit.to_spice()
+    assert "D1 d 0 DMOD area=2\n" in text and "D2 d 0 DMOD area={2*k}\n" in text
+    again = Circuit.from_spice(text)
+    assert again == circuit and again.to_spice() == text
+    assert again.element("D1").area.evaluate() == 2.0
+
+
+@needs_ngspice
+def test_diode_area_netlist_runs_in_ngspice_with_the_same_operating_point():
+    import math
+
+    from circuitlab.analysis.ngspice import ngspice_op
+
+    circuit = Circuit.from_spice(AREA_NETLIST)
+    reference = ngspice_op(circuit)          # fails with 'could not find a valid modelname' before
+    ours = operating_point(circuit)
+    assert ours.voltage("d") == pytest.approx(reference.voltage("d"), abs=1e-6)
+    # the areas count: total area 2 + 3 = 5 diodes of IS = 1e-14 in parallel carry (1 - Vd) / 1k
+    vt = 1.380649e-23 * 300.15 / 1.602176634e-19
+    current = (1 - ours.voltage("d")) / 1e3
+    assert current == pytest.approx(5e-14 * math.expm1(ours.voltage("d") / vt), rel=1e-3)

@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 import sympy
 
-from conftest import ROOT, SHARED
+from conftest import REFERENCE_NGSPICE, ROOT
 
-SLIP = SHARED / "reference" / "ngspice" / "slip_ac.cir"
+SLIP = REFERENCE_NGSPICE / "slip_ac.cir"
 
 
 def run_tf(*arguments: str) -> subprocess.CompletedProcess:

@@ -21,9 +21,9 @@ from circuitlab.symbolic.sections import (
 from circuitlab.symbolic.transfer import LAPLACE as s
 from circuitlab.symbolic.transfer import transfer_function
 
-from conftest import SHARED
+from conftest import REFERENCE_NGSPICE
 
-SLIP = SHARED / "reference" / "ngspice" / "slip_ac.cir"
+SLIP = REFERENCE_NGSPICE / "slip_ac.cir"
 
 # brief §3 topology of slip_ac.cir: C2 o1-a, C3 a-b, R2 a-out (to the op-amp output), R3 b-0,
 # X2 a unity-gain buffer b-out-out

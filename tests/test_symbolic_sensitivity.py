@@ -27,9 +27,9 @@ from circuitlab.symbolic.sensitivity import (
 )
 from circuitlab.symbolic.transfer import transfer_function
 
-from conftest import SHARED
+from conftest import REFERENCE_NGSPICE
 
-SLIP = SHARED / "reference" / "ngspice" / "slip_ac.cir"
+SLIP = REFERENCE_NGSPICE / "slip_ac.cir"
 SALLEN_KEY = """sallen-key high-pass
 V1 o1 0 ac 1
 C2 o1 a 10n

@@ -23,9 +23,9 @@ from circuitlab.symbolic.determinant import DeterminantLimits
 from circuitlab.symbolic.transfer import LAPLACE as s
 from circuitlab.symbolic.transfer import transfer_function
 
-from conftest import SHARED
+from conftest import REFERENCE_NGSPICE
 
-SLIP = SHARED / "reference" / "ngspice" / "slip_ac.cir"
+SLIP = REFERENCE_NGSPICE / "slip_ac.cir"
 FREQUENCIES = np.array([1.0, 37.0, 1e3, 2.2e4, 5e5])
 
 

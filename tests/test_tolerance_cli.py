@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import DESIGNS, ROOT, SHARED
+from conftest import DESIGNS, REFERENCE_NGSPICE, ROOT
 
-SLIP_AC = SHARED / "reference" / "ngspice" / "slip_ac.cir"
+SLIP_AC = REFERENCE_NGSPICE / "slip_ac.cir"
 
 
 def cli(*arguments: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -28,8 +28,6 @@ def last_json(text: str) -> dict:
 
 
 def test_mc_json_contract_csv_and_yield(tmp_path):
-    if not SLIP_AC.exists():
-        pytest.skip("../shared is not present")
     out = tmp_path / "samples.csv"
     run = cli("mc", str(SLIP_AC), "--node", "out", "--freq", "10k", "--tol", "R*=1%", "--tol", "C*=5%",
               "--dist", "gauss", "--sigmas", "3", "--n", "20000", "--seed", "7", "--json",
@@ -83,8 +81,6 @@ def test_mc_and_wc_on_a_design_folder():
 
 
 def test_user_errors_are_one_line():
-    if not SLIP_AC.exists():
-        pytest.skip("../shared is not present")
     for arguments, message in [
         (("--tol", "Q*=1%"), "matches no element"),
         (("--tol", "R1=abc"), "cannot read tolerance"),

@@ -12,12 +12,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import SHARED
+from conftest import REFERENCE_NGSPICE
 from circuitlab.netlist.circuit import Circuit
 from circuitlab.tolerance.evaluators import MnaEvaluator, RationalEvaluator, build_evaluator
 from circuitlab.tolerance.sampling import tolerances_from_mapping
 
-SLIP = SHARED / "reference" / "ngspice" / "slip_ac.cir"
+SLIP = REFERENCE_NGSPICE / "slip_ac.cir"
 
 LADDER_LC_E = """RLC ladder with a VCVS and a library op-amp
 V1 in 0 ac 1
@@ -34,8 +34,6 @@ R4 fb 0 4.7k
 
 
 def slip() -> Circuit:
-    if not SLIP.exists():
-        pytest.skip("../shared is not present")
     return Circuit.from_spice(SLIP)
 
 

@@ -3,21 +3,18 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 
 import pytest
 
-from conftest import ROOT, SHARED
+from conftest import REFERENCE_NGSPICE, ROOT
 
-SLIP_AC = SHARED / "reference" / "ngspice" / "slip_ac.cir"
+SLIP_AC = REFERENCE_NGSPICE / "slip_ac.cir"
 
 
 @pytest.mark.slow
 def test_ten_million_samples_under_one_gigabyte():
-    if not SLIP_AC.exists():
-        pytest.skip("../shared is not present")
     command = [sys.executable, "-m", "circuitlab", "mc", str(SLIP_AC), "--node", "out", "--freq", "10k",
                "--tol", "R*=1%", "--tol", "C*=5%", "--n", "10000000", "--seed", "1", "--json",
                "--no-progress"]

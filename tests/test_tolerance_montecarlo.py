@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from scipy import integrate, stats
 
-from conftest import SHARED, needs_ngspice
+from conftest import REFERENCE_NGSPICE, needs_ngspice
 from circuitlab.netlist.circuit import Circuit
 from circuitlab.tolerance.distributions import Gaussian, Uniform
 from circuitlab.tolerance.metrics import F3db, GainDb
@@ -30,15 +30,13 @@ from circuitlab.tolerance.montecarlo import monte_carlo
 from circuitlab.tolerance.sampling import Tolerance, ToleranceSet
 from circuitlab.tolerance.worstcase import worst_case
 
-SLIP_AC = SHARED / "reference" / "ngspice" / "slip_ac.cir"
-SLIP_MC = SHARED / "reference" / "ngspice" / "slip_mc.cir"
+SLIP_AC = REFERENCE_NGSPICE / "slip_ac.cir"
+SLIP_MC = REFERENCE_NGSPICE / "slip_mc.cir"
 RC = "rc low-pass\nV1 in 0 ac 1\nR1 in out 10k\nC1 out 0 10n\n"
 SLIP_TOLERANCES = {"R*": "1%", "C*": "5%"}
 
 
 def slip() -> Circuit:
-    if not SLIP_AC.exists():
-        pytest.skip("../shared is not present")
     return Circuit.from_spice(SLIP_AC)
 
 
@@ -56,8 +54,6 @@ def std_ratio_ok(s1, n1, s2, n2, p=1e-4) -> bool:
 @pytest.mark.ngspice
 def test_slip_gain_matches_an_ngspice_alter_loop(tmp_path):
     """Same tolerances (R 1 %, C 5 %, Gaussian, tol = 3 sigma) in ngspice's own alter loop (300 runs)."""
-    if not SLIP_MC.exists():
-        pytest.skip("../shared is not present")
     text = SLIP_MC.read_text()
     text = text.replace("let N = 1000", "let N = 300").replace("set noaskquit", "set noaskquit\nset rndseed=7")
     text = text.replace("  destroy all\n", '  echo "G10K $&g10k"\n  destroy all\n')

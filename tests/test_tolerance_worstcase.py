@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import SHARED
+from conftest import REFERENCE_NGSPICE
 from circuitlab.netlist.circuit import Circuit
 from circuitlab.tolerance.metrics import DcOutput, F3db, GainDb, PhaseDeg
 from circuitlab.tolerance.montecarlo import monte_carlo
@@ -63,9 +63,7 @@ def test_divider_sensitivities_eva_and_corners_closed_form():
 
 def test_symbolic_and_numeric_sensitivities_agree():
     pytest.importorskip("circuitlab.symbolic.transfer")
-    netlist = SHARED / "reference" / "ngspice" / "slip_ac.cir"
-    if not netlist.exists():
-        pytest.skip("../shared is not present")
+    netlist = REFERENCE_NGSPICE / "slip_ac.cir"
     circuit = Circuit.from_spice(netlist)
     metric = GainDb("out", frequency=10e3)
     numeric = sensitivities(circuit, {"R*": "1%", "C*": "5%"}, metric)

@@ -20,7 +20,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import DATA, SHARED, needs_ngspice
+from conftest import DATA, REFERENCE_NGSPICE, needs_ngspice
 from circuitlab.analysis.tran import transient
 from circuitlab.netlist.circuit import Circuit
 
@@ -94,7 +94,7 @@ def test_against_live_ngspice(name: str, tmp_path) -> None:
 @pytest.mark.ngspice
 def test_slip_chain_with_user_subcircuits_against_live_ngspice(tmp_path) -> None:
     """The slip chain with slip_tran.cir's own op-amp subcircuit (G, R, C, E elements)."""
-    text = (SHARED / "reference" / "ngspice" / "slip_tran.cir").read_text()
+    text = (REFERENCE_NGSPICE / "slip_tran.cir").read_text()
     body = [line for line in text.splitlines() if not line.startswith(("A1", ".model filesrc"))]
     body = body[: body.index(".control")]
     netlist = "\n".join(body) + "\nV1 in 0 PULSE(0 0.5 20m 10m 10m 1 2) SIN(0 0 0)\n"
@@ -119,9 +119,7 @@ def test_reference_figure_slip_tran_envelope_peak(tmp_path) -> None:
     29.70 mV at 0.25 us, so ngspice's 10 us figure is 0.9 % low and circuitlab's
     (29.80 mV) 0.3 % high.  The test allows 1.5 % around the published figure.
     """
-    shared = SHARED / "reference" / "ngspice"
-    if not shared.exists():
-        pytest.skip("../shared is not present")
+    shared = REFERENCE_NGSPICE
     # the stimulus, with the same numpy code as make_pwl.py
     fs, duration = 100e3, 2.0
     t = np.arange(0, duration, 1 / fs)

@@ -324,7 +324,12 @@ class CurrentControlledVoltageSource(Element):
 
 @dataclass(frozen=True)
 class Diode(Element):
-    """``Dname anode cathode model [area]``; nonlinear, solved by the transient engine."""
+    """``Dname anode cathode model [area | area=value]``; nonlinear, solved by the transient engine.
+
+    Both forms are read; :func:`~circuitlab.netlist.spice.write_spice` writes
+    ``area=value``, the one ngspice 39 accepts (it takes a positional area for
+    a model name).
+    """
 
     model: str = ""
     area: Expression | None = None

@@ -674,7 +674,9 @@ def _format_element(element: Element, override: Expression | None = None) -> str
         gain = override if override is not None else element.gain
         return f"{name} {nodes} {element.control} {format_expression(gain)}"
     if isinstance(element, Diode):
-        area = f" {format_expression(element.area)}" if element.area is not None else ""
+        # ngspice 39 takes a positional area for a model name ("could not find a valid
+        # modelname"), so the area is written as the keyword both read: D1 a k DMOD area=2
+        area = f" area={format_expression(element.area)}" if element.area is not None else ""
         return f"{name} {nodes} {element.model}{area}"
     if isinstance(element, OpAmp):
         pairs = _format_pairs(element.parameters)
