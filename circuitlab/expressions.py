@@ -14,6 +14,12 @@ Grammar (``^`` and ``**`` are both power, right-associative)::
     power   := atom (("^" | "**") unary)?
     atom    := NUMBER | NAME | NAME "(" expr ("," expr)* ")" | "(" expr ")"
 
+Nesting is limited so that hostile or generated text gives a one-line
+:class:`~circuitlab.errors.ValueParseError` rather than a ``RecursionError``:
+at most :data:`MAX_NESTING` (100) parentheses, signs, powers and function calls
+inside one another, and trees at most :data:`MAX_TREE_DEPTH` (250) operators
+deep (a chain ``a+b+c+...`` of more than 250 terms is refused).
+
 Examples
 --------
 >>> round(Expression.parse("1/(2*pi*R1*C1)").evaluate({"R1": 15e3, "C1": 10e-9}), 3)
@@ -33,7 +39,12 @@ from typing import Any
 from circuitlab.errors import ValueParseError
 from circuitlab.values import try_parse_value
 
-__all__ = ["Expression", "FUNCTIONS", "CONSTANTS"]
+__all__ = ["Expression", "FUNCTIONS", "CONSTANTS", "MAX_NESTING", "MAX_TREE_DEPTH"]
+
+#: Most parentheses, unary signs, powers and function calls nested in one another.
+MAX_NESTING = 100
+#: Most levels of the parsed tree (operators applied one on top of another, as in a long sum).
+MAX_TREE_DEPTH = 250
 
 _TOKEN_RE = re.compile(
     r"""
@@ -112,6 +123,22 @@ class _Parser:
                 self.tokens.append((kind, match.group()))
             position = match.end()
         self.index = 0
+        self.depth = 0
+
+    def _quoted(self) -> str:
+        return repr(self.text if len(self.text) <= 40 else self.text[:40] + "...")
+
+    def enter(self) -> None:
+        """One more level of nesting; refuse more than :data:`MAX_NESTING` (no RecursionError)."""
+        self.depth += 1
+        if self.depth > MAX_NESTING:
+            raise ValueParseError(
+                f"expression nested too deeply: more than {MAX_NESTING} levels of parentheses, "
+                f"signs, powers or function calls in {self._quoted()}"
+            )
+
+    def leave(self) -> None:
+        self.depth -= 1
 
     def peek(self) -> tuple[str, str] | None:
         return self.tokens[self.index] if self.index < len(self.tokens) else None
@@ -134,6 +161,11 @@ class _Parser:
         node = self.sum()
         if self.peek() is not None:
             raise ValueParseError(f"unexpected {self.peek()[1]!r} in expression {self.text!r}")
+        if _tree_depth(node) > MAX_TREE_DEPTH:
+            raise ValueParseError(
+                f"expression too long: more than {MAX_TREE_DEPTH} operators applied one after "
+                f"another in {self._quoted()} (split it into several .param lines)"
+            )
         return node
 
     def sum(self) -> Node:
@@ -151,19 +183,22 @@ class _Parser:
         return node
 
     def unary(self) -> Node:
-        if self.peek() == ("op", "-"):
-            self.take()
-            return ("neg", self.unary())
-        if self.peek() == ("op", "+"):
-            self.take()
-            return self.unary()
+        if self.peek() in (("op", "-"), ("op", "+")):
+            sign = self.take()[1]
+            self.enter()
+            operand = self.unary()
+            self.leave()
+            return ("neg", operand) if sign == "-" else operand
         return self.power()
 
     def power(self) -> Node:
         base = self.atom()
         if self.peek() in (("op", "^"), ("op", "**")):
             self.take()
-            return ("bin", "^", base, self.unary())
+            self.enter()
+            exponent = self.unary()
+            self.leave()
+            return ("bin", "^", base, exponent)
         return base
 
     def atom(self) -> Node:
@@ -182,11 +217,13 @@ class _Parser:
                     raise ValueParseError(
                         f"unknown function {text!r} in expression {self.text!r} (allowed: {allowed})"
                     )
+                self.enter()
                 args = [self.sum()]
                 while self.peek() == ("op", ","):
                     self.take()
                     args.append(self.sum())
                 self.expect(")")
+                self.leave()
                 arity = FUNCTIONS[function][0]
                 if len(args) != arity:
                     raise ValueParseError(
@@ -195,8 +232,10 @@ class _Parser:
                 return ("call", function, tuple(args))
             return ("name", text)
         if (kind, text) == ("op", "("):
+            self.enter()
             node = self.sum()
             self.expect(")")
+            self.leave()
             return node
         raise ValueParseError(f"unexpected {text!r} in expression {self.text!r}")
 
@@ -336,6 +375,23 @@ class Expression:
 
     def __str__(self) -> str:
         return self.text
+
+
+def _tree_depth(tree: Node) -> int:
+    """Levels of ``tree``, counted without recursion (the tree may be deep)."""
+    deepest = 0
+    pending = [(tree, 1)]
+    while pending:
+        node, level = pending.pop()
+        deepest = max(deepest, level)
+        kind = node[0]
+        if kind == "neg":
+            pending.append((node[1], level + 1))
+        elif kind == "bin":
+            pending += [(node[2], level + 1), (node[3], level + 1)]
+        elif kind == "call":
+            pending += [(arg, level + 1) for arg in node[2]]
+    return deepest
 
 
 def _is_zero(value: Any) -> bool:

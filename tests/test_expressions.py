@@ -140,3 +140,56 @@ def test_constant() -> None:
     expression = Expression.constant(4.7e-9)
     assert expression.is_constant
     assert expression.evaluate() == 4.7e-9
+
+
+# ------------------------------------------------------------------ nesting limits
+# Cause: the recursive-descent parser recursed once per level, so 200 nested parentheses or 1000
+# signs raised RecursionError (a traceback); a 3000-term sum parsed but every walker of its tree
+# recursed 3000 deep.
+DEEP = {
+    "parentheses": "(" * 200 + "1k" + ")" * 200,
+    "signs": "-" * 1000 + "1k",
+    "plus_signs": "+" * 150 + "1",
+    "powers": "^".join(["1"] * 300),
+    "calls": "sqrt(" * 150 + "4" + ")" * 150,
+    "long_sum": "+".join(["1"] * 3000),
+    "long_product": "*".join(["2"] * 300),
+}
+
+
+@pytest.mark.parametrize("text", DEEP.values(), ids=DEEP.keys())
+def test_deep_nesting_is_a_one_line_error(text: str) -> None:
+    with pytest.raises(ValueParseError) as caught:
+        Expression.parse("{" + text + "}")
+    message = str(caught.value)
+    assert "\n" not in message and len(message) < 200, message
+    assert "nested too deeply" in message or "too long" in message
+
+
+def test_nesting_up_to_the_limits_is_read() -> None:
+    from circuitlab.expressions import MAX_NESTING, MAX_TREE_DEPTH
+
+    assert Expression.parse("(" * MAX_NESTING + "2" + ")" * MAX_NESTING).evaluate() == 2.0
+    assert Expression.parse("-" * MAX_NESTING + "2").evaluate() == 2.0     # an even count of signs
+    with pytest.raises(ValueParseError, match="nested too deeply"):
+        Expression.parse("(" * (MAX_NESTING + 1) + "2" + ")" * (MAX_NESTING + 1))
+    terms = MAX_TREE_DEPTH - 1                  # n terms make a tree n - 1 operators + 1 leaf deep
+    assert Expression.parse("+".join(["1"] * (terms + 1))).evaluate() == terms + 1
+    with pytest.raises(ValueParseError, match="too long"):
+        Expression.parse("+".join(["1"] * (terms + 2)))
+    # parentheses add no tree level: 100 of them around a 200-term sum are fine
+    text = "(" * MAX_NESTING + "+".join(["1"] * 200) + ")" * MAX_NESTING
+    assert Expression.parse(text).to_sympy() == 200
+
+
+@pytest.mark.parametrize("text", [DEEP["parentheses"], DEEP["signs"], DEEP["long_sum"]],
+                         ids=["parentheses", "signs", "long_sum"])
+def test_deep_nesting_in_a_netlist_names_file_line_and_element(tmp_path, capsys, text: str) -> None:
+    from circuitlab.cli.main import main
+
+    path = tmp_path / "deep.cir"
+    path.write_text("deep\nV1 in 0 1\nR1 in 0 {" + text + "}\n.param p={" + text + "}\n")
+    assert main(["netlist", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert err.startswith(f"circuitlab netlist: error: {path}:3: R1: expression "), err
