@@ -9,7 +9,7 @@ from __future__ import annotations
 import functools
 import math
 import re
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from circuitlab.errors import CircuitlabError, NetlistError, ValueParseError
@@ -227,18 +227,35 @@ def _expression(text: str, origin: Origin, element: str | None) -> Expression:
 
 
 # ----------------------------------------------------------------- parsing
+def _where(origin: Origin) -> str:
+    return f"{origin.source}:{origin.line}"
+
+
+@dataclass
+class _Open:
+    """A ``.subckt`` whose ``.ends`` has not been read yet."""
+
+    name: str
+    ports: tuple[str, ...]
+    parameters: tuple[tuple[str, Expression], ...]
+    origin: Origin
+    body: list[Element] = field(default_factory=list)
+    params: list[tuple[str, Expression]] = field(default_factory=list)
+
+
 class _Reader:
     def __init__(self) -> None:
         self.params: list[tuple[str, Expression]] = []
         self.models: list[Model] = []
         self.subcircuits: list[SubcircuitDefinition] = []
         self.directives: list[str] = []
+        self.subcircuit_origins: dict[str, Origin] = {}
 
-    def read(self, text: str, source: str, depth: int = 0, *, with_title: bool = True) -> tuple[str, list[Element]]:
-        title, lines = _logical_lines(text, source, title=with_title)
+    def read(self, text: str, source: str) -> tuple[str, list[Element]]:
+        title, lines = _logical_lines(text, source)
+        lines = self._splice(lines, 0)
         elements: list[Element] = []
-        stack: list[tuple[str, tuple[str, ...], tuple, list[Element], list, Origin]] = []
-        names: dict[str, Origin] = {}
+        stack: list[_Open] = []
         skip_to = -1
         for position, line in enumerate(lines):
             if position <= skip_to:
@@ -246,23 +263,15 @@ class _Reader:
             origin = line.origin
             head = line.text.split(None, 1)[0]
             lower = head.lower()
-            target = stack[-1][3] if stack else elements
+            target = stack[-1].body if stack else elements
             if lower == ".subckt" and not stack:
                 end = _library_copy_end(lines, position)
                 if end is not None:  # verbatim copy of a library model: keep the library model
+                    self._claim_subcircuit(line.text.split()[1], origin)
                     skip_to = end
                     continue
             if lower.startswith(".control"):
                 self.directives.append(line.text)
-                continue
-            if lower == ".end":
-                break
-            if lower in (".include", ".inc"):
-                parts = line.text.split(None, 1)
-                if len(parts) < 2:
-                    raise NetlistError(".include needs a file name", source=origin.source, line=origin.line)
-                included = self._include(parts[1].strip().strip("\"'"), origin, depth)
-                target.extend(included)
                 continue
             if lower == ".subckt":
                 tokens = _tokens(line.text, origin)[1:]
@@ -272,19 +281,18 @@ class _Reader:
                 if not tokens:
                     raise NetlistError(".subckt needs a name", source=origin.source, line=origin.line)
                 words, pairs = _split_assignments([t for t in tokens if t.lower() != "params:"], origin, None)
+                self._claim_subcircuit(words[0], origin)
                 parameters = tuple((k, _expression(v, origin, f".subckt {words[0]}")) for k, v in pairs)
-                stack.append((words[0], tuple(words[1:]), parameters, [], [], origin))
+                stack.append(_Open(words[0], tuple(words[1:]), parameters, origin))
                 continue
             if lower == ".ends":
                 if not stack:
                     raise NetlistError(".ends without .subckt", source=origin.source, line=origin.line)
-                name, ports, parameters, body, params, sub_origin = stack.pop()
-                if any(s.name.lower() == name.lower() for s in self.subcircuits):
-                    raise NetlistError(f"subcircuit {name!r} is defined twice", source=origin.source,
-                                       line=origin.line)
+                block = stack.pop()
+                _check_unique(block.body)
                 self.subcircuits.append(SubcircuitDefinition(
-                    name=name, ports=ports, parameters=parameters, elements=tuple(body),
-                    params=tuple(params), origin=sub_origin))
+                    name=block.name, ports=block.ports, parameters=block.parameters,
+                    elements=tuple(block.body), params=tuple(block.params), origin=block.origin))
                 continue
             if lower == ".param":
                 tokens = _tokens(line.text, origin)[1:]
@@ -292,7 +300,7 @@ class _Reader:
                 if words or not pairs:
                     raise NetlistError(".param expects name=value pairs", source=origin.source,
                                        line=origin.line)
-                store = stack[-1][4] if stack else self.params
+                store = stack[-1].params if stack else self.params
                 for key, value in pairs:
                     if not stack and key.lower() == "pi" and try_parse_value(value) == PI_VALUE:
                         continue  # the definition write_spice adds for ngspice: the constant itself
@@ -301,7 +309,13 @@ class _Reader:
                     store.append((key, _expression(value, origin, f".param {key}")))
                 continue
             if lower == ".model":
-                self.models.append(_parse_model(line.text, origin))
+                model = _parse_model(line.text, origin)
+                first = next((m for m in self.models if m.name.lower() == model.name.lower()), None)
+                if first is not None:
+                    raise NetlistError(
+                        f"duplicate .model definition {model.name!r} (first at {_where(first.origin)})",
+                        source=origin.source, line=origin.line)
+                self.models.append(model)
                 continue
             if lower in (".lib", ".func", ".if", ".else", ".endif"):
                 raise NetlistError(f"{head} is not supported (use .include and .param)",
@@ -314,29 +328,50 @@ class _Reader:
             try:
                 element = _parse_element(line.text, origin)
             except NetlistError as error:
-                if stack and stack[-1][0].upper() in LIBRARY:
+                if stack and stack[-1].name.upper() in LIBRARY:
                     raise NetlistError(
-                        f"{error.message} (this .subckt {stack[-1][0]} is not a verbatim copy of "
+                        f"{error.message} (this .subckt {stack[-1].name} is not a verbatim copy of "
                         "circuitlab's library model of that name: copy LIBRARY text unchanged, or "
                         "rename the subcircuit)", source=error.source, line=error.line,
                         element=error.element) from None
                 raise
-            scope = stack[-1][0].lower() + "." if stack else ""
-            key = scope + element.name.lower()
-            if key in names:
-                first = names[key]
-                raise NetlistError(
-                    f"duplicate element name (first defined at line {first.line})",
-                    source=origin.source, line=origin.line, element=element.name)
-            names[key] = origin
             target.append(element)
         if stack:
-            name, *_rest, sub_origin = stack[-1]
-            raise NetlistError(f".subckt {name} has no .ends", source=sub_origin.source,
-                               line=sub_origin.line)
+            raise NetlistError(f".subckt {stack[-1].name} has no .ends", source=stack[-1].origin.source,
+                               line=stack[-1].origin.line)
+        _check_unique(elements)
         return title, elements
 
-    def _include(self, filename: str, origin: Origin, depth: int) -> list[Element]:
+    def _claim_subcircuit(self, name: str, origin: Origin) -> None:
+        """Register a ``.subckt`` name; a second definition of it is an error (ngspice ignores it)."""
+        first = self.subcircuit_origins.get(name.lower())
+        if first is not None:
+            raise NetlistError(f"duplicate .subckt definition {name!r} (first at {_where(first)})",
+                               source=origin.source, line=origin.line)
+        self.subcircuit_origins[name.lower()] = origin
+
+    def _splice(self, lines: list[_Line], depth: int) -> list[_Line]:
+        """``lines`` up to ``.end`` with every ``.include`` replaced by the included file's lines.
+
+        As in ngspice the included text takes the place of the card, so a
+        ``.subckt`` may hold an ``.include``; each line keeps its own file and line.
+        """
+        spliced: list[_Line] = []
+        for line in lines:
+            head = line.text.split(None, 1)[0].lower()
+            if head == ".end":
+                break
+            if head not in (".include", ".inc"):
+                spliced.append(line)
+                continue
+            parts = line.text.split(None, 1)
+            if len(parts) < 2:
+                raise NetlistError(".include needs a file name", source=line.origin.source,
+                                   line=line.origin.line)
+            spliced += self._include(parts[1].strip().strip("\"'"), line.origin, depth)
+        return spliced
+
+    def _include(self, filename: str, origin: Origin, depth: int) -> list[_Line]:
         if depth >= MAX_INCLUDE_DEPTH:
             raise NetlistError(".include nested too deeply (a file includes itself?)",
                                source=origin.source, line=origin.line)
@@ -345,9 +380,29 @@ class _Reader:
         if not path.exists():
             raise NetlistError(f".include file {filename!r} not found", source=origin.source,
                                line=origin.line)
+        if path.is_dir():
+            raise NetlistError(f".include {filename!r} is a folder, not a netlist file",
+                               source=origin.source, line=origin.line)
         text = _decode(path.read_bytes(), str(path))
-        _title, elements = self.read(text, str(path), depth + 1, with_title=False)
-        return elements
+        if not text.strip():
+            return []  # an empty file adds nothing (as in ngspice)
+        return self._splice(_logical_lines(text, str(path), title=False)[1], depth + 1)
+
+
+def _check_unique(elements: list[Element]) -> None:
+    """Refuse two elements of one scope (top level or one subcircuit body) with the same name."""
+    seen: dict[str, Origin | None] = {}
+    for element in elements:
+        key = element.name.lower()
+        if key in seen:
+            first, origin = seen[key], element.origin or Origin()
+            where = ""
+            if first is not None:
+                where = (f" (first defined at line {first.line})" if first.source == origin.source
+                         else f" (first defined at {_where(first)})")
+            raise NetlistError(f"duplicate element name{where}", source=origin.source,
+                               line=origin.line, element=element.name)
+        seen[key] = element.origin
 
 
 def _normalized_card(text: str) -> str:
