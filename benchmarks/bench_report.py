@@ -32,7 +32,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
 
-    from circuitlab.analysis.explore import explore_rw, explore_sallen_key
+    from circuitlab.explore import explore_rw, explore_sallen_key
     from circuitlab.report.build import build_report
 
     for name in ("slip_stage", "accelerometer_rc", "fsr_force_channel"):

@@ -1,4 +1,4 @@
-"""Tests of circuitlab.analysis.explore (resistor-choice explorer) and ``circuitlab explore``.
+"""Tests of circuitlab.explore (resistor-choice explorer) and ``circuitlab explore``.
 
 Oracles: the thesis' statements about Rw = 1k / 2.2k / 30k (§2.3.3, brief §1), Table 2.2.1
 as printed, the bridge law written out here (Vout = G·Vs·(1/2 − Rw/(Rw + R)) + V_off),
@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from circuitlab.analysis import explore
+from circuitlab import explore
 from circuitlab.errors import AnalysisError, CircuitlabError
 from circuitlab.values import series_values
 

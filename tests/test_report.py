@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 
 from circuitlab.errors import CircuitlabError
-from circuitlab.report import figures, html
+from circuitlab import figures
+from circuitlab.report import html
 from circuitlab.report.build import ReportError, build_report, check_output_folder
 
 from conftest import DESIGNS

@@ -2,7 +2,7 @@
 responses, op-amp open-loop gain against each stage's noise gain, Vout(F) of the
 FSR bridge, histograms, transient envelopes) and the self-contained HTML report.
 
-* :mod:`circuitlab.report.figures` draws on :class:`matplotlib.figure.Figure`
+* :mod:`circuitlab.figures` draws on :class:`matplotlib.figure.Figure`
   objects directly (no pyplot state, any backend) and encodes them as PNG/SVG.
 * :mod:`circuitlab.report.html` assembles the HTML page (figures embedded as
   base64 PNG, every text escaped).

@@ -12,7 +12,7 @@ network):
   of the slip stage like thesis Fig. 4.16, or the element with the widest
   tolerance);
 * for DC designs with an FSR the DC transfer ``Vout(F)`` and the ``Rw``
-  family with the resistor-choice ranking (:func:`circuitlab.analysis.explore.explore_rw`);
+  family with the resistor-choice ranking (:func:`circuitlab.explore.explore_rw`);
 * the op-amp open-loop gain line ``A0/(1 + jf/fp)`` against the noise gain
   of every op-amp stage;
 * for AC designs a tolerance Monte Carlo histogram of the −3 dB frequency
@@ -193,7 +193,7 @@ class _Builder:
     def write_figure(self, name: str, figure: Any, caption: str) -> str:
         from circuitlab.io.files import atomic_write_bytes
         from circuitlab.report import html
-        from circuitlab.report.figures import figure_bytes
+        from circuitlab.figures import figure_bytes
 
         png = figure_bytes(figure, "png")
         png_path = self._write(f"{name}.png", png, atomic_write_bytes)
@@ -393,7 +393,7 @@ def _limits_text(target: Any) -> str:
 
 
 def _spec_limits(design: Any, node: str, frequency: np.ndarray, response: np.ndarray) -> list[Any]:
-    from circuitlab.report.figures import SpecLimit
+    from circuitlab.figures import SpecLimit
 
     limits = []
     spec = design.spec
@@ -441,7 +441,7 @@ def _spec_limits(design: Any, node: str, frequency: np.ndarray, response: np.nda
 
 def _bode_section(b: _Builder, frequency: np.ndarray, response: np.ndarray) -> None:
     from circuitlab.report import html
-    from circuitlab.report.figures import bode_figure, minus_3db_points
+    from circuitlab.figures import bode_figure, minus_3db_points
 
     design = b.design
     node = design.io.output
@@ -523,7 +523,7 @@ def _family_section(b: _Builder, frequency: np.ndarray, family: tuple[str, list[
                     open_loop: tuple[float, float] | None) -> None:
     from circuitlab.analysis.ac import ac_analysis
     from circuitlab.report import html
-    from circuitlab.report.figures import family_figure, minus_3db_points
+    from circuitlab.figures import family_figure, minus_3db_points
 
     design = b.design
     name, member_values, reason = family
@@ -552,7 +552,7 @@ def _family_section(b: _Builder, frequency: np.ndarray, family: tuple[str, list[
 def _gbw_section(b: _Builder, overall: tuple[np.ndarray, np.ndarray] | None) -> dict[str, float]:
     from circuitlab.checks.context import CheckContext
     from circuitlab.report import html
-    from circuitlab.report.figures import StageGain, gbw_figure
+    from circuitlab.figures import StageGain, gbw_figure
 
     design = b.design
     context = CheckContext(design)
@@ -579,7 +579,7 @@ def _gbw_section(b: _Builder, overall: tuple[np.ndarray, np.ndarray] | None) -> 
         edge = band[1] if band is not None else None
         error = "–"
         if edge:
-            from circuitlab.report.figures import open_loop_gain
+            from circuitlab.figures import open_loop_gain
 
             loop = open_loop_gain(edge, stage.a0, stage.gbw) / np.interp(np.log10(edge), np.log10(frequency),
                                                                           np.abs(stage.noise_gain))
@@ -604,7 +604,7 @@ def _gbw_section(b: _Builder, overall: tuple[np.ndarray, np.ndarray] | None) -> 
 def _monte_carlo_section(b: _Builder, frequency: np.ndarray, response: np.ndarray, *, samples: int = 2000,
                          seed: int = 1) -> None:
     from circuitlab.report import html
-    from circuitlab.report.figures import histogram_figure
+    from circuitlab.figures import histogram_figure
     from circuitlab.tolerance.metrics import F3db
     from circuitlab.tolerance.montecarlo import monte_carlo
 
@@ -668,7 +668,7 @@ def _monte_carlo_section(b: _Builder, frequency: np.ndarray, response: np.ndarra
 def _dc_section(b: _Builder) -> None:
     from circuitlab.analysis.op import operating_point
     from circuitlab.report import html
-    from circuitlab.report.figures import curve_family_figure
+    from circuitlab.figures import curve_family_figure
 
     design = b.design
     io = design.io
@@ -688,9 +688,9 @@ def _dc_section(b: _Builder) -> None:
 
 
 def _rw_section(b: _Builder) -> None:
-    from circuitlab.analysis.explore import explore_rw
+    from circuitlab.explore import explore_rw
     from circuitlab.report import html
-    from circuitlab.report.figures import rw_family_figure
+    from circuitlab.figures import rw_family_figure
 
     design = b.design
     fsr = design.parts.fsr
@@ -741,7 +741,7 @@ def _burst_frequency(design: Any) -> float:
 
 def _transient_section(b: _Builder, frequency: np.ndarray, response: np.ndarray) -> None:
     from circuitlab.report import html
-    from circuitlab.report.figures import transient_figure
+    from circuitlab.figures import transient_figure
 
     try:
         from circuitlab.analysis.tran import transient

@@ -206,7 +206,7 @@ def figure(png: bytes, caption: str, *, alt: str | None = None, links: Sequence[
     Parameters
     ----------
     png
-        PNG bytes (see :func:`circuitlab.report.figures.figure_bytes`).
+        PNG bytes (see :func:`circuitlab.figures.figure_bytes`).
     caption
         Caption text (escaped).
     alt

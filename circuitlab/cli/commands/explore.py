@@ -129,7 +129,7 @@ def _design_circuit(path: str):
 
 
 def _run_rw(args: argparse.Namespace):
-    from circuitlab.analysis.explore import BridgeLaw, explore_rw
+    from circuitlab.explore import BridgeLaw, explore_rw
     from circuitlab.errors import AnalysisError
 
     circuit = _design_circuit(args.design) if args.design else None
@@ -150,7 +150,7 @@ def _run_rw(args: argparse.Namespace):
                         law=law, circuit=circuit, node=args.node, force_param=args.force_param,
                         rw_param=args.rw_param)
     if args.plot:
-        from circuitlab.report.figures import rw_family_figure, save_figure
+        from circuitlab.figures import rw_family_figure, save_figure
 
         inputs = _design_inputs(args.design) if args.design else []
         save_figure(rw_family_figure(result), args.plot, inputs=inputs)
@@ -158,7 +158,7 @@ def _run_rw(args: argparse.Namespace):
 
 
 def _run_stage(args: argparse.Namespace):
-    from circuitlab.analysis.explore import explore_highpass_rc, explore_sallen_key
+    from circuitlab.explore import explore_highpass_rc, explore_sallen_key
 
     tolerances = {"R": args.tol_r, "C": args.tol_c}
     if args.target == "highpass":

@@ -15,7 +15,7 @@ Figures
   ``fp = GBW/A0`` against the noise gain (closed-loop gain seen by the
   op-amp) of every stage; their crossing is the stage's closed-loop bandwidth.
 * :func:`rw_family_figure` — ``Vout(F)`` for several bridge resistances
-  (thesis Fig. 2.10) from a :class:`~circuitlab.analysis.explore.RwExploration`.
+  (thesis Fig. 2.10) from a :class:`~circuitlab.explore.RwExploration`.
 * :func:`curve_family_figure` — any family of curves ``y(x)``.
 * :func:`histogram_figure` — Monte Carlo samples with limits.
 * :func:`transient_figure` — node voltages against time (e.g. the envelope
@@ -737,7 +737,7 @@ def rw_family_figure(
     Parameters
     ----------
     exploration
-        A :class:`~circuitlab.analysis.explore.RwExploration` (its model gives
+        A :class:`~circuitlab.explore.RwExploration` (its model gives
         the curves, its bands are shaded).
     rw
         Resistances to draw (default: 1 kΩ, 2.2 kΩ, 30 kΩ and the best).

@@ -1,7 +1,7 @@
 """E-series value search for the slip stage's filter sections.
 
 RC high-pass and unity-gain equal-C Sallen-Key high-pass; see
-:mod:`circuitlab.analysis.explore` for the ranking and the tolerance spread.
+:mod:`circuitlab.explore` for the ranking and the tolerance spread.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from circuitlab.analysis.explore._common import _check_range, _check_series
+from circuitlab.explore._common import _check_range, _check_series
 from circuitlab.errors import AnalysisError
 from circuitlab.values import format_engineering, series_values
 

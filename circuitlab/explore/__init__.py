@@ -54,7 +54,7 @@ tolerances: exact worst case over all tolerance corners and a statistical
 (σ_x = tol_x/√3).
 """
 
-from circuitlab.analysis.explore.filters import (
+from circuitlab.explore.filters import (
     FilterCandidate,
     FilterExploration,
     explore_highpass_rc,
@@ -62,7 +62,7 @@ from circuitlab.analysis.explore.filters import (
     highpass_rc_cutoff,
     sallen_key_highpass,
 )
-from circuitlab.analysis.explore.rw import (
+from circuitlab.explore.rw import (
     DEFAULT_FORCE_RANGE,
     DEFAULT_SPLIT_FORCE,
     THESIS_SUBRANGES,

@@ -1,6 +1,6 @@
 """Wheatstone-bridge resistance ``Rw`` of the FSR force channel (§2.3.3, Fig. 2.10).
 
-The figures of merit are described in :mod:`circuitlab.analysis.explore`.
+The figures of merit are described in :mod:`circuitlab.explore`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from circuitlab.analysis.explore._common import _check_range, _check_series
+from circuitlab.explore._common import _check_range, _check_series
 from circuitlab.errors import AnalysisError
 from circuitlab.values import format_engineering, series_values
 
@@ -355,7 +355,7 @@ class RwExploration:
         ``rw`` selects the curves (default: the best candidate, and 1 kΩ,
         2.2 kΩ and 30 kΩ of the thesis); ``highlight`` are drawn thicker.
         """
-        from circuitlab.report.figures import rw_family_figure
+        from circuitlab.figures import rw_family_figure
 
         chosen = list(rw) if rw is not None else sorted({self.best.rw, 1e3, 2.2e3, 30e3})
         figure = rw_family_figure(self, rw=chosen, highlight=tuple(highlight) or (self.best.rw,), ax=ax)
