@@ -74,9 +74,9 @@ Rf f 0 {fc}
 
 
 def test_circular_params_are_an_error() -> None:
-    circuit = Circuit.from_spice("loop\n.param a={b} b={a}\nV1 x 0 {a}\nR1 x 0 1k\n")
-    with pytest.raises(CircuitlabError, match="circular"):
-        circuit.flatten()
+    # refused when read, where the card's line is known (see tests/test_spice_locations.py)
+    with pytest.raises(CircuitlabError, match=r"^<string>:2: \.param a: circular \.param definitions: a -> b -> a$"):
+        Circuit.from_spice("loop\n.param a={b} b={a}\nV1 x 0 {a}\nR1 x 0 1k\n")
 
 
 def test_include_relative_to_the_including_file(tmp_path: Path) -> None:

@@ -97,3 +97,68 @@ def test_elements_read_from_an_include_keep_their_lines(tmp_path: Path) -> None:
     circuit = Circuit.from_spice(path)
     lines = {e.name: (Path(e.origin.source).name, e.origin.line) for e in circuit.elements}
     assert lines == {"V1": ("m.cir", 2), "R1": ("p.inc", 1), "R2": ("p.inc", 4), "R9": ("m.cir", 4)}
+
+
+# ------------------------------------------------------------------ circular .param
+# Cause: the cycle was found when the values were evaluated, where the cards' lines are not known,
+# so the error was "circular .param definitions: a -> b -> a" without file or line.
+PARAM_CYCLES = [
+    ("two_cards", {"m.cir": "t\n.param a={b}\n.param b={a}\nV1 in 0 {a}\nR1 in 0 1k\n"},
+     "m.cir", 2, "a", "a -> b -> a"),
+    ("found_from_a_dependant", {"m.cir": "t\n.param c={a+1}\n* x\n.param a={2*b}\n.param b={c-a}\nV1 in 0 1\n"},
+     "m.cir", 2, "c", "c -> a -> b -> c"),
+    ("first_defined_member_first", {"m.cir": "t\n.param z=1 y={x}\n.param x={w}\n.param w={y}\nV1 in 0 1\n"},
+     "m.cir", 2, "y", "y -> x -> w -> y"),
+    ("itself", {"m.cir": "t\nV1 in 0 1\n.param Rb={2*rb}\n"}, "m.cir", 3, "Rb", "Rb -> Rb"),
+    ("continued_card", {"m.cir": "t\nV1 in 0 1\n.param a=1\n+ b={c}\n.param c={b}\n"}, "m.cir", 3, "b",
+     "b -> c -> b"),
+    ("inside_a_subckt", {"m.cir": "t\n.subckt s p params: k=1\n.param g={2*h}\n.param h={g/k}\nR1 p 0 {g}\n"
+                                  ".ends\nV1 in 0 1\nX1 in s\n"}, "m.cir", 3, "g", "g -> h -> g"),
+    ("in_an_include", {"m.cir": "t\nV1 in 0 1\n.include p.inc\n", "p.inc": "* params\n.param a={b}\n"
+                       ".param b={a}\n"}, "p.inc", 2, "a", "a -> b -> a"),
+]
+
+
+@pytest.mark.parametrize("name, files, where, line, param, cycle", PARAM_CYCLES, ids=[c[0] for c in PARAM_CYCLES])
+def test_circular_params_name_file_and_line(tmp_path: Path, name: str, files: dict[str, str], where: str,
+                                            line: int, param: str, cycle: str) -> None:
+    source = tmp_path / where if where == "m.cir" else (tmp_path / where).resolve()
+    assert error_of(write(tmp_path, files)) == (
+        f"{source}:{line}: .param {param}: circular .param definitions: {cycle}")
+
+
+def test_circular_params_cli_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write(tmp_path, {"circ.cir": "t\n.param a={b}\n.param b={a}\nR1 in 0 {a}\nV1 in 0 1\n.end\n"})
+    assert main(["netlist", str(path)]) == 2
+    assert capsys.readouterr().err == (
+        f"circuitlab netlist: error: {path}:2: .param a: circular .param definitions: a -> b -> a\n")
+
+
+def test_same_names_in_two_scopes_are_no_cycle() -> None:
+    # a subcircuit's .param g={g0} reads the global g0, and the global g uses nothing of the body
+    circuit = Circuit.from_spice("t\n.param g0=2 g={g0*3}\n.subckt s p\n.param g={g0}\nR1 p 0 {g*1k}\n.ends\n"
+                                 "V1 in 0 1\nR2 in 0 {g}\nX1 in s\n")
+    values = {f.path: f.values["value"] for f in circuit.flatten().elements if f.path.startswith(("R", "X"))}
+    assert values == {"R2": 6.0, "X1.R1": 2000.0}
+
+
+def test_a_cycle_made_by_with_values_names_the_file(tmp_path: Path) -> None:
+    path = write(tmp_path, {"m.cir": "t\n.param a=1 b={a}\nV1 in 0 {b}\nR1 in 0 1k\n"})
+    circuit = Circuit.from_spice(path).with_values(a="{b}")
+    with pytest.raises(CircuitlabError) as caught:
+        circuit.flatten()
+    assert str(caught.value) == f"{path}: circular .param definitions: a -> b -> a"
+
+
+def test_long_param_chains_in_any_order_need_no_recursion(tmp_path: Path) -> None:
+    # Cause: the evaluation recursed once per dependency, so 2000 cards defined from the
+    # last-needed one down raised RecursionError.
+    count = 2000
+    cards = [f".param p{i}={{p{i + 1}+1}}" for i in range(count)] + [f".param p{count}=1"]
+    path = write(tmp_path, {"m.cir": "t\n" + "\n".join(cards) + "\nV1 in 0 1\nR1 in 0 {p0}\n"})
+    flat = Circuit.from_spice(path).flatten()
+    assert flat.element("R1").values["value"] == count + 1
+    cyclic = write(tmp_path, {"c.cir": "t\n" + "\n".join(cards[:-1]) + f"\n.param p{count}={{p0}}\nV1 in 0 1\n"})
+    message = error_of(cyclic)
+    assert message.startswith(f"{cyclic}:2: .param p0: circular .param definitions: p0 -> p1 -> p2 -> ")
+    assert message.endswith(f"-> p{count} -> p0")

@@ -49,37 +49,44 @@ class _Evaluator:
         substitutions: Mapping[str, Any],
         where: str,
     ) -> dict[str, Any]:
-        """Evaluate ``.param`` assignments in dependency order (cycles are errors)."""
+        """Evaluate ``.param`` assignments in dependency order (cycles are errors).
+
+        The dependency walk keeps its own stack, so a chain of thousands of
+        ``.param`` cards defined in any order does not hit Python's recursion limit.
+        """
         pending = {name.lower(): (name, expr) for name, expr in assignments}
         env = dict(outer)
         done: dict[str, Any] = {}
-        visiting: list[str] = []
 
-        def value_of(key: str) -> Any:
-            if key in done:
-                return done[key]
-            if key in substitutions:
-                done[key] = substitutions[key]
-                return done[key]
-            if key in visiting:
-                cycle = " -> ".join(visiting[visiting.index(key):] + [key])
-                raise ValueParseError(f"circular .param definitions: {cycle}", element=where or None)
-            visiting.append(key)
-            name, expression = pending[key]
-            local = dict(env)
-            for dependency in expression.names():
-                dkey = dependency.lower()
-                if dkey in pending:
-                    local[dkey] = value_of(dkey)
-            try:
-                done[key] = self(expression, local)
-            except ValueParseError as error:
-                raise error.located(element=f".param {name}") from None
-            visiting.pop()
-            return done[key]
+        def dependencies(key: str) -> list[str]:
+            return [name.lower() for name in pending[key][1].names() if name.lower() in pending]
 
-        for key in pending:
-            value_of(key)
+        for root in pending:
+            path = [root]
+            while path:
+                key = path[-1]
+                if key in done:
+                    path.pop()
+                    continue
+                if key in substitutions:
+                    done[key] = substitutions[key]
+                    path.pop()
+                    continue
+                waiting = next((d for d in dependencies(key) if d not in done), None)
+                if waiting is not None:
+                    if waiting in path and waiting not in substitutions:
+                        cycle = " -> ".join(path[path.index(waiting):] + [waiting])
+                        raise ValueParseError(f"circular .param definitions: {cycle}", element=where or None)
+                    path.append(waiting)
+                    continue
+                name, expression = pending[key]
+                local = dict(env)
+                local.update({d: done[d] for d in dependencies(key)})
+                try:
+                    done[key] = self(expression, local)
+                except ValueParseError as error:
+                    raise error.located(element=f".param {name}") from None
+                path.pop()
         env.update(done)
         return env
 
@@ -131,7 +138,10 @@ def flatten_circuit(
     param_substitutions = {k: v for k, v in lowered.items() if circuit.param(k) is not None}
     element_substitutions = {k: v for k, v in lowered.items() if k not in param_substitutions}
     overrides = {path.lower(): expr for path, expr in circuit.overrides}
-    env = evaluator.resolve(circuit.params, {}, param_substitutions, "")
+    try:
+        env = evaluator.resolve(circuit.params, {}, param_substitutions, "")
+    except CircuitlabError as error:
+        raise error.located(source=circuit.source) from None
     flat: list[FlatElement] = []
     _expand(circuit, circuit.elements, "", {}, env, evaluator, element_substitutions,
             overrides, flat, (), domain)

@@ -241,6 +241,7 @@ class _Open:
     origin: Origin
     body: list[Element] = field(default_factory=list)
     params: list[tuple[str, Expression]] = field(default_factory=list)
+    param_origins: dict[str, Origin] = field(default_factory=dict)
 
 
 class _Reader:
@@ -250,6 +251,7 @@ class _Reader:
         self.subcircuits: list[SubcircuitDefinition] = []
         self.directives: list[str] = []
         self.subcircuit_origins: dict[str, Origin] = {}
+        self.param_origins: dict[str, Origin] = {}
 
     def read(self, text: str, source: str) -> tuple[str, list[Element]]:
         title, lines = _logical_lines(text, source)
@@ -290,6 +292,7 @@ class _Reader:
                     raise NetlistError(".ends without .subckt", source=origin.source, line=origin.line)
                 block = stack.pop()
                 _check_unique(block.body)
+                _check_param_cycles(block.params, block.param_origins)
                 self.subcircuits.append(SubcircuitDefinition(
                     name=block.name, ports=block.ports, parameters=block.parameters,
                     elements=tuple(block.body), params=tuple(block.params), origin=block.origin))
@@ -301,12 +304,14 @@ class _Reader:
                     raise NetlistError(".param expects name=value pairs", source=origin.source,
                                        line=origin.line)
                 store = stack[-1].params if stack else self.params
+                origins = stack[-1].param_origins if stack else self.param_origins
                 for key, value in pairs:
                     if not stack and key.lower() == "pi" and try_parse_value(value) == PI_VALUE:
                         continue  # the definition write_spice adds for ngspice: the constant itself
                     if any(existing.lower() == key.lower() for existing, _ in store):
                         store[:] = [(k, v) for k, v in store if k.lower() != key.lower()]
                     store.append((key, _expression(value, origin, f".param {key}")))
+                    origins[key.lower()] = origin
                 continue
             if lower == ".model":
                 model = _parse_model(line.text, origin)
@@ -340,6 +345,7 @@ class _Reader:
             raise NetlistError(f".subckt {stack[-1].name} has no .ends", source=stack[-1].origin.source,
                                line=stack[-1].origin.line)
         _check_unique(elements)
+        _check_param_cycles(self.params, self.param_origins)
         return title, elements
 
     def _claim_subcircuit(self, name: str, origin: Origin) -> None:
@@ -387,6 +393,41 @@ class _Reader:
         if not text.strip():
             return []  # an empty file adds nothing (as in ngspice)
         return self._splice(_logical_lines(text, str(path), title=False)[1], depth + 1)
+
+
+def _check_param_cycles(params: list[tuple[str, Expression]], origins: dict[str, Origin]) -> None:
+    """Refuse ``.param`` cards of one scope that depend on each other in a circle.
+
+    The error is placed at the card of the cycle's member defined first and
+    lists the cycle from it: ``t.cir:2: .param a: circular .param definitions: a -> b -> a``.
+    The walk keeps its own stack (long chains of cards do not recurse).
+    """
+    order = {name.lower(): index for index, (name, _) in enumerate(params)}
+    names = {name.lower(): name for name, _ in params}
+    needs = {name.lower(): sorted({d.lower() for d in expression.names() if d.lower() in order},
+                                  key=order.__getitem__) for name, expression in params}
+    finished: set[str] = set()
+    for root in order:
+        if root in finished:
+            continue
+        path, branches = [root], [iter(needs[root])]
+        while path:
+            following = next(branches[-1], None)
+            if following is None:
+                finished.add(path.pop())
+                branches.pop()
+            elif following in path:
+                cycle = path[path.index(following):]
+                first = min(cycle, key=order.__getitem__)
+                start = cycle.index(first)
+                cycle = cycle[start:] + cycle[:start]
+                text = " -> ".join(names[key] for key in cycle + [first])
+                origin = origins.get(first) or Origin()
+                raise NetlistError(f"circular .param definitions: {text}", source=origin.source,
+                                   line=origin.line, element=f".param {names[first]}")
+            elif following not in finished:
+                path.append(following)
+                branches.append(iter(needs[following]))
 
 
 def _check_unique(elements: list[Element]) -> None:
@@ -650,7 +691,9 @@ def read_spice(text_or_path: str | Path, *, name: str | None = None) -> Circuit:
     ------
     circuitlab.errors.NetlistError
         For a missing, binary or empty file and any malformed card; the message
-        names the file, line and element.
+        names the file, line and element.  Duplicate ``.subckt`` or ``.model``
+        definitions also name the first one; circular ``.param`` definitions are
+        refused here, at the card of the cycle's member defined first.
     """
     text, source = _load(text_or_path, name)
     reader = _Reader()
