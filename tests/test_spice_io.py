@@ -6,6 +6,7 @@ write/read round trip, and ngspice running the written text (when installed).
 
 from __future__ import annotations
 
+import codecs
 import math
 from pathlib import Path
 
@@ -337,6 +338,56 @@ def test_binary_file(tmp_path: Path) -> None:
     with pytest.raises(NetlistError) as caught:
         Circuit.from_spice(path)
     assert str(caught.value).startswith(str(path)) and "binary" in str(caught.value)
+
+
+# Cause: only NUL bytes marked a binary file, so bytes such as 0x1a and 0x80-0xff were read as
+# Latin-1 cards: "binary2.cir:2: ...: unknown element letter '\\x1a'".
+BINARY = [
+    ("ctrl_z_and_high_bytes", b"junk\n\x1a" + bytes(range(0x80, 0x100)) * 3 + b"\n", 2),
+    ("high_bytes_only", b"t\nV1 a 0 1\n" + bytes(range(0xa0, 0x100)) * 2 + b"\nR1 a 0 1k\n", 3),
+    ("escape_in_utf8_text", "t\nV1 a 0 1\nR1 a 0 1k\nR2 a 0 \x1b[31m2k\n".encode(), 4),
+    ("nul_after_crlf", b"t\r\nV1 a 0 1\r\nR1 a\x00 0 1k\r\n", 3),
+    ("bell_after_cr_only_breaks", b"t\rV1 a 0 1\r\x07\r", 3),
+]
+
+
+@pytest.mark.parametrize("name, data, line", BINARY, ids=[b[0] for b in BINARY])
+def test_binary_content_names_its_line(tmp_path: Path, name: str, data: bytes, line: int) -> None:
+    path = tmp_path / f"{name}.cir"
+    path.write_bytes(data)
+    with pytest.raises(NetlistError) as caught:
+        Circuit.from_spice(path)
+    assert str(caught.value) == f"{path}: not a text netlist (binary content at line {line})"
+
+
+def test_binary_include_and_text_argument(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from circuitlab.cli.main import main
+
+    (tmp_path / "blob.inc").write_bytes(b"R1 a 0 1k\n" + bytes(range(0x80, 0x100)))
+    path = tmp_path / "m.cir"
+    path.write_text("t\nV1 a 0 1\n.include blob.inc\n")
+    assert main(["netlist", str(path)]) == 2
+    assert capsys.readouterr().err == (f"circuitlab netlist: error: {(tmp_path / 'blob.inc').resolve()}: "
+                                       "not a text netlist (binary content at line 2)\n")
+    with pytest.raises(NetlistError, match=r"^<string>: not a text netlist \(binary content at line 2\)$"):
+        Circuit.from_spice("t\nV1 a 0 1\x02\n")
+
+
+def test_legacy_encodings_and_marks_are_text(tmp_path: Path) -> None:
+    body = "* Widerstände für den Filter\nV1 a 0 1\nR1 a b 4k7\nC1 b 0 4.7µF\n"
+    cases = {
+        "latin1.cir": ("t\n" + body).encode("latin-1"),
+        "cp1252.cir": "t\n* \u201cquoted\u201d \u2013 notes\n".encode("cp1252") + body.encode("latin-1"),
+        "bom.cir": codecs.BOM_UTF8 + ("t\n" + body).encode(),
+        "utf16.cir": ("t\n" + body).encode("utf-16"),
+        "ctrl_z_end.cir": ("t\r\n" + body.replace("\n", "\r\n")).encode() + b"\x1a",
+        "form_feed.cir": ("t\n" + body + "\f\n").encode(),
+    }
+    for name, data in cases.items():
+        (tmp_path / name).write_bytes(data)
+        circuit = Circuit.from_spice(tmp_path / name)
+        assert circuit.title == "t", name
+        assert circuit.element("C1").value.evaluate() == pytest.approx(4.7e-6, rel=1e-15), name
 
 
 def test_missing_file_and_folder(tmp_path: Path) -> None:

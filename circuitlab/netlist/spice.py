@@ -6,6 +6,7 @@ name them: ``slip.cir:12: R4: cannot read 'l.5k' as a number``.
 
 from __future__ import annotations
 
+import codecs
 import functools
 import math
 import re
@@ -68,19 +69,61 @@ def _load(text_or_path: str | Path, name: str | None) -> tuple[str, str]:
         if path.is_dir():
             raise NetlistError("is a folder, not a netlist file", source=str(path))
         return _decode(path.read_bytes(), str(path)), str(path)
-    return text_or_path, name or "<string>"
+    return _check_text(text_or_path, name or "<string>"), name or "<string>"
+
+
+# C0 control characters other than tab, LF, FF and CR, and DEL: never in a text netlist
+_CONTROL_RE = re.compile(r"[\x00-\x08\x0b\x0e-\x1f\x7f]")
+_LINE_BREAK_RE = re.compile(rb"\r\n|\r|\n")
+
+
+def _not_text(source: str, line: int) -> NetlistError:
+    return NetlistError(f"not a text netlist (binary content at line {line})", source=source)
 
 
 def _decode(data: bytes, source: str) -> str:
-    if b"\x00" in data[:4096]:
-        raise NetlistError("this is a binary file, not a SPICE netlist", source=source)
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
+    """The text of a netlist file, or a :class:`NetlistError` for binary content.
+
+    UTF-8 (with or without a byte-order mark) and UTF-16 with a byte-order mark
+    are read as such; other bytes are read as Latin-1, unless a line that is
+    not a ``*`` comment is mostly bytes that are not valid UTF-8 (at least four,
+    and more than 30 % of it), which is binary content.  See :func:`_check_text`
+    for the control characters that are refused.
+    """
+    if data.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
         try:
-            return data.decode("latin-1")
-        except UnicodeDecodeError:  # pragma: no cover - latin-1 decodes everything
-            raise NetlistError("cannot decode the file as text", source=source) from None
+            text = data.decode("utf-16")
+        except UnicodeDecodeError:
+            raise _not_text(source, 1) from None
+        return _check_text(text, source)
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        for number, line in enumerate(_LINE_BREAK_RE.split(data), start=1):
+            if line.lstrip().startswith(b"*"):
+                continue
+            high = sum(byte >= 0x80 for byte in line)
+            try:
+                line.decode("utf-8")
+            except UnicodeDecodeError:
+                if high >= 4 and high > 0.3 * len(line.strip()):
+                    raise _not_text(source, number) from None
+        text = data.decode("latin-1")
+    return _check_text(text, source)
+
+
+def _check_text(text: str, source: str) -> str:
+    """``text`` unless it holds a control character other than tab, CR, LF and FF.
+
+    A single Ctrl-Z (the DOS end-of-file mark) at the very end is dropped.
+    """
+    if text.endswith("\x1a"):
+        text = text[:-1]
+    found = _CONTROL_RE.search(text)
+    if found is not None:
+        line = len(re.split(r"\r\n|\r|\n", text[:found.start()]))
+        raise _not_text(source, line)
+    return text
 
 
 def _strip_comment(text: str) -> str:
