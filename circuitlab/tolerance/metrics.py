@@ -71,6 +71,10 @@ class Metric:
     name: ClassVar[str] = "metric"
     unit: ClassVar[str] = ""
     domain: ClassVar[str] = "ac"  # "ac" or "dc"
+    #: how a sensitivity ``dM / d ln x`` is normalized (:func:`~circuitlab.tolerance.worstcase.sensitivities`):
+    #: ``"relative"`` -> ``d ln M / d ln x``; ``"db"`` (M = 20 log10 |q|) -> ``d ln |q| / d ln x``;
+    #: ``"phase_deg"`` (an angle) -> ``d phase / d ln x`` in radians
+    normalization: ClassVar[str] = "relative"
 
     def validation_frequencies(self) -> tuple[float, ...]:
         """Frequencies (Hz) at which a fast evaluator must agree with MNA."""
@@ -103,6 +107,7 @@ class GainDb(Metric):
     frequency: float = 1e3
     name: ClassVar[str] = "gain_db"
     unit: ClassVar[str] = "dB"
+    normalization: ClassVar[str] = "db"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "frequency", _positive(self.frequency, "frequency"))
@@ -124,6 +129,7 @@ class PhaseDeg(Metric):
     frequency: float = 1e3
     name: ClassVar[str] = "phase_deg"
     unit: ClassVar[str] = "deg"
+    normalization: ClassVar[str] = "phase_deg"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "frequency", _positive(self.frequency, "frequency"))
@@ -215,6 +221,7 @@ class PeakDb(Metric):
     points_per_decade: int = 20
     name: ClassVar[str] = "peak_db"
     unit: ClassVar[str] = "dB"
+    normalization: ClassVar[str] = "db"
 
     def validation_frequencies(self) -> tuple[float, ...]:
         return tuple(_grid(self.fstart, self.fstop, max(2, self.points_per_decade // 4)))
@@ -237,6 +244,7 @@ class PeakFrequency(PeakDb):
 
     name: ClassVar[str] = "f_peak"
     unit: ClassVar[str] = "Hz"
+    normalization: ClassVar[str] = "relative"
 
     def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
         return self._peak(evaluator, factors)[1]

@@ -5,7 +5,20 @@
   *one* batched evaluation (rows ``x_i * exp(±h)``), or symbolically
   (``method="symbolic"``: derivatives of the symbolic transfer function of
   :mod:`circuitlab.symbolic.transfer`, for gain and phase metrics).  The
-  normalized sensitivity is ``(dM/M) / (dx/x)``.
+  *normalized* sensitivity depends on what the metric measures (its
+  ``normalization``, see :data:`NORMALIZATIONS`):
+
+  ==================================  ============================================
+  metric                              normalized sensitivity
+  ==================================  ============================================
+  ``gain_db``, ``peak_db`` (dB)       ``d ln|H| / d ln x = dM/d ln x * ln(10)/20``
+                                      (the classical magnitude sensitivity)
+  ``phase_deg``                       ``d phase / d ln x`` in **radians** per unit
+                                      relative change (= Im ``d ln H / d ln x``);
+                                      a phase divided by its own value means nothing
+  ``f3db``, ``f_peak``, ``f0``,       ``d ln M / d ln x = (dM/M) / (dx/x)``
+  ``zeta``, ``dc_v``, custom          (NaN when ``M`` is 0)
+  ==================================  ============================================
 * :func:`extreme_value_analysis` — linear worst case: ``M ± sum |dM/dln x_i| * tol_i``
   (each element at the limit of its tolerance band, correlated parts combined).
 * :func:`corners` — all ``2^k`` corners when ``k <= 12`` (one batch),
@@ -36,13 +49,22 @@ __all__ = [
     "CornerResult",
     "WorstCaseResult",
     "sensitivities",
+    "normalize",
     "extreme_value_analysis",
     "corners",
     "worst_case",
     "MAX_EXHAUSTIVE_CORNERS",
+    "NORMALIZATIONS",
 ]
 
 MAX_EXHAUSTIVE_CORNERS = 12
+
+#: meaning of the normalized sensitivity per metric ``normalization`` (:class:`SensitivityResult`)
+NORMALIZATIONS = {
+    "relative": "d ln M / d ln x (relative change of the metric per relative change of the part)",
+    "db": "d ln|H| / d ln x = (dM/d ln x) * ln(10)/20 (magnitude sensitivity; M = 20 log10 |H| in dB)",
+    "phase_deg": "d phase / d ln x in rad per unit relative change (= Im d ln H / d ln x)",
+}
 
 
 @dataclass(frozen=True)
@@ -88,9 +110,15 @@ class SensitivityResult:
     derivative
         ``dM / d ln x`` (metric units per unit relative change), shape ``(k,)``.
     normalized
-        ``(dM / M) / (dx / x)``; NaN when ``M`` is 0.
+        The normalized sensitivity, whose meaning depends on the metric
+        (``normalization``, described by :attr:`definition`):
+        ``d ln M / d ln x`` (frequencies, damping, DC values; NaN when ``M``
+        is 0), ``d ln|H| / d ln x`` for a gain in dB, ``d phase / d ln x`` in
+        radians for a phase.
     method
         ``"numeric"`` (central differences, step ``step`` in ``ln x``) or ``"symbolic"``.
+    normalization
+        ``"relative"``, ``"db"`` or ``"phase_deg"`` (keys of :data:`NORMALIZATIONS`).
     """
 
     metric: str
@@ -101,17 +129,26 @@ class SensitivityResult:
     normalized: np.ndarray
     method: str
     step: float | None = None
+    normalization: str = "relative"
+
+    @property
+    def definition(self) -> str:
+        """What the ``normalized`` column is (one line)."""
+        return NORMALIZATIONS[self.normalization]
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary: metric, unit, nominal, method, step and per-element sensitivities."""
+        """JSON-ready dictionary: metric, unit, nominal, method, step, the normalization and per-element values."""
         return {"metric": self.metric, "unit": self.unit, "nominal": self.nominal_value,
                 "method": self.method, "step": self.step,
+                "normalization": self.normalization, "normalized_definition": self.definition,
                 "elements": {p: {"derivative": float(d), "normalized": _finite(s)}
                              for p, d, s in zip(self.paths, self.derivative, self.normalized)}}
 
     def table(self) -> str:
         """Plain-text table of the sensitivities, largest ``|dM/d ln x|`` first."""
-        lines = [f"{'element':<12} {'dM/dlnx':>14} {'normalized':>12}"]
+        unit = f" ({self.unit})" if self.unit else ""
+        lines = [f"normalized = {self.definition}",
+                 f"{'element':<12} {'dM/dlnx' + unit:>14} {'normalized':>12}"]
         order = np.argsort(-np.abs(self.derivative))
         for j in order:
             lines.append(f"{self.paths[j]:<12} {self.derivative[j]:>14.6g} {self.normalized[j]:>12.6g}")
@@ -180,11 +217,47 @@ def _sensitivities(problem: _Problem, *, step: float, method: str, ideal_opamps:
         step = None
     else:
         raise AnalysisError(f"unknown sensitivity method {method!r} (use numeric or symbolic)")
-    with np.errstate(divide="ignore", invalid="ignore"):
-        normalized = derivative / nominal if nominal != 0 else np.full(k, np.nan)
+    normalization = getattr(metric, "normalization", "relative")
+    normalized = normalize(np.asarray(derivative, dtype=float), nominal, normalization)
     return SensitivityResult(metric.name, metric.unit, problem.resolved.paths, nominal,
-                             np.asarray(derivative, dtype=float), np.asarray(normalized, dtype=float),
-                             method, step)
+                             np.asarray(derivative, dtype=float), normalized, method, step, normalization)
+
+
+def normalize(derivative: np.ndarray, nominal: float, normalization: str) -> np.ndarray:
+    """Normalized sensitivities from ``dM / d ln x`` (see :data:`NORMALIZATIONS`).
+
+    Parameters
+    ----------
+    derivative
+        ``dM / d ln x`` per element, in the metric's unit.
+    nominal
+        The metric's nominal value ``M``.
+    normalization
+        ``"relative"``: ``derivative / M`` (NaN when ``M`` is 0 or not finite);
+        ``"db"``: ``derivative * ln(10) / 20`` (``M`` is ``20 log10 |q|``);
+        ``"phase_deg"``: ``radians(derivative)``.
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Examples
+    --------
+    >>> normalize(np.array([20 / np.log(10)]), 36.0, "db")   # a 1:1 change of |H|
+    array([1.])
+    >>> normalize(np.array([2.0]), 4.0, "relative"), normalize(np.array([180.0]), 10.0, "phase_deg")
+    (array([0.5]), array([3.14159265]))
+    """
+    derivative = np.asarray(derivative, dtype=float)
+    if normalization == "db":
+        return derivative * (math.log(10.0) / 20.0)
+    if normalization == "phase_deg":
+        return np.radians(derivative)
+    if normalization != "relative":
+        raise AnalysisError(f"unknown normalization {normalization!r} (use {', '.join(NORMALIZATIONS)})")
+    if nominal == 0 or not math.isfinite(nominal):
+        return np.full(derivative.shape, np.nan)
+    return derivative / nominal
 
 
 def _symbolic_derivatives(problem: _Problem, ideal_opamps: bool) -> np.ndarray:
@@ -401,6 +474,8 @@ class WorstCaseResult:
         data = {"metric": self.metric, "label": self.label, "unit": self.unit,
                 "nominal": self.nominal_value, "sensitivities": self.sensitivity.to_dict()["elements"],
                 "sensitivity_method": self.sensitivity.method,
+                "normalization": self.sensitivity.normalization,
+                "normalized_definition": self.sensitivity.definition,
                 "eva": self.eva.to_dict(), "corners": self.corners.to_dict(),
                 "linear": {"mean": self.linear_mean, "std": self.linear_std}}
         if self.monte_carlo is not None:

@@ -1,7 +1,11 @@
 """``circuitlab wc NETLIST_OR_DESIGN --node OUT --freq F --tol R*=1% ...``: worst-case analysis.
 
-Prints the normalized sensitivities of the metric to every toleranced
-element, the linear extreme-value bounds, the corner analysis (all ``2^k``
+Prints the sensitivities of the metric to every toleranced element —
+``dM/d ln x`` in the metric's unit and the *normalized* sensitivity, whose
+definition is printed above the table: ``d ln|H| / d ln x`` for a gain in dB
+(``gain_db``, ``peak_db``), ``d phase / d ln x`` in radians for ``phase_deg``,
+``d ln M / d ln x`` for ``f3db``, ``f_peak``, ``f0``, ``zeta`` and ``dc_v`` —
+then the linear extreme-value bounds, the corner analysis (all ``2^k``
 corners when ``k <= 12``), the first-order ±3 sigma band and, with ``--mc N``,
 the Monte Carlo extremes for comparison.  ``--json``: the last stdout line is
 a JSON object (``nominal``, ``sensitivities``, ``eva``, ``corners``, ``linear``
