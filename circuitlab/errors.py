@@ -21,6 +21,7 @@ __all__ = [
     "DesignError",
     "EngineError",
     "NumericalWarning",
+    "NetlistWarning",
     "warn_numerical",
 ]
 
@@ -112,6 +113,16 @@ class EngineError(CircuitlabError):
 
 class NumericalWarning(UserWarning):
     """A result that is computed but numerically questionable (and why)."""
+
+
+class NetlistWarning(NumericalWarning):
+    """A netlist that circuitlab reads, but that ngspice would read differently.
+
+    The message is one line naming the file, line and element, e.g. an RKM code
+    such as ``4k7`` (4.7 k here, 4 k in ngspice).  It is a
+    :class:`NumericalWarning`, so the command line prints it as
+    ``circuitlab CMD: warning: ...``.
+    """
 
 
 def warn_numerical(message: str, *, stacklevel: int = 2) -> None:

@@ -26,6 +26,8 @@ __all__ = [
     "SPICE_SCALE",
     "parse_value",
     "try_parse_value",
+    "is_rkm",
+    "spice_number",
     "format_spice",
     "format_engineering",
     "E_SERIES",
@@ -52,6 +54,8 @@ _NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
 _SPICE_RE = re.compile(rf"^({_NUMBER})(meg|mil|[tgkmunpf])?([a-z]*)$", re.IGNORECASE)
 # RKM (IEC 60062): the multiplier letter stands for the decimal point: 4k7, 2R2, R47, 4n7.
 _RKM_RE = re.compile(r"^(\d*)([RKMGTkmunpf])(\d+)([a-zA-Z]*)$")
+# what ngspice reads: a leading number and scale suffix; anything after them is ignored
+_SPICE_PREFIX_RE = re.compile(rf"^({_NUMBER})(meg|mil|[tgkmunpf])?", re.IGNORECASE)
 _RKM_SUFFIX = {"R": "", "K": "k", "k": "k", "M": "meg", "G": "g", "T": "t",
                "m": "m", "u": "u", "n": "n", "p": "p", "f": "f"}
 _EXPONENT = {"t": 12, "g": 9, "meg": 6, "k": 3, "": 0, "m": -3, "u": -6, "n": -9,
@@ -98,12 +102,76 @@ def try_parse_value(text: str) -> float | None:
     return None
 
 
+def is_rkm(text: str) -> bool:
+    """Whether ``text`` is an RKM code (``4k7``, ``2R2``, ``R47``) rather than a SPICE number.
+
+    Parameters
+    ----------
+    text
+        Number text as for :func:`parse_value`.
+
+    Returns
+    -------
+    bool
+        ``True`` when :func:`try_parse_value` reads ``text`` as an RKM code: the
+        multiplier letter (``R K M G T k m u n p f``) stands for the decimal point.
+
+    Examples
+    --------
+    >>> is_rkm("4k7"), is_rkm("4.7k"), is_rkm("R47"), is_rkm("10nF")
+    (True, False, True, False)
+    """
+    cleaned = _normalize(text)
+    if _SPICE_RE.match(cleaned):
+        return False
+    match = _RKM_RE.match(cleaned)
+    return bool(match and (match.group(1) or match.group(2) in "Rr"))
+
+
+def spice_number(text: str) -> float | None:
+    """The number ngspice 39 reads from ``text``: its leading number and scale suffix.
+
+    ngspice ignores whatever follows the scale letter, so it reads an RKM code
+    differently from :func:`parse_value`: ``4k7`` is 4 k (not 4.7 k), ``2R2``
+    is 2, and ``4M7`` is 4 *milli* (in SPICE ``M`` is milli; in an RKM code it
+    is mega, so :func:`parse_value` gives 4.7 MEG).  ``R47`` is no number for
+    ngspice (it takes it for a model name).
+
+    Parameters
+    ----------
+    text
+        Number text as written in a netlist.
+
+    Returns
+    -------
+    float or None
+        The value ngspice uses, or ``None`` when ``text`` does not start with
+        a number.
+
+    Examples
+    --------
+    >>> spice_number("4k7"), spice_number("2R2"), spice_number("4M7"), spice_number("R47")
+    (4000.0, 2.0, 0.004, None)
+    """
+    match = _SPICE_PREFIX_RE.match(text.strip())
+    if match is None:
+        return None
+    number, suffix = match.groups()
+    return _scaled(number, suffix.lower() if suffix else "")
+
+
 def parse_value(text: str) -> float:
     """Parse a SPICE number (``10n``, ``2.2kOhm``, ``1meg``) or RKM code (``4k7``).
 
     As in SPICE, the scale suffix is case-insensitive (``M`` is milli, ``MEG`` is
     mega) and trailing letters after it are ignored as units (``10nF``).  ``µ`` is
     accepted for ``u``.
+
+    RKM codes (IEC 60062) put the multiplier letter in place of the decimal
+    point: ``4k7`` is 4.7 k, ``2R2`` is 2.2, ``R47`` is 0.47 and ``4M7`` is 4.7
+    *mega* (while the SPICE number ``4M`` is 4 milli).  ngspice does not read
+    RKM codes (it reads ``4k7`` as 4 k, see :func:`spice_number`); the netlist
+    reader warns when it meets one, and :func:`format_spice` never writes one.
 
     Parameters
     ----------

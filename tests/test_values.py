@@ -94,3 +94,30 @@ def test_format_spice_is_short(value: float, text: str) -> None:
                                                (2.5e6, "Hz", "2.5 MHz")])
 def test_format_engineering(value: float, unit: str, text: str) -> None:
     assert format_engineering(value, unit) == text
+
+
+# ngspice 39's readings, checked by running it (tests/test_spice_rkm.py repeats that where installed):
+# it reads the leading number and scale letter and ignores the rest, so '4M7' is 4 milli.
+NGSPICE_READS = [
+    ("4k7", True, 4700.0, 4e3), ("1K5", True, 1500.0, 1e3), ("2R2", True, 2.2, 2.0),
+    ("4M7", True, 4.7e6, 4e-3), ("4m7", True, 4.7e-3, 4e-3), ("4n7", True, 4.7e-9, 4e-9),
+    ("4u7", True, 4.7e-6, 4e-6), ("4p7", True, 4.7e-12, 4e-12), ("4f7", True, 4.7e-15, 4e-15),
+    ("4G7", True, 4.7e9, 4e9), ("4T7", True, 4.7e12, 4e12), ("R47", True, 0.47, None),
+    ("4k0", True, 4e3, 4e3), ("4.7k", False, 4.7e3, 4.7e3), ("4M", False, 4e-3, 4e-3),
+    ("4meg", False, 4e6, 4e6), ("10nF", False, 1e-8, 1e-8), ("2mil", False, 50.8e-6, 50.8e-6),
+]
+
+
+@pytest.mark.parametrize("text, rkm, ours, theirs", NGSPICE_READS, ids=[r[0] for r in NGSPICE_READS])
+def test_rkm_codes_and_what_ngspice_reads(text: str, rkm: bool, ours: float, theirs: float | None) -> None:
+    from circuitlab.values import is_rkm, spice_number
+
+    assert is_rkm(text) is rkm
+    assert parse_value(text) == pytest.approx(ours, rel=1e-15)
+    if theirs is None:
+        assert spice_number(text) is None
+    else:
+        assert spice_number(text) == pytest.approx(theirs, rel=1e-15)
+    # format_spice never writes an RKM code, so written values read the same in ngspice
+    written = format_spice(parse_value(text))
+    assert not is_rkm(written) and spice_number(written) == parse_value(text), written

@@ -7,13 +7,15 @@ name them: ``slip.cir:12: R4: cannot read 'l.5k' as a number``.
 from __future__ import annotations
 
 import codecs
+import contextvars
 import functools
 import math
 import re
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from circuitlab.errors import CircuitlabError, NetlistError, ValueParseError
+from circuitlab.errors import CircuitlabError, NetlistError, NetlistWarning, ValueParseError
 from circuitlab.expressions import Expression
 from circuitlab.models.opamps import LIBRARY, lookup as lookup_opamp
 from circuitlab.netlist.circuit import Circuit, Model, SubcircuitDefinition
@@ -37,7 +39,7 @@ from circuitlab.netlist.elements import (
     Waveform,
     _IndependentSource,
 )
-from circuitlab.values import format_spice, try_parse_value
+from circuitlab.values import format_spice, is_rkm, spice_number, try_parse_value
 
 __all__ = ["read_spice", "write_spice", "format_expression"]
 
@@ -259,10 +261,54 @@ def _split_assignments(tokens: list[str], origin: Origin, element: str | None) -
     return positional, pairs
 
 
+# (origin, element, text) of the RKM codes met by the read_spice call in progress
+_RKM_CODES: contextvars.ContextVar[list[tuple[Origin, str | None, str]] | None] = contextvars.ContextVar(
+    "circuitlab_rkm_codes", default=None)
+
+
+def _note_rkm(text: str, origin: Origin, element: str | None) -> None:
+    """Remember an RKM code that ngspice reads differently (warned about once per netlist)."""
+    codes = _RKM_CODES.get()
+    if codes is not None and is_rkm(text) and spice_number(text) != try_parse_value(text):
+        codes.append((origin, element, text.strip()))
+
+
+def _rkm_warning(codes: list[tuple[Origin, str | None, str]]) -> str:
+    """One line about the first RKM code of a netlist: our value, ngspice's, and why they differ."""
+    origin, element, text = codes[0]
+    ours = format_spice(try_parse_value(text))
+    theirs = spice_number(text)
+    letter = next(char for char in text.lstrip("0123456789") if char.isalpha())
+    if theirs is None:
+        why = f"ngspice reads no number in it (it takes {text!r} for a model name)"
+    elif letter == "M":
+        why = (f"ngspice reads it as {format_spice(theirs)}: it ignores what follows the scale letter, "
+               f"and its 'M' is milli ('4M' is 4 milli in SPICE) while in an RKM code 'M' is mega "
+               f"('4M7' is 4.7 MEG)")
+    elif letter in "Rr":
+        why = (f"ngspice reads it as {format_spice(theirs)}: it ignores what follows the digits "
+               "('R' is no SPICE scale letter)")
+    else:
+        why = f"ngspice reads it as {format_spice(theirs)}: it ignores what follows the scale letter"
+    more = len(codes) - 1
+    tail = f" ({more} more RKM code{'s' if more > 1 else ''} in this netlist" if more else ""
+    mega = next(((o, c) for o, _e, c in codes[1:] if "M" in c), None) if letter != "M" else None
+    if mega is not None:
+        at = f"line {mega[0].line}" if mega[0].source == origin.source else _where(mega[0])
+        tail += (f", among them {mega[1]!r} at {at}: in an RKM code 'M' is mega, so it "
+                 f"is {format_spice(try_parse_value(mega[1]))} here but "
+                 f"{format_spice(spice_number(mega[1]))} in ngspice, where '4M' is 4 milli")
+    tail += ")" if more else ""
+    where = str(CircuitlabError("", source=origin.source, line=origin.line, element=element)).rstrip(": ")
+    return (f"{where}: RKM code {text!r} is read as {ours}, but {why}; write {ours} so that both "
+            f"agree (to_spice() does){tail}")
+
+
 def _expression(text: str, origin: Origin, element: str | None) -> Expression:
     try:
         number = try_parse_value(text)
         if number is not None:  # a plain number or RKM code (4k7, R47): no expression parse
+            _note_rkm(text, origin, element)
             return Expression(text, ("num", number))
         return Expression.parse(text)
     except ValueParseError as error:
@@ -646,6 +692,8 @@ def _parse_source(name: str, letter: str, rest: list[str], origin: Origin) -> _I
                                    source=origin.source, line=origin.line, element=name)
             inner = _tokens(group.strip()[1:-1], origin)
             positional, pairs = _split_assignments(inner, origin, name)
+            for _key, value in pairs:  # options stay text (written verbatim): warn here
+                _note_rkm(value.strip("\"'"), origin, name)
             fields["waveform"] = Waveform(
                 function, tuple(expr(t) for t in positional),
                 tuple((k.lower(), v.strip("\"'")) for k, v in pairs))
@@ -656,6 +704,7 @@ def _parse_source(name: str, letter: str, rest: list[str], origin: Origin) -> _I
             if waveform is None or index + 2 >= len(spec):
                 raise NetlistError(f"option {word!r} needs a waveform before it and a value",
                                    source=origin.source, line=origin.line, element=name)
+            _note_rkm(spec[index + 2].strip("\"'"), origin, name)
             fields["waveform"] = Waveform(waveform.function, waveform.arguments,
                                           waveform.options + ((word.lower(), spec[index + 2].strip("\"'")),))
             index += 3
@@ -737,13 +786,28 @@ def read_spice(text_or_path: str | Path, *, name: str | None = None) -> Circuit:
         names the file, line and element.  Duplicate ``.subckt`` or ``.model``
         definitions also name the first one; circular ``.param`` definitions are
         refused here, at the card of the cycle's member defined first.
+
+    Warns
+    -----
+    circuitlab.errors.NetlistWarning
+        Once per netlist, naming the file, line and element of the first RKM
+        code (``4k7``, ``2R2``, ``4M7``) that ngspice reads differently (it
+        ignores what follows the scale letter, and its ``M`` is milli where an
+        RKM ``M`` is mega); the message counts the others.  The values are read
+        as RKM codes; :func:`write_spice` writes them as decimals.
     """
     text, source = _load(text_or_path, name)
     reader = _Reader()
+    codes: list[tuple[Origin, str | None, str]] = []
+    token = _RKM_CODES.set(codes)
     try:
         title, elements = reader.read(text, source)
     except CircuitlabError as error:
         raise error.located(source=source) from None
+    finally:
+        _RKM_CODES.reset(token)
+    if codes:
+        warnings.warn(_rkm_warning(codes), NetlistWarning, stacklevel=2)
     defined = {s.name.lower() for s in reader.subcircuits}
     subcircuits = tuple(
         replace(s, elements=_resolve_opamps(list(s.elements), defined)) for s in reader.subcircuits
