@@ -87,7 +87,12 @@ class Model:
 
 @dataclass(frozen=True)
 class SubcircuitDefinition:
-    """A ``.subckt NAME ports... [params: k=v ...]`` ... ``.ends`` block."""
+    """A ``.subckt NAME ports... [params: k=v ...]`` ... ``.ends`` block.
+
+    A ``.subckt inner`` defined inside ``.subckt outer`` is known only there, as
+    in ngspice: it is kept as its own definition named ``outer/inner`` (the
+    outer body's ``X`` cards name it so), and written at the top level.
+    """
 
     name: str
     ports: tuple[str, ...]

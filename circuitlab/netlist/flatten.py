@@ -189,8 +189,12 @@ def _expand(
         if isinstance(element, SubcircuitInstance):
             definition = circuit.subcircuit(element.subcircuit)
             if definition is None:
+                wanted = "/" + element.subcircuit.lower()
+                hidden = [d.name for d in circuit.subcircuits if d.name.lower().endswith(wanted)]
+                hint = (f" (a .subckt {element.subcircuit} is defined inside .subckt "
+                        f"{hidden[0].rpartition('/')[0]}, and is known only there)" if hidden else "")
                 raise NetlistError(
-                    f"unknown subcircuit {element.subcircuit!r}", element=path,
+                    f"unknown subcircuit {element.subcircuit!r}{hint}", element=path,
                     **_location(element.origin),
                 )
             if definition.name.lower() in stack:

@@ -44,6 +44,7 @@ from circuitlab.values import format_spice, is_rkm, spice_number, try_parse_valu
 __all__ = ["read_spice", "write_spice", "format_expression"]
 
 MAX_INCLUDE_DEPTH = 16
+MAX_SUBCKT_NESTING = 16
 # ngspice 39 has no predefined ``pi`` in .param expressions; write_spice defines it.
 PI_VALUE = float(format_spice(math.pi))
 _PI_RE = re.compile(r"\{[^{}]*(?<![A-Za-z0-9_.])pi(?![A-Za-z0-9_.(])[^{}]*\}", re.IGNORECASE)
@@ -328,9 +329,12 @@ class _Open:
     ports: tuple[str, ...]
     parameters: tuple[tuple[str, Expression], ...]
     origin: Origin
+    full_name: str = ""  # "outer/inner" for a .subckt inner defined inside .subckt outer
     body: list[Element] = field(default_factory=list)
     params: list[tuple[str, Expression]] = field(default_factory=list)
     param_origins: dict[str, Origin] = field(default_factory=dict)
+    children: dict[str, str] = field(default_factory=dict)  # name (lower case) -> full name
+    nested: list[SubcircuitDefinition] = field(default_factory=list)  # all levels below
 
 
 class _Reader:
@@ -366,15 +370,19 @@ class _Reader:
                 continue
             if lower == ".subckt":
                 tokens = _tokens(line.text, origin)[1:]
-                if stack:
-                    raise NetlistError("nested .subckt definitions are not supported; define "
-                                       "subcircuits at the top level", source=origin.source, line=origin.line)
-                if not tokens:
-                    raise NetlistError(".subckt needs a name", source=origin.source, line=origin.line)
                 words, pairs = _split_assignments([t for t in tokens if t.lower() != "params:"], origin, None)
-                self._claim_subcircuit(words[0], origin)
+                if not words:
+                    raise NetlistError(".subckt needs a name", source=origin.source, line=origin.line)
+                if len(stack) >= MAX_SUBCKT_NESTING:
+                    raise NetlistError(f".subckt definitions nested more than {MAX_SUBCKT_NESTING} deep",
+                                       source=origin.source, line=origin.line)
+                # a .subckt inside another is known only there (as in ngspice): it is kept as a
+                # top-level definition named "outer/inner", and the outer body's X cards that
+                # name it are pointed at that name when the outer .ends is read
+                full_name = f"{stack[-1].full_name}/{words[0]}" if stack else words[0]
+                self._claim_subcircuit(full_name, origin, words[0])
                 parameters = tuple((k, _expression(v, origin, f".subckt {words[0]}")) for k, v in pairs)
-                stack.append(_Open(words[0], tuple(words[1:]), parameters, origin))
+                stack.append(_Open(words[0], tuple(words[1:]), parameters, origin, full_name))
                 continue
             if lower == ".ends":
                 if not stack:
@@ -382,9 +390,16 @@ class _Reader:
                 block = stack.pop()
                 _check_unique(block.body)
                 _check_param_cycles(block.params, block.param_origins)
-                self.subcircuits.append(SubcircuitDefinition(
-                    name=block.name, ports=block.ports, parameters=block.parameters,
-                    elements=tuple(block.body), params=tuple(block.params), origin=block.origin))
+                definition = SubcircuitDefinition(
+                    name=block.full_name, ports=block.ports, parameters=block.parameters,
+                    elements=_rescoped(block.body, block.children), params=tuple(block.params),
+                    origin=block.origin)
+                nested = [replace(d, elements=_rescoped(d.elements, block.children)) for d in block.nested]
+                if stack:
+                    stack[-1].children[block.name.lower()] = block.full_name
+                    stack[-1].nested += [definition] + nested
+                else:
+                    self.subcircuits += [definition] + nested
                 continue
             if lower == ".param":
                 tokens = _tokens(line.text, origin)[1:]
@@ -422,7 +437,7 @@ class _Reader:
             try:
                 element = _parse_element(line.text, origin)
             except NetlistError as error:
-                if stack and stack[-1].name.upper() in LIBRARY:
+                if len(stack) == 1 and stack[-1].name.upper() in LIBRARY:
                     raise NetlistError(
                         f"{error.message} (this .subckt {stack[-1].name} is not a verbatim copy of "
                         "circuitlab's library model of that name: copy LIBRARY text unchanged, or "
@@ -437,13 +452,17 @@ class _Reader:
         _check_param_cycles(self.params, self.param_origins)
         return title, elements
 
-    def _claim_subcircuit(self, name: str, origin: Origin) -> None:
-        """Register a ``.subckt`` name; a second definition of it is an error (ngspice ignores it)."""
-        first = self.subcircuit_origins.get(name.lower())
+    def _claim_subcircuit(self, full_name: str, origin: Origin, written: str | None = None) -> None:
+        """Register a ``.subckt`` name; a second definition of it is an error (ngspice ignores it).
+
+        ``full_name`` is ``outer/inner`` for a definition nested in ``outer``
+        (``written`` is then ``inner``): the same name in two scopes is fine.
+        """
+        first = self.subcircuit_origins.get(full_name.lower())
         if first is not None:
-            raise NetlistError(f"duplicate .subckt definition {name!r} (first at {_where(first)})",
-                               source=origin.source, line=origin.line)
-        self.subcircuit_origins[name.lower()] = origin
+            raise NetlistError(f"duplicate .subckt definition {written or full_name!r} "
+                               f"(first at {_where(first)})", source=origin.source, line=origin.line)
+        self.subcircuit_origins[full_name.lower()] = origin
 
     def _splice(self, lines: list[_Line], depth: int) -> list[_Line]:
         """``lines`` up to ``.end`` with every ``.include`` replaced by the included file's lines.
@@ -482,6 +501,14 @@ class _Reader:
         if not text.strip():
             return []  # an empty file adds nothing (as in ngspice)
         return self._splice(_logical_lines(text, str(path), title=False)[1], depth + 1)
+
+
+def _rescoped(elements, children: dict[str, str]) -> tuple[Element, ...]:
+    """``elements`` with X cards naming a nested definition pointed at its full name."""
+    return tuple(
+        replace(e, subcircuit=children[e.subcircuit.lower()])
+        if isinstance(e, SubcircuitInstance) and e.subcircuit.lower() in children else e
+        for e in elements)
 
 
 def _check_param_cycles(params: list[tuple[str, Expression]], origins: dict[str, Origin]) -> None:
@@ -771,7 +798,9 @@ def read_spice(text_or_path: str | Path, *, name: str | None = None) -> Circuit:
     ----------
     text_or_path
         Netlist text (anything with a newline) or the path of a netlist file;
-        ``.include`` files are found relative to the including file.
+        ``.include`` files are found relative to the including file and spliced
+        in as text.  A ``.subckt`` defined inside another is known only there
+        (as in ngspice) and kept as the definition ``outer/inner``.
     name
         Source name used in error messages for netlist text (default ``"<string>"``).
 
@@ -909,7 +938,10 @@ def write_spice(circuit: Circuit) -> str:
     """SPICE text for ``circuit``; library op-amp models are appended as subcircuits.
 
     Values set on subcircuit internals (``X1.R2``) are written as a private
-    copy of the subcircuit for that instance (``name__X1``).
+    copy of the subcircuit for that instance (``name__X1``).  Every definition
+    is written at the top level, a nested one under its full name
+    (``.subckt outer/inner``), which ngspice also runs when the nested
+    definitions take ``params:`` (it refuses those when they are nested).
 
     Parameters
     ----------
