@@ -163,7 +163,10 @@ class AcResult:
 
         Built from the poles and zeros of the circuit (see
         :func:`circuitlab.analysis.linear.transfer_function_zpk`), not fitted to
-        the sampled response.
+        the sampled response.  For a circuit with diodes (or TL074 op-amps next to
+        them) the matrices are those of the response itself: the devices
+        linearized at the DC operating point, so the transfer function
+        evaluated on the grid equals :attr:`response`.
         """
         import control
 
@@ -173,7 +176,12 @@ class AcResult:
         return control.TransferFunction(np.real(numerator), np.real(denominator))
 
     def zpk(self) -> tuple[np.ndarray, np.ndarray, float]:
-        """Zeros, poles (rad/s) and gain of the response's transfer function."""
+        """Zeros, poles (rad/s) and gain of the response's transfer function.
+
+        The same small-signal matrices as :attr:`response` (nonlinear devices
+        linearized at the operating point); a batch must be analysed one
+        sample at a time.
+        """
         return self.metadata["zpk"]()
 
     def plot(self, *, axes=None, unwrap: bool = True, label: str | None = None):
@@ -240,13 +248,16 @@ def ac_analysis(
     -3.0103
     """
     flat = prepare(circuit, values=values, ideal_opamps=ideal_opamps)
+    linearization = None
+    notes: list[str] = []
     if not flat.is_linear:
-        from circuitlab.analysis.small_signal import linearize  # nonlinear: linearize at the OP
+        from circuitlab.analysis.small_signal import batch_shape, linearize_batch
 
-        flat_values = linearize(flat)
-    else:
-        flat_values = None
-    system = assemble(flat, flat_values)
+        linearization = linearize_batch(flat)  # nonlinear: linearize at the OP (per sample)
+        names = ", ".join(f.path for f in flat.elements if not f.element.linear)
+        notes.append(f"nonlinear element(s) {names} linearized at the DC operating point"
+                     + (" of each sample" if batch_shape(flat) else ""))
+    system = assemble(flat, linearization)
     frequency = frequency_grid(fstart, fstop, points_per_decade) if frequencies is None else np.atleast_1d(
         np.asarray(frequencies, dtype=float))
     if np.any(frequency <= 0):
@@ -277,8 +288,11 @@ def ac_analysis(
         from circuitlab.analysis.linear import transfer_function_zpk
 
         if batch:
-            raise AnalysisError("zpk() of a batch: index one sample first")
-        return transfer_function_zpk(flat, node, reference=reference, source=source)
+            raise AnalysisError("zpk() of a batch: analyse one sample at a time (values without arrays)")
+        return transfer_function_zpk(flat, node, reference=reference, source=source, values=linearization)
 
+    metadata: dict[str, Any] = {"zpk": zpk, "notes": tuple(notes)}
+    if linearization is not None:
+        metadata["linearization"] = linearization
     return AcResult(frequency=frequency, response=response, node=node, reference=reference,
-                    source=source, title=flat.circuit.title, metadata={"zpk": zpk})
+                    source=source, title=flat.circuit.title, metadata=metadata)

@@ -19,6 +19,28 @@ from circuitlab.netlist.circuit import FlatCircuit
 __all__ = ["MnaSystem", "assemble", "unit_excitation"]
 
 
+class _BatchValue(np.ndarray):
+    """An array-valued override whose truth value is "any element non-zero".
+
+    Element stamps test optional values with ``if values.get("capacitance"):``;
+    a batch of small-signal values (one per Monte Carlo sample) must pass that
+    test when any sample has a non-zero value instead of raising numpy's
+    "truth value of an array is ambiguous".
+    """
+
+    def __bool__(self) -> bool:
+        return bool(np.any(np.asarray(self) != 0))
+
+
+def _batch_overrides(values: Mapping[str, Mapping[str, Any]] | None) -> Mapping[str, Mapping[str, Any]] | None:
+    """``values`` with every array-valued entry viewed as a :class:`_BatchValue`."""
+    if not values:
+        return values
+    return {key: {name: np.asarray(value, dtype=float).view(_BatchValue) if np.ndim(value) else value
+                  for name, value in fields.items()}
+            for key, fields in values.items()}
+
+
 class _CollectingStamper:
     def __init__(self) -> None:
         self.entries: dict[str, list[tuple[int, int, Any]]] = {"G": [], "C": []}
@@ -93,14 +115,17 @@ def assemble(flat: FlatCircuit, values: Mapping[str, Mapping[str, Any]] | None =
         the broadcast batch shape of the arrays.
     values
         Optional per-element evaluated values by path, overriding the flat
-        circuit's, e.g. ``{"D1": {"conductance": g}}`` at an operating point.
+        circuit's, e.g. ``{"D1": {"conductance": g}}`` at an operating point;
+        arrays (one value per sample, e.g. from
+        :func:`circuitlab.analysis.small_signal.linearize_batch`) add to the
+        batch shape like array-valued element values.
 
     Returns
     -------
     MnaSystem
     """
     stamper = _CollectingStamper()
-    flat.stamp(stamper, values)
+    flat.stamp(stamper, _batch_overrides(values))
     batch: tuple[int, ...] = ()
     for matrix in stamper.entries.values():
         for _, _, value in matrix:

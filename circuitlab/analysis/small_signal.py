@@ -12,10 +12,17 @@ ngspice's ``.ac`` does:
 * ``limited`` op-amp (TL074): effective ``a0`` and ``gbw`` of its
   single-pole linearization.  In the linear region they equal the model's
   A0 and GBW; with the output clipped the gain collapses, as in ngspice.
+
+:func:`linearize_batch` does the same for a circuit whose element values
+are a batch (Monte Carlo or a family of values): the operating point of every
+sample is solved on its own (warm-started from the previous sample), so each
+sample is linearized at its own bias, and the values come back as arrays of
+the batch shape for one stacked AC solve.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -23,7 +30,58 @@ import numpy as np
 from circuitlab.analysis import devices
 from circuitlab.netlist.circuit import FlatCircuit
 
-__all__ = ["linearize"]
+__all__ = ["linearize", "linearize_batch", "batch_shape", "batch_sample"]
+
+
+def batch_shape(flat: FlatCircuit) -> tuple[int, ...]:
+    """Broadcast shape of the array-valued element values of ``flat`` (``()`` for one circuit).
+
+    Parameters
+    ----------
+    flat
+        A flattened numeric circuit.
+
+    Returns
+    -------
+    tuple of int
+    """
+    shape: tuple[int, ...] = ()
+    for flat_element in flat.elements:
+        for value in flat_element.values.values():
+            if np.ndim(value):
+                shape = np.broadcast_shapes(shape, np.shape(value))
+    return shape
+
+
+def batch_sample(flat: FlatCircuit, index: tuple[int, ...], shape: tuple[int, ...] | None = None) -> FlatCircuit:
+    """Sample ``index`` of a batched flat circuit, as a circuit with scalar values.
+
+    Parameters
+    ----------
+    flat
+        A flattened numeric circuit with array-valued element values.
+    index
+        Index into the batch shape (one integer per batch axis).
+    shape
+        The batch shape (default :func:`batch_shape` of ``flat``).
+
+    Returns
+    -------
+    FlatCircuit
+        The same circuit, every array value replaced by its element at ``index``.
+    """
+    shape = batch_shape(flat) if shape is None else shape
+
+    def pick(value: Any) -> Any:
+        if not np.ndim(value):
+            return value
+        return np.broadcast_to(np.asarray(value), shape)[index].item()
+
+    elements = tuple(
+        replace(f, values={key: pick(value) for key, value in f.values.items()})
+        if any(np.ndim(value) for value in f.values.values()) else f
+        for f in flat.elements)
+    return replace(flat, elements=elements)
 
 
 def linearize(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, float]]:
@@ -42,6 +100,64 @@ def linearize(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, float]]:
         ``{path (lower case): {"conductance": g, "capacitance": c}}`` for
         diodes and ``{path: {"a0": ..., "gbw": ...}}`` for limited op-amps.
     """
+    return _linearize(flat, **options)[0]
+
+
+def linearize_batch(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, Any]]:
+    """Small-signal values of a batched circuit, each sample at its own operating point.
+
+    The nonlinear DC operating point is solved once per sample (Newton, warm-started
+    from the previous sample's solution), so a family of values or a Monte Carlo
+    batch gets the linearization each circuit has on its own, as ngspice would
+    give for each one.  The cost grows with the batch: about one operating point
+    (a few milliseconds for the slip stage) per sample.
+
+    Parameters
+    ----------
+    flat
+        A flattened numeric circuit; its array-valued element values define
+        the batch (:func:`batch_shape`).  Without a batch this is
+        :func:`linearize`.
+    **options
+        Passed to :func:`circuitlab.analysis.nonlinear.solve_dc` (``gmin``
+        for the system).
+
+    Returns
+    -------
+    dict
+        As :func:`linearize`, with every value an array of the batch shape.
+
+    Raises
+    ------
+    circuitlab.errors.ConvergenceError
+        When the operating point of a sample does not converge (the message
+        gives the sample's index).
+    """
+    from circuitlab.errors import CircuitlabError
+
+    shape = batch_shape(flat)
+    if not shape:
+        return linearize(flat, **options)
+    stacked: dict[str, dict[str, np.ndarray]] = {}
+    start = None
+    for index in np.ndindex(*shape):
+        sample = batch_sample(flat, index, shape)
+        try:
+            values, start = _linearize(sample, initial=start, **dict(options))
+        except CircuitlabError as error:
+            where = ", ".join(str(i) for i in index)
+            raise type(error)(f"sample [{where}] of the batch: {error.message}", source=error.source,
+                              line=error.line, element=error.element) from None
+        for key, fields in values.items():
+            target = stacked.setdefault(key, {})
+            for name, value in fields.items():
+                target.setdefault(name, np.empty(shape))[index] = value
+    return stacked
+
+
+def _linearize(flat: FlatCircuit, *, initial: np.ndarray | None = None,
+               **options: Any) -> tuple[dict[str, dict[str, float]], np.ndarray]:
+    """:func:`linearize` and the operating-point solution it used (for warm starts)."""
     import math
 
     from circuitlab.analysis.nonlinear import (
@@ -55,7 +171,10 @@ def linearize(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, float]]:
     gmin = float(options.pop("gmin", DEFAULT_GMIN))
     system = build_system(flat, gmin=gmin)
     b = system.rhs(source_values(system, waveforms=_dc_waveforms(system)))
-    x, _ = solve_dc(system, b, where="operating point for the AC linearization", **options)
+    if initial is not None and np.shape(initial) != (system.size,):
+        initial = None
+    x, _ = solve_dc(system, b, initial=initial, where="operating point for the AC linearization",
+                    **options)
     u = system.port_voltages(x)
     _, g, _, cq = system.evaluate(u)
     result: dict[str, dict[str, float]] = {}
@@ -87,4 +206,4 @@ def linearize(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, float]]:
             effective_a0 = max(effective_a0, 1e-12)
             effective_gbw = max(effective_gbw, 1e-12)
         result[key] = {"a0": effective_a0, "gbw": effective_gbw}
-    return result
+    return result, x
