@@ -20,6 +20,8 @@ __all__ = ["frequency_grid", "AcResult", "ac_analysis"]
 #: largest frequency grid and stacked-solve footprint one AC call accepts
 MAX_FREQUENCIES = 1_000_000
 MAX_STACK_BYTES = 4 * 2**30
+#: node solutions up to this size are kept for the group delay (larger ones are solved again)
+KEEP_SOLUTION_BYTES = 64 * 2**20
 
 
 def frequency_grid(fstart: float = 1.0, fstop: float = 1e6, points_per_decade: int = 50) -> np.ndarray:
@@ -111,9 +113,42 @@ class AcResult:
 
     @property
     def group_delay(self) -> np.ndarray:
-        """Group delay −dφ/dω in seconds (finite differences on the unwrapped phase)."""
-        phase = np.unwrap(np.angle(self.response), axis=-1)
-        return -np.gradient(phase, self.omega, axis=-1)
+        """Group delay ``tau = -d arg H / d omega`` in seconds, exact at every grid point.
+
+        With ``(G + sC) x = b`` and ``H = c x``, ``dH/ds = -c (G + sC)^-1 C x``, so
+        ``tau = -Re(H'(s) / H(s))`` at ``s = j omega`` (the derivative comes from a
+        second stacked solve, made on first use and kept).  It is exact, not a
+        finite difference of the sampled phase, so it does not depend on the
+        grid density and holds at both ends of the grid.  A result without the
+        circuit's matrices (the ngspice engine) falls back to centred finite
+        differences of the unwrapped phase (first order at the ends).  Where
+        ``H = 0`` the delay is undefined (``nan``).
+        """
+        derivative = self.derivative
+        if derivative is None:
+            phase = np.unwrap(np.angle(self.response), axis=-1)
+            return -np.gradient(phase, self.omega, axis=-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = derivative / self.response
+        return np.where(self.response != 0, -ratio.real, np.nan)
+
+    @property
+    def derivative(self) -> np.ndarray | None:
+        """``dH/ds`` at ``s = j 2 pi f`` (s per unit, shape of :attr:`response`); ``None`` if unknown.
+
+        ``-c (G + sC)^-1 C (G + sC)^-1 b``: one more stacked solve of the same
+        matrices, computed on first use and cached.  ``None`` for results that
+        carry no circuit matrices (the ngspice engine).
+        """
+        compute = self.metadata.get("derivative")
+        if compute is None:
+            return None
+        cache = self.metadata.get("_cache")
+        if cache is None:
+            return compute()
+        if "derivative" not in cache:
+            cache["derivative"] = compute()
+        return cache["derivative"]
 
     def crossings(self, level_db: float) -> np.ndarray:
         """Frequencies where the magnitude crosses ``level_db`` (log-interpolated), single response."""
@@ -279,10 +314,23 @@ def ac_analysis(
             f"{system.size}^2): evaluate fewer frequencies or split the batch "
             "(circuitlab.tolerance.monte_carlo chunks it for you)"
         )
-    matrices = G + 1j * omega.reshape((1,) * len(batch) + (-1, 1, 1)) * C
-    rhs = np.broadcast_to(b[..., None, :], matrices.shape[:-1])
-    solution = solve_stacked(matrices, rhs, what="AC")
+    s_shape = (1,) * len(batch) + (-1, 1, 1)
+
+    def matrices() -> np.ndarray:
+        return G + 1j * omega.reshape(s_shape) * C
+
+    def solve(rhs: np.ndarray) -> np.ndarray:
+        stack = matrices()
+        return solve_stacked(stack, np.broadcast_to(rhs, stack.shape[:-1]), what="AC")
+
+    solution = solve(b[..., None, :])
     response = solution @ c
+    kept = solution if solution.nbytes <= KEEP_SOLUTION_BYTES else None
+
+    def derivative() -> np.ndarray:
+        # dH/ds = -c (G + sC)^-1 C x with x = (G + sC)^-1 b: one more stacked solve
+        x = kept if kept is not None else solve(b[..., None, :])
+        return -(solve(np.einsum("...ij,...j->...i", C, x)) @ c)
 
     def zpk():
         from circuitlab.analysis.linear import transfer_function_zpk
@@ -291,7 +339,7 @@ def ac_analysis(
             raise AnalysisError("zpk() of a batch: analyse one sample at a time (values without arrays)")
         return transfer_function_zpk(flat, node, reference=reference, source=source, values=linearization)
 
-    metadata: dict[str, Any] = {"zpk": zpk, "notes": tuple(notes)}
+    metadata: dict[str, Any] = {"zpk": zpk, "derivative": derivative, "_cache": {}, "notes": tuple(notes)}
     if linearization is not None:
         metadata["linearization"] = linearization
     return AcResult(frequency=frequency, response=response, node=node, reference=reference,
