@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +23,8 @@ MAX_FREQUENCIES = 1_000_000
 MAX_STACK_BYTES = 4 * 2**30
 #: node solutions up to this size are kept for the group delay (larger ones are solved again)
 KEEP_SOLUTION_BYTES = 64 * 2**20
+#: highest frequency (Hz) whose angular frequency 2 pi f is a finite float
+MAX_FREQUENCY = float(np.finfo(float).max / (2 * np.pi))
 
 
 def frequency_grid(fstart: float = 1.0, fstop: float = 1e6, points_per_decade: int = 50) -> np.ndarray:
@@ -35,29 +38,93 @@ def frequency_grid(fstart: float = 1.0, fstop: float = 1e6, points_per_decade: i
     Parameters
     ----------
     fstart, fstop
-        First and last frequency in Hz, ``0 < fstart < fstop``.
+        First and last frequency in Hz: finite, ``0 < fstart < fstop`` and
+        ``2 pi fstop`` representable as a float (below about 2.8e307 Hz).
     points_per_decade
-        Points per decade, >= 1.
+        Points per decade, finite and >= 1.
 
     Returns
     -------
     numpy.ndarray
         Increasing frequencies in Hz, ``fstart`` and ``fstop`` exactly.
+
+    Raises
+    ------
+    circuitlab.errors.AnalysisError
+        A one-line error for a frequency that is not finite and positive, an
+        empty range, a bad point density, or more than :data:`MAX_FREQUENCIES`
+        points.
+
+    Examples
+    --------
+    >>> frequency_grid(1, 1e6, 50).size
+    301
+    >>> frequency_grid(1, float("inf"))
+    Traceback (most recent call last):
+    ...
+    circuitlab.errors.AnalysisError: fstop must be a finite, positive frequency in Hz (got inf)
     """
-    if not (fstart > 0 and fstop > fstart):
-        raise AnalysisError(f"need 0 < fstart < fstop (got fstart={fstart}, fstop={fstop})")
-    if points_per_decade < 1:
-        raise AnalysisError(f"points per decade must be >= 1 (got {points_per_decade})")
-    decades = np.log10(fstop / fstart)
-    steps = max(int(np.floor(decades * points_per_decade + 1e-9)), 1)
-    if steps > MAX_FREQUENCIES:
+    for name, value in (("fstart", fstart), ("fstop", fstop)):
+        _check_frequency(value, name)
+    if not fstop > fstart:
+        raise AnalysisError(f"need 0 < fstart < fstop (got fstart={fstart:g}, fstop={fstop:g})")
+    try:
+        density = float(points_per_decade)
+    except (TypeError, ValueError):
+        raise AnalysisError(f"points per decade must be a number >= 1 (got {points_per_decade!r})") from None
+    if not (math.isfinite(density) and density >= 1):
+        raise AnalysisError(f"points per decade must be finite and >= 1 (got {points_per_decade})")
+    ratio = fstop / fstart
+    finite_ratio = math.isfinite(ratio)
+    decades = math.log10(ratio) if finite_ratio else math.log10(fstop) - math.log10(fstart)
+    total = decades * density
+    if not (math.isfinite(total) and math.floor(total + 1e-9) <= MAX_FREQUENCIES):
         raise AnalysisError(
-            f"{steps + 1:.3g} frequencies requested (limit {MAX_FREQUENCIES:.0e}): "
+            f"{total + 1:.3g} frequencies requested (limit {MAX_FREQUENCIES:.0e}): "
             "lower the points per decade or the span"
         )
-    grid = fstart * 10.0 ** (decades * np.arange(steps + 1) / steps)
+    steps = max(int(math.floor(total + 1e-9)), 1)
+    exponents = decades * np.arange(steps + 1) / steps
+    if finite_ratio:
+        grid = fstart * 10.0 ** exponents
+    else:  # the span overflows a float ratio: step in log10 directly
+        grid = 10.0 ** (math.log10(fstart) + exponents)
+    grid[0] = fstart
     grid[-1] = fstop
     return grid
+
+
+def _check_frequency(value: float, name: str) -> None:
+    """A one-line error unless ``value`` is a finite positive frequency whose 2 pi f is finite."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise AnalysisError(f"{name} must be a frequency in Hz (got {value!r})") from None
+    if not (math.isfinite(number) and number > 0):
+        raise AnalysisError(f"{name} must be a finite, positive frequency in Hz (got {number:g})")
+    if not math.isfinite(2 * math.pi * number):
+        raise AnalysisError(f"{name} = {number:g} Hz is too high: 2 pi f overflows a float "
+                            f"(limit {MAX_FREQUENCY:.3g} Hz)")
+
+
+def _frequency_array(frequencies: Any) -> np.ndarray:
+    """Validated explicit AC frequencies: a non-empty 1-D array of finite positive values."""
+    try:
+        frequency = np.atleast_1d(np.asarray(frequencies, dtype=float))
+    except (TypeError, ValueError):
+        raise AnalysisError("AC frequencies must be numbers in Hz") from None
+    if frequency.ndim != 1:
+        raise AnalysisError(f"AC frequencies must be one-dimensional (got shape {frequency.shape})")
+    if frequency.size == 0:
+        raise AnalysisError("no AC frequencies given")
+    if frequency.size > MAX_FREQUENCIES:
+        raise AnalysisError(f"{frequency.size:.3g} frequencies requested (limit {MAX_FREQUENCIES:.0e})")
+    bad = ~(np.isfinite(frequency) & (frequency > 0) & (frequency <= MAX_FREQUENCY))
+    if bad.any():
+        value = float(frequency[np.flatnonzero(bad)[0]])
+        raise AnalysisError(f"AC frequencies must be finite and positive, below {MAX_FREQUENCY:.3g} Hz "
+                            f"(got {value:g})")
+    return frequency
 
 
 @dataclass(frozen=True)
@@ -282,6 +349,8 @@ def ac_analysis(
     >>> round(float(result.magnitude_db[0]), 6)  # 10 log10(1/2) at fc = 1/(2 pi R C)
     -3.0103
     """
+    frequency = frequency_grid(fstart, fstop, points_per_decade) if frequencies is None else _frequency_array(
+        frequencies)
     flat = prepare(circuit, values=values, ideal_opamps=ideal_opamps)
     linearization = None
     notes: list[str] = []
@@ -293,10 +362,6 @@ def ac_analysis(
         notes.append(f"nonlinear element(s) {names} linearized at the DC operating point"
                      + (" of each sample" if batch_shape(flat) else ""))
     system = assemble(flat, linearization)
-    frequency = frequency_grid(fstart, fstop, points_per_decade) if frequencies is None else np.atleast_1d(
-        np.asarray(frequencies, dtype=float))
-    if np.any(frequency <= 0):
-        raise AnalysisError("AC frequencies must be positive")
     b = unit_excitation(flat, source) if source is not None else system.b_ac
     if not np.any(b):
         raise AnalysisError("no AC excitation: give a source an 'ac 1' value or name one with source=",
@@ -304,8 +369,6 @@ def ac_analysis(
     c = output_vector(flat, node, reference)
     omega = 2 * np.pi * frequency
     batch = system.batch_shape
-    G = system.G[..., None, :, :]
-    C = system.C[..., None, :, :]
     footprint = 16 * np.prod(batch, dtype=float) * omega.size * system.size**2
     if footprint > MAX_STACK_BYTES:
         raise AnalysisError(
@@ -314,6 +377,8 @@ def ac_analysis(
             f"{system.size}^2): evaluate fewer frequencies or split the batch "
             "(circuitlab.tolerance.monte_carlo chunks it for you)"
         )
+    G = system.G[..., None, :, :]
+    C = system.C[..., None, :, :]
     s_shape = (1,) * len(batch) + (-1, 1, 1)
 
     def matrices() -> np.ndarray:
@@ -321,10 +386,13 @@ def ac_analysis(
 
     def solve(rhs: np.ndarray) -> np.ndarray:
         stack = matrices()
-        return solve_stacked(stack, np.broadcast_to(rhs, stack.shape[:-1]), what="AC")
+        return solve_stacked(stack, np.broadcast_to(rhs, stack.shape[:-1]), what="AC", flat=flat,
+                             frequency=frequency)
 
     solution = solve(b[..., None, :])
     response = solution @ c
+    _check_finite(response, frequency, flat)
+
     kept = solution if solution.nbytes <= KEEP_SOLUTION_BYTES else None
 
     def derivative() -> np.ndarray:
@@ -344,3 +412,16 @@ def ac_analysis(
         metadata["linearization"] = linearization
     return AcResult(frequency=frequency, response=response, node=node, reference=reference,
                     source=source, title=flat.circuit.title, metadata=metadata)
+
+
+def _check_finite(response: np.ndarray, frequency: np.ndarray, flat: FlatCircuit) -> None:
+    """A one-line error naming the first frequency where the AC solution is not finite."""
+    bad = ~np.isfinite(response)
+    if not bad.any():
+        return
+    per_frequency = bad.reshape(-1, frequency.size).any(axis=0)
+    first = float(frequency[np.flatnonzero(per_frequency)[0]])
+    raise AnalysisError(f"the AC solution is not finite at f = {first:g} Hz "
+                        f"({int(per_frequency.sum())} of {frequency.size} frequencies): the matrix "
+                        "is numerically singular there (check element values that cancel)",
+                        source=flat.circuit.source)

@@ -111,7 +111,8 @@ def output_vector(flat: FlatCircuit, node: str, reference: str | None = None) ->
     return c
 
 
-def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str) -> np.ndarray:
+def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str,
+                  flat: FlatCircuit | None = None, frequency: np.ndarray | None = None) -> np.ndarray:
     """Solve a stack of small systems at once; singular or ill-conditioned ones are reported.
 
     Parameters
@@ -122,6 +123,13 @@ def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str) -> np.nda
         Right-hand sides, shape ``stack + (n,)`` (broadcast against ``matrices``).
     what
         Name of the system for messages (``"AC"``, ``"DC"``).
+    flat
+        The circuit the matrices belong to, if known: a singular matrix is then
+        reported with the netlist file and the names of the unknowns it leaves
+        undetermined (``v(out)``, ``i(V1)``).
+    frequency
+        Frequencies in Hz of the last stack axis (an AC sweep), if any: the
+        message then says at which frequencies the matrix is singular.
 
     Returns
     -------
@@ -131,16 +139,17 @@ def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str) -> np.nda
     Raises
     ------
     circuitlab.errors.AnalysisError
-        When a matrix is singular.  An ill-conditioned one (condition number of
-        the equilibrated matrix above 1e13, checked on a sample of the stack for
-        n <= 200) emits a :class:`~circuitlab.errors.NumericalWarning`.
+        When a matrix is singular (one line: the file, and with ``flat`` /
+        ``frequency`` the frequency, sample and unknowns concerned).  An
+        ill-conditioned one (condition number of the equilibrated matrix above
+        1e13, checked on a sample of the stack for n <= 200) emits a
+        :class:`~circuitlab.errors.NumericalWarning`.
     """
     try:
         solution = np.linalg.solve(matrices, rhs[..., None])[..., 0]
     except np.linalg.LinAlgError:
-        raise AnalysisError(
-            f"the {what} matrix is singular: check for floating nodes or loops of sources"
-        ) from None
+        raise AnalysisError(_singular_message(matrices, what, flat, frequency),
+                            source=flat.circuit.source if flat is not None else None) from None
     if matrices.shape[-1] <= 200:
         worst = _worst_condition(matrices)
         if not np.isfinite(worst) or worst > CONDITION_LIMIT:
@@ -149,6 +158,63 @@ def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str) -> np.nda
                 f"{CONDITION_LIMIT:.0e}): results may have lost most of their digits"
             )
     return solution
+
+
+def _equilibrated(stack: np.ndarray) -> np.ndarray:
+    """Row- then column-equilibrated copies of a stack of matrices (zero rows/columns kept)."""
+    rows = np.abs(stack).max(axis=-1, keepdims=True)
+    rows[rows == 0] = 1.0
+    scaled = stack / rows
+    columns = np.abs(scaled).max(axis=-2, keepdims=True)
+    columns[columns == 0] = 1.0
+    return scaled / columns
+
+
+def _singular_message(matrices: np.ndarray, what: str, flat: FlatCircuit | None,
+                      frequency: np.ndarray | None) -> str:
+    """One line saying where (frequency, sample) a stacked matrix is singular and what it leaves free."""
+    message = f"the {what} matrix is singular"
+    advice = "check for floating nodes, loops of sources, or element values that cancel (negative resistors)"
+    n = matrices.shape[-1]
+    stack_shape = matrices.shape[:-2]
+    stack = matrices.reshape(-1, n, n)
+    count = stack.shape[0]
+    if count == 0 or n == 0:
+        return f"{message}: {advice}"
+    smallest = np.empty(count)
+    for start in range(0, count, 4096):
+        values = np.linalg.svd(_equilibrated(stack[start:start + 4096]), compute_uv=False)
+        largest = values[..., 0]
+        smallest[start:start + 4096] = np.where(largest > 0, values[..., -1] / np.where(
+            largest > 0, largest, 1.0), 0.0)
+    singular = smallest <= 64 * n * np.finfo(float).eps
+    if not singular.any():
+        singular = smallest == smallest.min()
+    first = int(np.flatnonzero(singular)[0])
+    where = []
+    index = np.unravel_index(first, stack_shape) if stack_shape else ()
+    if frequency is not None and stack_shape and stack_shape[-1] == np.size(frequency):
+        per_frequency = singular.reshape(stack_shape).reshape(-1, stack_shape[-1]).any(axis=0)
+        f = float(np.asarray(frequency).ravel()[index[-1]])
+        if per_frequency.all():
+            where.append(f"at every frequency ({float(np.min(frequency)):.6g} Hz to "
+                         f"{float(np.max(frequency)):.6g} Hz)" if per_frequency.size > 1
+                         else f"at f = {f:.6g} Hz")
+        else:
+            hits = int(per_frequency.sum())
+            where.append(f"at f = {f:.6g} Hz" + (f" (and {hits - 1} other frequencies)" if hits > 1 else ""))
+        index = index[:-1]
+    if index:
+        where.append(f"in sample [{', '.join(str(int(i)) for i in index)}] of the batch")
+    if where:
+        message += " " + " ".join(where)
+    if flat is not None and len(flat.unknown_names) == n:
+        _u, _s, vh = np.linalg.svd(_equilibrated(stack[first:first + 1])[0])
+        null = np.abs(vh[-1])
+        involved = [flat.unknown_names[k] for k in np.flatnonzero(null > 0.1 * null.max())][:6]
+        if involved:
+            message += f": {', '.join(involved)} {'is' if len(involved) == 1 else 'are'} not determined"
+    return f"{message}; {advice}"
 
 
 def _worst_condition(matrices: np.ndarray, samples: int = 16) -> float:
@@ -164,14 +230,7 @@ def _worst_condition(matrices: np.ndarray, samples: int = 16) -> float:
     if stack.shape[0] == 0:
         return 0.0
     picked = stack[np.unique(np.linspace(0, stack.shape[0] - 1, min(samples, stack.shape[0])).astype(int))]
-    magnitude = np.abs(picked)
-    rows = magnitude.max(axis=-1, keepdims=True)
-    rows[rows == 0] = 1.0
-    scaled = picked / rows
-    columns = np.abs(scaled).max(axis=-2, keepdims=True)
-    columns[columns == 0] = 1.0
-    scaled = scaled / columns
-    return float(np.max(np.linalg.cond(scaled)))
+    return float(np.max(np.linalg.cond(_equilibrated(picked))))
 
 
 def transfer_function_zpk(

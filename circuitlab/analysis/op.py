@@ -100,6 +100,12 @@ def operating_point(
     Returns
     -------
     OperatingPoint
+
+    Raises
+    ------
+    circuitlab.errors.AnalysisError
+        A singular DC matrix, naming the netlist file and the unknowns it
+        leaves undetermined (``v(out)``, ``i(V1)``).
     """
     flat = prepare(circuit, values=values)
     if not flat.is_linear:
@@ -109,7 +115,7 @@ def operating_point(
     if options:
         raise TypeError(f"unknown options for a linear operating point: {', '.join(options)}")
     system = assemble(flat)
-    solution = np.real(solve_stacked(system.G, system.b_dc.astype(float), what="DC"))
+    solution = np.real(solve_stacked(system.G, system.b_dc.astype(float), what="DC", flat=flat))
     clipped = _clipped_opamps(flat, solution)
     if clipped:
         if solution.ndim == 1:

@@ -1,4 +1,10 @@
-"""``circuitlab ac NETLIST --node OUT``: AC sweep like SPICE ``.ac dec``."""
+"""``circuitlab ac NETLIST --node OUT``: AC sweep like SPICE ``.ac dec``.
+
+``--fstart``/``--fstop`` must be finite positive frequencies with ``fstart <
+fstop`` and the grid at most 1e6 points (a one-line error otherwise, for both
+engines).  Diodes are linearized at the DC operating point, as ngspice's
+``.ac`` does.
+"""
 
 from __future__ import annotations
 
@@ -9,9 +15,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("netlist", help="SPICE netlist file")
     parser.add_argument("--node", required=True, help="output node")
     parser.add_argument("--reference", help="reference node (default ground)")
-    parser.add_argument("--fstart", type=float, default=1.0, help="start frequency in Hz (default 1)")
-    parser.add_argument("--fstop", type=float, default=1e6, help="stop frequency in Hz (default 1e6)")
-    parser.add_argument("--ppd", type=int, default=50, help="points per decade (default 50)")
+    parser.add_argument("--fstart", type=float, default=1.0,
+                        help="start frequency in Hz, finite and > 0 (default 1)")
+    parser.add_argument("--fstop", type=float, default=1e6,
+                        help="stop frequency in Hz, finite and > fstart (default 1e6)")
+    parser.add_argument("--ppd", type=int, default=50,
+                        help="points per decade, >= 1; at most 1e6 points in all (default 50)")
     parser.add_argument("--ideal-opamps", action="store_true", help="replace op-amps by ideal ones")
     parser.add_argument("--engine", choices=("builtin", "ngspice"), default="builtin",
                         help="simulation engine (default builtin)")
@@ -21,8 +30,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from circuitlab.netlist.circuit import Circuit
 
+    from circuitlab.analysis.ac import frequency_grid
+
+    frequency_grid(args.fstart, args.fstop, args.ppd)  # one-line errors before any work
     circuit = Circuit.from_spice(args.netlist)
     if args.engine == "ngspice":
+        import math
+
+        from circuitlab.errors import AnalysisError
+
+        if not math.isfinite(args.fstop / args.fstart):
+            raise AnalysisError(f"the span {args.fstart:g} Hz to {args.fstop:g} Hz is too wide for "
+                                "the ngspice engine (fstop / fstart overflows a float)")
         from circuitlab.analysis.ngspice import ngspice_ac
 
         result = ngspice_ac(circuit, node=args.node, reference=args.reference, fstart=args.fstart,
