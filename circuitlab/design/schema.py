@@ -12,7 +12,8 @@ The schema (documented for users in ``designs/README.md``)::
                   analysis = "ac" | "dc", dc_param, dc_range
     [spec]        band_hz, sampling_rate_hz, rails_v, input_amplitude_v, force_range_n,
                   and targets: NAME = {target, tolerance, min, max, unit, formula, measure, note}
-    [tolerances]  PATTERN = "1%" | {tolerance = "1%", distribution = "gaussian"|"uniform", sigmas = 3}
+    [tolerances]  PATTERN = "1%" | {tolerance = "1%", distribution = "gaussian"|"uniform"|
+                  "truncated_gaussian"|"lognormal", sigmas = 3}
     [parts]       package, off_board, [parts.opamps], [parts.diodes], [parts.packages], [parts.fsr]
     [series]      R = "E24", C = "E12", or per element: R6 = "E6"
     [checks]      run = [...], skip = [...], [checks.<id>] options
@@ -68,7 +69,9 @@ MEASURE_KINDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "dc": ((), ("values",)),
     "dc_slope": (("param", "from", "to"), ("values",)),
 }
-DISTRIBUTIONS = ("gaussian", "uniform")
+DISTRIBUTIONS = ("gaussian", "uniform", "truncated_gaussian", "lognormal")
+#: laws bounded at ±tolerance: a half-range of 100 % or more reaches values <= 0
+BOUNDED_DISTRIBUTIONS = ("uniform", "truncated_gaussian")
 
 
 class _Context:
@@ -469,8 +472,25 @@ def _tolerances_section(ctx: _Context, data: Any) -> tuple[ToleranceRule, ...]:
             raise ctx.error(_where(table, pattern),
                             f"pattern {pattern!r} matches no element or .param of the netlist",
                             table=table, key=pattern)
+        _check_physical(ctx, rule_table if isinstance(raw, dict) else table,
+                        "tolerance" if isinstance(raw, dict) else pattern, rule, circuit)
         rules.append(rule)
     return tuple(rules)
+
+
+def _check_physical(ctx: _Context, table: str, key: str, rule: ToleranceRule, circuit: Circuit) -> None:
+    """A bounded law of 100 % or more on a resistor, capacitor or inductor reaches values <= 0."""
+    tolerance = rule.tolerance
+    if tolerance.distribution not in BOUNDED_DISTRIBUTIONS or tolerance.relative < 1:
+        return
+    element = next((e for e in circuit.elements if e.letter in "RCL" and rule.matches(e.name)), None)
+    if element is None:
+        return
+    reach = "zero" if tolerance.relative == 1 else "negative values"
+    raise ctx.error(_where(table, key),
+                    f"{tolerance.distribution.replace('_', ' ')} ±{tolerance.relative * 100:g} % reaches {reach} "
+                    f"of {element.name}; use a tolerance below 100 % or distribution = \"lognormal\"",
+                    table=table, key=key)
 
 
 def _parts_section(ctx: _Context, data: Any) -> Parts:

@@ -11,8 +11,18 @@ distribution           deviation                                        ``bound`
 ``Uniform(t)``         uniform in ``[-t, +t]``                          ``t``
 ``Gaussian(t, k)``     normal, ``sigma = t / k`` (``k = 3``), unbounded  ``t``
 ``TruncatedGaussian``  normal with ``sigma = t / k`` cut at ``±t``      ``t``
+``LogNormal(t, k)``    ``ln(1 + d)`` normal, ``sigma = ln(1 + t) / k``  ``t``
+                       (factor within ``[1/(1+t), 1+t]`` at k sigma;
+                       never <= 0, for any width)
 ``Custom(f)``          ``f(rng, size)``: deviations or values           given
 =====================  ===============================================  ==========
+
+A bounded law reaches ``value <= 0`` when its half-range is 100 % or more
+(``Uniform(1.5)`` spans -50 % .. 250 % of the nominal);
+:meth:`Distribution.reaches_nonpositive` says so, and resolving such a
+tolerance on a resistor, capacitor or inductor is refused
+(:meth:`circuitlab.tolerance.sampling.ToleranceSet.resolve`).  An unbounded
+Gaussian is allowed: samples with a value ``<= 0`` are redrawn.
 
 Examples
 --------
@@ -42,6 +52,7 @@ __all__ = [
     "Uniform",
     "Gaussian",
     "TruncatedGaussian",
+    "LogNormal",
     "Custom",
     "parse_tolerance",
     "make_distribution",
@@ -113,6 +124,20 @@ class Distribution:
         """Short human-readable form, e.g. ``'gauss 1% (3 sigma)'``."""
         raise NotImplementedError
 
+    @property
+    def factor_range(self) -> tuple[float, float]:
+        """Lowest and highest factor ``value / nominal`` of the worst case: ``(1 - bound, 1 + bound)``."""
+        return (1.0 - self.bound, 1.0 + self.bound)
+
+    def reaches_nonpositive(self) -> bool:
+        """Whether the law's support reaches a factor ``value / nominal <= 0``.
+
+        True for bounded laws whose half-range is 100 % or more; False for
+        the Gaussian (unbounded: such draws are redrawn), the lognormal
+        (always positive) and custom samplers (redrawn too).
+        """
+        return False
+
     def fill_factors(self, rng: np.random.Generator, out: np.ndarray) -> None:
         """``out[:] = 1 + sample(rng, out.size)``, in place where the law allows it (the sampler's path)."""
         out[:] = self.sample(rng, out.size)
@@ -163,6 +188,9 @@ class Uniform(Distribution):
 
     def describe(self) -> str:
         return f"uniform ±{_percent(self.tolerance)}"
+
+    def reaches_nonpositive(self) -> bool:
+        return self.tolerance >= 1.0
 
 
 @dataclass(frozen=True)
@@ -244,6 +272,68 @@ class TruncatedGaussian(Distribution):
 
     def describe(self) -> str:
         return f"truncated gauss ±{_percent(self.tolerance)} ({self.sigmas:g} sigma)"
+
+    def reaches_nonpositive(self) -> bool:
+        return self.tolerance >= 1.0
+
+
+@dataclass(frozen=True)
+class LogNormal(Distribution):
+    """Lognormal factor: ``ln(value / nominal)`` is normal with ``sigma = ln(1 + tolerance) / sigmas``.
+
+    The factor lies within ``[1/(1+t), 1+t]`` at ``sigmas`` standard
+    deviations (``t = tolerance``) and is always positive, so any width stays
+    physical (a 300 % lognormal capacitor spans a quarter to four times its
+    nominal at 3 sigma).  For small tolerances it equals the Gaussian to
+    first order.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> law = LogNormal(3.0)
+    >>> law.factor_range
+    (0.25, 4.0)
+    >>> bool(np.all(law.sample(np.random.default_rng(0), 100000) > -1))
+    True
+    """
+
+    tolerance: float
+    sigmas: float = 3.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tolerance", _check_tolerance(self.tolerance))
+        object.__setattr__(self, "sigmas", _check_sigmas(self.sigmas))
+
+    @property
+    def sigma(self) -> float:
+        """Standard deviation of ``ln(value / nominal)``."""
+        return math.log1p(self.tolerance) / self.sigmas
+
+    @property
+    def bound(self) -> float:
+        return self.tolerance
+
+    @property
+    def factor_range(self) -> tuple[float, float]:
+        return (1.0 / (1.0 + self.tolerance), 1.0 + self.tolerance)
+
+    @property
+    def std(self) -> float:
+        variance = self.sigma ** 2
+        return math.sqrt(math.expm1(variance) * math.exp(variance))
+
+    def sample(self, rng: np.random.Generator, size: int) -> np.ndarray:
+        deviation = rng.standard_normal(size)
+        deviation *= self.sigma
+        return np.expm1(deviation)
+
+    def fill_factors(self, rng: np.random.Generator, out: np.ndarray) -> None:
+        rng.standard_normal(out=out)
+        out *= self.sigma
+        np.exp(out, out=out)
+
+    def describe(self) -> str:
+        return f"lognormal ×/÷{1 + self.tolerance:g} ({self.sigmas:g} sigma)"
 
 
 @dataclass(frozen=True)
@@ -329,12 +419,13 @@ DISTRIBUTION_NAMES: dict[str, str] = {
     "gauss": "gauss", "gaussian": "gauss", "normal": "gauss",
     "uniform": "uniform", "flat": "uniform",
     "truncated_gauss": "truncated_gauss", "truncated-gauss": "truncated_gauss",
-    "truncgauss": "truncated_gauss", "truncnorm": "truncated_gauss",
+    "truncated_gaussian": "truncated_gauss", "truncgauss": "truncated_gauss", "truncnorm": "truncated_gauss",
+    "lognormal": "lognormal", "log-normal": "lognormal", "lognorm": "lognormal",
 }
 
 
 def make_distribution(name: str, tolerance: float | str, *, sigmas: float = 3.0) -> Distribution:
-    """A distribution by name (``gauss``, ``uniform``, ``truncated_gauss``) and tolerance.
+    """A distribution by name (``gauss``, ``uniform``, ``truncated_gauss``, ``lognormal``) and tolerance.
 
     Parameters
     ----------
@@ -343,12 +434,12 @@ def make_distribution(name: str, tolerance: float | str, *, sigmas: float = 3.0)
     tolerance
         Half-width as a fraction or text (:func:`parse_tolerance`).
     sigmas
-        For the Gaussian kinds: the tolerance spans this many standard deviations.
+        For the Gaussian kinds and the lognormal: the tolerance spans this many standard deviations.
 
     Returns
     -------
     Distribution
-        :class:`Uniform`, :class:`Gaussian` or :class:`TruncatedGaussian`.
+        :class:`Uniform`, :class:`Gaussian`, :class:`TruncatedGaussian` or :class:`LogNormal`.
     """
     key = DISTRIBUTION_NAMES.get(str(name).strip().lower())
     if key is None:
@@ -359,4 +450,6 @@ def make_distribution(name: str, tolerance: float | str, *, sigmas: float = 3.0)
         return Uniform(value)
     if key == "gauss":
         return Gaussian(value, sigmas)
+    if key == "lognormal":
+        return LogNormal(value, sigmas)
     return TruncatedGaussian(value, sigmas)

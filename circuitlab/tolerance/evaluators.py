@@ -666,8 +666,22 @@ def _build_rational(circuit: Any, resolved: ResolvedTolerances, *, node: str, re
     )
 
 
+#: smallest factor ``value / nominal`` of a resistor, capacitor or inductor in the validation samples
+VALIDATION_MIN_FACTOR = 0.05
+
+
 def _validation_factors(resolved: ResolvedTolerances) -> np.ndarray:
+    """Nominal, the tolerance-box corners and random points around them.
+
+    A resistor, capacitor or inductor whose band reaches ``<= 0`` (a wide
+    Gaussian, sampled with redraws) is validated down to
+    :data:`VALIDATION_MIN_FACTOR` of its nominal, not at a value the samples
+    never take (which the netlist checks would reject as non-physical).
+    """
     low, high = resolved.bounds()
+    positive = np.array([letter in "RCL" and value > 0
+                         for letter, value in zip(resolved.letters, resolved.nominal)], dtype=bool)
+    low = np.where(positive, np.maximum(low, VALIDATION_MIN_FACTOR), low)
     rng = np.random.default_rng(7)
     k = resolved.size
     spread_low = np.minimum(low, 0.9)

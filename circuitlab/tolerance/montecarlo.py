@@ -131,7 +131,11 @@ class MonteCarloResult:
     method
         ``"rational"`` or ``"mna"`` (the evaluator used).
     redrawn
-        Samples redrawn because a R, C or L value came out ``<= 0``.
+        Redraws of the ``n`` samples because a R, C or L value came out
+        ``<= 0`` (a wide Gaussian): ``redrawn / (n + redrawn)`` is the fraction
+        of draws rejected, and the values then follow the stated laws
+        conditioned on positive values.  Bounded laws that reach ``<= 0`` are
+        refused instead; the lognormal law never needs a redraw.
     elapsed
         Wall time of the run (s).
     streamed

@@ -313,16 +313,73 @@ class ToleranceSet:
             if isinstance(distribution, Custom) and distribution.kind == "value":
                 distribution = replace(distribution, nominal=value)
             distributions.append(distribution)
+        resolved_commons = tuple((tuple(position[i] for i in g), d) for g, d in commons)
+        resolved_temperature = tuple((tuple(position[i] for i in g), tc) for g, tc in temperature_groups)
+        _check_physical([names[i] for i in used], letters, nominal, distributions, resolved_commons,
+                        resolved_temperature, self.temperature, self.reference_temperature)
         return ResolvedTolerances(
             paths=tuple(names[i] for i in used),
             nominal=np.array(nominal),
             letters=tuple(letters),
             individual=tuple(distributions),
-            commons=tuple((tuple(position[i] for i in g), d) for g, d in commons),
-            temperature_groups=tuple((tuple(position[i] for i in g), tc) for g, tc in temperature_groups),
+            commons=resolved_commons,
+            temperature_groups=resolved_temperature,
             temperature=self.temperature,
             reference_temperature=self.reference_temperature,
         )
+
+
+_UNITS = {"R": "Ω", "C": "F", "L": "H"}
+_ADVICE = ("use a tolerance below 100 % or the lognormal law (--dist lognormal, "
+           "distribution = \"lognormal\"), which stays positive at any width")
+
+
+def _check_physical(paths: Sequence[str], letters: Sequence[str], nominal: Sequence[float],
+                    individual: Sequence[Distribution | None],
+                    commons: Sequence[tuple[tuple[int, ...], Distribution]],
+                    temperature_groups: Sequence[tuple[tuple[int, ...], float]],
+                    temperature: tuple[float, float] | None, reference: float) -> None:
+    """Refuse bounded laws that make a resistor, capacitor or inductor reach ``value <= 0``.
+
+    Such a law cannot be sampled as stated (redrawing would change it into
+    another law), so it is an error naming the element and the law, before
+    anything is evaluated.  Unbounded Gaussians are allowed (redrawn).
+    """
+    from circuitlab.values import format_engineering
+
+    positive = [j for j, letter in enumerate(letters) if letter in POSITIVE_LETTERS and nominal[j] > 0]
+
+    def reaches(law: str, j: int, limit: float) -> ToleranceError:
+        value = format_engineering(nominal[j], _UNITS.get(letters[j], ""))
+        what = "zero" if limit == 0 else "negative values"
+        return ToleranceError(f"{law} of {value} reaches {what}; {_ADVICE}", element=paths[j])
+
+    for j in positive:
+        law = individual[j]
+        if law is not None and law.reaches_nonpositive():
+            raise reaches(_law_text(law), j, 1.0 - law.bound)
+    for group, law in commons:
+        for j in group:
+            if j in positive and law.reaches_nonpositive():
+                raise reaches(f"the common deviation {_law_text(law)}", j, 1.0 - law.bound)
+    if temperature is not None:
+        for group, tc in temperature_groups:
+            drift = min(1 + tc * (temperature[0] - reference), 1 + tc * (temperature[1] - reference))
+            for j in group:
+                if j in positive and drift <= 0:
+                    value = format_engineering(nominal[j], _UNITS.get(letters[j], ""))
+                    raise ToleranceError(
+                        f"temperature coefficient {tc * 1e6:g} ppm/K over {temperature[0]:g}..{temperature[1]:g} °C "
+                        f"takes {value} to {drift * 100:.3g} % of its value (<= 0); check the tc and the range",
+                        element=paths[j])
+
+
+def _law_text(law: Distribution) -> str:
+    """``uniform ±150 %``: the law as the refusal names it."""
+    bound = getattr(law, "tolerance", law.bound)
+    name = {"Uniform": "uniform", "TruncatedGaussian": "truncated gauss"}.get(type(law).__name__,
+                                                                            law.describe())
+    return f"{name} ±{bound * 100:g} %"
 
 
 def _parameter_values(circuit: Any) -> dict[str, Any]:
@@ -398,28 +455,36 @@ class ResolvedTolerances:
                 if letter in POSITIVE_LETTERS and self.nominal[j] > 0]
 
     def sample_block(self, seed: int, block: int) -> tuple[np.ndarray, int]:
-        """Factors of block ``block`` (shape ``(k, block_size)``) and the count of redrawn samples."""
+        """Factors of block ``block`` (shape ``(k, block_size)``) and the number of redraws in it."""
+        factors, redraws = self._sample_block(seed, block)
+        return factors, int(redraws.sum())
+
+    def _sample_block(self, seed: int, block: int) -> tuple[np.ndarray, np.ndarray]:
+        """Factors of block ``block`` and, per sample, how often it was redrawn."""
         rng = block_generator(seed, block)
         factors = self._draw(rng, self.block_size)
         positive = self._positive_columns()
-        redrawn = 0
+        redraws = np.zeros(self.block_size, dtype=np.int64)
         if positive:
             for _attempt in range(100):
                 bad = np.nonzero(np.any(factors[positive] <= 0, axis=0))[0]
                 if bad.size == 0:
                     break
-                redrawn += bad.size
+                redraws[bad] += 1
                 factors[:, bad] = self._draw(rng, bad.size)
             else:
-                raise ToleranceError("tolerances so wide that resistor/capacitor values keep coming "
-                                     "out <= 0; use a narrower or a uniform/truncated distribution")
-        return factors, redrawn
+                raise ToleranceError("tolerances so wide that resistor, capacitor or inductor values still "
+                                     "came out <= 0 after 100 redraws; use a narrower tolerance or the "
+                                     "lognormal law (--dist lognormal)")
+        return factors, redraws
 
     def sample(self, seed: int, start: int, stop: int) -> tuple[np.ndarray, int]:
-        """Factors of samples ``start .. stop - 1`` and the number of redrawn samples.
+        """Factors of samples ``start .. stop - 1`` and the number of redraws they took.
 
         The factors have shape ``(stop - start, k)`` (a transposed view of a
-        ``(k, n)`` array, so each element's samples are contiguous).
+        ``(k, n)`` array, so each element's samples are contiguous).  A sample
+        whose R, C or L value came out ``<= 0`` is redrawn; the count covers
+        exactly these samples, so it does not depend on the chunking either.
         """
         if stop <= start:
             return np.ones((self.size, 0)).T, 0
@@ -427,10 +492,10 @@ class ResolvedTolerances:
         pieces = []
         redrawn = 0
         for block in range(start // size, (stop - 1) // size + 1):
-            factors, count = self.sample_block(seed, block)
-            redrawn += count
+            factors, redraws = self._sample_block(seed, block)
             lo = max(start - block * size, 0)
             hi = min(stop - block * size, size)
+            redrawn += int(redraws[lo:hi].sum())
             pieces.append(factors[:, lo:hi])
         joined = pieces[0] if len(pieces) == 1 else np.concatenate(pieces, axis=1)
         return np.ascontiguousarray(joined).T, redrawn
@@ -447,12 +512,14 @@ class ResolvedTolerances:
         high = np.ones(self.size)
         for column, distribution in enumerate(self.individual):
             if distribution is not None:
-                low[column] *= 1 - distribution.bound
-                high[column] *= 1 + distribution.bound
+                low_factor, high_factor = distribution.factor_range
+                low[column] *= low_factor
+                high[column] *= high_factor
         for group, distribution in self.commons:
+            low_factor, high_factor = distribution.factor_range
             for column in group:
-                low[column] *= 1 - distribution.bound
-                high[column] *= 1 + distribution.bound
+                low[column] *= low_factor
+                high[column] *= high_factor
         if self.temperature_groups:
             t_low, t_high = self.temperature  # type: ignore[misc]
             for group, tc in self.temperature_groups:

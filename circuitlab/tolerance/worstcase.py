@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from circuitlab.errors import AnalysisError
+from circuitlab.tolerance.distributions import ToleranceError
 from circuitlab.tolerance.evaluators import build_evaluator
 from circuitlab.tolerance.metrics import GainDb, Metric, PhaseDeg
 from circuitlab.tolerance.sampling import ResolvedTolerances, as_tolerance_set
@@ -83,11 +84,33 @@ def _setup(circuit: Any, tolerances: Any, metric: Metric, method: str, ideal_opa
         circuit = Circuit.from_spice(circuit)
     tolerances = as_tolerance_set(tolerances)
     resolved = tolerances.resolve(circuit)
+    _check_corners(resolved)
     evaluator = build_evaluator(
         circuit, resolved, node=metric.node, reference=metric.reference, source=metric.source,
         method="mna" if metric.domain == "dc" else method,
         frequencies=metric.validation_frequencies(), ideal_opamps=ideal_opamps)
     return _Problem(circuit, tolerances, resolved, metric.prepare(evaluator), evaluator)
+
+
+def _check_corners(resolved: ResolvedTolerances) -> None:
+    """Refuse a tolerance box whose low corner takes a resistor, capacitor or inductor to ``<= 0``.
+
+    (A wide unbounded Gaussian can be sampled, redrawing non-physical values,
+    but its worst-case corner ``1 - tolerance`` is not a part value.)
+    """
+    from circuitlab.values import format_engineering
+
+    low, _high = resolved.bounds()
+    for j, path in enumerate(resolved.paths):
+        letter = resolved.letters[j]
+        if letter in "RCL" and resolved.nominal[j] > 0 and low[j] <= 0:
+            law = resolved.describe()[j]["distribution"]
+            value = format_engineering(resolved.nominal[j], {"R": "Ω", "C": "F", "L": "H"}[letter])
+            raise ToleranceError(
+                f"the low corner of {law} is {low[j] * 100:.4g} % of {value} (<= 0): corners and extreme "
+                "values need every R, C and L to stay positive at the end of its band; use a tolerance below "
+                "100 % or the lognormal law (--dist lognormal), or run the Monte Carlo alone (circuitlab mc)",
+                element=path)
 
 
 def _evaluate(problem: _Problem, factors: np.ndarray) -> np.ndarray:

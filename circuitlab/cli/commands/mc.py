@@ -36,10 +36,12 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
                         help="set an element or .param first (e.g. F=0.2 for the FSR force); repeatable")
     parser.add_argument("--tol", action="append", default=[], metavar="NAME=PCT%",
                         help="tolerance of an element, pattern (R*, X1.R2) or .param; repeatable")
-    parser.add_argument("--dist", default="gauss", choices=("gauss", "uniform", "truncated_gauss"),
-                        help="distribution of --tol entries (default gauss)")
+    parser.add_argument("--dist", default="gauss", choices=("gauss", "uniform", "truncated_gauss", "lognormal"),
+                        help="distribution of --tol entries (default gauss; lognormal: ln(value) normal, "
+                             "within value/(1+tol)..value*(1+tol) at --sigmas, positive at any width; "
+                             "uniform and truncated_gauss must stay below 100 %%)")
     parser.add_argument("--sigmas", type=float, default=3.0,
-                        help="a Gaussian tolerance spans this many sigma (default 3)")
+                        help="a Gaussian or lognormal tolerance spans this many sigma (default 3)")
     parser.add_argument("--fstart", type=float, default=1.0, help="search band start for f3db/peak (Hz)")
     parser.add_argument("--fstop", type=float, default=1e6, help="search band stop for f3db/peak (Hz)")
     parser.add_argument("--ppd", type=int, default=20, help="search grid points per decade (default 20)")
@@ -217,6 +219,11 @@ def run(args: argparse.Namespace) -> int:
               + ", ".join(f"{q}%: {v:.6g}" for q, v in summary["percentiles"].items()))
         if result.nonlinear:
             print(f"  nonlinear {', '.join(result.nonlinear)}: {result.nonlinear_treatment}")
+        if result.redrawn:
+            print(f"  {result.redrawn} draws redrawn because a R, C or L value came out <= 0 "
+                  f"({100 * result.redrawn / (result.n + result.redrawn):.3g} % of the draws): the values "
+                  "follow the stated laws conditioned on positive values, not the laws themselves "
+                  "(--dist lognormal stays positive without redrawing)")
         if summary["n_finite"] < result.n:
             print(f"  {result.n - summary['n_finite']} samples without a value (no crossing found)")
         if limits is not None:
