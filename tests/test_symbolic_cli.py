@@ -70,7 +70,8 @@ def test_slip_stage_ideal_opamps_json(tmp_path: Path) -> None:
     # den = (s + w1)(s^2 + 2 zeta w2 s + w2^2): constant term w1 w2^2
     assert data["den"][3] == pytest.approx(w1 * w2**2, rel=1e-12)
     symbolic = last_json(run_tf(str(path), "--node", "out", "--ideal-opamps", "--symbolic", "--json"))
-    names = {name: sympy.Symbol(name, positive=True) for name in symbolic["symbols"].values()}
+    names = {name: sympy.Symbol(name, positive=True) for name in symbolic["designators"].values()}
+    assert set(symbolic["symbols"]) <= set(names) | {"s"} and symbolic["symbols"][0] == "s"
     expression = sympy.sympify(symbolic["expression"], locals=names)
     high = sympy.limit(expression, sympy.Symbol("s"), sympy.oo)
     assert sympy.simplify(high - (1 + names["R5"] / names["R4"])) == 0
@@ -83,6 +84,10 @@ def test_errors_are_one_line_without_traceback(rc_file: Path, tmp_path: Path) ->
     assert len(completed.stderr.strip().splitlines()) == 1 and "unknown node" in completed.stderr
     diode = tmp_path / "d.cir"
     diode.write_text("d\nV1 in 0 ac 1\nD1 in out DX\nR1 out 0 1k\n.model DX D(IS=1e-14)\n")
-    completed = run_tf(str(diode), "--node", "out")
+    # numeric: the diode is linearized at its operating point (as `ac` does); symbolic: refused
+    data = last_json(run_tf(str(diode), "--node", "out", "--json"))
+    assert data["notes"] and data["order"] == 0
+    completed = run_tf(str(diode), "--node", "out", "--symbolic")
     assert completed.returncode == 2 and "nonlinear" in completed.stderr
-    assert "Traceback" not in completed.stderr
+    assert f"{diode}:3: D1:" in completed.stderr and "without --symbolic" in completed.stderr
+    assert "Traceback" not in completed.stderr and len(completed.stderr.strip().splitlines()) == 1

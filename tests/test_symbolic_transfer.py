@@ -315,8 +315,8 @@ def test_errors_are_circuitlab_errors() -> None:
         transfer_function(dc_only, node="out")
     assert transfer_function(dc_only, node="out", source="V1").den == [1.0, 1000.0]
     diode = Circuit.from_spice("d\nV1 in 0 ac 1\nD1 in out DX\nR1 out 0 1k\n.model DX D(IS=1e-14)\n")
-    with pytest.raises(AnalysisError, match="nonlinear"):
-        transfer_function(diode, node="out")
+    with pytest.raises(AnalysisError, match="nonlinear"):  # numeric: linearized at the OP instead
+        transfer_function(diode, node="out", symbolic=True)
 
 
 def test_numeric_result_refuses_symbolic_only_operations() -> None:

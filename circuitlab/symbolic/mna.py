@@ -19,14 +19,24 @@ expressions:
   exact rational value of the double ``math.pi`` in numeric mode.
 
 Element symbols (symbolic mode) are named after their designators with dots
-replaced by underscores (``X1.R2`` -> ``X1_R2``, see
-:func:`circuitlab.netlist.flatten.symbolic_values`); a library op-amp ``X1``
-contributes ``A0_X1`` and ``GBW_X1``.
+replaced by underscores (``X1.R2`` -> ``X1_R2``, see :func:`element_symbol_name`);
+a library op-amp ``X1`` contributes ``A0_X1`` and ``GBW_X1``.  Names are Python
+identifiers (any other character becomes ``_``, a Python keyword gets a
+trailing ``_``), so the text of a result parses with
+``sympy.parse_expr(text, local_dict=...)``; two elements whose names would
+coincide (``X1.X2.R1`` and ``X1_X2.R1``) are a one-line error naming both.
+
+Nonlinear elements (diodes) have no symbolic stamp: numeric transfer functions
+stamp them with their small-signal values at the DC operating point
+(``linearization=`` of :func:`element_values`, from
+:func:`circuitlab.analysis.small_signal.linearize`).
 """
 
 from __future__ import annotations
 
+import keyword
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -192,9 +202,44 @@ class ElementSymbols:
 
 
 _SILENT_SOURCE = {"dc": 0, "ac_magnitude": 0, "ac_phase": 0}
+_NOT_IDENTIFIER = re.compile(r"[^0-9A-Za-z_]")
 
 
-def element_values(flat: FlatCircuit, *, symbolic: bool, ideal_opamps: bool) -> ElementSymbols:
+def element_symbol_name(path: str) -> str:
+    """The symbol name of an element path: a Python identifier, ``X1.R2`` -> ``X1_R2``.
+
+    Dots (and any other character that cannot appear in a Python identifier)
+    become ``_``; a name that is a Python keyword (an inductor called
+    ``lambda``) gets a trailing ``_``.
+
+    Parameters
+    ----------
+    path
+        Element path after flattening (designators joined by ``.``).
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> element_symbol_name("X1.R2"), element_symbol_name("R-1"), element_symbol_name("lambda")
+    ('X1_R2', 'R_1', 'lambda_')
+    """
+    name = _NOT_IDENTIFIER.sub("_", symbol_name(path))
+    return name + "_" if keyword.iskeyword(name) else name
+
+
+def _location(flat_element: Any) -> dict[str, Any]:
+    """``source`` and ``line`` of a flat element's card, for errors."""
+    origin = getattr(flat_element, "origin", None)
+    if origin is None:
+        return {}
+    return {"source": getattr(origin, "source", None), "line": getattr(origin, "line", None)}
+
+
+def element_values(flat: FlatCircuit, *, symbolic: bool, ideal_opamps: bool,
+                   linearization: Mapping[str, Mapping[str, Any]] | None = None) -> ElementSymbols:
     """Choose the value every element of ``flat`` (numeric domain) is stamped with.
 
     Parameters
@@ -205,12 +250,32 @@ def element_values(flat: FlatCircuit, *, symbolic: bool, ideal_opamps: bool) -> 
         Every element value becomes its own symbol; otherwise exact rationals.
     ideal_opamps
         Stamp library op-amps as nullors.
+    linearization
+        Small-signal values by element path (lower case) at an operating
+        point, as :func:`circuitlab.analysis.small_signal.linearize` returns
+        them: diodes are stamped with their ``conductance`` and
+        ``capacitance``, swing-limited op-amps (TL074) with their effective
+        ``a0`` and ``gbw`` (numeric mode), as exact rationals of the floats.
 
     Raises
     ------
     AnalysisError
-        For elements a linear transfer function cannot hold (diodes).
+        For a nonlinear element (diode) without small-signal values (naming
+        its file, line and designator), and for two elements whose symbol
+        names coincide.
     """
+    taken: dict[str, str] = {}
+
+    def new_symbol(name: str, flat_element: Any, what: str) -> sympy.Symbol:
+        if name in taken:
+            raise AnalysisError(
+                f"the symbol {name} would stand for both {taken[name]} and {what}: rename one of "
+                "the elements (symbol names replace dots and other characters with '_')",
+                **_location(flat_element), element=flat_element.path)
+        taken[name] = what
+        return sympy.Symbol(name, positive=True)
+
+    small_signal = {key.lower(): value for key, value in (linearization or {}).items()}
     overrides: dict[str, dict[str, Any]] = {}
     symbols: dict[str, sympy.Symbol] = {}
     nominal: dict[sympy.Symbol, sympy.Rational] = {}
@@ -222,9 +287,16 @@ def element_values(flat: FlatCircuit, *, symbolic: bool, ideal_opamps: bool) -> 
         key = path.lower()
         values = flat_element.values
         if not element.linear:
-            raise AnalysisError(
-                f"{element.kind} {path} is nonlinear: a transfer function needs a linear circuit "
-                "(linearize it at an operating point, or remove it)", element=path)
+            if key in small_signal:
+                overrides[key] = {name: exact_rational(value, element=path)
+                                  for name, value in small_signal[key].items()}
+                continue
+            hint = ("a symbolic transfer function needs a linear circuit: use the numeric form "
+                    "(without --symbolic), which linearizes it at the DC operating point"
+                    if symbolic else "a transfer function needs a linear circuit (linearize it at "
+                    "an operating point, or remove it)")
+            raise AnalysisError(f"the {element.kind} is nonlinear: {hint}", **_location(flat_element),
+                                element=path)
         if isinstance(element, (VoltageSource, CurrentSource)):
             overrides[key] = dict(_SILENT_SOURCE)
             continue
@@ -232,12 +304,13 @@ def element_values(flat: FlatCircuit, *, symbolic: bool, ideal_opamps: bool) -> 
             if ideal_opamps or element.level == "ideal":
                 overrides[key] = {"ideal": True}
                 continue
-            a0 = exact_rational(values["a0"], element=path)
-            gbw = exact_rational(values["gbw"], element=path)
+            gains = small_signal.get(key, values) if not symbolic else values
+            a0 = exact_rational(gains["a0"], element=path)
+            gbw = exact_rational(gains["gbw"], element=path)
             if symbolic:
-                name = symbol_name(path)
-                a0_symbol = sympy.Symbol(f"A0_{name}", positive=True)
-                gbw_symbol = sympy.Symbol(f"GBW_{name}", positive=True)
+                name = element_symbol_name(path)
+                a0_symbol = new_symbol(f"A0_{name}", flat_element, f"the A0 of {path}")
+                gbw_symbol = new_symbol(f"GBW_{name}", flat_element, f"the GBW of {path}")
                 symbols[f"{path}.A0"] = a0_symbol
                 symbols[f"{path}.GBW"] = gbw_symbol
                 nominal[a0_symbol] = a0
@@ -254,7 +327,7 @@ def element_values(flat: FlatCircuit, *, symbolic: bool, ideal_opamps: bool) -> 
         if not symbolic:
             overrides[key] = {primary: number}
             continue
-        symbol = sympy.Symbol(symbol_name(path), positive=True)
+        symbol = new_symbol(element_symbol_name(path), flat_element, path)
         symbols[path] = symbol
         nominal[symbol] = number
         if element.letter == "R":

@@ -19,6 +19,20 @@ exact sparse polynomials.
 Sources: the transfer is from the netlist's only AC source (or the source named
 with ``source=``) to ``V(node) - V(reference)``, per unit of that source: its
 AC magnitude and phase are not included, other sources are switched off.
+
+Nonlinear circuits (diodes): the numeric transfer function is that of the
+small-signal circuit at the DC operating point, exactly as
+:func:`circuitlab.analysis.ac.ac_analysis` linearizes it (diode conductance and
+capacitance, TL074 op-amps' effective gain); :attr:`TransferFunctionResult.notes`
+says so.  A symbolic transfer function of such a circuit is refused.
+
+Text: :meth:`TransferFunctionResult.expression_text` is Python syntax, but
+designators that are sympy names (``E``, ``I``, ``S``, ``N``, ``Q``, ``re``,
+``rf``, ``Ci``, ``Li``, ``beta``, ``gamma``...) would be read as sympy's
+constants and functions by a plain :func:`sympy.sympify`.  Parse it with every
+name of :attr:`TransferFunctionResult.symbol_names` bound to a symbol::
+
+    sympy.parse_expr(text, local_dict={n: sympy.Symbol(n) for n in result.symbol_names})
 """
 
 from __future__ import annotations
@@ -458,6 +472,10 @@ class TransferFunctionResult:
         Polynomial factors found from the block-triangular structure of the
         MNA matrix (one per buffered stage), used to split the polynomials
         before symbolic factoring; each is checked by exact division.
+    notes
+        Remarks on how the result was obtained, e.g. that nonlinear elements
+        were linearized at the DC operating point (printed by :meth:`pretty`,
+        ``"notes"`` in :meth:`to_dict`).
     """
 
     ring_numerator: Any
@@ -472,12 +490,24 @@ class TransferFunctionResult:
     title: str = ""
     numerator_hints: tuple[Any, ...] = ()
     denominator_hints: tuple[Any, ...] = ()
+    notes: tuple[str, ...] = ()
 
     # ------------------------------------------------------------ views
     @property
     def generators(self) -> tuple[sympy.Symbol, ...]:
         """Ring generators: ``s`` then the symbols the result depends on (``pi`` as a symbol)."""
         return tuple(self.ring_denominator.ring.symbols)
+
+    @property
+    def symbol_names(self) -> list[str]:
+        """Names of every symbol the text of the result may contain: ``"s"`` then the element symbols.
+
+        Bind each to a symbol when parsing :meth:`expression_text` (see the
+        module documentation): ``sympy.parse_expr(text, local_dict={n:
+        sympy.Symbol(n) for n in result.symbol_names})``.  ``pi`` is not listed:
+        it stands for :data:`sympy.pi`.
+        """
+        return [LAPLACE.name] + [g.name for g in self.generators[1:] if g is not PI_SYMBOL]
 
     @property
     def is_symbolic(self) -> bool:
@@ -675,7 +705,7 @@ class TransferFunctionResult:
         return TransferFunctionResult(numerator, denominator, self.node, self.reference, self.source,
                                       symbols, nominal, gains, self.ideal_opamps, self.title,
                                       _hints(numerator_hints, denominator.ring),
-                                      _hints(denominator_hints, denominator.ring))
+                                      _hints(denominator_hints, denominator.ring), self.notes)
 
     def _evaluate_exact(self, mapping: Mapping[sympy.Symbol, Any],
                         extra: Sequence[Any] = ()) -> tuple[Any, Any, list[Any]]:
@@ -758,7 +788,7 @@ class TransferFunctionResult:
                 numerator, denominator, self.node)._evaluate_exact({PI_SYMBOL: PI_RATIONAL})
             numerator, denominator = _canonical(*_drop_generators(numerator, denominator))
         return TransferFunctionResult(numerator, denominator, self.node, self.reference, self.source,
-                                      symbols, nominal, (), True, self.title)
+                                      symbols, nominal, (), True, self.title, notes=self.notes)
 
     # ------------------------------------------------------------ exports
     def to_control(self) -> Any:
@@ -829,6 +859,7 @@ class TransferFunctionResult:
         """Human-readable text: the ratio, its numerator and denominator, and numeric poles."""
         lines = [self._description(), "  H(s) = N(s) / D(s)",
                  f"  N(s) = {self.numerator_text()}", f"  D(s) = {self.denominator_text()}"]
+        lines += [f"  note: {note}" for note in self.notes]
         if self.is_symbolic:
             names = ", ".join(symbol.name for symbol in self.generators[1:])
             lines.append(f"  symbols: {names}")
@@ -844,9 +875,19 @@ class TransferFunctionResult:
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict: ``expression`` (sympy-parsable), ``numerator``, ``denominator``,
-        and for a numeric result ``num`` / ``den`` (descending powers of ``s``), ``poles``
-        and ``zeros`` as ``[re, im]`` pairs in rad/s."""
+        """JSON-ready dict of the result.
+
+        Keys: ``expression``, ``numerator``, ``denominator`` (Python-syntax text in
+        ``s`` and the element symbols); ``symbols``, the list of every name that
+        text may contain (``"s"`` first, :attr:`symbol_names`); ``designators``,
+        designator -> symbol name (``"X1.R2": "X1_R2"``); ``notes`` (e.g. the
+        linearization of diodes); and for a numeric result ``num`` / ``den``
+        (descending powers of ``s``), ``poles`` and ``zeros`` as ``[re, im]``
+        pairs in rad/s.  Parse the text with every name of ``symbols`` bound:
+        ``sympy.parse_expr(expression, local_dict={n: sympy.Symbol(n) for n in
+        symbols})`` (plain ``sympy.sympify`` reads ``E``, ``I``, ``S``, ``re``...
+        as sympy's constants and functions).
+        """
         data: dict[str, Any] = {
             "expression": self.expression_text(),
             "numerator": self.numerator_text(),
@@ -858,7 +899,9 @@ class TransferFunctionResult:
             "symbolic": self.is_symbolic,
             "ideal_opamps": self.ideal_opamps,
             "order": self.order,
-            "symbols": {designator: symbol.name for designator, symbol in self.symbols.items()},
+            "symbols": self.symbol_names,
+            "designators": {designator: symbol.name for designator, symbol in self.symbols.items()},
+            "notes": list(self.notes),
         }
         if not self.is_symbolic:
             data["num"] = self.num
@@ -911,14 +954,16 @@ def _choose_source(flat: FlatCircuit, source: str | None) -> str:
             if flat_element.path.lower() == source.lower():
                 return flat_element.path
         names = ", ".join(f.path for f in flat.sources) or "none"
-        raise AnalysisError(f"no independent source named {source!r} (sources: {names})")
+        raise AnalysisError(f"no independent source named {source!r} (sources: {names})",
+                            source=flat.circuit.source)
     exciting = [f.path for f in flat.sources if _nonzero(f.values.get("ac_magnitude"))]
     if len(exciting) == 1:
         return exciting[0]
     if not exciting:
         raise AnalysisError("the circuit has no AC source: give a source an 'ac 1' value or name "
-                            "one with source= (--source)")
-    raise AnalysisError(f"several AC sources ({', '.join(exciting)}): name one with source= (--source)")
+                            "one with source= (--source)", source=flat.circuit.source)
+    raise AnalysisError(f"several AC sources ({', '.join(exciting)}): name one with source= (--source)",
+                        source=flat.circuit.source)
 
 
 def _nonzero(value: Any) -> bool:
@@ -943,7 +988,10 @@ def transfer_function(
     Parameters
     ----------
     circuit
-        A linear circuit (or one flattened in the numeric domain).
+        A circuit (or one flattened in the numeric domain).  Nonlinear
+        elements (diodes) are linearized at the DC operating point in numeric
+        mode, as :func:`circuitlab.analysis.ac.ac_analysis` does (see
+        :attr:`TransferFunctionResult.notes`); symbolic mode refuses them.
     node, reference
         Output node and optional reference node (default ground).
     source
@@ -968,8 +1016,10 @@ def transfer_function(
     Raises
     ------
     AnalysisError
-        No or several AC sources, a nonlinear element, a singular circuit, or
-        a determinant beyond ``limits``.
+        No or several AC sources (naming the file), a nonlinear element in
+        symbolic mode (naming file, line and element), two elements whose
+        symbol names coincide, a singular circuit, or a determinant beyond
+        ``limits``.
     TopologyError
         Unknown nodes and the topology errors of flattening.
 
@@ -987,7 +1037,9 @@ def transfer_function(
         warnings.warn("ideal_opamps=True but the circuit has no library op-amp (OPAMP_IDEAL, "
                       "OPAMP_1POLE, TL074); op-amps written as subcircuits keep their model",
                       UserWarning, stacklevel=2)
-    values = element_values(flat, symbolic=symbolic, ideal_opamps=ideal_opamps)
+    linearization, notes = _small_signal(flat, symbolic=symbolic, ideal_opamps=ideal_opamps)
+    values = element_values(flat, symbolic=symbolic, ideal_opamps=ideal_opamps,
+                            linearization=linearization)
     mna = build_mna(flat, values)
     selector = mna.selector(node, reference)
     excitation = mna.excitation(source_name)
@@ -1005,4 +1057,32 @@ def transfer_function(
         numerator, denominator, node, reference, source_name, dict(values.symbols),
         dict(values.nominal), values.opamp_gains, ideal_opamps, flat.circuit.title,
         _hints(numerator_factors, denominator.ring), _hints(denominator_factors, denominator.ring),
+        notes,
     )
+
+
+def _small_signal(flat: FlatCircuit, *, symbolic: bool,
+                  ideal_opamps: bool) -> tuple[dict[str, dict[str, float]] | None, tuple[str, ...]]:
+    """Small-signal values of the nonlinear elements at the DC operating point, as AC takes them.
+
+    ``(None, ())`` for a linear circuit.  A symbolic request on a nonlinear
+    circuit is left to :func:`element_values`, which refuses it with the element's
+    file and line.  With ``ideal_opamps`` the operating point is that of the
+    circuit with ideal op-amps, as ``ac_analysis(..., ideal_opamps=True)`` solves it.
+    """
+    nonlinear = [f for f in flat.elements if not f.element.linear]
+    if not nonlinear or symbolic:
+        return None, ()
+    from dataclasses import replace
+
+    from circuitlab.analysis.small_signal import linearize
+
+    solved = flat
+    if ideal_opamps:
+        solved = replace(flat, elements=tuple(
+            replace(f, element=replace(f.element, level="ideal")) if isinstance(f.element, OpAmp) else f
+            for f in flat.elements))
+    linearization = linearize(solved)
+    names = ", ".join(f.path for f in nonlinear)
+    return linearization, (f"nonlinear element(s) {names} linearized at the DC operating point "
+                           "(small-signal values, as the ac analysis does)",)
