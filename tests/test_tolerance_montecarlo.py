@@ -2,11 +2,12 @@
 
 Statistical tolerances (stated once, used throughout):
 
-* means: two independent estimates agree within ``4 * sqrt(s1^2/n1 + s2^2/n2)``
-  (a false alarm probability of 6e-5);
-* standard deviations: the ratio ``s1/s2`` of two independent sample
-  deviations lies within the 1e-4 two-sided interval of ``sqrt(F(n1-1, n2-1))``;
-  one sample deviation against a known sigma within the chi-square interval;
+* means and standard deviations of two independent samples (ours against ngspice's alter
+  loop) agree within 4 combined standard errors ``sqrt(SE1^2 + SE2^2)`` of both samples
+  (a false alarm probability of 6e-5 each), ``SE(s)`` from the sample fourth moment;
+* a sample deviation against the linear-propagation sigma: the ratio lies within the 1e-4
+  two-sided interval of ``sqrt(F(n1-1, n2-1))``; one sample deviation against a known sigma
+  within the chi-square interval;
 * distribution functions: the empirical CDF within the DKW bound
   ``sqrt(ln(2/alpha) / 2n)`` at alpha = 1e-6.
 """
@@ -40,31 +41,63 @@ def slip() -> Circuit:
     return Circuit.from_spice(SLIP_AC)
 
 
-def means_agree(m1, s1, n1, m2, s2, n2) -> bool:
-    return abs(m1 - m2) < 4 * math.sqrt(s1 ** 2 / n1 + s2 ** 2 / n2)
-
-
 def std_ratio_ok(s1, n1, s2, n2, p=1e-4) -> bool:
     lo = math.sqrt(stats.f.ppf(p / 2, n1 - 1, n2 - 1))
     hi = math.sqrt(stats.f.ppf(1 - p / 2, n1 - 1, n2 - 1))
     return lo < s1 / s2 < hi
 
 
+def standard_errors(samples: np.ndarray) -> tuple[float, float]:
+    """Standard errors of the sample mean and of the sample standard deviation.
+
+    ``SE(mean) = s / sqrt(n)``; ``SE(s) = sqrt(m4 - s^4) / (2 s sqrt(n))`` (delta method on
+    ``Var(s^2) = (m4 - sigma^4) / n``, with the sample fourth central moment ``m4``: no
+    normality assumed; for a normal law it is ``s / sqrt(2 n)``).
+    """
+    n = samples.size
+    s = float(np.std(samples, ddof=1))
+    m4 = float(np.mean((samples - samples.mean()) ** 4))
+    return s / math.sqrt(n), math.sqrt(max(m4 - s ** 4, 0.0)) / (2 * s * math.sqrt(n))
+
+
+#: acceptance window in combined standard errors (two-sided false alarm 6e-5 per comparison)
+WINDOW = 4.0
+ALTER_RUNS = 3000
+
+
 @needs_ngspice
 @pytest.mark.ngspice
 def test_slip_gain_matches_an_ngspice_alter_loop(tmp_path):
-    """Same tolerances (R 1 %, C 5 %, Gaussian, tol = 3 sigma) in ngspice's own alter loop (300 runs)."""
+    """Same tolerances (R 1 %, C 5 %, Gaussian, tol = 3 sigma) in ngspice's own alter loop (3000 runs).
+
+    Mean and standard deviation must agree within ``WINDOW`` (4 >= 3.5) combined standard errors
+    of *both* samples: ``sqrt(SE_ours^2 + SE_ngspice^2)`` for the means and for the deviations.
+    """
     text = SLIP_MC.read_text()
-    text = text.replace("let N = 1000", "let N = 300").replace("set noaskquit", "set noaskquit\nset rndseed=7")
+    text = text.replace("let N = 1000", f"let N = {ALTER_RUNS}")
+    text = text.replace("set noaskquit", "set noaskquit\nset rndseed=7")
     text = text.replace("  destroy all\n", '  echo "G10K $&g10k"\n  destroy all\n')
     netlist = tmp_path / "mc.cir"
     netlist.write_text(text)
-    run = subprocess.run(["ngspice", "-b", str(netlist)], capture_output=True, text=True, timeout=120)
+    run = subprocess.run(["ngspice", "-b", str(netlist)], capture_output=True, text=True, timeout=300)
     spice = np.array([float(v) for v in re.findall(r"^G10K\s+(\S+)", run.stdout, re.MULTILINE)])
-    assert spice.size == 300, run.stdout[-2000:] + run.stderr[-2000:]
+    assert spice.size == ALTER_RUNS, run.stdout[-2000:] + run.stderr[-2000:]
     ours = monte_carlo(slip(), SLIP_TOLERANCES, GainDb("out", frequency=10e3), n=100_000, seed=11)
-    assert means_agree(ours.mean, ours.std, ours.n, spice.mean(), spice.std(ddof=1), spice.size)
-    assert std_ratio_ok(ours.std, ours.n, spice.std(ddof=1), spice.size)
+    mean_se_ours, std_se_ours = standard_errors(ours.samples)
+    mean_se_spice, std_se_spice = standard_errors(spice)
+    mean_window = WINDOW * math.hypot(mean_se_ours, mean_se_spice)
+    std_window = WINDOW * math.hypot(std_se_ours, std_se_spice)
+    assert abs(ours.mean - spice.mean()) < mean_window, (ours.mean, spice.mean(), mean_window)
+    assert abs(ours.std - spice.std(ddof=1)) < std_window, (ours.std, spice.std(ddof=1), std_window)
+    # the window is the sampling error of 3000 runs, not a loose bound: ~4 * 0.038 / sqrt(3000) dB
+    assert mean_window < 4.5 * 0.04 / math.sqrt(ALTER_RUNS) and std_window < 4.5 * 0.04 / math.sqrt(2 * ALTER_RUNS)
+
+
+def test_standard_errors_of_a_normal_sample_are_the_textbook_ones():
+    samples = np.random.default_rng(2).normal(3.0, 2.0, 400_000)
+    mean_se, std_se = standard_errors(samples)
+    assert mean_se == pytest.approx(2.0 / math.sqrt(samples.size), rel=0.01)
+    assert std_se == pytest.approx(2.0 / math.sqrt(2 * samples.size), rel=0.02)
 
 
 def test_slip_gain_matches_the_reference_values_figures():
