@@ -201,7 +201,7 @@ def test_errors_exit_non_zero_with_one_line_and_no_traceback(tmp_path: Path) -> 
     binary = tmp_path / "binary.cir"
     binary.write_bytes(bytes(range(256)))
     commands.append(["ac", binary, "--node", "a"])
-    expected.append((str(binary), ": this is a binary file", "ac"))
+    expected.append((str(binary), ": not a text netlist (binary content at line 1)", "ac"))
     commands.append(["ac", DATA / "rc_lowpass.cir", "--node", "nothere"])
     expected.append((str(DATA / "rc_lowpass.cir"), ": unknown node 'nothere'", "ac"))
     commands.append(["ac", tmp_path / "missing.cir", "--node", "a"])

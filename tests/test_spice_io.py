@@ -337,7 +337,7 @@ def test_binary_file(tmp_path: Path) -> None:
     path.write_bytes(bytes(range(256)) * 4)
     with pytest.raises(NetlistError) as caught:
         Circuit.from_spice(path)
-    assert str(caught.value).startswith(str(path)) and "binary" in str(caught.value)
+    assert str(caught.value) == f"{path}: not a text netlist (binary content at line 1)"
 
 
 # Cause: only NUL bytes marked a binary file, so bytes such as 0x1a and 0x80-0xff were read as
@@ -348,6 +348,8 @@ BINARY = [
     ("escape_in_utf8_text", "t\nV1 a 0 1\nR1 a 0 1k\nR2 a 0 \x1b[31m2k\n".encode(), 4),
     ("nul_after_crlf", b"t\r\nV1 a 0 1\r\nR1 a\x00 0 1k\r\n", 3),
     ("bell_after_cr_only_breaks", b"t\rV1 a 0 1\r\x07\r", 3),
+    ("control_before_high_bytes", bytes(range(256)), 1),       # the earlier of the two is named
+    ("high_bytes_before_control", b"t\n" + bytes(range(0x80, 0x100)) + b"\n\x01\n", 2),
 ]
 
 

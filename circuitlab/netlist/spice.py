@@ -102,7 +102,12 @@ def _decode(data: bytes, source: str) -> str:
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
+        # control characters are ASCII bytes in UTF-8 and Latin-1 alike: the earlier line is named
+        control = _CONTROL_RE.search((data[:-1] if data.endswith(b"\x1a") else data).decode("latin-1"))
+        last = len(_LINE_BREAK_RE.split(data[:control.start()])) if control else None
         for number, line in enumerate(_LINE_BREAK_RE.split(data), start=1):
+            if last is not None and number >= last:
+                break
             if line.lstrip().startswith(b"*"):
                 continue
             high = sum(byte >= 0x80 for byte in line)
