@@ -376,7 +376,7 @@ def test_binary_include_and_text_argument(tmp_path: Path, capsys: pytest.Capture
 
 
 def test_legacy_encodings_and_marks_are_text(tmp_path: Path) -> None:
-    body = "* Widerstände für den Filter\nV1 a 0 1\nR1 a b 4k7\nC1 b 0 4.7µF\n"
+    body = "* Widerstände für den Filter\nV1 a 0 1\nR1 a b 4.7k\nC1 b 0 4.7µF\n"
     cases = {
         "latin1.cir": ("t\n" + body).encode("latin-1"),
         "cp1252.cir": "t\n* \u201cquoted\u201d \u2013 notes\n".encode("cp1252") + body.encode("latin-1"),
