@@ -21,11 +21,12 @@ from circuitlab.design.model import (
     Tolerance,
     ToleranceRule,
 )
-from circuitlab.design.schema import DESIGN_FILE, load_design, parse_tolerance
+from circuitlab.design.schema import DESIGN_FILE, load_design, parse_tc, parse_tolerance
 
 __all__ = [
     "load_design",
     "parse_tolerance",
+    "parse_tc",
     "DESIGN_FILE",
     "Design",
     "IoSpec",

@@ -90,14 +90,49 @@ class Tolerance:
 
 @dataclass(frozen=True)
 class ToleranceRule:
-    """``pattern = tolerance`` from ``[tolerances]`` (glob on element or .param names)."""
+    """``pattern = tolerance`` from ``[tolerances]`` (glob on element or .param names).
+
+    Attributes
+    ----------
+    pattern
+        Glob or comma-separated list of globs (``"R*"``, ``"C2,C3"``).
+    tolerance
+        The members' own (independent) tolerance, or ``None`` for an entry
+        that only adds a correlated part (``{ common = "3%" }``, ``{ tc = ... }``).
+    common
+        A deviation shared by all members (parts from one reel or batch):
+        ``value = nominal * (1 + common) * (1 + own)``.  For a matched network
+        (``ratio`` given) it is the network's absolute tolerance.
+    tc
+        Temperature coefficient (1/K) shared by all members; the design's
+        ``temperature`` range gives the board temperature.
+    ratio
+        Matched network: the per-member ratio tolerance, which replaces the
+        members' own tolerance (``tolerance`` must then be ``None``).
+    """
 
     pattern: str
-    tolerance: Tolerance
+    tolerance: Tolerance | None
+    common: Tolerance | None = None
+    tc: float | None = None
+    ratio: Tolerance | None = None
 
     def matches(self, name: str) -> bool:
-        """Whether the element or ``.param`` ``name`` matches the glob pattern (case-insensitive)."""
-        return fnmatch.fnmatchcase(name.upper(), self.pattern.upper())
+        """Whether the element or ``.param`` ``name`` matches the glob (or one of the comma-separated globs)."""
+        return any(fnmatch.fnmatchcase(name.upper(), part.strip().upper())
+                   for part in self.pattern.split(",") if part.strip())
+
+    @property
+    def part_tolerance(self) -> Tolerance | None:
+        """The tolerance a part of this entry is sold with: its own, or a network's absolute one."""
+        if self.ratio is not None:
+            return self.common
+        return self.tolerance
+
+    @property
+    def is_group(self) -> bool:
+        """Whether the entry correlates its members (common part, matched network or tc)."""
+        return self.common is not None or self.tc is not None or self.ratio is not None
 
 
 @dataclass(frozen=True)
@@ -273,6 +308,9 @@ class Design:
         The circuit (with :attr:`values` substituted).
     values
         Substitutions applied with :meth:`with_values` (element or .param -> value).
+    temperature
+        ``[tolerances] temperature = [t_min, t_max]``: the board-temperature
+        range (°C) over which temperature coefficients act, or ``None``.
     """
 
     name: str
@@ -288,6 +326,7 @@ class Design:
     series: Mapping[str, str] = field(default_factory=dict)
     checks: ChecksConfig = field(default_factory=ChecksConfig)
     values: Mapping[str, Any] = field(default_factory=dict)
+    temperature: tuple[float, float] | None = None
 
     # -------------------------------------------------------------- edits
     def with_values(self, values: Mapping[str, Any] | None = None, /, **kwargs: Any) -> "Design":
@@ -315,14 +354,33 @@ class Design:
 
     # ------------------------------------------------------------ lookups
     def tolerance_of(self, name: str) -> Tolerance | None:
-        """Tolerance of element or .param ``name``: exact names first, then globs in file order."""
+        """Tolerance of element or .param ``name``: exact names first, then globs in file order.
+
+        Only entries that give a part a tolerance of its own count (a plain
+        ``tolerance``, or a matched network's absolute ``common``, which is
+        what its parts are sold with); entries that only add a correlated part
+        (``{ common = "3%" }``, ``{ tc = "-750ppm" }``) are skipped.  The
+        correlated groups an element belongs to are :meth:`groups_of`.
+        """
+        return self._first_rule(name, lambda rule: rule.part_tolerance is not None, "part_tolerance")
+
+    def own_tolerance_of(self, name: str) -> Tolerance | None:
+        """Independent (own) tolerance of ``name`` for sampling: as :meth:`tolerance_of`, networks skipped."""
+        return self._first_rule(name, lambda rule: rule.tolerance is not None, "tolerance")
+
+    def _first_rule(self, name: str, wanted, attribute: str) -> Tolerance | None:
+        key = name.upper()
         for rule in self.tolerances:
-            if rule.pattern.upper() == name.upper():
-                return rule.tolerance
+            if wanted(rule) and any(part.strip().upper() == key for part in rule.pattern.split(",")):
+                return getattr(rule, attribute)
         for rule in self.tolerances:
-            if rule.matches(name):
-                return rule.tolerance
+            if wanted(rule) and rule.matches(name):
+                return getattr(rule, attribute)
         return None
+
+    def groups_of(self, name: str) -> tuple[ToleranceRule, ...]:
+        """The ``[tolerances]`` entries that correlate ``name`` with other parts (reel, network, tc)."""
+        return tuple(rule for rule in self.tolerances if rule.is_group and rule.matches(name))
 
     def series_of(self, name: str) -> str | None:
         """Declared E-series of element ``name`` (by name, else by its letter)."""

@@ -13,7 +13,10 @@ The schema (documented for users in ``designs/README.md``)::
     [spec]        band_hz, sampling_rate_hz, rails_v, input_amplitude_v, force_range_n,
                   and targets: NAME = {target, tolerance, min, max, unit, formula, measure, note}
     [tolerances]  PATTERN = "1%" | {tolerance = "1%", distribution = "gaussian"|"uniform"|
-                  "truncated_gaussian"|"lognormal", sigmas = 3}
+                  "truncated_gaussian"|"lognormal", sigmas = 3,
+                  common = "3%" (one reel), ratio = "0.05%" (matched network; with common as its
+                  absolute tolerance, without tolerance), tc = "-750ppm" (per K)};
+                  temperature = [t_min, t_max] (°C, needed by tc); PATTERN may list globs "C2,C3"
     [parts]       package, off_board, [parts.opamps], [parts.diodes], [parts.packages], [parts.fsr]
     [series]      R = "E24", C = "E12", or per element: R6 = "E6"
     [checks]      run = [...], skip = [...], [checks.<id>] options
@@ -50,7 +53,7 @@ from circuitlab.netlist.circuit import Circuit
 from circuitlab.netlist.elements import Diode, OpAmp
 from circuitlab.values import E_SERIES, try_parse_value
 
-__all__ = ["load_design", "parse_tolerance", "DESIGN_FILE"]
+__all__ = ["load_design", "parse_tolerance", "parse_tc", "DESIGN_FILE"]
 
 DESIGN_FILE = "design.toml"
 
@@ -436,51 +439,139 @@ def _element_names(circuit: Circuit) -> dict[str, Any]:
     return {e.name.lower(): e for e in circuit.elements}
 
 
-def _tolerances_section(ctx: _Context, data: Any) -> tuple[ToleranceRule, ...]:
+TOLERANCE_KEYS = ("tolerance", "distribution", "sigmas", "common", "tc", "ratio")
+_TC_RE = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(ppm|%)?\s*(?:/\s*(?:K|°C|C))?\s*$")
+
+
+def parse_tc(value: Any) -> float | None:
+    """A temperature coefficient in 1/K: ``"-750ppm"``, ``"100 ppm/K"``, ``"0.01%/K"`` or a number (1/K).
+
+    Returns ``None`` when ``value`` cannot be read.
+
+    Parameters
+    ----------
+    value
+        Text with ``ppm`` or ``%`` (per kelvin; ``/K`` or ``/°C`` may follow) or a number in 1/K.
+
+    Returns
+    -------
+    float or None
+
+    Examples
+    --------
+    >>> parse_tc("-750ppm"), parse_tc("250 ppm/K"), parse_tc(3e-5), parse_tc("fast")
+    (-0.00075, 0.00025, 3e-05, None)
+    """
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, (int, float)):
+        number = float(value)
+    elif isinstance(value, str):
+        match = _TC_RE.match(value)
+        if not match:
+            return None
+        number = float(match.group(1)) * {None: 1.0, "ppm": 1e-6, "%": 1e-2}[match.group(2)]
+    else:
+        return None
+    return number if math.isfinite(number) else None
+
+
+def _temperature_range(ctx: _Context, value: Any) -> tuple[float, float]:
+    table, key = "tolerances", "temperature"
+    if not isinstance(value, list) or len(value) != 2:
+        raise ctx.error(_where(table, key), f"expected the board temperature range [t_min, t_max] in °C, got "
+                        f"{_type_name(value)}", table=table, key=key)
+    low, high = (_number(ctx, table, key, v) for v in value)
+    if low > high:
+        raise ctx.error(_where(table, key), f"expected t_min <= t_max, got [{low:g}, {high:g}]",
+                        table=table, key=key)
+    if low < -273.15:
+        raise ctx.error(_where(table, key), f"{low:g} °C is below absolute zero", table=table, key=key)
+    return low, high
+
+
+def _tolerances_section(ctx: _Context, data: Any) -> tuple[tuple[ToleranceRule, ...], tuple[float, float] | None]:
     if data is None:
-        return ()
+        return (), None
     table = "tolerances"
     if not isinstance(data, dict):
         raise ctx.error("[tolerances]", f"expected a table, got {_type_name(data)}")
     circuit = ctx.circuit
     assert circuit is not None
     names = [e.name for e in circuit.elements if e.primary_field is not None] + [n for n, _ in circuit.params]
+    temperature = _temperature_range(ctx, data["temperature"]) if "temperature" in data else None
     rules = []
     for pattern, raw in data.items():
+        if pattern == "temperature":
+            continue
         rule_table = f"{table}.{pattern}"
+
+        def fail(key: str | None, message: str) -> DesignError:
+            if key is None:
+                return ctx.error(_where(table, pattern), message, table=table, key=pattern)
+            return ctx.error(_where(rule_table, key), message, table=rule_table, key=key)
+
         distribution, sigmas = "gaussian", 3.0
+
+        def relative(key: str | None, text: Any) -> float:
+            try:
+                return parse_tolerance(text)
+            except ValueParseError as error:
+                raise fail(key, error.message) from None
+
+        common = ratio = None
+        tc = None
         if isinstance(raw, dict):
-            _check_keys(ctx, rule_table, raw, ("tolerance", "distribution", "sigmas"))
-            if "tolerance" not in raw:
-                raise ctx.error(_where(rule_table, "tolerance"), "missing required key", table=table, key=pattern)
-            text = raw["tolerance"]
+            _check_keys(ctx, rule_table, raw, TOLERANCE_KEYS)
+            if not any(key in raw for key in ("tolerance", "common", "tc", "ratio")):
+                raise fail(None, "give tolerance, and/or common (one reel), ratio (matched network) or tc")
             distribution = raw.get("distribution", "gaussian")
             if distribution not in DISTRIBUTIONS:
-                raise ctx.error(_where(rule_table, "distribution"),
-                                f"expected one of {', '.join(DISTRIBUTIONS)}, got {_type_name(distribution)}",
-                                table=table, key=pattern)
+                raise fail("distribution", f"expected one of {', '.join(DISTRIBUTIONS)}, got {_type_name(distribution)}")
             if "sigmas" in raw:
                 sigmas = _number(ctx, rule_table, "sigmas", raw["sigmas"], positive=True)
+            own = (Tolerance(relative("tolerance", raw["tolerance"]), distribution, sigmas)
+                   if "tolerance" in raw else None)
+            if "common" in raw:
+                common = Tolerance(relative("common", raw["common"]), distribution, sigmas)
+            if "ratio" in raw:
+                if own is not None:
+                    raise fail("ratio", "a matched network's ratio replaces its members' own tolerance: give ratio "
+                                        "(and common for the network's absolute tolerance), not tolerance")
+                ratio = Tolerance(relative("ratio", raw["ratio"]), distribution, sigmas)
+            if "tc" in raw:
+                tc = parse_tc(raw["tc"])
+                if tc is None:
+                    raise fail("tc", 'expected a temperature coefficient like "-750ppm" (per K) or a number in '
+                                     f"1/K, got {_type_name(raw['tc'])}")
+                if temperature is None:
+                    raise fail("tc", "a temperature coefficient needs the board temperature range: add "
+                                     "temperature = [t_min, t_max] (°C) to [tolerances]")
         else:
-            text = raw
-        try:
-            relative = parse_tolerance(text)
-        except ValueParseError as error:
-            raise ctx.error(_where(table, pattern), error.message, table=table, key=pattern) from None
-        rule = ToleranceRule(pattern, Tolerance(relative, distribution, sigmas))
-        if not any(rule.matches(name) for name in names):
-            raise ctx.error(_where(table, pattern),
-                            f"pattern {pattern!r} matches no element or .param of the netlist",
-                            table=table, key=pattern)
-        _check_physical(ctx, rule_table if isinstance(raw, dict) else table,
-                        "tolerance" if isinstance(raw, dict) else pattern, rule, circuit)
+            own = Tolerance(relative(None, raw), distribution, sigmas)
+        rule = ToleranceRule(pattern, own, common=common, tc=tc, ratio=ratio)
+        members = [name for name in names if rule.matches(name)]
+        if not members:
+            raise fail(None, f"pattern {pattern!r} matches no element or .param of the netlist")
+        if ratio is not None and len(members) < 2:
+            raise fail("ratio", f"a matched network needs at least two members ({pattern!r} matches only "
+                                f"{members[0]})")
+        for key, law in (("tolerance", own), ("common", common), ("ratio", ratio)):
+            if law is not None:
+                _check_physical(ctx, rule_table if isinstance(raw, dict) else table,
+                                key if isinstance(raw, dict) else pattern, law, rule, circuit)
+        if tc is not None and temperature is not None:
+            drift = min(1 + tc * (temperature[0] - 25.0), 1 + tc * (temperature[1] - 25.0))
+            if drift <= 0:
+                raise fail("tc", f"{tc * 1e6:g} ppm/K over {temperature[0]:g}..{temperature[1]:g} °C takes the "
+                                 f"values to {drift * 100:.3g} % (<= 0)")
         rules.append(rule)
-    return tuple(rules)
+    return tuple(rules), temperature
 
 
-def _check_physical(ctx: _Context, table: str, key: str, rule: ToleranceRule, circuit: Circuit) -> None:
+def _check_physical(ctx: _Context, table: str, key: str, tolerance: Tolerance, rule: ToleranceRule,
+                    circuit: Circuit) -> None:
     """A bounded law of 100 % or more on a resistor, capacitor or inductor reaches values <= 0."""
-    tolerance = rule.tolerance
     if tolerance.distribution not in BOUNDED_DISTRIBUTIONS or tolerance.relative < 1:
         return
     element = next((e for e in circuit.elements if e.letter in "RCL" and rule.matches(e.name)), None)
@@ -698,7 +789,7 @@ def load_design(path: str | Path) -> Design:
     ctx.circuit = circuit
     io = _io_section(ctx, data.get("io"))
     spec = _spec_section(ctx, data.get("spec"), io)
-    tolerances = _tolerances_section(ctx, data.get("tolerances"))
+    tolerances, temperature = _tolerances_section(ctx, data.get("tolerances"))
     parts = _parts_section(ctx, data.get("parts"))
     series = _series_section(ctx, data.get("series"))
     checks = _checks_section(ctx, data.get("checks"))
@@ -706,4 +797,4 @@ def load_design(path: str | Path) -> Design:
         raise ctx.error("[io].dc_range", 'analysis = "dc" needs dc_range (or [spec] force_range_n)', table="io")
     return Design(name=name, description=description, folder=source.parent, source=source,
                   netlist_path=netlist_path, circuit=circuit, io=io, spec=spec, tolerances=tolerances,
-                  parts=parts, series=series, checks=checks)
+                  parts=parts, series=series, checks=checks, temperature=temperature)

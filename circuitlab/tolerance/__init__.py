@@ -8,6 +8,9 @@ Modules (import from them directly; this package imports nothing on its own):
   ``MatchedNetwork``, ``TemperatureCoefficient``, ``ToleranceSet``,
   ``tolerances_from_mapping({"R*": "1%", "C*": "5%"})`` (the design.toml
   ``[tolerances]`` table); reproducible per-block random streams.
+* :mod:`.designs` — ``design_tolerances(design)``: a design's ``[tolerances]``
+  (own tolerances, reels, matched networks, temperature coefficients) as a
+  ``ToleranceSet``.
 * :mod:`.evaluators` — batched responses: the rational model (coefficients
   multilinear in the part values, validated against MNA) or batched MNA solves.
 * :mod:`.metrics` — ``GainDb``, ``PhaseDeg``, ``PeakDb``, ``PeakFrequency``, ``F3db``,

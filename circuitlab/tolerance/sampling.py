@@ -72,6 +72,8 @@ __all__ = [
     "ResolvedTolerances",
     "tolerances_from_mapping",
     "parse_tolerance_option",
+    "parse_tolerance_entry",
+    "ENTRY_KEYS",
     "block_generator",
 ]
 
@@ -217,8 +219,9 @@ class ToleranceSet:
                                      f"(got {self.temperature!r})")
             object.__setattr__(self, "temperature", (low, high))
         if self.temperature is None and any(isinstance(i, TemperatureCoefficient) for i in self.items):
-            raise ToleranceError("temperature coefficients need a temperature range "
-                                 "(ToleranceSet(..., temperature=(t_min, t_max)))")
+            raise ToleranceError("temperature coefficients need a board temperature range: "
+                                 "--temperature T_MIN T_MAX, temperature = [t_min, t_max] in design.toml's "
+                                 "[tolerances], or ToleranceSet(..., temperature=(t_min, t_max))")
 
     @classmethod
     def from_mapping(cls, mapping: Mapping[str, Any], **options: Any) -> "ToleranceSet":
@@ -583,6 +586,8 @@ class ResolvedTolerances:
 def parse_tolerance_option(text: str, *, distribution: str = "gauss", sigmas: float = 3.0) -> Tolerance:
     """A CLI option ``NAME=PCT%`` (``R*=1%``, ``C1=5%``, ``X1.R2=0.1%``) as a :class:`Tolerance`.
 
+    (Correlated groups: :func:`parse_tolerance_entry`.)
+
     Parameters
     ----------
     text
@@ -603,6 +608,87 @@ def parse_tolerance_option(text: str, *, distribution: str = "gauss", sigmas: fl
     return Tolerance(name.strip(), make_distribution(distribution, value.strip(), sigmas=sigmas))
 
 
+#: keys of a ``--tol`` entry (and of a mapping table): see :func:`parse_tolerance_entry`
+ENTRY_KEYS = ("tolerance", "common", "ratio", "tc", "dist", "distribution", "sigmas")
+
+
+def parse_tolerance_entry(text: str, *, distribution: str = "gauss", sigmas: float = 3.0) -> tuple[Item, ...]:
+    """A CLI ``--tol`` entry, with correlated parts, as tolerance entries.
+
+    Syntax: ``PATTERN=SPEC`` where ``PATTERN`` is an element, glob or list
+    (``C*``, ``R2,R3``) and ``SPEC`` is comma-separated: an optional bare
+    tolerance first, then ``key=value`` items:
+
+    * ``tolerance=5%`` — the members' own (independent) tolerance;
+    * ``common=3%`` — a deviation all members share (one reel): :class:`SameReel`;
+    * ``ratio=0.05%`` — a matched network: the per-member ratio tolerance
+      replaces the own one, ``common`` is then the network's absolute
+      tolerance: :class:`MatchedNetwork`;
+    * ``tc=-750ppm`` — a shared temperature coefficient (per K; needs a
+      temperature range, ``--temperature T_MIN T_MAX``): :class:`TemperatureCoefficient`;
+    * ``dist=uniform``, ``sigmas=2`` — the law of this entry (default the
+      ``distribution`` and ``sigmas`` given).
+
+    Parameters
+    ----------
+    text
+        The entry, e.g. ``"C*=5%,common=3%,tc=-750ppm"`` or ``"R2,R3=ratio=0.05%,common=1%"``.
+    distribution, sigmas
+        Defaults for the entry's law.
+
+    Returns
+    -------
+    tuple
+        The entries, in the order tolerance, common/network, tc.
+
+    Examples
+    --------
+    >>> [type(item).__name__ for item in parse_tolerance_entry("C*=5%,common=3%,tc=-750ppm")]
+    ['Tolerance', 'SameReel', 'TemperatureCoefficient']
+    >>> network = parse_tolerance_entry("R2,R3=ratio=0.05%,common=1%")[0]
+    >>> network.pattern, network.ratio.tolerance, network.absolute.tolerance
+    ('R2,R3', 0.0005, 0.01)
+    """
+    text = str(text)
+    pattern, separator, rest = text.partition("=")
+    pattern = pattern.strip()
+    if not separator or not pattern or not rest.strip():
+        raise ToleranceError(f"tolerance option {text!r} is not NAME=PCT% (e.g. R*=1%, "
+                             "C*=5%,common=3%, R2,R3=ratio=0.05%,common=1%)")
+    table: dict[str, str] = {}
+    for position, item in enumerate(part.strip() for part in rest.split(",")):
+        if not item:
+            raise ToleranceError(f"tolerance option {text!r}: empty item")
+        key, equals, value = item.partition("=")
+        if not equals:
+            if position:
+                raise ToleranceError(f"tolerance option {text!r}: {item!r} is not key=value (keys: "
+                                     f"{', '.join(ENTRY_KEYS)}); only the first item may be a bare tolerance")
+            key, value = "tolerance", item
+        key, value = key.strip().lower(), value.strip()
+        if key == "dist":
+            key = "distribution"
+        if key not in ENTRY_KEYS:
+            raise ToleranceError(f"tolerance option {text!r}: unknown key {key!r} (keys: {', '.join(ENTRY_KEYS)})")
+        if key in table:
+            raise ToleranceError(f"tolerance option {text!r}: {key} given twice")
+        table[key] = value
+    try:
+        return tuple(_mapping_items({pattern: table}, distribution=distribution, sigmas=sigmas)[0])
+    except ToleranceError as error:
+        raise ToleranceError(f"tolerance option {text!r}: {error.message}") from None
+
+
+def _parse_tc(value: Any, pattern: str) -> float:
+    from circuitlab.design.schema import parse_tc
+
+    tc = parse_tc(value)
+    if tc is None:
+        raise ToleranceError(f"{pattern}: cannot read the temperature coefficient {value!r} "
+                             "(use e.g. -750ppm, 100ppm/K or a number in 1/K)")
+    return tc
+
+
 def tolerances_from_mapping(
     mapping: Mapping[str, Any],
     *,
@@ -619,9 +705,11 @@ def tolerances_from_mapping(
         ``Custom(sampler)``) or a table with keys ``tolerance``,
         ``distribution`` (``gauss``, ``uniform``, ``truncated_gauss``),
         ``sigmas``, ``common`` (a tolerance shared by all matched elements:
-        same reel / matched network) and ``tc`` (temperature coefficient in
-        1/K or as ``"100ppm"``).  The reserved key ``temperature`` gives the
-        board-temperature range ``[t_min, t_max]`` in °C.
+        same reel), ``ratio`` (a matched network: the per-member ratio
+        tolerance replaces the own one, ``common`` is the network's absolute
+        tolerance) and ``tc`` (temperature coefficient in 1/K or as
+        ``"-750ppm"``, ``"100ppm/K"``).  The reserved key ``temperature``
+        gives the board-temperature range ``[t_min, t_max]`` in °C.
     distribution, sigmas
         Defaults for entries that do not name a distribution.
 
@@ -631,9 +719,15 @@ def tolerances_from_mapping(
     >>> [type(item.distribution).__name__ for item in t.items]
     ['Gaussian', 'Uniform']
     """
+    items, temperature = _mapping_items(mapping, distribution=distribution, sigmas=sigmas)
+    return ToleranceSet(tuple(items), temperature=temperature)
+
+
+def _mapping_items(mapping: Mapping[str, Any], *, distribution: str,
+                   sigmas: float) -> tuple[list[Item], tuple[float, float] | None]:
     items: list[Item] = []
     temperature = None
-    known = {"tolerance", "distribution", "sigmas", "common", "tc"}
+    known = {"tolerance", "distribution", "sigmas", "common", "tc", "ratio"}
     for pattern, spec in mapping.items():
         if str(pattern).lower() == "temperature":
             try:
@@ -650,20 +744,27 @@ def tolerances_from_mapping(
                 raise ToleranceError(f"{pattern}: unknown tolerance keys {', '.join(sorted(unknown))} "
                                      f"(known: {', '.join(sorted(known))})")
             name = spec.get("distribution", distribution)
-            k = float(spec.get("sigmas", sigmas))
+            try:
+                k = float(spec.get("sigmas", sigmas))
+            except (TypeError, ValueError):
+                raise ToleranceError(f"{pattern}: sigmas must be a number (got {spec['sigmas']!r})") from None
+            if "ratio" in spec and "tolerance" in spec:
+                raise ToleranceError(f"{pattern}: a matched network's ratio replaces its members' own "
+                                     "tolerance: give ratio (and common as the absolute tolerance), not tolerance")
             if "tolerance" in spec:
                 items.append(Tolerance(pattern, make_distribution(name, spec["tolerance"], sigmas=k)))
-            if "common" in spec:
+            if "ratio" in spec:
+                absolute = make_distribution(name, spec["common"], sigmas=k) if "common" in spec else None
+                items.append(MatchedNetwork(pattern, make_distribution(name, spec["ratio"], sigmas=k), absolute))
+            elif "common" in spec:
                 items.append(SameReel(pattern, make_distribution(name, spec["common"], sigmas=k)))
             if "tc" in spec:
-                tc = spec["tc"]
-                items.append(TemperatureCoefficient(
-                    pattern, parse_tolerance(tc) if isinstance(tc, str) else float(tc)))
-            if not ({"tolerance", "common", "tc"} & set(spec)):
-                raise ToleranceError(f"{pattern}: give at least one of tolerance, common, tc")
+                items.append(TemperatureCoefficient(pattern, _parse_tc(spec["tc"], pattern)))
+            if not ({"tolerance", "common", "tc", "ratio"} & set(spec)):
+                raise ToleranceError(f"{pattern}: give at least one of tolerance, common, ratio, tc")
         else:
             items.append(Tolerance(pattern, make_distribution(distribution, spec, sigmas=sigmas)))
-    return ToleranceSet(tuple(items), temperature=temperature)
+    return items, temperature
 
 
 def as_tolerance_set(tolerances: Any) -> ToleranceSet:

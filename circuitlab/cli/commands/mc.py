@@ -11,8 +11,18 @@ instead of a netlist.  It is loaded and validated by
 the netlist is ``[design] netlist``, the default output node ``[io] output``,
 and each part's tolerance is :meth:`~circuitlab.design.Design.tolerance_of`
 (distribution and sigmas as declared there; ``--dist`` and ``--sigmas`` apply
-to ``--tol`` entries only).  ``--tol`` entries replace the design's
-tolerance of every element or ``.param`` they match.
+to ``--tol`` entries only).  ``--tol`` entries replace everything the
+design says about the elements or ``.param`` they match (own tolerance,
+reel, network, temperature coefficient).
+
+Correlated parts, from design.toml or ``--tol``: ``common=3%`` (a
+deviation all matched parts share: one reel), ``ratio=0.05%`` (a matched
+network; ``common`` is then its absolute tolerance) and ``tc=-750ppm`` (a
+shared temperature coefficient over ``--temperature T_MIN T_MAX`` or the
+design's ``[tolerances] temperature``)::
+
+    circuitlab mc slip_ac.cir --node out --freq 10k --tol 'R*=1%' \
+        --tol 'C*=5%,common=3%,tc=-750ppm' --temperature -20 60 --n 100000 --seed 1
 """
 
 from __future__ import annotations
@@ -34,8 +44,17 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
                         help="metric (default gain_db; dc_v: DC value of V(node))")
     parser.add_argument("--at", action="append", default=[], metavar="NAME=VALUE",
                         help="set an element or .param first (e.g. F=0.2 for the FSR force); repeatable")
-    parser.add_argument("--tol", action="append", default=[], metavar="NAME=PCT%",
-                        help="tolerance of an element, pattern (R*, X1.R2) or .param; repeatable")
+    parser.add_argument("--tol", action="append", default=[], metavar="NAME=PCT%[,KEY=VALUE...]",
+                        help="tolerance of an element, pattern (R*, X1.R2), list (R2,R3) or .param; "
+                             "repeatable. Correlated parts: common=3%% (one reel: a deviation all matched "
+                             "parts share), ratio=0.05%% (matched network: replaces their own tolerance; "
+                             "common= is then its absolute tolerance), tc=-750ppm (shared temperature "
+                             "coefficient per K, needs --temperature); dist=, sigmas= per entry. "
+                             "E.g. --tol 'C*=5%%,common=3%%,tc=-750ppm' --tol 'R2,R3=ratio=0.05%%,common=1%%'")
+    parser.add_argument("--temperature", nargs=2, type=float, metavar=("T_MIN", "T_MAX"),
+                        help="board temperature range in °C for temperature coefficients (tc=), drawn "
+                             "uniformly per sample (e.g. --temperature -20 60; overrides a design's "
+                             "[tolerances] temperature)")
     parser.add_argument("--dist", default="gauss", choices=("gauss", "uniform", "truncated_gauss", "lognormal"),
                         help="distribution of --tol entries (default gauss; lognormal: ln(value) normal, "
                              "within value/(1+tol)..value*(1+tol) at --sigmas, positive at any width; "
@@ -73,39 +92,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def design_tolerances(design, *, skip: frozenset[str] = frozenset()):
-    """The ``[tolerances]`` of a loaded design as a :class:`~circuitlab.tolerance.sampling.ToleranceSet`.
+    """The ``[tolerances]`` of a loaded design (see :func:`circuitlab.tolerance.designs.design_tolerances`)."""
+    from circuitlab.tolerance.designs import design_tolerances as convert
 
-    Every element and ``.param`` gets exactly the tolerance
-    :meth:`circuitlab.design.Design.tolerance_of` gives it (an exact name
-    first, then the first matching glob in file order), as one exact-name
-    entry; names in ``skip`` (covered by ``--tol``) are left out.  A glob that
-    matches elements is not applied to a ``.param`` as well: ``"RW*"``
-    tolerances the resistors RW1..RW3, not the ``.param RW`` they are set
-    from (which would vary nothing once the resistors are sampled).
-    """
-    from circuitlab.tolerance.distributions import make_distribution
-    from circuitlab.tolerance.sampling import Tolerance, ToleranceSet
-
-    circuit = design.circuit
-    elements = [e.name for e in circuit.elements if e.primary_field is not None]
-    items = []
-
-    def add(name: str, tolerance) -> None:
-        if tolerance is not None and tolerance.relative > 0 and name.upper() not in skip:
-            items.append(Tolerance(name, make_distribution(tolerance.distribution, tolerance.relative,
-                                                           sigmas=tolerance.sigmas)))
-
-    for name in elements:
-        add(name, design.tolerance_of(name))
-    for name, _expression in circuit.params:
-        tolerance = design.tolerance_of(name)
-        if tolerance is None:
-            continue
-        exact = any(rule.pattern.upper() == name.upper() for rule in design.tolerances)
-        rule = next(rule for rule in design.tolerances if rule.matches(name))
-        if exact or not any(rule.matches(element) for element in elements):
-            add(name, tolerance)
-    return ToleranceSet(tuple(items))
+    return convert(design, skip=skip)
 
 
 def load_problem(args: argparse.Namespace):
@@ -114,7 +104,7 @@ def load_problem(args: argparse.Namespace):
 
     from circuitlab.errors import DesignError
     from circuitlab.netlist.circuit import Circuit
-    from circuitlab.tolerance.sampling import ToleranceSet, parse_tolerance_option
+    from circuitlab.tolerance.sampling import ToleranceSet, parse_tolerance_entry
 
     path = Path(args.netlist)
     design = None
@@ -137,8 +127,10 @@ def load_problem(args: argparse.Namespace):
         settings[name.strip()] = value.strip()
     if settings:
         circuit = circuit.with_values(settings)
-    extra = ToleranceSet(tuple(parse_tolerance_option(text, distribution=args.dist, sigmas=args.sigmas)
-                               for text in args.tol))
+    temperature = tuple(args.temperature) if getattr(args, "temperature", None) else None
+    entries = tuple(item for text in args.tol
+                    for item in parse_tolerance_entry(text, distribution=args.dist, sigmas=args.sigmas))
+    extra = ToleranceSet(entries, temperature=temperature or (design.temperature if design is not None else None))
     tolerances = extra
     if design is not None:
         covered = frozenset(p.upper() for p in extra.resolve(circuit).paths) if extra.items else frozenset()
