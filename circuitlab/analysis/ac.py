@@ -355,12 +355,14 @@ def ac_analysis(
     linearization = None
     notes: list[str] = []
     if not flat.is_linear:
-        from circuitlab.analysis.small_signal import batch_shape, linearize_batch
+        from circuitlab.analysis.small_signal import batch_shape, linearize_batch, linearized_names
 
-        linearization = linearize_batch(flat)  # nonlinear: linearize at the OP (per sample)
-        names = ", ".join(f.path for f in flat.elements if not f.element.linear)
-        notes.append(f"nonlinear element(s) {names} linearized at the DC operating point"
-                     + (" of each sample" if batch_shape(flat) else ""))
+        # diodes and swing-limited op-amps: linearize at the OP (per sample), as ngspice's .ac
+        linearization = linearize_batch(flat)
+        names = linearized_names(flat, linearization)
+        if names:
+            notes.append(f"nonlinear element(s) {names} linearized at the DC operating point"
+                         + (" of each sample" if batch_shape(flat) else ""))
     system = assemble(flat, linearization)
     b = unit_excitation(flat, source) if source is not None else system.b_ac
     if not np.any(b):

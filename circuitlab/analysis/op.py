@@ -1,8 +1,11 @@
 """DC operating point.
 
 Linear circuits are solved directly from ``G x = b_dc`` (capacitors open,
-inductors shorted).  Circuits with nonlinear devices are solved by
+inductors shorted).  Circuits with diodes are solved by
 :mod:`circuitlab.analysis.nonlinear` (Newton-Raphson with fallbacks).
+Swing-limited op-amps (TL074) are solved linearly first, which is exact in
+their linear region; a single circuit whose linear output lies beyond the
+swing is solved again by Newton with the limits (a batch warns instead).
 """
 
 from __future__ import annotations
@@ -108,7 +111,7 @@ def operating_point(
         leaves undetermined (``v(out)``, ``i(V1)``).
     """
     flat = prepare(circuit, values=values)
-    if not flat.is_linear:
+    if any(not f.element.linear for f in flat.elements):  # diodes: Newton
         from circuitlab.analysis.nonlinear import solve_operating_point
 
         return solve_operating_point(flat, **options)

@@ -30,7 +30,67 @@ import numpy as np
 from circuitlab.analysis import devices
 from circuitlab.netlist.circuit import FlatCircuit
 
-__all__ = ["linearize", "linearize_batch", "batch_shape", "batch_sample"]
+__all__ = ["linearize", "linearize_batch", "batch_shape", "batch_sample", "nonlinear_elements",
+           "linearized_names"]
+
+
+def nonlinear_elements(flat: FlatCircuit) -> tuple[Any, ...]:
+    """The elements of ``flat`` that are nonlinear at DC, in netlist order.
+
+    Diodes and ``limited`` op-amps (TL074, unless made ideal): the elements
+    :attr:`~circuitlab.netlist.circuit.FlatCircuit.is_linear` looks at, and
+    those :func:`linearize` returns values for.
+
+    Parameters
+    ----------
+    flat
+        A flattened circuit.
+
+    Returns
+    -------
+    tuple of FlatElement
+    """
+    from circuitlab.netlist.elements import OpAmp
+
+    return tuple(
+        f for f in flat.elements
+        if not f.element.linear
+        or (isinstance(f.element, OpAmp) and f.element.level == "limited" and not f.values.get("ideal")))
+
+
+def linearized_names(flat: FlatCircuit, linearization: dict[str, dict[str, Any]] | None) -> str:
+    """The elements whose small-signal values differ from their own model, for notes.
+
+    Every diode of ``linearization``, and the limited op-amps whose effective
+    ``a0`` or ``gbw`` differ from the model's by more than ``1e-6`` (relative,
+    in any sample) -- an output clipped at its swing or a slewing input stage,
+    marked ``(saturated)``; an op-amp in its linear region is its own model.
+
+    Parameters
+    ----------
+    flat
+        The flattened circuit.
+    linearization
+        As :func:`linearize` or :func:`linearize_batch` return it.
+
+    Returns
+    -------
+    str
+        ``"X1 (saturated), D1"`` in netlist order; empty when nothing differs.
+    """
+    names = []
+    for element in nonlinear_elements(flat):
+        values = (linearization or {}).get(element.path.lower())
+        if values is None:
+            continue
+        if element.element.linear:  # a limited op-amp
+            if all(np.allclose(values[key], np.asarray(element.values[key], dtype=float), rtol=1e-6, atol=0)
+                   for key in ("a0", "gbw")):
+                continue
+            names.append(f"{element.path} (saturated)")
+        else:
+            names.append(element.path)
+    return ", ".join(names)
 
 
 def batch_shape(flat: FlatCircuit) -> tuple[int, ...]:

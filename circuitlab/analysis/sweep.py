@@ -327,6 +327,9 @@ def dc_family(
     """DC transfer curves ``V(node)`` over ``variable`` for every combination of ``axes``.
 
     Linear circuits are solved as one batch; circuits with diodes point by point.
+    Circuits whose only nonlinear elements are swing-limited op-amps (TL074) are
+    solved as one linear batch, and the points where an op-amp's linear output
+    lies beyond its swing are solved again one by one with the limits.
 
     Parameters
     ----------
@@ -351,14 +354,39 @@ def dc_family(
     axes = _as_axes(axes)
     shape, values = _grid(tuple(axes) + (variable,))
     flat = circuit.flatten(check=False)
-    if flat.is_linear:
-        op = operating_point(circuit, values=values)
-        output = np.asarray(op.voltage(node, reference), dtype=float)
-        output = np.broadcast_to(output, (math.prod(shape),))
+    count = math.prod(shape)
+
+    def single(i: int) -> float:
+        sample = {k: float(v[i]) for k, v in values.items()}
+        return float(operating_point(circuit, values=sample).voltage(node, reference))
+
+    if all(f.element.linear for f in flat.elements):  # no diodes: one linear batch
+        import warnings
+
+        with warnings.catch_warnings():  # the clipped points are solved again below
+            warnings.simplefilter("ignore")
+            op = operating_point(circuit, values=values)
+        output = np.array(np.broadcast_to(np.asarray(op.voltage(node, reference), dtype=float), (count,)))
+        for i in np.flatnonzero(_clipped_points(op.flat, op.solution, count)):
+            output[i] = single(int(i))
     else:
-        output = np.array([
-            float(operating_point(circuit, values={k: float(v[i]) for k, v in values.items()}).voltage(node, reference))
-            for i in range(math.prod(shape))
-        ])
+        output = np.array([single(i) for i in range(count)])
     return DcFamily(axes=axes, variable=variable, output=np.array(output).reshape(shape), node=node,
                     title=circuit.title)
+
+
+def _clipped_points(flat: Any, solution: np.ndarray, count: int) -> np.ndarray:
+    """Points (shape ``(count,)``) where a swing-limited op-amp's linear DC output is out of its swing."""
+    mask = np.zeros(count, dtype=bool)
+    for element in flat.opamps():
+        values = element.values
+        if element.element.level != "limited" or values.get("ideal") or "vomax" not in values:
+            continue
+        output = flat.node(element.nodes[2])
+        if output < 0:
+            continue
+        voltage = np.broadcast_to(solution[..., output], (count,))
+        high = np.broadcast_to(np.asarray(values["vomax"], dtype=float), (count,))
+        low = np.broadcast_to(np.asarray(values["vomin"], dtype=float), (count,))
+        mask |= (voltage > high) | (voltage < low)
+    return mask

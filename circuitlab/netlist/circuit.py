@@ -398,8 +398,21 @@ class FlatCircuit:
 
     @cached_property
     def is_linear(self) -> bool:
-        """Whether every element is linear (no diodes)."""
-        return all(flat.element.linear for flat in self.elements)
+        """Whether every element is linear at DC: no diodes and no swing-limited op-amps.
+
+        A ``limited`` op-amp (TL074: output swing and slew-rate limits) is
+        nonlinear: its operating point may be saturated, and its small-signal
+        gain is that of the operating point (the saturated gain when the output
+        is clipped), as ngspice's ``.ac`` finds it from the library subcircuit.
+        Analyses that take a linear circuit only (``op`` of a batch, the
+        symbolic transfer function) treat it by its linear region.  One with
+        ``ideal`` set (``ideal_opamps=True``) is linear.
+        """
+        return all(
+            flat.element.linear
+            and not (isinstance(flat.element, OpAmp) and flat.element.level == "limited"
+                     and not flat.values.get("ideal"))
+            for flat in self.elements)
 
     def opamps(self) -> tuple[FlatElement, ...]:
         """The op-amp elements."""

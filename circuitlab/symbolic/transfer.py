@@ -1070,19 +1070,24 @@ def _small_signal(flat: FlatCircuit, *, symbolic: bool,
     file and line.  With ``ideal_opamps`` the operating point is that of the
     circuit with ideal op-amps, as ``ac_analysis(..., ideal_opamps=True)`` solves it.
     """
-    nonlinear = [f for f in flat.elements if not f.element.linear]
-    if not nonlinear or symbolic:
+    if flat.is_linear or symbolic:
         return None, ()
     from dataclasses import replace
 
-    from circuitlab.analysis.small_signal import linearize
+    from circuitlab.analysis.small_signal import linearize, linearized_names, nonlinear_elements
 
     solved = flat
     if ideal_opamps:
         solved = replace(flat, elements=tuple(
             replace(f, element=replace(f.element, level="ideal")) if isinstance(f.element, OpAmp) else f
             for f in flat.elements))
+    # diodes and swing-limited op-amps (a saturated TL074 has the saturated small-signal gain)
+    nonlinear = nonlinear_elements(solved)
+    if not nonlinear:
+        return None, ()
     linearization = linearize(solved)
-    names = ", ".join(f.path for f in nonlinear)
+    names = linearized_names(solved, linearization)
+    if not names:  # op-amps in their linear region: their own model, nothing to note
+        return linearization, ()
     return linearization, (f"nonlinear element(s) {names} linearized at the DC operating point "
                            "(small-signal values, as the ac analysis does)",)

@@ -163,20 +163,61 @@ def _clipped_samples(flat: Any, solution: np.ndarray) -> np.ndarray:
 
 
 def nominal_linearization(circuit: Any) -> dict[str, dict[str, Any]] | None:
-    """Small-signal values of the nonlinear devices at the nominal operating point (None if linear).
+    """Small-signal values of the nonlinear elements at the nominal operating point (None if none).
 
-    Monte Carlo keeps these fixed: the devices are linearized once, at the
-    nominal operating point, not per sample.
+    The nonlinear elements are diodes and swing-limited (``limited``, TL074)
+    op-amps, as :attr:`~circuitlab.netlist.circuit.FlatCircuit.is_linear`
+    counts them.  The nominal circuit's DC operating point is solved once
+    (:func:`circuitlab.analysis.small_signal.linearize`) and every sample of the
+    batch uses these values: a diode's junction conductance and capacitance,
+    and a limited op-amp's effective ``a0`` and ``gbw`` (a saturated output has
+    a tiny small-signal gain, as ngspice's ``.ac`` finds it).  The operating
+    point is *not* solved per sample (that is
+    :func:`circuitlab.analysis.small_signal.linearize_batch`, one Newton solve
+    per sample, far too slow for a Monte Carlo batch), so a
+    :class:`~circuitlab.errors.NumericalWarning` names the elements linearized
+    once.  A limited op-amp whose nominal operating point is in its linear
+    region (output within its swing, input stage unsaturated) keeps its own
+    values instead (per sample, so tolerances on its parameters still apply):
+    its linearization equals them to within ``1e-6``.
+
+    Parameters
+    ----------
+    circuit
+        A :class:`~circuitlab.netlist.circuit.Circuit` at nominal values.
+
+    Returns
+    -------
+    dict or None
+        ``{path (lower case): {name: value}}`` for :func:`circuitlab.analysis.mna.assemble`,
+        or ``None`` when no element needs a linearization.
     """
     flat = circuit.flatten()
     if flat.is_linear:
         return None
     try:
-        from circuitlab.analysis.small_signal import linearize
+        from circuitlab.analysis.small_signal import linearize, nonlinear_elements
     except ImportError:
         raise AnalysisError("the circuit has nonlinear devices and no small-signal linearization "
                             "is available (circuitlab.analysis.small_signal)") from None
-    return {key.lower(): dict(value) for key, value in linearize(flat).items()}
+    values = {key.lower(): dict(value) for key, value in linearize(flat).items()}
+    for element in nonlinear_elements(flat):
+        key = element.path.lower()
+        if not element.element.linear or key not in values:
+            continue  # a diode: always its operating-point values
+        model = element.values
+        if all(math.isclose(values[key][name], float(np.asarray(model[name])), rel_tol=1e-6)
+               for name in ("a0", "gbw")):
+            del values[key]  # a limited op-amp in its linear region: its own (per-sample) values
+    if not values:
+        return None
+    names = ", ".join(f.path for f in flat.elements if f.path.lower() in values)
+    warn_numerical(
+        f"nonlinear element(s) {names} are linearized once, at the nominal DC operating point: "
+        "every sample of the batch uses these small-signal values (the operating point is not "
+        "solved per sample; ac_analysis with array values does that)",
+        stacklevel=1)  # attributed here: shown once, although both evaluators are built
+    return values
 
 
 # -------------------------------------------------------------------- MNA
