@@ -460,7 +460,10 @@ def ngspice_ac(
     node, reference
         Output node and optional reference node.
     fstart, fstop, points_per_decade
-        The ``ac dec points_per_decade fstart fstop`` sweep.
+        The ``ac dec points_per_decade fstart fstop`` sweep: the frequencies of
+        :func:`circuitlab.analysis.ac.frequency_grid` (checked the same way;
+        the number of decades is ``log10(fstop) - log10(fstart)``, finite for
+        any span).
     timeout
         Seconds before the run is stopped.
 
@@ -472,21 +475,35 @@ def ngspice_ac(
 
     Raises
     ------
+    AnalysisError
+        A bad grid (as :func:`~circuitlab.analysis.ac.frequency_grid`), or a
+        span whose ratio ``fstop / fstart`` overflows a float (above about
+        308 decades), which ngspice 39 cannot sweep.
     EngineError
         ngspice missing, failing or timing out.
     """
-    from circuitlab.analysis.ac import AcResult
+    import math
+
+    from circuitlab.analysis.ac import AcResult, frequency_grid
 
     if not (fstart > 0 and fstop > fstart):
         raise AnalysisError(f"need 0 < fstart < fstop (got fstart={fstart}, fstop={fstop})")
     if int(points_per_decade) != points_per_decade or points_per_decade < 1:
         raise AnalysisError(f"points per decade must be a whole number >= 1 (got {points_per_decade})")
+    frequency_grid(fstart, fstop, points_per_decade)  # the builtin grid's checks: finite, point count
     flat = circuit.flatten()
     _check_nodes(flat, [node, reference])
     vectors = [n for n in (node, reference) if n is not None and not is_ground(n)]
     if not vectors:
         raise AnalysisError(f"output V({node}) is identically zero (ground)")
-    steps = int(np.floor(np.log10(fstop / fstart) * points_per_decade + 1e-9))
+    # decades as a difference of logarithms: fstop / fstart overflows for a huge span (1e-300..1e300)
+    decades = math.log10(fstop) - math.log10(fstart)
+    if not math.isfinite(fstop / fstart):
+        raise AnalysisError(
+            f"ngspice cannot sweep {decades:.0f} decades (fstart={fstart:g}, fstop={fstop:g}): "
+            "its ratio fstop/fstart overflows a float and ngspice 39 writes no result; use the "
+            "builtin engine, or a span below 1e308")
+    steps = int(math.floor(decades * points_per_decade + 1e-9))
     # ngspice 39 never finishes an `ac dec` sweep shorter than one step, and `ac lin 2` gives
     # one point: take the two ends of `ac lin 3` (the builtin grid is the two ends too)
     sweep = f"dec {int(points_per_decade)}" if steps >= 1 else "lin 3"
