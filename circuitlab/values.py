@@ -256,12 +256,27 @@ def format_engineering(value: float, unit: str = "", *, digits: int = 4) -> str:
     Returns
     -------
     str
-        ``"<mantissa> <prefix><unit>"``; non-finite values are written as is.
+        ``"<mantissa> <prefix><unit>"`` with ``1 <= |mantissa| < 1000``;
+        non-finite values are written as is.  Beyond the prefixes (``|value|``
+        of 1e15 and above, past T, or below 1e-15, under f) the value is
+        written in plain exponent notation instead (``"2.1e+24 A"``), never
+        as a mantissa outside that range with the last prefix (``2.1e+12 TA``).
+
+    Examples
+    --------
+    >>> format_engineering(4.7e-9, "F"), format_engineering(-2.09837e24, "A", digits=6)
+    ('4.7 nF', '-2.09837e+24 A')
+    >>> format_engineering(999.9e12, "Hz"), format_engineering(3e-18, "A")
+    ('999.9 THz', '3e-18 A')
     """
     value = float(value)
     if not math.isfinite(value):
         return f"{value} {unit}".strip()
     rounded = float(f"{value:.{digits}g}")  # round first: 999999.9 -> 1 M, not 1e+03 k
+    magnitude = abs(rounded)
+    largest, smallest = _FORMAT_PREFIXES[0][0], _FORMAT_PREFIXES[-1][0]
+    if magnitude and (magnitude >= 1000 * largest * (1 - 1e-12) or magnitude < smallest * (1 - 1e-12)):
+        return f"{rounded:.{digits}g} {unit}".rstrip()  # no prefix fits: plain exponent notation
     scale, prefix, _spice = _choose_prefix(rounded)
     mantissa = f"{rounded / scale:.{digits}g}"
     return f"{mantissa} {prefix}{unit}".rstrip()
