@@ -122,45 +122,75 @@ I_CACHE_NEXT, I_FACTORIZATIONS, I_FAIL_PORT, I_FAIL_UNKNOWN = (
 I_BREAKPOINT_SOURCE, I_LTE_REJECTED = I.BREAKPOINT_SOURCE, I.LTE_REJECTED
 
 
-@_jit
-def _source_value(k, t, kind, par, pwl_t, pwl_v, off, length, cursor):
-    kk = kind[k]
-    if kk == 0:
-        return par[k, 0]
-    if kk == 1:
-        return _sin_value(t, par[k])
-    if kk == 2:
-        return _pulse_value(t, par[k])
-    value, cur = _pwl_value(t, par[k], pwl_t, pwl_v, off[k], length[k], cursor[k])
-    cursor[k] = cur
-    return value
+def _dependency_fingerprint() -> int:
+    """A hash of the device and waveform sources the kernel compiles in.
+
+    numba's on-disk cache of a function is invalidated when *its* file changes, not when
+    a callee's file does; the kernel is therefore a closure over this fingerprint, which
+    numba hashes into the cache key, so editing devices.py or waveforms.py recompiles it.
+    """
+    digest = hashlib.sha256()
+    for module in (_devices, _waveforms):
+        digest.update(inspect.getsource(module).encode())
+    return int.from_bytes(digest.digest()[:7], "little")
 
 
-@_jit
-def _next_breakpoint(t, kind, par, pwl_t, off, length, reset, which):
-    """Earliest source corner after ``t``; ``which[0]`` = 1 if a source restarting
-    the integration has a corner there."""
-    best = math.inf
-    flag = 0
-    for k in range(kind.shape[0]):
+def _make_source_functions(fingerprint: int):
+    """The compiled source evaluation and breakpoint search, tied to the sources' fingerprint.
+
+    Like :func:`_make_run`: numba caches a function's compiled code with its callees
+    linked in, keyed by the function's own bytecode and closure, so without the
+    fingerprint a cached ``_source_value`` would keep an old ``pulse_value`` after
+    waveforms.py changes (a stale kernel ignored PULSE's NP).
+    """
+
+    @_jit
+    def source_value(k, t, kind, par, pwl_t, pwl_v, off, length, cursor):
+        if fingerprint < 0:  # never: ties the compiled code (and its cache) to the sources
+            return 0.0
         kk = kind[k]
-        c = math.inf
+        if kk == 0:
+            return par[k, 0]
         if kk == 1:
-            if par[k, 3] > t:
-                c = par[k, 3]
-        elif kk == 2:
-            c = _pulse_next_corner(t, par[k])
-        elif kk == 3:
-            c = _pwl_next_corner(t, par[k], pwl_t, off[k], length[k])
-        if c == math.inf:
-            continue
-        if best == math.inf or c < best - 1e-15 * abs(best):
-            best = c
-            flag = reset[k]
-        elif c <= best + 1e-15 * abs(best) and reset[k] == 1:
-            flag = 1
-    which[0] = flag
-    return best
+            return _sin_value(t, par[k])
+        if kk == 2:
+            return _pulse_value(t, par[k])
+        value, cur = _pwl_value(t, par[k], pwl_t, pwl_v, off[k], length[k], cursor[k])
+        cursor[k] = cur
+        return value
+
+    @_jit
+    def next_breakpoint(t, kind, par, pwl_t, off, length, reset, which):
+        """Earliest source corner after ``t``; ``which[0]`` = 1 if a source restarting
+        the integration has a corner there."""
+        best = math.inf
+        flag = 0
+        if fingerprint < 0:  # never (see source_value)
+            return best
+        for k in range(kind.shape[0]):
+            kk = kind[k]
+            c = math.inf
+            if kk == 1:
+                if par[k, 3] > t:
+                    c = par[k, 3]
+            elif kk == 2:
+                c = _pulse_next_corner(t, par[k])
+            elif kk == 3:
+                c = _pwl_next_corner(t, par[k], pwl_t, off[k], length[k])
+            if c == math.inf:
+                continue
+            if best == math.inf or c < best - 1e-15 * abs(best):
+                best = c
+                flag = reset[k]
+            elif c <= best + 1e-15 * abs(best) and reset[k] == 1:
+                flag = 1
+        which[0] = flag
+        return best
+
+    return source_value, next_breakpoint
+
+
+_source_value, _next_breakpoint = _make_source_functions(_dependency_fingerprint())
 
 
 @_jit
@@ -294,19 +324,6 @@ def _snap(h, h_max):
         return h_max
     k = math.ceil(math.log2(h_max / h) - 1e-12)
     return h_max * 2.0 ** (-k)
-
-
-def _dependency_fingerprint() -> int:
-    """A hash of the device and waveform sources the kernel compiles in.
-
-    numba's on-disk cache of a function is invalidated when *its* file changes, not when
-    a callee's file does; the kernel is therefore a closure over this fingerprint, which
-    numba hashes into the cache key, so editing devices.py or waveforms.py recompiles it.
-    """
-    digest = hashlib.sha256()
-    for module in (_devices, _waveforms):
-        digest.update(inspect.getsource(module).encode())
-    return int.from_bytes(digest.digest()[:7], "little")
 
 
 def _make_run(fingerprint: int):

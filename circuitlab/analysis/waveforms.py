@@ -6,8 +6,11 @@ The definitions follow ngspice (``vsrcload.c``):
     ``VO + VA sin(PHASE)`` until ``TD``, then
     ``VO + VA exp(-THETA (t - TD)) sin(2 pi FREQ (t - TD) + PHASE)``;
     FREQ defaults to ``1 / stop``, PHASE is in degrees.
-``PULSE(V1 V2 [TD [TR [TF [PW [PER]]]]])``
+``PULSE(V1 V2 [TD [TR [TF [PW [PER [NP]]]]]])``
     TR and TF default to the output step, PW and PER to the stop time.
+    NP (ngspice) is the number of pulses: after ``TD + NP * PER`` the value
+    stays V1 and there are no more corners; 0 (the default) repeats forever.
+    A fractional NP cuts the last period there, as ngspice does.
 ``PWL(t1 v1 t2 v2 ...) [r=T] [td=T]`` and ``PWL(file=name.txt)``
     Piecewise linear, constant before the first and after the last point;
     ``td`` delays the whole waveform, ``r`` repeats it from time ``r``.  A
@@ -72,7 +75,7 @@ def sin_value(t: float, p) -> float:
 
 
 def pulse_value(t: float, p) -> float:
-    """PULSE value at ``t``; ``p = (V1, V2, TD, TR, TF, PW, PER, ...)``."""
+    """PULSE value at ``t``; ``p = (V1, V2, TD, TR, TF, PW, PER, NP)`` (NP 0: no limit)."""
     v1 = p[0]
     v2 = p[1]
     tr = p[3]
@@ -80,6 +83,8 @@ def pulse_value(t: float, p) -> float:
     pw = p[5]
     period = p[6]
     time = t - p[2]
+    if p[7] > 0.0 and time > p[7] * period:  # after NP pulses (ngspice vsrcload.c)
+        return v1
     if time > period:
         time -= period * math.floor(time / period)
     if time <= 0.0 or time >= tr + pw + tf:
@@ -131,12 +136,21 @@ def pwl_value(t: float, p, times, values, offset: int, length: int, cursor: int)
 
 
 def pulse_next_corner(t: float, p) -> float:
-    """The first PULSE corner strictly after ``t`` (``inf`` if none)."""
+    """The first PULSE corner strictly after ``t`` (``inf`` if none, e.g. after NP pulses)."""
     delay = p[2]
     period = p[6]
+    count = p[7]
     corners = (0.0, p[3], p[3] + p[5], p[3] + p[5] + p[4])
+    end = math.inf  # TD + NP * PER: the last corner, if any
+    cut = False  # whether the waveform jumps to V1 at ``end`` (a fractional NP cutting a pulse)
+    if count > 0.0:
+        end = delay + count * period
+        local = (count - math.floor(count)) * period
+        cut = local > 0.0 and local < p[3] + p[5] + p[4]
     if t < delay:
         return delay
+    if t >= end:
+        return math.inf
     k = math.floor((t - delay) / period)
     best = math.inf
     for cycle in range(int(k) - 1, int(k) + 2):
@@ -145,8 +159,10 @@ def pulse_next_corner(t: float, p) -> float:
         base = delay + cycle * period
         for corner in corners:
             c = base + corner
-            if c > t and c < best:
+            if c > t and c < best and c < end:
                 best = c
+    if cut and end < best:
+        best = end
     return best
 
 
@@ -465,8 +481,8 @@ def compile_waveform(
     if function == "PULSE":
         if options:
             raise NetlistError(f"PULSE takes no options (got {', '.join(options)})", **where)
-        if not 2 <= len(args) <= 7:
-            raise NetlistError("PULSE needs 2 to 7 values: V1 V2 [TD [TR [TF [PW [PER]]]]]", **where)
+        if not 2 <= len(args) <= 8:
+            raise NetlistError("PULSE needs 2 to 8 values: V1 V2 [TD [TR [TF [PW [PER [NP]]]]]]", **where)
         v1, v2 = args[0], args[1]
         delay = args[2] if len(args) > 2 else 0.0
         rise = args[3] if len(args) > 3 and args[3] != 0 else step
@@ -477,7 +493,11 @@ def compile_waveform(
             raise NetlistError("PULSE times must not be negative", **where)
         if period <= 0:
             raise NetlistError("PULSE period must be positive", **where)
-        return WaveformSpec(PULSE, (v1, v2, delay, rise, fall, width, period, 0.0))
+        count = args[7] if len(args) > 7 else 0.0
+        if not (math.isfinite(count) and count >= 0):
+            raise NetlistError(f"PULSE number of pulses NP must be >= 0 (0: no limit; got {count:g})",
+                               **where)
+        return WaveformSpec(PULSE, (v1, v2, delay, rise, fall, width, period, count))
     if function == "PWL":
         delay = _number(_parse(options.pop("td")), env, "PWL td", element) if "td" in options else 0.0
         repeat = _number(_parse(options.pop("r")), env, "PWL r", element) if "r" in options else None
