@@ -167,6 +167,21 @@ class NonlinearSystem:
             return f"node {name[2:-1]!r}"
         return f"branch current of {name[2:-1]}"
 
+    def location(self, element: str | None) -> dict[str, Any]:
+        """``source`` and ``line`` of ``element``'s card for an error (the netlist file if unknown).
+
+        A subcircuit internal (``X1.D1``) is located at its card in the ``.subckt``
+        body, which may be in an included file.
+        """
+        where: dict[str, Any] = {"source": self.flat.circuit.source}
+        if element is None:
+            return where
+        path = element.split("#")[0]
+        origin = next((f.origin for f in self.flat.elements if f.path.lower() == path.lower()), None)
+        if origin is not None:
+            where = {"source": origin.source, "line": origin.line}
+        return where
+
     def element_at(self, index: int) -> str | None:
         """An element connected to unknown ``index`` (a nonlinear one if possible)."""
         for port in self.ports:
@@ -271,7 +286,8 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN) -> NonlinearS
             if env is None:
                 env = circuit_env(flat.circuit)
             try:
-                model = diode_model(flat.circuit, element.element.model, element=element.path, env=env)
+                model = diode_model(flat.circuit, element.element.model, element=element.path, env=env,
+                                    origin=element.origin)
             except NetlistError as error:
                 raise error.located(element=element.path) from None
             area = _scalar(element.values.get("area", 1.0), "the diode area", element.path)
@@ -621,7 +637,7 @@ def solve_dc(
         system.element_at(last.worst_unknown)
     raise ConvergenceError(
         f"{where} did not converge (Newton, gmin stepping and source stepping all failed); "
-        f"the {node} does not settle", element=element, source=system.flat.circuit.source)
+        f"the {node} does not settle", element=element, **system.location(element))
 
 
 def source_values(system: NonlinearSystem, *, time: float | None = None,

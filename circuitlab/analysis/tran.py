@@ -90,7 +90,8 @@ def parse_tran_directive(directives: Sequence[str]) -> dict[str, Any]:
         uic = any(w.lower() == "uic" for w in words[1:])
         numbers = [w for w in words[1:] if w.lower() != "uic"]
         if len(numbers) < 2:
-            raise NetlistError(".tran needs a step and a stop time", element=".tran")
+            raise NetlistError("needs a step and a stop time (.tran TSTEP TSTOP [TSTART [TMAX]] [uic])",
+                               element=".tran")
         result: dict[str, Any] = {"step": parse_value(numbers[0]), "stop": parse_value(numbers[1]),
                                   "uic": uic}
         if len(numbers) > 2:
@@ -632,4 +633,4 @@ def _raise_failure(system: Any, status: int, fstate: np.ndarray, istate: np.ndar
         where = f" at {system.describe_unknown(unknown)}"
         element = system.element_at(unknown)
     raise ConvergenceError(f"time step too small at t = {when:.6g} s: {reason}{where}",
-                           element=element, source=system.flat.circuit.source)
+                           element=element, **system.location(element))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 import warnings
 from collections.abc import Sequence
@@ -71,6 +72,57 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+_NEGATIVE_NUMBER = re.compile(r"^-\.?\d")
+
+
+def attach_negative_values(parser: argparse.ArgumentParser, command: str,
+                           arguments: Sequence[str]) -> list[str]:
+    """``--stop -1m`` as ``--stop=-1m``: a negative number after an option is its value.
+
+    argparse takes ``-1m`` (not a plain negative number to it: the SPICE suffix)
+    for an option and stops with a multi-line usage and "expected one
+    argument"; attached to its option the value reaches the command, which
+    checks it in one line (``the stop time must be positive``).
+
+    Parameters
+    ----------
+    parser
+        The parser of :func:`build_parser` with ``command``'s options declared.
+    command
+        The sub-command.
+    arguments
+        The command line after the program name.
+
+    Returns
+    -------
+    list of str
+        ``arguments`` with every ``OPTION VALUE`` pair whose value starts like a
+        negative number (``-1``, ``-1m``, ``-.5``, ``-2e-3``) written ``OPTION=VALUE``
+        (``-oVALUE`` for a short option); the rest unchanged, and nothing after ``--``.
+    """
+    subparsers = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+    sub = subparsers.choices.get(command) if subparsers is not None else None
+    if sub is None:
+        return list(arguments)
+    takes_value = {option for action in sub._actions if action.option_strings and action.nargs != 0
+                   for option in action.option_strings}
+    result: list[str] = []
+    k = 0
+    while k < len(arguments):
+        word = arguments[k]
+        if word == "--":
+            result += arguments[k:]
+            break
+        if word in takes_value and k + 1 < len(arguments) and _NEGATIVE_NUMBER.match(arguments[k + 1]):
+            value = arguments[k + 1]
+            result.append(f"{word}={value}" if word.startswith("--") else f"{word}{value}")
+            k += 2
+            continue
+        result.append(word)
+        k += 1
+    return result
+
+
 def _one_line_warning(command: str):
     """A ``warnings.formatwarning`` giving ``circuitlab CMD: warning: message``.
 
@@ -117,6 +169,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     arguments = list(sys.argv[1:] if argv is None else argv)
     command = next((a for a in arguments if not a.startswith("-")), None)
     parser = build_parser(command if command in COMMANDS else None)
+    if command in COMMANDS:
+        arguments = attach_negative_values(parser, command, arguments)
     args = parser.parse_args(arguments)
     if getattr(args, "_run", None) is None:
         parser.print_help()

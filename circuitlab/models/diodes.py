@@ -281,7 +281,7 @@ def preset_card(name: str) -> str | None:
 
 
 def diode_model(circuit: Any, name: str, *, element: str | None = None,
-                env: Mapping[str, Any] | None = None) -> DiodeModel:
+                env: Mapping[str, Any] | None = None, origin: Any = None) -> DiodeModel:
     """The diode model ``name`` of ``circuit`` (its ``.model`` card, else a preset).
 
     Parameters
@@ -294,13 +294,25 @@ def diode_model(circuit: Any, name: str, *, element: str | None = None,
         Diode designator, for error messages.
     env
         ``.param`` values for model parameters written as expressions.
+    origin
+        The diode card's origin (``source`` and ``line``): an unknown model is
+        reported there (``file:line: D1: unknown diode model ...``); errors in
+        the ``.model`` card are reported at the card.
+
+    Raises
+    ------
+    NetlistError
+        For an unknown model name, a ``.model`` of another type, or
+        unsupported or out-of-range parameters; one line with file and line.
     """
     card = circuit.model(name)
     if card is None:
         preset = lookup(name)
         if preset is None:
+            where = ({"source": origin.source, "line": origin.line} if origin is not None
+                     else {"source": getattr(circuit, "source", None)})
             raise NetlistError(f"unknown diode model {name!r} (define it with .model {name} D(...))",
-                               element=element, source=getattr(circuit, "source", None))
+                               element=element, **where)
         return preset
     location = {"source": card.origin.source, "line": card.origin.line} if card.origin else {}
     if card.type != "D":
