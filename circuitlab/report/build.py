@@ -16,7 +16,9 @@ network):
 * the op-amp open-loop gain line ``A0/(1 + jf/fp)`` against the noise gain
   of every op-amp stage;
 * for AC designs a tolerance Monte Carlo histogram of the −3 dB frequency
-  (:func:`circuitlab.tolerance.montecarlo.monte_carlo`, fixed seed);
+  (:func:`circuitlab.tolerance.montecarlo.monte_carlo`, fixed seed) and, when a
+  ``[spec]`` target measures that corner, the yield against it (measured with
+  the target's definition, the spec line named), Cpk and the failure drivers;
 * for designs with an envelope node the transient envelope response to a
   sine burst (:func:`circuitlab.analysis.tran.transient`), at the
   specification's input amplitude and at one that drives the output to 2 V.
@@ -603,63 +605,88 @@ def _gbw_section(b: _Builder, overall: tuple[np.ndarray, np.ndarray] | None) -> 
 
 def _monte_carlo_section(b: _Builder, frequency: np.ndarray, response: np.ndarray, *, samples: int = 2000,
                          seed: int = 1) -> None:
-    from circuitlab.report import html
+    """Monte Carlo of the −3 dB frequency: histogram, and the yield against the design's corner spec.
+
+    The tolerances are the design's (own, reels, networks, temperature
+    coefficients) on its resistors, capacitors and inductors.  When a
+    ``[spec]`` target measures this corner
+    (:func:`circuitlab.tolerance.spec_limits.spec_for_metric`), the corner is
+    measured as that target defines it (e.g. 3.01 dB below the ideal-op-amp
+    peak) and the section gives the yield (Wilson interval), Cpk and the
+    failure drivers.
+    """
     from circuitlab.figures import histogram_figure
+    from circuitlab.report import html
+    from circuitlab.tolerance.designs import design_tolerances
     from circuitlab.tolerance.metrics import F3db
     from circuitlab.tolerance.montecarlo import monte_carlo
+    from circuitlab.tolerance.spec_limits import spec_for_metric
 
     design = b.design
     circuit = design.linear_circuit()
-    tolerances: dict[str, Any] = {}
-    for element in circuit.elements:
-        tolerance = design.tolerance_of(element.name)
-        if tolerance is not None and element.letter in "RCL" and tolerance.relative > 0:
-            distribution = "gauss" if tolerance.distribution == "gaussian" else tolerance.distribution
-            tolerances[element.name] = {"tolerance": tolerance.relative, "distribution": distribution,
-                                        "sigmas": tolerance.sigmas}
-    if not tolerances:
+    passive = {element.name.upper() for element in circuit.elements if element.letter in "RCL"}
+    others = [element.name for element in design.circuit.elements] + [name for name, _ in design.circuit.params]
+    tolerances = design_tolerances(design, skip=frozenset(n.upper() for n in others if n.upper() not in passive))
+    if not tolerances.items:
         b.notes.append("No component tolerances declared: the Monte Carlo histogram is omitted.")
         return
     with np.errstate(divide="ignore"):
         magnitude_db = 20 * np.log10(np.abs(response))
     edge = "first" if magnitude_db[0] < float(np.max(magnitude_db)) - 3.0103 else "last"
     metric = F3db(design.io.output, edge=edge, fstart=float(frequency[0]), fstop=float(frequency[-1]))
-    result = monte_carlo(circuit, tolerances, metric, n=samples, seed=seed)
-    wanted = "low" if edge == "first" else "high"
+    match = spec_for_metric(design, metric, edge_given=True)
+    spec = match.limit
+    notes = list(match.skipped)
     limits = None
-    matched = None
-    for target in design.spec.targets:
-        measure = target.measure
-        if (measure is not None and measure.kind == "corner" and measure.node.lower() == design.io.output.lower()
-                and measure.options.get("edge", "low") == wanted and measure.options.get("reference", "peak") == "peak"
-                and not measure.ideal_opamps):
-            limits, matched = (target.low, target.high), target
-            break
+    ideal_opamps = False
+    if spec is not None:
+        metric, ideal_opamps, limits = spec.metric, spec.ideal_opamps, (spec.lower, spec.upper)
+    result = monte_carlo(circuit, tolerances, metric, n=samples, seed=seed, ideal_opamps=ideal_opamps,
+                         limits=limits, keep_values=True)
+    if spec is not None:
+        mismatch = spec.check_nominal(float(result.nominal_value))
+        if mismatch:
+            notes.append(mismatch)
+            spec, limits = None, None
     values = np.asarray(result.samples, dtype=float)
     finite = values[np.isfinite(values)]
     corner = "lower" if edge == "first" else "upper"
     figure = histogram_figure(values, label=f"{corner} −3 dB frequency of V({design.io.output})", unit="Hz",
                               limits=limits, nominal=float(result.nominal_value))
     b.body.append(html.heading("Tolerance Monte Carlo", anchor="monte-carlo"))
-    tolerance_text = ", ".join(f"{name} ±{100 * spec['tolerance']:g} % ({spec['distribution']})"
-                               for name, spec in tolerances.items())
-    inside = ""
-    if limits is not None and finite.size:
-        ok = np.ones(finite.size, dtype=bool)
-        if limits[0] is not None:
-            ok &= finite >= limits[0]
-        if limits[1] is not None:
-            ok &= finite <= limits[1]
-        inside = (f" {100 * ok.mean():.1f} % of the samples meet the target {matched.name} "
-                  f"({_limits_text(matched)}).")
+    tolerance_text = ", ".join(f"{row['element']} {row['distribution']}" for row in result.tolerances)
+    definition = metric.definition()
     b.body.append(html.paragraph(
         f"{samples} samples (seed {result.seed}, {result.method} evaluator) of the {corner} −3 dB frequency "
-        f"(3.01 dB below each sample's own peak) under the declared tolerances: {tolerance_text}. "
+        f"({definition}) under the declared tolerances: {tolerance_text}. "
         f"Nominal {_fmt(float(result.nominal_value), 'Hz')}, mean {_fmt(float(np.mean(finite)), 'Hz')}, "
         f"standard deviation {_fmt(float(np.std(finite)), 'Hz')}, 0.5–99.5 % range "
-        f"{_fmt(float(np.percentile(finite, 0.5)), 'Hz')} – {_fmt(float(np.percentile(finite, 99.5)), 'Hz')}."
-        + inside))
+        f"{_fmt(float(np.percentile(finite, 0.5)), 'Hz')} – {_fmt(float(np.percentile(finite, 99.5)), 'Hz')}."))
     b.body.append(b.write_figure("monte_carlo", figure, f"Distribution of the {corner} −3 dB frequency"))
+    if spec is None:
+        reason = " ".join(notes) or ("No specification target of the design measures this corner, so no yield "
+                                     "is computed.")
+        b.body.append(html.paragraph(reason))
+        return
+    outcome = result.yield_analysis(lower=spec.lower, upper=spec.upper)
+    target = design.spec.target(spec.name)
+    changes = f" ({'; '.join(spec.changes)})" if spec.changes else ""
+    cpk = f", Cpk {outcome.cpk:.3g}" if outcome.cpk is not None else ""
+    b.body.append(html.paragraph(
+        f"Yield against the specification target {spec.name} ({spec.location}: {_limits_text(target)}), "
+        f"with the corner measured as that target defines it{changes}; the nominal corner equals the "
+        f"target's own measurement ({_fmt(float(spec.spec_nominal), 'Hz', 7)}): "
+        f"{100 * outcome.yield_fraction:.1f} % of the samples pass ({outcome.passed} of {outcome.n}; "
+        f"{100 * outcome.confidence:g} % Wilson interval {100 * outcome.interval[0]:.1f}–"
+        f"{100 * outcome.interval[1]:.1f} %){cpk}; {outcome.below} below and {outcome.above} above the limits."))
+    failing = outcome.below + outcome.above
+    if failing and outcome.drivers:
+        rows = [[element, f"{low:+.3f}", f"{high:+.3f}"] for element, low, high in outcome.drivers[:6]]
+        b.body.append(html.paragraph("Failure drivers: correlation of each part's value with failing low and "
+                                     "failing high (point-biserial)."))
+        b.body.append(html.table(["element", "r (fails low)", "r (fails high)"], rows, numeric=(1, 2)))
+    elif not failing:
+        b.body.append(html.paragraph("No sample fails the target: there are no failure drivers."))
 
 
 # --------------------------------------------------------------- DC designs

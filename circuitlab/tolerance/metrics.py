@@ -84,6 +84,27 @@ class Metric:
         """A copy with nominal-dependent options filled in (default: itself)."""
         return self
 
+    def with_circuit(self, circuit: Any, resolved: Any, *, method: str = "auto",
+                     ideal_opamps: bool = False) -> "Metric":
+        """A copy holding what it needs besides the main evaluator (default: itself).
+
+        Called by :func:`~circuitlab.tolerance.montecarlo.monte_carlo` and the
+        worst-case analyses before :meth:`prepare`; :class:`F3db` with
+        ``level_reference="ideal_peak"`` builds its ideal-op-amp evaluator here.
+
+        Parameters
+        ----------
+        circuit
+            The circuit being analysed.
+        resolved
+            Its resolved tolerances (the columns of the factor arrays).
+        method
+            Evaluator method (``auto``, ``rational``, ``mna``).
+        ideal_opamps
+            Whether the main evaluator has ideal op-amps.
+        """
+        return self
+
     def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
         """Metric of every sample; ``factors`` has shape ``(n, k)``."""
         raise NotImplementedError
@@ -262,14 +283,22 @@ class F3db(Metric):
     fstart, fstop, points_per_decade
         Search grid.
     reference_db
-        Reference level in dB; ``None`` (default): each sample's own peak
-        over the grid (refined).
+        Reference level in dB; ``None`` (default): a peak of each sample, see
+        ``level_reference``.
     drop_db
         Distance below the reference (3.0103 dB: half power).
     edge
         ``"first"`` (lowest-frequency crossing, the corner of a high-pass)
         or ``"last"`` (highest, the corner of a low-pass).  Samples without a
         crossing give NaN.
+    level_reference
+        Which peak the level is below when ``reference_db`` is ``None``:
+        ``"peak"`` (default) — each sample's own peak over the grid (refined);
+        ``"ideal_peak"`` — the peak of the *same sample with ideal op-amps*
+        (its nominal pass-band gain, as a datasheet quotes it, and as a
+        design.toml ``measure = { kind = "corner", reference = "ideal_peak" }``
+        defines the corner).  The ideal-op-amp evaluator is attached by
+        :meth:`with_circuit`.
     """
 
     fstart: float = 1.0
@@ -278,12 +307,16 @@ class F3db(Metric):
     reference_db: float | None = None
     drop_db: float = DB_HALF_POWER
     edge: str = "first"
+    level_reference: str = "peak"
+    ideal_evaluator: Any = field(default=None, repr=False, compare=False)
     name: ClassVar[str] = "f3db"
     unit: ClassVar[str] = "Hz"
 
     def __post_init__(self) -> None:
         if self.edge not in ("first", "last"):
             raise AnalysisError(f"edge must be 'first' or 'last' (got {self.edge!r})")
+        if self.level_reference not in ("peak", "ideal_peak"):
+            raise AnalysisError(f"level_reference must be 'peak' or 'ideal_peak' (got {self.level_reference!r})")
         drop = float(self.drop_db)
         if not math.isfinite(drop) or (self.reference_db is None and drop <= 0):
             # below the peak by <= 0 dB there is no crossing: every sample would be NaN
@@ -292,19 +325,51 @@ class F3db(Metric):
     def validation_frequencies(self) -> tuple[float, ...]:
         return tuple(_grid(self.fstart, self.fstop, max(2, self.points_per_decade // 4)))
 
+    def with_circuit(self, circuit: Any, resolved: Any, *, method: str = "auto",
+                     ideal_opamps: bool = False) -> "F3db":
+        if self.reference_db is not None or self.level_reference != "ideal_peak" or self.ideal_evaluator is not None:
+            return self
+        from circuitlab.tolerance.evaluators import build_evaluator
+
+        ideal = build_evaluator(circuit, resolved, node=self.node, reference=self.reference, source=self.source,
+                                method=method, frequencies=self.validation_frequencies(), ideal_opamps=True)
+        return replace(self, ideal_evaluator=ideal)
+
     def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:
         bound = evaluator.bind(factors)
         grid = _grid(self.fstart, self.fstop, self.points_per_decade)
         magnitude = _db(bound.response(grid))
-        if self.reference_db is None:
-            reference = _refine_peak(bound, grid, magnitude)[0]
-        else:
+        if self.reference_db is not None:
             reference = np.full(magnitude.shape[0], float(self.reference_db))
+        elif self.level_reference == "ideal_peak":
+            if self.ideal_evaluator is None:
+                raise AnalysisError("F3db(level_reference='ideal_peak') needs its ideal-op-amp evaluator: "
+                                    "call with_circuit(circuit, resolved) first (monte_carlo does)")
+            ideal = self.ideal_evaluator.bind(factors)
+            reference = _refine_peak(ideal, grid, _db(ideal.response(grid)))[0]
+        else:
+            reference = _refine_peak(bound, grid, magnitude)[0]
         level = reference - self.drop_db
         return crossing_frequency(bound, grid, magnitude, level, edge=self.edge)
 
     def label(self) -> str:
-        return f"-{self.drop_db:.3g} dB frequency of V({self.node}) ({self.edge} crossing)"
+        below = ""
+        if self.reference_db is None and self.level_reference == "ideal_peak":
+            below = ", below the ideal-op-amp peak"
+        elif self.reference_db is not None:
+            below = f", below {self.reference_db:g} dB"
+        return f"-{self.drop_db:.3g} dB frequency of V({self.node}) ({self.edge} crossing{below})"
+
+    def definition(self) -> str:
+        """One line: which level the crossing is measured at."""
+        if self.reference_db is not None:
+            level = f"{self.reference_db:g} dB"
+        elif self.level_reference == "ideal_peak":
+            level = "the sample's peak gain with ideal op-amps, its nominal pass-band gain"
+        else:
+            level = f"the sample's own peak over {self.fstart:g}-{self.fstop:g} Hz"
+        edge = "lowest" if self.edge == "first" else "highest"
+        return f"{edge} frequency where |H| is {self.drop_db:.4g} dB below {level}"
 
 
 def crossing_frequency(bound: Any, grid: np.ndarray, magnitude_db: np.ndarray, level_db: np.ndarray,
@@ -513,7 +578,7 @@ def metric_from_name(name: str, *, node: str, frequency: float | None = None,
     **options
         Fields of the search-grid metrics (``peak_db``, ``f_peak``, ``f3db``):
         ``fstart``, ``fstop``, ``points_per_decade`` and, for ``f3db``,
-        ``edge``, ``reference_db``, ``drop_db``.
+        ``edge``, ``reference_db``, ``drop_db``, ``level_reference``.
 
     Returns
     -------

@@ -451,7 +451,8 @@ def monte_carlo(
         circuit, resolved, node=metric.node, reference=metric.reference, source=metric.source,
         method="mna" if metric.domain == "dc" else method,
         frequencies=metric.validation_frequencies(), ideal_opamps=ideal_opamps)
-    prepared = metric.prepare(evaluator)
+    prepared = metric.with_circuit(circuit, resolved, method="mna" if metric.domain == "dc" else method,
+                                   ideal_opamps=ideal_opamps).prepare(evaluator)
     nominal_value = prepared.evaluate(evaluator, np.ones((1, resolved.size)))[0]
     nominal_value = float(nominal_value) if np.ndim(nominal_value) == 0 else np.asarray(nominal_value)
     keep = (n * resolved.size <= KEEP_VALUES_LIMIT) if keep_values is None else bool(keep_values)

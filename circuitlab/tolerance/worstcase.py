@@ -89,6 +89,8 @@ def _setup(circuit: Any, tolerances: Any, metric: Metric, method: str, ideal_opa
         circuit, resolved, node=metric.node, reference=metric.reference, source=metric.source,
         method="mna" if metric.domain == "dc" else method,
         frequencies=metric.validation_frequencies(), ideal_opamps=ideal_opamps)
+    metric = metric.with_circuit(circuit, resolved, method="mna" if metric.domain == "dc" else method,
+                                 ideal_opamps=ideal_opamps)
     return _Problem(circuit, tolerances, resolved, metric.prepare(evaluator), evaluator)
 
 

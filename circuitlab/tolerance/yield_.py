@@ -112,7 +112,9 @@ class YieldResult:
                  f"[{self.interval[0] * 100:.4g} %, {self.interval[1] * 100:.4g} %]"]
         if self.cpk is not None:
             lines.append(f"Cpk {self.cpk:.3g}" + (f", Cp {self.cp:.3g}" if self.cp is not None else ""))
-        if self.drivers:
+        if self.drivers and self.passed == self.n:
+            lines.append("no failing samples: no failure drivers")
+        elif self.drivers:
             lines.append("failure drivers (correlation with failing low / high):")
             for element, low, high in self.drivers:
                 lines.append(f"  {element:<12} {low:+.3f} {high:+.3f}")

@@ -28,6 +28,8 @@ design's ``[tolerances] temperature``)::
 from __future__ import annotations
 
 import argparse
+import math
+from typing import Any, NamedTuple
 
 METRICS = ("gain_db", "phase_deg", "peak_db", "f_peak", "f3db", "f0", "zeta", "dc_v")
 
@@ -64,15 +66,23 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fstart", type=float, default=1.0, help="search band start for f3db/peak (Hz)")
     parser.add_argument("--fstop", type=float, default=1e6, help="search band stop for f3db/peak (Hz)")
     parser.add_argument("--ppd", type=int, default=20, help="search grid points per decade (default 20)")
-    parser.add_argument("--edge", choices=("first", "last"), default="first",
-                        help="f3db: first (lowest) or last crossing (default first)")
+    parser.add_argument("--edge", choices=("first", "last"),
+                        help="f3db: first (lowest) or last crossing (default: the edge of the design's "
+                             "corner spec, else first)")
     parser.add_argument("--reference-db", type=float,
                         help="f3db: reference level in dB (default: each sample's own peak)")
-    parser.add_argument("--drop-db", type=float, default=3.0103,
-                        help="f3db: distance below the reference (default 3.0103 dB)")
+    parser.add_argument("--drop-db", type=float, default=10 * math.log10(2.0),
+                        help="f3db: distance below the reference (default 10 log10 2 = 3.0103 dB)")
     parser.add_argument("--method", choices=("auto", "rational", "mna"), default="auto",
                         help="evaluator (default auto: rational if it validates against MNA)")
     parser.add_argument("--ideal-opamps", action="store_true", help="replace op-amps by ideal ones")
+    parser.add_argument("--spec", action=argparse.BooleanOptionalAction, default=True,
+                        help="with a design folder and no --lower/--upper: judge the metric against the "
+                             "design's [spec] target that measures it (gain_db at its at_hz, f3db against a "
+                             "corner, f0/zeta against a pole pair, dc_v against a dc target at the --at "
+                             "values), measured with that target's definition (e.g. 3 dB below the "
+                             "ideal-op-amp peak, ideal op-amps) and say which line was used (default on; "
+                             "--no-spec turns it off)")
     parser.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
 
 
@@ -80,8 +90,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_common_arguments(parser)
     parser.add_argument("--n", type=int, default=10000, help="number of samples (default 10000)")
     parser.add_argument("--seed", type=int, help="random seed (default: fresh, reported)")
-    parser.add_argument("--lower", type=float, help="lower specification limit (yield)")
-    parser.add_argument("--upper", type=float, help="upper specification limit (yield)")
+    parser.add_argument("--lower", type=float,
+                        help="lower specification limit (yield; overrides the design's [spec] limits)")
+    parser.add_argument("--upper", type=float,
+                        help="upper specification limit (yield; overrides the design's [spec] limits)")
     parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     parser.add_argument("--chunk-size", type=int,
                         help="samples per task (default 8192 in one process, so the progress bar "
@@ -98,8 +110,19 @@ def design_tolerances(design, *, skip: frozenset[str] = frozenset()):
     return convert(design, skip=skip)
 
 
-def load_problem(args: argparse.Namespace):
-    """(circuit, node, tolerances, input paths) from a netlist or a design folder and the options."""
+class Problem(NamedTuple):
+    """What ``mc`` and ``wc`` analyse: the circuit, its output node and tolerances, and the design if any."""
+
+    circuit: Any
+    node: str
+    tolerances: Any
+    inputs: list
+    design: Any = None
+    settings: dict = {}
+
+
+def load_problem(args: argparse.Namespace) -> Problem:
+    """:class:`Problem` (circuit, node, tolerances, input paths, design, ``--at`` settings) of the options."""
     from pathlib import Path
 
     from circuitlab.errors import DesignError
@@ -139,7 +162,7 @@ def load_problem(args: argparse.Namespace):
         raise DesignError("no tolerances: give --tol NAME=PCT% (e.g. --tol 'R*=1%')")
     if not node:
         raise DesignError("no output node: give --node")
-    return circuit, node, tolerances, inputs
+    return Problem(circuit, node, tolerances, inputs, design, settings)
 
 
 def build_metric(args: argparse.Namespace, node: str):
@@ -152,13 +175,15 @@ def build_metric(args: argparse.Namespace, node: str):
     if args.metric in ("peak_db", "f_peak", "f3db"):
         options = {"fstart": args.fstart, "fstop": args.fstop, "points_per_decade": args.ppd}
         if args.metric == "f3db":
-            options.update(edge=args.edge, reference_db=args.reference_db, drop_db=args.drop_db)
+            options.update(edge=args.edge or "first", reference_db=args.reference_db, drop_db=args.drop_db)
     return metric_from_name(args.metric, node=node, frequency=frequency, reference=args.reference,
                             source=args.source, **options)
 
 
 def run(args: argparse.Namespace) -> int:
+    import json
     import sys
+    from dataclasses import replace
 
     from circuitlab.errors import CircuitlabError
     from circuitlab.tolerance.montecarlo import monte_carlo
@@ -167,11 +192,17 @@ def run(args: argparse.Namespace) -> int:
         raise CircuitlabError(f"--n must be positive (got {args.n})")
     if args.workers < 1:
         raise CircuitlabError(f"--workers must be positive (got {args.workers})")
-    circuit, node, tolerances, inputs = load_problem(args)
+    circuit, node, tolerances, inputs, design, settings = load_problem(args)
     metric = build_metric(args, node)
     limits = None
+    ideal_opamps = args.ideal_opamps
+    spec, notes = None, []
     if args.lower is not None or args.upper is not None:
         limits = (args.lower, args.upper)
+    elif design is not None and args.spec:
+        spec, notes = find_spec(args, design, metric, settings)
+        if spec is not None:
+            metric, ideal_opamps, limits = spec.metric, spec.ideal_opamps, (spec.lower, spec.upper)
     bar = None
     if args.progress is not False:
         try:
@@ -191,7 +222,7 @@ def run(args: argparse.Namespace) -> int:
             executor = ProcessPoolExecutor(args.workers)
         result = monte_carlo(
             circuit, tolerances, metric, n=args.n, seed=args.seed, chunk_size=chunk_size,
-            executor=executor, method=args.method, limits=limits, ideal_opamps=args.ideal_opamps,
+            executor=executor, method=args.method, limits=limits, ideal_opamps=ideal_opamps,
             keep_values=True if args.output else None,
             progress=(lambda done, total: bar.set(done)) if bar is not None else None)
     finally:
@@ -199,6 +230,12 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
         if executor is not None:
             executor.shutdown()
+    if spec is not None:
+        mismatch = spec.check_nominal(float(result.nominal_value))
+        if mismatch:
+            notes.append(mismatch)
+            spec, limits = None, None
+            result = replace(result, limits=None)
     if args.output:
         result.to_csv(args.output, inputs=inputs)
     if not args.json:
@@ -218,10 +255,48 @@ def run(args: argparse.Namespace) -> int:
                   "(--dist lognormal stays positive without redrawing)")
         if summary["n_finite"] < result.n:
             print(f"  {result.n - summary['n_finite']} samples without a value (no crossing found)")
+        for note in notes:
+            print(f"  {note}")
+        if spec is not None:
+            print("  " + "\n  ".join(spec_lines(spec, float(result.nominal_value))))
         if limits is not None:
             print("  " + result.yield_analysis(lower=limits[0], upper=limits[1]).table()
                   .replace("\n", "\n  "))
         print(f"  {result.elapsed:.3g} s", file=sys.stderr)
     else:
-        print(result.to_json())
+        data = result.to_dict()
+        if spec is not None:
+            data["spec"] = spec.to_dict()
+        if notes:
+            data["spec_notes"] = notes
+        from circuitlab.tolerance.montecarlo import _jsonable
+
+        print(json.dumps(_jsonable(data)))
     return 0
+
+
+def find_spec(args: argparse.Namespace, design: Any, metric: Any, settings: dict) -> tuple[Any, list[str]]:
+    """The design's ``[spec]`` limit for ``metric`` (:func:`~circuitlab.tolerance.spec_limits.spec_for_metric`) and notes."""
+    from circuitlab.tolerance.spec_limits import spec_for_metric
+    from circuitlab.values import parse_value
+
+    at = {name: parse_value(str(value)) for name, value in settings.items()}
+    match = spec_for_metric(design, metric, ideal_opamps=args.ideal_opamps, at=at,
+                            edge_given=getattr(args, "edge", None) is not None)
+    notes = list(match.skipped)
+    if match.limit is None and not notes:
+        notes.append(f"no [spec] target of {design.name} measures the {metric.label()}: no yield (give "
+                     "--lower/--upper)")
+    return match.limit, notes
+
+
+def spec_lines(spec: Any, nominal: float) -> list[str]:
+    """Text lines naming the spec line used and the definition it is measured with."""
+    unit = f" {spec.unit}" if spec.unit else ""
+    lines = [spec.describe(), f"  measured as the spec defines it: {spec.definition}"]
+    if spec.changes:
+        lines.append("  instead of the default: " + "; ".join(spec.changes))
+    if spec.spec_nominal is not None:
+        lines.append(f"  nominal {nominal:.7g}{unit} = the spec's own measurement of the nominal design "
+                     f"({spec.spec_nominal:.7g}{unit})")
+    return lines

@@ -11,6 +11,12 @@ the Monte Carlo extremes for comparison.  ``--json``: the last stdout line is
 a JSON object (``nominal``, ``sensitivities``, ``eva``, ``corners``, ``linear``
 and ``monte_carlo``).  Netlist, design folders and tolerance options are as
 for ``circuitlab mc``.
+
+Limits: ``--lower``/``--upper``, or for a design folder the ``[spec]`` target
+that measures the metric (as ``circuitlab mc``: its definition is used and the
+line named).  Each analysis' range is then judged against them, and with
+``--mc N`` the yield (Wilson interval), Cpk and failure drivers are printed
+(``limits`` in ``--json``).
 """
 
 from __future__ import annotations
@@ -25,6 +31,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mc", type=int, default=0, metavar="N",
                         help="also run N Monte Carlo samples and compare (default: none)")
     parser.add_argument("--seed", type=int, help="seed of the Monte Carlo comparison")
+    parser.add_argument("--lower", type=float,
+                        help="lower specification limit: verdict of every analysis, yield with --mc "
+                             "(overrides the design's [spec] limits)")
+    parser.add_argument("--upper", type=float,
+                        help="upper specification limit (as --lower)")
     parser.add_argument("--step", type=float, default=1e-4,
                         help="relative step of the numeric sensitivities (default 1e-4)")
     parser.add_argument("--symbolic", action="store_true",
@@ -32,20 +43,82 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from circuitlab.cli.commands.mc import build_metric, load_problem
+    import json
+
+    from circuitlab.cli.commands.mc import build_metric, find_spec, load_problem, spec_lines
     from circuitlab.errors import CircuitlabError
+    from circuitlab.tolerance.montecarlo import _jsonable, monte_carlo
     from circuitlab.tolerance.worstcase import worst_case
 
     if args.mc < 0:
         raise CircuitlabError(f"--mc must be >= 0 samples (got {args.mc})")
-    circuit, node, tolerances, _inputs = load_problem(args)
+    circuit, node, tolerances, _inputs, design, settings = load_problem(args)
     metric = build_metric(args, node)
+    ideal_opamps = args.ideal_opamps
+    spec, notes, limits = None, [], None
+    if args.lower is not None or args.upper is not None:
+        limits = (args.lower, args.upper)
+    elif design is not None and args.spec:
+        spec, notes = find_spec(args, design, metric, settings)
+        if spec is not None:
+            metric, ideal_opamps, limits = spec.metric, spec.ideal_opamps, (spec.lower, spec.upper)
+    samples = None
+    if args.mc:
+        samples = monte_carlo(circuit, tolerances, metric, n=args.mc, seed=args.seed, method=args.method,
+                              ideal_opamps=ideal_opamps, limits=limits)
     result = worst_case(circuit, tolerances, metric, step=args.step,
                         sensitivity_method="symbolic" if args.symbolic else "numeric",
-                        method=args.method, monte_carlo=args.mc or None, seed=args.seed,
-                        ideal_opamps=args.ideal_opamps)
+                        method=args.method, monte_carlo=samples, ideal_opamps=ideal_opamps)
+    if spec is not None:
+        mismatch = spec.check_nominal(result.nominal_value)
+        if mismatch:
+            notes.append(mismatch)
+            spec, limits = None, None
+    verdicts = _verdicts(result, samples, limits) if limits is not None else None
     if args.json:
-        print(result.to_json())
+        data = result.to_dict()
+        if spec is not None:
+            data["spec"] = spec.to_dict()
+        if notes:
+            data["spec_notes"] = notes
+        if verdicts is not None:
+            data["limits"] = {"lower": limits[0], "upper": limits[1], **verdicts}
+        print(json.dumps(_jsonable(data)))
     else:
         print(result.table())
+        for note in notes:
+            print(note)
+        if spec is not None:
+            print("\n".join(spec_lines(spec, result.nominal_value)))
+        if verdicts is not None:
+            if spec is None:
+                print(f"limits [{_bound(limits[0], '-inf')}, {_bound(limits[1], '+inf')}]")
+            for name in ("extreme_value", "corners", "linear_3sigma", "monte_carlo_range"):
+                if name in verdicts:
+                    print(f"  {name.replace('_', ' '):<22} {verdicts[name]}")
+            if samples is not None:
+                print("  " + samples.yield_analysis(lower=limits[0], upper=limits[1]).table()
+                      .replace("\n", "\n  "))
     return 0
+
+
+def _bound(value, infinite: str) -> str:
+    return infinite if value is None else f"{value:.6g}"
+
+
+def _verdicts(result, samples, limits) -> dict:
+    """Whether each analysis' low/high stays within ``limits``; the Monte Carlo yield when run."""
+    lower, upper = limits
+
+    def verdict(low: float, high: float) -> str:
+        inside = (lower is None or low >= lower) and (upper is None or high <= upper)
+        return ("within the limits" if inside else "OUTSIDE the limits") + f" ([{low:.6g}, {high:.6g}])"
+
+    data = {"extreme_value": verdict(result.eva.low, result.eva.high),
+            "corners": verdict(result.corners.low, result.corners.high),
+            "linear_3sigma": verdict(result.linear_mean - 3 * result.linear_std,
+                                     result.linear_mean + 3 * result.linear_std)}
+    if samples is not None:
+        data["monte_carlo_range"] = verdict(samples.min, samples.max)
+        data["yield"] = samples.yield_analysis(lower=lower, upper=upper).to_dict()
+    return data
