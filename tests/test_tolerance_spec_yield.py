@@ -179,3 +179,4 @@ def test_the_slip_report_gives_the_yield_against_f3db_low_hz(tmp_path):
         tolerances = design_tolerances(design)
         check = monte_carlo(design.linear_circuit(), tolerances, limit.metric, n=1000, seed=1)
     assert count == int(np.sum((check.samples >= 833.0) & (check.samples <= 867.0)))
+    assert "monte_carlo_scatter" in result.figures

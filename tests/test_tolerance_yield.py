@@ -64,9 +64,12 @@ def test_histogram_and_scatter_plots_show_the_samples():
     counts = [patch.get_height() for patch in ax.patches]
     assert len(counts) == 40 and sum(counts) == 5000
     ax = result.plot(kind="scatter", element="R2")
-    x, y = ax.lines[0].get_data()
-    # the scatter shows the sampled R2 values against the metric of the same sample
+    points = [line for line in ax.lines if line.get_marker() == "."]  # passing, then failing samples
+    x = np.concatenate([line.get_xdata() for line in points])
+    y = np.concatenate([line.get_ydata() for line in points])
+    # the scatter shows every sampled R2 value against the metric of the same sample
     values = result.values
-    assert np.allclose(x, values["R2"][: x.size]) and np.allclose(y, result.samples[: y.size])
+    drawn = sorted(zip(x.tolist(), y.tolist()))
+    assert np.allclose(drawn, sorted(zip(values["R2"].tolist(), result.samples.tolist())))
     ax = result.yield_analysis(lower=2.49, upper=2.51).plot(bins=30)
     assert sum(p.get_height() for p in ax.patches) == 5000

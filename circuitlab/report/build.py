@@ -18,7 +18,8 @@ network):
 * for AC designs a tolerance Monte Carlo histogram of the −3 dB frequency
   (:func:`circuitlab.tolerance.montecarlo.monte_carlo`, fixed seed) and, when a
   ``[spec]`` target measures that corner, the yield against it (measured with
-  the target's definition, the spec line named), Cpk and the failure drivers;
+  the target's definition, the spec line named), Cpk, the failure drivers and
+  a scatter plot of the leading driver with the limits and the failing samples;
 * for designs with an envelope node the transient envelope response to a
   sine burst (:func:`circuitlab.analysis.tran.transient`), at the
   specification's input amplitude and at one that drives the output to 2 V.
@@ -612,10 +613,11 @@ def _monte_carlo_section(b: _Builder, frequency: np.ndarray, response: np.ndarra
     ``[spec]`` target measures this corner
     (:func:`circuitlab.tolerance.spec_limits.spec_for_metric`), the corner is
     measured as that target defines it (e.g. 3.01 dB below the ideal-op-amp
-    peak) and the section gives the yield (Wilson interval), Cpk and the
-    failure drivers.
+    peak) and the section gives the yield (Wilson interval), Cpk, the failure
+    drivers and a scatter plot of the leading driver with the limits drawn and
+    the failing samples coloured.
     """
-    from circuitlab.figures import histogram_figure
+    from circuitlab.figures import histogram_figure, new_figure
     from circuitlab.report import html
     from circuitlab.tolerance.designs import design_tolerances
     from circuitlab.tolerance.metrics import F3db
@@ -685,6 +687,16 @@ def _monte_carlo_section(b: _Builder, frequency: np.ndarray, response: np.ndarra
         b.body.append(html.paragraph("Failure drivers: correlation of each part's value with failing low and "
                                      "failing high (point-biserial)."))
         b.body.append(html.table(["element", "r (fails low)", "r (fails high)"], rows, numeric=(1, 2)))
+        driver = outcome.drivers[0][0]
+        scatter, ax = new_figure(size=(7.0, 4.2))
+        result.plot(ax=ax, kind="scatter", element=driver, lower=spec.lower, upper=spec.upper)
+        ax.set_xlabel(f"{driver} ({_UNITS.get(driver[:1].upper(), '')})")
+        ax.set_ylabel(f"{corner} −3 dB frequency (Hz)")
+        ax.set_title(f"{spec.name}: yield {100 * outcome.yield_fraction:.1f} % against {driver}, "
+                     f"the leading failure driver")
+        b.body.append(b.write_figure("monte_carlo_scatter", scatter,
+                                     f"Corner against {driver}, with the limits of {spec.name} and the failing "
+                                     "samples in red"))
     elif not failing:
         b.body.append(html.paragraph("No sample fails the target: there are no failure drivers."))
 

@@ -320,20 +320,70 @@ class MonteCarloResult:
                               metric=self.metric, unit=self.unit)
 
     # ---------------------------------------------------------------- plots
-    def plot(self, *, ax=None, kind: str = "histogram", element: str | None = None, bins: int = 80,
-             max_points: int = 20000):
-        """Histogram of the metric, or a scatter plot of the metric against ``element``'s value."""
-        import matplotlib.pyplot as plt
+    def failing(self, *, lower: float | None = None, upper: float | None = None) -> np.ndarray:
+        """Boolean mask of the samples outside ``lower``/``upper`` (default :attr:`limits`); NaN fails.
 
+        Parameters
+        ----------
+        lower, upper
+            Limits (inclusive); both ``None``: the run's :attr:`limits`.
+        """
+        if lower is None and upper is None and self.limits is not None:
+            lower, upper = self.limits
+        if self.samples.ndim != 1:
+            raise AnalysisError("failing samples need a scalar metric")
+        mask = ~np.isfinite(self.samples)
+        if lower is None and upper is None:
+            return mask
+        with np.errstate(invalid="ignore"):
+            if lower is not None:
+                mask |= self.samples < lower
+            if upper is not None:
+                mask |= self.samples > upper
+        return mask
+
+    def plot(self, *, ax=None, kind: str = "histogram", element: str | None = None, bins: int = 80,
+             max_points: int = 20000, lower: float | None = None, upper: float | None = None):
+        """Histogram of the metric, or a scatter plot of the metric against ``element``'s value.
+
+        Both draw the specification limits (``lower``/``upper``, default the
+        run's :attr:`limits`) as dashed red lines; the scatter plot colours
+        the failing samples red (all of them, up to ``max_points``; the passing
+        ones are thinned to ``max_points``) and says how many there are.
+
+        Parameters
+        ----------
+        ax
+            Matplotlib axes (default a new figure).
+        kind
+            ``"histogram"`` or ``"scatter"``.
+        element
+            Scatter: the element on the x axis (default the one the metric
+            correlates with most).
+        bins
+            Histogram bins.
+        max_points
+            Scatter: most points drawn per class (passing / failing).
+        lower, upper
+            Limits to draw and judge by (default :attr:`limits`).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
         if ax is None:
+            import matplotlib.pyplot as plt
+
             _figure, ax = plt.subplots(figsize=(6, 4))
+        if lower is None and upper is None and self.limits is not None:
+            lower, upper = self.limits
+        limits = [(value, name) for value, name in ((lower, "lower limit"), (upper, "upper limit"))
+                  if value is not None]
         if kind == "histogram":
             ax.hist(self.finite, bins=bins, color="C0", alpha=0.8)
             ax.axvline(float(self.nominal_value), color="k", lw=1, label="nominal")
-            if self.limits is not None:
-                for limit in self.limits:
-                    if limit is not None:
-                        ax.axvline(limit, color="C3", lw=1.5, ls="--")
+            for value, name in limits:
+                ax.axvline(value, color="C3", lw=1.5, ls="--", label=name)
             ax.set_xlabel(f"{self.label} ({self.unit})" if self.unit else self.label)
             ax.set_ylabel("samples")
             ax.set_title(f"Monte Carlo, n = {self.n}, seed = {self.seed}")
@@ -341,10 +391,23 @@ class MonteCarloResult:
             if element is None:
                 element = next(iter(self.correlations()))
             values = self.values[self._path(element)]
-            step = max(1, self.n // max_points)
-            ax.plot(values[::step], self.samples[::step], ".", ms=2, alpha=0.5)
+            failing = self.failing(lower=lower, upper=upper) if limits else np.zeros(self.n, dtype=bool)
+            passing_index = np.flatnonzero(~failing)
+            failing_index = np.flatnonzero(failing)
+            passing_index = passing_index[::max(1, passing_index.size // max_points)]
+            failing_index = failing_index[::max(1, failing_index.size // max_points)]
+            shown = np.where(np.isfinite(self.samples), self.samples, np.nan)
+            ax.plot(values[passing_index], shown[passing_index], ".", ms=2, alpha=0.5, color="C0",
+                    label="within the limits" if limits else "samples")
+            if limits:
+                count = int(failing.sum())
+                ax.plot(values[failing_index], shown[failing_index], ".", ms=3, alpha=0.8, color="C3",
+                        label=f"failing ({count} of {self.n}, {100 * count / self.n:.3g} %)")
+                for value, name in limits:
+                    ax.axhline(value, color="C3", lw=1.5, ls="--")
             ax.set_xlabel(element)
             ax.set_ylabel(f"{self.metric} ({self.unit})" if self.unit else self.metric)
+            ax.legend(loc="best", fontsize="small")
         else:
             raise AnalysisError(f"unknown plot kind {kind!r} (use 'histogram' or 'scatter')")
         ax.grid(True, alpha=0.3)
