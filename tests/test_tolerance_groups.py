@@ -210,3 +210,20 @@ def test_mapping_accepts_negative_ppm_tc_and_ratio():
     assert tolerances.items[1].tc == pytest.approx(-750e-6)
     with pytest.raises(ToleranceError, match="cannot read the temperature coefficient"):
         tolerances_from_mapping({"C*": {"tc": "cold"}, "temperature": [0, 1]})
+
+
+def test_wc_linear_sigma_carries_the_reel_correlation(tmp_path):
+    """RC corner f = 1/(2 pi R C) with R and C from one "reel": d ln f = -(d ln R + d ln C), so the
+    first-order variance is f^2 (2 si^2 + 4 sc^2) (the common part counts twice, coherently)."""
+    import json
+
+    path = tmp_path / "rc.cir"
+    path.write_text("rc\nV1 in 0 ac 1\nR1 in out 10k\nC1 out 0 10n\n")
+    command = [sys.executable, "-m", "circuitlab", "wc", str(path), "--node", "out", "--metric", "f3db",
+               "--reference-db", "0", "--edge", "last", "--json", "--tol", "R1,C1=3%,common=2%"]
+    data = json.loads(subprocess.run(command, capture_output=True, text=True, cwd=ROOT, check=True)
+                      .stdout.strip().splitlines()[-1])
+    f = 1 / (2 * math.pi * 10e3 * 10e-9)
+    si, sc = 0.03 / 3, 0.02 / 3
+    assert data["nominal"] == pytest.approx(f, rel=1e-9)
+    assert data["linear"]["std"] == pytest.approx(f * math.sqrt(2 * si ** 2 + 4 * sc ** 2), rel=1e-6)
