@@ -125,7 +125,7 @@ def test_design_folder_samples_match_the_theory_of_reels_networks_and_tc(tmp_pat
 def test_cli_group_syntax_gives_the_same_laws(tmp_path):
     samples = tmp_path / "samples.csv"
     command = [sys.executable, "-m", "circuitlab", "mc", str(SLIP_AC), "--node", "out", "--freq", "10k",
-               "--tol", "R*=1%", "--tol", "C*=5%,common=3%,tc=-750ppm", "--temperature", "-20", "60",
+               "--tol", "R*=1%", "--tol", "C*=5%,common=3%,tc=-750ppm", "--temperature", "-20:60",
                "--tol", "R2,R3=ratio=0.05%,common=1%", "--n", str(N), "--seed", "5", "-o", str(samples)]
     done = subprocess.run(command, capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0, done.stderr
@@ -191,7 +191,7 @@ def test_bad_group_values_are_one_line_errors_naming_file_line_and_key(tmp_path,
 @pytest.mark.parametrize("option, message", [
     ("C*=5%,foo=3", "unknown key 'foo'"),
     ("C*=5%,3%", "'3%' is not key=value"),
-    ("C*=5%,tc=-750ppm", "temperature coefficients need a board temperature range: --temperature T_MIN T_MAX"),
+    ("C*=5%,tc=-750ppm", "temperature coefficients need a board temperature range: --temperature T_MIN:T_MAX"),
     ("R2,R3=ratio=1%,tolerance=1%", "a matched network's ratio replaces its members' own tolerance"),
 ])
 def test_bad_cli_group_options_are_one_line_errors(option, message):

@@ -220,7 +220,7 @@ class ToleranceSet:
             object.__setattr__(self, "temperature", (low, high))
         if self.temperature is None and any(isinstance(i, TemperatureCoefficient) for i in self.items):
             raise ToleranceError("temperature coefficients need a board temperature range: "
-                                 "--temperature T_MIN T_MAX, temperature = [t_min, t_max] in design.toml's "
+                                 "--temperature T_MIN:T_MAX, temperature = [t_min, t_max] in design.toml's "
                                  "[tolerances], or ToleranceSet(..., temperature=(t_min, t_max))")
 
     @classmethod
@@ -625,7 +625,7 @@ def parse_tolerance_entry(text: str, *, distribution: str = "gauss", sigmas: flo
       replaces the own one, ``common`` is then the network's absolute
       tolerance: :class:`MatchedNetwork`;
     * ``tc=-750ppm`` — a shared temperature coefficient (per K; needs a
-      temperature range, ``--temperature T_MIN T_MAX``): :class:`TemperatureCoefficient`;
+      temperature range, ``--temperature T_MIN:T_MAX``): :class:`TemperatureCoefficient`;
     * ``dist=uniform``, ``sigmas=2`` — the law of this entry (default the
       ``distribution`` and ``sigmas`` given).
 

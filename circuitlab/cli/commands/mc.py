@@ -18,11 +18,11 @@ reel, network, temperature coefficient).
 Correlated parts, from design.toml or ``--tol``: ``common=3%`` (a
 deviation all matched parts share: one reel), ``ratio=0.05%`` (a matched
 network; ``common`` is then its absolute tolerance) and ``tc=-750ppm`` (a
-shared temperature coefficient over ``--temperature T_MIN T_MAX`` or the
+shared temperature coefficient over ``--temperature T_MIN:T_MAX`` or the
 design's ``[tolerances] temperature``)::
 
     circuitlab mc slip_ac.cir --node out --freq 10k --tol 'R*=1%' \
-        --tol 'C*=5%,common=3%,tc=-750ppm' --temperature -20 60 --n 100000 --seed 1
+        --tol 'C*=5%,common=3%,tc=-750ppm' --temperature -20:60 --n 100000 --seed 1
 """
 
 from __future__ import annotations
@@ -51,11 +51,11 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
                              "repeatable. Correlated parts: common=3%% (one reel: a deviation all matched "
                              "parts share), ratio=0.05%% (matched network: replaces their own tolerance; "
                              "common= is then its absolute tolerance), tc=-750ppm (shared temperature "
-                             "coefficient per K, needs --temperature); dist=, sigmas= per entry. "
+                             "coefficient per K, needs --temperature T_MIN:T_MAX); dist=, sigmas= per entry. "
                              "E.g. --tol 'C*=5%%,common=3%%,tc=-750ppm' --tol 'R2,R3=ratio=0.05%%,common=1%%'")
-    parser.add_argument("--temperature", nargs=2, type=float, metavar=("T_MIN", "T_MAX"),
+    parser.add_argument("--temperature", type=temperature_range, metavar="T_MIN:T_MAX",
                         help="board temperature range in °C for temperature coefficients (tc=), drawn "
-                             "uniformly per sample (e.g. --temperature -20 60; overrides a design's "
+                             "uniformly per sample (e.g. --temperature -20:60; overrides a design's "
                              "[tolerances] temperature)")
     parser.add_argument("--dist", default="gauss", choices=("gauss", "uniform", "truncated_gauss", "lognormal"),
                         help="distribution of --tol entries (default gauss; lognormal: ln(value) normal, "
@@ -84,6 +84,18 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
                              "ideal-op-amp peak, ideal op-amps) and say which line was used (default on; "
                              "--no-spec turns it off)")
     parser.add_argument("--json", action="store_true", help="print a JSON summary as the last line")
+
+
+def temperature_range(text: str) -> tuple[float, float]:
+    """``"-20:60"`` (or ``"-20,60"``) as ``(-20.0, 60.0)`` °C; argparse reports a bad one in one line."""
+    parts = text.replace(",", ":").split(":")
+    try:
+        low, high = (float(part) for part in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected T_MIN:T_MAX in °C (e.g. -20:60), got {text!r}") from None
+    if not (math.isfinite(low) and math.isfinite(high) and low <= high):
+        raise argparse.ArgumentTypeError(f"expected T_MIN <= T_MAX, finite (got {text!r})")
+    return low, high
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
