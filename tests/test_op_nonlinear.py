@@ -115,8 +115,8 @@ def test_non_convergence_names_node_and_element() -> None:
 
 
 def test_unsupported_diode_parameters_are_named() -> None:
-    with pytest.raises(NetlistError, match="IKF, XTI"):
-        from_parameters("DX", {"IS": 1e-14, "IKF": 0.1, "XTI": 3})
+    with pytest.raises(NetlistError, match="IKF, TCV"):  # (XTI, EG, TNOM are supported: .temp)
+        from_parameters("DX", {"IS": 1e-14, "IKF": 0.1, "TCV": 1e-3})
     netlist = "d\nV1 a 0 1\nR1 a d 1k\nD1 d 0 DX\n.model DX D(IS=1e-14 ISR=1n)\n"
     with pytest.raises(NetlistError, match="ISR") as info:
         operating_point(Circuit.from_spice(netlist))

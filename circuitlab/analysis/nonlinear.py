@@ -262,8 +262,18 @@ def _scalar(value: Any, what: str, path: str) -> float:
     return float(array)
 
 
+def _origin(element: FlatElement) -> dict[str, Any]:
+    origin = element.origin
+    return {"source": origin.source, "line": origin.line} if origin is not None else {}
+
+
 def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN) -> NonlinearSystem:
     """Split ``flat`` into linear MNA matrices and nonlinear ports.
+
+    Diodes take their parameters at the simulation temperature of the netlist
+    (``.temp`` or ``.options temp=``, TNOM from the model or ``.options tnom=``;
+    see :func:`circuitlab.analysis.directives.simulation_temperature` and
+    :meth:`circuitlab.models.diodes.DiodeModel.instance`), as ngspice does.
 
     Parameters
     ----------
@@ -280,18 +290,25 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN) -> NonlinearS
     base = flat.size
     # internal anode nodes of diodes with a series resistance
     env: dict[str, Any] | None = None
+    temperature = nominal = 27.0
     diode_data: dict[str, tuple[dict[str, float], int]] = {}
     for element in flat.elements:
         if isinstance(element.element, Diode):
             if env is None:
+                from circuitlab.analysis.directives import simulation_temperature
+
                 env = circuit_env(flat.circuit)
+                temperature, nominal = simulation_temperature(flat.circuit)  # .temp, .options
             try:
                 model = diode_model(flat.circuit, element.element.model, element=element.path, env=env,
                                     origin=element.origin)
             except NetlistError as error:
                 raise error.located(element=element.path) from None
             area = _scalar(element.values.get("area", 1.0), "the diode area", element.path)
-            parameters = model.instance(area)
+            try:
+                parameters = model.instance(area, temperature=temperature, nominal=nominal)
+            except NetlistError as error:
+                raise error.located(element=element.path, **_origin(element)) from None
             internal = -2
             if parameters["rs"] > 0:
                 internal = len(names)

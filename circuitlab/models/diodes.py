@@ -13,18 +13,32 @@ TT     transit time (s)                           0
 BV     reverse breakdown voltage (V, positive)    none
 IBV    current at the breakdown voltage (A)       1e-3
 FC     forward-bias depletion capacitance coeff.  0.5
+EG     activation energy (eV), IS(T)              1.11
+XTI    saturation-current temperature exponent    3
+TNOM   parameter measurement temperature (degC)   27
 =====  =========================================  ========
 
 Aliases accepted: ``CJ0``/``CJ`` for CJO, ``PB`` for VJ, ``MJ`` for M,
 ``LEVEL=1``.  Vendor bookkeeping fields (``IAVE``, ``VPK``) are ignored.  Any
-other parameter (``IKF``, ``ISR``, ``XTI``, temperature coefficients...) is
-named in a :class:`~circuitlab.errors.NetlistError`, because silently dropping
-it would simulate a different part.
+other parameter (``IKF``, ``ISR``, the temperature coefficients ``TCV``,
+``TRS``, ``TM1``, ``TTT1``...) is named in a
+:class:`~circuitlab.errors.NetlistError`, because silently dropping it would
+simulate a different part.
 
-The simulation temperature is the nominal 27 degC (TNOM), where the ngspice
-temperature adjustments are the identity.  The thermal voltage uses the
-constants of ngspice 39 (CODATA 2014), so operating points agree with it to
-well below a microvolt.
+Temperature (:meth:`DiodeModel.instance` with ``temperature=``) follows ngspice's
+``DIOtemp`` (level 1, ``TLEV = TLEVC = 0``), with ``T`` and ``TNOM`` in kelvin:
+
+* thermal voltage ``vt = k T / q``, emission voltage ``N vt``;
+* ``IS(T) = IS exp((T/TNOM - 1) EG / (N vt) + XTI / N ln(T/TNOM))``;
+* ``VJ(T) = pbfact(T) + (T/300.15) (VJ - pbfact(TNOM)) / (TNOM/300.15)`` with the
+  silicon band gap ``1.16 - 7.02e-4 T^2 / (T + 1108)`` (``pbfact = -2 vt (1.5 ln(T/300.15)
+  + q arg)``), and CJO scaled by ``1 + M (400e-6 (T - 300.15) - (VJ(T) - pbo)/pbo)`` over
+  the same factor at TNOM (``pbo`` the junction potential at 300.15 K);
+* BV matched to IBV with ``IS(T)`` and ``vt(T)`` (no TCV); RS and TT do not change.
+
+At ``T = TNOM = 27 degC`` every adjustment is the identity.  The constants are those
+of ngspice 39 (CODATA 2014), so operating points agree with it to well below a microvolt
+at any temperature.
 """
 
 from __future__ import annotations
@@ -53,13 +67,16 @@ BOLTZMANN = 1.38064852e-23
 CHARGE = 1.6021766208e-19
 NOMINAL_TEMPERATURE = 300.15
 THERMAL_VOLTAGE = BOLTZMANN / CHARGE * NOMINAL_TEMPERATURE
+#: 0 degC in kelvin (ngspice's CONSTCtoK)
+CELSIUS_TO_KELVIN = 273.15
 
 _ALIASES = {"CJ0": "CJO", "CJ": "CJO", "PB": "VJ", "MJ": "M"}
 _IGNORED = {"IAVE", "VPK"}
 _FIELDS = {"IS": "saturation_current", "N": "emission_coefficient", "RS": "series_resistance",
            "CJO": "junction_capacitance", "VJ": "junction_potential", "M": "grading_coefficient",
            "TT": "transit_time", "BV": "breakdown_voltage", "IBV": "breakdown_current",
-           "FC": "depletion_coefficient"}
+           "FC": "depletion_coefficient", "EG": "activation_energy", "XTI": "saturation_exponent",
+           "TNOM": "nominal_temperature"}
 
 
 @dataclass(frozen=True)
@@ -74,6 +91,9 @@ class DiodeModel:
     junction_potential, grading_coefficient, transit_time, breakdown_voltage,
     breakdown_current, depletion_coefficient
         IS, N, RS, CJO, VJ, M, TT, BV (``None``: no breakdown), IBV, FC.
+    activation_energy, saturation_exponent, nominal_temperature
+        EG (eV), XTI and TNOM (degC; ``None``: the simulation's nominal
+        temperature, 27 degC unless ``.options tnom=`` says otherwise).
     """
 
     name: str = "D"
@@ -87,6 +107,9 @@ class DiodeModel:
     breakdown_voltage: float | None = None
     breakdown_current: float = 1e-3
     depletion_coefficient: float = 0.5
+    activation_energy: float = 1.11
+    saturation_exponent: float = 3.0
+    nominal_temperature: float | None = None
 
     def __post_init__(self) -> None:
         checks = [
@@ -99,7 +122,11 @@ class DiodeModel:
             ("TT", self.transit_time >= 0, "must not be negative"),
             ("IBV", self.breakdown_current > 0, "must be positive"),
             ("FC", 0 <= self.depletion_coefficient < 1, "must be in [0, 1)"),
+            ("EG", self.activation_energy > 0, "must be positive"),
         ]
+        if self.nominal_temperature is not None:
+            checks.append(("TNOM", self.nominal_temperature > -CELSIUS_TO_KELVIN,
+                           "must be above absolute zero (-273.15 degC)"))
         if self.breakdown_voltage is not None:
             checks.append(("BV", self.breakdown_voltage > 0, "must be positive"))
         for name, ok, what in checks:
@@ -111,35 +138,72 @@ class DiodeModel:
         """N * kT/q at 27 degC (V)."""
         return self.emission_coefficient * THERMAL_VOLTAGE
 
-    def instance(self, area: float = 1.0) -> dict[str, float]:
-        """Area-scaled, derived parameters of one diode, as the solvers use them.
+    def instance(self, area: float = 1.0, *, temperature: float = 27.0,
+                 nominal: float = 27.0) -> dict[str, float]:
+        """Area-scaled, temperature-adjusted parameters of one diode, as the solvers use them.
 
-        Keys: ``is``, ``vte`` (N kT/q), ``rs``, ``cjo``, ``vj``, ``m``, ``tt``,
-        ``fc``, ``bv`` (effective breakdown voltage matched to IBV, or ``inf``),
-        ``vcrit`` (pnjlim critical voltage), ``f1``, ``f2``, ``f3``.
+        Parameters
+        ----------
+        area
+            Area factor (scales IS, CJO and 1/RS; not IBV, as ngspice level 1).
+        temperature
+            Simulation temperature in degC (``.temp``; default 27).
+        nominal
+            TNOM in degC for a model without its own ``TNOM`` (``.options
+            tnom=``; default 27).
+
+        Returns
+        -------
+        dict
+            ``is``, ``vte`` (N kT/q), ``rs``, ``cjo``, ``vj``, ``m``, ``tt``,
+            ``fc``, ``bv`` (effective breakdown voltage matched to IBV, or
+            ``inf``), ``vcrit`` (pnjlim critical voltage), ``f1``, ``f2``,
+            ``f3``, at ``temperature`` (see the module docstring).
+
+        Examples
+        --------
+        >>> hot = DiodeModel(saturation_current=1e-14).instance(temperature=85.0)
+        >>> round(hot["is"] / 1e-14), round(hot["vte"] / THERMAL_VOLTAGE, 4)  # IS grows ~1800x
+        (1772, 1.1932)
         """
         if not area > 0:
             raise NetlistError(f"diode area must be positive (got {area})")
-        saturation = self.saturation_current * area
-        vte = self.thermal_voltage
-        vj, m, fc = self.junction_potential, self.grading_coefficient, self.depletion_coefficient
+        kelvin = float(temperature) + CELSIUS_TO_KELVIN
+        tnom = (self.nominal_temperature if self.nominal_temperature is not None else nominal)
+        tnom_kelvin = float(tnom) + CELSIUS_TO_KELVIN
+        if not (kelvin > 0 and tnom_kelvin > 0):
+            raise NetlistError(f"diode model {self.name}: temperatures must be above absolute zero "
+                               f"(got {temperature:g} degC, TNOM {tnom:g} degC)")
+        vt = BOLTZMANN / CHARGE * kelvin
+        n = self.emission_coefficient
+        vte = n * vt
+        m, fc = self.grading_coefficient, self.depletion_coefficient
+        ratio = kelvin / tnom_kelvin
+        saturation = self.saturation_current * area * math.exp(
+            (ratio - 1.0) * self.activation_energy / vte
+            + self.saturation_exponent / n * math.log(ratio))
+        vj, cjo = _junction_at(self.junction_potential, self.junction_capacitance * area, m,
+                               kelvin, tnom_kelvin)
         xfc = math.log(1 - fc)
+        f1 = vj * (1 - math.exp((1 - m) * xfc)) / (1 - m)  # before the FC*VJ <= 1 limit, as ngspice
+        if fc * vj > 1.0:
+            vj = 1.0 / fc
         breakdown = math.inf
         if self.breakdown_voltage is not None:
             breakdown = _matched_breakdown(self.breakdown_voltage, self.breakdown_current,
-                                           saturation, THERMAL_VOLTAGE, vte)
+                                           saturation, vt, vte)
         return {
             "is": saturation,
             "vte": vte,
             "rs": self.series_resistance / area,
-            "cjo": self.junction_capacitance * area,
+            "cjo": cjo,
             "vj": vj,
             "m": m,
             "tt": self.transit_time,
             "fc": fc,
             "bv": breakdown,
             "vcrit": vte * math.log(vte / (math.sqrt(2.0) * saturation)),
-            "f1": vj * (1 - math.exp((1 - m) * xfc)) / (1 - m),
+            "f1": f1,
             "f2": math.exp((1 + m) * xfc),
             "f3": 1 - fc * (1 + m),
         }
@@ -153,6 +217,28 @@ class DiodeModel:
             if value is not None and value != default:
                 parts.append(f"{spice_name}={value:.10g}")
         return f".model {self.name} D({' '.join(parts)})"
+
+
+def _band_gap_factor(kelvin: float) -> float:
+    """ngspice's ``pbfact``: the junction-potential shift of silicon at ``kelvin`` (V)."""
+    vt = BOLTZMANN / CHARGE * kelvin
+    gap = 1.16 - (7.02e-4 * kelvin * kelvin) / (kelvin + 1108)
+    arg = -gap / (2 * BOLTZMANN * kelvin) + 1.1150877 / (BOLTZMANN * (2 * NOMINAL_TEMPERATURE))
+    return -2 * vt * (1.5 * math.log(kelvin / NOMINAL_TEMPERATURE) + CHARGE * arg)
+
+
+def _junction_at(vj: float, cjo: float, m: float, kelvin: float,
+                 tnom_kelvin: float) -> tuple[float, float]:
+    """Junction potential and zero-bias capacitance at ``kelvin`` (ngspice DIOtemp, TLEVC = 0)."""
+    reference = NOMINAL_TEMPERATURE
+    fact1 = tnom_kelvin / reference
+    pbo = (vj - _band_gap_factor(tnom_kelvin)) / fact1
+    old = (vj - pbo) / pbo
+    capacitance = cjo / (1 + m * (400e-6 * (tnom_kelvin - reference) - old))
+    potential = _band_gap_factor(kelvin) + kelvin / reference * pbo
+    new = (potential - pbo) / pbo
+    capacitance *= 1 + m * (400e-6 * (kelvin - reference) - new)
+    return potential, capacitance
 
 
 def _matched_breakdown(bv: float, ibv: float, saturation: float, vt: float, vte: float) -> float:
@@ -184,9 +270,10 @@ def from_parameters(name: str, parameters: Mapping[str, float]) -> DiodeModel:
         messages.
     parameters
         SPICE parameter name -> value in SI units (``IS``, ``N``, ``RS``,
-        ``CJO``, ``VJ``, ``M``, ``TT``, ``BV``, ``IBV``, ``FC``; aliases
-        ``CJ0``/``CJ``, ``PB``, ``MJ``; ``LEVEL=1``; ``IAVE``/``VPK`` are
-        ignored).  Missing parameters take the ngspice defaults.
+        ``CJO``, ``VJ``, ``M``, ``TT``, ``BV``, ``IBV``, ``FC``, ``EG`` (eV),
+        ``XTI``, ``TNOM`` (degC); aliases ``CJ0``/``CJ``, ``PB``, ``MJ``;
+        ``LEVEL=1``; ``IAVE``/``VPK`` are ignored).  Missing parameters take
+        the ngspice defaults.
 
     Returns
     -------
@@ -203,10 +290,10 @@ def from_parameters(name: str, parameters: Mapping[str, float]) -> DiodeModel:
     >>> model = from_parameters("DX", {"is": 1e-12, "n": 2, "cj0": 1e-12})
     >>> model.saturation_current, model.emission_coefficient, model.junction_capacitance
     (1e-12, 2.0, 1e-12)
-    >>> from_parameters("DX", {"IKF": 1, "XTI": 3})
+    >>> from_parameters("DX", {"IKF": 1, "TCV": 1e-3})
     Traceback (most recent call last):
     ...
-    circuitlab.errors.NetlistError: .model DX: diode model DX: unsupported parameters IKF, XTI ...
+    circuitlab.errors.NetlistError: .model DX: diode model DX: unsupported parameters IKF, TCV ...
     """
     values: dict[str, Any] = {}
     unsupported = []
