@@ -113,3 +113,19 @@ def test_attach_negative_values_only_touches_option_values() -> None:
     assert attach_negative_values(parser, "tran", ["tran", "--uic", "-1", "--", "--stop", "-1"]) == [
         "tran", "--uic", "-1", "--", "--stop", "-1"]
     assert attach_negative_values(parser, "tran", ["tran", "--stop", "-h"]) == ["tran", "--stop", "-h"]
+
+
+def test_multi_value_options_are_left_to_argparse() -> None:
+    import argparse
+
+    from circuitlab.cli.main import attach_negative_values
+
+    parser = argparse.ArgumentParser(prog="circuitlab")
+    sub = parser.add_subparsers(dest="command").add_parser("x")
+    sub.add_argument("--range", nargs=2)
+    sub.add_argument("--level")
+    words = ["x", "--range", "-20", "60", "--level", "-3m"]
+    attached = attach_negative_values(parser, "x", words)
+    assert attached == ["x", "--range", "-20", "60", "--level=-3m"]
+    args = parser.parse_args(attached)
+    assert args.range == ["-20", "60"] and args.level == "-3m"

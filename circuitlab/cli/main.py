@@ -96,15 +96,19 @@ def attach_negative_values(parser: argparse.ArgumentParser, command: str,
     Returns
     -------
     list of str
-        ``arguments`` with every ``OPTION VALUE`` pair whose value starts like a
-        negative number (``-1``, ``-1m``, ``-.5``, ``-2e-3``) written ``OPTION=VALUE``
-        (``-oVALUE`` for a short option); the rest unchanged, and nothing after ``--``.
+        ``arguments`` with every ``OPTION VALUE`` pair of a one-value option whose
+        value starts like a negative number (``-1``, ``-1m``, ``-.5``, ``-2e-3``)
+        written ``OPTION=VALUE`` (``-oVALUE`` for a short option); the rest
+        unchanged (options of several values, flags), and nothing after ``--``.
     """
     subparsers = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
     sub = subparsers.choices.get(command) if subparsers is not None else None
     if sub is None:
         return list(arguments)
-    takes_value = {option for action in sub._actions if action.option_strings and action.nargs != 0
+    # options of one value only: a value of a multi-value option (nargs=2, "+") is left to
+    # argparse, which reads "-20 60" there (plain negative numbers are values to it)
+    takes_value = {option for action in sub._actions
+                   if action.option_strings and action.nargs in (None, "?")
                    for option in action.option_strings}
     result: list[str] = []
     k = 0
