@@ -162,7 +162,8 @@ def _clipped_samples(flat: Any, solution: np.ndarray) -> np.ndarray:
     return mask
 
 
-def nominal_linearization(circuit: Any) -> dict[str, dict[str, Any]] | None:
+def nominal_linearization(circuit: Any, *, node: str | None = None, reference: str | None = None,
+                          source: str | None = None) -> dict[str, dict[str, Any]] | None:
     """Small-signal values of the nonlinear elements at the nominal operating point (None if none).
 
     The nonlinear elements are diodes and swing-limited (``limited``, TL074)
@@ -185,6 +186,13 @@ def nominal_linearization(circuit: Any) -> dict[str, dict[str, Any]] | None:
     ----------
     circuit
         A :class:`~circuitlab.netlist.circuit.Circuit` at nominal values.
+    node, reference, source
+        The output the batch evaluates.  When given, the warning names only the
+        elements whose small-signal values the output actually depends on
+        (checked by doubling each one's values and comparing the nominal response
+        at five frequencies around the circuit's poles to 1e-12): the slip
+        stage's ``V(out)``, driven by an op-amp output, does not see the
+        rectifier diode behind it, so nothing is approximated there.
 
     Returns
     -------
@@ -211,13 +219,52 @@ def nominal_linearization(circuit: Any) -> dict[str, dict[str, Any]] | None:
             del values[key]  # a limited op-amp in its linear region: its own (per-sample) values
     if not values:
         return None
-    names = ", ".join(f.path for f in flat.elements if f.path.lower() in values)
+    seen = values if node is None else _influential(flat, values, node, reference, source)
+    if not seen:
+        return values
+    names = ", ".join(f.path for f in flat.elements if f.path.lower() in seen)
     warn_numerical(
         f"nonlinear element(s) {names} are linearized once, at the nominal DC operating point: "
         "every sample of the batch uses these small-signal values (the operating point is not "
         "solved per sample; ac_analysis with array values does that)",
         stacklevel=1)  # attributed here: shown once, although both evaluators are built
     return values
+
+
+def _influential(flat: Any, values: Mapping[str, Mapping[str, Any]], node: str,
+                 reference: str | None, source: str | None) -> set[str]:
+    """The keys of ``values`` whose small-signal values change the response at ``node``."""
+    frequencies: list[np.ndarray] = []  # fixed by the nominal system, shared by every comparison
+
+    def response(overrides: Mapping[str, Mapping[str, Any]]) -> np.ndarray:
+        system = assemble(flat, overrides)
+        b = _excitation(system, source)
+        c = output_vector(flat, node, reference)
+        if not frequencies:
+            scale = characteristic_frequency(system.G, system.C)
+            frequencies.append(1j * scale * np.array([1e-2, 1e-1, 1.0, 1e1, 1e2]))
+        s = frequencies[0]
+        x = np.linalg.solve(system.G[None] + s[:, None, None] * system.C[None],
+                            np.broadcast_to(b, (s.size, b.size))[..., None])
+        return x[..., 0] @ c
+
+    try:
+        base = response(values)
+    except (np.linalg.LinAlgError, AnalysisError):
+        return set(values)
+    influential = set()
+    for key in values:
+        doubled = {k: dict(v) for k, v in values.items()}
+        doubled[key] = {name: 2.0 * value if isinstance(value, (int, float)) and value else value
+                        for name, value in values[key].items()}
+        try:
+            changed = response(doubled)
+        except (np.linalg.LinAlgError, AnalysisError):
+            influential.add(key)
+            continue
+        if np.any(np.abs(changed - base) > 1e-12 * np.maximum(np.abs(base), 1e-300)):
+            influential.add(key)
+    return influential
 
 
 # -------------------------------------------------------------------- MNA
@@ -240,7 +287,8 @@ class MnaEvaluator:
             from circuitlab.analysis.linear import ideal_opamp_circuit
 
             object.__setattr__(self, "circuit", ideal_opamp_circuit(self.circuit))
-        object.__setattr__(self, "overrides", nominal_linearization(self.circuit))
+        object.__setattr__(self, "overrides", nominal_linearization(
+            self.circuit, node=self.node, reference=self.reference, source=self.source))
 
     def bind(self, factors: np.ndarray, extra_values: Mapping[str, Any] | None = None) -> "_BoundMna":
         """Assemble the batch of ``factors`` (shape ``(n, k)``)."""
@@ -558,7 +606,7 @@ def _build_rational(circuit: Any, resolved: ResolvedTolerances, *, node: str, re
     from circuitlab.analysis.linear import prepare
 
     flat = prepare(circuit, ideal_opamps=ideal_opamps)
-    overrides = nominal_linearization(flat.circuit) or {}
+    overrides = nominal_linearization(flat.circuit, node=node, reference=reference, source=source) or {}
     system = assemble(flat, overrides or None)
     b = _excitation(system, source)
     c = output_vector(flat, node, reference)
