@@ -938,7 +938,9 @@ def build_report(
         say("AC analysis")
         fstart, fstop = _frequency_range(design)
         frequency = frequency_grid(fstart, fstop, 100)
-        if not design.circuit.flatten(check=False).is_linear:
+        from circuitlab.netlist.elements import Diode
+
+        if any(isinstance(f.element, Diode) for f in design.circuit.flatten(check=False).elements):
             b.notes.append("Frequency responses are those of the circuit up to the rectifier (diodes opened), as "
                            "in the checks; the transient section uses the full nonlinear circuit.")
         response = ac_analysis(design.linear_circuit(), node=design.io.output, source=design.io.input,
