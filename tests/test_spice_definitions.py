@@ -103,3 +103,19 @@ def test_include_of_a_folder_is_refused(tmp_path: Path) -> None:
     path = tmp_path / "m.cir"
     path.write_text("t\nV1 in 0 1\n.include sub\n")
     assert refused(path) == f"{path}:3: .include 'sub' is a folder, not a netlist file"
+
+
+def test_diode_off_flag_and_extra_values_are_refused_in_one_line(tmp_path) -> None:
+    """ngspice's ``off`` (an operating-point initial guess) and stray values after the area."""
+    cases = {
+        "D1 d 0 DX off": "D1: the diode flag 'off'",
+        "D1 d 0 DX 2 off": "D1: the diode flag 'off'",
+        "D1 d 0 DX 2 3": "D1: a diode takes 'anode cathode model [area]', got 2 values",
+    }
+    for card, message in cases.items():
+        path = tmp_path / "d.cir"
+        path.write_text(f"t\nV1 a 0 1\nR1 a d 1k\n{card}\n.model DX D(IS=1e-14)\n.end\n")
+        with pytest.raises(NetlistError) as caught:
+            Circuit.from_spice(path)
+        text = str(caught.value)
+        assert text.startswith(f"{path}:4: {message}") and "\n" not in text

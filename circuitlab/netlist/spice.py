@@ -677,6 +677,16 @@ def _parse_element(text: str, origin: Origin) -> Element:
             if key != "area":
                 raise NetlistError(f"unsupported diode instance parameter {key!r}",
                                    source=origin.source, line=origin.line, element=name)
+        extra = [word for word in words[3:] if word.lower() in ("off", "on")]
+        if extra:
+            raise NetlistError(f"the diode flag {extra[0]!r} (an initial guess for ngspice's operating-point "
+                               "iteration) is not supported; remove it (the operating point does not "
+                               "depend on it when it is unique)",
+                               source=origin.source, line=origin.line, element=name)
+        if len(words) > 4:
+            raise NetlistError(f"a diode takes 'anode cathode model [area]', got {len(words) - 3} values "
+                               f"after the model: {' '.join(words[3:])}",
+                               source=origin.source, line=origin.line, element=name)
         area = expr(words[3]) if len(words) > 3 else (expr(options["area"]) if "area" in options else None)
         return Diode(name, tuple(words[:2]), model=words[2], area=area, origin=origin)
     # X
