@@ -57,7 +57,13 @@ def is_ground(node: str) -> bool:
 
 
 def symbol_name(path: str) -> str:
-    """The sympy symbol name of an element path: ``X1.R2`` -> ``X1_R2``.
+    """The sympy symbol name of an element path, a Python identifier: ``X1.R2`` -> ``X1_R2``.
+
+    Dots (and any other character that cannot appear in a Python identifier)
+    become ``_``; a name that is a Python keyword (an inductor called
+    ``lambda``) gets a trailing ``_``.  Both sympy routes (the symbolic MNA of
+    :mod:`circuitlab.symbolic` and sympy-domain values of
+    :meth:`FlatCircuit`) name their symbols with it.
 
     Parameters
     ----------
@@ -67,8 +73,17 @@ def symbol_name(path: str) -> str:
     Returns
     -------
     str
+
+    Examples
+    --------
+    >>> symbol_name("X1.R2"), symbol_name("R-1"), symbol_name("lambda")
+    ('X1_R2', 'R_1', 'lambda_')
     """
-    return path.replace(".", "_")
+    import keyword
+    import re
+
+    name = re.sub(r"[^0-9A-Za-z_]", "_", path)
+    return name + "_" if keyword.iskeyword(name) else name
 
 
 @dataclass(frozen=True)

@@ -34,9 +34,7 @@ stamp them with their small-signal values at the DC operating point
 
 from __future__ import annotations
 
-import keyword
 import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -202,15 +200,10 @@ class ElementSymbols:
 
 
 _SILENT_SOURCE = {"dc": 0, "ac_magnitude": 0, "ac_phase": 0}
-_NOT_IDENTIFIER = re.compile(r"[^0-9A-Za-z_]")
 
 
 def element_symbol_name(path: str) -> str:
-    """The symbol name of an element path: a Python identifier, ``X1.R2`` -> ``X1_R2``.
-
-    Dots (and any other character that cannot appear in a Python identifier)
-    become ``_``; a name that is a Python keyword (an inductor called
-    ``lambda``) gets a trailing ``_``.
+    """The symbol name of an element path (:func:`circuitlab.netlist.circuit.symbol_name`).
 
     Parameters
     ----------
@@ -226,8 +219,7 @@ def element_symbol_name(path: str) -> str:
     >>> element_symbol_name("X1.R2"), element_symbol_name("R-1"), element_symbol_name("lambda")
     ('X1_R2', 'R_1', 'lambda_')
     """
-    name = _NOT_IDENTIFIER.sub("_", symbol_name(path))
-    return name + "_" if keyword.iskeyword(name) else name
+    return symbol_name(path)
 
 
 def _location(flat_element: Any) -> dict[str, Any]:
