@@ -206,15 +206,7 @@ def run(args: argparse.Namespace) -> int:
         raise CircuitlabError(f"--workers must be positive (got {args.workers})")
     circuit, node, tolerances, inputs, design, settings = load_problem(args)
     metric = build_metric(args, node)
-    limits = None
-    ideal_opamps = args.ideal_opamps
-    spec, notes = None, []
-    if args.lower is not None or args.upper is not None:
-        limits = (args.lower, args.upper)
-    elif design is not None and args.spec:
-        spec, notes = find_spec(args, design, metric, settings)
-        if spec is not None:
-            metric, ideal_opamps, limits = spec.metric, spec.ideal_opamps, (spec.lower, spec.upper)
+    spec, metric, ideal_opamps, limits, notes = resolve_limits(args, design, metric, settings)
     bar = None
     if args.progress is not False:
         try:
@@ -300,6 +292,25 @@ def find_spec(args: argparse.Namespace, design: Any, metric: Any, settings: dict
         notes.append(f"no [spec] target of {design.name} measures the {metric.label()}: no yield (give "
                      "--lower/--upper)")
     return match.limit, notes
+
+
+def resolve_limits(args: argparse.Namespace, design: Any, metric: Any,
+                   settings: dict) -> tuple[Any, Any, bool, tuple | None, list[str]]:
+    """``(spec, metric, ideal_opamps, limits, notes)``: ``--lower/--upper``, else the design's spec.
+
+    A matching ``[spec]`` target replaces the metric and the op-amp level by the
+    ones it is defined with (:func:`find_spec`); ``--no-spec`` or plain netlists
+    give no spec.
+    """
+    ideal_opamps = args.ideal_opamps
+    if args.lower is not None or args.upper is not None:
+        return None, metric, ideal_opamps, (args.lower, args.upper), []
+    if design is None or not args.spec:
+        return None, metric, ideal_opamps, None, []
+    spec, notes = find_spec(args, design, metric, settings)
+    if spec is None:
+        return None, metric, ideal_opamps, None, notes
+    return spec, spec.metric, spec.ideal_opamps, (spec.lower, spec.upper), notes
 
 
 def spec_lines(spec: Any, nominal: float) -> list[str]:

@@ -45,7 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from circuitlab.cli.commands.mc import build_metric, find_spec, load_problem, spec_lines
+    from circuitlab.cli.commands.mc import build_metric, load_problem, resolve_limits, spec_lines
     from circuitlab.errors import CircuitlabError
     from circuitlab.tolerance.montecarlo import _jsonable, monte_carlo
     from circuitlab.tolerance.worstcase import worst_case
@@ -54,14 +54,7 @@ def run(args: argparse.Namespace) -> int:
         raise CircuitlabError(f"--mc must be >= 0 samples (got {args.mc})")
     circuit, node, tolerances, _inputs, design, settings = load_problem(args)
     metric = build_metric(args, node)
-    ideal_opamps = args.ideal_opamps
-    spec, notes, limits = None, [], None
-    if args.lower is not None or args.upper is not None:
-        limits = (args.lower, args.upper)
-    elif design is not None and args.spec:
-        spec, notes = find_spec(args, design, metric, settings)
-        if spec is not None:
-            metric, ideal_opamps, limits = spec.metric, spec.ideal_opamps, (spec.lower, spec.upper)
+    spec, metric, ideal_opamps, limits, notes = resolve_limits(args, design, metric, settings)
     samples = None
     if args.mc:
         samples = monte_carlo(circuit, tolerances, metric, n=args.mc, seed=args.seed, method=args.method,
