@@ -29,8 +29,8 @@ __all__ = ["DcSweepResult", "dc_sweep", "parse_sweep"]
 def parse_sweep(sweep: str | tuple[str, Any]) -> tuple[str, np.ndarray, bool]:
     """``"NAME=start:stop:points[:log]"`` or ``(NAME, values)`` -> ``(name, values, logarithmic)``.
 
-    The same reader as :func:`circuitlab.analysis.ngspice.parse_sweep`, so a
-    sweep means the same points in both engines.
+    Both engines read sweeps with it (``circuitlab.analysis.ngspice`` imports
+    it), so a sweep means the same points in both.
 
     Parameters
     ----------
@@ -57,9 +57,35 @@ def parse_sweep(sweep: str | tuple[str, Any]) -> tuple[str, np.ndarray, bool]:
     >>> name, values.tolist(), logarithmic
     ('R4', [1000.0, 10000.0, 100000.0], True)
     """
-    from circuitlab.analysis.ngspice import parse_sweep as parse
+    if isinstance(sweep, str):
+        name, equals, spec = sweep.partition("=")
+        fields = spec.split(":")
+        if not equals or not name.strip() or len(fields) not in (3, 4) or (
+                len(fields) == 4 and fields[3].strip().lower() not in ("log", "lin")):
+            raise AnalysisError(f"cannot read sweep {sweep!r} (expected NAME=start:stop:points[:log])")
+        from circuitlab.values import try_parse_value
 
-    return parse(sweep)
+        numbers = [try_parse_value(field) for field in fields[:3]]
+        if any(number is None for number in numbers) or numbers[2] != int(numbers[2]) or numbers[2] < 1:
+            raise AnalysisError(f"cannot read sweep {sweep!r} (start and stop are numbers, "
+                                "points a whole number >= 1)")
+        start, stop, points = numbers[0], numbers[1], int(numbers[2])
+        logarithmic = len(fields) == 4 and fields[3].strip().lower() == "log"
+        if logarithmic:
+            if start <= 0 or stop <= 0:
+                raise AnalysisError(f"a logarithmic sweep needs positive start and stop ({sweep!r})")
+            values = np.geomspace(start, stop, points)
+        else:
+            values = np.linspace(start, stop, points)
+        return name.strip(), values, logarithmic
+    try:
+        name, values = sweep
+    except (TypeError, ValueError):
+        raise AnalysisError("sweep must be 'NAME=start:stop:points[:log]' or (NAME, values)") from None
+    values = np.atleast_1d(np.asarray(values, dtype=float))
+    if values.ndim != 1 or values.size < 1 or not np.all(np.isfinite(values)):
+        raise AnalysisError("sweep values must be a one-dimensional array of finite numbers")
+    return str(name), values, False
 
 
 def _outputs(flat: Any, nodes: Sequence[str] | None) -> list[tuple[str, int]]:

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.dc_sweep import parse_sweep
 from circuitlab.errors import AnalysisError, CircuitlabError, EngineError
 from circuitlab.netlist.circuit import Circuit, FlatCircuit, is_ground
 
@@ -572,58 +573,6 @@ def _solution_from_plot(flat: FlatCircuit, plot: RawPlot, *, point: int | slice)
                               f"(looked for {', '.join(candidates)})")
         rows += [np.real(plot.vector(found))[point]] * count
     return np.moveaxis(np.array(rows, dtype=float), 0, -1)
-
-
-def parse_sweep(sweep: str | tuple[str, Any]) -> tuple[str, np.ndarray, bool]:
-    """``"NAME=start:stop:points[:log]"`` or ``(NAME, values)`` -> (name, values, logarithmic).
-
-    Parameters
-    ----------
-    sweep
-        Text ``NAME=start:stop:points`` (linear; ``:log`` for a geometric grid,
-        start and stop > 0; numbers may carry SPICE suffixes), or a pair of a
-        name and explicit finite values.
-
-    Returns
-    -------
-    tuple
-        ``(name, values, logarithmic)``: the swept name as written, a 1-D float
-        array and whether the grid is logarithmic.
-
-    Raises
-    ------
-    circuitlab.errors.AnalysisError
-        For malformed text or values (the message quotes the text).
-    """
-    if isinstance(sweep, str):
-        name, equals, spec = sweep.partition("=")
-        fields = spec.split(":")
-        if not equals or not name.strip() or len(fields) not in (3, 4) or (
-                len(fields) == 4 and fields[3].strip().lower() not in ("log", "lin")):
-            raise AnalysisError(f"cannot read sweep {sweep!r} (expected NAME=start:stop:points[:log])")
-        from circuitlab.values import try_parse_value
-
-        numbers = [try_parse_value(field) for field in fields[:3]]
-        if any(number is None for number in numbers) or numbers[2] != int(numbers[2]) or numbers[2] < 1:
-            raise AnalysisError(f"cannot read sweep {sweep!r} (start and stop are numbers, "
-                                "points a whole number >= 1)")
-        start, stop, points = numbers[0], numbers[1], int(numbers[2])
-        logarithmic = len(fields) == 4 and fields[3].strip().lower() == "log"
-        if logarithmic:
-            if start <= 0 or stop <= 0:
-                raise AnalysisError(f"a logarithmic sweep needs positive start and stop ({sweep!r})")
-            values = np.geomspace(start, stop, points)
-        else:
-            values = np.linspace(start, stop, points)
-        return name.strip(), values, logarithmic
-    try:
-        name, values = sweep
-    except (TypeError, ValueError):
-        raise AnalysisError("sweep must be 'NAME=start:stop:points[:log]' or (NAME, values)") from None
-    values = np.atleast_1d(np.asarray(values, dtype=float))
-    if values.ndim != 1 or values.size < 1 or not np.all(np.isfinite(values)):
-        raise AnalysisError("sweep values must be a one-dimensional array of finite numbers")
-    return str(name), values, False
 
 
 def _signal_vectors(flat: FlatCircuit, names: Sequence[str]) -> tuple[list[str], list[list[str]]]:
