@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import re
 import subprocess
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -171,6 +171,11 @@ def test_reproducible_across_chunk_sizes_and_process_pool():
     assert np.array_equal(pooled.factors, chunked.factors)
     assert np.array_equal(pooled.samples, chunked.samples)
     assert pooled.seed == serial.seed == 123
+    # any concurrent.futures.Executor (Dask's and Ray's implement the same interface)
+    with ThreadPoolExecutor(2) as threads:
+        threaded = monte_carlo(slip(), SLIP_TOLERANCES, metric, n=20_000, seed=123, chunk_size=3_000,
+                               executor=threads)
+    assert np.array_equal(threaded.samples, chunked.samples)
     fresh = monte_carlo(slip(), SLIP_TOLERANCES, metric, n=100)
     again = monte_carlo(slip(), SLIP_TOLERANCES, metric, n=100, seed=fresh.seed)
     assert np.array_equal(fresh.samples, again.samples)
