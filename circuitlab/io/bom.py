@@ -12,8 +12,15 @@ ignored)::
 * ``designator``: one designator, or several separated by commas, spaces or
   semicolons (quote the field when it contains commas), or a range
   ``R7-R9`` (same prefix, increasing numbers).
-* ``value``: a SPICE number or RKM code for R, C and L (``15k``, ``4k7``,
-  ``10nF``, ``1.5 kΩ``); a part number for D, U and X (``1N4148``, ``TL074``).
+* ``value``: for R, C and L a number with an SI prefix, read as a parts list
+  is, not as SPICE: prefixes are case-sensitive (``m`` milli, ``M`` mega,
+  ``k``/``K`` kilo, ``u``/``µ`` micro, ``n``, ``p``, ``G``; ``MEG``/``meg``
+  mega), so ``1M`` is 1 MΩ and ``1mΩ`` one milliohm; RKM codes (``4k7``,
+  ``4M7``, ``2R2``, ``R47``, ``4n7``); an optional unit that must be the
+  part's (``Ω``/``ohm``/``R`` for R, ``F`` for C, ``H`` for L: ``15nF`` on a
+  resistor is an error, and so is a unit-less value of 1 F or more on a
+  capacitor such as ``100k``).  A part number for D, U and X (``1N4148``,
+  ``TL074``).
 * ``tolerance``: ``1%``, ``±1 %``, ``+/-0.5%``; may be empty.
 * ``package``: optional (``0603``...).
 
@@ -32,9 +39,10 @@ from pathlib import Path
 from typing import Any
 
 from circuitlab.errors import DesignError, ValueParseError
-from circuitlab.values import try_parse_value
+from circuitlab.values import format_engineering
 
-__all__ = ["BomError", "BomRow", "Bom", "read_bom", "expand_designators", "parse_bom_value", "parse_tolerance"]
+__all__ = ["BOM_PREFIXES", "BomError", "BomRow", "Bom", "read_bom", "expand_designators", "parse_bom_value",
+           "parse_tolerance"]
 
 REQUIRED_COLUMNS = ("designator", "value", "tolerance")
 OPTIONAL_COLUMNS = ("package",)
@@ -140,32 +148,112 @@ def expand_designators(text: str) -> list[str]:
     return names
 
 
+#: SI prefixes of a parts list, case-sensitive (``m`` milli, ``M`` mega); ``meg`` in any case is mega too.
+BOM_PREFIXES: dict[str, int] = {"p": -12, "n": -9, "u": -6, "µ": -6, "μ": -6, "m": -3, "": 0,
+                                "k": 3, "K": 3, "M": 6, "MEG": 6, "G": 9, "T": 12}
+
+#: what each element letter is (noun, with its article) and the units it accepts
+_KINDS: dict[str, tuple[str, str, str]] = {
+    "R": ("resistor", "a resistor", "Ω, ohm or R"),
+    "C": ("capacitor", "a capacitor", "F"),
+    "L": ("inductor", "an inductor", "H"),
+}
+_EXAMPLES = {"R": "15k, 4k7, 2R2, 1MΩ", "C": "10nF, 4n7, 10µF", "L": "10uH, 4u7, 1mH"}
+_QUANTITY = {"R": "a resistance (Ω)", "C": "a capacitance (F)", "L": "an inductance (H)"}
+_NUMBER_TEXT = r"(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+_PREFIX_TEXT = r"(?:[Mm][Ee][Gg]|[pnuµμmkKMGT])"
+_BOM_NUMBER = re.compile(rf"^({_NUMBER_TEXT})({_PREFIX_TEXT})?(.*)$")
+# RKM (IEC 60062): the multiplier letter is the decimal point (4k7, 4M7, 2R2, R47, 4n7, 2u2)
+_BOM_RKM = re.compile(r"^(\d*)([RpnuµμmkKMG])(\d+)(.*)$")
+
+
+def _unit_letter(unit: str) -> str | None:
+    """The element letter whose quantity ``unit`` names (``"F"`` -> ``"C"``), or ``None``."""
+    if unit in ("\u03a9", "\u2126", "R") or unit.lower() in ("ohm", "ohms"):
+        return "R"
+    if unit in ("F", "f"):
+        return "C"
+    if unit in ("H", "h"):
+        return "L"
+    return None
+
+
+def _si(number: str, prefix: str) -> float:
+    exponent = BOM_PREFIXES["MEG" if prefix.upper() == "MEG" else prefix]
+    mantissa, _, power = number.lower().partition("e")
+    return float(f"{mantissa}e{int(power or 0) + exponent}")
+
+
 def parse_bom_value(designator: str, text: str) -> float | None:
-    """The number of an R/C/L value (``"4k7"``, ``"10 nF"``, ``"1.5 kΩ"``); ``None`` for other parts.
+    """The number of an R/C/L value on a parts list; ``None`` for other parts.
+
+    A BOM is not a SPICE netlist: prefixes are SI and case-sensitive (``m``
+    milli, ``M`` mega, ``k``/``K`` kilo, ``u``/``µ`` micro, ``n``, ``p``,
+    ``G``; ``MEG``/``meg`` is mega too), RKM codes put the multiplier where
+    the decimal point goes (``4k7``, ``4M7``, ``2R2``, ``R47``, ``4n7``), and
+    a unit, when written, must be the part's: ``Ω``/``ohm``/``R`` for a
+    resistor, ``F`` for a capacitor, ``H`` for an inductor.
 
     Parameters
     ----------
     designator
-        The part's designator; its first letter decides whether a value is read.
+        The part's designator; its first letter (R, C, L) decides the element
+        type and so the unit a value may carry.
     text
         The value cell (spaces are ignored).
 
     Returns
     -------
     float or None
-        The positive value in base units, or ``None`` for a part that is not R, C or L.
+        The positive value in base units (Ω, F, H), or ``None`` for a part
+        that is not R, C or L.
 
     Raises
     ------
     circuitlab.errors.ValueParseError
-        When an R/C/L value is not a positive number.
+        When an R/C/L value is not a positive number, or carries the unit of
+        another kind of part (``15nF`` for a resistor).
+
+    Examples
+    --------
+    >>> parse_bom_value("R1", "1M"), parse_bom_value("R1", "2.2MΩ"), parse_bom_value("R1", "1mΩ")
+    (1000000.0, 2200000.0, 0.001)
+    >>> parse_bom_value("R1", "4k7"), parse_bom_value("R1", "2R2"), parse_bom_value("C1", "4n7")
+    (4700.0, 2.2, 4.7e-09)
+    >>> parse_bom_value("D1", "1N4148") is None
+    True
     """
-    if designator[:1].upper() not in "RCL":
+    letter = designator[:1].upper()
+    if letter not in _KINDS:
         return None
-    cleaned = text.strip().replace(" ", "")
-    value = try_parse_value(cleaned)
-    if value is None or not value > 0:
-        raise ValueParseError(f"cannot read {text!r} as a component value (expected e.g. 15k, 4k7, 10nF)")
+    kind, a_kind, units = _KINDS[letter]
+    cleaned = text.strip().replace(" ", "").replace("\u00a0", "")
+    value: float | None = None
+    unit = ""
+    rkm = _BOM_RKM.match(cleaned)
+    number = _BOM_NUMBER.match(cleaned)
+    if rkm and (rkm.group(1) or rkm.group(2) == "R"):
+        whole, marker, fraction, unit = rkm.groups()
+        if marker == "R":
+            if letter != "R":
+                raise ValueParseError(f"{text!r} is an RKM resistor code (R marks ohms) but {designator} is "
+                                      f"{a_kind}; write its value in {units} (e.g. 2.2u{units})")
+            marker = ""
+        value = _si(f"{whole or '0'}.{fraction}", marker)
+    elif number:
+        digits, prefix, unit = number.groups()
+        value = _si(digits, prefix or "")
+    if value is None or (unit and _unit_letter(unit) is None):
+        raise ValueParseError(f"cannot read {text!r} as a {kind} value (expected e.g. {_EXAMPLES[letter]})")
+    if unit and _unit_letter(unit) != letter:
+        raise ValueParseError(f"{text!r} is {_QUANTITY[_unit_letter(unit)]} but {designator} is {a_kind} "
+                              f"(its unit is {units})")
+    if not (math.isfinite(value) and value > 0):
+        raise ValueParseError(f"a {kind} value must be positive, got {text!r}")
+    if letter != "R" and not unit and value >= 1:
+        # 100k on a capacitor row is 100 kF: a resistor's value in the wrong row, not a part
+        raise ValueParseError(f"{text!r} would be {format_engineering(value, units)} for {a_kind}; write the unit ({text.strip()}{units}) "
+                              f"if that is meant, else a value like {_EXAMPLES[letter]}")
     return value
 
 
