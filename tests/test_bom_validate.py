@@ -114,15 +114,15 @@ def test_off_board_part_is_rejected(tmp_path):
         validate_bom(design, path)
     report = validate_bom(design, _bom(tmp_path, "designator,value,tolerance\nC1,10n,10%\nC9,100n,10%\n"),
                           ignore=["C9"])
-    # the 7 dB anti-alias failure is the design's own, not the BOM's
-    assert report.exit_code == 0 and not report.by_kind("value-changed")
+    # the 7 dB anti-alias failure is the design's own, not the BOM's: exit 3, not 0 (the PCB does not pass)
+    assert report.exit_code == 3 and not report.failed and not report.by_kind("value-changed")
     assert [d.check for d in report.by_kind("still-failing")] == ["anti-alias"]
 
 
 # ------------------------------------------------------------------ validation
 def test_example_bom_passes(design):
     report = validate_bom(design, EXAMPLE)
-    assert report.exit_code == 0
+    assert report.exit_code == 3 and not report.failed and not report.passed  # matches; the design fails
     assert not [d for d in report.deviations if d.severity in ("fail", "warning")]
     # the nominal design's own failure (diode drop) is reported but not blamed on the BOM
     assert [d.check for d in report.by_kind("still-failing")] == ["diode-drop"]
@@ -181,8 +181,9 @@ def test_bom_package_feeds_the_power_check(tmp_path):
 
 
 def test_cli_validate(tmp_path, capsys):
-    assert main(["validate", str(SLIP), "--bom", str(EXAMPLE)]) == 0
-    assert "passes" in capsys.readouterr().out
+    assert main(["validate", str(SLIP), "--bom", str(EXAMPLE)]) == 3
+    out = capsys.readouterr().out
+    assert "the PCB matches slip_stage; the design itself fails: diode-drop" in out and "passes" not in out
     path = _example_with(tmp_path, R4="R4,1.2k,1%,0603")
     assert main(["validate", str(SLIP), "--bom", str(path), "--json"]) == 1
     data = json.loads(capsys.readouterr().out)
@@ -194,6 +195,6 @@ def test_cli_validate(tmp_path, capsys):
     assert f"{bad}:3: R1: duplicate designator" in err
     assert "Traceback" not in err
     output = tmp_path / "report.json"
-    assert main(["validate", str(SLIP), "--bom", str(EXAMPLE), "-o", str(output)]) == 0
+    assert main(["validate", str(SLIP), "--bom", str(EXAMPLE), "-o", str(output)]) == 3
     assert json.loads(output.read_text())["failed"] is False
     assert main(["validate", str(SLIP), "--bom", str(EXAMPLE), "-o", str(EXAMPLE)]) == 2

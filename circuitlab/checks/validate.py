@@ -12,7 +12,19 @@ from the nominal design is reported with the designators involved:
 * ``check-failed`` (fail): a check the nominal design passes fails;
 * ``check-worse`` (warning): a check result degrades to a warning;
 * ``margin-lost`` (warning): still passing, but most of the margin is gone;
-* ``still-failing`` (info): fails on the nominal design too (not caused by the BOM).
+* ``failing-worse`` (fail): fails on the nominal design too, and the BOM makes it
+  meaningfully worse (its margin drops by more than :data:`WORSE_MARGIN` of the limit);
+* ``still-failing`` (info): fails on the nominal design too, no worse on the PCB
+  (not caused by the BOM, but the PCB carries the design's failure).
+
+:attr:`ValidationReport.exit_code` (the ``circuitlab validate`` status):
+
+* 0: the PCB matches the design and every check passes on the PCB's values;
+* 1: the BOM causes a failure (a deviation at fail level: a wrong part, a missed
+  target or a failed check the design passes, a failing check made worse);
+* 3: the PCB matches the design, but the design itself fails on the PCB's values
+  (only ``still-failing`` failures): fix the design, not the BOM;
+* (2 is the command line's status for an unreadable or mismatched BOM.)
 """
 
 from __future__ import annotations
@@ -32,10 +44,15 @@ from circuitlab.io.bom import Bom, BomError, read_bom
 from circuitlab.netlist.elements import Diode, OpAmp
 from circuitlab.values import format_spice
 
-__all__ = ["Deviation", "ValidationReport", "validate_bom", "bom_substitutions"]
+__all__ = ["Deviation", "ValidationReport", "validate_bom", "bom_substitutions", "MARGIN_LOSS_FRACTION",
+           "WORSE_MARGIN", "EXIT_DESIGN_FAILS"]
 
 #: a margin counts as lost when it drops by more than this fraction of itself (and by > 0.1)
 MARGIN_LOSS_FRACTION = 0.25
+#: a failing check counts as made worse when its margin (relative to the limit) drops by more than this
+WORSE_MARGIN = 0.05
+#: exit status when the PCB matches the design but the design itself fails
+EXIT_DESIGN_FAILS = 3
 
 
 @dataclass(frozen=True)
@@ -74,21 +91,45 @@ class ValidationReport:
 
     @property
     def failed(self) -> bool:
-        """Whether any deviation is a fail (the PCB does not meet the design)."""
+        """Whether any deviation is a fail (the BOM causes a failure: the PCB does not meet the design)."""
         return any(d.severity == "fail" for d in self.deviations)
 
     @property
+    def design_failures(self) -> tuple[Finding, ...]:
+        """The checks and targets that fail on the PCB's values (caused by the BOM or not)."""
+        return tuple(f for f in self.actual.findings if f.failed)
+
+    @property
+    def passed(self) -> bool:
+        """Whether the PCB matches the design and every check passes on its values."""
+        return not self.failed and not self.design_failures
+
+    @property
     def exit_code(self) -> int:
-        """0 when nothing fails, 1 otherwise (the ``circuitlab validate`` status)."""
-        return 1 if self.failed else 0
+        """The ``circuitlab validate`` status: 0 all passes, 1 the BOM causes a failure, 3 the design fails."""
+        if self.failed:
+            return 1
+        return EXIT_DESIGN_FAILS if self.design_failures else 0
+
+    @property
+    def verdict(self) -> str:
+        """One line: the PCB passes, fails, or matches a design that itself fails (naming the checks)."""
+        if self.failed:
+            return f"the PCB FAILS against {self.design}"
+        if self.design_failures:
+            return f"the PCB matches {self.design}; the design itself fails: {_failure_names(self.design_failures)}"
+        return f"the PCB passes against {self.design}"
 
     def by_kind(self, kind: str) -> tuple[Deviation, ...]:
         """The deviations of one kind (``"value-changed"``, ``"part-mismatch"``, ``"check-failed"``...)."""
         return tuple(d for d in self.deviations if d.kind == kind)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary: design, bom, failed, deviations, values and both check reports."""
-        return {"design": self.design, "bom": self.bom, "failed": self.failed,
+        """JSON-ready dictionary: design, bom, failed, passed, exit_code, verdict, design_failures, deviations,
+        values and both check reports."""
+        return {"design": self.design, "bom": self.bom, "failed": self.failed, "passed": self.passed,
+                "exit_code": self.exit_code, "verdict": self.verdict,
+                "design_failures": [_failure_name(f) for f in self.design_failures],
                 "deviations": [d.to_dict() for d in self.deviations],
                 "values": self.values, "nominal": self.nominal.to_dict(), "actual": self.actual.to_dict()}
 
@@ -104,10 +145,18 @@ class ValidationReport:
             label = d.severity.upper() if d.severity in ("fail", "warning") else d.severity
             lines.append(f"{label:8} {d.kind:16} {','.join(d.designators) or '-':14} {d.message}")
         counts = {s: sum(d.severity == s for d in self.deviations) for s in ("fail", "warning", "info")}
-        verdict = "FAILS" if self.failed else "passes"
-        lines.append(f"{self.bom}: the PCB {verdict} against {self.design} "
+        lines.append(f"{self.bom}: {self.verdict} "
                      f"({counts['fail']} fail, {counts['warning']} warning, {counts['info']} info)")
         return "\n".join(lines)
+
+
+def _failure_name(finding: Finding) -> str:
+    name = finding.details.get("target_name") if finding.id == "spec" else finding.id
+    return f"{name} ({','.join(finding.elements)})" if finding.elements else str(name)
+
+
+def _failure_names(findings: Sequence[Finding]) -> str:
+    return ", ".join(dict.fromkeys(_failure_name(f) for f in findings))
 
 
 def _same_part(expected: str, actual: str) -> bool:
@@ -217,9 +266,17 @@ def _compare(nominal: CheckReport, actual: CheckReport, changed: tuple[str, ...]
         name = finding.details.get("target_name") if finding.id == "spec" else finding.id
         text = finding.explanation if finding.id == "spec" else f"{name}: {finding.explanation}"
         if finding.severity == "fail":
-            if before is not None and before.severity == "fail":
+            if before is not None and before.severity == "fail" and _worse(before, finding):
+                deviations.append(Deviation(
+                    "failing-worse", "fail", involved,
+                    f"{name}: fails on the nominal design too, and the BOM makes it worse: "
+                    f"{_short(before)} -> {_short(finding)} (limit {_short(finding, finding.limit)}). "
+                    f"{finding.explanation}", before.measured, finding.measured, finding.unit, finding.id))
+            elif before is not None and before.severity == "fail":
+                better = _worse(finding, before)
+                change = f" (less so on the PCB: {_short(before)} -> {_short(finding)})" if better else ""
                 deviations.append(Deviation("still-failing", "info", involved,
-                                            f"{name}: fails on the nominal design too: {finding.explanation}",
+                                            f"{name}: fails on the nominal design too{change}: {finding.explanation}",
                                             before.measured, finding.measured, finding.unit, finding.id))
             else:
                 kind = "spec-missed" if finding.id == "spec" else "check-failed"
@@ -241,6 +298,18 @@ def _compare(nominal: CheckReport, actual: CheckReport, changed: tuple[str, ...]
                     f"{name}: margin down from {before.margin:.0%} to {finding.margin:.0%} of the allowed band "
                     f"({_value(before)} -> {_value(finding)}).", before.margin, finding.margin, "", finding.id))
     return deviations
+
+
+def _worse(before: Finding, after: Finding) -> bool:
+    """Whether a failing check's margin drops by more than :data:`WORSE_MARGIN` (of its limit)."""
+    if before.margin is None or after.margin is None:
+        return False
+    return before.margin - after.margin > WORSE_MARGIN
+
+
+def _short(finding: Finding, value: float | None = ...) -> str:  # type: ignore[assignment]
+    number = finding.measured if value is ... else value
+    return "-" if number is None else f"{number:.3g} {finding.unit}".rstrip()
 
 
 def _value(finding: Finding) -> str:
