@@ -19,17 +19,34 @@ Checks (each a one-line :class:`~circuitlab.errors.CircuitlabError` naming the
 file and the line or row):
 
 * time not strictly increasing;
-* irregular sampling: relative jitter ``max|dt - median(dt)| / median(dt)``
-  above ``1e-3``;
+* irregular sampling: a uniform grid ``t = t0 + k / fs`` is fitted to the time
+  column by least squares; every step ``dt`` must stay within
+  ``jitter_tolerance`` (``1e-3``) of a fitted period and every sample within
+  ``jitter_tolerance`` of a period of the grid, each *plus the timestamps'
+  printed resolution*: a CSV time written as ``1.23158`` (``%.6g``) or
+  ``1.2316`` (4 decimals) is only known to half a unit of its last printed
+  digit, inferred from the text (the larger of a fixed-decimals and a
+  fixed-significant-digits reading of the column, never more than the
+  field's own last digit), so rounded timestamps of a regular recording are
+  accepted and the fitted rate is reported in :attr:`Recording.notes`;
 * NaN or infinite values (column and line named);
-* a sampling rate that differs from ``expected_fs`` by more than 0.5 %.
+* a sampling rate that differs from ``expected_fs`` by more than 0.5 %; any
+  smaller difference the time base can resolve is reported in
+  :attr:`Recording.notes` (the data are then processed as if sampled at
+  ``expected_fs``).
 
 Irregular sampling and a rate mismatch are errors unless ``resample=True``,
-in which case the recording is resampled explicitly and the returned
+in which case the recording is resampled explicitly to ``expected_fs`` (the
+preset's rate; the file's fitted rate if none is given) and the returned
 :attr:`Recording.notes` say how (the CLI prints them on stderr): an irregular
-time base is first linearly interpolated onto a uniform grid at its mean
-rate, then a rate mismatch is fixed with :func:`scipy.signal.resample_poly`
-(polyphase, anti-aliased) at a rational approximation of the rate ratio.
+time base is first linearly interpolated onto a uniform grid at its fitted
+rate, then any rate difference from ``expected_fs`` -- not only one above the
+tolerance -- is removed with :func:`scipy.signal.resample_poly` (polyphase,
+anti-aliased) at a rational approximation ``up/down`` (``down <= 1000``) of the
+rate ratio.  The file's own sample times are kept in
+:attr:`Recording.source_time` so that results can be mapped back onto them
+(``circuitlab slip`` writes one row per *input* sample, the decision at the
+latest resampled instant not after it).
 """
 
 from __future__ import annotations
@@ -52,7 +69,8 @@ __all__ = [
     "FS_TOLERANCE",
 ]
 
-#: Largest accepted relative sampling jitter ``max|dt - median| / median``.
+#: Largest accepted deviation of a step from the fitted period (and of a sample from the
+#: fitted grid), relative to the period, on top of the timestamps' printed resolution.
 JITTER_TOLERANCE = 1e-3
 #: Largest accepted relative difference between the file's rate and the expected one.
 FS_TOLERANCE = 5e-3
@@ -71,13 +89,19 @@ class Recording:
     channel_names
         One name per channel.
     fs
-        Sampling rate in Hz (``(n - 1) / (t[-1] - t[0])``).
+        Sampling rate in Hz: of the uniform grid fitted to the time column by
+        least squares (``t = t0 + k / fs``), or the rate resampled to.
     source
         File the recording came from.
     resampled
         Whether the samples were interpolated or resampled.
     notes
-        What was done to the data (resampling), one sentence each.
+        What was done to the data (resampling) or noticed about it (rounded
+        timestamps, a rate that differs from the expected one), one sentence
+        each.
+    source_time
+        The file's own sample times when the data were resampled (``time``
+        is then the resampled grid), else None.
     """
 
     time: np.ndarray
@@ -87,6 +111,7 @@ class Recording:
     source: str
     resampled: bool = False
     notes: tuple[str, ...] = ()
+    source_time: np.ndarray | None = None
 
     @property
     def n_channels(self) -> int:
@@ -106,8 +131,10 @@ def _frozen(array: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- CSV
-def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray, tuple[str, ...], list[int]]:
-    """Return time, data (C, N), channel names and the file line of every row."""
+def _read_csv(
+    path: Path,
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...], list[int], list[str]]:
+    """Return time, data (C, N), channel names, the file line and the text of every row."""
     source = str(path)
     try:
         text = path.read_text(encoding="utf-8-sig")
@@ -159,11 +186,13 @@ def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray, tuple[str, ...], list
                         line=number,
                     ) from None
         raise CircuitlabError("cannot parse the file as numbers", source=source) from None
-    return table[:, 0].copy(), np.ascontiguousarray(table[:, 1:].T), tuple(header[1:]), numbers
+    return (
+        table[:, 0].copy(), np.ascontiguousarray(table[:, 1:].T), tuple(header[1:]), numbers, rows
+    )
 
 
 # --------------------------------------------------------------------------- NumPy
-def _read_numpy(path: Path) -> tuple[np.ndarray, np.ndarray, tuple[str, ...], None]:
+def _read_numpy(path: Path) -> tuple[np.ndarray, np.ndarray, tuple[str, ...], None, None]:
     source = str(path)
     try:
         loaded = np.load(path, allow_pickle=False)
@@ -177,11 +206,30 @@ def _read_numpy(path: Path) -> tuple[np.ndarray, np.ndarray, tuple[str, ...], No
                 f"in column 0, got shape {array.shape}",
                 source=source,
             )
+        rows, columns = array.shape
+        if columns > rows:
+            # more channels than samples: almost surely (channels, samples)
+            first_row = np.asarray(array[0], dtype=float)
+            row_is_time = bool(np.all(np.diff(first_row) > 0))
+            hint = (
+                "row 0 increases like a time axis, so save the transpose "
+                "(np.save(path, array.T))"
+                if row_is_time
+                else "if it holds channels only, add the time as column 0: "
+                "np.save(path, np.column_stack([time_s, array.T]))"
+            )
+            raise CircuitlabError(
+                f"a .npy recording must be (n_samples, 1 + n_channels) with the time in column 0; "
+                f"shape {array.shape} has more columns than rows and looks transposed "
+                f"((channels, samples)): {hint}",
+                source=source,
+            )
         names = tuple(f"ch{i + 1}" for i in range(array.shape[1] - 1))
         return (
             np.asarray(array[:, 0], dtype=float),
             np.ascontiguousarray(np.asarray(array[:, 1:], dtype=float).T),
             names,
+            None,
             None,
         )
     with loaded as archive:
@@ -217,7 +265,7 @@ def _read_numpy(path: Path) -> tuple[np.ndarray, np.ndarray, tuple[str, ...], No
                 columns.append(column)
             data = np.stack(columns)
             names = tuple(channel_keys)
-    return time, np.ascontiguousarray(data), names, None
+    return time, np.ascontiguousarray(data), names, None, None
 
 
 # --------------------------------------------------------------------------- checks
@@ -229,6 +277,53 @@ def _where(numbers: list[int] | None, index: int) -> dict[str, Any]:
 
 def _row_text(numbers: list[int] | None, index: int) -> str:
     return "" if numbers is not None else f"row {index}: "
+
+
+def _printed_resolution(rows: list[str] | None, time: np.ndarray) -> np.ndarray:
+    """Half a unit of the last printed digit of every time field (0 for binary files).
+
+    A field's own last digit bounds its rounding error, but ``%g`` drops
+    trailing zeros (``1.5`` may stand for ``1.50000``), so the bound is
+    tightened to the larger of two readings of the whole column: a fixed
+    number of decimals (the most any field shows) and a fixed number of
+    significant digits (the most any field shows).  Whichever way the file
+    was written, the true rounding error stays within the result.  A few
+    ulps are added for the decimal-to-binary conversion.
+    """
+    floor = 4.0 * np.finfo(float).eps * np.abs(time)
+    if rows is None:
+        return floor
+    n = time.size
+    field_exponent = np.empty(n)  # exponent of the last printed digit
+    significant = np.empty(n)
+    for i, row in enumerate(rows):
+        field = row.split(",", 1)[0].strip().lower()
+        mantissa, _, exponent = field.partition("e")
+        mantissa = mantissa.lstrip("+-")
+        whole, _, fraction = mantissa.partition(".")
+        try:
+            power = int(exponent) if exponent else 0
+        except ValueError:  # inf/nan are refused elsewhere
+            power = 0
+        field_exponent[i] = power - len(fraction)
+        significant[i] = len((whole + fraction).lstrip("0"))
+    own = 0.5 * 10.0 ** field_exponent
+    fixed_decimals = 0.5 * 10.0 ** float(field_exponent.min())
+    digits = float(significant.max())
+    magnitude = np.floor(np.log10(np.where(time != 0.0, np.abs(time), 1.0)))
+    fixed_significant = np.where(time != 0.0, 0.5 * 10.0 ** (magnitude - digits + 1.0), 0.0)
+    return np.minimum(own, np.maximum(fixed_decimals, fixed_significant)) + floor
+
+
+def _fit_grid(time: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """Least-squares uniform grid ``t0 + k * period``: (t0, period, residuals)."""
+    k = np.arange(time.size, dtype=float)
+    k_mean = float(k.mean())
+    t_mean = float(time.mean())
+    centred = k - k_mean
+    period = float(np.dot(centred, time - t_mean) / np.dot(centred, centred))
+    t0 = t_mean - period * k_mean
+    return t0, period, time - (t0 + k * period)
 
 
 def _resample_uniform(time: np.ndarray, data: np.ndarray, fs: float) -> tuple[np.ndarray, np.ndarray]:
@@ -284,9 +379,9 @@ def read_recording(
         raise CircuitlabError("is a folder, not a recording file", source=source)
     suffix = file.suffix.lower()
     if suffix in (".npy", ".npz"):
-        time, data, names, numbers = _read_numpy(file)
+        time, data, names, numbers, rows = _read_numpy(file)
     else:
-        time, data, names, numbers = _read_csv(file)
+        time, data, names, numbers, rows = _read_csv(file)
     if time.size < 2:
         raise CircuitlabError("at least two samples are needed", source=source)
     if data.shape[0] < 1:
@@ -323,53 +418,126 @@ def read_recording(
         )
     notes: list[str] = []
     resampled = False
-    median = float(np.median(steps))
-    deviation = np.abs(steps - median) / median
-    worst = int(np.argmax(deviation))
-    jitter = float(deviation[worst])
-    if jitter > jitter_tolerance:
+    source_time = time
+    t0, period, residual = _fit_grid(time)
+    # the allowance for printed rounding is only computed when needed
+    limit = jitter_tolerance * period
+    quantum: np.ndarray | None = None
+    step_excess = np.abs(steps - period) - limit
+    residual_excess = np.abs(residual) - limit
+    if step_excess.max() > 0.0 or residual_excess.max() > 0.0:
+        quantum = _printed_resolution(rows, time)
+        step_excess = step_excess - (quantum[1:] + quantum[:-1])
+        # the fitted line itself carries the rounding: a margin of its uncertainty
+        fit_margin = 2.0 * math.sqrt(3.0) * float(quantum.max()) / math.sqrt(time.size)
+        residual_excess = residual_excess - quantum - fit_margin
+    irregular = None
+    if step_excess.max() > 0.0:
+        worst = int(np.argmax(step_excess))
+        jitter = abs(float(steps[worst]) - period) / period
+        allowance = ""
+        if quantum is not None and float(quantum[worst + 1] + quantum[worst]) > 1e-12 * period:
+            allowance = (f" plus {float(quantum[worst + 1] + quantum[worst]):.3g} s for the "
+                         "timestamps' printed resolution")
+        irregular = (
+            worst + 1,
+            f"the time step there is {steps[worst]:.6g} s against a fitted period of "
+            f"{period:.6g} s (relative jitter {jitter:.3g} > {jitter_tolerance:g}{allowance})",
+            jitter,
+        )
+    elif residual_excess.max() > 0.0:
+        worst = int(np.argmax(residual_excess))
+        deviation = abs(float(residual[worst])) / period
+        assert quantum is not None
+        irregular = (
+            worst,
+            f"time_s = {float(time[worst])!r} s is {float(residual[worst]):.3g} s "
+            f"({deviation:.3g} of a period) off the uniform grid fitted to the whole file "
+            f"(fs = {1.0 / period:.8g} Hz), more than {jitter_tolerance:g} of a period plus the "
+            f"timestamps' printed resolution {float(quantum[worst]):.3g} s (drifting clock?)",
+            deviation,
+        )
+    if irregular is not None:
+        index, detail, jitter = irregular
         if not resample:
             raise CircuitlabError(
-                f"{_row_text(numbers, worst + 1)}irregular sampling: the time step there is "
-                f"{steps[worst]:.6g} s against a median of {median:.6g} s (relative jitter "
-                f"{jitter:.3g} > {jitter_tolerance:g}); resample explicitly (resample=True, "
-                "CLI --resample)",
+                f"{_row_text(numbers, index)}irregular sampling: {detail}; resample explicitly "
+                "(resample=True, CLI --resample)",
                 source=source,
-                **_where(numbers, worst + 1),
+                **_where(numbers, index),
             )
-        mean_fs = (time.size - 1) / (time[-1] - time[0])
-        time, data = _resample_uniform(time, data, mean_fs)
+        fitted_fs = 1.0 / period
+        time, data = _resample_uniform(time, data, fitted_fs)
         resampled = True
         notes.append(
             f"{source}: irregular sampling (relative jitter {jitter:.3g}) linearly interpolated "
-            f"onto a uniform grid at the mean rate {mean_fs:.6g} Hz ({time.size} samples)"
+            f"onto a uniform grid at the fitted rate {fitted_fs:.8g} Hz ({time.size} samples)"
         )
-    fs = float((time.size - 1) / (time[-1] - time[0]))
+        fs = fitted_fs
+        rate_uncertainty = 0.0
+    else:
+        fs = 1.0 / period
+        duration = float(time[-1] - time[0])
+        worst_quantum = float(quantum.max()) if quantum is not None else 0.0
+        # relative precision of the fitted rate (rounded timestamps blur it)
+        rate_uncertainty = 4.0 * worst_quantum / duration + 1e-9
+        if quantum is not None:
+            notes.append(
+                f"{source}: timestamps are rounded (printed resolution up to "
+                f"±{worst_quantum:.3g} s); they fit a uniform grid at fs = {fs:.8g} Hz "
+                f"(largest residual {float(np.abs(residual).max()):.3g} s, "
+                f"{float(np.abs(residual).max()) / period:.3g} of a period)"
+            )
     if expected_fs is not None:
         expected = float(expected_fs)
         mismatch = abs(fs - expected) / expected
-        if mismatch > fs_tolerance:
-            if not resample:
-                raise CircuitlabError(
-                    f"sampling rate {fs:.6g} Hz differs from the expected {expected:g} Hz by "
-                    f"{100 * mismatch:.3g} % (> {100 * fs_tolerance:g} %); set the rate to the "
-                    f"file's (CLI --fs {fs:.6g}) or resample explicitly (resample=True, CLI --resample)",
-                    source=source,
-                )
+        if mismatch > fs_tolerance and not resample:
+            raise CircuitlabError(
+                f"sampling rate {fs:.6g} Hz differs from the expected {expected:g} Hz by "
+                f"{100 * mismatch:.3g} % (> {100 * fs_tolerance:g} %); set the rate to the "
+                f"file's (CLI --fs {fs:.6g}) or resample explicitly (resample=True, CLI --resample)",
+                source=source,
+            )
+        if mismatch > rate_uncertainty and not resample:
+            notes.append(
+                f"{source}: the file's rate {fs:.8g} Hz differs from the expected {expected:g} Hz "
+                f"by {100 * mismatch:.3g} % (within the {100 * fs_tolerance:g} % tolerance); "
+                f"processed as if sampled at {expected:g} Hz, so filter corners and windows are "
+                f"off by that much (resample explicitly with resample=True, CLI --resample, or "
+                f"set CLI --fs {fs:.8g})"
+            )
+        elif mismatch > rate_uncertainty:
             from scipy.signal import resample_poly
 
             ratio = Fraction(expected / fs).limit_denominator(1000)
             up, down = ratio.numerator, ratio.denominator
             file_fs = fs
-            data = resample_poly(data, up, down, axis=1)
+            if up == down:
+                notes.append(
+                    f"{source}: the rate {file_fs:.8g} Hz differs from the expected {expected:g} Hz "
+                    f"by only {1e6 * mismatch:.3g} ppm, less than resample_poly with down <= 1000 "
+                    f"can represent; processed as if sampled at {expected:g} Hz"
+                )
+            if up == down and not resampled:
+                pass  # nothing changed: keep the file's times and fitted rate
+            elif up == down:
+                time = time[0] + np.arange(data.shape[1]) / expected
+                fs = expected
+            else:
+                data = resample_poly(data, up, down, axis=1)
+                residual_ppm = 1e6 * abs(file_fs * up / down - expected) / expected
+                notes.append(
+                    f"{source}: resampled from {file_fs:.8g} Hz to {expected:g} Hz with "
+                    f"scipy.signal.resample_poly (up {up}, down {down}; anti-aliased; ratio "
+                    f"error {residual_ppm:.2g} ppm), {data.shape[1]} samples"
+                )
+                time = time[0] + np.arange(data.shape[1]) / expected
+                fs = expected
+                resampled = True
+        elif resampled:
+            # an irregular file already interpolated at (practically) the expected rate
             time = time[0] + np.arange(data.shape[1]) / expected
             fs = expected
-            resampled = True
-            notes.append(
-                f"{source}: resampled from {file_fs:.6g} Hz to {expected:g} Hz with "
-                f"scipy.signal.resample_poly (up {up}, down {down}; anti-aliased), "
-                f"{data.shape[1]} samples"
-            )
     return Recording(
         time=_frozen(np.asarray(time, dtype=float)),
         data=_frozen(np.asarray(data, dtype=float)),
@@ -378,4 +546,5 @@ def read_recording(
         source=source,
         resampled=resampled,
         notes=tuple(notes),
+        source_time=_frozen(np.asarray(source_time, dtype=float)) if resampled else None,
     )
