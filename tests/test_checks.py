@@ -145,18 +145,46 @@ def test_common_mode_fails_near_the_negative_rail():
 # ----------------------------------------------------------------- diode drop
 def test_diode_drop_against_shockley(slip):
     finding = _one(slip, "diode-drop", "D1")
-    peak = finding.measured
+    peak = finding.details["peak_v"]
     assert peak == pytest.approx(AMPLITUDE * np.max(np.abs(
         _h1(np.geomspace(*BAND, 101)) * (1 + R5 / R4))), rel=0.02)
     thermal = 1.380649e-23 * 300.15 / 1.602176634e-19
     current = peak / R6
     vf = 1.752 * thermal * math.log(1 + current / 2.52e-9) + current * 0.568
-    assert finding.limit == pytest.approx(vf, rel=1e-6)
+    assert finding.details["forward_voltage_v"] == pytest.approx(vf, rel=1e-6)
     assert 0.3 < vf < 0.6  # "a plain diode drops ~0.3-0.6 V"
-    assert finding.severity == "fail"
+    # measured and limit are what the verdict compares: the lost fraction (%) against fail_loss (50 %)
+    assert finding.unit == "%"
+    assert finding.measured == pytest.approx(100 * vf / peak, rel=1e-6)
+    assert finding.limit == pytest.approx(50.0)
+    assert finding.measured >= finding.limit and finding.severity == "fail"
+    assert finding.margin == pytest.approx(1 - (vf / peak) / 0.5, rel=1e-6)
+    assert f"{1e3 * peak:.0f} mV peak" in finding.explanation and f"{1e3 * vf:.0f} mV forward drop" in finding.explanation
+    assert "at or above the 50 % fail_loss" in finding.explanation
     assert "precision rectifier" in finding.suggestion
     vf_1ma = 1.752 * thermal * math.log(1 + 1e-3 / 2.52e-9) + 1e-3 * 0.568
     assert finding.details["forward_voltage_at_1ma_v"] == pytest.approx(vf_1ma, rel=1e-6)
+    assert finding.details["fail_loss"] == 0.5 and finding.details["warn_loss"] == 0.1
+
+
+def _slip_with_diode_options(tmp_path, options: str):
+    folder = tmp_path / "slip"
+    shutil.copytree(DESIGNS / "slip_stage", folder)
+    shutil.copytree(DESIGNS / "lib", tmp_path / "lib")
+    toml = folder / "design.toml"
+    toml.write_text(toml.read_text().replace("[checks]\n", f"[checks]\n[checks.diode-drop]\n{options}\n", 1))
+    return load_design(folder)
+
+
+def test_diode_drop_warning_limit_is_warn_loss(tmp_path):
+    # fail_loss = 1.0 turns the 98 % loss into a warning: the limit shown is then warn_loss
+    design = _slip_with_diode_options(tmp_path, "warn_loss = 0.2\nfail_loss = 1.0")
+    finding = _one(run_checks(design, only=["diode-drop"]), "diode-drop", "D1")
+    assert finding.severity == "warning"
+    loss = finding.details["forward_voltage_v"] / finding.details["peak_v"]
+    assert finding.measured == pytest.approx(100 * loss, rel=1e-9)
+    assert finding.limit == pytest.approx(20.0)
+    assert "at or above the 20 % warn_loss (it fails at 100 %)" in finding.explanation
 
 
 def test_precision_rectifier_passes_diode_drop():
@@ -164,7 +192,11 @@ def test_precision_rectifier_passes_diode_drop():
     finding = _one(report, "diode-drop", "D1")
     assert finding.severity == "pass"
     loop_gain = abs(2e5 / (1 + 1j * BAND[1] * 2e5 / 3e6))
-    assert finding.limit == pytest.approx(finding.details["forward_voltage_v"] / loop_gain, rel=1e-9)
+    drop = finding.details["forward_voltage_v"] / loop_gain
+    assert finding.details["effective_drop_v"] == pytest.approx(drop, rel=1e-9)
+    assert finding.measured == pytest.approx(100 * drop / finding.details["peak_v"], rel=1e-9)
+    assert finding.limit == pytest.approx(10.0)  # compared with warn_loss (it passes below it)
+    assert "below the 10 % warn_loss" in finding.explanation
     assert report.exit_code == 0
 
 

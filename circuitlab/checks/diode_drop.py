@@ -7,6 +7,12 @@ resistance from the cathode to ground (R6 for the slip stage):
 ``Vf = N·Vt·ln(1 + I/IS) + I·RS``.  The fraction ``Vf/Vpeak`` of the signal
 never reaches the envelope; a precision rectifier (the diode inside an
 op-amp's feedback loop) divides the drop by the loop gain.
+
+The finding's ``measured`` is that lost fraction in percent (what the verdict
+is decided on), ``limit`` the threshold it was compared with: ``fail_loss`` for
+a failure, ``warn_loss`` otherwise (both in percent); the peak and the forward
+voltage are in the sentence and in ``details`` (``peak_v``, ``forward_voltage_v``,
+``effective_drop_v``).  ``margin`` is ``1 - loss/fail_loss``.
 """
 
 from __future__ import annotations
@@ -88,8 +94,9 @@ def check(context: CheckContext) -> list[Finding]:
     Returns
     -------
     list of Finding
-        One finding per diode: fail / warning when the loss reaches ``fail_loss`` / ``warn_loss``; a
-        precision rectifier divides the drop by its op-amp's loop gain.
+        One finding per diode: measured is the percentage of the peak lost in the drop, limit
+        the threshold it was compared with; fail / warning when the loss reaches ``fail_loss`` /
+        ``warn_loss``; a precision rectifier divides the drop by its op-amp's loop gain.
     """
     options = context.design.check_options(ID)
     circuit = context.design.circuit
@@ -139,27 +146,33 @@ def check(context: CheckContext) -> list[Finding]:
         # log-domain bisection: the signal at which the envelope keeps half of it
         half = 10 ** bisect_root(lambda x: vf(10**x) / loop_gain - 0.5 * 10**x, -9.0, 3.0, xtol=1e-10) / gain
         severity = "fail" if loss >= options["fail_loss"] else "warning" if loss >= options["warn_loss"] else "pass"
+        threshold = options["fail_loss"] if severity == "fail" else options["warn_loss"]
+        verdict = (f"at or above the {100 * threshold:g} % fail_loss" if severity == "fail" else
+                   f"at or above the {100 * threshold:g} % warn_loss (it fails at {100 * options['fail_loss']:g} %)"
+                   if severity == "warning" else f"below the {100 * threshold:g} % warn_loss")
+        limits = {"warn_loss": options["warn_loss"], "fail_loss": options["fail_loss"]}
         if opamp is not None:
             findings.append(Finding(
-                ID, severity, peak, drop, "V",
+                ID, severity, 100 * loss, 100 * threshold, "%",
                 f"{name} sits inside {opamp.path}'s feedback loop (precision rectifier): its "
                 f"{format_v(vf(peak))} forward drop is divided by the open-loop gain ({loop_gain:.3g} at the "
-                f"band edge), leaving {format_v(drop)} against a {format_v(peak)} peak ({100 * loss:.2g} % lost).",
+                f"band edge), leaving {format_v(drop)} against a {format_v(peak)} peak: {100 * loss:.2g} % of the "
+                f"signal lost, {verdict}.",
                 (name, opamp.path) + context.elements_at(cathode), margin=1 - loss / options["fail_loss"],
                 details={"peak_v": peak, "forward_voltage_v": vf(peak), "effective_drop_v": drop,
                          "loop_gain": loop_gain, "load_ohm": load, "signal_loss_fraction": loss,
-                         "input_amplitude_for_half_signal_v": half},
+                         "input_amplitude_for_half_signal_v": half, **limits},
             ))
             continue
         findings.append(Finding(
-            ID, severity, peak, drop, "V",
+            ID, severity, 100 * loss, 100 * threshold, "%",
             f"The expected {format_v(peak)} peak at {name}'s anode meets a {format_v(drop)} forward drop "
             f"({model.name if model else 'default model'} at {peak / load * 1e6:.3g} µA = peak/{load / 1e3:.4g} kΩ), "
-            f"so about {100 * loss:.0f} % of the signal never reaches the envelope.",
+            f"so about {100 * loss:.0f} % of the signal never reaches the envelope, {verdict}.",
             (name,) + context.elements_at(cathode), margin=1 - loss / options["fail_loss"],
             suggestion=None if severity == "pass" else PRECISION_RECTIFIER,
             details={"peak_v": peak, "forward_voltage_v": drop, "current_a": peak / load, "load_ohm": load,
                      "signal_loss_fraction": loss, "forward_voltage_at_1ma_v": drop_1ma,
-                     "input_amplitude_for_half_signal_v": half},
+                     "input_amplitude_for_half_signal_v": half, **limits},
         ))
     return findings
