@@ -114,9 +114,50 @@ def test_resampling_is_explicit_and_reported(fsr_recording) -> None:  # noqa: AN
                 "--stop", "350:480", "--resample", "-o", str(out), cwd=path.parent)
     assert done.returncode == 0, done.stderr
     assert "resampled from 2000 Hz to 1000 Hz" in done.stderr
+    assert "written on the input's 6000 timestamps" in done.stderr
     table = np.loadtxt(out.read_text().splitlines()[1:], delimiter=",")
-    assert table.shape[0] == t.size // 2
-    np.testing.assert_allclose(np.diff(table[:, 0]), 1e-3, rtol=1e-9)
+    assert table.shape[0] == t.size  # one 0/1 row per input sample
+    np.testing.assert_array_equal(table[:, 0], t)
+    # decision held: each pair of input samples shares the decision of the 1 kHz instant
+    np.testing.assert_array_equal(table[0::2, 1], table[1::2, 1])
+
+
+def test_resampling_keeps_the_input_rows_and_goes_to_the_preset_rate(tmp_path: Path) -> None:
+    fs = 1900.0
+    t = np.arange(5200) / fs
+    rng = np.random.default_rng(1)
+    x = 1.5 + 1e-4 * rng.normal(size=(2, t.size))
+    burst = (t >= 1.0) & (t < 2.0)
+    x[0] += 0.05 * np.sin(2 * np.pi * 200.0 * t) * burst
+    path = _write(tmp_path / "r1900.csv", t, x)
+    out = tmp_path / "o.csv"
+    done = _run(str(path), "--preset", "fsr", "--resample", "-o", str(out), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "resampled from 1900 Hz to 2000 Hz" in done.stderr
+    table = np.loadtxt(out.read_text().splitlines()[1:], delimiter=",")
+    assert table.shape == (5200, 2)
+    np.testing.assert_array_equal(table[:, 0], t)
+    inside = (t > 1.1) & (t < 1.9)
+    outside = (t < 0.8) | (t > 2.3)
+    assert table[inside, 1].mean() > 0.9 and table[outside, 1].max() == 0.0
+    # an irregular file goes to the preset's rate too, not to its own mean rate
+    t_irregular = (np.arange(5200) + 0.2 * rng.uniform(-1, 1, 5200)) / 1995.0
+    path = _write(tmp_path / "irr.csv", t_irregular, x)
+    done = _run(str(path), "--preset", "fsr", "--resample", "-o", str(out), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "linearly interpolated" in done.stderr and "to 2000 Hz" in done.stderr
+    table = np.loadtxt(out.read_text().splitlines()[1:], delimiter=",")
+    assert table.shape == (5200, 2)
+    np.testing.assert_array_equal(table[:, 0], t_irregular)
+
+
+def test_a_rate_within_tolerance_is_noted(tmp_path: Path) -> None:
+    t = np.arange(3000) / 1992.0
+    x = 1.5 + 1e-4 * np.random.default_rng(2).normal(size=(1, t.size))
+    path = _write(tmp_path / "r1992.csv", t, x)
+    done = _run(str(path), "--preset", "fsr", "-o", str(tmp_path / "o.csv"), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "1992 Hz differs from the expected 2000 Hz by 0.4 %" in done.stderr
 
 
 def test_mems_needs_sixteen_channels(fsr_recording) -> None:  # noqa: ANN001

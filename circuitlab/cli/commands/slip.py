@@ -6,7 +6,12 @@ pipeline of the preset (with any overrides) and writes a CSV whose header is
 exactly ``time_s,slip``: one line per input sample, ``slip`` the final 0/1
 decision after the channel logic.  ``--per-channel`` adds one
 ``slip_<channel>`` column per channel.  Resampling happens only with
-``--resample`` and is reported on stderr.
+``--resample`` and is reported on stderr: the recording is resampled to the
+preset's rate (``--fs``), the pipeline runs there, and the decisions are
+written back on the *input's* timestamps (each row holds the decision of the
+latest resampled instant not after it), so the output still has one row per
+input sample.  A file whose rate differs from the preset's at all (even
+within the 0.5 % tolerance) gets a note on stderr.
 """
 
 from __future__ import annotations
@@ -42,7 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--clip-to-nyquist", action="store_true",
                        help="clip band edges at or above Nyquist to 0.98*Nyquist (warns)")
     parser.add_argument("--resample", action="store_true",
-                        help="resample irregular or off-rate recordings instead of refusing them")
+                        help="resample irregular or off-rate recordings to the preset's rate "
+                             "instead of refusing them (output rows stay on the input's timestamps)")
 
 
 def _band(text: str, option: str) -> tuple[float, float]:
@@ -132,6 +138,25 @@ def _config(args: argparse.Namespace):  # noqa: ANN202
     return preset(args.preset, **overrides)
 
 
+def _on_input_times(result, grid, source_time):  # noqa: ANN001, ANN202
+    """Map decisions on the resampled ``grid`` back onto the file's ``source_time``."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    index = np.searchsorted(grid, np.asarray(source_time) + 1e-9 * (grid[1] - grid[0]), side="right") - 1
+    index = np.clip(index, 0, grid.size - 1)
+    mapped = replace(
+        result,
+        decision=result.decision[index],
+        group_decisions=result.group_decisions[:, index],
+        channel_decisions=result.channel_decisions[:, index],
+        filtered=None,
+        envelope=None,
+    )
+    return mapped, np.asarray(source_time)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``circuitlab slip``; returns the exit status."""
     import warnings
@@ -170,13 +195,24 @@ def run(args: argparse.Namespace) -> int:
     if show_progress:
         print(file=sys.stderr)
     result = SlipDetection.concatenate(parts)
+    times = recording.time
+    if recording.source_time is not None:
+        # one row per input sample: the decision at the latest resampled instant
+        # not after it (held), so the output stays causal and matches the input
+        result, times = _on_input_times(result, recording.time, recording.source_time)
+        print(
+            f"circuitlab slip: decisions computed at {config.fs:g} Hz, written on the input's "
+            f"{times.size} timestamps (each the decision held from the latest resampled instant "
+            "not after it)",
+            file=sys.stderr,
+        )
     text = result.to_csv_text(
-        time=recording.time, per_channel=args.per_channel, channel_names=recording.channel_names
+        time=times, per_channel=args.per_channel, channel_names=recording.channel_names
     )
     atomic_write_text(args.output, text, inputs=[args.input])
     onsets = int(np.count_nonzero(result.decision[1:] & ~result.decision[:-1]) + result.decision[0])
     print(
-        f"{args.output}: {total} samples, {recording.n_channels} channels, preset {config.name}; "
+        f"{args.output}: {times.size} samples, {recording.n_channels} channels, preset {config.name}; "
         f"slip ON {100 * result.decision.mean():.2f} % of the time, {onsets} OFF->ON transitions"
     )
     return 0
