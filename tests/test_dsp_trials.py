@@ -117,17 +117,20 @@ def test_roughness_bandwidth_anchors_and_rms_scaling():
 def test_rough_surface_spectrum_follows_the_roughness_corner():
     quiet = dict(noise_rms=0.0, n_taps=0, n_bumps=0, contact_ringing=0.0, contact_level=0.0)
     fractions = []
+    fs = 50_000.0  # rendered well above the band, so nothing aliases
     for rough in (0.2, 0.8, 3.2):
-        trial = generate_trial("fsr", seed=4, speed_cm_s=2.0, roughness_um=rough, **quiet)
+        trial = generate_trial("fsr", seed=4, speed_cm_s=2.0, roughness_um=rough, fs=fs, **quiet)
         gt = trial.ground_truth
-        psd = welch_psd(trial.segment(gt.slip_start + 0.02, gt.slip_end), trial.fs, nperseg=256)
+        psd = welch_psd(trial.segment(gt.slip_start + 0.02, gt.slip_end), trial.fs, nperseg=6400)
         fc = roughness_bandwidth(rough * 1e-6)
         below = np.sum(psd.psd[0, psd.freqs <= fc]) / np.sum(psd.psd[0])
-        # oracle: the same fraction for the shaping filter's own |H|^2
-        sos = np.vstack([sig.butter(1, 20.0, "highpass", fs=2_000.0, output="sos"),
-                         sig.butter(2, fc, fs=2_000.0, output="sos")])
-        f, h = sig.sosfreqz(sos, worN=psd.freqs, fs=2_000.0)
-        expected = np.sum(np.abs(h[f <= fc]) ** 2) / np.sum(np.abs(h) ** 2)
+        # oracle: the same fraction for the analog shaping filter's own |H|^2
+        # (1st-order high-pass at 20 Hz, 2nd-order Butterworth low-pass at fc, up to 20 fc)
+        f = psd.freqs[psd.freqs <= 20 * fc]
+        _, h = sig.freqs_zpk([0.0], [-2 * np.pi * 20.0], 1.0, worN=2 * np.pi * f)
+        _, lp = sig.freqs(*sig.butter(2, 2 * np.pi * fc, analog=True), worN=2 * np.pi * f)
+        power = np.abs(h * lp) ** 2
+        expected = np.sum(power[f <= fc]) / np.sum(power)
         assert below == pytest.approx(expected, abs=0.06), (rough, below, expected)
         fractions.append(np.sum(psd.psd[0, psd.freqs <= 100.0]) / np.sum(psd.psd[0]))
     # rougher surface: less of the slip power below 100 Hz

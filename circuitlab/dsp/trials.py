@@ -8,7 +8,19 @@ hold, slip (the stimulus slides) and release — and is rendered per channel as
 where ``F(t)`` is the normalized normal force (raised-cosine rise at contact,
 fall at release), ``L`` the static contact level, ``g_ch`` the channel's
 contact quality, ``vib_ch`` the slip vibration, ``transients_ch`` the contact
-and release ringing plus taps and bumps, and ``n_ch`` white sensor noise.
+and release ringing plus taps and bumps, and ``n_ch`` sensor noise.
+
+Sensor noise is specified as a density: ``noise_rms`` over ``noise_bandwidth``
+(white up to it; FSR 2 mV RMS over 20 kHz = 14.1 uV/sqrt(Hz), MEMS 1.5 mV over
+7.6 kHz = 17.2 uV/sqrt(Hz); assumptions, like the levels below).  It and the band-limited vibration are drawn as
+random Fourier series on a frequency grid fixed by the trial duration, not by
+the rendering rate, from their own random streams: the same seed gives the
+same continuous-time trial at every ``fs``, sampled at ``j / fs``.  Rendering
+at a 100 kHz or 200 kHz internal rate and subsampling, or rendering directly at
+the DAQ rate, gives the same DAQ samples (to floating-point rounding), and the
+noise an analog simulation sees in its band does not change with the internal
+rate (it did when the noise was ``noise_rms`` per sample at the rendering rate,
+whose density scaled as ``1/sqrt(fs)``).
 
 Slip vibration
 --------------
@@ -198,7 +210,12 @@ class TrialProtocol:
     vibration_amplitude
         Grating: fundamental peak (V); rough surface: RMS at 4 cm/s, 0.8 um (V).
     noise_rms
-        White sensor noise (V RMS), independent per channel.
+        Sensor noise (V RMS over ``noise_bandwidth``), Gaussian, independent per channel.
+    noise_bandwidth
+        Sensor noise bandwidth (Hz): the noise is white up to it, with the density
+        ``noise_rms / sqrt(noise_bandwidth)`` V/sqrt(Hz) (:attr:`noise_density`), and
+        its realization does not depend on ``fs`` (the DAQ-rate samples are the same
+        whether a trial is rendered at the DAQ rate or at 100 kHz and subsampled).
     good_contact, poor_contact
         Ranges of the contact quality ``g`` for good and poor channels.
     poor_contact_probability
@@ -231,6 +248,7 @@ class TrialProtocol:
     contact_level: float
     vibration_amplitude: float
     noise_rms: float
+    noise_bandwidth: float = 20e3
     good_contact: tuple[float, float] = (0.5, 1.0)
     poor_contact: tuple[float, float] = (0.02, 0.2)
     poor_contact_probability: float = 0.25
@@ -255,6 +273,11 @@ class TrialProtocol:
         return self.slip_start + sum(s.duration for s in self.slide)
 
     @property
+    def noise_density(self) -> float:
+        """Sensor noise density in V/sqrt(Hz) (one-sided, flat up to ``noise_bandwidth``)."""
+        return self.noise_rms / math.sqrt(self.noise_bandwidth)
+
+    @property
     def release_start(self) -> float:
         """Start of the release (s)."""
         return self.slip_end + self.release_delay
@@ -263,6 +286,8 @@ class TrialProtocol:
         """Raise :class:`~circuitlab.errors.SpecificationError` if the phases are inconsistent."""
         if not (self.fs > 0 and self.n_channels >= 1 and self.duration > 0):
             raise SpecificationError("fs, n_channels and duration must be positive")
+        if not (self.noise_bandwidth > 0 and math.isfinite(self.noise_bandwidth)):
+            raise SpecificationError(f"noise_bandwidth must be a positive number of Hz, got {self.noise_bandwidth!r}")
         if not self.slide:
             raise SpecificationError("the slide needs at least one segment")
         if any(s.distance <= 0 or s.duration <= 0 for s in self.slide):
@@ -309,7 +334,7 @@ def mems_protocol(*, pitch_um: float = 400.0, **overrides: Any) -> TrialProtocol
         name="mems", fs=380.0, n_channels=16, duration=6.5, contact_time=0.5, contact_rise=0.25,
         slip_start=2.0, slide=(SlideSegment(10e-3, 1.5), SlideSegment(10e-3, 1.0)),
         release_delay=0.8, release_fall=0.25, stimulus=Grating(pitch=pitch_um * 1e-6),
-        contact_level=0.5, vibration_amplitude=0.015, noise_rms=0.0015,
+        contact_level=0.5, vibration_amplitude=0.015, noise_rms=0.0015, noise_bandwidth=7.6e3,
     )
     return _override(base, overrides)
 
@@ -548,23 +573,64 @@ def _displacement(t: NDArray, protocol: TrialProtocol) -> tuple[NDArray, list[tu
     return x, changes
 
 
-def _band_noise(rng: np.random.Generator, n: int, fs: float, low: float, high: float,
-                shape: tuple[int, ...]) -> NDArray:
-    """Unit-RMS Gaussian noise, 1st-order high-pass at ``low``, 2nd-order low-pass at ``high``."""
-    from scipy.signal import butter, sosfilt
+def _fourier_noise(rng: np.random.Generator, shape: tuple[int, ...], period: float, n: int, fs: float,
+                   magnitude: Any, f_max: float, *, normalize: bool) -> NDArray:
+    """Gaussian noise as a random Fourier series, sampled at ``t_j = j / fs``.
 
-    white = rng.standard_normal(shape + (n,))
-    sections = []
-    if low > 0:
-        sections.append(butter(1, low, btype="highpass", fs=fs, output="sos"))
-    sections.append(butter(2, high, btype="lowpass", fs=fs, output="sos"))
-    sos = np.vstack(sections)
-    # run-in of a few time constants so the filter starts in steady state
-    lead = int(min(n, max(10, 5 * fs / max(low, 1.0))))
-    pad = rng.standard_normal(shape + (lead,))
-    shaped = sosfilt(sos, np.concatenate([pad, white], axis=-1), axis=-1)[..., lead:]
-    rms = np.sqrt(np.mean(shaped**2, axis=-1, keepdims=True))
-    return shaped / np.where(rms > 0, rms, 1.0)
+    ``x(t) = 2 Re sum_{k=1..K} c_k exp(2 pi i k t / period)`` with ``K =
+    floor(f_max * period)`` and ``c_k`` complex Gaussian with ``E|c_k|**2 =
+    |magnitude(k / period)|**2 / 2`` (scaled so that the variance is 1 for a
+    flat ``magnitude``: one-sided PSD ``1 / f_max`` up to ``f_max``).  The
+    coefficients are drawn on this frequency grid, which does not depend on
+    ``fs``: the same seed gives the same continuous-time realization at every
+    rendering rate, sampled at ``j / fs`` (components above ``fs / 2`` alias, as
+    in an ADC without anti-alias filter).  Exact (to rounding) when
+    ``period * fs`` is an integer, as in every preset; otherwise the period is
+    ``n / fs`` and the realization depends slightly on ``fs``.  With
+    ``normalize`` every row is scaled to unit mean square over the period
+    (Parseval, independent of ``fs``).
+    """
+    if not abs(period * fs - n) <= 1e-9 * max(n, 1):
+        period = n / fs
+    count = int(math.floor(f_max * period + 1e-9))
+    if count < 1:
+        return np.zeros(shape + (n,))
+    freqs = np.arange(1, count + 1) / period
+    weight = np.abs(np.asarray(magnitude(freqs), dtype=float))
+    if not normalize:
+        weight = weight / math.sqrt(count)
+    coeff = (rng.standard_normal(shape + (count,)) + 1j * rng.standard_normal(shape + (count,)))
+    coeff *= 0.5 * weight  # E|c_k|^2 = weight^2 / 2: each k adds weight^2 to the variance
+    if normalize:
+        power = 2 * np.sum(np.abs(coeff) ** 2, axis=-1, keepdims=True)
+        coeff /= np.sqrt(np.where(power > 0, power, 1.0))
+    rows = coeff.reshape(-1, count)
+    if count < n / 2:
+        spectrum = np.zeros((rows.shape[0], n // 2 + 1), dtype=complex)
+        spectrum[:, 1:count + 1] = rows
+        out = np.fft.irfft(spectrum, n, axis=-1) * n
+    else:  # fold the components above fs/2 onto the n bins (exact aliasing)
+        k = np.arange(1, count + 1)
+        pos, neg = k % n, (-k) % n
+        out = np.empty((rows.shape[0], n))
+        for r, row in enumerate(rows):
+            full = (np.bincount(pos, row.real, n) + np.bincount(neg, row.real, n)
+                    + 1j * (np.bincount(pos, row.imag, n) - np.bincount(neg, row.imag, n)))
+            out[r] = np.fft.ifft(full).real * n
+    return out.reshape(shape + (n,))
+
+
+def _band_noise(rng: np.random.Generator, n: int, fs: float, low: float, high: float,
+                shape: tuple[int, ...], period: float) -> NDArray:
+    """Unit-RMS Gaussian noise shaped by a 1st-order high-pass at ``low`` and a 2nd-order
+    Butterworth low-pass at ``high`` (analog magnitudes, up to ``20 * high``), rendered
+    independently of ``fs`` (:func:`_fourier_noise`)."""
+
+    def magnitude(f: NDArray) -> NDArray:
+        hp = f / np.sqrt(f**2 + low**2) if low > 0 else np.ones_like(f)
+        return hp / np.sqrt(1.0 + (f / high) ** 4)
+
+    return _fourier_noise(rng, shape, period, n, fs, magnitude, 20.0 * high, normalize=True)
 
 
 def _place_events(rng: np.random.Generator, count: int, windows: list[tuple[float, float]],
@@ -632,7 +698,12 @@ def generate_trial(protocol: TrialProtocol | str, *, seed: int, **overrides: Any
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise SpecificationError("seed must be an integer")
     seed = int(seed)
-    rng = np.random.default_rng(seed)
+    # three independent streams whose number of draws never depends on fs: the
+    # layout (gains, positions, phases, transients), the vibration and the noise
+    layout_seq, vibration_seq, noise_seq = np.random.SeedSequence(seed).spawn(3)
+    rng = np.random.default_rng(layout_seq)
+    vibration_rng = np.random.default_rng(vibration_seq)
+    noise_rng = np.random.default_rng(noise_seq)
     p = protocol
     fs = float(p.fs)
     n = int(round(p.duration * fs))
@@ -670,15 +741,15 @@ def generate_trial(protocol: TrialProtocol | str, *, seed: int, **overrides: Any
             vibration += stim.harmonic_ratio ** (k - 1) * np.sin(k * spatial + phases[k - 1])
         vibration *= p.vibration_amplitude
         if stim.texture_noise > 0:
-            high = min(0.4 * fs, 4 * top_velocity / stim.pitch)
+            high = 4 * top_velocity / stim.pitch
             vibration += stim.texture_noise * p.vibration_amplitude * _band_noise(
-                rng, n, fs, 5.0, high, (n_ch,))
+                vibration_rng, n, fs, 5.0, high, (n_ch,), p.duration)
     else:
         velocity_scale = np.sqrt(max(s.velocity for s in p.slide) / 0.04)
         rough_scale = math.sqrt(stim.roughness / 0.8e-6)
         rho = stim.channel_correlation
-        common = _band_noise(rng, n, fs, stim.high_pass, stim.corner(), (1,))
-        own = _band_noise(rng, n, fs, stim.high_pass, stim.corner(), (n_ch,))
+        common = _band_noise(vibration_rng, n, fs, stim.high_pass, stim.corner(), (1,), p.duration)
+        own = _band_noise(vibration_rng, n, fs, stim.high_pass, stim.corner(), (n_ch,), p.duration)
         vibration = (math.sqrt(rho) * common + math.sqrt(1 - rho) * own)
         vibration *= p.vibration_amplitude * velocity_scale * rough_scale
     vibration *= envelope[None, :]
@@ -725,7 +796,8 @@ def generate_trial(protocol: TrialProtocol | str, *, seed: int, **overrides: Any
             events.append(TransientEvent("bump", when, width))
     events.sort(key=lambda e: e.time)
 
-    noise = p.noise_rms * rng.standard_normal((n_ch, n))
+    noise = p.noise_rms * _fourier_noise(noise_rng, (n_ch,), p.duration, n, fs,
+                                         lambda f: np.ones_like(f), p.noise_bandwidth, normalize=False)
     signals = gains[:, None] * (p.contact_level * force[None, :] + vibration + transients) + noise
 
     truth = GroundTruth(

@@ -241,6 +241,7 @@ def compare_slip_detection(
                     np.mean([o.false_positive_excluding_tail_percent for o in mine])),
                 threshold=thresholds[d.label]))
 
+    notes.append(_noise_note(protocol, internal_rate))
     notes.extend(_explanations(stage, fs_daq, internal_rate, daq_reports, internal_reports, protocol,
                                analog_engine))
     notes.extend(_faithfulness_notes(stage, fs_daq, c2d_filters))
@@ -252,6 +253,22 @@ def compare_slip_detection(
         outcomes=tuple(outcomes), summaries=tuple(summaries), daq_reports=daq_reports,
         internal_reports=internal_reports, stage=stage, seen=tuple(seen_rows), example=example,
         notes=tuple(notes), elapsed_s=_time.perf_counter() - started)
+
+
+def _noise_note(protocol: str, internal_rate: float) -> str:
+    """How the sensor noise is specified, and whether the internal rate covers its band."""
+    from circuitlab.dsp.trials import PROTOCOLS
+
+    proto = PROTOCOLS[protocol]()
+    text = (f"Sensor noise: {proto.noise_rms * 1e3:g} mV RMS over a {proto.noise_bandwidth / 1e3:g} kHz sensor "
+            f"bandwidth ({proto.noise_density * 1e6:.3g} uV/sqrt(Hz)), drawn on a frequency grid that does not "
+            "depend on the rendering rate: the DAQ samples are the same at every internal rate, and the noise "
+            "the analog stage sees in its band is too.")
+    if internal_rate < 4 * proto.noise_bandwidth:
+        text += (f" The internal rate {internal_rate:g} Hz is below 4x the noise bandwidth: the analog "
+                 "simulation's Tustin equivalent warps (and its samples alias) part of the noise band, so its "
+                 "noise level is not converged.")
+    return text
 
 
 def _faithfulness_notes(stage: SlipStage, fs_daq: float, filters: Mapping[str, Any]) -> list[str]:
