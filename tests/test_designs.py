@@ -167,6 +167,52 @@ meas tran envmin min v(env) from=40m to=60m
     assert precision["envmin"] > 0.7 * precision["outmax"]
 
 
+def _tran_csv(netlist: Path, tmp_path: Path, engine: str, *nodes: str) -> dict[str, np.ndarray]:
+    from circuitlab.cli.main import main
+
+    out = tmp_path / f"{netlist.stem}-{engine}.csv"
+    args = ["tran", str(netlist), "--stop", "60m", "--step", "5u", "--engine", engine, "-o", str(out)]
+    for node in nodes:
+        args += ["--node", node]
+    assert main(args) == 0
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    return {name: np.asarray(data[name]) for name in data.dtype.names}
+
+
+PRECISION_NETLIST = DESIGNS / "slip_stage_precision" / "slip_stage_precision.cir"
+
+
+def test_precision_rectifier_op_amp_never_saturates(tmp_path):
+    """The feedback diode D2 holds X3's output a diode drop below V(out) on the negative half-cycles.
+
+    Without it (the first version of this design) V(drv) swung from -13.50 V to +0.72 V every cycle.
+    """
+    run = _tran_csv(PRECISION_NETLIST, tmp_path, "builtin", "drv", "env", "out")
+    drv, env, out, time = run["vdrv"], run["venv"], run["vout"], run["time_s"]
+    assert drv.min() > -2.0 and drv.max() < 2.0
+    assert -0.8 < drv.min() < -0.4  # one forward drop below the -0.30 V trough of V(out)
+    steady = time >= 40e-3
+    peak = out[steady].max()
+    assert peak == pytest.approx(0.300, abs=0.005)
+    # the envelope holds at 85-98 % of the peak and does not overshoot it (R9 damps X3's loop)
+    assert 0.8 * peak < env[steady].min() and env[steady].max() < peak
+
+
+@needs_ngspice
+@pytest.mark.ngspice
+def test_precision_rectifier_transient_against_ngspice(tmp_path):
+    ours = _tran_csv(PRECISION_NETLIST, tmp_path, "builtin", "drv", "env")
+    theirs = _tran_csv(PRECISION_NETLIST, tmp_path, "ngspice", "drv", "env")
+    assert ours["time_s"] == pytest.approx(theirs["time_s"])
+    for name in ("vdrv", "venv"):
+        nrmse = np.sqrt(np.mean((ours[name] - theirs[name]) ** 2)) / np.ptp(theirs[name])
+        assert nrmse < 0.01, name
+    assert theirs["vdrv"].min() > -2.0
+    plain = _tran_csv(DESIGNS / "slip_stage" / "slip_stage.cir", tmp_path, "ngspice", "env")
+    steady = theirs["time_s"] >= 40e-3
+    assert plain["venv"][steady].max() < 0.1 * theirs["venv"][steady].min()
+
+
 # ------------------------------------------------------------- accelerometer
 def test_accelerometer_corner():
     design = load_design(DESIGNS / "accelerometer_rc")

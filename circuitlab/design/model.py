@@ -20,7 +20,7 @@ from typing import Any
 from circuitlab.errors import DesignError, ValueParseError
 from circuitlab.expressions import Expression
 from circuitlab.netlist.circuit import Circuit
-from circuitlab.netlist.elements import Diode, OpAmp, SubcircuitInstance, VoltageSource
+from circuitlab.netlist.elements import Diode, OpAmp, Resistor, SubcircuitInstance, VoltageSource
 
 __all__ = [
     "Tolerance",
@@ -418,8 +418,15 @@ class Design:
         return tuple(e.name for e in self.circuit.elements if isinstance(e, OpAmp))
 
     def diode_names(self) -> tuple[str, ...]:
-        """Designators of the top-level diodes, in netlist order."""
-        return tuple(e.name for e in self.circuit.elements if isinstance(e, Diode))
+        """Designators of the top-level rectifier diodes, in netlist order.
+
+        A precision rectifier's clamp diode (from its op-amp's inverting input
+        to the op-amp output) only keeps the op-amp out of saturation while the
+        rectifier diode is off: it carries no signal to the envelope and is not
+        listed.
+        """
+        clamps = _clamp_diodes(self.circuit)
+        return tuple(e.name for e in self.circuit.elements if isinstance(e, Diode) and e.name not in clamps)
 
     # ---------------------------------------------------------- evaluation
     @cached_property
@@ -451,7 +458,8 @@ class Design:
         rectifier in every shipped design, so opening the diode changes
         nothing upstream of it, and the envelope node then only sees its own
         R and C.  A precision rectifier's diode (anode at an op-amp output,
-        cathode at that op-amp's inverting input) is replaced by a short when
+        cathode at that op-amp's inverting input, directly or through one
+        feedback resistor) is replaced by a short when
         ``conducting_precision`` is true: the loop then makes the envelope
         follow the signal, as it does while the diode conducts.
         """
@@ -469,16 +477,31 @@ class Design:
 
 
 def _precision_rectifiers(circuit: Circuit) -> dict[str, str]:
+    # a diode from an op-amp output whose cathode is that op-amp's inverting input (superdiode),
+    # or reaches it through one resistor (superdiode with a feedback diode across the op-amp: the
+    # resistor keeps the clamp loop from discharging the envelope)
     found = {}
     opamps = [e for e in circuit.elements if isinstance(e, OpAmp)]
+    feedback = {frozenset(n.lower() for n in e.nodes) for e in circuit.elements if isinstance(e, Resistor)}
     for element in circuit.elements:
         if not isinstance(element, Diode):
             continue
         anode, cathode = (n.lower() for n in element.nodes)
         for opamp in opamps:
             _inp, inn, out = (n.lower() for n in opamp.nodes)
-            if out == anode and inn == cathode:
+            if out == anode and (inn == cathode or frozenset((inn, cathode)) in feedback):
                 found[element.name] = opamp.name
+    return found
+
+
+def _clamp_diodes(circuit: Circuit) -> set[str]:
+    hosts = {circuit.element(name) for name in _precision_rectifiers(circuit).values()}
+    found = set()
+    for element in circuit.elements:
+        if isinstance(element, Diode):
+            anode, cathode = (n.lower() for n in element.nodes)
+            if any((anode, cathode) == (o.nodes[1].lower(), o.nodes[2].lower()) for o in hosts):
+                found.add(element.name)
     return found
 
 
@@ -493,10 +516,10 @@ def _linear_view(circuit: Circuit, *, conducting_precision: bool = True) -> Circ
     if not conducting_precision:
         # the op-amp of an opened precision rectifier drives nothing but its diode: drop it too
         # (left in place it would sit open-loop and make the matrices ill-conditioned)
-        for diode_name, opamp_name in all_precision.items():
+        for opamp_name in sorted(set(all_precision.values())):
             out = circuit.element(opamp_name).nodes[2].lower()
-            users = [e.name for e in circuit.elements if out in (n.lower() for n in e.nodes)]
-            if set(users) <= {diode_name, opamp_name}:
+            users = [e for e in circuit.elements if out in (n.lower() for n in e.nodes)]
+            if all(e.name == opamp_name or isinstance(e, Diode) for e in users):
                 dropped.add(opamp_name)
     elements = []
     for element in circuit.elements:
