@@ -328,6 +328,17 @@ class Design:
     values: Mapping[str, Any] = field(default_factory=dict)
     temperature: tuple[float, float] | None = None
 
+    @property
+    def input_files(self) -> tuple[Path, ...]:
+        """Every file the design was read from, resolved: ``design.toml``, the netlist and its includes.
+
+        The netlist's ``.include`` and ``PWL(file=...)`` files come from
+        :attr:`Circuit.input_files`; commands never write over any of them.
+        """
+        files = [Path(self.source).resolve(), Path(self.netlist_path).resolve()]
+        files += [path for path in self.circuit.input_files if path not in files]
+        return tuple(files)
+
     # -------------------------------------------------------------- edits
     def with_values(self, values: Mapping[str, Any] | None = None, /, **kwargs: Any) -> "Design":
         """A new design with element or ``.param`` values replaced (see :meth:`Circuit.with_values`)."""

@@ -5,6 +5,13 @@ Every file circuitlab writes goes through :func:`atomic_write_text` or
 destination folder, flushed, and moved over the target with :func:`os.replace`,
 so a reader never sees a half-written file and an interrupted run leaves the
 old file intact.  Both refuse to write onto one of the ``inputs`` of the run.
+
+Commands call :func:`check_output` on every output path before they compute
+anything: it refuses a path that is one of the run's input files (the main
+netlist, every ``.include`` file, ``PWL(file=...)`` data, ``design.toml``, a
+BOM; see :attr:`circuitlab.netlist.circuit.Circuit.input_files`) or that lies
+inside a design folder, comparing resolved paths (symbolic links and ``..``
+followed), with a one-line error.
 """
 
 from __future__ import annotations
@@ -16,7 +23,7 @@ from pathlib import Path
 
 from circuitlab.errors import CircuitlabError
 
-__all__ = ["atomic_write_text", "atomic_write_bytes", "same_file"]
+__all__ = ["atomic_write_text", "atomic_write_bytes", "same_file", "check_output", "is_inside"]
 
 PathLike = str | os.PathLike[str]
 
@@ -43,14 +50,82 @@ def same_file(first: PathLike, second: PathLike) -> bool:
     return Path(first).resolve() == Path(second).resolve()
 
 
-def _check_not_input(path: PathLike, inputs: Iterable[PathLike]) -> None:
+def is_inside(path: PathLike, folder: PathLike) -> bool:
+    """Return whether ``path`` is ``folder`` or lies inside it (after resolving links and ``..``).
+
+    Parameters
+    ----------
+    path, folder
+        Paths; they need not exist.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> is_inside("designs/slip_stage/../slip_stage/x.csv", "designs/slip_stage")
+    True
+    >>> is_inside("designs/lib/tl074.lib", "designs/slip_stage")
+    False
+    """
+    target = Path(path).expanduser().resolve()
+    base = Path(folder).expanduser().resolve()
+    return target == base or base in target.parents
+
+
+def check_output(path: PathLike | None, inputs: Iterable[PathLike | None] = (), *,
+                 folders: Iterable[PathLike | None] = (), what: str = "design folder") -> Path | None:
+    """Refuse an output path that would overwrite an input or write into a design folder.
+
+    Every command calls this on each of its output paths before it computes
+    anything (the atomic writers check ``inputs`` again when they write).
+
+    Parameters
+    ----------
+    path
+        The requested output path; ``None`` (no output asked for) passes.
+    inputs
+        Every file the run reads (``None`` entries are skipped).  The output
+        may not be the same file as any of them: resolved paths are compared,
+        so a symbolic link to an input or a path through ``..`` is refused too.
+    folders
+        Folders the output may not lie in (the design folder of a design
+        command; ``None`` entries are skipped).
+    what
+        What the folders are, for the message.
+
+    Returns
+    -------
+    pathlib.Path or None
+        ``path`` as a :class:`~pathlib.Path` (``None`` for ``None``).
+
+    Raises
+    ------
+    circuitlab.errors.CircuitlabError
+        One line naming the output path and the input file or folder.
+    """
+    if path is None:
+        return None
     for item in inputs:
-        if same_file(path, item):
+        if item is not None and same_file(path, item):
             raise CircuitlabError(
                 f"refusing to overwrite the input file {os.fspath(item)!s}; "
                 "choose another output path",
                 source=os.fspath(path),
             )
+    for folder in folders:
+        if folder is not None and is_inside(path, folder):
+            raise CircuitlabError(
+                f"refusing to write into the {what} {os.fspath(folder)!s}; "
+                "choose an output path outside it",
+                source=os.fspath(path),
+            )
+    return Path(path)
+
+
+def _check_not_input(path: PathLike, inputs: Iterable[PathLike]) -> None:
+    check_output(path, inputs)
 
 
 def atomic_write_bytes(path: PathLike, data: bytes, *, inputs: Iterable[PathLike] = ()) -> Path:

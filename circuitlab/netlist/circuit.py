@@ -163,6 +163,12 @@ class Circuit:
         Values set on subcircuit internals (``X1.R2``) by :meth:`with_values`.
     source
         The file the circuit was read from, if any (not part of equality).
+    input_files
+        Every file the circuit was read from, as resolved paths: the main
+        netlist, each ``.include`` file (nested ones too) and each
+        ``PWL(file=...)`` data file, in reading order (not part of equality,
+        so a written and re-read circuit still equals the original).  Commands
+        never write over these (:func:`circuitlab.io.files.check_output`).
     """
 
     title: str = "circuit"
@@ -173,6 +179,7 @@ class Circuit:
     directives: tuple[str, ...] = ()
     overrides: tuple[tuple[str, Expression], ...] = ()
     source: str | None = field(default=None, compare=False, repr=False)
+    input_files: tuple[Path, ...] = field(default=(), compare=False, repr=False)
 
     # ----------------------------------------------------------------- I/O
     @classmethod

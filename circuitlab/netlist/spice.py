@@ -350,6 +350,7 @@ class _Reader:
         self.directives: list[str] = []
         self.subcircuit_origins: dict[str, Origin] = {}
         self.param_origins: dict[str, Origin] = {}
+        self.files: list[Path] = []  # resolved .include files, in reading order
 
     def read(self, text: str, source: str) -> tuple[str, list[Element]]:
         title, lines = _logical_lines(text, source)
@@ -503,6 +504,8 @@ class _Reader:
             raise NetlistError(f".include {filename!r} is a folder, not a netlist file",
                                source=origin.source, line=origin.line)
         text = _decode(path.read_bytes(), str(path))
+        if path not in self.files:
+            self.files.append(path)
         if not text.strip():
             return []  # an empty file adds nothing (as in ngspice)
         return self._splice(_logical_lines(text, str(path), title=False)[1], depth + 1)
@@ -856,6 +859,9 @@ def read_spice(text_or_path: str | Path, *, name: str | None = None) -> Circuit:
     subcircuits = tuple(
         replace(s, elements=_resolve_opamps(list(s.elements), defined)) for s in reader.subcircuits
     )
+    main = [Path(source).resolve()] if not source.startswith("<") and Path(source).is_file() else []
+    files = main + [path for path in reader.files if path not in main]
+    files += [path for path in _pwl_files(elements, subcircuits, source) if path not in files]
     return Circuit(
         title=title,
         elements=_resolve_opamps(elements, defined),
@@ -864,7 +870,32 @@ def read_spice(text_or_path: str | Path, *, name: str | None = None) -> Circuit:
         models=tuple(m for m in reader.models if not _is_written_preset(m)),
         directives=tuple(reader.directives),
         source=source,
+        input_files=tuple(files),
     )
+
+
+def _pwl_files(elements, subcircuits, source: str) -> list[Path]:
+    """Resolved paths of the ``PWL(file=...)`` data files, found as the engines find them.
+
+    Next to the netlist first, then relative to the working folder
+    (see :func:`circuitlab.analysis.waveforms.compile_waveform`).
+    """
+    base = Path(source).resolve().parent if not source.startswith("<") and Path(source).is_file() else None
+    found: list[Path] = []
+    for element in [*elements, *(e for s in subcircuits for e in s.elements)]:
+        waveform = getattr(element, "waveform", None)
+        if waveform is None or waveform.function.upper() != "PWL":
+            continue
+        for key, value in waveform.options:
+            if key.lower() != "file":
+                continue
+            path = Path(value)
+            if not path.is_absolute() and base is not None:
+                candidate = base / path
+                if candidate.exists() or not path.exists():
+                    path = candidate
+            found.append(path.resolve())
+    return found
 
 
 # ----------------------------------------------------------------- writing

@@ -33,7 +33,11 @@ def run(args: argparse.Namespace) -> int:
     from circuitlab.analysis.ac import frequency_grid
 
     frequency_grid(args.fstart, args.fstop, args.ppd)  # one-line errors before any work
+    from circuitlab.io.files import check_output
+
     circuit = Circuit.from_spice(args.netlist)
+    inputs = circuit.input_files or (args.netlist,)
+    check_output(args.output, inputs)
     if args.engine == "ngspice":
         import math
 
@@ -55,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
     if args.output:
         from circuitlab.io.files import atomic_write_text
 
-        atomic_write_text(args.output, result.to_csv(), inputs=[args.netlist])
+        atomic_write_text(args.output, result.to_csv(), inputs=inputs)
     else:
         print(result.to_csv(), end="")
     return 0

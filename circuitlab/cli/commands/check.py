@@ -35,7 +35,11 @@ def run(args: argparse.Namespace) -> int:
     from circuitlab.checks import run_checks
     from circuitlab.design import load_design
 
+    from circuitlab.io.files import check_output
+
     design = load_design(args.design)
+    inputs = design.input_files
+    check_output(args.output, inputs, folders=[design.folder])
     values = parse_assignments(args.set)
     if values:
         design = design.with_values(values)
@@ -49,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         if args.output:
             from circuitlab.io.files import atomic_write_text
 
-            atomic_write_text(args.output, text, inputs=[design.source, design.netlist_path])
+            atomic_write_text(args.output, text, inputs=inputs)
         if args.json:
             print(text, end="")
     if not args.json:

@@ -26,7 +26,11 @@ def run(args: argparse.Namespace) -> int:
 
     from circuitlab.netlist.circuit import Circuit
 
+    from circuitlab.io.files import check_output
+
     circuit = Circuit.from_spice(args.netlist)
+    inputs = circuit.input_files or (args.netlist,)
+    check_output(args.output, inputs)
     if args.engine == "ngspice":
         from circuitlab.analysis.ngspice import ngspice_dc
 
@@ -36,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
 
         result = dc_sweep(circuit, sweep=args.sweep, nodes=args.nodes)
     if args.output:
-        result.to_csv(args.output, inputs=[args.netlist])
+        result.to_csv(args.output, inputs=inputs)
     else:
         sys.stdout.write(result.to_csv())
     return 0

@@ -81,7 +81,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     rw.add_argument("--design", help="use DC operating points of this design folder or netlist instead")
     rw.add_argument("--rw-param", default="RW", help="element or .param holding Rw in --design (default RW)")
     rw.add_argument("--force-param", default="F", help=".param holding the force in --design (default F)")
-    rw.add_argument("--node", default="out", help="output node in --design (default out)")
+    rw.add_argument("--node", help="output node in --design (default: the design's [io] output, "
+                                   "else out)")
     rw.add_argument("--plot", metavar="FILE", help="write the Vout(F) family as PNG or SVG")
 
     for name, help_text in (("highpass", "first-order RC high-pass: R1 (and C1) for a cut-off fc"),
@@ -99,40 +100,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         stage.add_argument("--tol-c", type=_tolerance, default=0.05, help="capacitor tolerance (default 5%%)")
 
 
-def _design_inputs(path: str) -> list:
-    """The files ``--design`` reads: the netlist and, for a folder, its design.toml (never overwritten)."""
+def _load_design(path: str):
+    """``(circuit, node, input files, design folder)`` of ``--design``.
+
+    A design folder (or its ``design.toml``) is loaded with
+    :func:`circuitlab.design.load_design`: the netlist ``[design] netlist``
+    names, the output node ``[io] output`` unless ``--node`` is given.  Anything
+    else is read as a netlist (no design folder).
+    """
     from pathlib import Path
 
     target = Path(path)
-    if not target.is_dir():
-        return [target]
-    netlists = sorted(target.glob("*.cir"))
-    return [target / "design.toml", *netlists]
+    if target.is_dir() or target.suffix.lower() == ".toml":
+        from circuitlab.design import load_design
 
-
-def _design_circuit(path: str):
-    from pathlib import Path
-
+        design = load_design(target)
+        return design.circuit, design.io.output, design.input_files, design.folder
     from circuitlab.netlist.circuit import Circuit
 
-    target = Path(path)
-    if target.is_dir():
-        netlists = sorted(target.glob("*.cir"))
-        preferred = target / f"{target.name}.cir"
-        netlist = preferred if preferred.exists() else (netlists[0] if netlists else None)
-        if netlist is None:
-            from circuitlab.errors import DesignError
-
-            raise DesignError(f"no .cir netlist in design folder {target}")
-        target = netlist
-    return Circuit.from_spice(target)
+    circuit = Circuit.from_spice(target)
+    return circuit, None, circuit.input_files or (target,), None
 
 
-def _run_rw(args: argparse.Namespace):
+def _run_rw(args: argparse.Namespace, loaded=None):
     from circuitlab.explore import BridgeLaw, explore_rw
     from circuitlab.errors import AnalysisError
 
-    circuit = _design_circuit(args.design) if args.design else None
+    circuit, design_node = (loaded[0], loaded[1]) if loaded is not None else (None, None)
+    node = args.node or design_node or "out"
     law = None
     if circuit is None:
         if args.a is not None or args.b is not None:
@@ -147,13 +142,12 @@ def _run_rw(args: argparse.Namespace):
             law = BridgeLaw.from_table_row(object_name.strip(), sensor.strip(), gain=args.gain)
     result = explore_rw(series=args.series, rw_range=args.rw_range, force_range=args.force,
                         split_force=args.split, bands=args.bands, figure_of_merit=args.fom, lsb=args.lsb,
-                        law=law, circuit=circuit, node=args.node, force_param=args.force_param,
+                        law=law, circuit=circuit, node=node, force_param=args.force_param,
                         rw_param=args.rw_param)
     if args.plot:
         from circuitlab.figures import rw_family_figure, save_figure
 
-        inputs = _design_inputs(args.design) if args.design else []
-        save_figure(rw_family_figure(result), args.plot, inputs=inputs)
+        save_figure(rw_family_figure(result), args.plot, inputs=loaded[2] if loaded is not None else ())
     return result
 
 
@@ -175,12 +169,18 @@ def run(args: argparse.Namespace) -> int:
         from circuitlab.errors import AnalysisError
 
         raise AnalysisError("--top must be >= 1")
+    from circuitlab.io.files import check_output
+
+    loaded = _load_design(args.design) if getattr(args, "design", None) else None
+    inputs = loaded[2] if loaded is not None else ()
+    folders = [loaded[3]] if loaded is not None and loaded[3] is not None else []
+    for output in (args.csv, getattr(args, "plot", None)):
+        check_output(output, inputs, folders=folders)
     print(f"circuitlab explore {args.target}: searching {args.series} ...", file=sys.stderr)
-    result = _run_rw(args) if args.target == "rw" else _run_stage(args)
+    result = _run_rw(args, loaded) if args.target == "rw" else _run_stage(args)
     if args.csv:
         from circuitlab.io.files import atomic_write_text
 
-        inputs = _design_inputs(args.design) if getattr(args, "design", None) else []
         atomic_write_text(args.csv, result.to_csv(), inputs=inputs)
     if args.json:
         data = result.to_dict(top=args.top) if args.target == "rw" else result.to_dict()

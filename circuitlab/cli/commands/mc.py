@@ -149,11 +149,11 @@ def load_problem(args: argparse.Namespace) -> Problem:
         design = load_design(path)
         circuit = design.circuit
         node = args.node or design.io.output
-        inputs = [design.source, design.netlist_path]
+        inputs = list(design.input_files)
     else:
         circuit = Circuit.from_spice(path)
         node = args.node
-        inputs = [path]
+        inputs = list(circuit.input_files or (path,))
     settings = {}
     for text in args.at:
         name, separator, value = text.partition("=")
@@ -204,7 +204,10 @@ def run(args: argparse.Namespace) -> int:
         raise CircuitlabError(f"--n must be positive (got {args.n})")
     if args.workers < 1:
         raise CircuitlabError(f"--workers must be positive (got {args.workers})")
+    from circuitlab.io.files import check_output
+
     circuit, node, tolerances, inputs, design, settings = load_problem(args)
+    check_output(args.output, inputs, folders=[design.folder] if design is not None else [])
     metric = build_metric(args, node)
     spec, metric, ideal_opamps, limits, notes = resolve_limits(args, design, metric, settings)
     bar = None

@@ -164,14 +164,10 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from circuitlab.dsp.pipeline import SlipDetection, SlipPipeline
-    from circuitlab.errors import CircuitlabError
-    from circuitlab.io.files import atomic_write_text, same_file
+    from circuitlab.io.files import atomic_write_text, check_output
     from circuitlab.io.recordings import read_recording
 
-    if same_file(args.output, args.input):
-        raise CircuitlabError(
-            f"refusing to overwrite the input file {args.input}; choose another output path"
-        )
+    check_output(args.output, [args.input])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         config = _config(args)

@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--protocol", choices=("fsr", "mems"), default="fsr",
                         help="trial protocol (default fsr: the analog stage's use case)")
     parser.add_argument("--trials", type=int, metavar="N",
-                        help="scoring trials per set (default 6 for fsr, 2 for mems)")
+                        help="scoring trials per set (default 20 for fsr, 4 for mems; TPR and delays get 95 %% intervals)")
     parser.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     parser.add_argument("--calibration-trials", type=int, metavar="N",
                         help="calibration trials per set (default 3 for fsr, 1 for mems)")
@@ -53,7 +53,14 @@ def run(args: argparse.Namespace) -> int:
     if not os.path.isdir(parent):
         raise CircuitlabError(f"the folder {parent} that should hold the output folder does not exist",
                               source=args.output)
-    n_trials = args.trials if args.trials is not None else (6 if args.protocol == "fsr" else 2)
+    inputs: tuple = ()
+    if args.netlist:
+        from circuitlab.io.files import check_output
+        from circuitlab.netlist.circuit import Circuit
+
+        inputs = Circuit.from_spice(args.netlist).input_files or (args.netlist,)
+        check_output(args.output, inputs)
+    n_trials = args.trials if args.trials is not None else (20 if args.protocol == "fsr" else 4)
     stage = slip_stage(args.netlist) if args.netlist else None
     started = time.perf_counter()
     interactive = sys.stderr.isatty()
@@ -71,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         calibration_trials=args.calibration_trials, internal_rate=args.internal_rate,
         stage=stage, margin=args.margin, analog_engine=args.analog_engine, progress=progress,
     )
-    written = result.write(args.output, inputs=[args.netlist] if args.netlist else [])
+    written = result.write(args.output, inputs=inputs)
     print(result.table_markdown())
     print()
     print(result.thesis_markdown())

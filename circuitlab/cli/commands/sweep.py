@@ -45,13 +45,17 @@ def run(args: argparse.Namespace) -> int:
     if args.points < 1:
         raise CircuitlabError(f"--points must be >= 1 (got {args.points})")
     axes = [SweepAxis.parse(text) for text in args.param]
+    from circuitlab.io.files import check_output
+
     target = Path(args.design)
-    inputs: list[Path] = []
+    inputs: tuple[Path, ...] = ()
+    folders: list[Path] = []
     if target.is_dir() or target.suffix.lower() == ".toml":
         from circuitlab.design import load_design
 
         design = load_design(target)
-        inputs = [design.source, design.netlist_path]
+        inputs = design.input_files
+        folders = [design.folder]
         circuit = design.linear_circuit()
         node = args.node or design.io.output
         analysis = args.analysis or design.io.analysis
@@ -61,10 +65,12 @@ def run(args: argparse.Namespace) -> int:
         from circuitlab.netlist.circuit import Circuit
 
         circuit = Circuit.from_spice(target)
-        inputs = [target]
+        inputs = circuit.input_files or (target,)
         if not args.node:
             raise CircuitlabError("--node is required when sweeping a plain netlist")
         node, analysis, source, dc_param, dc_range = args.node, args.analysis or "ac", None, None, None
+    for output in (args.output, args.plot):
+        check_output(output, inputs, folders=folders)
     if analysis == "ac":
         if not axes:
             raise CircuitlabError("give at least one --param NAME=start:stop:points[:log]")

@@ -52,7 +52,11 @@ def run(args: argparse.Namespace) -> int:
     from circuitlab.errors import AnalysisError, CircuitlabError
     from circuitlab.netlist.circuit import Circuit
 
+    from circuitlab.io.files import check_output
+
     circuit = Circuit.from_spice(args.netlist)
+    inputs = circuit.input_files or (args.netlist,)
+    check_output(args.output, inputs)
     try:
         card = parse_tran_directive(circuit.directives)
     except CircuitlabError as error:  # a malformed .tran card: name its file and line
@@ -98,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
         # (its first is at step/100), where the first sample is held
         result = result.resample(step, start=start, stop=stop)
     if args.output:
-        result.to_csv(args.output, inputs=[args.netlist])
+        result.to_csv(args.output, inputs=inputs)
     else:
         sys.stdout.write(result.to_csv())
     return 0

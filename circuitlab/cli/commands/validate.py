@@ -24,14 +24,17 @@ def run(args: argparse.Namespace) -> int:
     from circuitlab.design import load_design
     from circuitlab.io.bom import read_bom
 
+    from circuitlab.io.files import check_output
+
     design = load_design(args.design)
+    inputs = (*design.input_files, args.bom)
+    check_output(args.output, inputs, folders=[design.folder])
     bom = read_bom(args.bom)
     report = validate_bom(design, bom, ignore=args.ignore)
     if args.output:
         from circuitlab.io.files import atomic_write_text
 
-        atomic_write_text(args.output, report.to_json() + "\n",
-                          inputs=[design.source, design.netlist_path, args.bom])
+        atomic_write_text(args.output, report.to_json() + "\n", inputs=inputs)
     if args.json:
         print(report.to_json())
     else:
