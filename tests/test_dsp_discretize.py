@@ -481,3 +481,37 @@ def test_matched_gain_not_inflated_when_corners_exceed_nyquist():
     assert filt.gain_frequency <= 500.0
     h_match = filt.frequency_response([filt.gain_frequency])[0]
     assert abs(h_match) == pytest.approx(abs(analog_frequency_response(z, p, k, [filt.gain_frequency])[0]), rel=1e-12)
+
+
+def _slip_stage_with_opamp_poles():
+    z, p, k = slip_stage_zpk()
+    gbw = 2 * np.pi * 3e6
+    p = np.concatenate([p, [-gbw / 67.67, -gbw * 6.3]])
+    return z, p, k * (gbw / 67.67) * gbw * 6.3
+
+
+def test_matched_gain_sign_follows_the_low_frequency_asymptote():
+    """Regression: the slip stage with op-amp poles at 2 kHz got k = -2.91 (the sign
+    closest in phase at the 500 Hz matching frequency, next to corners above Nyquist),
+    i.e. 179.7 deg of phase error at 1 Hz.  The sign now comes from the real-valued
+    low-frequency asymptote c*s^m; at 100 kHz (faithful) nothing changes."""
+    z, p, k = _slip_stage_with_opamp_poles()
+    for fs in (2_000.0, 100_000.0):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NumericalWarning)
+            filt = discretize(z, p, k, fs, method="matched")
+        assert filt.k > 0
+        assert any("low-frequency asymptote" in note for note in filt.notes), filt.notes
+        f_match = filt.gain_frequency
+        # magnitude still matched at the matching frequency
+        assert abs(filt.frequency_response([f_match])[0]) == pytest.approx(
+            abs(analog_frequency_response(z, p, k, [f_match])[0]), rel=1e-12)
+        ratio = filt.frequency_response([1.0])[0] / analog_frequency_response(z, p, k, [1.0])[0]
+        assert abs(math.degrees(np.angle(ratio))) < 30.0
+        if fs == 100_000.0:
+            # the old rule (sign of the smallest phase error at f_match) agrees here
+            analog = analog_frequency_response(z, p, k, [f_match])[0]
+            unit = filt.frequency_response([f_match])[0] / filt.k
+            old_k = math.copysign(abs(analog / unit), (analog / unit).real)
+            assert filt.k == pytest.approx(old_k, rel=1e-9)
+            assert filt.k == pytest.approx(15.516662996922637, rel=1e-9)

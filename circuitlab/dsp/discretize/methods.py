@@ -163,10 +163,59 @@ def _matched(zeros, poles, gain, fs, gain_frequency, matched_delay):
         unit = _discrete_response(zd, pd, 1.0, np.array([-1.0 + 0j]))[0]
         k = float(math.copysign(abs(ratio), gain * unit.real))
     else:
-        # magnitude matched; the sign that minimizes the phase error there
-        k = float(math.copysign(abs(ratio), ratio.real if ratio.real != 0 else 1.0))
+        # magnitude matched there; the sign from where both responses are real
+        sign = _low_frequency_sign(zeros, poles, gain, zd, pd)
+        if sign is None:  # not a real-coefficient system: the sign closest in phase there
+            sign = ratio.real if ratio.real != 0 else 1.0
+            sign_note = "sign: the smaller phase error there (complex-coefficient system)"
+        else:
+            sign_note = "sign: the analog low-frequency asymptote c*s^m, real for a real system"
+        k = float(math.copysign(abs(ratio), sign))
+        notes.append(f"gain matched at {_format_hz(f_match)} Hz ({reason}); {sign_note}")
+        return zd, pd, k, notes, f_match
     notes.append(f"gain matched at {_format_hz(f_match)} Hz ({reason})")
     return zd, pd, k, notes, f_match
+
+
+def _is_real_system(roots: np.ndarray) -> bool:
+    roots = np.asarray(roots, dtype=complex)
+    if roots.size == 0:
+        return True
+    scale = max(1.0, float(np.max(np.abs(roots))))
+    return bool(np.allclose(np.sort_complex(roots), np.sort_complex(roots.conj()),
+                            rtol=1e-9, atol=1e-12 * scale))
+
+
+def _low_frequency_sign(zeros, poles, gain, zd, pd) -> float | None:
+    """Sign of the gain that makes the discrete response agree with the analog
+    one as f -> 0, or None for a complex-coefficient system.
+
+    Near s = 0 the analog response is ``c * s**m`` (``m`` = zeros minus poles at
+    the origin) with ``c = gain * prod(-z) / prod(-p)`` over the other roots,
+    real for a real system; the matched mapping ``z = exp(s T)`` turns
+    ``s**m`` into ``((z - 1) / T)**m`` and the other factors into
+    ``prod(1 - zd) / prod(1 - pd)``, also real.  Matching the sign there keeps
+    the low-frequency phase right even when the magnitude is matched near a
+    corner above Nyquist (the old rule -- the sign closest in phase at the
+    matching frequency -- gave k < 0 and 180 deg of phase error at 1 Hz for the
+    slip stage with op-amp poles at 2 kHz).
+    """
+    if not (_is_real_system(zeros) and _is_real_system(poles)):
+        return None
+    analog = complex(gain)
+    for root in zeros[zeros != 0]:
+        analog *= -root
+    for root in poles[poles != 0]:
+        analog /= -root
+    discrete = 1.0 + 0j
+    for root in zd[zd != 1.0]:
+        discrete *= 1.0 - root
+    for root in pd[pd != 1.0]:
+        discrete /= 1.0 - root
+    product = analog.real * discrete.real
+    if not math.isfinite(product) or product == 0.0:
+        return None
+    return 1.0 if product > 0 else -1.0
 
 
 def _response_peak_frequency(zeros, poles, gain, fs) -> float:
