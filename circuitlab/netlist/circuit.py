@@ -266,6 +266,8 @@ class Circuit:
             expression = _as_expression(raw, key)
             if "." in key:
                 self._check_path(key)
+                if key.rpartition(".")[2][:1].upper() in _POSITIVE_LETTERS:
+                    _check_positive(key, raw, expression)
                 overrides[key] = expression
                 continue
             index = next((i for i, e in enumerate(elements) if e.name.lower() == key.lower()), None)
@@ -273,6 +275,8 @@ class Circuit:
                 element = elements[index]
                 if element.primary_field is None:
                     raise NetlistError(f"element {element.name} has no single value to set")
+                if element.letter in _POSITIVE_LETTERS:
+                    _check_positive(element.name, raw, expression)
                 elements[index] = replace(element, **{element.primary_field: expression})
                 continue
             pindex = next((i for i, (n, _) in enumerate(params) if n.lower() == key.lower()), None)
@@ -314,11 +318,42 @@ class Circuit:
         return flatten_circuit(self, dict(values or {}), domain=domain, check=check)
 
 
+_POSITIVE_LETTERS = frozenset("RCL")
+
+
+def _check_positive(name: str, raw: Any, expression: Expression) -> None:
+    """Refuse a non-positive or non-finite resistance, capacitance or inductance set by value.
+
+    Only values that are numbers by themselves are checked (an expression of
+    ``.param`` names is evaluated later, where its value is known).
+    """
+    import math
+
+    if not expression.is_constant:
+        if {n.lower() for n in expression.names()} <= {"inf", "infinity", "nan"}:  # --set R4=inf
+            value = math.nan
+        else:
+            return
+    else:
+        try:
+            value = float(expression.evaluate())
+        except (TypeError, ValueError, ArithmeticError, NetlistError, ValueParseError):
+            return
+    if not (math.isfinite(value) and value > 0):
+        kind = {"R": "resistance", "C": "capacitance", "L": "inductance"}[name.rpartition(".")[2][0].upper()]
+        shown = raw if isinstance(raw, str) else f"{value:g}"
+        raise NetlistError(f"cannot set the {kind} to {shown}: it must be a positive, finite value",
+                           element=name)
+
+
 def _as_expression(raw: Any, key: str) -> Expression:
     if isinstance(raw, Expression):
         return raw
     if isinstance(raw, (int, float)):
-        return Expression.constant(float(raw))
+        try:
+            return Expression.constant(float(raw))
+        except ValueParseError as error:
+            raise error.located(element=key) from None
     if isinstance(raw, str):
         try:
             return Expression.parse(raw)
