@@ -617,6 +617,12 @@ def _parts_section(ctx: _Context, data: Any) -> Parts:
         if circuit.model(element.model) is None:
             raise ctx.error(_where("parts.diodes", name), f"the netlist has no .model {element.model} for {name}",
                             table="parts.diodes", key=name)
+        model_part = _diode_part_of_model(element.model)
+        if model_part is not None and not _same_diode(part, model_part):
+            raise ctx.error(_where("parts.diodes", name),
+                            f"{part!r} contradicts the netlist: {name} uses .model {element.model} (a {model_part}); "
+                            f"name the part the model describes, or give {name} a {part} model",
+                            table="parts.diodes", key=name)
         diodes[element.name] = part
     off_board = _string_list(ctx, table, "off_board", data["off_board"]) if "off_board" in data else ()
     for name in off_board:
@@ -665,9 +671,56 @@ def _fsr_part(ctx: _Context, data: Any) -> FsrPart:
     if force_param.lower() not in _params(circuit):  # type: ignore[union-attr]
         raise ctx.error(_where(table, "force_param"), f"no .param {force_param!r} in the netlist",
                         table=table, key="force_param")
+    if not _depends_on(circuit, found.value, force_param):  # type: ignore[arg-type]
+        raise ctx.error(_where(table, "element"),
+                        f"{found.name}'s value {_value_text(found.value)} does not depend on force_param "
+                        f"{force_param!r}: name the force-dependent FSR resistor (its value e.g. "
+                        f"{{pow(10, A*log10({force_param}) + B)}})", table=table, key="element")
     max_force = _number(ctx, table, "max_force_n", data["max_force_n"], positive=True) if "max_force_n" in data else None
     return FsrPart(element=found.name, sensor=sensor, active_area_cm2=area, force_param=force_param,  # type: ignore[arg-type]
                    max_force_n=max_force)
+
+
+def _value_text(expression: Any) -> str:
+    text = getattr(expression, "text", None) or str(expression)
+    return text if text.startswith("{") or getattr(expression, "is_constant", False) else f"{{{text}}}"
+
+
+def _depends_on(circuit: Circuit, expression: Any, name: str) -> bool:
+    """Whether ``expression`` refers to the ``.param`` ``name``, directly or through other ``.param`` lines."""
+    if expression is None or not hasattr(expression, "names"):
+        return False
+    seen: set[str] = set()
+    pending = [n.lower() for n in expression.names()]
+    while pending:
+        current = pending.pop()
+        if current == name.lower():
+            return True
+        if current in seen:
+            continue
+        seen.add(current)
+        definition = circuit.param(current)
+        if definition is not None and hasattr(definition, "names"):
+            pending += [n.lower() for n in definition.names()]
+    return False
+
+
+_DIODE_PART = re.compile(r"\d?[A-Z]{1,4}\d{2,}[A-Z0-9]*")
+
+
+def _diode_part_of_model(model_name: str) -> str | None:
+    """The part number a diode ``.model`` name spells (``D1N4148`` -> ``1N4148``), or ``None`` (``DMOD``)."""
+    name = re.sub(r"[\s_\-]", "", model_name.upper())
+    if re.match(r"^D\d", name):  # the SPICE habit of prefixing D: D1N4148, D1N4007
+        name = name[1:]
+    match = _DIODE_PART.fullmatch(name)
+    return match.group(0) if match else None
+
+
+def _same_diode(part: str, model_part: str) -> bool:
+    norm = re.sub(r"[\s_\-]", "", part.upper())
+    # a suffix names a package or grade of the same die (1N4148W, 1N4148WS, BAT54S)
+    return norm.startswith(model_part) or model_part.startswith(norm)
 
 
 def _series_section(ctx: _Context, data: Any) -> dict[str, str]:
@@ -721,16 +774,77 @@ def _checks_section(ctx: _Context, data: Any) -> ChecksConfig:
         allowed = tuple(CHECK_OPTIONS[key])
         _check_keys(ctx, f"{table}.{key}", value, allowed)
         options[key] = {name: _number(ctx, f"{table}.{key}", name, raw) for name, raw in value.items()}
+        _check_option_ranges(ctx, key, options[key])
+    if run is not None and not run:
+        raise ctx.error(_where(table, "run"), "run = [] runs no check (leave run out to run every applicable check)",
+                        table=table, key="run")
+    both = [c for c in skip if run is not None and c in run]
+    if both:
+        raise ctx.error(_where(table, "skip"), f"{', '.join(repr(c) for c in both)} is both in run and in skip "
+                        "(name a check in one of them)", table=table, key="skip")
     return ChecksConfig(run=run, skip=skip, options=options)
 
 
+#: allowed range of every check option: (low, low inclusive, high, high inclusive); None is unbounded
+CHECK_OPTION_RANGES: dict[str, dict[str, tuple[float | None, bool, float | None, bool]]] = {
+    "gbw": {"max_gain_error_db": (0.0, False, None, False)},
+    "slew": {"warn_fraction": (0.0, False, 1.0, True)},
+    "output-swing": {"min_headroom_v": (0.0, True, None, False)},
+    "common-mode": {"min_margin_v": (0.0, True, None, False)},
+    "diode-drop": {"warn_loss": (0.0, False, 1.0, True), "fail_loss": (0.0, False, 1.0, True),
+                   "temperature_c": (-273.15, False, None, False)},
+    "anti-alias": {"min_attenuation_db": (0.0, False, None, False)},
+    "nyquist": {"near_fraction": (0.0, False, 1.0, True)},
+    "e-series": {"rtol": (0.0, False, 1.0, False)},
+    "fsr-current": {"limit_ma_per_cm2": (0.0, False, None, False)},
+    "power": {"derating": (0.0, False, 1.0, True)},
+}
+
+
+def _describe_range(low: float | None, low_in: bool, high: float | None, high_in: bool) -> str:
+    if low is not None and high is not None:
+        return f"{'>=' if low_in else '>'} {low:g} and {'<=' if high_in else '<'} {high:g}"
+    if low is not None:
+        return f"{'>=' if low_in else '>'} {low:g}"
+    return f"{'<=' if high_in else '<'} {high:g}"
+
+
+def _check_option_ranges(ctx: _Context, check_id: str, given: dict[str, float]) -> None:
+    table = f"checks.{check_id}"
+    for name, value in given.items():
+        bounds = CHECK_OPTION_RANGES.get(check_id, {}).get(name)
+        if bounds is None:
+            continue
+        low, low_in, high, high_in = bounds
+        too_low = low is not None and (value < low or (value == low and not low_in))
+        too_high = high is not None and (value > high or (value == high and not high_in))
+        if too_low or too_high:
+            raise ctx.error(_where(table, name), f"expected a number {_describe_range(low, low_in, high, high_in)}, "
+                            f"got {value:g}", table=table, key=name)
+    if check_id == "diode-drop" and ("warn_loss" in given or "fail_loss" in given):
+        effective = {**CHECK_OPTIONS[check_id], **given}
+        if effective["warn_loss"] > effective["fail_loss"]:
+            key = "warn_loss" if "warn_loss" in given else "fail_loss"
+            raise ctx.error(_where(table, key), f"warn_loss ({effective['warn_loss']:g}) must not exceed fail_loss "
+                            f"({effective['fail_loss']:g}): a loss would fail before it warns", table=table, key=key)
+
+
 # ------------------------------------------------------------------- loading
+#: file suffixes of SPICE netlists (a design is a folder or its design.toml, not its netlist)
+NETLIST_SUFFIXES = (".cir", ".sp", ".spi", ".spice", ".net", ".ckt", ".lib", ".inc", ".mod")
+
+
 def _locate(path: str | Path) -> Path:
     path = Path(path)
     if path.is_dir():
         path = path / DESIGN_FILE
     if not path.exists():
         raise DesignError("design file not found (give a design folder or its design.toml)", source=str(path))
+    if path.is_file() and path.suffix.lower() in NETLIST_SUFFIXES:
+        folder = path.parent
+        hint = (f" (its design is {folder / DESIGN_FILE})" if (folder / DESIGN_FILE).is_file() else "")
+        raise DesignError(f"expects a design folder or design.toml; {path.name} is a netlist{hint}",
+                          source=str(path))
     return path
 
 
