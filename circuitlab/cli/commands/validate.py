@@ -1,8 +1,10 @@
 """``circuitlab validate DESIGN --bom BOM.csv``: check a PCB's component values against its design.
 
-Exit status 0 when the BOM introduces no failure, 1 when it does (a missed
-specification target, a check that now fails, a wrong part), 2 on a bad
-BOM (unknown or duplicate designators, missing parts, unreadable values).
+Exit status 0 when the PCB matches the design and every check passes on its
+values; 1 when the BOM causes a failure (a missed specification target, a
+check that now fails, a failing check made worse, a wrong part); 2 on a bad
+BOM (unknown or duplicate designators, missing parts, unreadable values or
+units); 3 when the PCB matches the design but the design itself fails.
 """
 
 from __future__ import annotations
