@@ -218,3 +218,36 @@ def test_cli_writes_the_folder(tmp_path: Path) -> None:
     bad = subprocess.run([sys.executable, "-m", "circuitlab", "slip-compare", "-o", str(blocker)], env=env,
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "not a folder" in bad.stderr
+
+
+def test_intervals_and_on_at_slip_start(comparison) -> None:  # noqa: ANN001
+    from circuitlab.dsp.compare.result import wilson_interval
+
+    for s in comparison.summaries:
+        mine = [o for o in comparison.outcomes if o.detector == s.detector and o.trial_set == s.trial_set]
+        assert s.n_on_at_slip_start == sum(o.on_at_slip_start for o in mine)
+        # Wilson score interval, recomputed by hand (z = 1.96)
+        n, p, z = len(mine), s.n_detected / len(mine), 1.959963984540054
+        centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+        half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+        assert (s.tpr_ci_low, s.tpr_ci_high) == pytest.approx((max(0, centre - half), min(1, centre + half)))
+        if s.n_detected >= 2:
+            delays = [o.delay_s * 1e3 for o in mine if o.detected]
+            assert min(delays) <= s.mean_delay_ci_low_ms <= s.mean_delay_ms <= s.mean_delay_ci_high_ms <= max(delays)
+        else:
+            assert math.isnan(s.mean_delay_ci_low_ms)
+    assert wilson_interval(0, 20) == pytest.approx((0.0, 0.16113), abs=1e-4)
+    assert "ON at slip start" in comparison.table_markdown() and "[95 % CI]" in comparison.table_markdown()
+
+
+def test_band_stop_variant_removes_the_low_band_stop() -> None:
+    from circuitlab.dsp.compare import band_stop_variant
+
+    detectors = (DetectorSpec("digital", "a", "preset", calibrated=False), band_stop_variant())
+    result = compare_slip_detection(n_trials=1, calibration_trials=1, seed=2, detectors=detectors)
+    assert result.thresholds["digital-no-lowstop"] == 0.5
+    # the variant's envelope settles sooner after contact: fewer false positives on every trial
+    for a, b in zip(*[[o for o in result.outcomes if o.detector == label] for label in ("digital", "digital-no-lowstop")]):
+        assert b.false_positive_percent < a.false_positive_percent
+    with pytest.raises(SpecificationError, match="out of range"):
+        compare_slip_detection(n_trials=1, detectors=(DetectorSpec("x", "a", "x", drop_band_stops=(7,)),))

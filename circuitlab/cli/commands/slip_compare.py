@@ -32,6 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--margin", type=float, default=1.5,
                         help="threshold = margin x largest non-slip window mean in calibration (1.5)")
     parser.add_argument("--netlist", help="slip-stage netlist (default: brief sec. 3 values, TL074, 1N4148)")
+    parser.add_argument("--digital-variant", action="store_true",
+                        help="also score 'digital-no-lowstop': the digital preset without its low band-stop "
+                             "(1-9 Hz for fsr), whose slow pole keeps the decision ON after contact "
+                             "(a variant for comparison, not the thesis preset)")
     parser.add_argument("--analog-engine", choices=("discrete", "tran"), default="discrete",
                         help="analog simulation: Tustin equivalent + diode/RC model (default, ~0.1 s/trial) "
                              "or the whole netlist in the transient engine (~10 s/trial)")
@@ -73,8 +77,15 @@ def run(args: argparse.Namespace) -> int:
         else:
             print(text, file=sys.stderr, flush=True)
 
+    detectors = None
+    if args.digital_variant:
+        from circuitlab.dsp.blocks import slip_stage as _default_stage
+        from circuitlab.dsp.compare import band_stop_variant, default_detectors
+        from circuitlab.dsp.presets import preset
+
+        detectors = default_detectors(stage or _default_stage(), preset(args.protocol).fs) + (band_stop_variant(),)
     result = compare_slip_detection(
-        protocol=args.protocol, n_trials=n_trials, seed=args.seed,
+        protocol=args.protocol, n_trials=n_trials, seed=args.seed, detectors=detectors,
         calibration_trials=args.calibration_trials, internal_rate=args.internal_rate,
         stage=stage, margin=args.margin, analog_engine=args.analog_engine, progress=progress,
     )

@@ -93,6 +93,7 @@ Every public name is importable from ``circuitlab.dsp.compare``.
 from circuitlab.dsp.compare.protocol import (
     THESIS_FIGURES,
     DetectorSpec,
+    band_stop_variant,
     default_detectors,
     trial_sets,
 )
@@ -121,6 +122,7 @@ __all__ = [
     "SetSummary",
     "SlipComparison",
     "compare_slip_detection",
+    "band_stop_variant",
     "default_detectors",
     "trial_sets",
 ]

@@ -102,10 +102,11 @@ def _render_trial(
     protocol: str, trial_set: str, set_kwargs: Mapping[str, Any], index: int, seed: int, *,
     stage: SlipStage, precision: SlipStage, detectors: Sequence[DetectorSpec], internal_rate: float,
     factor: int, fs_daq: float, digital_pipeline: Any, c2d_filters: Mapping[str, Any],
-    keep_example: bool, analog_engine: str = "discrete",
+    keep_example: bool, analog_engine: str = "discrete", variant_pipelines: Mapping[str, Any] | None = None,
 ) -> _Rendered:
     from circuitlab.dsp.trials import generate_trial
 
+    variant_pipelines = variant_pipelines or {}
     condition, condition_kwargs = _trial_condition(protocol, index)
     trial = generate_trial(protocol, seed=int(seed), fs=internal_rate, **set_kwargs, **condition_kwargs)
     daq = trial.subsample(factor)
@@ -116,6 +117,10 @@ def _render_trial(
     digital = digital_pipeline.run_batch(daq.signals, keep=("envelope",))
     envelopes["digital"] = np.asarray(digital.envelope)
     envelopes["digital-cal"] = envelopes["digital"]
+    for spec in detectors:
+        if spec.family == "a" and spec.drop_band_stops:
+            envelopes[spec.label] = np.asarray(
+                variant_pipelines[spec.label].run_batch(daq.signals, keep=("envelope",)).envelope)
 
     # (b) analog stage at the internal rate, envelope sampled at the DAQ rate
     with warnings.catch_warnings():

@@ -17,6 +17,7 @@ from circuitlab.errors import SpecificationError
 __all__ = [
     "THESIS_FIGURES",
     "DetectorSpec",
+    "band_stop_variant",
     "default_detectors",
     "trial_sets",
 ]
@@ -100,6 +101,11 @@ class DetectorSpec:
         ``"diode"`` or ``"precision"`` (families b, c).
     calibrated
         Threshold from the calibration rule (else the preset's).
+    drop_band_stops
+        Family a only: indices of the preset's band-stops to leave out (a
+        variant, not the thesis preset: ``(0,)`` removes the FSR preset's
+        1-9 Hz band-stop, whose slowest pole rings for ~0.7 s after contact;
+        see :func:`band_stop_variant`).
     """
 
     label: str
@@ -109,6 +115,18 @@ class DetectorSpec:
     prewarp: float | None = None
     rectifier: str = "diode"
     calibrated: bool = True
+    drop_band_stops: tuple[int, ...] = ()
+
+
+def band_stop_variant() -> DetectorSpec:
+    """The digital preset without its first (low) band-stop, preset threshold.
+
+    Not a default detector: add it with ``detectors=default_detectors(...) +
+    (band_stop_variant(),)`` or ``circuitlab slip-compare --digital-variant``.
+    """
+    return DetectorSpec("digital-no-lowstop", "a",
+                        "digital pipeline without the preset's first (low) band-stop, preset threshold "
+                        "(variant, not the thesis preset)", calibrated=False, drop_band_stops=(0,))
 
 
 def default_detectors(stage: SlipStage, fs_daq: float) -> tuple[DetectorSpec, ...]:

@@ -77,6 +77,15 @@ class SetSummary:
         Means over the trials.
     threshold
         Threshold used (envelope units).
+    n_on_at_slip_start
+        Trials whose decision was already ON when the slip started (a false
+        positive still running; such a trial counts as missed unless the
+        decision goes OFF and ON again inside the slip).
+    tpr_ci_low, tpr_ci_high
+        Wilson score 95 % interval of the true-positive rate.
+    mean_delay_ci_low_ms, mean_delay_ci_high_ms
+        Percentile-bootstrap 95 % interval of the mean delay (2000 resamples of the
+        detected trials' delays, seeded from the run's seed; NaN with fewer than 2).
     """
 
     detector: str
@@ -90,6 +99,49 @@ class SetSummary:
     false_positive_percent: float
     false_positive_excluding_tail_percent: float
     threshold: float
+    n_on_at_slip_start: int = 0
+    tpr_ci_low: float = math.nan
+    tpr_ci_high: float = math.nan
+    mean_delay_ci_low_ms: float = math.nan
+    mean_delay_ci_high_ms: float = math.nan
+
+
+#: Two-sided 95 % normal quantile.
+_Z95 = 1.959963984540054
+BOOTSTRAP_RESAMPLES = 2000
+
+
+def wilson_interval(successes: int, n: int, z: float = _Z95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (default 95 %).
+
+    >>> [round(v, 4) for v in wilson_interval(6, 6)]
+    [0.6097, 1.0]
+    """
+    if n <= 0:
+        return (math.nan, math.nan)
+    p = successes / n
+    denominator = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denominator
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denominator
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def bootstrap_mean_interval(values: Sequence[float], rng: np.random.Generator,
+                            resamples: int = BOOTSTRAP_RESAMPLES, level: float = 0.95) -> tuple[float, float]:
+    """Percentile-bootstrap interval of the mean of ``values`` (NaN with fewer than 2 values)."""
+    data = np.asarray(values, dtype=float)
+    if data.size < 2:
+        return (math.nan, math.nan)
+    means = data[rng.integers(0, data.size, size=(int(resamples), data.size))].mean(axis=1)
+    tail = 100 * (1 - level) / 2
+    low, high = np.percentile(means, [tail, 100 - tail])
+    return (float(low), float(high))
+
+
+def _interval(low: float, high: float, digits: int = 1) -> str:
+    if not (math.isfinite(low) and math.isfinite(high)):
+        return ""
+    return f" [{low:.{digits}f}, {high:.{digits}f}]"
 
 
 def _fmt(value: float, digits: int = 2) -> str:
@@ -185,18 +237,25 @@ class SlipComparison:
                 "false_positive_percent": s.false_positive_percent,
                 "false_positive_excluding_tail_percent": s.false_positive_excluding_tail_percent,
                 "threshold": s.threshold,
+                "n_on_at_slip_start": s.n_on_at_slip_start,
+                "tpr_ci_low": s.tpr_ci_low, "tpr_ci_high": s.tpr_ci_high,
+                "mean_delay_ci_low_ms": s.mean_delay_ci_low_ms, "mean_delay_ci_high_ms": s.mean_delay_ci_high_ms,
             })
         return rows
 
     def table_markdown(self) -> str:
-        """Markdown table: per detector and set, mean delay, std, TPR, FP %."""
-        lines = ["| detector | set | mean delay (ms) | std (ms) | TPR | within 70 ms | FP % | "
+        """Markdown table: per detector and set, mean delay with its 95 % bootstrap interval, std,
+        TPR with its Wilson 95 % interval, trials ON at slip start, FP %."""
+        lines = ["| detector | set | mean delay (ms) [95 % CI] | std (ms) | TPR [95 % CI] | within 70 ms | "
+                 "ON at slip start | FP % | "
                  f"FP % excl. {self.post_slip_exclusion * 1e3:.0f} ms tail | threshold |",
-                 "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+                 "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
         for s in self.summaries:
             lines.append(
-                f"| {s.detector} | {s.trial_set} | {_fmt(s.mean_delay_ms)} | {_fmt(s.std_delay_ms)} | "
-                f"{s.n_detected}/{s.n_trials} | {s.n_within_70ms}/{s.n_trials} | "
+                f"| {s.detector} | {s.trial_set} | {_fmt(s.mean_delay_ms, 1)}"
+                f"{_interval(s.mean_delay_ci_low_ms, s.mean_delay_ci_high_ms)} | {_fmt(s.std_delay_ms, 1)} | "
+                f"{s.n_detected}/{s.n_trials}{_interval(s.tpr_ci_low, s.tpr_ci_high, 2)} | "
+                f"{s.n_within_70ms}/{s.n_trials} | {s.n_on_at_slip_start}/{s.n_trials} | "
                 f"{_fmt(s.false_positive_percent)} | {_fmt(s.false_positive_excluding_tail_percent)} | "
                 f"{s.threshold:.4g} |")
         return "\n".join(lines)
@@ -283,6 +342,9 @@ class SlipComparison:
         sets = self.set_labels
         width = 0.8 / max(len(sets), 1)
         colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        from matplotlib.transforms import blended_transform_factory
+
+        blend = blended_transform_factory(ax.transData, ax.transAxes)
         for j, trial_set in enumerate(sets):
             for i, label in enumerate(labels):
                 delays = [o.delay_s * 1e3 for o in self.outcomes
@@ -293,8 +355,13 @@ class SlipComparison:
                 s = self.summary_for(label, trial_set)
                 if math.isfinite(s.mean_delay_ms):
                     ax.hlines(s.mean_delay_ms, x - width / 2.5, x + width / 2.5, color="k", lw=1.2, zorder=4)
-                ax.annotate(f"{s.n_detected}/{s.n_trials}", (x, 0), xytext=(0, -2), textcoords="offset points",
-                            ha="center", va="top", fontsize=6)
+                if math.isfinite(s.mean_delay_ci_low_ms):
+                    ax.vlines(x + width / 4, s.mean_delay_ci_low_ms, s.mean_delay_ci_high_ms, color="k", lw=0.8,
+                              zorder=4)
+                # n/N above the axes, staggered by set so that neighbours do not overlap
+                ax.annotate(f"{s.n_detected}/{s.n_trials}", (x, 1.0), xycoords=blend, xytext=(0, 2 + 7 * j),
+                            textcoords="offset points", ha="center", va="bottom", fontsize=6,
+                            color=colors[j % len(colors)])
         figures = THESIS_FIGURES[self.protocol]
         if figures["detector"] in labels:
             i = labels.index(figures["detector"])
@@ -307,9 +374,11 @@ class SlipComparison:
         ax.set_xticklabels(labels, rotation=30, ha="right", fontsize=8)
         ax.set_ylabel("delay (ms)")
         ax.set_ylim(bottom=-8)
-        ax.set_title(f"{self.protocol.upper()} trials: detection delays (bar: mean; n/N detected)")
+        ax.set_title(f"{self.protocol.upper()} trials: detection delays (bar: mean, line: 95 % CI; "
+                     "n/N detected above)", pad=8 + 7 * len(sets))
         ax.grid(True, axis="y", alpha=0.3)
-        ax.legend(fontsize=7, loc="upper left")
+        # outside the axes, so that it hides no data point
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
         return ax
 
     def plot_false_positives(self, ax: Any = None) -> Any:

@@ -34,7 +34,13 @@ from circuitlab.dsp.compare.protocol import (
     default_detectors,
     trial_sets,
 )
-from circuitlab.dsp.compare.result import SetSummary, SlipComparison, TrialOutcome
+from circuitlab.dsp.compare.result import (
+    SetSummary,
+    SlipComparison,
+    TrialOutcome,
+    bootstrap_mean_interval,
+    wilson_interval,
+)
 from circuitlab.dsp.discretize import DiscretizationErrorReport
 from circuitlab.errors import SpecificationError
 
@@ -44,7 +50,7 @@ __all__ = ["compare_slip_detection"]
 def compare_slip_detection(
     *,
     protocol: str = "fsr",
-    n_trials: int = 6,
+    n_trials: int = 20,
     seed: int = 0,
     calibration_trials: int | None = None,
     internal_rate: float | None = None,
@@ -62,7 +68,8 @@ def compare_slip_detection(
     protocol
         ``"fsr"`` (default) or ``"mems"``.
     n_trials
-        Scoring trials per set (FSR: speeds 2, 4, 8 cm/s in turn).
+        Scoring trials per set (FSR: speeds 2, 4, 8 cm/s in turn); default 20, enough for
+        Wilson 95 % intervals of about +-0.2 on the true-positive rate.
     seed
         Master seed; scoring and calibration trials come from independent
         child streams of ``numpy.random.SeedSequence(seed)``.
@@ -124,6 +131,16 @@ def compare_slip_detection(
     window = window_samples(fs_daq)
     groups = config.groups
     pipeline = SlipPipeline(config)
+    variant_pipelines = {}
+    for d in detectors:
+        if d.drop_band_stops:
+            if d.family != "a":
+                raise SpecificationError(f"{d.label}: drop_band_stops applies to the digital pipeline (family a)")
+            if any(not 0 <= int(i) < len(config.band_stops) for i in d.drop_band_stops):
+                raise SpecificationError(f"{d.label}: drop_band_stops {d.drop_band_stops} out of range: the "
+                                         f"{protocol} preset has {len(config.band_stops)} band-stop(s)")
+            kept = tuple(b for i, b in enumerate(config.band_stops) if i not in set(d.drop_band_stops))
+            variant_pipelines[d.label] = SlipPipeline(preset(protocol, band_stops=kept))
 
     # discrete equivalents at the DAQ rate and their error reports
     notes: list[str] = []
@@ -160,6 +177,7 @@ def compare_slip_detection(
         raise SpecificationError(f"unknown analog_engine {analog_engine!r}: use 'discrete' or 'tran'")
     common = dict(stage=stage, precision=precision, detectors=detectors, internal_rate=internal_rate,
                   factor=factor, fs_daq=fs_daq, digital_pipeline=pipeline, c2d_filters=c2d_filters,
+                  variant_pipelines=variant_pipelines,
                   analog_engine=analog_engine)
 
     # calibration
@@ -226,10 +244,14 @@ def compare_slip_detection(
         seen_rows.append(row)
 
     summaries = []
-    for d in detectors:
-        for set_label, _ in sets:
+    for i_det, d in enumerate(detectors):
+        for k, (set_label, _) in enumerate(sets):
             mine = [o for o in outcomes if o.detector == d.label and o.trial_set == set_label]
             delays = np.array([o.delay_s for o in mine if o.detected]) * 1e3
+            tpr_low, tpr_high = wilson_interval(int(delays.size), len(mine))
+            # the bootstrap's own stream: SeedSequence(seed) child (2, set, detector)
+            boot = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(2, k, i_det)))
+            delay_low, delay_high = bootstrap_mean_interval(delays, boot)
             summaries.append(SetSummary(
                 detector=d.label, trial_set=set_label, n_trials=len(mine), n_detected=int(delays.size),
                 n_within_70ms=int(np.sum(delays <= MAX_DELAY_S * 1e3 + 1e-9)),
@@ -239,7 +261,10 @@ def compare_slip_detection(
                 false_positive_percent=float(np.mean([o.false_positive_percent for o in mine])),
                 false_positive_excluding_tail_percent=float(
                     np.mean([o.false_positive_excluding_tail_percent for o in mine])),
-                threshold=thresholds[d.label]))
+                threshold=thresholds[d.label],
+                n_on_at_slip_start=int(sum(o.on_at_slip_start for o in mine)),
+                tpr_ci_low=tpr_low, tpr_ci_high=tpr_high,
+                mean_delay_ci_low_ms=delay_low, mean_delay_ci_high_ms=delay_high))
 
     notes.append(_noise_note(protocol, internal_rate))
     notes.extend(_explanations(stage, fs_daq, internal_rate, daq_reports, internal_reports, protocol,
