@@ -117,7 +117,14 @@ class StageGain:
 
     @property
     def closed_loop_bandwidth(self) -> float:
-        """Highest frequency where the open-loop gain falls to the noise gain (Hz), ``nan`` if none."""
+        """Highest frequency where the open-loop gain falls to the noise gain curve (Hz), ``nan`` if none.
+
+        This is where the two curves of :func:`gbw_figure` meet.  The ``gbw``
+        check (and the report's table) uses GBW / (largest noise gain over the
+        band of interest) instead; the two agree for a flat noise gain (a
+        non-inverting stage) and differ where the noise gain falls above the
+        band (a Sallen-Key stage: 2.38 in band, 1 at MHz, so 1.26 MHz vs 3 MHz).
+        """
         open_loop = np.abs(open_loop_gain(self.frequency, self.a0, self.gbw))
         difference = 20 * np.log10(open_loop) - 20 * np.log10(np.abs(self.noise_gain))
         crossings = level_crossings(self.frequency, difference, 0.0)
@@ -386,13 +393,16 @@ def _draw_limits(magnitude_ax: Any, phase_ax: Any | None, limits: Sequence[SpecL
 
 
 def _phase_deg(response: np.ndarray, magnitude_db: np.ndarray, unwrap: bool) -> np.ndarray:
-    phase = np.degrees(np.unwrap(np.angle(response), axis=-1) if unwrap else np.angle(response))
-    if unwrap and phase.size:
-        at_peak = phase[..., [int(np.nanargmax(magnitude_db))]] if phase.ndim == 1 else None
-        if at_peak is not None:
-            turns = np.ceil((at_peak - 180.0) / 360.0)
-            phase = phase - 360.0 * turns
-    return phase
+    """Phase in degrees: the principal value at the lowest frequency, unwrapped from there.
+
+    One convention for every phase circuitlab plots or writes (the Bode and
+    family figures, the report's ``bode.csv``, ``circuitlab sweep``'s plot
+    and CSV): ``numpy.unwrap`` along frequency, which starts at the principal
+    value (−180°, 180°] of the first point.  ``magnitude_db`` is unused (kept
+    for the callers' signature).
+    """
+    del magnitude_db
+    return np.degrees(np.unwrap(np.angle(response), axis=-1) if unwrap else np.angle(response))
 
 
 def bode_figure(
@@ -424,8 +434,9 @@ def bode_figure(
     reference_db
         Reference level of the −3 dB points; default the peak magnitude.
     unwrap
-        Unwrap the phase along frequency (then shifted by a multiple of 360°
-        so that the phase at the peak of the magnitude lies in (−180°, 180°]).
+        Unwrap the phase along frequency, starting from its principal value
+        (−180°, 180°] at the lowest frequency (the convention of ``circuitlab
+        sweep`` and of the report's ``bode.csv``); ``False`` plots principal values.
     reference
         ``(response, label)`` of a second response drawn thin and dashed
         (e.g. the same circuit with ideal op-amps, against which limits
@@ -567,7 +578,9 @@ def gbw_figure(
 
     For every stage the open-loop gain ``|A0/(1 + j f/fp)|`` (``fp = GBW/A0``)
     and the noise gain ``|1/β(f)|`` are drawn; where they meet is the stage's
-    closed-loop bandwidth (≈ GBW / noise gain), marked with its frequency.
+    closed-loop bandwidth (≈ GBW / noise gain), marked with its frequency
+    (:attr:`StageGain.closed_loop_bandwidth`: the curve crossing, not the
+    ``gbw`` check's GBW / in-band noise gain).
     ``overall`` = ``(frequency, response)`` also draws the whole transfer
     function as the thesis' Fig. 4.16 does; ``band_hz`` shades the band of
     interest.
@@ -622,7 +635,7 @@ def gbw_figure(
         if math.isfinite(bandwidth):
             level = float(np.interp(np.log10(bandwidth), np.log10(frequency), noise_db))
             ax.plot([bandwidth], [level], "o", color=colors[k], ms=6, zorder=5)
-            ax.annotate(f"{name}: closed-loop BW {_hz3(bandwidth)}", (bandwidth, level), xytext=(6, 6),
+            ax.annotate(f"{name}: |A| meets |1/β| at {_hz3(bandwidth)}", (bandwidth, level), xytext=(6, 6),
                         textcoords="offset points", fontsize=8, color=colors[k])
     if overall is not None:
         frequency, response = (np.asarray(overall[0], dtype=float), np.asarray(overall[1], dtype=complex))

@@ -174,6 +174,70 @@ def test_slip_stage_gbw_table(reports):
     assert value == pytest.approx(3e6 / (1 + 100e3 / 1.5e3), rel=5e-3)
 
 
+def _table_rows(section: str) -> list[list[str]]:
+    import html as html_lib
+
+    table = section[section.index("<table"):section.index("</table>")]
+    return [[html_lib.unescape(re.sub("<[^>]+>", "", cell)).strip()
+             for cell in re.findall(r"<t[hd][^>]*>(.*?)</t[hd]>", row, re.S)]
+            for row in re.findall(r"<tr>(.*?)</tr>", table, re.S)]
+
+
+def _hz_cell(cell: str) -> float:
+    number, unit = cell.split(" ")
+    return float(number) * {"Hz": 1.0, "kHz": 1e3, "MHz": 1e6, "GHz": 1e9}[unit]
+
+
+def test_gbw_table_uses_the_gbw_checks_definitions(reports):
+    """Noise gain, closed-loop bandwidth and gain error in the table are the gbw check's figures."""
+    from circuitlab.checks import run_checks
+    from circuitlab.design import load_design
+
+    page = _text(_report(reports, "slip_stage"))
+    header, *rows = _table_rows(page[page.index('id="gbw"'):])
+    assert "GBW / noise gain" in header[4] and "|1/β|" in header[5]
+    findings = {f.elements[0]: f for f in run_checks(load_design(DESIGNS / "slip_stage"), only=["gbw"]).findings
+                if f.details and "noise_gain" in f.details}
+    for row in rows:
+        finding = findings[row[0]]
+        assert float(row[3]) == pytest.approx(finding.details["noise_gain"], rel=1e-3)
+        assert _hz_cell(row[4]) == pytest.approx(finding.measured, rel=1e-3)
+        assert float(row[6].split()[0]) == pytest.approx(finding.details["gain_error_db_at_band_edge"], abs=1e-3)
+    x2 = next(row for row in rows if row[0] == "X2")
+    # the Sallen-Key buffer: 2.38 in band -> GBW/NG = 1.26 MHz; its 1/β falls to 1, meeting |A| near 3 MHz
+    assert float(x2[3]) == pytest.approx(2.38, abs=0.01)
+    assert _hz_cell(x2[4]) == pytest.approx(3e6 / float(x2[3]), rel=1e-3)
+    assert _hz_cell(x2[5]) == pytest.approx(3e6, rel=0.02)
+
+
+def test_family_corners_use_the_spec_definition(reports):
+    """The family's −3 dB points are taken from the ideal-op-amp pass-band gain, as f3db_low_hz and the Bode section."""
+    page = _text(_report(reports, "slip_stage"))
+    bode_low = _minus_3db(page)[0]
+    header, *rows = _table_rows(page[page.index('id="family"'):])
+    assert "ideal op-amps" in header[2]
+    nominal = next(row for row in rows if row[0] == "R4 = 1.5 kΩ")
+    assert _hz_cell(nominal[2].split(",")[0]) == pytest.approx(bode_low, rel=1e-4)  # 848.4 Hz, not 829.6 Hz
+
+
+def test_phase_convention_is_the_sweeps(reports):
+    """Report figures and bode.csv unwrap the phase from its principal value at the lowest frequency, as sweep does."""
+    from circuitlab.analysis.sweep import ac_family
+    from circuitlab.design import load_design
+
+    result = _report(reports, "slip_stage")
+    data = np.genfromtxt(result.folder / "bode.csv", delimiter=",", names=True)
+    assert -180.0 < data["phase_deg"][0] <= 180.0
+    design = load_design(DESIGNS / "slip_stage")
+    family = ac_family(design.linear_circuit(), {"R4": [1e3, 1.5e3, 2.2e3]}, node="out", source="V1",
+                       frequencies=data["freq_hz"])
+    plotted = np.array([figures._phase_deg(row, None, True) for row in family.response])
+    np.testing.assert_allclose(plotted, family.phase_deg(), atol=1e-9)  # what `circuitlab sweep` plots
+    np.testing.assert_allclose(plotted[1], data["phase_deg"], atol=1e-6)
+    # the 3rd-order high-pass starts near -90° (principal value of +270°) and falls by 360° towards the band
+    assert plotted[1][0] == pytest.approx(-90, abs=5) and plotted[1][np.argmin(abs(data["freq_hz"] - 5e3))] < -300
+
+
 def test_slip_stage_burst_envelope(reports):
     result = _report(reports, "slip_stage")
     if "burst_2" not in result.figures:

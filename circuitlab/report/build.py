@@ -470,7 +470,9 @@ def _bode_section(b: _Builder, frequency: np.ndarray, response: np.ndarray) -> N
     text = ", ".join(_fmt(p, "Hz") for p in points) or "none in the plotted range"
     b.body.append(html.paragraph(f"Peak gain {peak:.2f} dB; −3 dB points ({level_text}): {text}. "
                                  "Shaded: accepted range of each frequency target (dashed line: the target) and "
-                                 "the band of interest; markers: gain limits at their frequency."))
+                                 "the band of interest; markers: gain limits at their frequency. Phase: "
+                                 "unwrapped from its principal value at the lowest plotted frequency (as in "
+                                 "circuitlab sweep and bode.csv)."))
     b.body.append(b.write_figure("bode", figure, f"Bode magnitude and phase of V({node}) with the −3 dB points "
                                                  "and the specification limits"))
     csv_lines = ["freq_hz,mag_db,phase_deg"]
@@ -539,17 +541,28 @@ def _family_section(b: _Builder, frequency: np.ndarray, family: tuple[str, list[
     figure = family_figure(frequency, result.response, labels, parameter=name, highlight=highlight,
                            open_loop=open_loop,
                            title=f"{design.name}: V({design.io.output}) for several {name}")
+    # −3 dB points as the spec's f3db targets define them (reference = "ideal_peak"): 3.01 dB below
+    # each member's pass-band gain with ideal op-amps, the level the Bode section uses too
+    references = None
+    corner_header = "−3 dB points (3.01 dB below the member's own peak)"
+    if design.circuit.flatten(check=False).opamps():
+        ideal = ac_analysis(design.linear_circuit(), node=design.io.output, source=design.io.input,
+                            frequencies=frequency, values={name: np.array(member_values, dtype=float)},
+                            ideal_opamps=True)
+        references = [float(np.max(20 * np.log10(np.abs(row)))) for row in ideal.response]
+        corner_header = "−3 dB points (3.01 dB below the member's pass-band gain with ideal op-amps)"
     rows = []
     for k, value in enumerate(member_values):
         magnitude = np.abs(result.response[k])
-        corner = minus_3db_points(frequency, result.response[k])
+        corner = minus_3db_points(frequency, result.response[k],
+                                  reference_db=None if references is None else references[k])
         rows.append([labels[k], f"{20 * math.log10(float(magnitude.max())):.2f} dB",
                      ", ".join(_fmt(c, "Hz") for c in corner) or "–"])
     b.body.append(html.heading(f"Family of responses over {name}", anchor="family"))
     b.body.append(html.paragraph(reason + "."))
     b.body.append(b.write_figure("family", figure, f"V({design.io.output}) for several {name}"
                                  + (" with the op-amp open-loop gain line" if open_loop else "")))
-    b.body.append(html.table([name, "peak gain", "−3 dB points"], rows, numeric=(1,)))
+    b.body.append(html.table([name, "peak gain", corner_header], rows, numeric=(1,)))
 
 
 def _gbw_section(b: _Builder, overall: tuple[np.ndarray, np.ndarray] | None) -> dict[str, float]:
@@ -571,33 +584,47 @@ def _gbw_section(b: _Builder, overall: tuple[np.ndarray, np.ndarray] | None) -> 
         stages.append(StageGain(opamp.path, frequency, noise, opamp.values["a0"], opamp.values["gbw"]))
         band = design.spec.band_hz
         if band is not None and band[1] > 0:
-            gains[opamp.path] = float(np.max(np.abs(context.noise_gain(opamp.path, [max(band[0], 1.0), band[1]]))))
+            gains[opamp.path] = float(np.max(np.abs(context.noise_gain(opamp.path))))  # over the band, as gbw
         else:
             gains[opamp.path] = float(np.max(np.abs(noise)))
     figure = gbw_figure(stages, overall=overall, band_hz=design.spec.band_hz if design.io.analysis == "ac" else None,
                         title=f"{design.name}: op-amp open-loop gain against each stage's closed-loop gain")
+    # the table uses the gbw check's definitions (its findings, so the two cannot disagree):
+    # noise gain = the largest |1/β| over the band, closed-loop bandwidth = GBW / that, gain error
+    # = -20·log10|1 + NG/A| at the band edge; the curve crossing the figure marks is a separate column
+    from circuitlab.checks import gbw as gbw_check
+
+    findings = {}
+    if design.spec.band_hz is not None:
+        findings = {f.elements[0]: f for f in gbw_check.check(context)
+                    if f.details and "noise_gain" in f.details and f.elements}
     rows = []
     for stage in stages:
-        band = design.spec.band_hz
-        edge = band[1] if band is not None else None
-        error = "–"
-        if edge:
-            from circuitlab.figures import open_loop_gain
-
-            loop = open_loop_gain(edge, stage.a0, stage.gbw) / np.interp(np.log10(edge), np.log10(frequency),
-                                                                          np.abs(stage.noise_gain))
-            error = f"{20 * math.log10(abs(loop / (1 + loop))):.3f} dB"
-        rows.append([stage.name, f"{stage.a0:.3g}", _fmt(stage.gbw, "Hz"), f"{gains[stage.name]:.4g}",
-                     _fmt(stage.closed_loop_bandwidth, "Hz"), error])
+        finding = findings.get(stage.name)
+        if finding is not None:
+            noise_gain = finding.details["noise_gain"]
+            bandwidth = finding.details["closed_loop_bandwidth_hz"]
+            error = f"{finding.details['gain_error_db_at_band_edge']:.3f} dB"
+        else:
+            noise_gain = gains[stage.name]
+            bandwidth = stage.gbw / noise_gain
+            error = "–"
+        rows.append([stage.name, f"{stage.a0:.3g}", _fmt(stage.gbw, "Hz"), f"{noise_gain:.4g}",
+                     _fmt(bandwidth, "Hz"), _fmt(stage.closed_loop_bandwidth, "Hz"), error])
     b.body.append(html.heading("Gain-bandwidth: open loop against each stage", anchor="gbw"))
     b.body.append(html.paragraph(
         "For every op-amp the single-pole open-loop gain A0/(1 + jf/fp), fp = GBW/A0, is drawn against the "
-        "noise gain 1/β of its stage (V(out) per volt in series with its + input, ideal network); they meet "
-        "at the closed-loop bandwidth ≈ GBW / noise gain. The thesis' rule (keep the transfer function below "
-        "the GBW line at every working frequency) is the visual version of this check."))
+        "noise gain 1/β of its stage (V(out) per volt in series with its + input, ideal network). The thesis' "
+        "rule (keep the transfer function below the GBW line at every working frequency) is the visual "
+        "version of the gbw check. The table uses the check's definitions: the noise gain is the largest "
+        "|1/β| over the band of interest, the closed-loop bandwidth GBW / that noise gain, the gain error "
+        "−20·log10|1 + NG/A| at the band edge. The figure marks where the two curves actually meet (column "
+        "'|A| meets |1/β|'): the same for a flat noise gain (a non-inverting stage), higher where the noise "
+        "gain falls above the band (a unity-gain Sallen-Key stage, whose 1/β drops to 1 at high frequency)."))
     b.body.append(b.write_figure("gbw", figure, "Open-loop gain line and noise gain of each op-amp stage"))
-    b.body.append(html.table(["op-amp", "A0", "GBW", "noise gain (band)", "closed-loop bandwidth",
-                              "gain error at band edge"], rows, numeric=(1, 2, 3, 4, 5)))
+    b.body.append(html.table(["op-amp", "A0", "GBW", "noise gain (max over the band)",
+                              "closed-loop bandwidth GBW / noise gain", "|A| meets |1/β| (figure)",
+                              "gain error at band edge"], rows, numeric=(1, 2, 3, 4, 5, 6)))
     return gains
 
 
