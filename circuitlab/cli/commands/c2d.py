@@ -5,7 +5,11 @@ sources, or ``V(OUT)/V(--input-node)`` (see :func:`circuitlab.dsp.blocks.analog_
 Prints the analog ZPK, the discrete ZPK and SOS, and the error report against
 the analog response over ``--band`` (default 1 Hz .. 0.45 fs): largest
 magnitude and phase error and the group delays.  Faithfulness warnings (a
-corner at or above Nyquist, or above fs/4) go to stderr, one line each.  With
+corner at or above Nyquist, or above fs/4, that changes the response over
+``--band`` by 0.01 dB or more; corners that matter less are ignored with an
+info note in the discrete summary) go to stderr, one line each.  A large error
+at low frequency while the rate is ample is attributed to the method (ZOH
+keeps fewer zeros at s = 0 than the block has, impulse invariance leaks DC).  With
 ``--json`` the last stdout line is a JSON object with ``"z"`` and ``"p"``
 (lists of ``[re, im]``), ``"k"``, ``"fs"``, ``"sos"``, ``"method"``,
 ``"prewarp"``, ``"warnings"`` and ``"error_report"``.
@@ -55,6 +59,33 @@ def _finite(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
+def _unfaithful_message(method, filt, report, band, i, caught) -> str:  # noqa: ANN001
+    """Why the equivalent is not faithful: the rate, or -- at low frequency with
+    an ample rate (no corner warning) -- the method itself."""
+    import numpy as np
+
+    worst = report.max_magnitude_error_db
+    f_worst = float(report.freqs[i])
+    text = (f"the {method} equivalent differs from the analog response by up to {worst:.3g} dB "
+            f"(at {f_worst:.4g} Hz) over {band[0]:g}-{band[1]:g} Hz")
+    rate_is_ample = not any("corner" in str(w.message) for w in caught)
+    if not (rate_is_ample and f_worst < filt.fs / 100):
+        return text + ": not a faithful equivalent at this sampling rate"
+    n_origin = int(np.count_nonzero(filt.analog_zeros == 0))
+    n_at_one = int(np.count_nonzero(np.abs(np.asarray(filt.z) - 1.0) < 1e-9))
+    if method == "zoh" and n_origin > n_at_one:
+        cause = (f"ZOH keeps only {n_at_one} of the {n_origin} zeros at s = 0 at z = 1 (step "
+                 "invariance fixes the response to a step, not the low-frequency slope), so the "
+                 "low-frequency response is wrong at any rate")
+    elif method == "impulse":
+        cause = ("impulse invariance leaks DC: the sampled impulse response does not sum to the "
+                 "analog response at low frequency (aliased tails), wrong at any rate")
+    else:
+        cause = f"the error is at low frequency where fs = {filt.fs:g} Hz is ample"
+    return (text + f": the cause is the method, not the sampling rate -- {cause}; use tustin or "
+            "matched for this block")
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``circuitlab c2d``; returns the exit status."""
     import json
@@ -74,7 +105,11 @@ def run(args: argparse.Namespace) -> int:
         warnings.simplefilter("always")
         block = analog_block(args.netlist, args.node, reference=args.reference, source=args.source,
                              input_node=args.input_node, ideal_opamps=args.ideal_opamps)
-        filt = block.discretize(fs, method=args.method, prewarp=args.prewarp)
+        from circuitlab.dsp.discretize import discretize
+
+        # the band of interest decides which corners matter for the warnings
+        filt = discretize(block.zeros, block.poles, block.gain, fs, method=args.method,
+                          prewarp=args.prewarp, band=band)
         report = filt.error_report(band=band)
         sos = filt.sos
     for warning in caught:
@@ -84,10 +119,7 @@ def run(args: argparse.Namespace) -> int:
     worst = report.max_magnitude_error_db
     if worst > 1.0:
         i = int(np.argmax(np.abs(report.magnitude_error_db)))
-        messages.append(
-            f"the {args.method} equivalent differs from the analog response by up to {worst:.3g} dB "
-            f"(at {report.freqs[i]:.4g} Hz) over {band[0]:g}-{band[1]:g} Hz: not a faithful equivalent "
-            "at this sampling rate")
+        messages.append(_unfaithful_message(args.method, filt, report, band, i, caught))
     for text in messages:
         print(f"circuitlab c2d: warning: {text}", file=sys.stderr)
 

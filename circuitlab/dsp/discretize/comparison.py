@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -115,11 +116,18 @@ def compare_methods(
     MethodComparison
     """
     filters: dict[str, DiscreteFilter] = {}
-    for method in methods:
-        filters[method] = discretize(zeros, poles, gain, fs, method=method, check=check)  # type: ignore[arg-type]
-        if method == "tustin" and prewarp is not None:
-            filters[f"tustin@{_format_hz(prewarp)}Hz"] = discretize(
-                zeros, poles, gain, fs, method="tustin", prewarp=prewarp, check=check
-            )
+    band_of_interest = (float(band[0]), float(band[1]))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for method in methods:
+            filters[method] = discretize(zeros, poles, gain, fs, method=method, check=check,  # type: ignore[arg-type]
+                                         band=band_of_interest)
+            if method == "tustin" and prewarp is not None:
+                filters[f"tustin@{_format_hz(prewarp)}Hz"] = discretize(
+                    zeros, poles, gain, fs, method="tustin", prewarp=prewarp, check=check,
+                    band=band_of_interest,
+                )
+    for warning in caught:  # re-emitted so that they point at the caller of compare_methods
+        warnings.warn(warning.message, warning.category, stacklevel=2)
     reports = {label: f.error_report(band=band, n=n) for label, f in filters.items()}
     return MethodComparison(filters=filters, reports=reports, fs=float(fs), band=(float(band[0]), float(band[1])))

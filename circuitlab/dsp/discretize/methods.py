@@ -7,6 +7,7 @@ The conventions of each method and the faithfulness rule are described in
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -280,21 +281,58 @@ def _via_state_space(zeros, poles, gain, fs, method, discontinuity_correction):
     return zd, pd, k, notes + more
 
 
-def _faithfulness_warnings(filt: DiscreteFilter) -> None:
+#: A root whose effect on the band's magnitude response stays below this (dB) is
+#: not a reason to warn, however close to or above Nyquist it is.
+BAND_EFFECT_THRESHOLD_DB = 0.01
+
+
+def _band_effect_db(root: complex, band: tuple[float, float]) -> float:
+    """Largest |dB| by which the factor of one root (unity at DC) shapes the band."""
+    f = np.geomspace(max(band[0], 1e-12), max(band[1], band[0], 1e-12), 200)
+    s_ = 2j * np.pi * f
+    factor = np.abs((s_ - root) / (-root))
+    return float(np.max(np.abs(20.0 * np.log10(factor))))
+
+
+def _faithfulness_warnings(
+    filt: DiscreteFilter, band: tuple[float, float] | None = None, *, stacklevel: int = 3
+) -> list[str]:
+    """Warn about corners too close to Nyquist; return info notes (roots ignored).
+
+    With a ``band``, a root above ``fs/4`` whose own factor changes the
+    magnitude response over the band by less than
+    :data:`BAND_EFFECT_THRESHOLD_DB` (e.g. an op-amp's closed-loop pole in the
+    MHz range under a 1 Hz - 10 kHz band) is not a reason to warn: it is named
+    in an info note instead.
+    """
     fs = filt.fs
     nyquist = fs / 2
-    roots = np.concatenate([filt.analog_poles, filt.analog_zeros])
-    corners = sorted({round(float(abs(r)) / (2 * np.pi), 6) for r in roots if abs(r) > 0}, reverse=True)
-    for fc in corners:
+    roots = [r for r in np.concatenate([filt.analog_poles, filt.analog_zeros]) if abs(r) > 0]
+    by_corner: dict[float, list[complex]] = {}
+    for r in roots:
+        by_corner.setdefault(round(float(abs(r)) / (2 * np.pi), 6), []).append(complex(r))
+    infos: list[str] = []
+    for fc in sorted(by_corner, reverse=True):
+        if fc <= fs / 4:
+            continue
+        if band is not None:
+            effect = sum(_band_effect_db(r, band) for r in by_corner[fc])
+            if effect < BAND_EFFECT_THRESHOLD_DB:
+                infos.append(
+                    f"corner {_format_hz(fc)} Hz ignored for the faithfulness warnings: it changes "
+                    f"the response over the band {_format_hz(band[0])}-{_format_hz(band[1])} Hz "
+                    f"by only {effect:.2g} dB (< {BAND_EFFECT_THRESHOLD_DB:g} dB)"
+                )
+                continue
         if fc >= nyquist:
             warn_numerical(
                 f"corner {_format_hz(fc)} Hz is above the Nyquist frequency {_format_hz(nyquist)} Hz "
                 f"of fs = {_format_hz(fs)} Hz: no faithful discrete equivalent; simulate at a higher "
                 f"rate (because a discrete-time response only exists below fs/2, the {filt.method} "
                 "equivalent cannot follow the analog one around that corner)",
-                stacklevel=3,
+                stacklevel=stacklevel,
             )
-        elif fc > fs / 4:
+        else:
             analog = filt.analog_response([fc])[0]
             discrete = filt.frequency_response([fc])[0]
             ratio = discrete / analog
@@ -304,8 +342,9 @@ def _faithfulness_warnings(filt: DiscreteFilter) -> None:
                 f"{20 * np.log10(abs(ratio)):+.2f} dB and {np.degrees(np.angle(ratio)):+.1f} deg at "
                 "that corner because frequency warping and aliasing grow above fs/4; "
                 "use a higher sampling rate (or pre-warp at the frequency that matters)",
-                stacklevel=3,
+                stacklevel=stacklevel,
             )
+    return infos
 
 
 def discretize(
@@ -320,6 +359,7 @@ def discretize(
     matched_delay: bool | None = None,
     discontinuity_correction: bool | None = None,
     check: bool = True,
+    band: tuple[float, float] | None = None,
 ) -> DiscreteFilter:
     """Discrete-time equivalent of an analog ZPK.
 
@@ -354,6 +394,12 @@ def discretize(
     check
         Emit :func:`~circuitlab.errors.warn_numerical` warnings for corners above
         ``fs/4`` or at/above Nyquist (see the faithfulness rule).
+    band
+        ``(f_lo, f_hi)`` in Hz of interest, if known: a corner above ``fs/4``
+        whose own pole or zero changes the magnitude response over the band
+        by less than :data:`BAND_EFFECT_THRESHOLD_DB` (0.01 dB) does not warn
+        and is named in :attr:`DiscreteFilter.notes` instead (an op-amp's
+        3 MHz closed-loop pole under a 1 Hz - 10 kHz band at 100 kHz).
 
     Returns
     -------
@@ -432,5 +478,9 @@ def discretize(
         gain_frequency=gain_frequency_used, notes=tuple(notes),
     )
     if check:
-        _faithfulness_warnings(filt)
+        infos = _faithfulness_warnings(
+            filt, None if band is None else (float(band[0]), float(band[1])),
+        )
+        if infos:
+            filt = replace(filt, notes=filt.notes + tuple(infos))
     return filt
