@@ -69,6 +69,12 @@ explains any problem:
   ``fs / 4`` to ``0.21 fs``), and ZOH, matched and impulse invariance are worse
   (they alias).  The warning quotes the actual magnitude and phase error of the
   chosen method at that corner.
+* With a band of interest (``discretize(..., band=(lo, hi))``; ``compare_methods``
+  and ``circuitlab c2d`` pass theirs), a corner whose own pole or zero changes
+  the magnitude response over the band by less than 0.01 dB
+  (:data:`~circuitlab.dsp.discretize.methods.BAND_EFFECT_THRESHOLD_DB`; an
+  op-amp's 3 MHz closed-loop pole under 1 Hz - 10 kHz) does not warn; it is
+  named in an info note of :attr:`DiscreteFilter.notes`.
 
 Examples
 --------
