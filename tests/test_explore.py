@@ -97,11 +97,34 @@ def test_unknown_row_is_a_clear_error():
 # ---------------------------------------------------------------------------
 
 
-def test_rw_1k_gives_under_1v_across_4_6_and_6_8_newtons(e24):
-    c = e24.candidate(1e3)
-    assert c.subrange_spans[0] < 1.0 and c.subrange_spans[1] < 1.0
-    assert c.subrange_spans[0] == pytest.approx(span(1e3, 4.0, 6.0), rel=1e-9)
-    assert c.subrange_spans[1] == pytest.approx(span(1e3, 6.0, 8.0), rel=1e-9)
+def test_rw_1k_under_1v_across_4_6_and_6_8_newtons_but_so_is_2k2(e24):
+    """The thesis' argument against 1 kΩ, checked against 2.2 kΩ: it does not discriminate.
+
+    Both give under 1 V across 4–6 N and 6–8 N; above 3 N, 1 kΩ resolves *better* than 2.2 kΩ.
+    What 1 kΩ loses is the low-force band (and so its span FOM rank).
+    """
+    c1k, c2k2 = e24.candidate(1e3), e24.candidate(2.2e3)
+    for c in (c1k, c2k2):
+        assert c.subrange_spans[0] == pytest.approx(span(c.rw, 4.0, 6.0), rel=1e-9)
+        assert c.subrange_spans[1] == pytest.approx(span(c.rw, 6.0, 8.0), rel=1e-9)
+        assert c.subrange_spans[0] < 1.0 and c.subrange_spans[1] < 1.0
+    assert c2k2.subrange_spans == pytest.approx((0.596, 0.357), abs=1e-3)
+    assert c1k.subrange_spans == pytest.approx((0.595, 0.438), abs=1e-3)
+    # above 3 N 1k beats 2.2k: 6-8 N 0.438 vs 0.357 V, 3-10 N 1.707 vs 1.617 V; 4-6 N is a tie
+    assert c1k.subrange_spans[1] > 1.2 * c2k2.subrange_spans[1]
+    assert c1k.band_spans[1] > c2k2.band_spans[1]
+    assert c1k.band_spans[1] == pytest.approx(1.707, abs=1e-3) and c2k2.band_spans[1] == pytest.approx(1.617, abs=1e-3)
+    assert abs(c1k.subrange_spans[0] - c2k2.subrange_spans[0]) < 0.01
+    # where 1k loses: below 3 N (0.899 vs 1.534 V)
+    assert c1k.band_spans[0] < 0.6 * c2k2.band_spans[0]
+
+
+def test_resolution_fom_ranks_1k_first_in_e12():
+    """`circuitlab explore rw --series E12 --fom resolution`: 1 kΩ first (9.48 mN), 2.2 kΩ sixth."""
+    e12 = explore.explore_rw(series="E12", figure_of_merit="resolution")
+    assert e12.best.rw == 1000.0
+    assert e12.best.worst_resolution == pytest.approx(9.48e-3, abs=0.01e-3)
+    assert e12.candidate(2200.0).rank == 6
 
 
 def test_low_force_sensitivity_ordering_30k_2k2_1k(e24):
