@@ -775,7 +775,7 @@ def rw_family_figure(
     labels = []
     for value in chosen:
         item = exploration.evaluate(value)
-        fom = f"{item.fom:.3g} V" if exploration.figure_of_merit == "span" else f"{-item.fom * 1e3:.3g} mN"
+        fom = exploration.fom_text(item)
         labels.append(f"Rw = {format_engineering(value, 'Ω', digits=3)} (FOM {fom})")
     nominal = next((k for k, value in enumerate(chosen) if any(abs(value - h) < 1e-6 * h for h in highlight)), None)
     bands = [(lo, hi, f"band {lo:g}–{hi:g} N") for lo, hi in exploration.bands]

@@ -339,6 +339,18 @@ def test_cli_rw_json(capsys):
     assert "searching" in err
 
 
+def test_cli_rw_resolution_fom_is_shown_alike_in_table_and_thesis_lines(capsys):
+    status, out, _ = _cli(capsys, "explore", "rw", "--series", "E12", "--fom", "resolution")
+    assert status == 0
+    row = next(line for line in out.splitlines() if line.split()[:3] == ["1", "1", "kΩ"])
+    assert row.split()[3:5] == ["9.48", "mN"]
+    assert "thesis value 1000 ohm: rank 1 of 37, FOM 9.48 mN" in out
+    assert "thesis value 2200 ohm: rank 6 of 37, FOM 13.5 mN" in out
+    assert "FOM -" not in out
+    status, out, _ = _cli(capsys, "explore", "rw", "--series", "E12")
+    assert "thesis value 2200 ohm: rank 1 of 37, FOM 1.534 V" in out
+
+
 def test_cli_rw_plot_and_csv(tmp_path, capsys):
     png, table = tmp_path / "rw.png", tmp_path / "rw.csv"
     status, out, _ = _cli(capsys, "explore", "rw", "--plot", str(png), "--csv", str(table))

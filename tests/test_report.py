@@ -266,6 +266,27 @@ def test_fsr_report_has_rw_ranking(reports):
     assert 2200.0 in top
 
 
+def test_fsr_report_labels(reports, tmp_path, monkeypatch):
+    """The off-board FSR is not shown as 'E24 ()', and the DC transfer's x-axis carries the force unit."""
+    from circuitlab import figures as figure_module
+
+    page = _text(_report(reports, "fsr_force_channel"))
+    section = page[page.index('id="components"'):page.index('id="spec"')]
+    assert "()" not in section
+    row = re.search(r"<td>RFSR</td>.*?</tr>", section, re.S).group(0)
+    assert "not checked (off board)" in row
+    labels = []
+    original = figure_module.curve_family_figure
+
+    def spy(*args, **kwargs):
+        labels.append(kwargs.get("xlabel"))
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(figure_module, "curve_family_figure", spy)
+    build_report(DESIGNS / "fsr_force_channel", tmp_path / "out")
+    assert "F (N)" in labels
+
+
 # ---------------------------------------------------------------------------
 # Safety: never into the design folder, never over an input
 # ---------------------------------------------------------------------------

@@ -361,13 +361,25 @@ class RwExploration:
         figure = rw_family_figure(self, rw=chosen, highlight=tuple(highlight) or (self.best.rw,), ax=ax)
         return ax if ax is not None else figure.axes[0]
 
+    def fom_text(self, candidate: Any) -> str:
+        """A candidate's figure of merit as the table shows it.
+
+        ``span``: the worse band's output span in volts.  ``resolution``: the
+        worst-case force step for one LSB in mN, a positive number, smaller is
+        better (the stored :attr:`RwCandidate.fom` is its negative, so that a
+        larger FOM is better for both figures of merit).
+        """
+        if self.figure_of_merit == "span":
+            return f"{candidate.fom:.4g} V"
+        return f"{-candidate.fom * 1e3:.3g} mN"
+
     def table(self, count: int = 10) -> str:
         """Fixed-width text table of the ``count`` best candidates."""
         bands = " ".join(f"{f'dV {lo:g}-{hi:g}N':>11}" for lo, hi in self.bands)
         subs = " ".join(f"{f'dV {lo:g}-{hi:g}N':>11}" for lo, hi in self.subranges)
         lines = [f"{'rank':>4} {'Rw':>9} {'FOM':>10} {bands} {'S(Flow)':>9} {subs} {'dF worst':>9}"]
         for c in self.top(count):
-            fom = f"{c.fom:.4g} V" if self.figure_of_merit == "span" else f"{-c.fom * 1e3:.3g} mN"
+            fom = self.fom_text(c)
             spans = " ".join(f"{x:>9.3f} V" for x in c.band_spans)
             sub = " ".join(f"{x:>9.3f} V" for x in c.subrange_spans)
             lines.append(f"{c.rank:>4} {format_engineering(c.rw, 'Ω', digits=3):>9} {fom:>10} {spans} "
@@ -511,7 +523,8 @@ def explore_rw(
                       "(V, larger is better): the output span of the worse band")
     else:
         definition = (f"FOM = -(LSB / min |dVout/dF| over {force_range[0]:g}-{force_range[1]:g} N) "
-                      f"with LSB = {lsb:.4g} V (N, larger = finer worst-case force resolution)")
+                      f"with LSB = {lsb:.4g} V (N, larger = finer worst-case force resolution; shown as the "
+                      f"worst force step LSB / min |dVout/dF|, in mN, smaller is better)")
     return RwExploration(
         candidates=ranked,
         series=series,

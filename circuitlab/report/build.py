@@ -301,7 +301,8 @@ def _component_rows(design: Any) -> list[list[str]]:
         package = design.package_of(name) if letter in "RCLD" and name.upper() not in design.off_board else ""
         where = "off board" if name.upper() in design.off_board else ""
         rows.append([name, element.kind if hasattr(element, "kind") else letter, " ".join(element.nodes), value,
-                     _tolerance_text(tolerance), f"{series} ({membership})" if series else "–", package or "–",
+                     _tolerance_text(tolerance), "not checked (off board)" if series and not membership else
+                     f"{series} ({membership})" if series else "–", package or "–",
                      where])
     for name, expression in design.circuit.params:
         tolerance = design.tolerance_of(name)
@@ -744,7 +745,10 @@ def _dc_section(b: _Builder) -> None:
     sweep = np.linspace(low, high, 200)
     point = operating_point(design.linear_circuit(), values={io.dc_param: sweep})
     vout = np.asarray(point.voltage(io.output), dtype=float)
-    figure = curve_family_figure(sweep, vout[None, :], [f"V({io.output})"], xlabel=f"{io.dc_param}",
+    fsr = design.parts.fsr
+    unit = "N" if fsr is not None and fsr.force_param.lower() == io.dc_param.lower() else ""
+    xlabel = f"{io.dc_param} ({unit})" if unit else f".param {io.dc_param}"
+    figure = curve_family_figure(sweep, vout[None, :], [f"V({io.output})"], xlabel=xlabel,
                                  ylabel=f"V({io.output}) (V)", title=f"{design.name}: DC transfer over .param {io.dc_param}")
     b.body.append(html.heading(f"DC transfer over {io.dc_param}", anchor="dc"))
     b.body.append(b.write_figure("dc_transfer", figure, f"V({io.output}) against .param {io.dc_param} "
@@ -769,13 +773,13 @@ def _rw_section(b: _Builder) -> None:
     figure = rw_family_figure(exploration, title=f"{design.name}: Vout(F) for several Rw (thesis Fig. 2.10)")
     rows = []
     for c in exploration.top(8):
-        rows.append([c.rank, _fmt(c.rw, "Ω", digits=3), f"{c.fom:.4g} V",
+        rows.append([c.rank, _fmt(c.rw, "Ω", digits=3), exploration.fom_text(c),
                      *(f"{x:.3f} V" for x in c.band_spans), f"{c.low_force_sensitivity:.3f} V/N",
                      *(f"{x:.3f} V" for x in c.subrange_spans)])
     for reference in (1e3, 2.2e3, 30e3):
         c = exploration.candidate(reference)
         if c.rank > 8:
-            rows.append([c.rank, _fmt(c.rw, "Ω", digits=3), f"{c.fom:.4g} V",
+            rows.append([c.rank, _fmt(c.rw, "Ω", digits=3), exploration.fom_text(c),
                          *(f"{x:.3f} V" for x in c.band_spans), f"{c.low_force_sensitivity:.3f} V/N",
                          *(f"{x:.3f} V" for x in c.subrange_spans)])
     headers = ["rank", "Rw", "FOM", *(f"ΔV {lo:g}–{hi:g} N" for lo, hi in exploration.bands),

@@ -194,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
             if any(abs(c.rw - reference) < 1e-6 * reference for c in result.candidates):
                 c = result.candidate(reference)
                 print(f"thesis value {reference:g} ohm: rank {c.rank} of {len(result.candidates)}, "
-                      f"FOM {c.fom:.4g}")
+                      f"FOM {result.fom_text(c)}")
     else:
         print(f"{result.kind}: targets " + ", ".join(f"{q} = {v:g}" for q, v in result.targets.items())
               + f"; {result.searched} combinations of {result.series['R']} resistors"
