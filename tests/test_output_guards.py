@@ -244,3 +244,12 @@ def test_slip_output_onto_its_recording_is_refused(tmp_path: Path) -> None:
     status, stdout, stderr = run_main(["slip", "rec.csv", "--preset", "fsr", "-o", "alias.csv"], tmp_path)
     assert_refused(status, stdout, stderr, "refusing to overwrite the input file")
     assert recording.read_bytes() == before
+
+
+def test_report_counts_include_files_among_its_inputs(tmp_path) -> None:
+    """The report's writers refuse every input, .include files included (designs/lib/tl074.lib)."""
+    from circuitlab.design import load_design
+    from circuitlab.report.build import _design_inputs
+
+    inputs = _design_inputs(load_design(DESIGNS / "slip_stage"))
+    assert (DESIGNS / "lib" / "tl074.lib").resolve() in inputs

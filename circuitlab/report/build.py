@@ -107,6 +107,8 @@ def _design_inputs(design: Any) -> list[Path]:
     source = getattr(design.circuit, "source", None)
     if isinstance(source, str) and source and os.path.isfile(source):
         inputs.add(Path(source).resolve())
+    # .include/.lib files and PWL data, wherever they are (designs share designs/lib/tl074.lib)
+    inputs.update(Path(path).resolve() for path in getattr(design, "input_files", ()) or ())
     return sorted(inputs)
 
 
