@@ -228,7 +228,8 @@ CASES: list[tuple[str, str]] = [
     # argparse usage errors (documented format: usage, then one error line)
     ("explore rw --force abc", "--force"),
     ("report acc -o report_out --family R1=abc", "--family"),
-    ("c2d good.cir --node out --fs 10k --method tustin", "--fs"),
+    ("c2d good.cir --node out --fs abc --method tustin", "--fs"),
+    ("ac good.cir --node out --fstop 1M", "1meg"),
 ]
 
 # output path equal to an input: (arguments, input that must stay untouched, what the error names)

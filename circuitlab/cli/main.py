@@ -41,6 +41,17 @@ def _available_commands() -> dict[str, tuple[str, str]]:
     }
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line, like every other error of the CLI.
+
+    ``circuitlab ac: error: argument --fstop: ... (see circuitlab ac --help)`` instead of
+    argparse's usage block followed by the error; ``--help`` is unchanged.
+    """
+
+    def error(self, message: str):  # noqa: D401 - argparse's hook
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """Build the argument parser; fully populate only ``command``'s sub-parser.
 
@@ -57,12 +68,12 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """
     from circuitlab import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="circuitlab",
         description="Design and validate analog front ends of tactile and slip sensors.",
     )
     parser.add_argument("--version", action="version", version=f"circuitlab {__version__}")
-    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     for name, (module_name, help_text) in _available_commands().items():
         sub = subparsers.add_parser(name, help=help_text, description=help_text)
         if name == command:

@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import argparse
 
+from circuitlab.cli.numbers import quantity
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("netlist", help="SPICE netlist file")
     parser.add_argument("--node", required=True, help="output node")
     parser.add_argument("--reference", help="reference node (default ground)")
-    parser.add_argument("--fstart", type=float, default=1.0,
+    parser.add_argument("--fstart", type=quantity, default=1.0,
                         help="start frequency in Hz, finite and > 0 (default 1)")
-    parser.add_argument("--fstop", type=float, default=1e6,
+    parser.add_argument("--fstop", type=quantity, default=1e6,
                         help="stop frequency in Hz, finite and > fstart (default 1e6)")
     parser.add_argument("--ppd", type=int, default=50,
                         help="points per decade, >= 1; at most 1e6 points in all (default 50)")

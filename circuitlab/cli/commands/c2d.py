@@ -20,6 +20,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from circuitlab.cli.numbers import quantity
+
 METHOD_CHOICES = ("tustin", "zoh", "foh", "matched", "impulse")
 
 
@@ -27,9 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Declare the options of ``circuitlab c2d``."""
     parser.add_argument("netlist", help="SPICE netlist file")
     parser.add_argument("--node", required=True, help="output node")
-    parser.add_argument("--fs", required=True, type=float, help="sampling rate in Hz")
+    parser.add_argument("--fs", required=True, type=quantity, help="sampling rate in Hz")
     parser.add_argument("--method", required=True, choices=METHOD_CHOICES, help="discretization method")
-    parser.add_argument("--prewarp", type=float, metavar="HZ",
+    parser.add_argument("--prewarp", type=quantity, metavar="HZ",
                         help="Tustin pre-warp frequency in Hz (exact response there)")
     parser.add_argument("--reference", help="reference node of the output (default ground)")
     parser.add_argument("--input-node", help="block V(NODE)/V(INPUT_NODE) instead of V(NODE)/source")

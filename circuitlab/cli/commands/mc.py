@@ -31,6 +31,8 @@ import argparse
 import math
 from typing import Any, NamedTuple
 
+from circuitlab.cli.numbers import quantity
+
 METRICS = ("gain_db", "phase_deg", "peak_db", "f_peak", "f3db", "f0", "zeta", "dc_v")
 
 
@@ -63,8 +65,8 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
                              "uniform and truncated_gauss must stay below 100 %%)")
     parser.add_argument("--sigmas", type=float, default=3.0,
                         help="a Gaussian or lognormal tolerance spans this many sigma (default 3)")
-    parser.add_argument("--fstart", type=float, default=1.0, help="search band start for f3db/peak (Hz)")
-    parser.add_argument("--fstop", type=float, default=1e6, help="search band stop for f3db/peak (Hz)")
+    parser.add_argument("--fstart", type=quantity, default=1.0, help="search band start for f3db/peak (Hz)")
+    parser.add_argument("--fstop", type=quantity, default=1e6, help="search band stop for f3db/peak (Hz)")
     parser.add_argument("--ppd", type=int, default=20, help="search grid points per decade (default 20)")
     parser.add_argument("--edge", choices=("first", "last"),
                         help="f3db: first (lowest) or last crossing (default: the edge of the design's "

@@ -19,6 +19,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from circuitlab.cli.numbers import quantity
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Declare the options of ``circuitlab slip``."""
@@ -28,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--per-channel", action="store_true",
                         help="add one slip_<channel> column per channel")
     group = parser.add_argument_group("overrides of the preset")
-    group.add_argument("--fs", type=float, help="sampling rate in Hz (default: the preset's)")
+    group.add_argument("--fs", type=quantity, help="sampling rate in Hz (default: the preset's)")
     group.add_argument("--window", help="envelope window: samples (15) or time (40ms, 0.04s)")
     group.add_argument("--decision-window", help="decision window (default: --window)")
     group.add_argument("--threshold", type=float, help="ON/OFF threshold (envelope units)")

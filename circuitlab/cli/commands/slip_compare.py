@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from circuitlab.cli.numbers import quantity
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Declare the options of ``circuitlab slip-compare``."""
@@ -26,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     parser.add_argument("--calibration-trials", type=int, metavar="N",
                         help="calibration trials per set (default 3 for fsr, 1 for mems)")
-    parser.add_argument("--internal-rate", type=float, metavar="HZ",
+    parser.add_argument("--internal-rate", type=quantity, metavar="HZ",
                         help="analog simulation rate, a multiple of the DAQ rate "
                              "(default ~100 kHz for fsr, 38 kHz for mems)")
     parser.add_argument("--margin", type=float, default=1.5,

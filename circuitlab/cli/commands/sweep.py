@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import argparse
 
+from circuitlab.cli.numbers import quantity
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("design", help="design folder (or its design.toml), or a SPICE netlist")
@@ -22,8 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="swept element or .param: NAME=start:stop:points[:log] or NAME=v1,v2,... (repeatable)")
     parser.add_argument("--node", help="output node (default: the design's [io] output)")
     parser.add_argument("--analysis", choices=("ac", "dc"), help="override the design's analysis")
-    parser.add_argument("--fstart", type=float, default=1.0, help="AC start frequency, Hz (default 1)")
-    parser.add_argument("--fstop", type=float, default=1e6, help="AC stop frequency, Hz (default 1e6)")
+    parser.add_argument("--fstart", type=quantity, default=1.0, help="AC start frequency, Hz (default 1)")
+    parser.add_argument("--fstop", type=quantity, default=1e6, help="AC stop frequency, Hz (default 1e6)")
     parser.add_argument("--ppd", type=int, default=50, help="AC points per decade (default 50)")
     parser.add_argument("--points", type=int, default=50,
                         help="points of the DC variable when it is not given with --param (default 50)")

@@ -1,0 +1,47 @@
+"""Argument types for numbers on the command line: SPICE suffixes, as in netlists.
+
+``--fstart 1k``, ``--fs 2k``, ``--fstop 1meg`` read like netlist values
+(:func:`circuitlab.values.try_parse_value`).  One SPICE trap is refused rather than
+read: a capital ``M`` alone is *milli* in SPICE, which on a command line is almost
+always meant as mega — ``1M`` gets an error asking for ``1meg`` or ``1m``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+
+_CAPITAL_M = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?M(?!EG|eg|Eg|eG|IL|il)[A-Za-z]*$")
+
+
+def quantity(text: str) -> float:
+    """An argparse ``type``: ``"10k"`` -> 10000.0, ``"2.5m"`` -> 0.0025, ``"1meg"`` -> 1e6.
+
+    Parameters
+    ----------
+    text
+        The option's value as typed.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        For text that is not a number, or a capital ``M`` suffix (ambiguous).
+
+    Examples
+    --------
+    >>> quantity("10k"), quantity("1meg"), quantity("2.5m"), quantity("1e3")
+    (10000.0, 1000000.0, 0.0025, 1000.0)
+    """
+    from circuitlab.values import try_parse_value
+
+    if _CAPITAL_M.match(text.strip()):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is ambiguous: a capital M is milli in SPICE; write 1meg for mega or 1m for milli")
+    value = try_parse_value(text)
+    if value is None:
+        raise argparse.ArgumentTypeError(f"cannot read {text!r} as a number (e.g. 2k, 10k, 1meg, 2.5m, 1e3)")
+    return float(value)

@@ -1,0 +1,58 @@
+"""Numbers on the command line read like netlist values, and usage errors are one line."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+
+from circuitlab.cli.main import main
+from circuitlab.cli.numbers import quantity
+
+from conftest import DATA
+
+RC = str(DATA / "rc_lowpass.cir")
+
+
+@pytest.mark.parametrize(("text", "value"), [
+    ("1k", 1e3), ("2.5m", 2.5e-3), ("1meg", 1e6), ("1MEG", 1e6), ("10u", 1e-5), ("1e3", 1e3),
+    ("380", 380.0), ("2kHz", 2e3),
+])
+def test_quantity_reads_spice_numbers(text: str, value: float) -> None:
+    assert quantity(text) == pytest.approx(value, rel=1e-15)
+
+
+@pytest.mark.parametrize("text", ["1M", "2.2M", "1MHz", "abc", ""])
+def test_quantity_refuses_ambiguous_or_bad_text(text: str) -> None:
+    with pytest.raises(argparse.ArgumentTypeError):
+        quantity(text)
+
+
+def test_ac_takes_suffixed_frequencies(capsys) -> None:
+    assert main(["ac", RC, "--node", "out", "--fstart", "1k", "--fstop", "10k", "--ppd", "1"]) == 0
+    with_suffix = capsys.readouterr().out
+    assert main(["ac", RC, "--node", "out", "--fstart", "1000", "--fstop", "10000", "--ppd", "1"]) == 0
+    assert capsys.readouterr().out == with_suffix
+    assert len(with_suffix.splitlines()) == 3  # header + 1 kHz + 10 kHz
+
+
+def test_c2d_takes_a_suffixed_rate(capsys) -> None:
+    assert main(["c2d", RC, "--node", "out", "--fs", "2k", "--method", "tustin"]) == 0
+    with_suffix = capsys.readouterr().out
+    assert main(["c2d", RC, "--node", "out", "--fs", "2000", "--method", "tustin"]) == 0
+    assert capsys.readouterr().out == with_suffix
+
+
+@pytest.mark.parametrize("arguments", [
+    ["ac", RC, "--node", "out", "--fstop", "1M"],
+    ["ac", RC],
+    ["bogus"],
+    ["explore", "rw", "--force", "abc"],
+])
+def test_usage_errors_are_one_line(arguments, capsys) -> None:
+    with pytest.raises(SystemExit) as stop:
+        main(arguments)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and ": error: " in lines[0] and "--help" in lines[0], err
