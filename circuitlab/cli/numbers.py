@@ -41,6 +41,10 @@ def quantity(text: str) -> float:
     if _CAPITAL_M.match(text.strip()):
         raise argparse.ArgumentTypeError(
             f"{text!r} is ambiguous: a capital M is milli in SPICE; write 1meg for mega or 1m for milli")
+    try:  # plain floats, inf and nan included: the command's own checks name what is wrong
+        return float(text)
+    except ValueError:
+        pass
     value = try_parse_value(text)
     if value is None:
         raise argparse.ArgumentTypeError(f"cannot read {text!r} as a number (e.g. 2k, 10k, 1meg, 2.5m, 1e3)")
