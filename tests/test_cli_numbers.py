@@ -56,3 +56,19 @@ def test_usage_errors_are_one_line(arguments, capsys) -> None:
     err = capsys.readouterr().err
     lines = err.strip().splitlines()
     assert len(lines) == 1 and ": error: " in lines[0] and "--help" in lines[0], err
+
+
+def test_c2d_band_takes_spice_numbers(capsys) -> None:
+    arguments = ["c2d", RC, "--node", "out", "--fs", "100k", "--method", "tustin"]
+    assert main(arguments + ["--band", "1:10k"]) == 0
+    with_suffix = capsys.readouterr().out
+    assert main(arguments + ["--band", "1:10000"]) == 0
+    assert capsys.readouterr().out == with_suffix
+
+
+def test_a_list_of_temperatures_is_refused_without_diodes_too(tmp_path, capsys) -> None:
+    path = tmp_path / "tl.cir"
+    path.write_text("t\n.temp 0 27 85\nV1 a 0 1\nR1 a 0 1k\n.end\n")
+    assert main(["op", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{path}:2: .temp: one simulation temperature" in err[0]

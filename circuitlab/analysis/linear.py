@@ -69,6 +69,11 @@ def prepare(
             circuit = circuit.circuit
         else:
             return circuit
+    if any(card.split(None, 1)[0].lower() in (".temp", ".options", ".option", ".opt")
+           for card in getattr(circuit, "directives", ()) if card.strip()):
+        from circuitlab.analysis.directives import simulation_temperature
+
+        simulation_temperature(circuit)  # a list of temperatures is refused even without diodes
     if ideal_opamps:
         circuit = ideal_opamp_circuit(circuit)
     return circuit.flatten(values)

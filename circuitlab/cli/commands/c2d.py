@@ -47,11 +47,12 @@ def _band(text: str | None, fs: float) -> tuple[float, float]:
 
     if text is None:
         return 1.0, 0.45 * fs
-    parts = text.split(":")
-    try:
-        low, high = (float(p) for p in parts)
-    except ValueError:
-        raise SpecificationError(f"--band {text!r}: expected LOW:HIGH in Hz, e.g. 1:900") from None
+    from circuitlab.values import try_parse_value
+
+    parts = [try_parse_value(p) for p in text.split(":")]
+    if len(parts) != 2 or any(p is None for p in parts):
+        raise SpecificationError(f"--band {text!r}: expected LOW:HIGH in Hz, e.g. 1:900 or 1:10k")
+    low, high = (float(p) for p in parts)
     return low, high
 
 
