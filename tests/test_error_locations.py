@@ -129,3 +129,21 @@ def test_multi_value_options_are_left_to_argparse() -> None:
     assert attached == ["x", "--range", "-20", "60", "--level=-3m"]
     args = parser.parse_args(attached)
     assert args.range == ["-20", "60"] and args.level == "-3m"
+
+
+def test_a_card_in_an_included_file_is_located_there(tmp_path, capsys) -> None:
+    """Directive locations come from the reader (included files too), not a re-scan of the file."""
+    (tmp_path / "t.inc").write_text("* options\n.temp 0 27\n")
+    path = write(tmp_path, "m.cir", "t\nV1 a 0 1\nR1 a 0 1k\n.include t.inc\n.end\n")
+    assert main(["op", str(path)]) == 2
+    line = one_line(capsys)
+    assert line.startswith(f"circuitlab op: error: {tmp_path / 't.inc'}:2: .temp: one simulation temperature"), line
+
+
+def test_a_card_in_netlist_text_is_located_by_line() -> None:
+    from circuitlab.analysis.directives import directive_origin
+    from circuitlab.netlist.circuit import Circuit
+
+    circuit = Circuit.from_spice("t\nV1 a 0 1\nR1 a 0 1k\n.tran 1u 1m\n.end\n")
+    assert directive_origin(circuit, ".tran") == {"source": "<string>", "line": 4}
+    assert directive_origin(circuit, ".temp") == {"source": "<string>"}

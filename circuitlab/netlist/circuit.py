@@ -169,6 +169,9 @@ class Circuit:
         ``PWL(file=...)`` data file, in reading order (not part of equality,
         so a written and re-read circuit still equals the original).  Commands
         never write over these (:func:`circuitlab.io.files.check_output`).
+    directive_origins
+        ``(card text, Origin)`` of each directive as read, so that an error in a
+        card names its file and line (not part of equality).
     """
 
     title: str = "circuit"
@@ -180,6 +183,7 @@ class Circuit:
     overrides: tuple[tuple[str, Expression], ...] = ()
     source: str | None = field(default=None, compare=False, repr=False)
     input_files: tuple[Path, ...] = field(default=(), compare=False, repr=False)
+    directive_origins: tuple[tuple[str, Origin], ...] = field(default=(), compare=False, repr=False)
 
     # ----------------------------------------------------------------- I/O
     @classmethod

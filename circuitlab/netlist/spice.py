@@ -68,7 +68,7 @@ def _load(text_or_path: str | Path, name: str | None) -> tuple[str, str]:
     if isinstance(text_or_path, Path) or ("\n" not in text_or_path and "\r" not in text_or_path):
         path = Path(text_or_path)
         if not path.exists():
-            raise NetlistError(f"netlist file not found", source=str(path))
+            raise NetlistError("netlist file not found", source=str(path))
         if path.is_dir():
             raise NetlistError("is a folder, not a netlist file", source=str(path))
         return _decode(path.read_bytes(), str(path)), str(path)
@@ -348,6 +348,7 @@ class _Reader:
         self.models: list[Model] = []
         self.subcircuits: list[SubcircuitDefinition] = []
         self.directives: list[str] = []
+        self.directive_origins: list[tuple[str, Origin]] = []
         self.subcircuit_origins: dict[str, Origin] = {}
         self.param_origins: dict[str, Origin] = {}
         self.files: list[Path] = []  # resolved .include files, in reading order
@@ -373,6 +374,7 @@ class _Reader:
                     continue
             if lower.startswith(".control"):
                 self.directives.append(line.text)
+                self.directive_origins.append((line.text, origin))
                 continue
             if lower == ".subckt":
                 tokens = _tokens(line.text, origin)[1:]
@@ -439,6 +441,7 @@ class _Reader:
                 if lower not in KEPT_DIRECTIVES:
                     raise NetlistError(f"unknown card {head!r}", source=origin.source, line=origin.line)
                 self.directives.append(line.text)
+                self.directive_origins.append((line.text, origin))
                 continue
             try:
                 element = _parse_element(line.text, origin)
@@ -869,6 +872,7 @@ def read_spice(text_or_path: str | Path, *, name: str | None = None) -> Circuit:
         params=tuple(reader.params),
         models=tuple(m for m in reader.models if not _is_written_preset(m)),
         directives=tuple(reader.directives),
+        directive_origins=tuple(reader.directive_origins),
         source=source,
         input_files=tuple(files),
     )
