@@ -19,28 +19,6 @@ from circuitlab.netlist.circuit import FlatCircuit
 __all__ = ["MnaSystem", "assemble", "unit_excitation"]
 
 
-class _BatchValue(np.ndarray):
-    """An array-valued override whose truth value is "any element non-zero".
-
-    Element stamps test optional values with ``if values.get("capacitance"):``;
-    a batch of small-signal values (one per Monte Carlo sample) must pass that
-    test when any sample has a non-zero value instead of raising numpy's
-    "truth value of an array is ambiguous".
-    """
-
-    def __bool__(self) -> bool:
-        return bool(np.any(np.asarray(self) != 0))
-
-
-def _batch_overrides(values: Mapping[str, Mapping[str, Any]] | None) -> Mapping[str, Mapping[str, Any]] | None:
-    """``values`` with every array-valued entry viewed as a :class:`_BatchValue`."""
-    if not values:
-        return values
-    return {key: {name: np.asarray(value, dtype=float).view(_BatchValue) if np.ndim(value) else value
-                  for name, value in fields.items()}
-            for key, fields in values.items()}
-
-
 class _CollectingStamper:
     def __init__(self) -> None:
         self.entries: dict[str, list[tuple[int, int, Any]]] = {"G": [], "C": []}
@@ -125,7 +103,7 @@ def assemble(flat: FlatCircuit, values: Mapping[str, Mapping[str, Any]] | None =
     MnaSystem
     """
     stamper = _CollectingStamper()
-    flat.stamp(stamper, _batch_overrides(values))
+    flat.stamp(stamper, values)
     batch: tuple[int, ...] = ()
     for matrix in stamper.entries.values():
         for _, _, value in matrix:

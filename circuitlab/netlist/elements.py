@@ -351,7 +351,7 @@ class Diode(Element):
                 element=self.name,
             )
         _admittance(stamper, "G", nodes[0], nodes[1], values["conductance"])
-        if values.get("capacitance"):
+        if values.get("capacitance") is not None:  # a scalar or one value per sample (a batch)
             _admittance(stamper, "C", nodes[0], nodes[1], values["capacitance"])
 
 
