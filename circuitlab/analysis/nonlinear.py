@@ -314,9 +314,9 @@ def circuit_env(circuit: Any) -> dict[str, Any]:
     """
     if not circuit.params:
         return {}
-    from circuitlab.netlist.flatten import _Evaluator
+    from circuitlab.netlist.evaluation import ValueEvaluator
 
-    return _Evaluator("numeric").resolve(circuit.params, {}, {}, "")
+    return ValueEvaluator("numeric").resolve(circuit.params, {}, {}, "")
 
 
 def _scalar(value: Any, what: str, path: str) -> float:

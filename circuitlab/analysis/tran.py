@@ -37,6 +37,7 @@ from circuitlab.analysis import engines
 from circuitlab.analysis.results_time import TransientResult, signal_key
 from circuitlab.budgets import require_memory
 from circuitlab.errors import AnalysisError, CircuitlabError, ConvergenceError, NetlistError
+from circuitlab.netlist import registry
 
 __all__ = ["TransientResult", "transient", "parse_tran_directive", "parse_initial_conditions",
            "output_bytes", "METHODS"]
@@ -457,7 +458,8 @@ def transient(
         for index, value in hold.items():
             x0[index] = value
         for element in flat.elements:
-            if element.element.letter == "C" and element.values.get("initial_condition") is not None:
+            initial = registry.initial_condition_kind(element.element)
+            if initial == "voltage" and element.values.get("initial_condition") is not None:
                 a, b = (flat.node(m) for m in element.nodes)
                 v = float(element.values["initial_condition"])
                 if b < 0 and a >= 0 and a not in hold:
@@ -466,7 +468,7 @@ def transient(
                     x0[b] = -v
                 elif a >= 0 and b >= 0 and a not in hold:
                     x0[a] = x0[b] + v
-            elif element.element.letter == "L" and element.values.get("initial_condition") is not None:
+            elif initial == "current" and element.values.get("initial_condition") is not None:
                 x0[flat.branch_index[element.path.lower()][0]] = float(element.values["initial_condition"])
         op_info: dict[str, Any] = {"method": "uic"}
     else:

@@ -22,6 +22,7 @@ from circuitlab.design.channels import channel_design, channel_of, channels, rec
 from circuitlab.design.model import Design
 from circuitlab.errors import AnalysisError, DesignError
 from circuitlab.models.opamp_parts import OpAmpPart, limits_at, lookup_part
+from circuitlab.netlist import registry
 from circuitlab.netlist.circuit import FlatCircuit, FlatElement
 
 __all__ = ["CheckContext", "OpAmpInfo", "LIBRARY_RAILS_V"]
@@ -299,11 +300,13 @@ class CheckContext:
         return np.atleast_1d(np.asarray(self.operating_point.voltage(node), dtype=float))
 
     # ------------------------------------------------------------ helpers
-    def elements_at(self, node: str, *, letters: str = "RC") -> tuple[str, ...]:
-        """Designators of the elements of the given letters connected to ``node``."""
+    def elements_at(self, node: str, *,
+                    categories: tuple[str, ...] = (registry.RESISTOR, registry.CAPACITOR)) -> tuple[str, ...]:
+        """Paths of the elements of ``categories`` (:data:`circuitlab.netlist.registry.CATEGORIES`)
+        connected to ``node``: its resistors and capacitors by default."""
         key = node.lower()
         return tuple(f.path for f in self.flat.elements
-                     if f.element.letter in letters and key in (n.lower() for n in f.nodes))
+                     if registry.is_a(f.element, *categories) and key in (n.lower() for n in f.nodes))
 
     def value_of(self, flat: FlatElement) -> Any:
         """The evaluated primary value of ``flat`` (R, C, L, gain ...), or ``None`` without one."""

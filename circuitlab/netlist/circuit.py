@@ -1,26 +1,43 @@
-"""Immutable circuits, subcircuit flattening and topology checks.
+"""The immutable circuit: a netlist's elements, subcircuits, parameters, models and directives.
 
-A :class:`Circuit` is plain data: a title, top-level elements, subcircuit
-definitions, ``.param`` assignments, ``.model`` cards and the remaining
-directives, all in tuples.  Edits (:meth:`Circuit.with_values`) return new
-circuits.  :meth:`Circuit.flatten` expands subcircuits (internal elements are
-named ``X1.R2``, internal nodes ``X1.n``), evaluates every value in the chosen
-domain (floats, numpy arrays for Monte Carlo, or sympy) and checks that the
-circuit can be solved at DC.
+A :class:`Circuit` is plain data in tuples; edits (:meth:`Circuit.with_values`) return new
+circuits.  It is the top of the netlist modules (docs/architecture.md, "The netlist modules"):
+:meth:`Circuit.from_spice` assembles what the reader (:mod:`circuitlab.netlist.spice`) found,
+:meth:`Circuit.to_spice` hands the circuit to the writer, and :meth:`Circuit.flatten` to the
+flattener (:mod:`circuitlab.netlist.flatten`), which expands subcircuits (``X1.R2``, nodes
+``X1.n``), evaluates every value in the chosen domain (floats, numpy arrays for Monte Carlo,
+or sympy) and checks that the circuit can be solved at DC.  The data of the lower modules
+(:class:`Model`, :class:`SubcircuitDefinition`, :class:`FlatCircuit`, ...) is importable from
+here as well.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-from circuitlab.errors import CircuitlabError, NetlistError, TopologyError, ValueParseError
+from circuitlab.errors import NetlistError, ValueParseError
 from circuitlab.expressions import Expression
 from circuitlab.netlist import registry
-from circuitlab.netlist.elements import GROUND, Element, Origin
+# the data of the lower modules, importable from here as before they moved there
+from circuitlab.netlist.data import (  # noqa: F401
+    GROUND_NAMES,
+    NETLIST_SUFFIXES,
+    Model,
+    SubcircuitDefinition,
+    is_ground,
+    resolve_data_file,
+    shows_text,
+    symbol_name,
+    without_foreign_text,
+)
+from circuitlab.netlist.elements import Element, Origin
+from circuitlab.netlist.flat import FlatCircuit, FlatElement
+from circuitlab.netlist.flatten import flatten_circuit
+from circuitlab.netlist.spice import read_netlist, write_spice
 
 __all__ = [
     "Model",
@@ -31,205 +48,8 @@ __all__ = [
     "is_ground",
     "symbol_name",
     "resolve_data_file",
+    "read_spice",
 ]
-
-GROUND_NAMES = frozenset({"0", "gnd"})
-#: Names of files whose text may appear in messages (besides the netlist read itself).
-NETLIST_SUFFIXES = frozenset({".cir", ".ckt", ".net", ".sp", ".spi", ".spice", ".inc", ".lib",
-                              ".mod", ".model", ".sub", ".subckt", ".cmp", ".mdl"})
-
-
-def shows_text(source: str | None, main: str | None) -> bool:
-    """Whether messages may quote text from ``source`` (see :func:`without_foreign_text`).
-
-    Parameters
-    ----------
-    source
-        The file an error is located in.
-    main
-        The netlist that was read (a file the user named, or ``"<string>"``-like text).
-
-    Returns
-    -------
-    bool
-        ``True`` for the netlist itself, text that is not a file (``<string>``) and
-        files named like netlists (:data:`NETLIST_SUFFIXES`); ``False`` for any other
-        file (``/etc/shadow`` reached through ``.include``).
-    """
-    if source is None or source == main or source.startswith("<"):
-        return True
-    return Path(source).suffix.lower() in NETLIST_SUFFIXES
-
-
-def without_foreign_text(error: CircuitlabError, main: str | None) -> CircuitlabError:
-    """``error``, or when it is located in a file that is not named like a netlist, the same
-    error naming only that file and line.
-
-    An ``.include`` can name any file (``/etc/shadow``); the text of such a file
-    must not be echoed in a message (a card's text, an element name, an
-    expression), so the message then says where, but not what.
-
-    Parameters
-    ----------
-    error
-        An error raised while reading or flattening the netlist ``main``.
-    main
-        The netlist that was read.
-
-    Returns
-    -------
-    CircuitlabError
-        ``error`` itself, or one of the same type without the file's text.
-    """
-    if shows_text(error.source, main):
-        return error
-    return type(error)("this line is refused; the file is not named like a netlist (.cir, .sp, .inc, "
-                       ".lib, ...), so its text is not shown", source=error.source, line=error.line)
-
-
-def is_ground(node: str) -> bool:
-    """Whether ``node`` is the ground node (``0`` or its alias ``gnd``).
-
-    Parameters
-    ----------
-    node
-        Node name as written in the netlist (case-insensitive).
-
-    Returns
-    -------
-    bool
-    """
-    # called for every node of every element: lower-case only what could be "gnd"
-    return node in GROUND_NAMES or (len(node) <= 3 and node.lower() in GROUND_NAMES)
-
-
-def symbol_name(path: str) -> str:
-    """The sympy symbol name of an element path, a Python identifier: ``X1.R2`` -> ``X1_R2``.
-
-    Dots (and any other character that cannot appear in a Python identifier)
-    become ``_``; a name that is a Python keyword (an inductor called
-    ``lambda``) gets a trailing ``_``.  Both sympy routes (the symbolic MNA of
-    :mod:`circuitlab.symbolic` and sympy-domain values of
-    :meth:`FlatCircuit`) name their symbols with it.
-
-    Parameters
-    ----------
-    path
-        Element path after flattening (designators joined by ``.``).
-
-    Returns
-    -------
-    str
-
-    Examples
-    --------
-    >>> symbol_name("X1.R2"), symbol_name("R-1"), symbol_name("lambda")
-    ('X1_R2', 'R_1', 'lambda_')
-    """
-    import keyword
-    import re
-
-    name = re.sub(r"[^0-9A-Za-z_]", "_", path)
-    return name + "_" if keyword.iskeyword(name) else name
-
-
-@dataclass(frozen=True)
-class Model:
-    """A ``.model NAME TYPE(param=value ...)`` card."""
-
-    name: str
-    type: str
-    parameters: tuple[tuple[str, Expression], ...] = ()
-    origin: Origin | None = field(default=None, compare=False, repr=False)
-
-    def parameter_values(self, env: Mapping[str, Any] | None = None) -> dict[str, float]:
-        """Parameters as numbers, keys upper case."""
-        return {name.upper(): float(value.evaluate(env)) for name, value in self.parameters}
-
-
-@dataclass(frozen=True)
-class SubcircuitDefinition:
-    """A ``.subckt NAME ports... [params: k=v ...]`` ... ``.ends`` block.
-
-    A ``.subckt inner`` defined inside ``.subckt outer`` is known only there, as
-    in ngspice: it is kept as its own definition named ``outer/inner`` (the
-    outer body's ``X`` cards name it so), and written at the top level.
-    """
-
-    name: str
-    ports: tuple[str, ...]
-    parameters: tuple[tuple[str, Expression], ...] = ()
-    elements: tuple[Element, ...] = ()
-    params: tuple[tuple[str, Expression], ...] = ()  # .param cards inside the body
-    origin: Origin | None = field(default=None, compare=False, repr=False)
-    #: ``(name, Origin)`` of the body's ``.param`` cards, so that their errors are located
-    param_origins: tuple[tuple[str, Origin], ...] = field(default=(), compare=False, repr=False)
-
-
-@dataclass(frozen=True)
-class FlatElement:
-    """An element after flattening: full path, flat node names and evaluated values."""
-
-    path: str
-    element: Element
-    nodes: tuple[str, ...]
-    values: Mapping[str, Any]
-
-    @property
-    def origin(self) -> Origin | None:
-        """File and line of the element's card (in the subcircuit body for internals), if known."""
-        return self.element.origin
-
-
-def _location(origin: Origin | None) -> dict[str, Any]:
-    if origin is None:
-        return {}
-    return {"source": origin.source, "line": origin.line}
-
-
-def resolve_data_file(name: str, base_directory: str | Path | None,
-                      roots: Sequence[Path] | None = None, outside_hint: str = "") -> Path:
-    """The path a ``PWL(file=name)`` reads, as every engine finds it.
-
-    A relative name is looked up next to the netlist (``base_directory``)
-    first, then in the working folder.  With ``roots`` (a design's folder and
-    the shared ``lib/`` beside it) a relative name is only looked up next to the
-    netlist, and the resolved path (symlinks followed) must lie inside a root.
-
-    Parameters
-    ----------
-    name
-        The file name as written in the netlist.
-    base_directory
-        The netlist's folder, or None for netlist text.
-    roots
-        Folders the file must resolve inside, or None (anywhere).
-    outside_hint
-        Appended to the refusal (how the user opts out).
-
-    Returns
-    -------
-    pathlib.Path
-
-    Raises
-    ------
-    NetlistError
-        When ``roots`` are given and the file resolves outside all of them
-        (without location: the caller names the element).
-    """
-    path = Path(name)
-    if not path.is_absolute() and base_directory is not None:
-        candidate = Path(base_directory) / path
-        if roots is not None or candidate.exists() or not path.exists():
-            path = candidate
-    if roots is None:
-        return path
-    resolved = path.resolve()
-    if not any(resolved.is_relative_to(root) for root in roots):
-        folders = " or ".join(str(root) for root in roots)
-        raise NetlistError(f"PWL(file={name!r}) resolves outside the folders this netlist may read "
-                           f"({folders}){outside_hint}")
-    return resolved
 
 
 @dataclass(frozen=True)
@@ -303,21 +123,20 @@ class Circuit:
     @classmethod
     def from_spice(cls, text_or_path: str | Path, *, name: str | None = None,
                    include_roots: Sequence[str | Path] | None = None, outside_hint: str = "") -> "Circuit":
-        """Read a SPICE netlist from text or from a file path.
+        """Read a SPICE netlist from text (anything with a newline; its first line is the title)
+        or from a file path; the keywords and errors are those of :func:`read_spice`.
 
-        A string containing a newline is taken as netlist text; otherwise it is
-        a path.  The first line of netlist text is its title, as in SPICE.
-        ``include_roots`` and ``outside_hint``: see
-        :func:`circuitlab.netlist.spice.read_spice`.
+        Examples
+        --------
+        >>> Circuit.from_spice("rc\\nR1 in out 1k\\nC1 out 0 1u\\n").title
+        'rc'
         """
-        from circuitlab.netlist.spice import read_spice
-
-        return read_spice(text_or_path, name=name, include_roots=include_roots, outside_hint=outside_hint)
+        parsed = read_netlist(text_or_path, name=name, include_roots=include_roots,
+                              outside_hint=outside_hint)
+        return cls(**{item.name: getattr(parsed, item.name) for item in fields(parsed)})
 
     def to_spice(self) -> str:
         """The netlist as SPICE text that ngspice runs unchanged."""
-        from circuitlab.netlist.spice import write_spice
-
         return write_spice(self)
 
     # ------------------------------------------------------------- lookups
@@ -421,21 +240,24 @@ class Circuit:
         domain: str = "numeric",
         check: bool = True,
     ) -> "FlatCircuit":
-        """Expand subcircuits and evaluate all values.
+        """Expand subcircuits and evaluate all values (:func:`circuitlab.netlist.flatten.flatten_circuit`).
 
         Parameters
         ----------
         values
-            Substitutions by element path (``R1``, ``X1.R2``) or ``.param``
-            name; in the numeric domain they may be numpy arrays (a Monte
-            Carlo batch axis), in the sympy domain sympy expressions.
+            Substitutions by element path (``R1``, ``X1.R2``) or ``.param`` name: numpy
+            arrays give a Monte Carlo batch axis, sympy expressions stay in the sympy domain.
         domain
             ``"numeric"`` (floats / arrays) or ``"sympy"``.
         check
             Run the topology checks (ground, DC paths, voltage-source loops).
-        """
-        from circuitlab.netlist.flatten import flatten_circuit
 
+        Examples
+        --------
+        >>> circuit = Circuit.from_spice("rc\\nV1 in 0 1\\nR1 in out 1k\\nC1 out 0 1u\\n")
+        >>> circuit.flatten({"R1": "2k"}).element("R1").values["value"]
+        2000.0
+        """
         return flatten_circuit(self, dict(values or {}), domain=domain, check=check)
 
 
@@ -483,154 +305,25 @@ def _as_expression(raw: Any, key: str) -> Expression:
     raise NetlistError(f"cannot set {key} to {raw!r}: use a number, SPICE text or an Expression")
 
 
-@dataclass(frozen=True)
-class FlatCircuit:
-    """A flattened circuit ready for MNA: primitive elements and an unknown numbering.
-
-    Unknowns are the non-ground node voltages (in :attr:`nodes` order)
-    followed by one current per branch (voltage sources, inductors,
-    controlled voltage sources and op-amp outputs).
-    """
-
-    circuit: Circuit
-    elements: tuple[FlatElement, ...]
-    nodes: tuple[str, ...]
-    domain: str = "numeric"
-
-    @cached_property
-    def node_index(self) -> dict[str, int]:
-        """Node name (lower case) -> unknown index."""
-        return {node.lower(): i for i, node in enumerate(self.nodes)}
-
-    @cached_property
-    def branch_index(self) -> dict[str, tuple[int, ...]]:
-        """Element path (lower case) -> indices of its branch-current unknowns."""
-        index = len(self.nodes)
-        result: dict[str, tuple[int, ...]] = {}
-        for flat in self.elements:
-            count = flat.element.branch_count
-            result[flat.path.lower()] = tuple(range(index, index + count))
-            index += count
-        return result
-
-    @property
-    def size(self) -> int:
-        """Number of MNA unknowns."""
-        return len(self.nodes) + sum(flat.element.branch_count for flat in self.elements)
-
-    @cached_property
-    def unknown_names(self) -> tuple[str, ...]:
-        """``v(node)`` and ``i(element)`` labels of the unknowns."""
-        names = [f"v({node})" for node in self.nodes]
-        for flat in self.elements:
-            names += [f"i({flat.path})"] * flat.element.branch_count
-        return tuple(names)
-
-    def node(self, name: str) -> int:
-        """Unknown index of node ``name`` (ground gives -1)."""
-        if is_ground(name):
-            return GROUND
-        try:
-            return self.node_index[name.lower()]
-        except KeyError:
-            known = ", ".join(self.nodes[:12]) + (" ..." if len(self.nodes) > 12 else "")
-            raise TopologyError(
-                f"unknown node {name!r} (nodes: {known})", source=self.circuit.source
-            ) from None
-
-    def element(self, path: str) -> FlatElement:
-        """The flat element at ``path`` (``R1``, ``X1.R2``), case-insensitive."""
-        for flat in self.elements:
-            if flat.path.lower() == path.lower():
-                return flat
-        raise NetlistError(f"no element named {path!r}", source=self.circuit.source)
-
-    def branch_of(self, path: str) -> int:
-        """The branch-current unknown of a voltage source (for F and H elements)."""
-        branches = self.branch_index.get(path.lower())
-        if not branches:
-            raise NetlistError(f"{path!r} is not a voltage source with a branch current")
-        return branches[0]
-
-    def branch_resolver(self, path: str) -> Callable[[str], int]:
-        """``branch_of`` for the element at ``path``: a name inside its subcircuit first, then global."""
-        scope = path.rpartition(".")[0]
-
-        def branch_of(name: str) -> int:
-            if scope and f"{scope}.{name}".lower() in self.branch_index:
-                return self.branch_of(f"{scope}.{name}")
-            return self.branch_of(name)
-
-        return branch_of
-
-    def stamp(self, stamper: Any, values: Mapping[str, Mapping[str, Any]] | None = None) -> None:
-        """Stamp every element; ``values`` optionally replaces per-element values by path.
-
-        A stamper with a ``begin_element(flat_element)`` method is told which element
-        stamps next (the numeric stamper uses it to name an element whose stamp is not finite).
-        """
-        begin = getattr(stamper, "begin_element", None)
-        index_of: dict[str, int] = {}  # node name as written -> unknown index, looked up once
-        for flat in self.elements:
-            if begin is not None:
-                begin(flat)
-            for name in flat.nodes:
-                if name not in index_of:
-                    index_of[name] = self.node(name)
-            nodes = tuple(index_of[name] for name in flat.nodes)
-            branches = self.branch_index[flat.path.lower()]
-            element_values = flat.values
-            if values and flat.path.lower() in values:
-                element_values = {**flat.values, **values[flat.path.lower()]}
-            if values and flat.element.linked_elements():  # a K reads its inductors' replaced values
-                element_values = {**element_values, **self._linked_values(flat, values)}
-            flat.element.stamp(stamper, nodes, branches, element_values, self.branch_resolver(flat.path))
-
-    def _linked_values(self, flat: FlatElement, values: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
-        """The values ``flat`` reads from the elements it links, with their replacements in ``values``."""
-        scope = flat.path.rpartition(".")[0]
-        linked = []
-        for name in flat.element.linked_elements():
-            key = f"{scope}.{name}".lower() if scope and f"{scope}.{name}".lower() in self.branch_index \
-                else name.lower()
-            other = self.element(key)
-            if key in values:
-                other = replace(other, values={**other.values, **values[key]})
-            linked.append(other)
-        return flat.element.link_values(flat.path, tuple(linked))
-
-    @cached_property
-    def sources(self) -> tuple[FlatElement, ...]:
-        """Independent sources in order."""
-        return tuple(f for f in self.elements if registry.is_source(f.element))
-
-    @cached_property
-    def is_linear(self) -> bool:
-        """Whether every element is linear at DC: no diodes and no swing-limited op-amps.
-
-        A ``limited`` op-amp (TL074: output swing and slew-rate limits) is
-        nonlinear: its operating point may be saturated, and its small-signal
-        gain is that of the operating point (the saturated gain when the output
-        is clipped), as ngspice's ``.ac`` finds it from the library subcircuit.
-        Analyses that take a linear circuit only (``op`` of a batch, the
-        symbolic transfer function) treat it by its linear region.  One with
-        ``ideal`` set (``ideal_opamps=True``) is linear.
-        """
-        return all(
-            flat.element.linear
-            and not (registry.is_opamp(flat.element) and flat.element.level == "limited"
-                     and not flat.values.get("ideal"))
-            for flat in self.elements)
-
-    def opamps(self) -> tuple[FlatElement, ...]:
-        """The op-amp elements."""
-        return tuple(f for f in self.elements if registry.is_opamp(f.element))
-
-    def voltage_sources(self) -> tuple[FlatElement, ...]:
-        """The independent voltage sources."""
-        return tuple(f for f in self.elements if registry.is_a(f.element, registry.VOLTAGE_SOURCE))
-
-
 def iter_elements(elements: Iterable[Element]) -> Iterable[Element]:
     """Elements, skipping subcircuit instances (helper for listings)."""
     return (e for e in elements if not registry.is_subcircuit(e))
+
+
+def read_spice(text_or_path: str | Path, *, name: str | None = None,
+               include_roots: Sequence[str | Path] | None = None, outside_hint: str = "") -> Circuit:
+    """Read a SPICE netlist (text or file path) into a :class:`Circuit` (:meth:`Circuit.from_spice`).
+
+    Parameters
+    ----------
+    text_or_path, name, include_roots, outside_hint
+        As :func:`circuitlab.netlist.spice.read_netlist`, which documents the
+        reading, its errors and warnings.
+
+    Examples
+    --------
+    >>> [element.name for element in read_spice("rc\\nR1 in out 1k\\nC1 out 0 1u\\n").elements]
+    ['R1', 'C1']
+    """
+    return Circuit.from_spice(text_or_path, name=name, include_roots=include_roots,
+                              outside_hint=outside_hint)

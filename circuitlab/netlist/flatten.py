@@ -3,7 +3,9 @@
 The size of the expanded circuit (elements and MNA unknowns) is counted per
 subcircuit definition before anything is expanded, so a netlist whose
 subcircuits instantiate each other exponentially is refused in one line by the
-``elements`` and ``unknowns`` budgets (:mod:`circuitlab.budgets`).
+``elements`` and ``unknowns`` budgets (:mod:`circuitlab.budgets`).  The circuit is a
+:class:`~circuitlab.netlist.circuit.Circuit`, read by its attributes (typed ``Any``): this
+module sits below it (docs/architecture.md, "The netlist modules").
 """
 
 from __future__ import annotations
@@ -15,86 +17,15 @@ from typing import Any
 from circuitlab.budgets import require
 from circuitlab.errors import CircuitlabError, NetlistError, TopologyError, ValueParseError
 from circuitlab.expressions import Expression
-from circuitlab.netlist.circuit import (
-    Circuit,
-    FlatCircuit,
-    FlatElement,
-    SubcircuitDefinition,
-    _location,
-    is_ground,
-    symbol_name,
-    without_foreign_text,
-)
-from circuitlab.netlist.directives import Global, find_cards
 from circuitlab.netlist import registry
+from circuitlab.netlist.data import SubcircuitDefinition, _location, is_ground, symbol_name, without_foreign_text
+from circuitlab.netlist.directives import Global, find_cards
 from circuitlab.netlist.elements import Element, SubcircuitInstance
+from circuitlab.netlist.evaluation import ValueEvaluator
+from circuitlab.netlist.flat import FlatCircuit, FlatElement
 
 MAX_DEPTH = 32
 _SATURATED = 10**18  # counts beyond this are reported as this (they are refused anyway)
-
-
-class _Evaluator:
-    """Evaluates expressions in one domain with lazily resolved parameters."""
-
-    def __init__(self, domain: str) -> None:
-        if domain not in ("numeric", "sympy"):
-            raise ValueError(f"unknown domain {domain!r} (use 'numeric' or 'sympy')")
-        self.domain = domain
-
-    def __call__(self, expression: Expression, env: Mapping[str, Any]) -> Any:
-        if self.domain == "numeric":
-            return expression.evaluate(env)
-        return expression.to_sympy(env)
-
-    def resolve(
-        self,
-        assignments: tuple[tuple[str, Expression], ...],
-        outer: Mapping[str, Any],
-        substitutions: Mapping[str, Any],
-        where: str,
-        origins: Mapping[str, Any] | None = None,
-    ) -> dict[str, Any]:
-        """Evaluate ``.param`` assignments in dependency order (cycles are errors).
-
-        The dependency walk keeps its own stack, so a chain of thousands of
-        ``.param`` cards defined in any order does not hit Python's recursion limit.
-        """
-        pending = {name.lower(): (name, expr) for name, expr in assignments}
-        env = dict(outer)
-        done: dict[str, Any] = {}
-
-        def dependencies(key: str) -> list[str]:
-            return [name.lower() for name in pending[key][1].names() if name.lower() in pending]
-
-        for root in pending:
-            path = [root]
-            while path:
-                key = path[-1]
-                if key in done:
-                    path.pop()
-                    continue
-                if key in substitutions:
-                    done[key] = substitutions[key]
-                    path.pop()
-                    continue
-                waiting = next((d for d in dependencies(key) if d not in done), None)
-                if waiting is not None:
-                    if waiting in path and waiting not in substitutions:
-                        cycle = " -> ".join(path[path.index(waiting):] + [waiting])
-                        raise ValueParseError(f"circular .param definitions: {cycle}", element=where or None)
-                    path.append(waiting)
-                    continue
-                name, expression = pending[key]
-                local = dict(env)
-                local.update({d: done[d] for d in dependencies(key)})
-                try:
-                    done[key] = self(expression, local)
-                except ValueParseError as error:
-                    origin = (origins or {}).get(key)
-                    raise error.located(element=f".param {name}", **_location(origin)) from None
-                path.pop()
-        env.update(done)
-        return env
 
 
 class _Context:
@@ -102,7 +33,7 @@ class _Context:
     of the flattening: a ``.model`` card's evaluated parameters, the circuit temperature
     (read once, when an element needs it) and numbers in the flattening's domain."""
 
-    def __init__(self, circuit: Circuit, env: Mapping[str, Any], evaluator: _Evaluator) -> None:
+    def __init__(self, circuit: Any, env: Mapping[str, Any], evaluator: ValueEvaluator) -> None:
         self.circuit = circuit
         self.env = env
         self.evaluator = evaluator
@@ -145,7 +76,7 @@ class _Context:
         return value if self.numeric else _convert_defaults({"x": value}, "sympy")["x"]
 
 
-def _number_if_text(value: Any, name: str, circuit: Circuit) -> Any:
+def _number_if_text(value: Any, name: str, circuit: Any) -> Any:
     """Text substitutions are SPICE numbers (``"3.3k"``), parsed here: never passed on as text."""
     if not isinstance(value, str):
         return value
@@ -158,7 +89,7 @@ def _number_if_text(value: Any, name: str, circuit: Circuit) -> Any:
 
 
 def flatten_circuit(
-    circuit: Circuit, substitutions: Mapping[str, Any], *, domain: str, check: bool
+    circuit: Any, substitutions: Mapping[str, Any], *, domain: str, check: bool
 ) -> FlatCircuit:
     """Expand the subcircuits of ``circuit`` and evaluate every value (see :meth:`Circuit.flatten`).
 
@@ -193,9 +124,9 @@ def flatten_circuit(
         raise without_foreign_text(error, circuit.source) from None
 
 
-def _flatten(circuit: Circuit, substitutions: Mapping[str, Any], *, domain: str, check: bool) -> FlatCircuit:
+def _flatten(circuit: Any, substitutions: Mapping[str, Any], *, domain: str, check: bool) -> FlatCircuit:
     check_expansion_size(circuit)
-    evaluator = _Evaluator(domain)
+    evaluator = ValueEvaluator(domain)
     lowered = {key.lower(): _number_if_text(value, key, circuit) for key, value in substitutions.items()}
     param_substitutions = {k: v for k, v in lowered.items() if circuit.param(k) is not None}
     element_substitutions = {k: v for k, v in lowered.items() if k not in param_substitutions}
@@ -227,7 +158,7 @@ def _flatten(circuit: Circuit, substitutions: Mapping[str, Any], *, domain: str,
     return result
 
 
-def expansion_size(circuit: Circuit) -> tuple[int, int, Element | None]:
+def expansion_size(circuit: Any) -> tuple[int, int, Element | None]:
     """Elements and MNA unknowns of ``circuit`` after subcircuit expansion, without expanding.
 
     Each definition is counted once (its own elements and internal nodes plus
@@ -307,7 +238,7 @@ def _own_size(elements: tuple[Element, ...], ports: set[str]) -> tuple[int, int]
     return count, len(nodes) + branches
 
 
-def check_expansion_size(circuit: Circuit) -> None:
+def check_expansion_size(circuit: Any) -> None:
     """Refuse a circuit whose expansion exceeds the ``elements`` or ``unknowns`` budget.
 
     Parameters
@@ -331,7 +262,7 @@ def check_expansion_size(circuit: Circuit) -> None:
             **location)
 
 
-def global_nodes(circuit: Circuit) -> dict[str, str]:
+def global_nodes(circuit: Any) -> dict[str, str]:
     """The nodes named on ``.global`` cards, by lower-case name (ground excluded).
 
     Parameters
@@ -353,12 +284,12 @@ def global_nodes(circuit: Circuit) -> dict[str, str]:
 
 
 def _expand(
-    circuit: Circuit,
+    circuit: Any,
     elements: tuple[Element, ...],
     prefix: str,
     node_map: Mapping[str, str],
     env: Mapping[str, Any],
-    evaluator: _Evaluator,
+    evaluator: ValueEvaluator,
     substitutions: Mapping[str, Any],
     overrides: Mapping[str, Expression],
     out: list[FlatElement],
@@ -473,7 +404,7 @@ def _instance_env(
     definition: SubcircuitDefinition,
     instance: SubcircuitInstance,
     env: Mapping[str, Any],
-    evaluator: _Evaluator,
+    evaluator: ValueEvaluator,
     path: str,
 ) -> dict[str, Any]:
     inner = dict(env)

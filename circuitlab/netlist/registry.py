@@ -58,6 +58,7 @@ __all__ = [
     "is_subcircuit",
     "is_board_part",
     "device_kind",
+    "initial_condition_kind",
     "bom_value_key",
     "letter_of",
 ]
@@ -280,6 +281,22 @@ def device_kind(element: Element | Any) -> str | None:
         The device module's name (e.g. ``"diode"``, ``"bjt"``).
     """
     return getattr(element, "device_kind", None)
+
+
+def initial_condition_kind(element: Element | Any) -> str | None:
+    """What ``element``'s ``ic=`` value sets in a transient started with ``uic``.
+
+    Parameters
+    ----------
+    element
+        A netlist element (or any object: one without the declaration sets nothing).
+
+    Examples
+    --------
+    >>> [initial_condition_kind(kind_for_letter(letter)) for letter in "CLR"]
+    ['voltage', 'current', None]
+    """
+    return getattr(element, "initial_condition_kind", None)
 
 
 def bom_value_key(element: Element | Any) -> str | None:

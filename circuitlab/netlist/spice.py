@@ -1,7 +1,10 @@
 """Reading and writing SPICE netlists (the ngspice dialect).
 
 Every element and card keeps the file and line it came from so that errors
-name them: ``slip.cir:12: R4: cannot read 'l.5k' as a number``.
+name them: ``slip.cir:12: R4: cannot read 'l.5k' as a number``.  The reader returns the
+plain data of :mod:`circuitlab.netlist.data` that ``Circuit.from_spice`` assembles, and the
+writer reads a circuit by its attributes: this module sits below the Circuit
+(docs/architecture.md, "The netlist modules").
 """
 
 from __future__ import annotations
@@ -15,13 +18,15 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 from circuitlab.budgets import InputFileError, check_input_file, limit, read_input_file, require
 from circuitlab.errors import CircuitlabError, NetlistError, NetlistWarning, ValueParseError
 from circuitlab.expressions import Expression, UserFunction, user_functions
 from circuitlab.models.opamps import LIBRARY
-from circuitlab.netlist.circuit import Circuit, Model, SubcircuitDefinition, resolve_data_file, without_foreign_text
 from circuitlab.netlist import registry
+from circuitlab.netlist.data import (Model, ParsedNetlist, SubcircuitDefinition, resolve_data_file,
+                                     without_foreign_text)
 from circuitlab.netlist.directives import (
     KNOWN_KEYWORDS,
     ControlBlock,
@@ -33,7 +38,7 @@ from circuitlab.netlist.elements import Element, OpAmp, Origin
 from circuitlab.netlist.elements.base import format_expression, format_pairs
 from circuitlab.values import format_spice, is_rkm, spice_number, try_parse_value
 
-__all__ = ["read_spice", "write_spice", "format_expression"]
+__all__ = ["read_netlist", "write_spice", "format_expression"]
 
 MAX_SUBCKT_NESTING = 16
 # ngspice 39 has no predefined ``pi`` in .param expressions; write_spice defines it.
@@ -288,12 +293,12 @@ def _param_tokens(tokens: list[str]) -> list[str]:
     return joined
 
 
-# (origin, element, text) of the RKM codes met by the read_spice call in progress
+# (origin, element, text) of the RKM codes met by the read_netlist call in progress
 _RKM_CODES: contextvars.ContextVar[list[tuple[Origin, str | None, str]] | None] = contextvars.ContextVar(
     "circuitlab_rkm_codes", default=None)
 
 
-# .func definitions of the read_spice call in progress, by lower-case name (filled before any card is read)
+# .func definitions of the read_netlist call in progress, by lower-case name (filled before any card is read)
 _USER_FUNCTIONS: contextvars.ContextVar[dict[str, UserFunction] | None] = contextvars.ContextVar(
     "circuitlab_user_functions", default=None)
 
@@ -859,9 +864,10 @@ def _is_written_preset(model: Model) -> bool:
         return False
 
 
-def read_spice(text_or_path: str | Path, *, name: str | None = None,
-               include_roots: Sequence[str | Path] | None = None, outside_hint: str = "") -> Circuit:
-    """Read a SPICE netlist (text or file path) into a :class:`Circuit`.
+def read_netlist(text_or_path: str | Path, *, name: str | None = None,
+                 include_roots: Sequence[str | Path] | None = None, outside_hint: str = "") -> ParsedNetlist:
+    """Read a SPICE netlist (text or file path) into the data a
+    :class:`~circuitlab.netlist.circuit.Circuit` holds (``Circuit.from_spice`` assembles it).
 
     Parameters
     ----------
@@ -882,7 +888,7 @@ def read_spice(text_or_path: str | Path, *, name: str | None = None,
 
     Returns
     -------
-    Circuit
+    ParsedNetlist
 
     Raises
     ------
@@ -929,7 +935,7 @@ def read_spice(text_or_path: str | Path, *, name: str | None = None,
     files = main + [path for path in reader.files if path not in main]
     files += [path for path in _pwl_files(elements, subcircuits, source, roots, outside_hint)
               if path not in files]
-    return Circuit(
+    return ParsedNetlist(
         title=title,
         elements=_resolve_opamps(elements, defined),
         subcircuits=subcircuits,
@@ -990,7 +996,7 @@ def _format_subcircuit(definition: SubcircuitDefinition, name: str | None = None
     return lines
 
 
-def write_spice(circuit: Circuit) -> str:
+def write_spice(circuit: Any) -> str:
     """SPICE text for ``circuit``; library op-amp models are appended as subcircuits.
 
     Values set on subcircuit internals (``X1.R2``) are written as a private
@@ -1002,12 +1008,13 @@ def write_spice(circuit: Circuit) -> str:
     Parameters
     ----------
     circuit
-        The circuit to write.
+        The :class:`~circuitlab.netlist.circuit.Circuit` to write (read by its attributes:
+        this module sits below it).
 
     Returns
     -------
     str
-        Netlist text for ngspice (and :func:`read_spice`), title first.
+        Netlist text for ngspice (and :func:`read_netlist`), title first.
     """
     lines = [circuit.title or "circuit"]
     lines += [f".param {k}={format_expression(v)}" for k, v in circuit.params]
@@ -1054,7 +1061,7 @@ def write_spice(circuit: Circuit) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _all_elements(circuit: Circuit):
+def _all_elements(circuit: Any):
     yield from circuit.elements
     for definition in circuit.subcircuits:
         yield from definition.elements

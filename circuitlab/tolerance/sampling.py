@@ -396,9 +396,9 @@ def _parameter_values(circuit: Any) -> dict[str, Any]:
     """Top-level ``.param`` values by their spelling in the netlist."""
     if not getattr(circuit, "params", None):
         return {}
-    from circuitlab.netlist.flatten import _Evaluator
+    from circuitlab.netlist.evaluation import ValueEvaluator
 
-    env = _Evaluator("numeric").resolve(circuit.params, {}, {}, "")
+    env = ValueEvaluator("numeric").resolve(circuit.params, {}, {}, "")
     return {name: env[name.lower()] for name, _ in circuit.params}
 
 

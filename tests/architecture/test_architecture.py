@@ -99,10 +99,7 @@ def test_imports_go_down_the_layers() -> None:
 REGISTRY_MODULES = ("netlist/registry.py", "netlist/elements/")
 
 #: modules still testing an element's class or letter, with the reason each is allowed for now
-KIND_DISPATCH_EXCEPTIONS = {
-    "analysis/tran.py": "uic initial conditions of capacitors and inductors (.letter): to move onto the kinds",
-    "checks/context.py": "elements_at(node, letters=...): its callers ask for elements by SPICE letter",
-}
+KIND_DISPATCH_EXCEPTIONS: dict[str, str] = {}
 
 
 def _element_class_names() -> set[str]:
@@ -159,18 +156,10 @@ def test_the_dispatch_scan_sees_dispatch() -> None:
 
 # ----------------------------------------------------------------- cycles and private names
 #: import cycles between modules of one package (counting deferred imports), each named with why
-KNOWN_CYCLES = {
-    frozenset({"netlist.circuit", "netlist.flatten", "netlist.spice"}):
-        "Circuit.from_spice / to_spice / flatten are methods of the data model that defer to the "
-        "reader and the flattener, which build Circuits",
-}
+KNOWN_CYCLES: dict[frozenset[str], str] = {}
 
 #: private names imported from another package: (importing module, imported module, name) -> why
 KNOWN_PRIVATE_IMPORTS = {
-    ("analysis/nonlinear.py", "circuitlab.netlist.flatten", "_Evaluator"):
-        "the nonlinear engine evaluates element values as flattening does (ports branch file)",
-    ("tolerance/sampling.py", "circuitlab.netlist.flatten", "_Evaluator"):
-        "Monte Carlo samples evaluate element values as flattening does",
     ("cli/commands/mc.py", "circuitlab.tolerance.montecarlo", "_jsonable"):
         "the mc command writes results as JSON as the result objects do",
     ("cli/commands/wc.py", "circuitlab.tolerance.montecarlo", "_jsonable"):

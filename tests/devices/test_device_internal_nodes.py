@@ -20,7 +20,7 @@ import pytest
 from circuitlab.analysis.ac import ac_analysis
 from circuitlab.analysis.mna import assemble
 from circuitlab.analysis.small_signal import linearize
-from circuitlab.netlist.spice import read_spice
+from circuitlab.netlist.circuit import read_spice
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "devices"
 _spec = importlib.util.spec_from_file_location("generate_ngspice_circuits",

@@ -30,7 +30,7 @@ import pytest
 from circuitlab.analysis.ac import ac_analysis
 from circuitlab.analysis.noise import noise_analysis
 from circuitlab.analysis.op import operating_point
-from circuitlab.netlist.spice import read_spice
+from circuitlab.netlist.circuit import read_spice
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "devices"
 _spec = importlib.util.spec_from_file_location("generate_ngspice_circuits",

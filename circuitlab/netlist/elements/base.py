@@ -226,6 +226,9 @@ class Element:
     linear: ClassVar[bool] = True
     #: the nonlinear device of :mod:`circuitlab.devices` this element is (None: linear)
     device_kind: ClassVar[str | None] = None
+    #: what its ``ic=`` value sets when a transient starts from initial conditions (``uic``):
+    #: ``"voltage"`` across its two nodes (C), ``"current"`` in its branch (L); None: nothing
+    initial_condition_kind: ClassVar[str | None] = None
     #: whether cards of :attr:`letter` are read by this kind (``X`` cards are read as
     #: subcircuit instances; those naming a library op-amp become :class:`OpAmp` later)
     reads_card: ClassVar[bool] = True

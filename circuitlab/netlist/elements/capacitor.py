@@ -42,6 +42,7 @@ class Capacitor(Element):
     category: ClassVar[str] = CAPACITOR
     value_fields: ClassVar[tuple[str, ...]] = ("value", "initial_condition")
     primary_field: ClassVar[str | None] = "value"
+    initial_condition_kind: ClassVar[str | None] = "voltage"
     bom_role: ClassVar[str | None] = "value"
     bom_value_key: ClassVar[str | None] = "C"
 

@@ -43,6 +43,7 @@ class Inductor(Element):
     branch_count: ClassVar[int] = 1
     value_fields: ClassVar[tuple[str, ...]] = ("value", "initial_condition")
     primary_field: ClassVar[str | None] = "value"
+    initial_condition_kind: ClassVar[str | None] = "current"
     dc_paths = ((0, 1),)
     voltage_defining = ((0, 1),)
     bom_role: ClassVar[str | None] = "value"
