@@ -35,7 +35,9 @@ NETLIST_SUFFIXES = frozenset({".cir", ".ckt", ".net", ".sp", ".spi", ".spice", "
 
 
 def shows_text(source: str | None, main: str | None) -> bool:
-    """Whether messages may quote text from ``source`` (see :func:`without_foreign_text`).
+    """Whether messages may quote text from ``source``: the netlist itself, text that is not a
+    file (``<string>``) and files named like netlists (:data:`NETLIST_SUFFIXES`), but no other
+    file (``/etc/shadow`` reached through ``.include``; see :func:`without_foreign_text`).
 
     Parameters
     ----------
@@ -44,12 +46,10 @@ def shows_text(source: str | None, main: str | None) -> bool:
     main
         The netlist that was read (a file the user named, or ``"<string>"``-like text).
 
-    Returns
-    -------
-    bool
-        ``True`` for the netlist itself, text that is not a file (``<string>``) and
-        files named like netlists (:data:`NETLIST_SUFFIXES`); ``False`` for any other
-        file (``/etc/shadow`` reached through ``.include``).
+    Examples
+    --------
+    >>> shows_text("lib/opamps.lib", "slip.cir"), shows_text("/etc/shadow", "slip.cir")
+    (True, False)
     """
     if source is None or source == main or source.startswith("<"):
         return True
@@ -71,10 +71,12 @@ def without_foreign_text(error: CircuitlabError, main: str | None) -> Circuitlab
     main
         The netlist that was read.
 
-    Returns
-    -------
-    CircuitlabError
-        ``error`` itself, or one of the same type without the file's text.
+    Examples
+    --------
+    >>> from circuitlab.errors import NetlistError
+    >>> error = NetlistError("unknown card 'root:x:0:0'", source="/etc/passwd", line=1)
+    >>> without_foreign_text(error, "slip.cir").message.startswith("this line is refused")
+    True
     """
     if shows_text(error.source, main):
         return error
@@ -90,9 +92,10 @@ def is_ground(node: str) -> bool:
     node
         Node name as written in the netlist (case-insensitive).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> is_ground("0"), is_ground("GND"), is_ground("n1")
+    (True, True, False)
     """
     # called for every node of every element: lower-case only what could be "gnd"
     return node in GROUND_NAMES or (len(node) <= 3 and node.lower() in GROUND_NAMES)
@@ -207,15 +210,16 @@ def resolve_data_file(name: str, base_directory: str | Path | None,
     outside_hint
         Appended to the refusal (how the user opts out).
 
-    Returns
-    -------
-    pathlib.Path
-
     Raises
     ------
     NetlistError
         When ``roots`` are given and the file resolves outside all of them
         (without location: the caller names the element).
+
+    Examples
+    --------
+    >>> resolve_data_file("wave.csv", "/designs/slip").as_posix()  # next to the netlist
+    '/designs/slip/wave.csv'
     """
     path = Path(name)
     if not path.is_absolute() and base_directory is not None:

@@ -159,15 +159,10 @@ class FlatCircuit:
 
     @cached_property
     def is_linear(self) -> bool:
-        """Whether every element is linear at DC: no diodes and no swing-limited op-amps.
+        """Whether every element is linear at DC: no diodes, no ``limited`` op-amp (TL074) unless ``ideal``.
 
-        A ``limited`` op-amp (TL074: output swing and slew-rate limits) is
-        nonlinear: its operating point may be saturated, and its small-signal
-        gain is that of the operating point (the saturated gain when the output
-        is clipped), as ngspice's ``.ac`` finds it from the library subcircuit.
-        Analyses that take a linear circuit only (``op`` of a batch, the
-        symbolic transfer function) treat it by its linear region.  One with
-        ``ideal`` set (``ideal_opamps=True``) is linear.
+        A limited op-amp may saturate and has the small-signal gain of its operating point, as in
+        ngspice's ``.ac``; analyses taking linear circuits only treat it by its linear region.
         """
         return all(
             flat.element.linear

@@ -107,16 +107,19 @@ def flatten_circuit(
     check
         Run :func:`check_topology` on the result.
 
-    Returns
-    -------
-    FlatCircuit
-
     Raises
     ------
     circuitlab.errors.NetlistError
         When a substitution names no element or ``.param``.
     circuitlab.errors.TopologyError
         When ``check`` is set and the circuit cannot be solved at DC.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> circuit = Circuit.from_spice("t\\n.param r=1k\\nV1 a 0 1\\nR1 a 0 {2*r}\\n")
+    >>> flatten_circuit(circuit, {}, domain="numeric", check=True).element("R1").values["value"]
+    2000.0
     """
     try:
         return _flatten(circuit, substitutions, domain=domain, check=check)
@@ -239,18 +242,13 @@ def _own_size(elements: tuple[Element, ...], ports: set[str]) -> tuple[int, int]
 
 
 def check_expansion_size(circuit: Any) -> None:
-    """Refuse a circuit whose expansion exceeds the ``elements`` or ``unknowns`` budget.
+    """Refuse a circuit whose expansion exceeds the ``elements`` or ``unknowns`` budget (a one-line
+    :class:`~circuitlab.budgets.BudgetError` at the top-level instance that contributes most).
 
     Parameters
     ----------
     circuit
         The circuit, counted with :func:`expansion_size` (nothing is expanded).
-
-    Raises
-    ------
-    circuitlab.budgets.BudgetError
-        One line at the top-level subcircuit instance that contributes most, naming
-        the count, the budget and its environment variable.
     """
     elements, unknowns, instance = expansion_size(circuit)
     location = dict(_location(instance.origin)) if instance is not None else {"source": circuit.source}
@@ -270,10 +268,11 @@ def global_nodes(circuit: Any) -> dict[str, str]:
     circuit
         The circuit whose directives are read.
 
-    Returns
-    -------
-    dict[str, str]
-        Lower-case name to the name as first written.
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> global_nodes(Circuit.from_spice("t\\n.global VCC 0\\nV1 VCC 0 5\\nR1 VCC 0 1k\\n"))
+    {'vcc': 'VCC'}
     """
     shared: dict[str, str] = {}
     for card in find_cards(circuit, Global):
@@ -527,18 +526,19 @@ def check_topology(flat_circuit: FlatCircuit) -> None:
 
 
 def symbolic_values(flat_circuit: FlatCircuit) -> dict[str, Any]:
-    """One sympy symbol per element primary value, named after the designator.
+    """One positive sympy symbol (:func:`~circuitlab.netlist.data.symbol_name`) per primary value of each
+    resistor, capacitor, inductor and controlled source, by path.
 
     Parameters
     ----------
     flat_circuit
         The flattened circuit.
 
-    Returns
-    -------
-    dict
-        ``{path: Symbol(path with '.' -> '_', positive=True)}`` for every
-        resistor, capacitor, inductor and controlled source.
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> symbolic_values(Circuit.from_spice("rc\\nV1 in 0 1\\nR1 in out 1k\\nC1 out 0 1u\\n").flatten())
+    {'R1': R1, 'C1': C1}
     """
     import sympy
 

@@ -121,17 +121,15 @@ def read_card(card: Card) -> Element:
     Parameters
     ----------
     card
-        The element card being read.
+        The element card being read; an unknown letter or a card its kind refuses raises
+        :class:`~circuitlab.errors.NetlistError`.
 
-    Returns
-    -------
-    Element
-        The element.
-
-    Raises
-    ------
-    circuitlab.errors.NetlistError
-        For an unknown letter or a card its kind refuses.
+    Examples
+    --------
+    >>> from circuitlab.netlist.elements import Origin
+    >>> from circuitlab.netlist.spice import _Card  # the reader's card
+    >>> read_card(_Card("R1 a 0 4.7k", Origin("<doc>", 1))).value.evaluate()
+    4700.0
     """
     return kind_for_letter(card.name[:1], card.origin, card.name).read_card(card)
 
@@ -170,9 +168,10 @@ def is_a(element: Element | Any, *categories: str) -> bool:
     *categories
         Categories of :data:`CATEGORIES`.
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> is_a(kind_for_letter("E"), CONTROLLED_SOURCE, OPAMP), is_a(kind_for_letter("R"), OPAMP)
+    (True, False)
     """
     return getattr(element, "category", None) in categories
 
@@ -185,9 +184,10 @@ def is_passive(element: Element | Any) -> bool:
     element
         A netlist element (or any object: one without a category is none of these).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> is_passive(kind_for_letter("C")), is_passive(kind_for_letter("V"))
+    (True, False)
     """
     return getattr(element, "category", None) in PASSIVES
 
@@ -200,9 +200,10 @@ def is_source(element: Element | Any) -> bool:
     element
         A netlist element (or any object: one without a category is none of these).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> is_source(kind_for_letter("I")), is_source(kind_for_letter("G"))
+    (True, False)
     """
     return getattr(element, "category", None) in INDEPENDENT_SOURCES
 
@@ -215,9 +216,11 @@ def is_opamp(element: Element | Any) -> bool:
     element
         A netlist element (or any object: one without a category is none of these).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> from circuitlab.netlist.elements import OpAmp
+    >>> is_opamp(OpAmp), is_opamp(kind_for_letter("X"))  # an X card is read as an instance first
+    (True, False)
     """
     return getattr(element, "category", None) == OPAMP
 
@@ -230,9 +233,10 @@ def is_diode(element: Element | Any) -> bool:
     element
         A netlist element (or any object: one without a category is none of these).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> is_diode(kind_for_letter("D")), is_diode(kind_for_letter("Q"))
+    (True, False)
     """
     return getattr(element, "device_kind", None) == "diode"
 
@@ -245,9 +249,10 @@ def is_subcircuit(element: Element | Any) -> bool:
     element
         A netlist element (or any object: one without a category is none of these).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> is_subcircuit(kind_for_letter("X")), is_subcircuit(kind_for_letter("R"))
+    (True, False)
     """
     return getattr(element, "category", None) == SUBCIRCUIT
 
@@ -260,9 +265,10 @@ def is_board_part(element: Element | Any) -> bool:
     element
         A netlist element (or any object: one without a category is none of these).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> is_board_part(kind_for_letter("R")), is_board_part(kind_for_letter("V"))
+    (True, False)
     """
     return getattr(element, "bom_role", None) is not None
 
@@ -275,10 +281,10 @@ def device_kind(element: Element | Any) -> str | None:
     element
         A netlist element.
 
-    Returns
-    -------
-    str or None
-        The device module's name (e.g. ``"diode"``, ``"bjt"``).
+    Examples
+    --------
+    >>> device_kind(kind_for_letter("D")), device_kind(kind_for_letter("R"))
+    ('diode', None)
     """
     return getattr(element, "device_kind", None)
 
@@ -307,10 +313,10 @@ def bom_value_key(element: Element | Any) -> str | None:
     element
         A netlist element.
 
-    Returns
-    -------
-    str or None
-        The key; None for a part not listed by value.
+    Examples
+    --------
+    >>> bom_value_key(kind_for_letter("L")), bom_value_key(kind_for_letter("V"))
+    ('L', None)
     """
     return getattr(element, "bom_value_key", None)
 
@@ -323,9 +329,9 @@ def letter_of(element: Element | Any) -> str:
     element
         A netlist element.
 
-    Returns
-    -------
-    str
-        The upper-case letter.
+    Examples
+    --------
+    >>> letter_of(kind_for_letter("m"))
+    'M'
     """
     return element.letter

@@ -95,10 +95,11 @@ def block_generator(seed: int, block: int) -> np.random.Generator:
         block has its own stream, so results do not depend on the chunking
         across workers.
 
-    Returns
-    -------
-    numpy.random.Generator
-        PCG64 seeded with ``SeedSequence(seed, spawn_key=(block,))``.
+    Examples
+    --------
+    >>> # PCG64 seeded with SeedSequence(seed, spawn_key=(block,)): the same numbers every run
+    >>> float(block_generator(7, 2).random()) == float(block_generator(7, 2).random())
+    True
     """
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(block,))))
 
@@ -605,9 +606,10 @@ def parse_tolerance_option(text: str, *, distribution: str = "gauss", sigmas: fl
     sigmas
         Standard deviations spanned by a Gaussian tolerance.
 
-    Returns
-    -------
-    Tolerance
+    Examples
+    --------
+    >>> parse_tolerance_option("R*=1%")
+    Tolerance(pattern='R*', distribution=Gaussian(tolerance=0.01, sigmas=3.0))
     """
     name, separator, value = str(text).partition("=")
     if not separator or not name.strip() or not value.strip():

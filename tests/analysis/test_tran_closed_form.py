@@ -155,6 +155,18 @@ def test_capacitor_ic_with_uic_from_the_tran_card() -> None:
     assert np.max(np.abs(result["out"] - 1.5 * np.exp(-result.time / 1e-3))) < 5e-4
 
 
+def test_inductor_ic_with_uic_sets_its_branch_current() -> None:
+    # the inductor's ic= is its current (initial_condition_kind "current"): 2 mA from a through
+    # L1 to ground returns through R1, so V(a) = -R i0 exp(-t R/L) (ngspice 39: -1.9998e-02 V at
+    # its first point, 50 ns); the t = 0 point holds the uic node voltages (0 V), as ngspice
+    # writes no t = 0 point with uic
+    netlist = "rl ic\nL1 a 0 1m ic=2m\nR1 a 0 10\n.tran 1u 300u uic\n"
+    result = transient(Circuit.from_spice(netlist), nodes=["a"])
+    exact = -0.02 * np.exp(-result.time[1:] / 1e-4)
+    assert abs(result["a"][1] - exact[0]) < 1e-6
+    assert np.max(np.abs(result["a"][1:] - exact)) < 2e-5
+
+
 def test_breakpoints_and_maximum_step() -> None:
     corners = [1e-3, 1.2e-3, 3.2e-3, 3.7e-3, 11e-3, 11.2e-3, 13.2e-3, 13.7e-3]
     netlist = "pulse\nV1 in 0 PULSE(0 1 1m 0.2m 0.5m 2m 10m)\nR1 in out 1k\nC1 out 0 100n\n"

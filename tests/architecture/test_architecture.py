@@ -13,6 +13,8 @@ modules of one package import each other in a circle, and that no private name
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -249,6 +251,37 @@ def test_no_import_cycles_inside_a_package() -> None:
     assert not new, "import cycles between modules of one package:\n" + "\n".join(new)
     gone = [" -> ".join(sorted(cycle)) for cycle in KNOWN_CYCLES if cycle not in _cycles(graph)]
     assert not gone, "a known cycle is gone: delete it from KNOWN_CYCLES:\n" + "\n".join(gone)
+
+
+#: the netlist modules from the bottom up (docs/architecture.md, "The netlist modules"): each imports
+#: only modules before it, so the reader and the flattener never import the Circuit they serve
+NETLIST_ORDER = ("netlist.elements", "netlist.registry", "netlist.directives", "netlist.data",
+                 "netlist.evaluation", "netlist.flat", "netlist.flatten", "netlist.spice", "netlist.circuit")
+
+
+def _netlist_rank(module: str) -> int | None:
+    return next((rank for rank, name in enumerate(NETLIST_ORDER)
+                 if module == name or module.startswith(name + ".")), None)
+
+
+def test_the_netlist_modules_go_one_way() -> None:
+    graph = _module_graph()
+    netlist = [name for name in graph if name.startswith("netlist.")]
+    assert {_netlist_rank(name) for name in netlist} == set(range(len(NETLIST_ORDER)))  # all placed
+    upward = [f"{name} imports {target}" for name in netlist for target in sorted(graph[name])
+              if target.startswith("netlist.") and _netlist_rank(target) > _netlist_rank(name)]
+    assert not upward, "netlist modules importing a later one (NETLIST_ORDER):\n" + "\n".join(upward)
+    assert _netlist_rank("netlist.circuit") > _netlist_rank("netlist.spice")  # the check can fail
+
+
+def test_the_reader_and_flattener_load_without_the_circuit() -> None:
+    """At run time too: importing the reader, writer and flattener loads no ``netlist.circuit``."""
+    code = ("import sys, circuitlab.netlist.spice, circuitlab.netlist.flatten, circuitlab.netlist.evaluation\n"
+            "print(sorted(m for m in sys.modules if m.startswith('circuitlab.netlist.')))")
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                            cwd=PACKAGE.parent).stdout
+    assert "circuitlab.netlist.spice" in loaded and "circuitlab.netlist.flat'" in loaded
+    assert "circuitlab.netlist.circuit" not in loaded
 
 
 def test_no_private_names_imported_across_packages() -> None:

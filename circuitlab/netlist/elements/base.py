@@ -167,11 +167,10 @@ def format_expression(expression: Expression) -> str:
     expression
         Parsed value expression of a card.
 
-    Returns
-    -------
-    str
-        :func:`circuitlab.values.format_spice` of a constant, else the
-        expression text in braces.
+    Examples
+    --------
+    >>> format_expression(Expression.parse("4.7k")), format_expression(Expression.parse("{2*r}"))
+    ('4.7k', '{2*r}')
     """
     if expression.tree[0] == "num":
         return format_spice(expression.tree[1])
@@ -286,12 +285,9 @@ class Element:
         """Refuse evaluated values the element cannot be stamped with (numeric flattening); none by default."""
 
     def effective_values(self, values: Mapping[str, Any], context: Any, path: str) -> dict[str, Any]:
-        """The evaluated values as the element is in the circuit (its ``.model``, multiplier and
-        temperature applied; :mod:`circuitlab.netlist.elements.passive`); unchanged by default.
-
-        ``context`` is the flattening's: ``model(name)`` (``(Model, parameters)`` or None),
-        ``temperature()`` (circuit temperature and TNOM, degC), ``number(x)``, ``numeric``.
-        """
+        """The evaluated ``values`` as in the circuit (``.model``, ``m``, temperature); unchanged by default."""
+        # context is the flattening's: model(name) -> (Model, parameters) or None, temperature()
+        # -> (circuit temperature, TNOM) in degC, number(x), numeric (elements/passive.py uses them)
         return values
 
     def with_value(self, expression: Expression) -> Element:
@@ -303,8 +299,7 @@ class Element:
         return {}
 
     def library_model(self) -> tuple[str, str] | None:
-        """``(model name, .model card)`` the writer adds when the netlist uses a preset model it
-        does not define (a diode preset); None by default."""
+        """``(name, .model card)`` of a preset the netlist uses undefined (a diode), or None."""
         return None
 
     def library_subcircuit(self) -> tuple[str, str] | None:
@@ -324,11 +319,8 @@ class Element:
         return None
 
     def noise(self, item: Any, nodes: tuple[int, ...], environment: NoiseEnvironment) -> None:
-        """Add this element's noise sources (``item`` is its flat element).
-
-        An element backed by a nonlinear device (``device_kind``) takes the device's own
-        sources (:mod:`circuitlab.devices`); other elements are noiseless by default.
-        """
+        """Add the noise sources of flat element ``item``: its device's (:mod:`circuitlab.devices`)
+        for a ``device_kind``, none by default."""
         if self.device_kind is not None:
             environment.device_sources(item, nodes)
 
