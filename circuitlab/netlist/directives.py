@@ -22,7 +22,8 @@ import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -35,8 +36,8 @@ from circuitlab.values import try_parse_value
 __all__ = [
     "OPTIONS_SPELLINGS", "Directive", "Tran", "Ac", "Op", "Dc", "DcSweep", "Options", "Temp",
     "InitialVoltages", "Global", "Noise", "Measure", "Step", "OutputCard", "ControlBlock",
-    "IgnoredAnalysis", "Func", "parse_directive", "directive_cards", "find_cards",
-    "simulation_temperature", "NOMINAL_CELSIUS",
+    "IgnoredAnalysis", "Func", "Param", "Include", "LibraryCall", "LibrarySection", "parse_directive",
+    "directive_cards", "netlist_cards", "find_cards", "simulation_temperature", "NOMINAL_CELSIUS",
 ]
 
 #: the spellings of the ``.options`` card (ngspice reads all three)
@@ -63,6 +64,9 @@ class Directive:
 
     text: str
     origin: Origin = field(default_factory=Origin, compare=False, repr=False)
+    #: whether :func:`~circuitlab.netlist.spice.write_spice` writes the card's text back as read
+    #: (``.param`` cards are written from ``Circuit.params``, included files spliced in)
+    written: ClassVar[bool] = True
 
     @property
     def keyword(self) -> str:
@@ -348,6 +352,49 @@ class ControlBlock(Directive):
     """A ``.control`` ... ``.endc`` block: kept as text, never executed by circuitlab."""
 
 
+# ----------------------------------------------------- netlist structure
+@dataclass(frozen=True)
+class Param(Directive):
+    """``.param name=value ...``: assignments in card order, values parsed (never ``eval``).
+
+    ``scope`` is the full name of the ``.subckt`` holding the card (None at the
+    top level).  The values in effect are ``Circuit.params`` (which
+    :meth:`~circuitlab.netlist.circuit.Circuit.with_values` edits); the card is as read.
+    """
+
+    written: ClassVar[bool] = False
+    assignments: tuple[tuple[str, Expression], ...] = ()
+    scope: str | None = None
+
+
+@dataclass(frozen=True)
+class Include(Directive):
+    """``.include FILE`` (or ``.inc``): ``path`` as written, ``resolved`` the file read."""
+
+    written: ClassVar[bool] = False
+    path: str = ""
+    resolved: Path | None = None
+
+
+@dataclass(frozen=True)
+class LibraryCall(Directive):
+    """``.lib FILE SECTION``: the ``.lib SECTION`` ... ``.endl`` block of ``path`` read in place."""
+
+    written: ClassVar[bool] = False
+    path: str = ""
+    section: str = ""
+    resolved: Path | None = None
+
+
+@dataclass(frozen=True)
+class LibrarySection(Directive):
+    """``.lib SECTION`` ... ``.endl``: a section definition, read only where a ``.lib FILE SECTION`` asks."""
+
+    written: ClassVar[bool] = False
+    name: str = ""
+    end_line: int | None = None
+
+
 # ------------------------------------------------------------------- reading
 def _number(word: str, card: str) -> float:
     value = _value(word, card)
@@ -552,6 +599,26 @@ def _read_noise(text: str, origin: Origin) -> Noise:
                  source=words[1], variation=variation, points=points, fstart=fstart, fstop=fstop)
 
 
+#: the spellings of the ``.include`` card
+INCLUDE_SPELLINGS = (".include", ".inc")
+
+
+def _read_include(text: str, origin: Origin) -> Include:
+    parts = text.split(None, 1)
+    if len(parts) < 2:
+        raise NetlistError(".include needs a file name", source=origin.source, line=origin.line)
+    return Include(text, origin, path=parts[1].strip().strip("\"'"))
+
+
+def _read_library(text: str, origin: Origin) -> LibraryCall | LibrarySection:
+    words = text.split()
+    if len(words) == 2:  # ".lib name": a section definition, read only when asked for
+        return LibrarySection(text, origin, name=words[1])
+    if len(words) == 3:
+        return LibraryCall(text, origin, path=words[1].strip("\"'"), section=words[2])
+    raise NetlistError("expects .lib FILE SECTION (or .lib SECTION ... .endl in a library file)")
+
+
 def parse_directive(text: str, origin: Origin | None = None) -> Directive:
     """The typed object of one dot-card (``.control`` blocks included).
 
@@ -568,7 +635,10 @@ def parse_directive(text: str, origin: Origin | None = None) -> Directive:
         :class:`Tran`, :class:`Ac`, :class:`Op`, :class:`Dc`, :class:`Options`,
         :class:`Temp`, :class:`InitialVoltages` (``.ic``, ``.nodeset``),
         :class:`Global`, :class:`Noise`, :class:`Measure`, :class:`Step`,
-        :class:`IgnoredAnalysis`, :class:`OutputCard` or :class:`ControlBlock`.
+        :class:`IgnoredAnalysis`, :class:`OutputCard`, :class:`ControlBlock`,
+        :class:`Include` (``.include``, ``.inc``), :class:`LibraryCall` (``.lib FILE
+        SECTION``) or :class:`LibrarySection` (``.lib SECTION``).  A ``.param`` card
+        is read by :func:`~circuitlab.netlist.spice.read_spice` (:class:`Param`).
 
     Raises
     ------
@@ -577,7 +647,14 @@ def parse_directive(text: str, origin: Origin | None = None) -> Directive:
     """
     origin = origin or Origin()
     keyword = text.split(None, 1)[0].lower()
+    if keyword in INCLUDE_SPELLINGS:
+        return _read_include(text, origin)
     try:
+        if keyword == ".lib":
+            return _read_library(text, origin)
+        if keyword == ".param":
+            raise NetlistError(".param cards are read with their netlist (read_spice): their values "
+                               "may call the netlist's .func definitions")
         if keyword.startswith(".control"):
             return ControlBlock(text, origin)
         if keyword == ".tran":
@@ -626,7 +703,7 @@ KNOWN_KEYWORDS = frozenset({".tran", ".ac", ".op", ".dc", ".temp", ".ic", ".node
 
 
 def directive_cards(circuit: Any) -> tuple[Directive, ...]:
-    """The typed dot-cards of ``circuit``, in netlist order.
+    """The typed dot-cards of ``circuit`` written back as read (``Circuit.directives``), in netlist order.
 
     The reader stores them (:attr:`Circuit.cards`); a circuit built or edited
     with other directive text (``dataclasses.replace(circuit, directives=...)``)
@@ -643,11 +720,36 @@ def directive_cards(circuit: Any) -> tuple[Directive, ...]:
         One typed card per non-blank directive.
     """
     texts = tuple(getattr(circuit, "directives", ()))
-    stored = tuple(getattr(circuit, "cards", ()))
+    stored = tuple(card for card in getattr(circuit, "cards", ()) if card.written)
     if tuple(card.text for card in stored) == texts:
         return stored
     origins = dict(getattr(circuit, "directive_origins", ()))
     return tuple(parse_directive(text, origins.get(text)) for text in texts if text.strip())
+
+
+def netlist_cards(circuit: Any) -> tuple[Directive, ...]:
+    """Every typed dot-card of ``circuit``: :func:`directive_cards` and the netlist's structure.
+
+    The structure cards are :class:`Param`, :class:`Include`,
+    :class:`LibraryCall` and :class:`LibrarySection`, as the reader met them
+    (in netlist order with the others, included files in place).
+
+    Parameters
+    ----------
+    circuit
+        As in :func:`directive_cards`.
+
+    Returns
+    -------
+    tuple of Directive
+        The cards in netlist order; when the directive text was edited after
+        reading, the structure cards first, then the edited directives.
+    """
+    stored = tuple(getattr(circuit, "cards", ()))
+    written = directive_cards(circuit)
+    if written == tuple(card for card in stored if card.written):
+        return stored
+    return tuple(card for card in stored if not card.written) + written
 
 
 def find_cards(circuit: Any, kind: type) -> list[Any]:
@@ -658,12 +760,12 @@ def find_cards(circuit: Any, kind: type) -> list[Any]:
     circuit
         As in :func:`directive_cards`.
     kind
-        The directive class wanted.
+        The directive class wanted (:class:`Param`, :class:`Include`... too).
 
     Returns
     -------
     list
-        The cards of that class, in netlist order.
+        The cards of that class, in netlist order (:func:`netlist_cards`).
 
     Examples
     --------
@@ -671,8 +773,10 @@ def find_cards(circuit: Any, kind: type) -> list[Any]:
     >>> circuit = Circuit.from_spice("t\\nR1 a 0 1k\\n.tran 1u 1m\\n.temp 85\\n.tran 2u 2m\\n")
     >>> [card.text for card in find_cards(circuit, Tran)]
     ['.tran 1u 1m', '.tran 2u 2m']
+    >>> [card.assignments[0][0] for card in find_cards(Circuit.from_spice("t\\nR1 a 0 {r}\\n.param r=1k\\n"), Param)]
+    ['r']
     """
-    return [card for card in directive_cards(circuit) if isinstance(card, kind)]
+    return [card for card in netlist_cards(circuit) if isinstance(card, kind)]
 
 
 #: SPICE's nominal temperature (TNOM and the default simulation temperature), degC

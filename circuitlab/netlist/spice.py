@@ -23,10 +23,15 @@ from circuitlab.models.opamps import LIBRARY
 from circuitlab.netlist.circuit import Circuit, Model, SubcircuitDefinition, resolve_data_file, without_foreign_text
 from circuitlab.netlist import registry
 from circuitlab.netlist.directives import (
+    INCLUDE_SPELLINGS,
     KNOWN_KEYWORDS,
     ControlBlock,
     Directive,
     IgnoredAnalysis,
+    Include,
+    LibraryCall,
+    LibrarySection,
+    Param,
     parse_directive,
 )
 from circuitlab.netlist.elements import Element, OpAmp, Origin
@@ -47,6 +52,7 @@ KEPT_DIRECTIVES = KNOWN_KEYWORDS
 class _Line:
     text: str
     origin: Origin
+    card: Directive | None = None  # an .include/.lib card, in place of the lines it stands for
 
 
 # ------------------------------------------------------------------ lexing
@@ -288,6 +294,16 @@ def _param_tokens(tokens: list[str]) -> list[str]:
     return joined
 
 
+def _read_param(text: str, origin: Origin, scope: str | None) -> Param:
+    """The typed ``.param`` card: its ``name=value`` pairs, values parsed in the read's context."""
+    tokens = _param_tokens(_tokens(text, origin)[1:])
+    words, pairs = _split_assignments(tokens, origin, ".param")
+    if words or not pairs:
+        raise NetlistError(".param expects name=value pairs", source=origin.source, line=origin.line)
+    assignments = tuple((key, _expression(value, origin, f".param {key}")) for key, value in pairs)
+    return Param(text, origin, assignments=assignments, scope=scope)
+
+
 # (origin, element, text) of the RKM codes met by the read_spice call in progress
 _RKM_CODES: contextvars.ContextVar[list[tuple[Origin, str | None, str]] | None] = contextvars.ContextVar(
     "circuitlab_rkm_codes", default=None)
@@ -421,7 +437,8 @@ class _Reader:
         self.subcircuits: list[SubcircuitDefinition] = []
         self.directives: list[str] = []
         self.directive_origins: list[tuple[str, Origin]] = []
-        self.cards: list[Directive] = []  # the typed directives, one per entry of self.directives
+        # every typed dot-card in netlist order: those of self.directives, .param, .include, .lib
+        self.cards: list[Directive] = []
         self.subcircuit_origins: dict[str, Origin] = {}
         self.param_origins: dict[str, Origin] = {}
         self.files: list[Path] = []  # resolved .include files, in reading order
@@ -439,6 +456,9 @@ class _Reader:
             if position <= skip_to:
                 continue
             origin = line.origin
+            if line.card is not None:  # an .include or .lib card: its lines follow it
+                self.cards.append(line.card)
+                continue
             head = line.text.split(None, 1)[0]
             lower = head.lower()
             target = stack[-1].body if stack else elements
@@ -488,19 +508,16 @@ class _Reader:
                 title = line.text.split(None, 1)[1].strip() if len(line.text.split(None, 1)) > 1 else ""
                 continue
             if lower == ".param":
-                tokens = _param_tokens(_tokens(line.text, origin)[1:])
-                words, pairs = _split_assignments(tokens, origin, ".param")
-                if words or not pairs:
-                    raise NetlistError(".param expects name=value pairs", source=origin.source,
-                                       line=origin.line)
+                card = _read_param(line.text, origin, stack[-1].full_name if stack else None)
+                self.cards.append(card)
                 store = stack[-1].params if stack else self.params
                 origins = stack[-1].param_origins if stack else self.param_origins
-                for key, value in pairs:
-                    if not stack and key.lower() == "pi" and try_parse_value(value) == PI_VALUE:
+                for key, expression in card.assignments:
+                    if not stack and key.lower() == "pi" and try_parse_value(expression.text) == PI_VALUE:
                         continue  # the definition write_spice adds for ngspice: the constant itself
                     if key.lower() in origins:  # a redefinition replaces the earlier card
                         store[:] = [(k, v) for k, v in store if k.lower() != key.lower()]
-                    store.append((key, _expression(value, origin, f".param {key}")))
+                    store.append((key, expression))
                     origins[key.lower()] = origin
                 continue
             if lower == ".model":
@@ -594,7 +611,8 @@ class _Reader:
         """``lines`` up to ``.end`` with every ``.include`` replaced by the included file's lines.
 
         As in ngspice the included text takes the place of the card, so a
-        ``.subckt`` may hold an ``.include``; each line keeps its own file and line.
+        ``.subckt`` may hold an ``.include``; each line keeps its own file and
+        line.  The typed ``.include``/``.lib`` card goes before the lines it brings.
         """
         spliced: list[_Line] = []
         section_end = -1
@@ -605,36 +623,32 @@ class _Reader:
             if head == ".end":
                 break
             if head == ".lib":
-                words = line.text.split()
-                if len(words) == 2:  # ".lib name": a section definition, read only when asked for
+                card = parse_directive(line.text, line.origin)
+                if isinstance(card, LibrarySection):  # read only when a .lib FILE SECTION asks for it
                     section_end = _section_end(lines, position)
-                elif len(words) == 3:
-                    spliced += self._include(words[1].strip("\"'"), line.origin, depth, section=words[2])
+                    card = replace(card, end_line=lines[section_end].origin.line)
+                    spliced.append(_Line(line.text, line.origin, card))
                 else:
-                    raise NetlistError("expects .lib FILE SECTION (or .lib SECTION ... .endl in a library "
-                                       "file)", source=line.origin.source, line=line.origin.line,
-                                       element=".lib")
+                    spliced += self._include(card, depth)
                 continue
             if head == ".endl":
                 raise NetlistError(".endl without .lib SECTION", source=line.origin.source,
                                    line=line.origin.line)
-            if head not in (".include", ".inc"):
+            if head not in INCLUDE_SPELLINGS:
                 spliced.append(line)
                 continue
-            parts = line.text.split(None, 1)
-            if len(parts) < 2:
-                raise NetlistError(".include needs a file name", source=line.origin.source,
-                                   line=line.origin.line)
-            spliced += self._include(parts[1].strip().strip("\"'"), line.origin, depth)
+            spliced += self._include(parse_directive(line.text, line.origin), depth)
         return spliced
 
-    def _include(self, filename: str, origin: Origin, depth: int, section: str | None = None) -> list[_Line]:
-        """The lines of an included file, within the include budgets (see :mod:`circuitlab.budgets`).
+    def _include(self, card: Include | LibraryCall, depth: int) -> list[_Line]:
+        """The card, then the lines of its file, within the include budgets (see :mod:`circuitlab.budgets`).
 
-        With ``section`` (``.lib FILE SECTION``) only the lines of that file's
-        ``.lib SECTION`` ... ``.endl`` block, read under the same folder rules
-        and budgets as ``.include``.
+        A :class:`LibraryCall` (``.lib FILE SECTION``) brings only the lines of
+        that file's ``.lib SECTION`` ... ``.endl`` block, read under the same
+        folder rules and budgets as ``.include``.
         """
+        filename, origin = card.path, card.origin
+        section = card.section if isinstance(card, LibraryCall) else None
         location = {"source": origin.source, "line": origin.line}
         if depth >= limit("include_depth"):
             require("include_depth", depth + 1,
@@ -663,30 +677,40 @@ class _Reader:
         text = _decode(data, str(path))
         if path not in self.files:
             self.files.append(path)
+        marker = _Line(card.text, origin, replace(card, resolved=path))
         if section is not None:
             lines = _logical_lines(text, str(path), title=False)[1] if text.strip() else []
-            start = next((k for k, line in enumerate(lines) if line.text.split()[0].lower() == ".lib"
-                          and len(line.text.split()) == 2
-                          and line.text.split()[1].lower() == section.lower()), None)
+            start = next((k for k, line in enumerate(lines) if (found := _section_card(line)) is not None
+                          and found.name.lower() == section.lower()), None)
             if start is None:
                 raise NetlistError(f".lib {filename!r} has no section {section!r}", **location,
                                    element=".lib")
-            return self._splice(lines[start + 1:_section_end(lines, start)], depth + 1)
+            return [marker] + self._splice(lines[start + 1:_section_end(lines, start)], depth + 1)
         if not text.strip():
-            return []  # an empty file adds nothing (as in ngspice)
-        return self._splice(_logical_lines(text, str(path), title=False)[1], depth + 1)
+            return [marker]  # an empty file adds nothing (as in ngspice)
+        return [marker] + self._splice(_logical_lines(text, str(path), title=False)[1], depth + 1)
+
+
+def _section_card(line: _Line) -> LibrarySection | None:
+    """The ``.lib SECTION`` definition ``line`` holds, or None (any other card, a ``.lib FILE SECTION`` too)."""
+    if line.text.split(None, 1)[0].lower() != ".lib":
+        return None
+    try:
+        card = parse_directive(line.text, line.origin)
+    except NetlistError:
+        return None  # a malformed .lib card is refused where it is read, not where it is skipped
+    return card if isinstance(card, LibrarySection) else None
 
 
 def _section_end(lines: list[_Line], start: int) -> int:
     """Index of the ``.endl`` closing the ``.lib SECTION`` card at ``start``."""
     for position in range(start + 1, len(lines)):
-        words = lines[position].text.split()
-        if words[0].lower() == ".endl":
+        if lines[position].text.split(None, 1)[0].lower() == ".endl":
             return position
-        if words[0].lower() == ".lib" and len(words) == 2:
+        if _section_card(lines[position]) is not None:
             break
     origin = lines[start].origin
-    raise NetlistError(f".lib {lines[start].text.split()[1]} has no .endl", source=origin.source,
+    raise NetlistError(f".lib {_section_card(lines[start]).name} has no .endl", source=origin.source,
                        line=origin.line, element=".lib")
 
 
