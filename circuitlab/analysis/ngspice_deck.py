@@ -25,7 +25,15 @@ from typing import Any
 from circuitlab.errors import CircuitlabError, EngineError
 from circuitlab.netlist import registry
 from circuitlab.netlist.circuit import Circuit
-from circuitlab.netlist.directives import OPTIONS_SPELLINGS, directive_cards, parse_directive
+from circuitlab.netlist.directives import (
+    OPTIONS_SPELLINGS,
+    Directive,
+    Func,
+    Global,
+    InitialVoltages,
+    Temp,
+    directive_cards,
+)
 from circuitlab.netlist.elements import Origin
 
 __all__ = [
@@ -186,28 +194,22 @@ def control_name(name: str, what: str = "the name") -> str:
 
 
 # ------------------------------------------------------------------ directives
-def _directive_card(text: str, origin: Origin | None) -> str:
-    """The kept directive ``text`` rebuilt from checked tokens, or a one-line refusal."""
-    words = text.replace("=", " = ").split()
-    head = words[0].lower()
-    rest = words[1:]
+def _directive_card(card: Directive) -> str:
+    """The kept directive ``card`` rebuilt from its checked typed fields, or a one-line refusal."""
+    head, origin = card.keyword, card.origin
 
     def refuse(token: str) -> EngineError:
         return _refuse(f"the {head} token", token, "it is not a name or a number",
                        origin, head)
 
-    if head in (".ic", ".nodeset"):
-        try:  # the typed card: v(node)=value and node=value pairs
-            pairs = [(node, value.text) for node, value in parse_directive(text, origin).voltages]
-        except CircuitlabError:
-            raise _refuse(f"the {head} card", text, "it is not a list of v(node)=value", origin, head) from None
+    if isinstance(card, InitialVoltages):  # v(node)=value pairs
+        pairs = [(node, value.text) for node, value in card.voltages]
         for node, value in pairs:
             _check_name(node, "the node name", origin, head)
             if not _WORD_RE.match(value):
                 raise refuse(value)
         return f"{head} " + " ".join(f"v({node})={value}" for node, value in pairs)
-    if head == ".func":  # values call it: rebuilt from the checked name, parameters and body
-        card = parse_directive(text, origin)
+    if isinstance(card, Func):  # values call it: rebuilt from the checked name, parameters and body
         _check_name(card.name, "the function name", origin, head)
         for parameter in card.parameters:
             _check_name(parameter, "the parameter name", origin, head)
@@ -217,20 +219,24 @@ def _directive_card(text: str, origin: Origin | None) -> str:
         if not _FUNC_BODY_RE.match(body):
             raise _refuse("the .func body", card.body, "it is not a plain expression", origin, head)
         return f".func {card.name}({', '.join(card.parameters)}) = {{{body}}}"
-    if head == ".global":
-        for node in rest:
+    if isinstance(card, Global):
+        for node in card.nodes:
             _check_name(node, "the node name", origin, head)
-        return " ".join([head, *rest])
-    if head == ".temp":
-        for value in rest:
+        return " ".join([head, *card.nodes])
+    if isinstance(card, Temp):
+        values = [value.text for value in card.values]
+        for value in values:
             if not _WORD_RE.match(value):
                 raise refuse(value)
-        return " ".join([head, *rest])
-    # .options: NAME or NAME=VALUE words
-    for token in rest:
-        if token != "=" and not _WORD_RE.match(token):
-            raise refuse(token)
-    return (head + " " + " ".join(rest)).replace(" = ", "=").strip()
+        return " ".join([head, *values])
+    # .options: NAME or NAME=VALUE settings
+    words = []
+    for key, value in card.settings:
+        for token in (key,) if value is None else (key, value):
+            if not _WORD_RE.match(token):
+                raise refuse(token)
+        words.append(key if value is None else f"{key}={value}")
+    return " ".join([head, *words])
 
 
 # ------------------------------------------------------------------ the deck
@@ -284,8 +290,7 @@ def write_deck(circuit: Circuit, control: Sequence[str]) -> str:
         A name or directive that may not reach ngspice (one located line).
     """
     check_deck_names(circuit)
-    kept = [_directive_card(card.text, card.origin) for card in directive_cards(circuit)
-            if card.keyword in KEPT_DIRECTIVES]
+    kept = [_directive_card(card) for card in directive_cards(circuit) if card.keyword in KEPT_DIRECTIVES]
     text = replace(circuit, title=DECK_TITLE, directives=()).to_spice().rstrip("\n")
     # library op-amp text carries '*' comment lines: no comment reaches the deck
     lines = [line for line in text.split("\n") if not line.lstrip().startswith("*")]

@@ -114,7 +114,8 @@ def parse_tran_directive(directives: Sequence[Any], env: Mapping[str, Any] | Non
     NetlistError
         When the card has fewer than two numbers.
     ValueParseError
-        For a field that is not a SPICE number.
+        For a field that is not a SPICE number, or an expression that cannot be
+        evaluated (located at the card: ``file:line: .tran: ...``).
 
     Examples
     --------
@@ -127,8 +128,61 @@ def parse_tran_directive(directives: Sequence[Any], env: Mapping[str, Any] | Non
 
     for card in _typed(directives):
         if isinstance(card, Tran):
-            return card.values(env)
+            try:
+                return card.values(env)
+            except CircuitlabError as error:
+                raise error.located(**card.where()) from None
     return {}
+
+
+def tran_times(circuit: Any, *, stop: float | None = None, step: float | None = None,
+               env: Mapping[str, Any] | None = None) -> tuple[float | None, float | None]:
+    """The stop time and output step of a transient: those given, else the first ``.tran`` card's.
+
+    Parameters
+    ----------
+    circuit
+        The circuit whose ``.tran`` card supplies what is not given.
+    stop, step
+        Seconds, or None to take the card's value (None when there is no card).
+    env
+        ``.param`` values for the card's expressions (default: the circuit's).
+
+    Returns
+    -------
+    (float or None, float or None)
+        ``stop`` and ``step`` (None: neither given nor on a card), checked
+        positive when both are known.
+
+    Raises
+    ------
+    AnalysisError
+        A value that is not positive; one taken from the card is located there
+        (``file:line: .tran: the stop time must be positive (got -0.001 s)``).
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> tran_times(Circuit.from_spice("t\\nR1 a 0 1k\\n.tran 10u 5m\\n"), step=1e-6)
+    (0.005, 1e-06)
+    """
+    from circuitlab.netlist.directives import Tran, find_cards
+
+    cards = find_cards(circuit, Tran)
+    values: dict[str, Any] = {}
+    if cards:  # read even when both are given: a malformed card is refused either way
+        from circuitlab.analysis.nonlinear import circuit_env
+
+        values = parse_tran_directive(cards, circuit_env(circuit) if env is None else env)
+    where = cards[0].where() if cards else {}
+    found = {"stop": values.get("stop") if stop is None else stop,
+             "step": values.get("step") if step is None else step}
+    if None not in found.values():
+        for what, given, key in (("stop time", stop, "stop"), ("output step", step, "step")):
+            if not found[key] > 0:
+                raise AnalysisError(f"the {what} must be positive (got {found[key]:g} s)",
+                                    **(where if given is None else {}))
+    return found["stop"], found["step"]
 
 
 def parse_initial_conditions(directives: Sequence[Any], env: Mapping[str, Any] | None = None,
@@ -363,9 +417,10 @@ def transient(
     """
     if engines.check_engine(engine) == "ngspice":
         from circuitlab.analysis.nonlinear import circuit_env
+        from circuitlab.netlist.directives import directive_cards
 
         # the .tran card's values are the defaults for both engines
-        card = parse_tran_directive(circuit.directives, circuit_env(circuit)) if hasattr(circuit, "directives") else {}
+        card = parse_tran_directive(directive_cards(circuit), circuit_env(circuit)) if hasattr(circuit, "directives") else {}
         return engines.ngspice_transient(
             circuit, stop=card.get("stop") if stop is None else stop,
             step=card.get("step") if step is None else step, start=start or card.get("start", 0.0),

@@ -267,10 +267,12 @@ class Circuit:
         ``(card text, Origin)`` of each directive as read, so that an error in a
         card names its file and line (not part of equality).
     cards
-        The typed directives (:mod:`circuitlab.netlist.directives`), one per
-        entry of ``directives``, as the reader parsed them (not part of
-        equality; read them with :func:`circuitlab.netlist.directives.directive_cards`,
-        which re-reads edited directive text).
+        The typed dot-cards (:mod:`circuitlab.netlist.directives`) as the reader
+        parsed them, in netlist order: one per entry of ``directives``, and the
+        ``.param``, ``.include`` and ``.lib`` cards (not part of equality; read
+        them with :func:`~circuitlab.netlist.directives.directive_cards` or
+        :func:`~circuitlab.netlist.directives.find_cards`, which re-read edited
+        directive text).
     param_origins
         ``(name, Origin)`` of each global ``.param`` card as read (lower-case
         names), so that an error evaluating one names its file and line (not

@@ -79,36 +79,19 @@ def _check_output_size(circuit, args: argparse.Namespace, *, stop: float, step: 
 def run(args: argparse.Namespace) -> int:
     import sys
 
-    from circuitlab.analysis.directives import directive_origin
-    from circuitlab.analysis.nonlinear import circuit_env
-    from circuitlab.analysis.tran import parse_tran_directive
-    from circuitlab.errors import AnalysisError, CircuitlabError
+    from circuitlab.analysis.tran import tran_times
+    from circuitlab.errors import AnalysisError
     from circuitlab.netlist.circuit import Circuit
-    from circuitlab.netlist.directives import directive_cards
 
     from circuitlab.io.files import check_output
 
     circuit = Circuit.from_spice(args.netlist)
     inputs = circuit.input_files or (args.netlist,)
     check_output(args.output, inputs)
-    try:
-        card = parse_tran_directive(directive_cards(circuit), circuit_env(circuit))
-    except CircuitlabError as error:  # a malformed .tran card: name its file and line
-        raise error.located(element=".tran", **directive_origin(circuit, ".tran")) from None
-    stop = _time(args.stop, "--stop")
-    step = _time(args.step, "--step")
-    # a value taken from the .tran card is reported at the card (file:line: .tran: ...)
-    card_where = {"element": ".tran", **directive_origin(circuit, ".tran")}
-    stop_where = card_where if stop is None else {}
-    step_where = card_where if step is None else {}
-    stop = card.get("stop") if stop is None else stop
-    step = card.get("step") if step is None else step
+    # a value taken from the .tran card is checked and located there (file:line: .tran: ...)
+    stop, step = tran_times(circuit, stop=_time(args.stop, "--stop"), step=_time(args.step, "--step"))
     if stop is None or step is None:
         raise AnalysisError("give --stop and --step (the netlist has no .tran card)")
-    if not stop > 0:
-        raise AnalysisError(f"the stop time must be positive (got {stop:g} s)", **stop_where)
-    if not step > 0:
-        raise AnalysisError(f"the output step must be positive (got {step:g} s)", **step_where)
     start = _time(args.start, "--start") or 0.0
     max_step = _time(args.max_step, "--max-step")
     _check_output_size(circuit, args, stop=stop, step=step, start=start, max_step=max_step)
