@@ -373,6 +373,11 @@ def private_run(executable: str, folder: str | Path) -> tuple[list[str], dict[st
     -------
     (list of str, dict)
         Arguments for :func:`subprocess.run` and its ``env``; run it with ``cwd=folder``.
+
+    Examples
+    --------
+    >>> private_run("/usr/bin/ngspice", "/tmp/run")[0]
+    ['/usr/bin/ngspice', '-b', '-n', 'deck.cir']
     """
     folder = os.fspath(folder)
     environment = {"PATH": os.environ.get("PATH", os.defpath), "HOME": folder, "TMPDIR": folder,

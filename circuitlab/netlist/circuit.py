@@ -55,6 +55,11 @@ def shows_text(source: str | None, main: str | None) -> bool:
         ``True`` for the netlist itself, text that is not a file (``<string>``) and
         files named like netlists (:data:`NETLIST_SUFFIXES`); ``False`` for any other
         file (``/etc/shadow`` reached through ``.include``).
+
+    Examples
+    --------
+    >>> shows_text("/etc/shadow", "main.cir"), shows_text("parts.inc", "main.cir")
+    (False, True)
     """
     if source is None or source == main or source.startswith("<"):
         return True
@@ -80,6 +85,11 @@ def without_foreign_text(error: CircuitlabError, main: str | None) -> Circuitlab
     -------
     CircuitlabError
         ``error`` itself, or one of the same type without the file's text.
+
+    Examples
+    --------
+    >>> str(without_foreign_text(NetlistError("bad 'root:x'", source="/etc/shadow", line=1), "main.cir"))
+    '/etc/shadow:1: this line is refused; the file is not named like a netlist (.cir, .sp, .inc, .lib, ...), so its text is not shown'
     """
     if shows_text(error.source, main):
         return error
@@ -216,6 +226,11 @@ def resolve_data_file(name: str, base_directory: str | Path | None,
     NetlistError
         When ``roots`` are given and the file resolves outside all of them
         (without location: the caller names the element).
+
+    Examples
+    --------
+    >>> resolve_data_file("/data/force.csv", None).as_posix()
+    '/data/force.csv'
     """
     path = Path(name)
     if not path.is_absolute() and base_directory is not None:

@@ -744,6 +744,13 @@ def netlist_cards(circuit: Any) -> tuple[Directive, ...]:
     tuple of Directive
         The cards in netlist order; when the directive text was edited after
         reading, the structure cards first, then the edited directives.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> circuit = Circuit.from_spice("t\\n.param r=1k\\nR1 a 0 {r}\\n.op\\n")
+    >>> [type(card).__name__ for card in netlist_cards(circuit)]
+    ['Param', 'Op']
     """
     stored = tuple(getattr(circuit, "cards", ()))
     written = directive_cards(circuit)
