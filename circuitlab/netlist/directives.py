@@ -5,7 +5,9 @@ into one of the frozen objects below, with its numbers parsed by
 :mod:`circuitlab.values` and its ``{expressions}`` by
 :mod:`circuitlab.expressions` (never ``eval``).  Each keeps the card's text
 (written back verbatim for ngspice) and its :class:`~circuitlab.netlist.elements.Origin`
-(file and line for messages), so the analyses read fields, not text.
+(file and line for messages), so the analyses read fields, not text.  The
+structure cards (:class:`Param`, :class:`Include`, :class:`LibraryCall`,
+:class:`LibrarySection`) record what the reader consumed (docs/netlists.md).
 
 Examples
 --------
