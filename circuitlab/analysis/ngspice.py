@@ -1,18 +1,8 @@
 """ngspice as a second engine: run the same circuit in ngspice and read the results back.
 
-Every function has :mod:`circuitlab.analysis.ngspice_deck` write the deck from the
-parsed circuit (a fixed title, checked names, no user comment or ``.control``
-block; circuitlab's own control block added), runs ``ngspice -b -n`` on it in a
-private temporary folder with a timeout, and reads the binary raw file ngspice
-writes there (exact doubles, complex for AC).  The
-results are the same objects the builtin engine returns, so a design can be
-cross-checked with one flag (``--engine ngspice``).
-
-Name mapping: ngspice lowercases every name; a node ``X1.p`` inside a
-subcircuit is ``x1.p`` there, and the branch current of an element ``X1.E1``
-inside a subcircuit is ``i(e.x1.e1)`` (element letter, then the path).
-A library op-amp ``X1`` is written as a subcircuit whose output element (e.g.
-``E1``) carries the op-amp's output current.
+The results are the builtin engine's result objects, so a design is cross-checked with one
+flag (``--engine ngspice``).  How the deck is written and run, and how names map to
+ngspice's: docs/simulation.md, "ngspice as a second engine".
 
 Examples
 --------
@@ -78,13 +68,7 @@ _TROUBLE_RE = re.compile(r"singular matrix|timestep too small|iteration limit|fa
 
 # ------------------------------------------------------------------ running
 def find_ngspice() -> str:
-    """Path of the ngspice executable.
-
-    Raises
-    ------
-    EngineError
-        When ngspice is not on ``PATH``.
-    """
+    """Path of the ngspice executable; :class:`EngineError` when it is not on ``PATH``."""
     path = shutil.which("ngspice")
     if path is None:
         raise EngineError("ngspice is not installed (install it, e.g. `apt-get install ngspice`)")
@@ -146,20 +130,15 @@ def _inline_pwl_files(circuit: Circuit) -> Circuit:
 def ngspice_deck(circuit: Circuit, control: Sequence[str]) -> str:
     """The deck ngspice runs: the circuit written by circuitlab, its analyses replaced by ``control``.
 
-    Written from the parsed circuit (:func:`circuitlab.analysis.ngspice_deck.write_deck`):
-    a fixed title line, analysis and output cards (``.ac``, ``.tran``, ``.print``,
-    ``.meas``...), comments and ``.control`` blocks left out, ``.ic``, ``.nodeset``,
-    ``.options``, ``.temp`` and ``.global`` rebuilt from checked tokens.
-    ``PWL(file=...)`` sources are written with the file's points inline (ngspice 39
-    reads no PWL file).
+    Written by :func:`circuitlab.analysis.ngspice_deck.write_deck`, with ``PWL(file=...)``
+    points inline (ngspice 39 reads no PWL file).
 
     Parameters
     ----------
     circuit
         The circuit to simulate.
     control
-        Lines of the ``.control`` block (analysis and ``write`` commands);
-        ``set filetype=binary`` is put before them and ``quit`` after them.
+        ``.control`` lines, put between ``set filetype=binary`` and ``quit``.
 
     Returns
     -------
@@ -170,6 +149,20 @@ def ngspice_deck(circuit: Circuit, control: Sequence[str]) -> str:
     ------
     circuitlab.errors.EngineError
         A name or card that may not reach ngspice, in one located line.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> print(ngspice_deck(Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\n.ac dec 10 1 1k\\n"), ["op"]))
+    circuitlab deck
+    V1 in 0 ac 1
+    R1 in out 1k
+    .control
+    set filetype=binary
+    op
+    quit
+    .endc
+    .end
     """
     return write_deck(_inline_pwl_files(circuit), control)
 
@@ -206,21 +199,17 @@ def run_ngspice(
 ) -> dict[str, list["RawPlot"]]:
     """Run ngspice on ``circuit`` with the control lines ``control``.
 
-    ngspice runs in a private temporary folder (its working folder and ``HOME``,
-    no init files: :func:`circuitlab.analysis.ngspice_deck.private_run`).
-    ``control`` may use ``{raw:NAME}`` placeholders; each is replaced by the
-    name of a raw file in that folder, and the plots written there
-    (several with ``set appendwrite``) are returned under ``NAME``
-    (``outputs`` lists the names expected).
+    ngspice runs in a private temporary folder, without init files
+    (:func:`circuitlab.analysis.ngspice_deck.private_run`).
 
     Parameters
     ----------
     circuit
         The circuit to simulate (see :func:`ngspice_deck`).
     control
-        ``.control`` lines, with ``{raw:NAME}`` placeholders for the raw files.
+        ``.control`` lines; each ``{raw:NAME}`` becomes a raw file in that folder.
     outputs
-        The placeholder names whose raw files are read back.
+        The ``NAME`` s whose raw files are read back (several plots each with ``set appendwrite``).
     timeout
         Seconds before ngspice is stopped.
 
@@ -302,37 +291,17 @@ class RawPlot:
 
 
 def read_raw(path: str | Path) -> RawPlot:
-    """Read the first plot of an ngspice raw file (binary or ASCII).
-
-    Parameters
-    ----------
-    path
-        The raw file.
-
-    Returns
-    -------
-    RawPlot
-    """
+    """Read the first plot of the ngspice raw file ``path`` (binary or ASCII), as a :class:`RawPlot`."""
     return read_raw_plots(path)[0]
 
 
 def read_raw_plots(path: str | Path) -> list[RawPlot]:
-    """Read every plot of an ngspice raw file (``set appendwrite`` puts several in one file).
+    """Every plot of an ngspice raw file, in file order (``set appendwrite`` puts several in one).
 
     Parameters
     ----------
     path
-        The raw file (binary or ASCII).
-
-    Returns
-    -------
-    list of RawPlot
-        In file order.
-
-    Raises
-    ------
-    circuitlab.errors.EngineError
-        For an empty or truncated file.
+        The raw file (binary or ASCII); :class:`EngineError` when empty or truncated.
     """
     data = Path(path).read_bytes()
     plots: list[RawPlot] = []
@@ -545,24 +514,26 @@ def ngspice_ac(
 
 
 def ngspice_op(circuit: Circuit, *, timeout: float = DEFAULT_TIMEOUT):
-    """DC operating point in ngspice, as a :class:`circuitlab.analysis.op.OperatingPoint`.
-
-    The solution vector is in circuitlab's unknown order (``circuit.flatten()``):
-    node voltages, then branch currents of voltage sources, inductors,
-    controlled voltage sources and op-amp outputs, with SPICE's sign
-    convention (current into the element's first node).
+    """DC operating point in ngspice, in circuitlab's unknown order and SPICE's current signs.
 
     Parameters
     ----------
     circuit
-        The circuit (linear or not: ngspice solves it).
+        The circuit (linear or not).
     timeout
         Seconds before ngspice is stopped.
 
     Returns
     -------
-    OperatingPoint
+    circuitlab.analysis.results_op.OperatingPoint
         With ``info["engine"] == "ngspice"``.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> divider = Circuit.from_spice("divider\\nV1 in 0 2\\nR1 in out 1k\\nR2 out 0 3k\\n")
+    >>> float(ngspice_op(divider).voltage("out"))  # 2 V * 3k / (1k + 3k)
+    1.5
     """
     from circuitlab.analysis.results_op import OperatingPoint
 
@@ -738,8 +709,7 @@ def ngspice_tran(
         Stop time and output step in seconds (as ngspice, ``step`` also caps
         the internal step unless ``max_step`` is given).
     nodes
-        Node names (``"env"``, ``"v(env)"``) or branch currents (``"i(V1)"``);
-        default every node voltage.
+        Node names (``"env"``, ``"v(env)"``) or branch currents (``"i(V1)"``); default all nodes.
     start
         Time from which results are kept.
     max_step
