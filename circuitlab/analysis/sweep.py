@@ -7,20 +7,7 @@ are solved in one stacked call, as the Monte Carlo analyses do.
 
 Shapes: a family over axes of lengths ``(n1, n2, ...)`` has responses of
 shape ``(n1, n2, ..., n_freq)`` (AC) or ``(n1, n2, ..., n_x)`` (DC).
-
-The combinations are evaluated in fixed blocks of :data:`SWEEP_BLOCK` (in C order
-of the grid), and tasks of whole blocks can run on any
-:class:`concurrent.futures.Executor` or dask ``client``
-(:mod:`circuitlab.parallel`): a member's batch, and so every bit of its
-response, never depends on the chunking or on where the task ran.
-
-Examples
---------
->>> from circuitlab.netlist.circuit import Circuit
->>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 1u\\n")
->>> family = ac_family(rc, [SweepAxis.parse("R1=1k,2k")], node="out", frequencies=[159.15494309189535])
->>> [round(float(x), 3) for x in family.magnitude_db[:, 0]]
-[-3.01, -6.99]
+Blocks, tasks and why results never depend on the chunking: docs/scaling.md, "Parameter sweeps".
 """
 
 from __future__ import annotations
@@ -96,13 +83,18 @@ def ac_family(
     node, reference, source, frequencies, fstart, fstop, points_per_decade, ideal_opamps
         As for :func:`circuitlab.analysis.ac.ac_analysis`.
     executor, client
-        Where the tasks run (:func:`circuitlab.parallel.task_map`): a
-        :class:`concurrent.futures.Executor`, or a ``dask.distributed.Client``
-        or scheduler address ``"tcp://HOST:PORT"``; default this process.  The
-        circuit and the axes go once to every dask worker, each task carries
-        its range of combinations.  Results equal the serial ones bit for bit.
+        Where the tasks run (:func:`circuitlab.parallel.task_map`): an ``Executor``, a dask
+        ``Client`` or ``"tcp://HOST:PORT"``; default this process.  Bit-identical to serial.
     chunk_size
         Combinations per task, rounded up to whole blocks of :data:`SWEEP_BLOCK`.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 1u\\n")
+    >>> family = ac_family(rc, [SweepAxis.parse("R1=1k,2k")], node="out", frequencies=[159.15494309189535])
+    >>> [round(float(x), 3) for x in family.magnitude_db[:, 0]]  # at 1/(2 pi 1k 1u): -3.01 dB, then 1/|1+2j|
+    [-3.01, -6.99]
     """
     axes = _as_axes(axes)
     shape, _values = _grid(axes)
@@ -179,31 +171,33 @@ def dc_family(
 ) -> DcFamily:
     """DC transfer curves ``V(node)`` over ``variable`` for every combination of ``axes``.
 
-    Linear circuits are solved as one batch; circuits with diodes point by point.
-    Circuits whose only nonlinear elements are swing-limited op-amps (TL074) are
-    solved as one linear batch, and the points where an op-amp's linear output
-    lies beyond its swing are solved again one by one with the limits.
+    Linear circuits are solved as one batch, and so are those whose only nonlinearity is op-amp
+    swing (the points beyond it are solved again with the limits); circuits with diodes point by point.
 
     Parameters
     ----------
     circuit
         The circuit (may be nonlinear).
     variable
-        The swept quantity of each curve (a source, ``.param`` or element),
-        the last axis of the result.
+        The swept source, ``.param`` or element of each curve (the result's last axis).
     axes
         Family axes: :class:`SweepAxis` objects or a mapping name -> values.
-    node
-        Output node.
-    reference
-        Reference node of the output (default ground).
+    node, reference
+        Output node and its reference (default ground).
     executor, client, chunk_size
-        As for :func:`ac_family` (tasks of whole blocks of :data:`SWEEP_BLOCK`
-        points; results equal the serial ones bit for bit).
+        As for :func:`ac_family`.
 
     Returns
     -------
     DcFamily
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> divider = Circuit.from_spice("divider\\nV1 in 0 1\\nR1 in out 1k\\nR2 out 0 1k\\n")
+    >>> dc_family(divider, SweepAxis.parse("V1=0,1,2"), [SweepAxis.parse("R2=1k,3k")], node="out").output
+    array([[0.  , 0.5 , 1.  ],
+           [0.  , 0.75, 1.5 ]])
     """
     axes = _as_axes(axes)
     shape, _values = _grid(tuple(axes) + (variable,))
