@@ -1,17 +1,8 @@
 """Sparse MNA: assembly into a fixed CSC pattern, LU with a reused column ordering, 1-norm estimates.
 
-An MNA matrix has a few entries per row, so above :data:`SPARSE_FROM` unknowns the linear
-analyses assemble ``G`` and ``C`` as sparse matrices (:class:`SparseStamper` collects COO
-triplets, converted once to CSC) instead of dense ``n x n`` arrays.  A family of matrices
-with one pattern -- ``G + j omega C`` over an AC sweep, the Newton Jacobians
-``G - N diag(g) K`` of a DC solve -- is kept as that pattern plus a data array
-(:class:`Pencil`, :class:`Jacobian`), so each member costs a vector operation, and the
-column ordering of the LU factorization (COLAMD, a property of the pattern alone) is
-computed once per pattern and reused with ``permc_spec='NATURAL'`` on pre-permuted
-matrices (:func:`factor`).  :func:`condition_estimate` is the cheap 1-norm condition
-estimate of the sparse path (Hager's estimate of the norm of the inverse through the LU
-solves; never an SVD, never a dense matrix), and :func:`factor_memory` the sparse memory
-estimate the budgets check before anything is factored.
+From :data:`SPARSE_FROM` unknowns the linear analyses of one circuit assemble ``G`` and ``C``
+as sparse matrices; a family with one pattern (:class:`Pencil`, :class:`Jacobian`) is factored
+with one column ordering (:func:`factor`).  Design: docs/analysis.md, "Sparse MNA".
 """
 
 from __future__ import annotations
@@ -49,9 +40,10 @@ def use_sparse(size: int, batch_shape: tuple[int, ...] = ()) -> bool:
     batch_shape
         Leading batch (Monte Carlo) shape of the values; any batch stays dense.
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> use_sparse(200), use_sparse(200, (1000,)), use_sparse(SPARSE_FROM - 1)
+    (True, False, False)
     """
     return not batch_shape and size >= SPARSE_FROM
 
@@ -62,11 +54,13 @@ def is_sparse(matrix: Any) -> bool:
     Parameters
     ----------
     matrix
-        Anything (a numpy array gives ``False``).
+        Anything.
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> import scipy.sparse
+    >>> is_sparse(scipy.sparse.eye(3, format="csc")), is_sparse(np.eye(3))
+    (True, False)
     """
     return hasattr(matrix, "tocsc") and not isinstance(matrix, np.ndarray)
 
@@ -211,12 +205,9 @@ class Pencil:
         return int(self.indices.size)
 
     def matrix(self, s: complex):
-        """``G + s C`` as a CSC matrix (complex unless ``s`` is real).
-
-        The matrix object is reused between calls (only its data array changes: building
-        a scipy matrix costs more than the factorization of a small one), so it is valid
-        until the next call.
-        """
+        """``G + s C`` as a CSC matrix (complex unless ``s`` is real), valid until the next call."""
+        # One matrix object, only its data replaced: building a scipy matrix costs more than
+        # factoring a small one.
         data = self.g_data + s * self.c_data if s else self.g_data.astype(np.result_type(s, float))
         if np.iscomplexobj(data) and not np.iscomplexobj(s):
             data = data.real
@@ -346,19 +337,14 @@ class Factors:
 def factor(matrix: Any, key: int | None = None) -> Factors:
     """Sparse LU of ``matrix`` (CSC), reusing the column ordering of its pattern ``key``.
 
-    The first matrix of a pattern is factored with SuperLU's COLAMD ordering and its
-    final column permutation ``perm_c`` is kept; later matrices with the same pattern
-    are permuted by it (an index gather of the data array) and factored with
-    ``permc_spec='NATURAL'``, which skips the ordering (row pivoting still happens per
-    matrix, so accuracy is that of a fresh factorization).
+    Row pivoting still happens per matrix, so accuracy is that of a fresh factorization.
 
     Parameters
     ----------
     matrix
         Square CSC matrix with sorted indices.
     key
-        Identity of its pattern (:attr:`Pencil.key`, :attr:`Jacobian.key`); ``None`` orders
-        it afresh.
+        Its pattern's :attr:`Pencil.key` or :attr:`Jacobian.key`; ``None`` orders it afresh.
 
     Returns
     -------
@@ -496,22 +482,19 @@ def _one_norm_estimate(apply: Callable[[np.ndarray], np.ndarray],
 
 
 def factor_memory(matrix: Any) -> float:
-    """Bytes the sparse LU of ``matrix`` is estimated to take, from its pattern alone.
-
-    The fill is estimated by the envelope (profile) of the symmetrized pattern under a
-    reverse Cuthill-McKee ordering (:func:`envelope_fill`): LU without pivoting stays
-    inside that envelope and COLAMD usually does better.  It costs O(nonzeros) and is
-    checked against the memory budget before anything is factored.
+    """Bytes the sparse LU of ``matrix`` is estimated to take, from its pattern alone (O(nonzeros)).
 
     Parameters
     ----------
     matrix
-        A square sparse matrix (its pattern is what counts).
+        A square sparse matrix.
 
-    Returns
-    -------
-    float
-        Bytes.
+    Examples
+    --------
+    >>> import scipy.sparse
+    >>> tridiagonal = scipy.sparse.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(100, 100), format="csc")
+    >>> factor_memory(tridiagonal)  # no fill: 298 entries of 24 bytes
+    7152.0
     """
     return _BYTES_PER_FACTOR_ENTRY * max(envelope_fill(matrix), float(matrix.nnz))
 
