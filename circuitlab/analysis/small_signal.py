@@ -1,32 +1,9 @@
 """Small-signal linearization of nonlinear elements at the DC operating point.
 
-:func:`linearize` solves the operating point and returns, per nonlinear
-element, the values its linear stamp needs, so that
-:func:`circuitlab.analysis.ac.ac_analysis` can treat a nonlinear circuit as
-ngspice's ``.ac`` does:
-
-* diode: ``conductance`` and ``capacitance`` of the junction (``gd``, and
-  ``TT*gd`` plus the depletion capacitance), a series resistance RS folded in
-  (``g = gd / (1 + RS gd)``, ``c = C / (1 + RS gd)**2``, first order in frequency;
-  the symbolic analyses read these).
-* a device with series resistances (diode RS, BJT RB/RC/RE, FET RD/RS) also
-  gives its exact stamp with the internal nodes kept: ``internal:<terminal>``
-  (the internal node's position) and ``Y{i}_{j}``, ``Q{i}_{j}`` over the
-  terminals then the internal nodes; :func:`circuitlab.analysis.mna.assemble`
-  makes those nodes unknowns (``MnaSystem.internal_nodes``) and stamps them.
-* ``limited`` op-amp (TL074): effective ``a0`` and ``gbw`` of its
-  single-pole linearization.  In the linear region they equal the model's
-  A0 and GBW; with the output clipped the gain collapses, as in ngspice.
-
-Each device module's ``small_signal(g, cq, p)`` hook turns its Jacobian blocks
-``dc/du`` and ``dq/du`` at the operating point into these values; a device
-without the hook gets the blocks themselves (``g{k}_{j}``, ``cq{k}_{j}``).
-
-:func:`linearize_batch` does the same for a circuit whose element values
-are a batch (Monte Carlo or a family of values): the operating point of every
-sample is solved on its own (warm-started from the previous sample), so each
-sample is linearized at its own bias, and the values come back as arrays of
-the batch shape for one stacked AC solve.
+:func:`linearize` solves the operating point and returns, per nonlinear element, the values
+its linear stamp needs, so that :func:`circuitlab.analysis.ac.ac_analysis` treats a nonlinear
+circuit as ngspice's ``.ac`` does; :func:`linearize_batch` does it for each sample of a batch.
+What each device gives: docs/analysis.md, "Small-signal linearization".
 """
 
 from __future__ import annotations
@@ -43,20 +20,19 @@ __all__ = ["linearize", "linearize_batch", "batch_shape", "batch_sample", "nonli
 
 
 def nonlinear_elements(flat: FlatCircuit) -> tuple[Any, ...]:
-    """The elements of ``flat`` that are nonlinear at DC, in netlist order.
-
-    Diodes and ``limited`` op-amps (TL074, unless made ideal): the elements
-    :attr:`~circuitlab.netlist.circuit.FlatCircuit.is_linear` looks at, and
-    those :func:`linearize` returns values for.
+    """The elements of ``flat`` that are nonlinear at DC (devices, ``limited`` op-amps), in netlist order.
 
     Parameters
     ----------
     flat
         A flattened circuit.
 
-    Returns
-    -------
-    tuple of FlatElement
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> clamp = Circuit.from_spice("clamp\\nV1 in 0 5\\nR1 in a 1k\\nD1 a 0 DX\\n.model DX D(IS=1e-14)\\n")
+    >>> [element.path for element in nonlinear_elements(clamp.flatten())]
+    ['D1']
     """
     from circuitlab.netlist import registry
 
@@ -67,12 +43,10 @@ def nonlinear_elements(flat: FlatCircuit) -> tuple[Any, ...]:
 
 
 def linearized_names(flat: FlatCircuit, linearization: dict[str, dict[str, Any]] | None) -> str:
-    """The elements whose small-signal values differ from their own model, for notes.
+    """The elements whose small-signal values differ from their model, e.g. ``"X1 (saturated), D1"``.
 
-    Every diode of ``linearization``, and the limited op-amps whose effective
-    ``a0`` or ``gbw`` differ from the model's by more than ``1e-6`` (relative,
-    in any sample) -- an output clipped at its swing or a slewing input stage,
-    marked ``(saturated)``; an op-amp in its linear region is its own model.
+    Every device of ``linearization``, and the limited op-amps whose ``a0`` or ``gbw`` moved
+    from the model's in any sample (clipped or slewing: marked ``(saturated)``); empty if none.
 
     Parameters
     ----------
@@ -80,12 +54,9 @@ def linearized_names(flat: FlatCircuit, linearization: dict[str, dict[str, Any]]
         The flattened circuit.
     linearization
         As :func:`linearize` or :func:`linearize_batch` return it.
-
-    Returns
-    -------
-    str
-        ``"X1 (saturated), D1"`` in netlist order; empty when nothing differs.
     """
+    # 1e-6 relative separates the two cases: in its linear region an op-amp keeps its model's a0
+    # and gbw, clipped its gain collapses (a saturated stage: -67.78 dB, unclipped 39.99 dB)
     names = []
     for element in nonlinear_elements(flat):
         values = (linearization or {}).get(element.path.lower())
@@ -109,9 +80,12 @@ def batch_shape(flat: FlatCircuit) -> tuple[int, ...]:
     flat
         A flattened numeric circuit.
 
-    Returns
-    -------
-    tuple of int
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> divider = Circuit.from_spice("divider\\nV1 in 0 1\\nR1 in out 1k\\nR2 out 0 1k\\n")
+    >>> batch_shape(divider.flatten(values={"R1": np.array([1e3, 2e3, 4e3])}))
+    (3,)
     """
     shape: tuple[int, ...] = ()
     for flat_element in flat.elements:
@@ -132,11 +106,6 @@ def batch_sample(flat: FlatCircuit, index: tuple[int, ...], shape: tuple[int, ..
         Index into the batch shape (one integer per batch axis).
     shape
         The batch shape (default :func:`batch_shape` of ``flat``).
-
-    Returns
-    -------
-    FlatCircuit
-        The same circuit, every array value replaced by its element at ``index``.
     """
     shape = batch_shape(flat) if shape is None else shape
 
@@ -167,6 +136,13 @@ def linearize(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, float]]:
     dict
         ``{path (lower case): {"conductance": g, "capacitance": c}}`` for
         diodes and ``{path: {"a0": ..., "gbw": ...}}`` for limited op-amps.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> clamp = Circuit.from_spice("clamp\\nV1 in 0 5\\nR1 in a 1k\\nD1 a 0 DX\\n.model DX D(IS=1e-14)\\n")
+    >>> round(linearize(clamp.flatten())["d1"]["conductance"], 4)  # I_D / V_T = 4.307 mA / 25.86 mV
+    0.1665
     """
     return _linearize(flat, **options)[0]
 
@@ -174,21 +150,13 @@ def linearize(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, float]]:
 def linearize_batch(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, Any]]:
     """Small-signal values of a batched circuit, each sample at its own operating point.
 
-    The nonlinear DC operating point is solved once per sample (Newton, warm-started
-    from the previous sample's solution), so a family of values or a Monte Carlo
-    batch gets the linearization each circuit has on its own, as ngspice would
-    give for each one.  The cost grows with the batch: about one operating point
-    (a few milliseconds for the slip stage) per sample.
+    One Newton solve a sample, warm-started from the previous one (milliseconds for the slip stage).
 
     Parameters
     ----------
-    flat
-        A flattened numeric circuit; its array-valued element values define
-        the batch (:func:`batch_shape`).  Without a batch this is
-        :func:`linearize`.
-    **options
-        Passed to :func:`circuitlab.analysis.nonlinear.solve_dc` (``gmin``
-        for the system).
+    flat, **options
+        A flattened numeric circuit, batched by its array values (:func:`batch_shape`);
+        options for :func:`circuitlab.analysis.nonlinear.solve_dc` (``gmin`` for the system).
 
     Returns
     -------
@@ -198,8 +166,7 @@ def linearize_batch(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, An
     Raises
     ------
     circuitlab.errors.ConvergenceError
-        When the operating point of a sample does not converge (the message
-        gives the sample's index).
+        A sample's operating point does not converge (the message gives its index).
     """
     from circuitlab.errors import CircuitlabError
 
