@@ -9,6 +9,8 @@ mid-supply) and the input common-mode range (an inverting bench that holds the o
 mid-supply while the inputs follow the common-mode voltage).  The same benches run on
 either engine (``"builtin"`` or ``"ngspice"``), so the figures of both can be compared.
 Results are cached (in this process) per model file contents, subcircuit, rails, load and engine.
+A bench that does not behave as an op-amp's (no gain, no crossover, no step response) raises
+:class:`~circuitlab.errors.AnalysisError`.
 """
 
 from __future__ import annotations
@@ -242,25 +244,9 @@ def measure_opamp(library: str | Path, subcircuit: str, rails: tuple[float, floa
 
     Parameters
     ----------
-    library
-        The file defining the subcircuit (``.include``-able netlist text).
-    subcircuit
-        Its name; pins ``inp inn vcc vee out``.
-    rails
-        ``(vee, vcc)`` supply rails in volts.
-    load_ohm
-        Load of the output-swing bench, to mid-supply.
-    engine
-        ``"builtin"`` or ``"ngspice"``.
-
-    Returns
-    -------
-    OpAmpFigures
-
-    Raises
-    ------
-    AnalysisError
-        A bench that does not behave as an op-amp's (no gain, no crossover, no step response).
+    library, subcircuit, rails, load_ohm, engine
+        The ``.include``-able file, the subcircuit (pins ``inp inn vcc vee out``), ``(vee, vcc)`` in
+        volts, the swing bench's load to mid-supply, ``"builtin"`` or ``"ngspice"``.
     """
     path = Path(library).resolve()
     digest = hashlib.sha256(path.read_bytes()).hexdigest()

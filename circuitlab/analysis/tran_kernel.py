@@ -1241,19 +1241,19 @@ def _build(modules):
 
 
 def run_for(modules, *, sparse: bool = False):
-    """The time loop for a registry of device modules (a plug-in or test device added).
+    """The time loop (arguments of :data:`run`) for a registry of device modules (a plug-in added).
 
     Parameters
     ----------
-    modules
-        Device modules in kind order (``tuple(circuitlab.devices.DEVICES.values())``).
-    sparse
-        The loop on sparse factors (:data:`run_sparse`) instead of dense ones.
+    modules, sparse
+        Device modules in kind order (``tuple(circuitlab.devices.DEVICES.values())``); the loop
+        on sparse factors (:data:`run_sparse`) instead of dense ones.
 
-    Returns
-    -------
-    numba dispatcher
-        Takes the arguments of :data:`run` (or :data:`run_sparse`).
+    Examples
+    --------
+    >>> from circuitlab import devices
+    >>> run_for(tuple(devices.DEVICES[name] for name in devices.BUILTIN)) is run  # memoized by source fingerprint
+    True
     """
     return _build(tuple(modules))[1 if sparse else 0]
 
