@@ -291,7 +291,24 @@ class RawPlot:
 
 
 def read_raw(path: str | Path) -> RawPlot:
-    """Read the first plot of the ngspice raw file ``path`` (binary or ASCII), as a :class:`RawPlot`."""
+    """The first plot of an ngspice raw file.
+
+    Parameters
+    ----------
+    path
+        The raw file (binary or ASCII).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "op.raw"
+    >>> _ = path.write_text("Title: divider\\nPlotname: Operating Point\\nFlags: real\\nNo. Variables: 2\\n"
+    ...                     "No. Points: 1\\nVariables:\\n 0 v(in) voltage\\n 1 v(out) voltage\\n"
+    ...                     "Values:\\n 0 2.0\\n 1.5\\n")
+    >>> plot = read_raw(path)
+    >>> plot.plotname, plot.names, plot.vector("V(out)")
+    ('Operating Point', ('v(in)', 'v(out)'), array([1.5]))
+    """
     return read_raw_plots(path)[0]
 
 

@@ -1,16 +1,10 @@
 """The deck circuitlab hands ngspice, and the private place where ngspice runs it.
 
-ngspice reads more than circuits: a deck whose first line starts with ``*ng_script`` is a
-*script* (every line a command), a ``*#`` comment line and a ``.control`` block are
-commands, and commands expand backquotes, ``$variables``, ``!`` history and ``<``/``>``
-redirections.  So no user text is copied into the deck.  :func:`write_deck` writes it from
-the parsed circuit: a fixed title line, cards made of names that passed
-:func:`check_deck_names` (no command word as a card's first word, no character that means
-something to ngspice's command reader), the circuit cards ``.ic``/``.nodeset``/``.options``
-/``.temp``/``.global`` rebuilt from checked tokens, no comment, then circuitlab's own
-``.control`` block; :func:`check_deck` checks the finished text line by line once more.
+ngspice runs scripts and commands hidden in a deck's text, so no user text is copied into it:
+:func:`write_deck` writes it from the parsed circuit with names that passed
+:func:`check_deck_names`, :func:`check_deck` checks the finished text line by line, and
 :func:`private_run` gives the folder, environment and command line ngspice runs with.
-docs/security.md ("How ngspice is run") states the guarantees.
+docs/security.md ("How ngspice is run") states the threats and the guarantees.
 """
 
 from __future__ import annotations
@@ -174,10 +168,13 @@ def control_name(name: str, what: str = "the name") -> str:
     what
         What it is, for the message.
 
-    Returns
-    -------
-    str
-        ``name`` unchanged.
+    Examples
+    --------
+    >>> control_name("R1")
+    'R1'
+    >>> control_name("o>x", "the node")  # '>' would redirect circuitlab's own write command
+    Traceback (most recent call last):
+    circuitlab.errors.EngineError: o>x: the ngspice engine cannot name the node 'o>x' in its commands (use letters, digits, _ and .)
     """
     if not _CONTROL_NAME_RE.match(name):
         raise EngineError(f"the ngspice engine cannot name {what} {name!r} in its commands "
@@ -235,22 +232,16 @@ def _directive_card(text: str, origin: Origin | None) -> str:
 
 # ------------------------------------------------------------------ the deck
 def ideal_opamps_for_ngspice(circuit: Circuit) -> Circuit:
-    """``circuit`` with every op-amp of level ``"ideal"`` written as ``OPAMP_IDEAL``.
-
-    :func:`circuitlab.analysis.linear.ideal_opamp_circuit` marks op-amps ideal but keeps
-    their model name (the builtin engine reads the level); ngspice runs the model's text,
-    so the deck names the ideal library model (a gain of 1e9) instead.
+    """``circuit`` with every op-amp of level ``"ideal"`` naming ``OPAMP_IDEAL`` (itself if none).
 
     Parameters
     ----------
     circuit
         A circuit whose ideal op-amps may still name another model.
-
-    Returns
-    -------
-    Circuit
-        ``circuit`` itself when nothing changes.
     """
+    # ideal_opamp_circuit marks op-amps ideal but keeps their model name (the builtin engine
+    # reads the level); ngspice runs the model's text, so the deck names the ideal library model
+    # (a gain of 1e9) instead.
     def convert(elements):
         return tuple(replace(e, model="OPAMP_IDEAL", parameters=())
                      if registry.is_opamp(e) and e.level == "ideal" else e for e in elements)
@@ -262,26 +253,19 @@ def ideal_opamps_for_ngspice(circuit: Circuit) -> Circuit:
 
 
 def write_deck(circuit: Circuit, control: Sequence[str]) -> str:
-    """The deck ngspice runs, written from the parsed ``circuit`` with the commands ``control``.
+    """The deck ngspice runs: :data:`DECK_TITLE`, the circuit cards, circuitlab's ``.control``, ``.end``.
 
     Parameters
     ----------
-    circuit
-        The circuit (``PWL(file=...)`` already inline).  Its analysis and output cards and
-        ``.control`` blocks are left out; ``.ic``, ``.nodeset``, ``.options``, ``.temp``
-        ``.global`` and ``.func`` are rebuilt from checked tokens.
-    control
-        circuitlab's commands; ``set filetype=binary`` goes before them and ``quit`` after.
-
-    Returns
-    -------
-    str
-        The deck text: :data:`DECK_TITLE`, the circuit cards, the ``.control`` block, ``.end``.
+    circuit, control
+        The circuit (``PWL(file=...)`` inline; its analysis cards and ``.control`` blocks left
+        out, ``.ic`` ... ``.func`` rebuilt from checked tokens); circuitlab's commands, put
+        between ``set filetype=binary`` and ``quit``.
 
     Raises
     ------
     circuitlab.errors.EngineError
-        A name or directive that may not reach ngspice (one located line).
+        A name or card that may not reach ngspice (one located line).
     """
     check_deck_names(circuit)
     kept = [_directive_card(card.text, card.origin) for card in directive_cards(circuit)
@@ -349,26 +333,15 @@ def check_deck(deck: str) -> None:
 
 # ------------------------------------------------------------------ running
 def private_run(executable: str, folder: str | Path) -> tuple[list[str], dict[str, str]]:
-    """The command line and environment that run the deck of ``folder`` in ``folder`` alone.
-
-    ``-b`` (batch) and ``-n`` (no ``.spiceinit`` from the working or home folder); the
-    deck is named relatively, ngspice runs with ``folder`` as its working folder, ``HOME``
-    and ``TMPDIR``, and none of the caller's ``SPICE_*``/``NGSPICE_*`` variables (they
-    choose other init scripts and input folders): only ``PATH``, the dynamic-library path
-    and a C locale pass.
+    """Arguments and ``env`` for :func:`subprocess.run` (``cwd=folder``) running ``folder``'s deck alone.
 
     Parameters
     ----------
-    executable
-        The ngspice program.
-    folder
-        The private temporary folder holding :data:`DECK_FILE`.
-
-    Returns
-    -------
-    (list of str, dict)
-        Arguments for :func:`subprocess.run` and its ``env``; run it with ``cwd=folder``.
+    executable, folder
+        The ngspice program; the private temporary folder holding :data:`DECK_FILE`.
     """
+    # -n: no .spiceinit from the working or home folder; no SPICE_*/NGSPICE_* variable of the
+    # caller passes (they choose other init scripts and input folders): docs/security.md
     folder = os.fspath(folder)
     environment = {"PATH": os.environ.get("PATH", os.defpath), "HOME": folder, "TMPDIR": folder,
                    "LC_ALL": "C", "LANG": "C"}
@@ -386,10 +359,12 @@ def check_outputs(names: Iterable[str]) -> None:
     names
         The ``{raw:NAME}`` names of a run.
 
-    Raises
-    ------
-    circuitlab.errors.CircuitlabError
-        For a name other than letters, digits and ``_``.
+    Examples
+    --------
+    >>> check_outputs(["ac", "op"])
+    >>> check_outputs(["../x"])
+    Traceback (most recent call last):
+    circuitlab.errors.CircuitlabError: ngspice output names are letters, digits and _ (got '../x')
     """
     for name in names:
         if not re.fullmatch(r"[A-Za-z0-9_]+", name):
