@@ -105,12 +105,7 @@ def limit(name: str) -> int:
     Parameters
     ----------
     name
-        A key of :data:`BUDGETS`.
-
-    Raises
-    ------
-    BudgetError
-        If the environment variable is set but is not a positive integer.
+        A key of :data:`BUDGETS`; :class:`BudgetError` if its variable is not a positive integer.
     """
     budget = BUDGETS[name]
     text = os.environ.get(budget.env)
@@ -202,6 +197,12 @@ def require_memory(nbytes: float, what: str, **location: str | int | None) -> No
         The job, as for :func:`require`.
     **location
         ``source``, ``line``, ``element`` as for :func:`require`.
+
+    Examples
+    --------
+    >>> require_memory(1e15, "the test matrix")
+    Traceback (most recent call last):
+    circuitlab.budgets.BudgetError: the test matrix would need 931322.6 GiB, over the 'memory' budget of ... (raise it with CIRCUITLAB_MAX_MEMORY=...)
     """
     require("memory", nbytes, what, **location)  # type: ignore[arg-type]
 
@@ -243,27 +244,17 @@ def check_input_file(path: str | Path, what: str, *, budget: str = "input_bytes"
                      element: str | None = None) -> int:
     """Size in bytes of the regular file ``path``, refused before it is opened otherwise.
 
-    Only ``os.stat`` is called (links followed), so a named pipe or device is refused without
-    blocking on it.
-
     Parameters
     ----------
-    path
-        The file.
-    what
-        The file in words for messages, e.g. ``".include file 'x.inc'"``.
-    budget
-        The byte budget the size is checked against (a key of :data:`BUDGETS`).
-    source, line, element
-        Location of the card that names the file, when there is one.
+    path, what, budget, source, line, element
+        The file, its words for messages, a key of :data:`BUDGETS`, the card naming it (if any).
 
     Raises
     ------
-    InputFileError
-        When ``path`` does not exist, cannot be examined, or is a folder, device, FIFO or socket.
-    BudgetError
-        When the file is larger than the ``budget``.
+    InputFileError, BudgetError
+        ``path`` is missing, unreadable or not a regular file; larger than ``budget``.
     """
+    # os.stat alone (links followed): a named pipe or a device is refused without blocking on it
     location = {"source": source, "line": line, "element": element}
     try:
         info = os.stat(path)
