@@ -64,6 +64,12 @@ def refuse_options(analysis: str, given: Mapping[str, Any], *, engine: str = "ng
         The engine that cannot honour them.
     why
         Option name -> a short reason or alternative, appended to the message.
+
+    Examples
+    --------
+    >>> refuse_options("transient", {"waveforms": None, "stats": True})
+    Traceback (most recent call last):
+    circuitlab.errors.EngineError: the ngspice engine cannot honour stats= of transient; use engine="builtin"
     """
     for name, value in given.items():
         if value is None or value is False or (isinstance(value, (Mapping, tuple, list)) and not value):
@@ -76,27 +82,15 @@ def refuse_options(analysis: str, given: Mapping[str, Any], *, engine: str = "ng
 def ngspice_circuit(circuit: Any, values: Mapping[str, Any] | None, analysis: str) -> Any:
     """The :class:`~circuitlab.netlist.circuit.Circuit` an ngspice run gets, ``values`` applied.
 
-    A flattened circuit is refused (ngspice reads the netlist, not circuitlab's flattened
-    form), and so are array values (a Monte Carlo batch is a built-in feature).
-
     Parameters
     ----------
-    circuit
-        The circuit the analysis was given.
-    values
-        Parameter overrides (name -> scalar), or None.
-    analysis
-        Name of the analysis, for the error message.
-
-    Returns
-    -------
-    Circuit
-        ``circuit``, with ``values`` applied when given.
+    circuit, values, analysis
+        The circuit the analysis was given; overrides (name -> scalar) or None; its name.
 
     Raises
     ------
     EngineError
-        For a circuit that is not a :class:`~circuitlab.netlist.circuit.Circuit`, or array values.
+        A flattened circuit (ngspice reads the netlist), array values (batches are built-in).
     """
     from circuitlab.netlist.circuit import Circuit
 
