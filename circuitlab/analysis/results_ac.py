@@ -96,16 +96,10 @@ class AcResult:
 
     @property
     def group_delay(self) -> np.ndarray:
-        """Group delay ``tau = -d arg H / d omega`` in seconds, exact at every grid point.
+        """Group delay ``tau = -Re(H'(s) / H(s))`` at ``s = j omega``, in seconds (``nan`` where H = 0).
 
-        With ``(G + sC) x = b`` and ``H = c x``, ``dH/ds = -c (G + sC)^-1 C x``, so
-        ``tau = -Re(H'(s) / H(s))`` at ``s = j omega`` (the derivative comes from a
-        second stacked solve, made on first use and kept).  It is exact, not a
-        finite difference of the sampled phase, so it does not depend on the
-        grid density and holds at both ends of the grid.  A result without the
-        circuit's matrices (the ngspice engine) falls back to centred finite
-        differences of the unwrapped phase (first order at the ends).  Where
-        ``H = 0`` the delay is undefined (``nan``).
+        Exact at every grid point (docs/ac.md, "Group delay"); without the circuit's matrices
+        (the ngspice engine) centred finite differences of the unwrapped phase.
         """
         derivative = self.derivative
         if derivative is None:
@@ -117,23 +111,11 @@ class AcResult:
 
     @cached_property
     def derivative(self) -> np.ndarray | None:
-        """``dH/ds`` at ``s = j 2 pi f`` (s per unit, shape of :attr:`response`); ``None`` if unknown.
-
-        ``-c (G + sC)^-1 C (G + sC)^-1 b``: one more stacked solve of the same
-        matrices, made on first use (the result is immutable, so the value is kept
-        with it).  ``None`` for results that carry no circuit equations (the
-        ngspice engine).
-        """
+        """``dH/ds`` at ``s = j 2 pi f`` (one more stacked solve, kept); ``None`` without matrices (ngspice)."""
         return None if self.solver is None else self.solver.derivative()
 
     def evaluate(self, frequencies: Any) -> np.ndarray:
-        """The exact response at ``frequencies`` (Hz, 0 included), shape ``batch + (n,)``.
-
-        Raises
-        ------
-        circuitlab.errors.AnalysisError
-            For a result without circuit equations (the ngspice engine).
-        """
+        """The exact response at ``frequencies`` (Hz, 0 included); AnalysisError without matrices (ngspice)."""
         return self._solver("evaluate()").evaluate(np.asarray(frequencies, dtype=float))
 
     def _solver(self, what: str) -> AcSolver:
@@ -234,10 +216,7 @@ class AcResult:
 
     def to_csv(self, path: str | Path | None = None, *, unwrap: bool = False,
                inputs: Sequence[str | Path] = ()) -> str:
-        """CSV with header ``freq_hz,mag_db,phase_deg``; written atomically when ``path`` is given.
-
-        ``inputs`` are the run's input files, which the write refuses to overwrite.
-        """
+        """CSV ``freq_hz,mag_db,phase_deg``, written atomically to ``path`` (never over ``inputs``)."""
         return write_csv(csv_text(self._columns(unwrap)), path, inputs)
 
     def to_dataframe(self, *, unwrap: bool = False) -> Any:
@@ -253,12 +232,8 @@ class AcResult:
     def to_control(self):
         """The exact rational transfer function as a ``control.TransferFunction``.
 
-        Built from the poles and zeros of the circuit (see
-        :func:`circuitlab.analysis.linear.transfer_function_zpk`), not fitted to
-        the sampled response.  For a circuit with diodes (or TL074 op-amps next to
-        them) the matrices are those of the response itself: the devices
-        linearized at the DC operating point, so the transfer function
-        evaluated on the grid equals :attr:`response`.
+        From the circuit's poles and zeros (:meth:`zpk`), not fitted to the sampled response;
+        devices linearized at the operating point, as for :attr:`response`.
         """
         import control
 
@@ -268,12 +243,7 @@ class AcResult:
         return control.TransferFunction(np.real(numerator), np.real(denominator))
 
     def zpk(self) -> tuple[np.ndarray, np.ndarray, float]:
-        """Zeros, poles (rad/s) and gain of the response's transfer function.
-
-        The same small-signal matrices as :attr:`response` (nonlinear devices
-        linearized at the operating point); a batch must be analysed one
-        sample at a time.
-        """
+        """Zeros, poles (rad/s) and gain of :attr:`response`'s transfer function (one sample of a batch)."""
         return self._solver("zpk()").zpk()
 
     def plot(self, **options: Any) -> Any:

@@ -72,10 +72,15 @@ def write_csv(text: str, path: str | os.PathLike[str] | None,
     inputs
         Files the result was read from, which ``path`` must not be.
 
-    Returns
-    -------
-    str
-        ``text``.
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "out.csv"
+    >>> write_csv("x,y\\n1,2\\n", path) == path.read_text()
+    True
+    >>> write_csv("x\\n", path, inputs=[path])
+    Traceback (most recent call last):
+    circuitlab.errors.CircuitlabError: ...out.csv: refusing to overwrite the input file ...out.csv; choose another output path
     """
     if path is not None:
         from circuitlab.io.files import atomic_write_text
@@ -85,22 +90,18 @@ def write_csv(text: str, path: str | os.PathLike[str] | None,
 
 
 def dataframe(columns: Mapping[str, Any]) -> Any:
-    """A :class:`pandas.DataFrame` of ``columns``; a one-line error when pandas is not installed.
+    """A :class:`pandas.DataFrame` of ``columns``; a one-line :class:`AnalysisError` without pandas.
 
     Parameters
     ----------
     columns
         Column name -> array-like, in column order.
 
-    Returns
-    -------
-    pandas.DataFrame
-        One column per entry.
-
-    Raises
-    ------
-    AnalysisError
-        When pandas is not installed.
+    Examples
+    --------
+    >>> import importlib.util
+    >>> importlib.util.find_spec("pandas") is None or dataframe({"freq_hz": [1.0, 10.0]}).shape == (2, 1)
+    True
     """
     try:
         import pandas

@@ -229,19 +229,9 @@ class NoiseResult:
         return columns
 
     def to_csv(self, path: Any = None, *, inputs: Sequence[Any] = ()) -> str:
-        """CSV: ``freq_hz, onoise_v_per_rthz, inoise_per_rthz, <source>_v_per_rthz...``.
+        """CSV ``freq_hz, onoise_v_per_rthz, inoise_per_rthz, <source>_v_per_rthz...``.
 
-        Parameters
-        ----------
-        path
-            Optional file to write (atomically, see :mod:`circuitlab.io.files`).
-        inputs
-            Input files of the run, which the write refuses to overwrite.
-
-        Returns
-        -------
-        str
-            The CSV text.
+        Written atomically to ``path`` when given, never over the run's ``inputs``.
         """
         columns = self._columns()
         buffer = io.StringIO()

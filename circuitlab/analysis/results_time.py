@@ -208,18 +208,20 @@ class TransientResult(_SignalTable):
     # ------------------------------------------------------------ export
     def to_csv(self, path: str | os.PathLike[str] | None = None, *, step: float | None = None,
                nodes: Sequence[str] | None = None, inputs: Sequence[Any] = ()) -> str:
-        """Write (or return) CSV text: a ``time_s`` column then one column per signal.
+        """CSV text, written atomically to ``path`` (never over ``inputs``): ``time_s``, then ``nodes``.
 
-        Parameters
-        ----------
-        path
-            Destination file, written atomically; ``None`` only returns the text.
-        step
-            Resample onto a uniform grid of this step first.
-        nodes
-            Signals to write (default all), e.g. ``["env"]`` or ``["v(env)", "i(v1)"]``.
-        inputs
-            Input files of the run, which must not be overwritten.
+        ``nodes`` defaults to every signal; ``step`` resamples onto a uniform grid first.
+
+        Examples
+        --------
+        >>> result = TransientResult(time=np.array([0.0, 1e-3, 2e-3]), signals={"v(out)": np.array([0.0, 0.5, 1.0])})
+        >>> print(result.to_csv(nodes=["out"], step=0.5e-3))
+        time_s,v(out)
+        0,0
+        0.0005,0.25
+        0.001,0.5
+        0.0015,0.75
+        0.002,1
         """
         result = self.resample(step) if step is not None else self
         return result._write(result.time, "time_s", path, nodes, inputs)
