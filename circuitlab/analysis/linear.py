@@ -16,6 +16,8 @@ from circuitlab.netlist.circuit import Circuit, FlatCircuit
 __all__ = ["prepare", "output_vector", "solve_stacked", "singular_matrix_error", "NotFiniteResult",
            "ideal_opamp_circuit", "transfer_function_zpk"]
 
+#: condition estimate above which a solve warns: cond * eps = 1e13 * 2.2e-16 ~ 2e-3 relative
+#: error bound, so at most about three significant digits of the solution can be trusted
 CONDITION_LIMIT = 1e13
 
 
@@ -24,18 +26,12 @@ class NotFiniteResult(AnalysisError):
 
 
 def ideal_opamp_circuit(circuit: Circuit) -> Circuit:
-    """The circuit with every library op-amp replaced by an ideal (nullor) one.
+    """A new circuit with every op-amp (in subcircuits too) made ideal (a nullor, ``level="ideal"``).
 
     Parameters
     ----------
     circuit
-        Circuit whose :class:`~circuitlab.netlist.elements.OpAmp` elements (top
-        level and inside subcircuits) get ``level="ideal"``.
-
-    Returns
-    -------
-    Circuit
-        A new circuit; the argument is unchanged.
+        The circuit, unchanged.
     """
     def convert(elements):
         return tuple(replace(e, level="ideal") if registry.is_opamp(e) else e for e in elements)
@@ -58,17 +54,11 @@ def prepare(
     Parameters
     ----------
     circuit
-        Circuit, or an already flattened circuit (returned as is when no
-        ``values`` or ``ideal_opamps`` are asked for; otherwise its circuit is
-        flattened again).
+        Circuit, or a flat one (returned as is without ``values`` or ``ideal_opamps``).
     values
         Element path or ``.param`` substitutions (arrays give a batch axis).
     ideal_opamps
         Replace every op-amp by an ideal one first (:func:`ideal_opamp_circuit`).
-
-    Returns
-    -------
-    FlatCircuit
     """
     if isinstance(circuit, FlatCircuit):
         if values or ideal_opamps:
@@ -87,28 +77,17 @@ def prepare(
 
 
 def output_vector(flat: FlatCircuit, node: str, reference: str | None = None) -> np.ndarray:
-    """Selector ``c`` with ``c @ x = V(node) - V(reference)``.
+    """Real selector ``c`` (length ``flat.size``) with ``c @ x = V(node) - V(reference)``.
 
     Parameters
     ----------
-    flat
-        The flattened circuit (defines the unknown vector ``x``).
-    node
-        Output node.
-    reference
-        Reference node (default ground).
-
-    Returns
-    -------
-    numpy.ndarray
-        Real vector of length ``flat.size``.
+    flat, node, reference
+        The flattened circuit (its unknowns ``x``), the output node, its reference (default ground).
 
     Raises
     ------
-    circuitlab.errors.TopologyError
-        For an unknown node (the message names the netlist).
-    circuitlab.errors.AnalysisError
-        When the output is identically zero (both nodes ground or the same).
+    circuitlab.errors.TopologyError, circuitlab.errors.AnalysisError
+        For an unknown node; for an output that is identically zero (both nodes ground or equal).
     """
     c = np.zeros(flat.size)
     index = flat.node(node)
@@ -133,17 +112,11 @@ def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str,
     matrices
         Array of shape ``stack + (n, n)`` (real or complex), or one scipy.sparse matrix
         (the sparse path of large circuits: :func:`solve_sweep`).
-    rhs
-        Right-hand sides, shape ``stack + (n,)`` (broadcast against ``matrices``).
-    what
-        Name of the system for messages (``"AC"``, ``"DC"``).
-    flat
-        The circuit the matrices belong to, if known: a singular matrix is then
-        reported at the element concerned (file and line) with the node or
-        source loop it leaves undetermined.
-    frequency
-        Frequencies in Hz of the last stack axis (an AC sweep), if any: the
-        message then says at which frequencies the matrix is singular.
+    rhs, what
+        Right-hand sides ``stack + (n,)`` (broadcast); the system's name for messages (``"AC"``).
+    flat, frequency
+        The circuit, if known (a singular matrix is then reported at its element, file and line,
+        with the node or source loop it leaves undetermined); Hz of the last stack axis, if any.
 
     Returns
     -------
@@ -153,13 +126,10 @@ def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str,
     Raises
     ------
     circuitlab.errors.AnalysisError
-        One line, for a matrix or right-hand side that is not finite, a singular
-        matrix (naming the floating node or the loop of sources, and with
-        ``frequency`` the frequency and sample) and a solution that is not finite
-        (naming the unknowns that overflow).  An ill-conditioned matrix (1-norm
-        condition estimate of the equilibrated matrix above 1e13, checked on a
-        sample of the stack for n <= 200) emits a
-        :class:`~circuitlab.errors.NumericalWarning`.
+        One line, for non-finite input, a singular matrix (the floating node or source loop;
+        the frequency and sample) or a solution that overflows (the unknowns).  An ill-conditioned
+        matrix (equilibrated 1-norm estimate above 1e13, on a sample of the stack for n <= 200)
+        emits a :class:`~circuitlab.errors.NumericalWarning`.
     """
     source = flat.circuit.source if flat is not None else None
     from circuitlab.analysis.sparse import Pencil, is_sparse

@@ -18,26 +18,15 @@ SPARSE_FROM = 250
 
 
 def solve_dense_or_sparse(matrix: Any, rhs: np.ndarray, *, key: int | None = None) -> np.ndarray:
-    """``matrix^-1 rhs`` by dense LU, or by sparse LU (SuperLU) for large sparse matrices.
-
-    A scipy.sparse ``matrix`` is factored by :func:`circuitlab.analysis.sparse.factor`,
-    reusing the column ordering of its pattern ``key`` (the Newton Jacobians of one system
-    share one pattern).  A dense matrix goes to SuperLU only from :data:`SPARSE_FROM` unknowns
-    and at most 5 % non-zeros.
+    """``matrix^-1 rhs`` by SuperLU for sparse matrices (and dense ones of :data:`SPARSE_FROM` unknowns
+    or more with <= 5 % non-zeros), else by dense LU.
 
     Parameters
     ----------
-    matrix
-        Square system matrix, a numpy array (real or complex) or a scipy.sparse matrix.
-    rhs
-        Right-hand side(s).
+    matrix, rhs
+        Square system matrix (numpy, real or complex, or scipy.sparse); right-hand side(s).
     key
-        Identifies the sparsity pattern of a scipy.sparse ``matrix`` (None: no reuse).
-
-    Returns
-    -------
-    numpy.ndarray
-        The solution, shaped like ``rhs``.
+        Sparsity pattern of a scipy.sparse ``matrix``, whose column ordering is reused (None: none).
 
     Raises
     ------
