@@ -3,7 +3,8 @@
 :attr:`Circuit.directives <circuitlab.netlist.circuit.Circuit.directives>` keeps the
 analysis and option cards as text (written back verbatim for ngspice) and the reader
 their typed objects (:mod:`circuitlab.netlist.directives`) with where each came from;
-:func:`directive_origin` looks a card up there so that an error in it names ``file:line``.  :func:`simulation_temperature` (defined in
+:func:`directive_origin` looks a card up there so that an error in it names ``file:line``.
+:func:`simulation_temperature` (defined in
 :mod:`circuitlab.netlist.directives`, where flattening reads it for the elements' temperature
 coefficients) reads the ``.temp`` card and ``.options temp= tnom=``.
 """
@@ -36,9 +37,15 @@ def directive_origin(circuit: Any, keyword: str) -> dict[str, Any]:
     Returns
     -------
     dict
-        Keyword arguments for an error: the file and 1-based line of the card as
-        the netlist reader recorded it (the typed card's origin, included files
-        too); only ``source`` when the circuit has no such card on record.
+        Keyword arguments for an error (the line as the reader recorded it, included files
+        too); only ``source`` when the circuit has no such card.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> circuit = Circuit.from_spice("rc\\nR1 a 0 1k\\n.temp 50\\n.opt reltol=1e-4\\n")
+    >>> directive_origin(circuit, ".options"), directive_origin(circuit, ".tran")
+    ({'source': '<string>', 'line': 4}, {'source': '<string>'})
     """
     names = {keyword.lower()}
     if keyword.lower() in OPTIONS_SPELLINGS:

@@ -3,12 +3,8 @@
 Above :data:`SPARSE_FROM` unknowns the time loop (:data:`circuitlab.analysis.tran_kernel.run_sparse`)
 solves ``A x = b`` per step with sparse triangular solves instead of keeping dense
 projections of ``A^-1`` (``r^2`` memory and work per step, ``r`` the dynamic unknowns).
-When the loop meets an integration coefficient ``a0`` it has no factors for, it returns
-``STATUS.FACTOR``; :meth:`SparseFactors.factor` then factors ``A`` with SuperLU
-(``scipy.sparse.linalg.splu``, COLAMD ordering), stores ``L``, ``U``, ``perm_r`` and
-``perm_c`` as CSC arrays in the slot, solves ``Z = A^-1 N`` (one column per device
-output) for the port reduction, and the loop resumes.  Memory grows with the factors'
-nonzeros (:func:`sparse_bytes`).
+The loop asks the host (``STATUS.FACTOR``) for factors of each new integration coefficient
+``a0``: docs/analysis.md, "Transient: the sparse strategy".
 """
 
 from __future__ import annotations
@@ -39,9 +35,11 @@ def is_sparse(matrix: Any) -> bool:
     matrix
         A dense array or a scipy.sparse matrix.
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> import scipy.sparse
+    >>> is_sparse(scipy.sparse.eye(2, format="csc")), is_sparse(np.eye(2))
+    (True, False)
     """
     return hasattr(matrix, "tocsc")
 
@@ -145,12 +143,7 @@ class SparseFactors:
         return int((abs(self.G) + abs(self.C)).nnz)
 
     def arrays(self) -> tuple[np.ndarray, ...]:
-        """``Lp, Li, Lv, Up, Ui, Uv, Ud, perm_r, perm_c``: the kernel's first nine arguments.
-
-        Returns
-        -------
-        tuple of numpy.ndarray
-        """
+        """``Lp, Li, Lv, Up, Ui, Uv, Ud, perm_r, perm_c`` (numpy arrays): the kernel's first nine arguments."""
         return (self.Lp, self.Li, self.Lv, self.Up, self.Ui, self.Uv, self.Ud, self.perm_r,
                 self.perm_c)
 

@@ -86,6 +86,13 @@ def pinout_of(part: str) -> OpAmpPinout | None:
     -------
     OpAmpPinout or None
         ``None`` when no known part number is a prefix.
+
+    Examples
+    --------
+    >>> pinout_of("tl074-cdr").power
+    {'V+': '4', 'V-': '11'}
+    >>> pinout_of("XYZ123") is None
+    True
     """
     key = part.strip().upper().replace(" ", "").replace("-", "")
     matches = [name for name in PINOUTS if key.startswith(name)]
