@@ -1,17 +1,10 @@
 """The compiled kernels built ahead of time, when the installation has them and they are current.
 
-A first transient on a fresh installation used to spend 7-13 s of CPU in numba
-compiling the time loop (:mod:`circuitlab.analysis.tran_kernel`) and the CSV
-writer (:mod:`circuitlab.analysis.csv_kernel`).  ``setup.py`` therefore
-compiles both once, when the package is built, with numba's ``pycc``, into the
-extension module ``circuitlab.analysis._precompiled_kernels`` — the same
-Python source, so the same arithmetic — together with a fingerprint of the
-sources it was built from.  :func:`load` returns that module only when its
-fingerprint matches the sources installed beside it (an editable install whose
-sources were edited since the build falls back to numba's just-in-time
-compilation, cached in the user cache folder as before), and never imports
-numba itself.  ``CIRCUITLAB_KERNELS=jit`` in the environment forces the
-just-in-time kernels (tests compare both builds).
+``setup.py`` compiles the time loop (:mod:`circuitlab.analysis.tran_kernel`) and the CSV writer
+(:mod:`circuitlab.analysis.csv_kernel`) with numba's ``pycc`` into :data:`EXTENSION`, with a
+fingerprint of their sources; :func:`load` returns it only when the fingerprint matches the
+installed sources (else numba compiles them just in time), without importing numba.  Why and
+what it saves: docs/simulation.md, "What a first run costs".
 """
 
 from __future__ import annotations
@@ -79,9 +72,10 @@ def device_sources(folder: Path = _FOLDER) -> tuple[str, ...]:
     folder
         The folder of the kernel sources (this package's by default).
 
-    Returns
-    -------
-    tuple of str
+    Examples
+    --------
+    >>> "../devices/diode.py" in device_sources()
+    True
     """
     return tuple(sorted((DEVICE_FOLDER / path.name).as_posix()
                         for path in (folder / DEVICE_FOLDER).glob("*.py")))
@@ -93,14 +87,14 @@ def sources_fingerprint(folder: Path = _FOLDER) -> int:
     Parameters
     ----------
     folder
-        The folder holding the sources (this package's by default); the device
-        modules are read from its sibling ``devices`` folder.
+        The folder holding the sources (this package's by default; devices in its sibling).
 
-    Returns
-    -------
-    int
-        Non-negative and below ``2**56``, so it fits a signed 64-bit integer.
+    Examples
+    --------
+    >>> 0 <= sources_fingerprint() < 2**56
+    True
     """
+    # 7 bytes: below 2**56, so it fits the int64 the extension's fingerprint() returns (setup.py)
     digest = hashlib.sha256()
     for name in SOURCES + device_sources(folder):
         digest.update(name.encode())
@@ -114,11 +108,8 @@ def load() -> ModuleType | None:
     Returns
     -------
     types.ModuleType or None
-        The extension module, with ``run`` (the transient time loop, the
-        arguments of :func:`circuitlab.analysis.tran_kernel.run`),
-        ``format_table(table, buffer)`` (the loop of
-        :func:`circuitlab.analysis.csv_kernel.format_table`) and
-        ``fingerprint()``.
+        The extension: ``run``, ``run_sparse`` (as in :mod:`circuitlab.analysis.tran_kernel`),
+        ``format_table(table, buffer)`` (the loop of the CSV writer) and ``fingerprint()``.
     """
     if os.environ.get("CIRCUITLAB_KERNELS", "").strip().lower() == "jit":
         return None
@@ -154,19 +145,12 @@ def _check(arguments: tuple, types: tuple[str, ...]) -> None:
 
 
 def checked_run(module: ModuleType, *, sparse: bool = False):
-    """``module.run`` behind a check of its arguments' types (see :data:`RUN_ARGUMENTS`).
+    """``module.run`` behind a check of its arguments' types (:data:`RUN_ARGUMENTS`).
 
     Parameters
     ----------
-    module
-        The module :func:`load` returned.
-    sparse
-        ``module.run_sparse`` (arguments :data:`RUN_SPARSE_ARGUMENTS`) instead.
-
-    Returns
-    -------
-    callable
-        Takes the arguments of :func:`circuitlab.analysis.tran_kernel.run`.
+    module, sparse
+        The module :func:`load` returned; ``module.run_sparse`` (:data:`RUN_SPARSE_ARGUMENTS`) instead.
     """
     types, function = (RUN_SPARSE_ARGUMENTS, module.run_sparse) if sparse else (RUN_ARGUMENTS, module.run)
 
@@ -178,18 +162,14 @@ def checked_run(module: ModuleType, *, sparse: bool = False):
 
 
 def format_table(table: np.ndarray) -> str | None:
-    """CSV body of a 2-D float array as :func:`circuitlab.analysis.csv_kernel.format_table`
-    writes it, by the ahead-of-time build; None when that build is not available.
+    """CSV body (one ``%.10g`` line per row) of a 2-D float array by the ahead-of-time build.
+
+    As :func:`circuitlab.analysis.csv_kernel.format_table` writes it; None without that build.
 
     Parameters
     ----------
     table
         Array of shape ``(rows, columns)``.
-
-    Returns
-    -------
-    str or None
-        One ``%.10g`` line per row, or None.
     """
     module = load()
     if module is None:
