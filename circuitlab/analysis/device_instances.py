@@ -79,22 +79,13 @@ def _numeric_values(element: FlatElement) -> dict[str, float]:
 
 def model_parameters(circuit: Any, name: str, defaults: Mapping[str, float], *, element: str | None,
                      env: Mapping[str, Any] | None, origin: Any) -> dict[str, float]:
-    """Lower-case parameters of the ``.model`` card ``name`` with ``defaults`` for missing ones.
+    """Lower-case parameters of the ``.model`` card ``name``, ``defaults`` for missing ones.
 
     Parameters
     ----------
-    circuit
-        The circuit holding the ``.model`` cards.
-    name
-        Model name.
-    defaults
-        The device's ``DEFAULTS`` (also the set of known parameter names).
-    element, env, origin
-        Designator, ``.param`` values and element origin (messages, expressions).
-
-    Returns
-    -------
-    dict
+    circuit, name, defaults, element, env, origin
+        The circuit holding the ``.model`` cards; the model name; the device's ``DEFAULTS`` (also
+        the known parameter names); designator, ``.param`` values, origin (messages, expressions).
 
     Raises
     ------
@@ -118,20 +109,13 @@ def model_parameters(circuit: Any, name: str, defaults: Mapping[str, float], *, 
 
 
 def device_instance(element: FlatElement, context: DeviceContext) -> DeviceInstance | None:
-    """The device ``element`` places in the MNA system, or None for a linear element.
+    """The device ``element`` places in the MNA system, or None (linear, or declined by its module).
 
     Parameters
     ----------
-    element
-        A flat element; its class's ``device_kind`` names its device module.
-    context
-        The host (unknown names, gmin, temperature).
-
-    Returns
-    -------
-    DeviceInstance or None
-        None when the element is linear (no ``device_kind``, or the module's
-        ``instance`` hook declines, as for an op-amp that is not ``limited``).
+    element, context
+        A flat element (its class's ``device_kind`` names the module); the host (unknown
+        names, gmin, temperature).
 
     Raises
     ------

@@ -242,10 +242,8 @@ def stamp_internal_device(flat: FlatCircuit, flat_element: Any, entry: Mapping[s
 
     Parameters
     ----------
-    flat
-        The flat circuit.
-    flat_element
-        The device's flat element.
+    flat, flat_element
+        The flat circuit and the device's flat element.
     entry
         Its small-signal values, with ``internal:<terminal>``, ``Y{i}_{j}``, ``Q{i}_{j}``.
     internal_nodes
@@ -338,27 +336,23 @@ def _scatter(array: np.ndarray, rows: np.ndarray, cols: np.ndarray, data: np.nda
 
 
 def unit_excitation(flat: FlatCircuit, source: str) -> np.ndarray:
-    """Right-hand side of the independent source ``source`` alone with a unit AC value (1∠0°).
+    """Right-hand side (complex, ``flat.size``) of the source ``source`` alone at 1∠0° AC.
 
-    The source stamps itself with ``ac_magnitude=1`` so the sign convention is its own
-    (a current source drives -1 into its first node and +1 into its second).
+    The source stamps itself with ``ac_magnitude=1``, so the sign convention is its own.
 
     Parameters
     ----------
     flat
         The flattened circuit.
     source
-        Path of the independent source (case-insensitive).
+        Path of the independent source (case-insensitive); AnalysisError listing them if none.
 
-    Returns
-    -------
-    numpy.ndarray
-        Complex vector of length ``flat.size``.
-
-    Raises
-    ------
-    circuitlab.errors.AnalysisError
-        When there is no such source (the message lists the sources).
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> pump = Circuit.from_spice("pump\\nI1 a b 1m\\nR1 a 0 1k\\nR2 b 0 1k\\n")
+    >>> unit_excitation(pump.flatten(), "i1")  # from its first node into its second
+    array([-1.+0.j,  1.+0.j])
     """
     matches = [f for f in flat.sources if f.path.lower() == source.lower()]
     if not matches:
