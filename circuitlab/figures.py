@@ -124,11 +124,7 @@ class StageGain:
     def closed_loop_bandwidth(self) -> float:
         """Highest frequency where the open-loop gain falls to the noise gain curve (Hz), ``nan`` if none.
 
-        This is where the two curves of :func:`gbw_figure` meet.  The ``gbw``
-        check (and the report's table) uses GBW / (largest noise gain over the
-        band of interest) instead; the two agree for a flat noise gain (a
-        non-inverting stage) and differ where the noise gain falls above the
-        band (a Sallen-Key stage: 2.38 in band, 1 at MHz, so 1.26 MHz vs 3 MHz).
+        Where :func:`gbw_figure`'s curves meet (the ``gbw`` check's differs: docs/reports.md).
         """
         open_loop = np.abs(open_loop_gain(self.frequency, self.a0, self.gbw))
         difference = 20 * np.log10(open_loop) - 20 * np.log10(np.abs(self.noise_gain))
@@ -145,18 +141,11 @@ def new_figure(*, rows: int = 1, columns: int = 1, size: tuple[float, float] = (
                sharex: bool = False, height_ratios: Sequence[float] | None = None) -> tuple[Any, Any]:
     """A new :class:`~matplotlib.figure.Figure` (Agg canvas, constrained layout) and its axes.
 
-    ``axes`` is squeezed like :func:`matplotlib.pyplot.subplots` (a single Axes for 1×1).
-
     Parameters
     ----------
-    rows, columns
-        Grid of axes.
-    size
-        Figure size in inches ``(width, height)``.
-    sharex
-        Share the x axis between the axes.
-    height_ratios
-        Relative heights of the rows (default equal).
+    rows, columns, sharex, size, height_ratios
+        Grid of axes (squeezed as by ``pyplot.subplots``: one Axes for 1×1), sharing x or not;
+        size in inches ``(width, height)``; relative heights of the rows (default equal).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -236,14 +225,8 @@ def save_figure(figure: Any, path: str | Path, *, dpi: int = 110, inputs: Sequen
 
     Parameters
     ----------
-    figure
-        A matplotlib figure.
-    path
-        Destination file ending in ``.png`` or ``.svg``; its folder must exist.
-    dpi
-        Resolution, as for :func:`figure_bytes`.
-    inputs
-        Input files of the run, never overwritten.
+    figure, path, dpi, inputs
+        The figure; a ``.png``/``.svg`` file in an existing folder; its dpi; inputs never overwritten.
     """
     from circuitlab.io.files import atomic_write_bytes
 
@@ -729,10 +712,8 @@ def curve_family_figure(
         ``(low, high, label)`` x-ranges shaded behind the curves.
     xscale
         ``"linear"`` or ``"log"``.
-    ax
-        Axes to draw into (default a new figure).
-    size
-        Size in inches of a new figure.
+    ax, size
+        Axes to draw into, else a new figure of ``size`` inches.
 
     Returns
     -------
@@ -1051,16 +1032,12 @@ def noise_density_figure(
         The total density, shape ``(n,)``.
     contributions
         Label -> density of one source, each shape ``(n,)`` (drawn in order).
-    unit
-        Unit of the densities for the y label.
-    title
-        Axes title (none when empty).
+    unit, title
+        Unit of the densities (y label); axes title (none when empty).
     band
         ``(low, high)`` in Hz shaded behind the curves (the band of interest).
-    ax
-        Axes to draw into (default a new figure).
-    size
-        Size in inches of a new figure.
+    ax, size
+        Axes to draw into, else a new figure of ``size`` inches.
     """
     frequency = np.asarray(frequency, dtype=float)
     if ax is None:
