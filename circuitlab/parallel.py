@@ -46,21 +46,13 @@ def _import_distributed() -> Any:
 
 
 def connect(address: str, *, timeout: float = CONNECT_TIMEOUT) -> Any:
-    """A ``dask.distributed.Client`` of the scheduler at ``address`` (``"tcp://HOST:PORT"``).
-
-    The caller closes it.
+    """A ``dask.distributed.Client`` (the caller closes it) of the scheduler at ``address``.
 
     Parameters
     ----------
-    address
-        Scheduler address, as printed by ``dask scheduler``.
-    timeout
-        Seconds to wait for the scheduler.
-
-    Raises
-    ------
-    DistributedError
-        dask is missing, or the scheduler does not answer within ``timeout``.
+    address, timeout
+        ``"tcp://HOST:PORT"`` as printed by ``dask scheduler``; seconds to wait for it (then a
+        :class:`DistributedError`, as when dask is missing).
     """
     distributed = _import_distributed()
     address = str(address).strip()
@@ -169,19 +161,13 @@ def task_map(target: Any = None) -> Iterator[TaskMap]:
 
 @contextmanager
 def opened(target: Any = None) -> Iterator[Any]:
-    """``target`` checked, a scheduler address replaced by a client closed on exit.
-
-    Lets one analysis that fans out several times (worst case: corners, then Monte Carlo) connect once.
+    """``target`` checked, a scheduler address replaced by a client closed on exit (connect once).
 
     Parameters
     ----------
     target
-        As for :func:`task_map`.
-
-    Raises
-    ------
-    DistributedError
-        A target of another type, dask missing for an address, or an unreachable scheduler.
+        As for :func:`task_map`; :class:`DistributedError` for another type, dask missing for an
+        address, or an unreachable scheduler.
     """
     if target is None or isinstance(target, Executor) or _is_dask_client(target):
         yield target
