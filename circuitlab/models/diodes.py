@@ -27,20 +27,8 @@ other parameter (``IKF``, ``ISR``, the temperature coefficients ``TCV``,
 :class:`~circuitlab.errors.NetlistError`, because silently dropping it would
 simulate a different part.
 
-Temperature (:meth:`DiodeModel.instance` with ``temperature=``) follows ngspice's
-``DIOtemp`` (level 1, ``TLEV = TLEVC = 0``), with ``T`` and ``TNOM`` in kelvin:
-
-* thermal voltage ``vt = k T / q``, emission voltage ``N vt``;
-* ``IS(T) = IS exp((T/TNOM - 1) EG / (N vt) + XTI / N ln(T/TNOM))``;
-* ``VJ(T) = pbfact(T) + (T/300.15) (VJ - pbfact(TNOM)) / (TNOM/300.15)`` with the
-  silicon band gap ``1.16 - 7.02e-4 T^2 / (T + 1108)`` (``pbfact = -2 vt (1.5 ln(T/300.15)
-  + q arg)``), and CJO scaled by ``1 + M (400e-6 (T - 300.15) - (VJ(T) - pbo)/pbo)`` over
-  the same factor at TNOM (``pbo`` the junction potential at 300.15 K);
-* BV matched to IBV with ``IS(T)`` and ``vt(T)`` (no TCV); RS and TT do not change.
-
-At ``T = TNOM = 27 degC`` every adjustment is the identity.  The constants are the exact
-SI ones (:mod:`circuitlab.constants`); ngspice 39's CODATA 2014 values differ by 3.4e-7
-in ``k/q``, so operating points agree with it to well below a microvolt.
+Temperature (:meth:`DiodeModel.instance` with ``temperature=``) follows ngspice's ``DIOtemp``
+(level 1); the equations and the constants: docs/models.md, "Diode temperature".
 """
 
 from __future__ import annotations
@@ -377,12 +365,9 @@ class DiodeLaw:
 
     @classmethod
     def from_model(cls, model: Any, *, area: float = 1.0, temperature: float = 27.0) -> DiodeLaw:
-        """The DC law of one instance of a SPICE diode model (:class:`DiodeModel`).
-
-        ``IS``, ``N`` and ``RS`` of one instance of ``area`` at ``temperature`` (degC), as
-        :meth:`DiodeModel.instance` gives them to the circuit
-        solvers, so the envelope detector and the analyses share one diode model.
-        """
+        """The DC law (``IS``, ``N``, ``RS``) of one diode of ``model``, ``area``, ``temperature`` (degC)."""
+        # the values DiodeModel.instance gives the solvers: the envelope detector and the
+        # analyses share one diode model
         instance = model.instance(area, temperature=temperature)
         return cls(saturation_current=instance["is"], emission_coefficient=model.emission_coefficient,
                    series_resistance=instance["rs"], temperature=temperature + CELSIUS_TO_KELVIN)
@@ -467,24 +452,19 @@ def diode_model(circuit: Any, name: str, *, element: str | None = None,
 
     Parameters
     ----------
-    circuit
-        A :class:`~circuitlab.netlist.circuit.Circuit`.
-    name
-        Model name used by the diode.
-    element
-        Diode designator, for error messages.
-    env
-        ``.param`` values for model parameters written as expressions.
+    circuit, name
+        A :class:`~circuitlab.netlist.circuit.Circuit`; the model name the diode uses.
+    element, env
+        Diode designator, for messages; ``.param`` values for parameters written as expressions.
     origin
-        The diode card's origin (``source`` and ``line``): an unknown model is
-        reported there (``file:line: D1: unknown diode model ...``); errors in
-        the ``.model`` card are reported at the card.
+        The diode card's origin, where an unknown model is reported (errors in the ``.model``
+        card are reported at the card).
 
     Raises
     ------
     NetlistError
-        For an unknown model name, a ``.model`` of another type, or
-        unsupported or out-of-range parameters; one line with file and line.
+        For an unknown model name, a ``.model`` of another type, or unsupported or out-of-range
+        parameters; one line with file and line.
     """
     card = circuit.model(name)
     if card is None:
