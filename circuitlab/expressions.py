@@ -333,11 +333,9 @@ class Expression:
 
     @classmethod
     def parse(cls, text: str, functions: Mapping[str, UserFunction] | None = None) -> "Expression":
-        """Parse ``text`` (braces ``{...}`` and quotes ``'...'`` are stripped).
+        """Parse ``text``, its braces ``{...}`` and quotes ``'...'`` stripped.
 
-        ``functions`` are ``.func`` definitions by lower-case name
-        (:func:`user_functions`); a call to one is expanded in place, so the
-        tree holds only the built-in operations and functions.
+        Calls of ``functions`` (:func:`user_functions`, by lower-case name) are expanded in place.
         """
         stripped = text.strip()
         while len(stripped) >= 2 and (stripped[0], stripped[-1]) in (("{", "}"), ("'", "'"), ('"', '"')):

@@ -17,20 +17,14 @@ __all__ = ["outside_swing"]
 
 
 def outside_swing(flat: Any, solution: np.ndarray) -> dict[str, np.ndarray]:
-    """Per swing-limited op-amp, where its linear DC output lies outside its swing.
+    """Op-amp path -> where (bool, batch shape) its linear DC output lies outside its swing.
+
+    Every op-amp that can clip is a key, except one whose output is ground.
 
     Parameters
     ----------
-    flat
-        The flattened circuit the solution belongs to.
-    solution
-        DC solution, shape ``batch + (unknowns,)``.
-
-    Returns
-    -------
-    dict
-        Op-amp path -> boolean array of the batch shape (``True`` where it clips),
-        for every op-amp that can clip; an op-amp whose output is ground is left out.
+    flat, solution
+        The flattened circuit; its DC solution, shape ``batch + (unknowns,)``.
     """
     found: dict[str, np.ndarray] = {}
     for element in flat.opamps():
