@@ -1,29 +1,9 @@
 """Noise analysis: every element's noise at an output, as SPICE ``.noise`` computes it.
 
-The circuit is linearized at its DC operating point (as for ``.ac``).  Each noise
-source is a current injected between two nodes, or a voltage in series with an
-op-amp input; the transfer from *every* injection to the output comes from one
-solve of the transposed system per frequency (the adjoint method SPICE uses):
-with ``(G + jωC) x = b`` and ``v_out = cᵀx``, ``y = (G + jωC)⁻ᵀ c`` gives
-``v_out = yᵀ b`` for any ``b``.  The solves are stacked over frequencies.
-
-Each element kind declares its sources (its ``noise`` hook, :mod:`circuitlab.netlist.elements`);
-this module supplies the operating point and solves.  Sources, as one-sided power densities (``k`` Boltzmann, ``q`` the electron charge,
-``T`` the simulation temperature: ``.temp`` or 27 °C, as ngspice):
-
-* resistor: thermal current ``4 k T / R`` (A²/Hz);
-* diode: shot ``2 q |I_D|`` and flicker ``KF |I_D|^AF / f`` of the ``.model``
-  (KF = 0 by default), and the thermal noise ``4 k T / RS`` of a series resistance,
-  between the anode and the internal node behind RS (an unknown of the small-signal
-  system, as for the transistors' RB, RC, RE, RD, RS);
-* op-amp: input voltage noise ``en² (1 + f_c / f)`` in series with the + input and
-  current noise ``in²`` from each input to ground, from the op-amp part library
-  (:mod:`circuitlab.models.opamp_parts`) or, for the generic models, the default
-  :data:`~circuitlab.models.opamp_parts.DEFAULT_NOISE`.
-
-Sources, controlled sources, capacitors and inductors are noiseless.  The physical
-constants are :mod:`circuitlab.constants` (the exact SI 2019 values of ``k`` and ``q``;
-ngspice 39 compiles CODATA 2014 values, 2.4e-6 relative apart).
+The circuit is linearized at its DC operating point (as for ``.ac``); each element kind
+declares its noise sources (its ``noise`` hook, :mod:`circuitlab.netlist.elements`), and one
+solve of the transposed system per frequency gives the transfer of every source to the output
+(the adjoint method of SPICE).  The method and each element's sources: docs/noise.md.
 """
 
 from __future__ import annotations

@@ -1,23 +1,9 @@
 """Nonlinear circuits: the split into a linear MNA part plus nonlinear devices,
 and the DC operating point by Newton-Raphson.
 
-A flattened circuit becomes a :class:`NonlinearSystem`::
-
-    G x + C dx/dt = b(t) + N (c(u) + dq(u)/dt),        u = K x
-
-``G`` and ``C`` hold every linear element (resistors, capacitors,
-inductors, sources, controlled sources, single-pole op-amps, device series
-resistances); each nonlinear *device* (a module of :mod:`circuitlab.devices`)
-has ``nc`` controlling voltages (rows of ``K``) and ``no`` outputs
-``c_k(u) + dq_k(u)/dt`` entering the equations through columns of ``N``; its
-Jacobian block ``dc/du`` (``no x nc``) may be full.
-
-* A diode with ``RS > 0`` gets an internal anode node (``D1#anode``); its
-  junction is one control and one output.
-* A ``limited`` op-amp (TL074) is written on its output branch row as
-  ``V(out) + A0/wp dV(out)/dt = A0 Imax tanh(vd/Vlin) - A0 Iclamp(V(out))``
-  (two controls, two outputs: the input stage and the output clamp), the
-  exact equations of its ngspice subcircuit in :mod:`circuitlab.models.opamps`.
+The system ``G x + C dx/dt = b(t) + N (c(u) + dq(u)/dt)``, ``u = K x`` (linear elements in
+``G`` and ``C``, each device of :mod:`circuitlab.devices` a block of controls and outputs):
+docs/architecture.md, "Nonlinear devices".
 
 The DC solver is Newton-Raphson on the full MNA system with SPICE junction
 limiting (pnjlim) and step damping; when it fails it falls back to gmin
