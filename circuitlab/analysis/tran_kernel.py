@@ -1,25 +1,9 @@
 """The compiled time loop of the transient analysis (numba, cached on disk).
 
-Per time step the linear part is one solve with a factored matrix
-``A = G + a0 C`` (``a0`` the integration coefficient of the step), taken
-from a small cache of factorizations keyed by ``a0``; steps are restricted to
-``h_max / 2**k`` (except those cut at breakpoints) so that few distinct
-matrices occur.  With ``x = x_lin + Z c(u)`` (``Z = A^-1 N``) the nonlinear
-devices reduce to a Newton iteration on their controlling voltages only::
-
-    u - u_lin - S c(u) = 0,      S = K Z      (P x O: P controls, O device outputs)
-
-with Jacobian ``I - S J``, ``J = dc/du`` block-diagonal by device (each device
-of :mod:`circuitlab.devices` contributes a full ``no x nc`` block; charges
-enter ``c`` through the integration formula, ``c + a0 q + history``).  The
-devices' ``evaluate`` and ``limit`` functions are compiled here and reached
-through a dispatch on the device's kind number (its position in
-:data:`circuitlab.devices.DEVICES`).
-
-Integration: trapezoidal (order 2) or BDF2/Gear-2 with variable step, both
-started (and restarted after each breakpoint) with a backward-Euler step.
-The local truncation error is estimated from third divided differences of
-the dynamic unknowns and controls the step (SPICE-like, with ``trtol``).
+Per step the linear part is one solve with a cached factorization of ``A = G + a0 C`` and the
+devices a Newton iteration on their controlling voltages only; integration is trapezoidal or
+BDF2 with an LTE-controlled step.  Derivation and design: docs/analysis.md, "The transient
+kernel", and docs/architecture.md, "The kernel's port reduction".
 
 All state lives in arrays owned by :mod:`circuitlab.analysis.tran`, so the
 loop can return every so often (progress bar, growing output buffers) and
