@@ -341,6 +341,7 @@ def _frequency_label(value: float, _position: Any = None) -> str:
     if value <= 0:
         return ""
     for scale, prefix in ((1e9, "G"), (1e6, "M"), (1e3, "k"), (1.0, ""), (1e-3, "m")):
+        # 0.1 % below the scale: a tick computed a rounding error below 1000 is labelled 1k
         if value >= scale * 0.999:
             return f"{value / scale:g}{prefix}"
     return f"{value:g}"

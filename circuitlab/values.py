@@ -210,6 +210,7 @@ def _choose_prefix(value: float) -> tuple[float, str, str]:
     if magnitude == 0 or not math.isfinite(magnitude):
         return 1.0, "", ""
     for scale, si, spice in _FORMAT_PREFIXES:
+        # 1e-12 below the scale: a computed 999.9999999999999 still prints as 1k, not 1000
         if magnitude >= scale * (1 - 1e-12):
             return scale, si, spice
     return _FORMAT_PREFIXES[-1]

@@ -73,6 +73,8 @@ def frequency_grid(fstart: float = 1.0, fstop: float = 1e6, points_per_decade: i
     finite_ratio = math.isfinite(ratio)
     decades = math.log10(ratio) if finite_ratio else math.log10(fstop) - math.log10(fstart)
     total = decades * density
+    # 1e-9 before flooring: decades * density is a floating-point product, so a whole number of
+    # steps could come out a rounding error below it and lose its last point
     if not (math.isfinite(total) and math.floor(total + 1e-9) <= MAX_FREQUENCIES):
         raise AnalysisError(
             f"{total + 1:.3g} frequencies requested (limit {MAX_FREQUENCIES:.0e}): "

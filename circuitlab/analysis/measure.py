@@ -133,6 +133,8 @@ def _window(scale: np.ndarray, values: np.ndarray, start: float | None, stop: fl
     """``scale`` and ``values`` from ``start`` to ``stop``, interpolated end points included."""
     low = scale[0] if start is None else start
     high = scale[-1] if stop is None else stop
+    # from=/to= within 1e-12 (relative) of the results' ends count as on them: the written
+    # number and the analysis' own end point may differ by rounding
     if low > high or low < scale[0] - 1e-12 * abs(scale[0]) or high > scale[-1] * (1 + 1e-12) + 1e-300:
         raise _Failed(f"the window from={low:g} to={high:g} is outside the results "
                       f"({scale[0]:g} to {scale[-1]:g})")

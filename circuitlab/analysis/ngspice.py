@@ -674,6 +674,8 @@ def ngspice_dc(
         raise AnalysisError(f"no independent source or .param named {name!r} to sweep",
                             source=circuit.source)
     signals: dict[str, np.ndarray] = {}
+    # evenly spaced source values (to rounding) are one ngspice `dc` command, kept only when the
+    # values ngspice swept are ours; anything else is one operating point per value
     linear = source is not None and values.size >= 2 and np.allclose(
         np.diff(values), (values[-1] - values[0]) / (values.size - 1), rtol=1e-9, atol=0)
     if linear and values[-1] != values[0]:

@@ -186,6 +186,7 @@ def _edge_rate(time: np.ndarray, out: np.ndarray, start: float, end: float) -> f
         k = above[0]
         fraction = (level - progress[k - 1]) / (progress[k] - progress[k - 1])
         times.append(time[k - 1] + fraction * (time[k] - time[k - 1]))
+    # 0.6: the 20 % .. 80 % part of the edge is 60 % of the step
     return float(0.6 * abs(step) / (times[1] - times[0]))
 
 

@@ -63,6 +63,7 @@ def integrate_power(frequency: np.ndarray, density_squared: np.ndarray,
     span = f"{frequency[0]:g} Hz .. {frequency[-1]:g} Hz"
     if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high):
         raise AnalysisError(f"the noise band must be 0 < low < high (got {low:g} .. {high:g} Hz)")
+    # a band edge within 1e-12 (relative) of the grid's ends counts as on them (rounding)
     if low < frequency[0] * (1 - 1e-12) or high > frequency[-1] * (1 + 1e-12):
         raise AnalysisError(f"the noise band {low:g} Hz .. {high:g} Hz is outside the analysed grid {span}: "
                             "widen --fstart/--fstop")
