@@ -18,16 +18,8 @@ The definitions follow ngspice (``vsrcload.c``):
     ``#``, ``*`` and ``;`` start comments.  A relative file name is looked up
     next to the netlist first.
 
-Waveforms can also be given as arrays through the API
-(:func:`pwl_from_arrays`).  Each waveform knows its *breakpoints* (corners at
-which the transient engine ends a step exactly); the SIN delay and the PULSE
-and inline PWL corners also restart the integration at first order, as SPICE
-does.  Sampled waveforms (files and arrays) end steps on their samples but do
-not restart the integration at each of them.
-
-The scalar evaluators (``sin_value``, ``pulse_value``, ``pwl_value``...) use
-only :mod:`math`, so :mod:`circuitlab.analysis.tran_kernel` compiles the very
-same code.
+Waveforms can also be given as arrays through the API (:func:`pwl_from_arrays`).  Breakpoints
+and why the evaluators use only :mod:`math`: docs/analysis.md, "Source waveforms".
 """
 
 from __future__ import annotations
