@@ -8,10 +8,7 @@ work never changes a result: every task is a pure function of its arguments
 and the results come back in submission order.
 
 dask is optional (``pip install circuitlab[distributed]``) and imported only
-when a client or an address is given.  On a dask client the function — for
-Monte Carlo the prepared evaluator, the heaviest object — is shipped once to
-every worker (``Client.scatter(..., broadcast=True)``); each task then carries
-only its own argument (for Monte Carlo two sample indices).
+when a client or an address is given.  What each task ships: docs/scaling.md.
 """
 
 from __future__ import annotations
