@@ -62,6 +62,7 @@ def _write_number(buffer, position, x):
         buffer[position] = 48
         return position + 1
     mantissa, binary = math.frexp(x)
+    # log10(2): the decimal exponent estimated from the binary one, corrected by the loops below
     exponent = int(math.floor((binary - 1) * 0.30102999566398120))
     if exponent < -307:
         exponent = -307
@@ -69,6 +70,8 @@ def _write_number(buffer, position, x):
         exponent += 1
     while exponent > -330 and _POWERS[exponent + 330] > x:
         exponent -= 1
+    # ten significant digits (%.10g); below 1e-300 x is scaled up first, so the power of ten
+    # divided by stays a normal (not subnormal) float
     if exponent > -300:
         digits = int(round(x / _POWERS[exponent + 330] * 1e9))
     else:

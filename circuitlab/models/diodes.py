@@ -260,6 +260,7 @@ def _matched_breakdown(bv: float, ibv: float, saturation: float, vt: float, vte:
     current = ibv
     if current < saturation * bv / vt:
         return bv
+    # ngspice diotemp's iteration: tolerance reltol (its default 1e-3) times IBV, at most 25 steps
     tolerance = 1e-3 * current
     x = bv - vte * math.log(1 + current / saturation)
     for _ in range(25):
