@@ -8,10 +8,7 @@ work never changes a result: every task is a pure function of its arguments
 and the results come back in submission order.
 
 dask is optional (``pip install circuitlab[distributed]``) and imported only
-when a client or an address is given.  On a dask client the function — for
-Monte Carlo the prepared evaluator, the heaviest object — is shipped once to
-every worker (``Client.scatter(..., broadcast=True)``); each task then carries
-only its own argument (for Monte Carlo two sample indices).
+when a client or an address is given.  What each task ships: docs/scaling.md.
 """
 
 from __future__ import annotations
@@ -46,21 +43,13 @@ def _import_distributed() -> Any:
 
 
 def connect(address: str, *, timeout: float = CONNECT_TIMEOUT) -> Any:
-    """A ``dask.distributed.Client`` of the scheduler at ``address`` (``"tcp://HOST:PORT"``).
-
-    The caller closes it.
+    """A ``dask.distributed.Client`` (the caller closes it) of the scheduler at ``address``.
 
     Parameters
     ----------
-    address
-        Scheduler address, as printed by ``dask scheduler``.
-    timeout
-        Seconds to wait for the scheduler.
-
-    Raises
-    ------
-    DistributedError
-        dask is missing, or the scheduler does not answer within ``timeout``.
+    address, timeout
+        ``"tcp://HOST:PORT"`` as printed by ``dask scheduler``; seconds to wait for it (then a
+        :class:`DistributedError`, as when dask is missing).
     """
     distributed = _import_distributed()
     address = str(address).strip()
@@ -169,19 +158,13 @@ def task_map(target: Any = None) -> Iterator[TaskMap]:
 
 @contextmanager
 def opened(target: Any = None) -> Iterator[Any]:
-    """``target`` checked, a scheduler address replaced by a client closed on exit.
-
-    Lets one analysis that fans out several times (worst case: corners, then Monte Carlo) connect once.
+    """``target`` checked, a scheduler address replaced by a client closed on exit (connect once).
 
     Parameters
     ----------
     target
-        As for :func:`task_map`.
-
-    Raises
-    ------
-    DistributedError
-        A target of another type, dask missing for an address, or an unreachable scheduler.
+        As for :func:`task_map`; :class:`DistributedError` for another type, dask missing for an
+        address, or an unreachable scheduler.
     """
     if target is None or isinstance(target, Executor) or _is_dask_client(target):
         yield target

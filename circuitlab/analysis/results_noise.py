@@ -63,6 +63,7 @@ def integrate_power(frequency: np.ndarray, density_squared: np.ndarray,
     span = f"{frequency[0]:g} Hz .. {frequency[-1]:g} Hz"
     if not (math.isfinite(low) and math.isfinite(high) and 0 < low < high):
         raise AnalysisError(f"the noise band must be 0 < low < high (got {low:g} .. {high:g} Hz)")
+    # a band edge within 1e-12 (relative) of the grid's ends counts as on them (rounding)
     if low < frequency[0] * (1 - 1e-12) or high > frequency[-1] * (1 + 1e-12):
         raise AnalysisError(f"the noise band {low:g} Hz .. {high:g} Hz is outside the analysed grid {span}: "
                             "widen --fstart/--fstop")
@@ -229,19 +230,9 @@ class NoiseResult:
         return columns
 
     def to_csv(self, path: Any = None, *, inputs: Sequence[Any] = ()) -> str:
-        """CSV: ``freq_hz, onoise_v_per_rthz, inoise_per_rthz, <source>_v_per_rthz...``.
+        """CSV ``freq_hz, onoise_v_per_rthz, inoise_per_rthz, <source>_v_per_rthz...``.
 
-        Parameters
-        ----------
-        path
-            Optional file to write (atomically, see :mod:`circuitlab.io.files`).
-        inputs
-            Input files of the run, which the write refuses to overwrite.
-
-        Returns
-        -------
-        str
-            The CSV text.
+        Written atomically to ``path`` when given, never over the run's ``inputs``.
         """
         columns = self._columns()
         buffer = io.StringIO()
