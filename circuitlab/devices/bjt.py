@@ -32,8 +32,9 @@ from circuitlab.constants import BOLTZMANN, ELEMENTARY_CHARGE
 from circuitlab.devices.semiconductor import (admittance_values, read_model_card,
                                               NGSPICE_PHYSICS, SI_PHYSICS, Physics,
                                               bandgap_factors, check_names, depletion_charge,
-                                              junction_current, junction_temperature,
-                                              model_value, pnjlim, polarity)
+                                              flicker, junction_current, junction_temperature,
+                                              model_value, pnjlim, polarity, series_noise,
+                                              series_resistors, white)
 from circuitlab.errors import NetlistError
 
 __all__ = ["TERMINALS", "INTERNAL", "CONTROLS", "OUTPUTS", "PARAMETER_NAMES", "DEFAULTS",
@@ -89,6 +90,8 @@ _ALIASES = {"va": "vaf", "ik": "ikf", "c2": "ise", "vb": "var", "c4": "isc", "pe
             "ms": "mjs", "xtb": "xtb", "tref": "tnom"}
 _EXTRA = ("type", "level", "tnom", "npn", "pnp")
 _INSTANCE = ("area", "m", "off", "gmin", "temp", "dtemp")
+#: (terminal, internal, row index) of RC, RB (its zero-bias value) and RE
+_SERIES = (("c", "c'", RC), ("b", "b'", RB_LINEAR), ("e", "e'", RE))
 
 
 def _inverse(value: float) -> float:
@@ -336,9 +339,7 @@ def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
     tuple
         ``(terminal, internal, resistance)`` per series resistance (ohm; 0 merges the nodes).
     """
-    m = float(p[M])
-    return (("c", "c'", float(p[RC]) / m), ("b", "b'", float(p[RB_LINEAR]) / m),
-            ("e", "e'", float(p[RE]) / m))
+    return series_resistors(p, _SERIES, float(p[M]))
 
 
 def _kelvin(celsius: float, what: str) -> float:
@@ -534,21 +535,15 @@ def noise(u, p, c, g) -> list:
     collector = abs(float(c[0] - c[2]))
     base = abs(float(c[1] + c[2]))
     sources: list = []
-    if p[RB_LINEAR] > 0.0:
+    if p[RB_LINEAR] > 0.0:  # bjtnoise.c: 4kT gx, the bias-dependent conductance, not 4kT/RB
         gx = m / float(p[RB_LINEAR]) + float(g[6, 5])
-        sources.append((("b", "b'"), "thermal", lambda f, s=four_kt * gx: s + 0.0 * f))
-    if p[RC] > 0.0:
-        sources.append((("c", "c'"), "thermal",
-                        lambda f, s=four_kt * m / float(p[RC]): s + 0.0 * f))
-    if p[RE] > 0.0:
-        sources.append((("e", "e'"), "thermal",
-                        lambda f, s=four_kt * m / float(p[RE]): s + 0.0 * f))
-    sources.append((("c'", "e'"), "shot",
-                    lambda f, s=2.0 * ELEMENTARY_CHARGE * collector: s + 0.0 * f))
-    sources.append((("b'", "e'"), "shot", lambda f, s=2.0 * ELEMENTARY_CHARGE * base: s + 0.0 * f))
+        sources.append((("b", "b'"), "thermal", white(four_kt * gx)))
+    sources += series_noise(p, (_SERIES[0], _SERIES[2]), four_kt, m)
+    sources.append((("c'", "e'"), "shot", white(2.0 * ELEMENTARY_CHARGE * collector)))
+    sources.append((("b'", "e'"), "shot", white(2.0 * ELEMENTARY_CHARGE * base)))
     if p[KF] > 0.0:
-        flicker = m * float(p[KF]) * max(base / m, 1e-38) ** float(p[AF])
-        sources.append((("b'", "e'"), "flicker", lambda f, s=flicker: s / f))
+        sources.append((("b'", "e'"), "flicker",
+                        flicker(m * float(p[KF]) * max(base / m, 1e-38) ** float(p[AF]))))
     return sources
 
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from circuitlab.constants import BOLTZMANN, ELEMENTARY_CHARGE
 from circuitlab.devices.junction import dexp_limited, exp_limited, pnjlim
+from circuitlab.devices.semiconductor import flicker, series_noise, series_resistors, white
 
 __all__ = ["TERMINALS", "INTERNAL", "CONTROLS", "OUTPUTS", "PARAMETER_NAMES", "DEFAULTS",
            "diode_current", "diode_charge", "evaluate", "limit", "initial_controls",
@@ -32,6 +33,8 @@ PARAMETER_NAMES = ("is", "vte", "bv", "gmin", "cjo", "vj", "m", "tt", "fc", "f1"
 # indices into the parameter row (numba reads module integer constants as literals)
 P_IS, P_VTE, P_BV, P_GMIN, P_CJO, P_VJ, P_M, P_TT, P_FC, P_F1, P_F2, P_F3 = range(12)
 P_VCRIT, P_RS, P_KF, P_AF, P_TEMP = range(12, 17)
+#: (terminal, internal, row index) of RS
+_SERIES = (("anode", "anode'", P_RS),)
 
 #: ngspice defaults of the level-1 diode model parameters (BV: no breakdown)
 DEFAULTS = {"is": 1e-14, "n": 1.0, "rs": 0.0, "cjo": 0.0, "vj": 1.0, "m": 0.5, "tt": 0.0,
@@ -247,7 +250,7 @@ def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
     tuple
         ``((terminal, internal, resistance),)``.
     """
-    return (("anode", "anode'", float(p[P_RS])),)
+    return series_resistors(p, _SERIES)
 
 
 class ModelParameters(dict):
@@ -402,10 +405,7 @@ def noise(u, p, c, g) -> list[tuple[Any, str, Callable[[float], float]]]:
     """
     current = abs(float(c[0]))
     sources: list[tuple[Any, str, Callable[[float], float]]] = [
-        (0, "shot", lambda f, level=2 * ELEMENTARY_CHARGE * current: level)]
+        (0, "shot", white(2 * ELEMENTARY_CHARGE * current))]
     if p[P_KF] > 0:
-        sources.append((0, "flicker", lambda f, level=p[P_KF] * current ** p[P_AF]: level / f))
-    if p[P_RS] > 0:
-        sources.append((("anode", "anode'"), "rs",
-                        lambda f, level=4 * BOLTZMANN * p[P_TEMP] / p[P_RS]: level))
-    return sources
+        sources.append((0, "flicker", flicker(p[P_KF] * current ** p[P_AF])))
+    return sources + series_noise(p, _SERIES, 4 * BOLTZMANN * p[P_TEMP], kind="rs")

@@ -24,8 +24,9 @@ import numpy as np
 from circuitlab.constants import BOLTZMANN
 from circuitlab.devices.semiconductor import (admittance_values, read_model_card,
                                               SI_PHYSICS, Physics, bandgap_factors, check_names,
-                                              fetlim, junction_temperature, model_value, pnjlim,
-                                              polarity)
+                                              fetlim, flicker, junction_temperature, model_value,
+                                              pnjlim, polarity, series_noise, series_resistors,
+                                              white)
 from circuitlab.errors import NetlistError
 
 __all__ = ["TERMINALS", "INTERNAL", "CONTROLS", "OUTPUTS", "PARAMETER_NAMES", "DEFAULTS",
@@ -58,6 +59,8 @@ DEFAULTS: dict[str, float] = {
 _ALIASES = {"vt0": "vto", "tref": "tnom"}
 _EXTRA = ("type", "level", "tnom", "njf", "pjf")
 _INSTANCE = ("area", "m", "off", "gmin", "temp", "dtemp")
+#: (terminal, internal, row index) of RD and RS
+_SERIES = (("d", "d'", RD), ("s", "s'", RS))
 
 
 def _channel(vgs, vgd, p):
@@ -215,8 +218,7 @@ def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
     tuple
         ``(terminal, internal, resistance)`` per series resistance (ohm; 0 merges the nodes).
     """
-    m = float(p[M])
-    return (("d", "d'", float(p[RD]) / m), ("s", "s'", float(p[RS]) / m))
+    return series_resistors(p, _SERIES, float(p[M]))
 
 
 def parameters(model: Mapping[str, object], instance: Mapping[str, object], temperature: float,
@@ -337,11 +339,7 @@ def noise(u, p, c, g) -> list:
     """
     m = float(p[M])
     four_kt = 4.0 * BOLTZMANN * float(p[TEMP])
-    sources: list = []
-    if p[RD] > 0.0:
-        sources.append((("d", "d'"), "thermal", lambda f, s=four_kt * m / float(p[RD]): s + 0.0 * f))
-    if p[RS] > 0.0:
-        sources.append((("s", "s'"), "thermal", lambda f, s=four_kt * m / float(p[RS]): s + 0.0 * f))
+    sources = series_noise(p, _SERIES, four_kt, m)
     t = float(p[TYPE])
     if p[NLEV] < 3.0:
         gm = abs(float(g[0, 0] + g[0, 1]))
@@ -354,11 +352,11 @@ def noise(u, p, c, g) -> list:
         beta = float(p[BETA]) * m
         channel = (four_kt * 2.0 / 3.0 * beta * vgst * (1.0 + alpha + alpha * alpha)
                    / (1.0 + alpha) * float(p[GDSNOI]))
-    sources.append((("d'", "s'"), "thermal", lambda f, s=channel: s + 0.0 * f))
+    sources.append((("d'", "s'"), "thermal", white(channel)))
     if p[KF] > 0.0:
         drain = abs(float(c[0] - c[2])) / m
-        flicker = m * float(p[KF]) * max(drain, 1e-38) ** float(p[AF])
-        sources.append((("d'", "s'"), "flicker", lambda f, s=flicker: s / f))
+        sources.append((("d'", "s'"), "flicker",
+                        flicker(m * float(p[KF]) * max(drain, 1e-38) ** float(p[AF]))))
     return sources
 
 

@@ -30,8 +30,8 @@ import numpy as np
 from circuitlab.constants import BOLTZMANN
 from circuitlab.devices.semiconductor import (admittance_values, read_model_card,
                                               SI_PHYSICS, Physics, bandgap_factors, check_names,
-                                              fetlim, limvds, meyer, model_value, pnjlim,
-                                              polarity)
+                                              fetlim, flicker, limvds, meyer, model_value, pnjlim,
+                                              polarity, series_noise, series_resistors, white)
 from circuitlab.errors import NetlistError
 
 __all__ = ["TERMINALS", "INTERNAL", "CONTROLS", "OUTPUTS", "PARAMETER_NAMES", "DEFAULTS",
@@ -69,6 +69,8 @@ _EXTRA = ("type", "level", "tnom", "nmos", "pmos")
 _INSTANCE = ("l", "w", "ad", "as", "as_", "pd", "ps", "nrd", "nrs", "m", "off", "gmin", "temp",
              "dtemp")
 _EPS_OX = 3.9 * 8.854214871e-12
+#: (terminal, internal, row index) of RD and RS (the row holds them divided by m)
+_SERIES = (("d", "d'", RD), ("s", "s'", RS))
 
 
 def _channel(vgs, vds, vbs, p):
@@ -343,7 +345,7 @@ def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
     tuple
         ``(terminal, internal, resistance)`` per series resistance (ohm; 0 merges the nodes).
     """
-    return (("d", "d'", float(p[RD])), ("s", "s'", float(p[RS])))
+    return series_resistors(p, _SERIES)
 
 
 def parameters(model: Mapping[str, object], instance: Mapping[str, object], temperature: float,
@@ -514,17 +516,13 @@ def noise(u, p, c, g) -> list:
         (A^2/Hz) at frequency ``f`` (Hz, scalar or array).
     """
     four_kt = 4.0 * BOLTZMANN * float(p[TEMP])
-    sources: list = []
-    if p[RD] > 0.0:
-        sources.append((("d", "d'"), "thermal", lambda f, s=four_kt / float(p[RD]): s + 0.0 * f))
-    if p[RS] > 0.0:
-        sources.append((("s", "s'"), "thermal", lambda f, s=four_kt / float(p[RS]): s + 0.0 * f))
+    sources = series_noise(p, _SERIES, four_kt)
     gm = abs(float(g[0, 0]))
-    sources.append((("d'", "s'"), "thermal", lambda f, s=four_kt * 2.0 / 3.0 * gm: s + 0.0 * f))
+    sources.append((("d'", "s'"), "thermal", white(four_kt * 2.0 / 3.0 * gm)))
     if p[KF] > 0.0:
         drain = abs(float(c[0] - c[1]))
-        flicker = float(p[KF]) * max(drain, 1e-38) ** float(p[AF]) / float(p[FLICKER_AREA])
-        sources.append((("d'", "s'"), "flicker", lambda f, s=flicker: s / f))
+        sources.append((("d'", "s'"), "flicker", flicker(
+            float(p[KF]) * max(drain, 1e-38) ** float(p[AF]) / float(p[FLICKER_AREA]))))
     return sources
 
 

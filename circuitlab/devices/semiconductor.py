@@ -22,7 +22,8 @@ from circuitlab.errors import NetlistError
 
 __all__ = ["junction_current", "depletion_charge", "pnjlim", "fetlim", "limvds", "meyer",
            "JIT_HELPERS", "REFERENCE_TEMPERATURE", "Physics", "SI_PHYSICS", "NGSPICE_PHYSICS",
-           "bandgap_factors", "model_value", "check_names", "polarity"]
+           "bandgap_factors", "model_value", "check_names", "polarity", "series_resistors",
+           "series_noise", "white", "flicker"]
 
 #: 27 degC in kelvin, ngspice's REFTEMP (the reference of the bandgap and junction laws)
 REFTEMP = 27.0 + CELSIUS_TO_KELVIN
@@ -428,6 +429,104 @@ def model_value(model: Mapping[str, object], defaults: Mapping[str, float], name
     if math.isnan(result) and not math.isnan(defaults[name]):
         raise NetlistError(f"model parameter {name} is NaN")
     return result
+
+
+def series_resistors(p, table, multiplier: float = 1.0) -> tuple[tuple[str, str, float], ...]:
+    """The contract's ``series_resistances`` of a row holding them at the indices of ``table``.
+
+    Parameters
+    ----------
+    p
+        Parameter row.
+    table
+        ``(terminal, internal, row index)`` per series resistance.
+    multiplier
+        The device multiplier m the row values are divided by (1: already per device).
+
+    Returns
+    -------
+    tuple
+        ``(terminal, internal, resistance)`` (ohm; 0 merges the internal node).
+
+    Examples
+    --------
+    >>> series_resistors([10.0, 4.0, 2.0], (("d", "d'", 0), ("s", "s'", 2)), multiplier=4.0)
+    (('d', "d'", 2.5), ('s', "s'", 0.5))
+    """
+    return tuple((terminal, internal, float(p[index]) / multiplier)
+                 for terminal, internal, index in table)
+
+
+def white(level: float):
+    """The psd ``f -> level`` of a white noise source (shaped like ``f``).
+
+    Parameters
+    ----------
+    level
+        Density (A^2/Hz).
+
+    Returns
+    -------
+    callable
+
+    Examples
+    --------
+    >>> white(2.0)(10.0)
+    2.0
+    """
+    return lambda f: level + 0.0 * f
+
+
+def flicker(level: float):
+    """The psd ``f -> level / f`` of a flicker noise source.
+
+    Parameters
+    ----------
+    level
+        Density at 1 Hz (A^2/Hz).
+
+    Returns
+    -------
+    callable
+
+    Examples
+    --------
+    >>> flicker(2.0)(10.0)
+    0.2
+    """
+    return lambda f: level / f
+
+
+def series_noise(p, table, four_kt: float, multiplier: float = 1.0, kind: str = "thermal") -> list:
+    """The thermal noise ``4kT m / R`` of each series resistance ``R > 0`` of the row.
+
+    The contract's ``noise`` entries ``((terminal, internal), kind, psd)``, as ngspice's
+    bjtnoise.c, jfetnoi.c, mos1noi.c and dionoise.c add them for RB/RC/RE, RD/RS and RS.
+
+    Parameters
+    ----------
+    p
+        Parameter row.
+    table
+        ``(terminal, internal, row index)`` per series resistance (as :func:`series_resistors`).
+    four_kt
+        ``4 k T`` at the device temperature (J).
+    multiplier
+        The device multiplier m the row values are divided by (1: already per device).
+    kind
+        The sources' label.
+
+    Returns
+    -------
+    list
+
+    Examples
+    --------
+    >>> [(pair, kind, psd(1.0)) for pair, kind, psd in series_noise([8.0, 0.0], (("d", "d'", 0), ("s", "s'", 1)), 4.0)]
+    [(('d', "d'"), 'thermal', 0.5)]
+    """
+    return [((terminal, internal), kind, white(four_kt * multiplier / float(p[index])))
+            for terminal, internal, index in table if p[index] > 0.0]
 
 
 def read_model_card(circuit, name: str, defaults: Mapping[str, float], aliases: Mapping[str, str],
