@@ -1,13 +1,10 @@
 """Nonlinear device equations, one module per device kind, shared by every analysis.
 
-Each module follows one contract (``TERMINALS``, ``INTERNAL``, ``CONTROLS``,
-``OUTPUTS``, ``PARAMETER_NAMES``, ``DEFAULTS``, ``evaluate``, ``limit``,
-``series_resistances``, ``parameters``, ``noise``; see docs/architecture.md,
-"Nonlinear devices"): the DC Newton solver, the small-signal AC model, the
-noise analysis and the compiled transient kernel read the same definition of
-every device.  An element class names its device with ``device_kind``;
-:data:`DEVICES` maps that name to the module.  The order of :data:`DEVICES` is
-the device's kind number in the compiled kernel.
+Every module follows one contract (``TERMINALS`` ... ``evaluate``, ``limit``, ``noise``),
+documented once in docs/devices.md: the DC Newton solver, the small-signal AC model, the
+noise analysis and the compiled transient kernel read the same definition of each device.
+An element class names its device with ``device_kind``; :data:`DEVICES` maps that name to
+the module, and its order is the kind number in the compiled kernel.
 """
 
 from __future__ import annotations
@@ -47,14 +44,20 @@ def kind_index(name: str) -> int:
 
 
 def register(name: str, module: ModuleType) -> None:
-    """Add a device module under ``name`` (a plug-in or a test device), after the built-in ones.
+    """Add a device module (a plug-in or a test device) after the built-in ones.
 
     Parameters
     ----------
-    name
-        Its kind name (an element class's ``device_kind``).
-    module
-        A module (or module object) following the device contract.
+    name, module
+        Its kind name (an element class's ``device_kind``) and a module following the contract.
+
+    Examples
+    --------
+    >>> import types
+    >>> register("plug_in", types.ModuleType("plug_in"))
+    >>> list(DEVICES)[-1], kind_index("plug_in") >= len(BUILTIN)
+    ('plug_in', True)
+    >>> unregister("plug_in")
     """
     if name in DEVICES and DEVICES[name] is not module:
         raise ValueError(f"a device named {name!r} is already registered")
@@ -62,7 +65,7 @@ def register(name: str, module: ModuleType) -> None:
 
 
 def unregister(name: str) -> None:
-    """Remove a device added by :func:`register`.
+    """Remove the device :func:`register` added under kind ``name`` (nothing if none).
 
     Parameters
     ----------

@@ -1,23 +1,9 @@
 """Behavioural sources (B, and E/G/F/H with VALUE, TABLE or POLY) as one device of the contract.
 
-An expression of ``nc`` controls (node voltages ``V(a,b)``, branch currents ``I(Vx)``) is
-compiled on the host (:mod:`circuitlab.devices.behavioral_tape`) into a small tape of
-instructions stored in the device's float parameter row; :func:`evaluate` interprets the tape
-with forward-mode derivatives, giving the value and its full gradient with respect to the
-controls (one output, ``no = 1``).  VALUE, TABLE and POLY forms are written as expressions
-over the same instructions (TABLE is one piecewise-linear instruction), so every form shares
-this module, its compiled kernel slot and its Jacobian.
-
-Parameter row layout::
-
-    p[0] nc, p[1] instruction count, p[2] offset of the work area, p[3] unused
-    p[4 + 4 i : 8 + 4 i]   instruction i: opcode, operand a, operand b, operand c
-    ...                    table abscissae and ordinates (TABLE instructions point here)
-    p[work + i (nc + 1)]   value of instruction i, then its nc partial derivatives
-
-The work area is scratch written by :func:`evaluate` (no allocation in compiled code).
-Functions follow ngspice 39's B-source definitions (``ptfuncs.c``): ``x ** y`` is
-``|x| ** y``, a division by zero gives a huge value, ``u(0) = 1/2``.
+An expression of ``nc`` controls (``V(a,b)``, ``I(Vx)``) is compiled on the host
+(:mod:`circuitlab.devices.behavioral_tape`) into a tape of instructions in the parameter row;
+:func:`evaluate` interprets it with forward-mode derivatives (value and full gradient, one
+output).  Row layout and ngspice's function definitions: docs/devices.md, "Behavioural sources".
 """
 
 from __future__ import annotations
@@ -252,21 +238,14 @@ def evaluate(u, p, c, g, q, cq):
 
 
 def limit(u_new, u_old, p, out):
-    """No limiting (the expression is the user's; ngspice does not limit B sources either).
+    """No limiting (the expression is the user's; ngspice does not limit B sources either); False.
 
     Parameters
     ----------
     u_new, u_old
-        Controls proposed by the Newton step and of the previous iterate.
-    p
-        Parameter row (``p[0]`` the number of controls).
-    out
-        Written: the controls to use (``u_new``).
-
-    Returns
-    -------
-    bool
-        False (never limited).
+        Controls of the Newton step and of the previous iterate.
+    p, out
+        Parameter row (``p[0]`` the number of controls); ``u_new`` copied (written).
     """
     nc = int(p[0])
     for j in range(nc):
@@ -281,44 +260,29 @@ def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
     ----------
     p
         Parameter row (the tape).
-
-    Returns
-    -------
-    tuple
-        ``()``.
     """
     return ()
 
 
 def parameters(model: Mapping[str, float], instance: Mapping[str, float], temperature: float,
                nominal: float) -> np.ndarray:
-    """Not used: the row is the compiled tape (:func:`instance`).
+    """Not used: the row is the compiled tape (:func:`instance`); raises NotImplementedError.
 
     Parameters
     ----------
     model, instance, temperature, nominal
         As in the device contract (ignored).
-
-    Raises
-    ------
-    NotImplementedError
-        Always.
     """
     raise NotImplementedError("a behavioural source's parameter row is its compiled tape")
 
 
 def noise(u, p, c, g) -> list:
-    """Noiseless (as ngspice's B, E, G, F and H sources).
+    """Noiseless (as ngspice's B, E, G, F and H sources): ``[]``.
 
     Parameters
     ----------
     u, p, c, g
         Controls, parameter row, output current and Jacobian at the operating point (unused).
-
-    Returns
-    -------
-    list
-        ``[]``.
     """
     return []
 

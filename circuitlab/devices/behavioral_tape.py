@@ -164,10 +164,10 @@ def poly_tree(dimensions: int, coefficient_count: int) -> tuple:
     dimensions, coefficient_count
         As in :func:`poly_terms`.
 
-    Returns
-    -------
-    tuple
-        An expression tree (the node tuples of :mod:`circuitlab.expressions`).
+    Examples
+    --------
+    >>> poly_tree(1, 2)  # coef__0 + coef__1 ctl__0: the tuples of circuitlab.expressions
+    ('bin', '+', ('name', 'coef__0'), ('bin', '*', ('name', 'coef__1'), ('name', 'ctl__0')))
     """
     terms = []
     for index, combination in enumerate(poly_terms(dimensions, coefficient_count)):

@@ -1,24 +1,9 @@
 """Bipolar transistor: the Gummel-Poon model as ngspice 39 computes it (BJT level 1).
 
-Transport current ``(IS e^{vbe/NF vt} - IS e^{vbc/NR vt}) / qb`` with the base charge
-``qb = q1 (1 + sqrt(1 + 4 q2)) / 2``, ``q1 = 1 / (1 - vbc/VAF - vbe/VAR)``,
-``q2 = Ibe/IKF + Ibc/IKR``; base currents ``Ibe/BF + ISE (e^{vbe/NE vt} - 1)`` and
-``Ibc/BR + ISC (e^{vbc/NC vt} - 1)``; the bias-dependent base resistance (RB, RBM, IRB);
-diffusion charges ``TF (1 + XTF (Ibe/(Ibe+ITF))^2 e^{vbc/1.44 VTF}) Ibe / qb`` and
-``TR Ibc``; depletion charges CJE, CJC split by XCJC between the internal and external
-base, CJS at the substrate; temperature laws of ngspice's bjttemp.c (EG, XTI, XTB,
-tlev = tlevc = 0).  Excess phase (PTF) is not modelled (a card with PTF != 0 is
-refused); nor are the quasi-saturation (RCO), IBE/IBC and the tlev > 0 temperature
-coefficients.
-
-Sources: ngspice 39 src/spicelib/devices/bjt/bjtload.c, bjttemp.c, bjtsetup.c,
-bjtnoise.c; P. Antognetti, G. Massobrio, *Semiconductor Device Modeling with SPICE*,
-2nd ed. 1993, ch. 2 (the Gummel-Poon model: base charge, base resistance, transit
-time, temperature dependence).
-
-Controls (``u = V(plus) - V(minus)``, physical polarity) and outputs follow
-the device contract of ``circuitlab.devices`` (docs/architecture.md, "Nonlinear devices"): ``b'``, ``c'``, ``e'`` are the internal nodes
-behind RB, RC, RE.
+Sources: ngspice 39 src/spicelib/devices/bjt/bjtload.c, bjttemp.c, bjtsetup.c, bjtnoise.c;
+P. Antognetti, G. Massobrio, *Semiconductor Device Modeling with SPICE*, 2nd ed. 1993, ch. 2.
+Equations, what is not modelled (PTF, RCO, IBE/IBC, tlev > 0) and the noise sources:
+docs/devices.md, "BJT".  ``b'``, ``c'``, ``e'`` are the internal nodes behind RB, RC, RE.
 """
 
 from __future__ import annotations
@@ -99,23 +84,18 @@ def _inverse(value: float) -> float:
 
 
 def evaluate(u, p, c, g, q, cq):
-    """Currents ``c``, conductances ``g = dc/du``, charges ``q`` and ``cq = dq/du`` of one BJT.
+    """The contract's ``evaluate`` (docs/devices.md) of one BJT, as ngspice 39 bjtload.c.
 
-    Equations of ngspice 39 bjtload.c in the NPN sense (the row's ``type`` flips PNP
-    voltages and currents); every derivative is the exact one of the value computed,
-    including the dependence of the RB part on ``qb`` and on the base current (ngspice
-    stamps only ``gx``, so its Newton Jacobian and AC model omit that term, of order
-    ``I_B * dRB/dV``).
+    In the NPN sense (the row's ``type`` flips PNP voltages and currents); the Jacobian is the
+    exact one, including the dependence of RB on ``qb`` and the base current that ngspice
+    omits (docs/devices.md, "BJT").
 
     Parameters
     ----------
-    u
-        Controls ``V(plus) - V(minus)`` of :data:`CONTROLS` (V), physical polarity.
-    p
-        Parameter row (:data:`PARAMETER_NAMES`, from :func:`parameters`).
+    u, p
+        Controls of :data:`CONTROLS` (V) and the row of :func:`parameters`.
     c, g, q, cq
-        Outputs, written in place: currents of :data:`OUTPUTS` (A), ``dc/du`` (S),
-        charges (C), ``dq/du`` (F).
+        Written: currents, ``dc/du``, charges and ``dq/du`` of :data:`OUTPUTS`.
     """
     for k in range(7):
         c[k] = 0.0
@@ -293,23 +273,14 @@ def evaluate(u, p, c, g, q, cq):
 def limit(u_new, u_old, p, out):
     """ngspice's pnjlim on vbe, vbc (vt, vcrit of IS) and the substrate junction; True if limited.
 
-    The other controls are copied; vbx and v(b, b') follow from the node voltages.
+    The other controls are copied: vbx and v(b, b') follow from the node voltages.
 
     Parameters
     ----------
-    u_new
-        Controls proposed by the Newton step (V).
-    u_old
-        Controls of the previous iterate (V).
-    p
-        Parameter row.
-    out
-        The controls to use, written in place (V).
-
-    Returns
-    -------
-    bool
-        Whether a junction step was limited (the iterate is not yet converged).
+    u_new, u_old
+        Controls of the Newton step and of the previous iterate (V).
+    p, out
+        Parameter row; the controls to use (written, V).
     """
     for j in range(6):
         out[j] = u_new[j]
@@ -334,10 +305,10 @@ def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
     p
         Parameter row.
 
-    Returns
-    -------
-    tuple
-        ``(terminal, internal, resistance)`` per series resistance (ohm; 0 merges the nodes).
+    Examples
+    --------
+    >>> series_resistances(parameters({"rc": 10.0, "rb": 100.0}, {"m": 2.0}, 27.0, 27.0))
+    (('c', "c'", 5.0), ('b', "b'", 50.0), ('e', "e'", 0.0))
     """
     return series_resistors(p, _SERIES, float(p[M]))
 
@@ -364,21 +335,20 @@ def parameters(model: Mapping[str, object], instance: Mapping[str, object], temp
     Parameters
     ----------
     model
-        ``.model`` card values by lower-case name (ngspice aliases such as ``va``, ``c2``
-        accepted); ``type`` is +1/-1 or ``"npn"``/``"pnp"``; ``tnom`` overrides ``nominal``.
-        Missing names take :data:`DEFAULTS`.
+        Card values by lower-case name (ngspice aliases such as ``va``, ``c2`` accepted; missing
+        ones at :data:`DEFAULTS`); ``type`` +1/-1 or ``"npn"``/``"pnp"``; ``tnom`` overrides
+        ``nominal``.
     instance
         ``area``, ``m``, ``gmin`` (default 1e-12 S), ``temp``/``dtemp`` (degC).
     temperature, nominal
         Circuit and nominal temperatures (degC).
     physics
-        Constants k and q (:data:`~circuitlab.devices.semiconductor.NGSPICE_PHYSICS` for
-        bit-level comparison with ngspice 39).
+        Constants k, q (docs/devices.md, "The contract").
 
     Returns
     -------
     numpy.ndarray
-        The row in the layout of :data:`PARAMETER_NAMES`.
+        The row of :data:`PARAMETER_NAMES`.
 
     Raises
     ------
@@ -435,7 +405,7 @@ def parameters(model: Mapping[str, object], instance: Mapping[str, object], temp
     mje = min(value["mje"], 0.999)
     mjc = min(value["mjc"], 0.999)
     mjs = min(value["mjs"], 0.999)
-    fc = min(value["fc"], 0.9999)
+    fc = min(value["fc"], 0.9999)  # bjttemp.c limits FC to 0.9999
 
     # saturation currents and betas (bjttemp.c, tlev = 0; Massobrio & Antognetti ch. 2)
     ratlog = math.log(kelvin / tnom)
@@ -509,26 +479,19 @@ def parameters(model: Mapping[str, object], instance: Mapping[str, object], temp
 
 
 def noise(u, p, c, g) -> list:
-    """Noise sources at the operating point ``(u, c, g)`` as ngspice's bjtnoise.c.
-
-    Thermal ``4kT gx`` of the base resistance (bias dependent), ``4kT/RC``, ``4kT/RE``;
-    shot ``2q|Ic|`` (c'-e') and ``2q|Ib|`` (b'-e'); flicker ``m KF |Ib/m|^AF / f`` (b'-e').
-    ``T`` is the device temperature (the circuit temperature unless the instance sets one).
+    """The contract's ``noise`` as ngspice's bjtnoise.c: RB (``4kT gx``), RC, RE, shot, flicker.
 
     Parameters
     ----------
-    u
-        Controls at the operating point (V).
-    p
-        Parameter row.
+    u, p
+        Controls (V) and parameter row (its temperature the device's) at the operating point.
     c, g
         Currents (A) and ``dc/du`` (S) of :func:`evaluate` there.
 
     Returns
     -------
     list
-        ``(terminal pair, kind, psd)``; ``psd(f)`` is the one-sided current noise density
-        (A^2/Hz) at frequency ``f`` (Hz, scalar or array).
+        ``(terminal pair, kind, psd)`` entries (docs/devices.md, "BJT").
     """
     m = float(p[M])
     four_kt = 4.0 * BOLTZMANN * float(p[TEMP])
@@ -549,37 +512,28 @@ def noise(u, p, c, g) -> list:
 
 def model_parameters(circuit, name: str, *, element: str | None = None, env=None,
                      origin=None) -> dict[str, object]:
-    """The ``.model`` card ``name`` of ``circuit`` as :func:`parameters` reads it (its type word,
-    ngspice's aliases; missing names take :data:`DEFAULTS` there).
+    """The ``.model`` card ``name`` (type word ``npn``/``pnp``) as :func:`parameters` reads it.
 
     Parameters
     ----------
-    circuit
-        The circuit holding the ``.model`` cards.
-    name
-        Model name on the element's card.
-    element
-        Element path, for error locations.
-    env
-        ``.param`` values for card values written as expressions.
-    origin
-        Where the element was read (for an unknown model).
+    circuit, name
+        The circuit holding the ``.model`` cards, and the model name.
+    element, env, origin
+        Element path, ``.param`` values and element location (messages, expressions).
 
     Returns
     -------
     dict
-        Lower-case parameter values plus ``type`` (+1/-1).
+        Lower-case values (ngspice's aliases resolved) plus ``type`` (+1/-1).
     """
     return read_model_card(circuit, name, DEFAULTS, _ALIASES, {"npn": 1.0, "pnp": -1.0}, "bipolar transistor",
                            element=element, env=env or {}, origin=origin)
 
 
 def small_signal(g, cq, p) -> dict:
-    """The AC stamp between the terminals: ``G{i}_{j}`` (S) and ``C{i}_{j}`` (F), the
-    series resistances folded in (:func:`~circuitlab.devices.semiconductor.terminal_admittance`).
+    """The AC stamp (:func:`~circuitlab.devices.semiconductor.admittance_values`), RB as ``gx`` alone.
 
-    As ngspice's bjtacld.c, the base resistance enters as the conductance ``gx`` alone: the
-    dependence of RB on vbe, vbc (through qb or IRB) is left out of the AC model.
+    As ngspice's bjtacld.c, the dependence of RB on vbe, vbc (through qb or IRB) is left out.
 
     Parameters
     ----------
@@ -587,14 +541,11 @@ def small_signal(g, cq, p) -> dict:
         ``dc/du`` (S) and ``dq/du`` (F) of :func:`evaluate` at the operating point.
     p
         Parameter row.
-
-    Returns
-    -------
-    dict
-        ``G{i}_{j}``, ``C{i}_{j}`` between :data:`TERMINALS` ``i`` and ``j``.
     """
     import sys
 
+    # bjtacld.c stamps gx alone: a CE stage's mid-band gain then agrees with ngspice to
+    # 4e-4 dB, 0.017 dB with these terms kept
     g = np.array(g, dtype=float)
     g[6, 0] = 0.0
     g[6, 1] = 0.0
@@ -602,19 +553,12 @@ def small_signal(g, cq, p) -> dict:
 
 
 def initial_controls(p, out) -> bool:
-    """ngspice's first operating-point iterate (MODEINITJCT): vbe at vcrit, the rest at 0.
+    """ngspice's first iterate (MODEINITJCT): vbe at vcrit, the other controls at 0; True.
 
     Parameters
     ----------
-    p
-        Parameter row.
-    out
-        The first controls, written in place (V).
-
-    Returns
-    -------
-    bool
-        True (the controls were set).
+    p, out
+        Parameter row; the first controls (written, V).
     """
     for j in range(6):
         out[j] = 0.0

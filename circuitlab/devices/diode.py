@@ -1,11 +1,7 @@
-"""The SPICE level-1 junction diode as a device of the nonlinear-device contract.
+"""The SPICE level-1 junction diode as a device of the contract (docs/devices.md, "Diode").
 
-One control (the junction voltage ``u = V(anode') - V(cathode)``, behind the
-series resistance RS) and one output (the junction current from anode' to
-cathode, with its charge).  ngspice level 1: forward exponential, reverse
-``-IS (1 + (3 vte / (e u))^3)``, breakdown exponential, ``gmin`` in parallel;
-charge ``TT i + depletion``.  :func:`evaluate` and :func:`limit` are compiled
-into the transient kernel by numba; the rest runs in Python.
+One control (the junction voltage ``u = V(anode') - V(cathode)``, behind RS) and one output
+(the junction current from anode' to cathode, with its charge).
 """
 
 from __future__ import annotations
@@ -156,7 +152,7 @@ def diode_charge(u: float, current: float, conductance: float, cjo: float, vj: f
 
 
 def evaluate(u, p, c, g, q, cq):
-    """Junction current, conductance, charge and capacitance at ``u[0]`` (the contract's evaluate).
+    """The contract's ``evaluate`` (docs/devices.md): :func:`diode_current`, :func:`diode_charge`.
 
     Parameters
     ----------
@@ -186,24 +182,16 @@ def evaluate(u, p, c, g, q, cq):
 
 
 def limit(u_new, u_old, p, out):
-    """pnjlim on the junction voltage, mirrored in the breakdown region (the contract's limit).
+    """pnjlim on the junction voltage, on ``-(u + bv)`` in breakdown; True if limited.
 
-    In the breakdown region (``new < min(0, -bv + 10 vte)``) :func:`pnjlim`
-    acts on the mirrored voltage ``-(u + bv)``.
+    Breakdown is ``new < min(0, -bv + 10 vte)``: there the junction mirrors the forward one.
 
     Parameters
     ----------
     u_new, u_old
-        ``[junction voltage]`` proposed by the Newton step and of the previous iterate (V).
-    p
-        Parameter row (:data:`PARAMETER_NAMES`).
-    out
-        Written: ``out[0]``, the voltage to use (V).
-
-    Returns
-    -------
-    bool
-        Whether the step was limited.
+        ``[junction voltage]`` of the Newton step and of the previous iterate (V).
+    p, out
+        Parameter row; ``out[0]``, the voltage to use (written, V).
     """
     new = u_new[0]
     old = u_old[0]
@@ -219,19 +207,12 @@ def limit(u_new, u_old, p, out):
 
 
 def initial_controls(p, out) -> bool:
-    """The first Newton iterate from zero: the junction at vcrit (SPICE MODEINITJCT).
+    """The first Newton iterate from zero: the junction at vcrit (SPICE MODEINITJCT); True.
 
     Parameters
     ----------
-    p
-        Parameter row (:data:`PARAMETER_NAMES`).
-    out
-        Written: ``out[0] = vcrit`` (V).
-
-    Returns
-    -------
-    bool
-        True (the iterate was set).
+    p, out
+        Parameter row; ``out[0] = vcrit`` (written, V).
     """
     out[0] = p[P_VCRIT]
     return True
@@ -244,11 +225,6 @@ def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
     ----------
     p
         Parameter row (:data:`PARAMETER_NAMES`).
-
-    Returns
-    -------
-    tuple
-        ``((terminal, internal, resistance),)``.
     """
     return series_resistors(p, _SERIES)
 
@@ -277,8 +253,8 @@ def parameters(model: Mapping[str, float], instance: Mapping[str, float], temper
     Parameters
     ----------
     model
-        Lower-case ``.model D`` parameters (``is``, ``n``, ``rs``, ...; missing ones
-        take :data:`DEFAULTS`; ``tnom`` overrides ``nominal``).
+        Lower-case ``.model D`` parameters (missing ones at :data:`DEFAULTS`; ``tnom``
+        overrides ``nominal``).
     instance
         ``area`` (default 1) and ``gmin`` (S, the host's junction shunt; default 0).
     temperature, nominal
@@ -293,6 +269,12 @@ def parameters(model: Mapping[str, float], instance: Mapping[str, float], temper
     ------
     NetlistError
         For an invalid area, parameter or temperature.
+
+    Examples
+    --------
+    >>> row = parameters({"is": 1e-14, "rs": 10.0}, {"area": 2.0}, 27.0, 27.0)
+    >>> math.isclose(row[P_IS], 2e-14), float(row[P_RS])
+    (True, 5.0)
     """
     return row_of(_model(model), instance, temperature, nominal)
 
@@ -315,26 +297,14 @@ def row_of(diode: Any, instance: Mapping[str, float], temperature: float, nomina
 
 def model_parameters(circuit: Any, name: str, *, element: str | None = None,
                      env: Mapping[str, Any] | None = None, origin: Any = None) -> ModelParameters:
-    """The lower-case ``.model`` parameters of diode model ``name`` (a preset when not defined).
+    """The ``.model`` parameters (lower case) of diode model ``name``, a preset when not defined.
 
     Parameters
     ----------
-    circuit
-        The :class:`~circuitlab.netlist.circuit.Circuit` holding the ``.model`` cards.
-    name
-        Model name used by the diode.
+    circuit, name
+        The :class:`~circuitlab.netlist.circuit.Circuit` holding the cards, and the model name.
     element, env, origin
         Designator, ``.param`` values and card origin, for error messages and expressions.
-
-    Returns
-    -------
-    ModelParameters
-        A dict of floats that remembers the model name.
-
-    Raises
-    ------
-    NetlistError
-        As :func:`circuitlab.models.diodes.diode_model`.
     """
     from circuitlab.models.diodes import diode_model
 
@@ -352,14 +322,11 @@ def model_parameters(circuit: Any, name: str, *, element: str | None = None,
 
 
 def small_signal(g, cq, p) -> dict[str, float]:
-    """The diode's AC stamp: junction ``conductance`` and ``capacitance`` with RS folded in.
+    """The AC stamp: ``conductance``, ``capacitance`` with RS folded in (docs/devices.md, "Diode").
 
-    With RS > 0 also the exact stamp with the internal node ``anode'`` as an unknown:
-    ``internal:anode`` (position 0) and ``Y{i}_{j}``, ``Q{i}_{j}`` over (anode, cathode, anode'),
-    which :func:`circuitlab.analysis.mna.assemble` uses.
-
-    ``g = gd / (1 + RS gd)``, ``c = C / (1 + RS gd)**2`` (exact at low frequency;
-    the RS-C corner of a small diode lies in the GHz range).
+    With RS > 0 also ``internal:anode`` (position 0) and the exact stamp ``Y{i}_{j}``,
+    ``Q{i}_{j}`` over (anode, cathode, anode'), which :func:`circuitlab.analysis.mna.assemble`
+    uses.
 
     Parameters
     ----------
@@ -367,11 +334,6 @@ def small_signal(g, cq, p) -> dict[str, float]:
         Jacobian blocks ``dc/du`` and ``dq/du`` (1 x 1) at the operating point.
     p
         Parameter row (:data:`PARAMETER_NAMES`).
-
-    Returns
-    -------
-    dict
-        ``conductance`` (S) and ``capacitance`` (F).
     """
     factor = 1.0 / (1.0 + p[P_RS] * g[0, 0])
     values = {"conductance": float(g[0, 0] * factor), "capacitance": float(cq[0, 0] * factor * factor)}
@@ -390,18 +352,18 @@ def small_signal(g, cq, p) -> dict[str, float]:
 
 
 def noise(u, p, c, g) -> list[tuple[Any, str, Callable[[float], float]]]:
-    """Shot ``2 q |I|``, flicker ``KF |I|^AF / f`` (on output 0) and RS thermal ``4kT/RS`` noise.
+    """Shot ``2 q |I|``, flicker ``KF |I|^AF / f`` (KF > 0) on output 0 and ``4kT/RS`` (RS > 0).
 
     Parameters
     ----------
     u, p, c, g
         Controls, parameter row, output currents and Jacobian at the operating point.
 
-    Returns
-    -------
-    list
-        ``(0, "shot", psd)``, ``(0, "flicker", psd)`` (KF > 0) and
-        ``(("anode", "anode'"), "rs", psd)`` (RS > 0); ``psd(f)`` in A^2/Hz.
+    Examples
+    --------
+    >>> row = parameters({"is": 1e-14, "rs": 10.0}, {}, 27.0, 27.0)
+    >>> [(where, kind) for where, kind, psd in noise(None, row, np.array([1e-3]), None)]
+    [(0, 'shot'), (('anode', "anode'"), 'rs')]
     """
     current = abs(float(c[0]))
     sources: list[tuple[Any, str, Callable[[float], float]]] = [

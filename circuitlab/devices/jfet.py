@@ -1,17 +1,9 @@
 """Junction FET: ngspice 39's JFET level 1 (Shichman-Hodges with the Sydney University B term).
 
-Drain current in saturation ``BETA (1 + LAMBDA vds) vgst^2 (B + (1-B)/(PB-VTO) vgst)``
-with ``vgst = vgs - VTO`` (B = 1: the square law), in the linear region the matching
-cubic; source and drain swap for ``vds < 0``; two ideal gate junctions (emission
-coefficient 1: ngspice 39's level 1 has no N) with gmin, depletion charges CGS, CGD
-(grading 1/2) with the FC extension; temperature laws of jfettemp.c (EG, XTI, TCV/VTOTC,
-BEX/BETATCE).
-
-Sources: ngspice 39 src/spicelib/devices/jfet/jfetload.c, jfettemp.c, jfetset.c,
-jfetnoi.c; P. Antognetti, G. Massobrio, *Semiconductor Device Modeling with SPICE*,
-2nd ed. 1993, ch. 3 (the Shichman-Hodges JFET model and its temperature dependence).
-
-``d'`` and ``s'`` are the internal nodes behind RD and RS.
+Sources: ngspice 39 src/spicelib/devices/jfet/jfetload.c, jfettemp.c, jfetset.c, jfetnoi.c;
+P. Antognetti, G. Massobrio, *Semiconductor Device Modeling with SPICE*, 2nd ed. 1993, ch. 3.
+Equations and noise sources: docs/devices.md, "JFET".  ``d'`` and ``s'`` are the internal
+nodes behind RD and RS.
 """
 
 from __future__ import annotations
@@ -102,17 +94,14 @@ def _channel(vgs, vgd, p):
 
 
 def evaluate(u, p, c, g, q, cq):
-    """Currents, conductances, charges and capacitances of one JFET (ngspice 39 jfetload.c).
+    """The contract's ``evaluate`` (docs/devices.md) of one JFET, as ngspice 39 jfetload.c.
 
     Parameters
     ----------
-    u
-        Controls ``V(plus) - V(minus)`` of :data:`CONTROLS` (V), physical polarity.
-    p
-        Parameter row (:data:`PARAMETER_NAMES`, from :func:`parameters`).
+    u, p
+        Controls vgs, vgd (V) and the row of :func:`parameters`.
     c, g, q, cq
-        Outputs, written in place: currents of :data:`OUTPUTS` (A), ``dc/du`` (S),
-        charges (C), ``dq/du`` (F).
+        Written: currents, ``dc/du``, charges and ``dq/du`` of :data:`OUTPUTS`.
     """
     for k in range(3):
         c[k] = 0.0
@@ -133,7 +122,7 @@ def evaluate(u, p, c, g, q, cq):
             arg = arg * arg * arg
             current = -csat * (1.0 + arg) + gmin * v
             conductance = csat * 3.0 * arg / v + gmin
-        else:
+        else:  # 709: ngspice's MAX_EXP_ARG, so that a limited step cannot overflow
             e = math.exp(min(v / vt, 709.0))
             current = csat * (e - 1.0) + gmin * v
             conductance = csat * e / vt + gmin
@@ -179,19 +168,10 @@ def limit(u_new, u_old, p, out):
 
     Parameters
     ----------
-    u_new
-        Controls proposed by the Newton step (V).
-    u_old
-        Controls of the previous iterate (V).
-    p
-        Parameter row.
-    out
-        The controls to use, written in place (V).
-
-    Returns
-    -------
-    bool
-        Whether a junction step was limited (the iterate is not yet converged).
+    u_new, u_old
+        Controls of the Newton step and of the previous iterate (V).
+    p, out
+        Parameter row; the controls to use (written, V).
     """
     t = p[TYPE]
     limited = False
@@ -206,17 +186,17 @@ def limit(u_new, u_old, p, out):
 
 
 def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
-    """RD and RS (area-scaled, per device).
+    """RD and RS per device (the area-scaled row values divided by m).
 
     Parameters
     ----------
     p
         Parameter row.
 
-    Returns
-    -------
-    tuple
-        ``(terminal, internal, resistance)`` per series resistance (ohm; 0 merges the nodes).
+    Examples
+    --------
+    >>> series_resistances(parameters({"rd": 50.0, "rs": 20.0}, {"area": 2.0, "m": 5.0}, 27.0, 27.0))
+    (('d', "d'", 5.0), ('s', "s'", 2.0))
     """
     return series_resistors(p, _SERIES, float(p[M]))
 
@@ -225,27 +205,22 @@ def parameters(model: Mapping[str, object], instance: Mapping[str, object], temp
                nominal: float, *, physics: Physics = SI_PHYSICS) -> np.ndarray:
     """The parameter row of one JFET at ``temperature`` (degC), model measured at ``nominal``.
 
-    ``model``: card values by lower-case name, ``type`` +1/-1 or ``"njf"``/``"pjf"``,
-    ``tnom`` overrides ``nominal``; ``instance``: ``area``, ``m``, ``gmin`` (1e-12 S),
-    ``temp``/``dtemp``.  ``physics``: constants k, q (ngspice's for bit-level comparison).
-    Raises :class:`~circuitlab.errors.NetlistError` for unsupported or invalid values.
-
     Parameters
     ----------
     model
-        ``.model`` card values by lower-case name (:data:`DEFAULTS` for missing ones).
+        Card values by lower-case name (missing ones at :data:`DEFAULTS`), ``type`` +1/-1 or
+        ``"njf"``/``"pjf"``; ``tnom`` overrides ``nominal``.
     instance
-        Instance values (see above) and the host's ``gmin``.
+        ``area``, ``m``, ``gmin`` (default 1e-12 S), ``temp``/``dtemp``.
     temperature, nominal
         Circuit and nominal temperatures (degC).
     physics
-        Constants k, q (:data:`~circuitlab.devices.semiconductor.NGSPICE_PHYSICS` for
-        bit-level comparison with ngspice 39).
+        Constants k, q (docs/devices.md, "The contract").
 
     Returns
     -------
     numpy.ndarray
-        The row in the layout of :data:`PARAMETER_NAMES`.
+        The row of :data:`PARAMETER_NAMES`.
     """
     card = {_ALIASES.get(k.lower(), k.lower()): v for k, v in model.items()}
     check_names(card, DEFAULTS, _EXTRA, "JFET", "model")
@@ -271,7 +246,7 @@ def parameters(model: Mapping[str, object], instance: Mapping[str, object], temp
         kelvin = float(temperature) + float(instance.get("dtemp", 0.0)) + 273.15  # type: ignore[arg-type]
     if not kelvin > 0.0 or not tnom > 0.0:
         raise NetlistError("JFET: temperatures must be above absolute zero")
-    fc = min(value["fc"], 0.95)
+    fc = min(value["fc"], 0.95)  # jfettemp.c limits FC to 0.95
     vt, _, _ = bandgap_factors(kelvin, physics)
     ratio1 = kelvin / tnom - 1.0
     saturation = value["is"] * math.exp(ratio1 * value["eg"] / vt) * (ratio1 + 1.0) ** value["xti"]
@@ -319,23 +294,19 @@ def parameters(model: Mapping[str, object], instance: Mapping[str, object], temp
 
 
 def noise(u, p, c, g) -> list:
-    """Noise sources as ngspice's jfetnoi.c: ``4kT/RD``, ``4kT/RS``, channel ``4kT (2/3) |gm|``
-    (NLEV < 3) and flicker ``m KF |Id/m|^AF / f``, with ``Id`` the drain terminal current.
+    """The contract's ``noise`` as ngspice's jfetnoi.c: RD, RS, the channel and flicker.
 
     Parameters
     ----------
-    u
-        Controls at the operating point (V).
-    p
-        Parameter row.
+    u, p
+        Controls (V) and parameter row at the operating point.
     c, g
         Currents (A) and ``dc/du`` (S) of :func:`evaluate` there.
 
     Returns
     -------
     list
-        ``(terminal pair, kind, psd)``; ``psd(f)`` is the one-sided current noise density
-        (A^2/Hz) at frequency ``f`` (Hz, scalar or array).
+        ``(terminal pair, kind, psd)`` entries (docs/devices.md, "JFET").
     """
     m = float(p[M])
     four_kt = 4.0 * BOLTZMANN * float(p[TEMP])
@@ -362,34 +333,26 @@ def noise(u, p, c, g) -> list:
 
 def model_parameters(circuit, name: str, *, element: str | None = None, env=None,
                      origin=None) -> dict[str, object]:
-    """The ``.model`` card ``name`` of ``circuit`` as :func:`parameters` reads it (its type word,
-    ngspice's aliases; missing names take :data:`DEFAULTS` there).
+    """The ``.model`` card ``name`` (type word ``njf``/``pjf``) as :func:`parameters` reads it.
 
     Parameters
     ----------
-    circuit
-        The circuit holding the ``.model`` cards.
-    name
-        Model name on the element's card.
-    element
-        Element path, for error locations.
-    env
-        ``.param`` values for card values written as expressions.
-    origin
-        Where the element was read (for an unknown model).
+    circuit, name
+        The circuit holding the ``.model`` cards, and the model name.
+    element, env, origin
+        Element path, ``.param`` values and element location (messages, expressions).
 
     Returns
     -------
     dict
-        Lower-case parameter values plus ``type`` (+1/-1).
+        Lower-case values (ngspice's aliases resolved) plus ``type`` (+1/-1).
     """
     return read_model_card(circuit, name, DEFAULTS, _ALIASES, {"njf": 1.0, "pjf": -1.0}, "JFET",
                            element=element, env=env or {}, origin=origin)
 
 
 def small_signal(g, cq, p) -> dict:
-    """The AC stamp between the terminals: ``G{i}_{j}`` (S) and ``C{i}_{j}`` (F), the
-    series resistances folded in (:func:`~circuitlab.devices.semiconductor.terminal_admittance`).
+    """The AC stamp (:func:`~circuitlab.devices.semiconductor.admittance_values`).
 
     Parameters
     ----------
@@ -397,11 +360,6 @@ def small_signal(g, cq, p) -> dict:
         ``dc/du`` (S) and ``dq/du`` (F) of :func:`evaluate` at the operating point.
     p
         Parameter row.
-
-    Returns
-    -------
-    dict
-        ``G{i}_{j}``, ``C{i}_{j}`` between :data:`TERMINALS` ``i`` and ``j``.
     """
     import sys
 
@@ -409,19 +367,18 @@ def small_signal(g, cq, p) -> dict:
 
 
 def initial_controls(p, out) -> bool:
-    """ngspice's first operating-point iterate (MODEINITJCT): vgs = vgd = -1 V (n-channel sense).
+    """ngspice's first iterate (MODEINITJCT): vgs = vgd = -1 V in the n-channel sense; True.
 
     Parameters
     ----------
-    p
-        Parameter row.
-    out
-        The first controls, written in place (V).
+    p, out
+        Parameter row; the first controls (written, V).
 
-    Returns
-    -------
-    bool
-        True (the controls were set).
+    Examples
+    --------
+    >>> out = np.zeros(2)
+    >>> initial_controls(parameters({"type": "pjf"}, {}, 27.0, 27.0), out), out
+    (True, array([1., 1.]))
     """
     out[0] = -p[TYPE]
     out[1] = -p[TYPE]

@@ -21,9 +21,10 @@ def exp_limited(x: float) -> float:
     x
         Exponent.
 
-    Returns
-    -------
-    float
+    Examples
+    --------
+    >>> exp_limited(EXP_LIMIT + 1.0) == 2.0 * math.exp(EXP_LIMIT)
+    True
     """
     if x > EXP_LIMIT:
         e = math.exp(EXP_LIMIT)
@@ -39,9 +40,10 @@ def dexp_limited(x: float) -> float:
     x
         Exponent.
 
-    Returns
-    -------
-    float
+    Examples
+    --------
+    >>> dexp_limited(EXP_LIMIT + 5.0) == math.exp(EXP_LIMIT)
+    True
     """
     if x > EXP_LIMIT:
         return math.exp(EXP_LIMIT)

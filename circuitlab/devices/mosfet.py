@@ -1,23 +1,9 @@
 """MOSFET: ngspice 39's level 1 (Shichman-Hodges) with Meyer's gate capacitances.
 
-Drain current ``KP W/Leff (1 + LAMBDA vds) (vgst vds - vds^2/2)`` in the linear region and
-``KP/2 W/Leff (1 + LAMBDA vds) vgst^2`` in saturation, ``vgst = vgs - VT``,
-``VT = VBI + GAMMA sqrt(PHI - vbs)`` (linearised for ``vbs > 0``); source and drain swap
-for ``vds < 0``; bulk-drain and bulk-source diodes (IS or JS with gmin) with depletion
-charges (CBD/CBS or CJ*AD, CJSW*PD, grading MJ, MJSW, the FC extension); Meyer's gate
-capacitances plus the CGSO/CGDO/CGBO overlaps; temperature laws of mos1temp.c.
-
-Sources: ngspice 39 src/spicelib/devices/mos1/mos1load.c, mos1temp.c, mos1set.c,
-mos1noi.c, devsup.c (DEVqmeyer, DEVfetlim, DEVlimvds); P. Antognetti, G. Massobrio,
-*Semiconductor Device Modeling with SPICE*, 2nd ed. 1993, ch. 4 (the level 1 model and
-Meyer's capacitances).
-
-Meyer's capacitances are not derivatives of charges: ``cq`` holds them (what the AC model
-uses and ngspice's transient companion integrates, ``C dv``), and each gate branch's
-``q`` is Meyer's capacitance integrated along that branch's own voltage with the other two
-held (:func:`_meyer_charge`), so that a transient differencing charges follows ``C dv``
-branch by branch.  Measured on an NMOS stage (TOX = 20 nm, a 1 V peak-to-peak 1 MHz
-input): 1.3e-3 V from ngspice on a 1.8 V swing.
+Sources: ngspice 39 src/spicelib/devices/mos1/mos1load.c, mos1temp.c, mos1set.c, mos1noi.c,
+devsup.c (DEVqmeyer, DEVfetlim, DEVlimvds); P. Antognetti, G. Massobrio, *Semiconductor
+Device Modeling with SPICE*, 2nd ed. 1993, ch. 4.  Equations, noise and why each gate charge
+is Meyer's capacitance integrated along its own branch: docs/devices.md, "MOSFET".
 """
 
 from __future__ import annotations
@@ -161,21 +147,16 @@ def _meyer_charge(branch, vgs, vgd, vgb, p):
 
 
 def evaluate(u, p, c, g, q, cq):
-    """Currents, conductances, charges and capacitances of one MOSFET (ngspice 39 mos1load.c).
+    """The contract's ``evaluate`` (docs/devices.md) of one MOSFET, as ngspice 39 mos1load.c.
 
-    ``g`` is the exact Jacobian; it equals ngspice's gm, gds, gmbs except for a
-    forward-biased bulk (``vbs > 0``), where ngspice's gmbs ``gm GAMMA / (2 sarg)`` is not
-    the derivative of its own linearised threshold.
+    ``g`` is the exact Jacobian (ngspice's gmbs differs for a forward-biased bulk, docs/devices.md).
 
     Parameters
     ----------
-    u
-        Controls ``V(plus) - V(minus)`` of :data:`CONTROLS` (V), physical polarity.
-    p
-        Parameter row (:data:`PARAMETER_NAMES`, from :func:`parameters`).
+    u, p
+        Controls vgs, vds, vbs (V) and the row of :func:`parameters`.
     c, g, q, cq
-        Outputs, written in place: currents of :data:`OUTPUTS` (A), ``dc/du`` (S),
-        charges (C), ``dq/du`` (F).
+        Written: currents, ``dc/du``, charges and ``dq/du`` of :data:`OUTPUTS`.
     """
     for k in range(6):
         c[k] = 0.0
@@ -200,7 +181,7 @@ def evaluate(u, p, c, g, q, cq):
         if v <= -3.0 * vt:
             conductance = gmin
             current = gmin * v - saturation
-        else:
+        else:  # 709: ngspice's MAX_EXP_ARG, so that a limited step cannot overflow
             e = math.exp(min(709.0, v / vt))
             conductance = saturation * e / vt + gmin
             current = saturation * (e - 1.0) + gmin * v
@@ -284,23 +265,15 @@ def _von(vgs, vds, vbs, p):
 def limit(u_new, u_old, p, out):
     """ngspice's MOS1 limiting: fetlim on vgs (or vgd), limvds on vds, pnjlim on vbs (or vbd).
 
-    The threshold fetlim centres on is ``von`` at the previous iterate, as ngspice stores it.
+    fetlim centres on ``von`` at the previous iterate, as ngspice stores it.  True if pnjlim
+    limited.
 
     Parameters
     ----------
-    u_new
-        Controls proposed by the Newton step (V).
-    u_old
-        Controls of the previous iterate (V).
-    p
-        Parameter row.
-    out
-        The controls to use, written in place (V).
-
-    Returns
-    -------
-    bool
-        Whether a junction step was limited (the iterate is not yet converged).
+    u_new, u_old
+        Controls of the Newton step and of the previous iterate (V).
+    p, out
+        Parameter row; the controls to use (written, V).
     """
     t = p[TYPE]
     vgs = t * u_new[0]
@@ -333,17 +306,17 @@ def limit(u_new, u_old, p, out):
 
 
 def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
-    """RD and RS (already divided by the multiplier m, as ngspice).
+    """RD and RS per device (the row holds them divided by m, as ngspice).
 
     Parameters
     ----------
     p
         Parameter row.
 
-    Returns
-    -------
-    tuple
-        ``(terminal, internal, resistance)`` per series resistance (ohm; 0 merges the nodes).
+    Examples
+    --------
+    >>> series_resistances(parameters({"rd": 10.0, "rsh": 4.0}, {"nrs": 3.0, "m": 2.0}, 27.0, 27.0))
+    (('d', "d'", 5.0), ('s', "s'", 6.0))
     """
     return series_resistors(p, _SERIES)
 
@@ -352,28 +325,25 @@ def parameters(model: Mapping[str, object], instance: Mapping[str, object], temp
                nominal: float, *, physics: Physics = SI_PHYSICS) -> np.ndarray:
     """The parameter row of one MOSFET at ``temperature`` (degC), model measured at ``nominal``.
 
-    ``model``: card values by lower-case name, ``type`` +1/-1 or ``"nmos"``/``"pmos"``,
-    ``tnom`` overrides ``nominal``; ``instance``: ``l``, ``w`` (default 100 um, as ngspice),
-    ``ad``, ``as``, ``pd``, ``ps``, ``nrd``, ``nrs``, ``m``, ``gmin`` (1e-12 S),
-    ``temp``/``dtemp``.  NSUB, NSS, TPG (threshold and gamma from doping) are not
-    supported.  Raises :class:`~circuitlab.errors.NetlistError` for invalid values.
+    NSUB, NSS, TPG (threshold and gamma from doping) are not supported.
 
     Parameters
     ----------
     model
-        ``.model`` card values by lower-case name (:data:`DEFAULTS` for missing ones).
+        Card values by lower-case name (missing ones at :data:`DEFAULTS`), ``type`` +1/-1 or
+        ``"nmos"``/``"pmos"``; ``tnom`` overrides ``nominal``.
     instance
-        Instance values (see above) and the host's ``gmin``.
+        ``l``, ``w`` (default 100 um, as ngspice), ``ad``, ``as``, ``pd``, ``ps``, ``nrd``,
+        ``nrs``, ``m``, ``gmin`` (default 1e-12 S), ``temp``/``dtemp``.
     temperature, nominal
         Circuit and nominal temperatures (degC).
     physics
-        Constants k, q (:data:`~circuitlab.devices.semiconductor.NGSPICE_PHYSICS` for
-        bit-level comparison with ngspice 39).
+        Constants k, q (docs/devices.md, "The contract").
 
     Returns
     -------
     numpy.ndarray
-        The row in the layout of :data:`PARAMETER_NAMES`.
+        The row of :data:`PARAMETER_NAMES`.
     """
     card = {_ALIASES.get(k.lower(), k.lower()): v for k, v in model.items()}
     instance = {("as" if key == "as_" else key): value for key, value in instance.items()}
@@ -496,24 +466,14 @@ def parameters(model: Mapping[str, object], instance: Mapping[str, object], temp
 
 
 def noise(u, p, c, g) -> list:
-    """Noise sources as ngspice's mos1noi.c: ``4kT/RD``, ``4kT/RS``, channel
-    ``4kT (2/3) |gm|`` and flicker ``KF |Id|^AF / (f W m Leff Cox^2)`` (``Id`` the drain
-    terminal current).
+    """The contract's ``noise`` as ngspice's mos1noi.c: RD, RS, the channel and flicker.
 
     Parameters
     ----------
-    u
-        Controls at the operating point (V).
-    p
-        Parameter row.
+    u, p
+        Controls (V) and parameter row at the operating point.
     c, g
         Currents (A) and ``dc/du`` (S) of :func:`evaluate` there.
-
-    Returns
-    -------
-    list
-        ``(terminal pair, kind, psd)``; ``psd(f)`` is the one-sided current noise density
-        (A^2/Hz) at frequency ``f`` (Hz, scalar or array).
     """
     four_kt = 4.0 * BOLTZMANN * float(p[TEMP])
     sources = series_noise(p, _SERIES, four_kt)
@@ -528,34 +488,26 @@ def noise(u, p, c, g) -> list:
 
 def model_parameters(circuit, name: str, *, element: str | None = None, env=None,
                      origin=None) -> dict[str, object]:
-    """The ``.model`` card ``name`` of ``circuit`` as :func:`parameters` reads it (its type word,
-    ngspice's aliases; missing names take :data:`DEFAULTS` there).
+    """The ``.model`` card ``name`` (type word ``nmos``/``pmos``) as :func:`parameters` reads it.
 
     Parameters
     ----------
-    circuit
-        The circuit holding the ``.model`` cards.
-    name
-        Model name on the element's card.
-    element
-        Element path, for error locations.
-    env
-        ``.param`` values for card values written as expressions.
-    origin
-        Where the element was read (for an unknown model).
+    circuit, name
+        The circuit holding the ``.model`` cards, and the model name.
+    element, env, origin
+        Element path, ``.param`` values and element location (messages, expressions).
 
     Returns
     -------
     dict
-        Lower-case parameter values plus ``type`` (+1/-1).
+        Lower-case values (ngspice's aliases resolved) plus ``type`` (+1/-1).
     """
     return read_model_card(circuit, name, DEFAULTS, _ALIASES, {"nmos": 1.0, "pmos": -1.0}, "MOSFET",
                            element=element, env=env or {}, origin=origin)
 
 
 def small_signal(g, cq, p) -> dict:
-    """The AC stamp between the terminals: ``G{i}_{j}`` (S) and ``C{i}_{j}`` (F), the
-    series resistances folded in (:func:`~circuitlab.devices.semiconductor.terminal_admittance`).
+    """The AC stamp (:func:`~circuitlab.devices.semiconductor.admittance_values`).
 
     Parameters
     ----------
@@ -563,11 +515,6 @@ def small_signal(g, cq, p) -> dict:
         ``dc/du`` (S) and ``dq/du`` (F) of :func:`evaluate` at the operating point.
     p
         Parameter row.
-
-    Returns
-    -------
-    dict
-        ``G{i}_{j}``, ``C{i}_{j}`` between :data:`TERMINALS` ``i`` and ``j``.
     """
     import sys
 
@@ -575,20 +522,20 @@ def small_signal(g, cq, p) -> dict:
 
 
 def initial_controls(p, out) -> bool:
-    """ngspice's first operating-point iterate (MODEINITJCT): vgs at the threshold, vds = 0,
-    vbs = -1 V (n-channel sense).
+    """ngspice's first iterate (MODEINITJCT): vgs at the threshold, vds = 0, vbs = -1 V; True.
+
+    Voltages in the n-channel sense.
 
     Parameters
     ----------
-    p
-        Parameter row.
-    out
-        The first controls, written in place (V).
+    p, out
+        Parameter row; the first controls (written, V).
 
-    Returns
-    -------
-    bool
-        True (the controls were set).
+    Examples
+    --------
+    >>> out = np.zeros(3)
+    >>> initial_controls(parameters({"vto": 0.7}, {}, 27.0, 27.0), out), out
+    (True, array([ 0.7,  0. , -1. ]))
     """
     t = p[TYPE]
     out[0] = p[VBI] + t * p[GAMMA] * math.sqrt(p[PHI])

@@ -124,21 +124,14 @@ def evaluate(u, p, c, g, q, cq):
 
 
 def limit(u_new, u_old, p, out):
-    """No limiting: the tanh and the clamp are bounded in slope.
+    """No limiting: the tanh and the clamp are bounded in slope; False.
 
     Parameters
     ----------
     u_new, u_old
         Proposed and previous controls (V).
-    p
-        Parameter row.
-    out
-        Written: ``u_new``.
-
-    Returns
-    -------
-    bool
-        False.
+    p, out
+        Parameter row; ``u_new`` copied (written).
     """
     out[0] = u_new[0]
     out[1] = u_new[1]
@@ -146,24 +139,19 @@ def limit(u_new, u_old, p, out):
 
 
 def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
-    """None.
+    """None: the op-amp has no internal node.
 
     Parameters
     ----------
     p
         Parameter row.
-
-    Returns
-    -------
-    tuple
-        Empty.
     """
     return ()
 
 
 def parameters(model: Mapping[str, float], instance: Mapping[str, float], temperature: float,
                nominal: float) -> np.ndarray:
-    """The row ``imax, vlin, vmax, vmin, gc, a0, cp`` from the instance's ``a0``, ``gbw``, ``sr``, ``vomax``, ``vomin``.
+    """The row ``imax, vlin, vmax, vmin, gc, a0, cp`` (docs/devices.md, "Op-amp").
 
     Parameters
     ----------
@@ -174,15 +162,16 @@ def parameters(model: Mapping[str, float], instance: Mapping[str, float], temper
     temperature, nominal
         Unused.
 
-    Returns
-    -------
-    numpy.ndarray
-        Row of :data:`PARAMETER_NAMES`.
-
     Raises
     ------
     NetlistError
         Unless A0, GBW, SR > 0 and VOMAX > VOMIN.
+
+    Examples
+    --------
+    >>> row = parameters({}, {"a0": 2e5, "gbw": 3e6, "sr": 13e6, "vomax": 13.5, "vomin": -13.5}, 27.0, 27.0)
+    >>> round(float(row[0]), 4), float(row[2]), float(row[5])  # Imax = SR / (2 pi GBW) (A)
+    (0.6897, 13.5, 200000.0)
     """
     a0, gbw, slew = instance["a0"], instance["gbw"], instance["sr"]
     vomax, vomin = instance["vomax"], instance["vomin"]
@@ -231,17 +220,12 @@ def small_signal(g, cq, p) -> dict[str, float]:
 
 
 def noise(u, p, c, g) -> list:
-    """None here: the op-amp's input noise is a property of the part (analysis/noise.py).
+    """None here: the op-amp's input noise is a property of the part (analysis/noise.py); ``[]``.
 
     Parameters
     ----------
     u, p, c, g
         Operating point (unused).
-
-    Returns
-    -------
-    list
-        Empty.
     """
     return []
 
@@ -251,14 +235,12 @@ def instance(element: Any, values: Mapping[str, float], nodes: tuple[int, ...], 
 
     Parameters
     ----------
-    element
-        The flat element (``element.element.level``, ``element.path``).
-    values
-        Its numeric values (``a0``, ``gbw``, ``sr``, ``vomax``, ``vomin``, ``ideal``).
-    nodes
-        Unknown indices of ``inp``, ``inn``, ``out`` (``-1`` ground).
-    context
-        The host (:class:`circuitlab.devices.DeviceContext`): ``branches``.
+    element, values
+        The flat element (``element.element.level``, ``element.path``) and its numeric values
+        (``a0``, ``gbw``, ``sr``, ``vomax``, ``vomin``, ``ideal``).
+    nodes, context
+        Unknown indices of ``inp``, ``inn``, ``out`` (``-1`` ground); the host
+        (:class:`circuitlab.analysis.device_instances.DeviceContext`: ``branches``).
 
     Returns
     -------

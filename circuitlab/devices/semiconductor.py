@@ -112,25 +112,17 @@ def depletion_charge(v: float, cj0: float, pb: float, mj: float, fc: float,
 
 
 def pnjlim(new: float, old: float, vt: float, vcrit: float):
-    """ngspice 39 DEVpnjlim: the junction voltage to use for a Newton step, and whether it was limited.
+    """ngspice 39 DEVpnjlim: ``(value, limited)``, the junction voltage to use for a Newton step.
 
-    Above ``vcrit`` a step larger than ``2 vt`` becomes logarithmic,
-    ``old + vt (2 + ln((new - old)/vt - 2))``; a negative ``new`` is kept above
-    ``-old - 1`` (``old > 0``) or ``2 old - 1``.
+    Above ``vcrit`` a step over ``2 vt`` becomes ``old + vt (2 + ln((new - old)/vt - 2))``; a
+    negative ``new`` is kept above ``-old - 1`` (``old > 0``) or ``2 old - 1``.
 
     Parameters
     ----------
     new, old
         Proposed and previous junction voltages (V).
-    vt
-        Thermal voltage (V).
-    vcrit
-        Critical voltage ``vt ln(vt / (sqrt(2) IS))`` (V).
-
-    Returns
-    -------
-    (value, limited)
-        The voltage to use (V) and whether it was limited.
+    vt, vcrit
+        Thermal voltage and critical voltage ``vt ln(vt / (sqrt(2) IS))`` (V).
     """
     if new > vcrit and abs(new - old) > vt + vt:
         if old > 0.0:
@@ -193,17 +185,12 @@ def fetlim(new: float, old: float, vto: float) -> float:
 
 
 def limvds(new: float, old: float) -> float:
-    """ngspice 39 DEVlimvds: limit the change of a drain-source voltage.
+    """ngspice 39 DEVlimvds: the drain-source voltage (V) to use for a Newton step.
 
     Parameters
     ----------
     new, old
         Proposed and previous drain-source voltages (V).
-
-    Returns
-    -------
-    float
-        The drain-source voltage to use (V).
     """
     if old >= 3.5:
         if new > old:
@@ -299,15 +286,14 @@ def bandgap_factors(kelvin: float, physics: Physics):
 
     Parameters
     ----------
-    kelvin
-        Temperature (K).
-    physics
-        Constants k, q.
+    kelvin, physics
+        Temperature (K) and the constants k, q.
 
-    Returns
-    -------
-    (vt, egfet, pbfact)
-        Thermal voltage (V), bandgap (eV), junction-potential shift (V).
+    Examples
+    --------
+    >>> vt, egfet, pbfact = bandgap_factors(REFTEMP, SI_PHYSICS)
+    >>> round(vt, 6), round(egfet, 4), abs(pbfact) < 1e-6  # no shift at 300.15 K
+    (0.025865, 1.1151, True)
     """
     k = physics.boltzmann
     vt = kelvin * physics.k_over_q
@@ -329,11 +315,6 @@ def junction_temperature(cj0: float, pb: float, mj: float, kelvin: float, nomina
         Device and nominal temperatures (K).
     physics
         Constants k, q.
-
-    Returns
-    -------
-    (cj0, pb)
-        At ``kelvin``.
     """
     _, _, pbfact = bandgap_factors(kelvin, physics)
     _, _, pbfact1 = bandgap_factors(nominal_kelvin, physics)
@@ -360,11 +341,6 @@ def polarity(model: Mapping[str, object], positive: tuple[str, ...], negative: t
         Type names of the two polarities (``("npn",)``, ``("pnp",)``).
     device
         Device name for the message.
-
-    Returns
-    -------
-    float
-        +1 or -1.
     """
     kind = model.get("type", 1.0)
     if isinstance(kind, str):
@@ -390,12 +366,17 @@ def check_names(given: Mapping[str, object], known: Mapping[str, float], extra: 
     ----------
     given
         Card or instance values.
-    known
-        The modelled names (:data:`DEFAULTS` of the device).
-    extra
-        Further accepted names.
+    known, extra
+        The modelled names (the device's ``DEFAULTS``) and further accepted names.
     device, what
         Words of the message.
+
+    Examples
+    --------
+    >>> check_names({"bogus": 1.0}, {"is": 1e-14}, ("type",), "JFET", "model")
+    Traceback (most recent call last):
+    ...
+    circuitlab.errors.NetlistError: JFET model: parameter 'bogus' is not supported (known: is)
     """
     for name in given:
         if name not in known and name not in extra:
@@ -404,20 +385,14 @@ def check_names(given: Mapping[str, object], known: Mapping[str, float], extra: 
 
 
 def model_value(model: Mapping[str, object], defaults: Mapping[str, float], name: str) -> float:
-    """The float value of ``name`` on the card, or its ngspice default.
+    """The float value of ``name`` on the card, or its ngspice default (one-line errors otherwise).
 
     Parameters
     ----------
-    model
-        Card values.
-    defaults
-        The device's defaults.
+    model, defaults
+        Card values and the device's defaults.
     name
         Parameter name.
-
-    Returns
-    -------
-    float
     """
     if name not in model:
         return float(defaults[name])
@@ -670,26 +645,18 @@ def terminal_admittance(module, g, cq, p, keep_internal=False):
 def admittance_values(module, g, cq, p) -> dict:
     """The ``small_signal`` values of a transistor: folded terminal stamp and exact internal one.
 
-    ``G{i}_{j}``, ``C{i}_{j}`` between the terminals (series resistances folded in, as
-    :func:`terminal_admittance`; the symbolic analyses read these) and, when the device has
-    series resistances, ``internal:<terminal>`` (the position, 0, 1, ..., among the internal
-    nodes of the one behind that terminal's series resistance; numbers, so that batches and
-    tolerance overrides carry them like any value) with ``Y{i}_{j}``, ``Q{i}_{j}`` (S, F) over
-    the terminals then those internal nodes, which
-    :func:`circuitlab.analysis.mna.assemble` stamps with the internal nodes as unknowns.
+    ``G{i}_{j}``, ``C{i}_{j}`` between the terminals (:func:`terminal_admittance`; the symbolic
+    analyses read these) and, with series resistances, ``internal:<terminal>`` (the position 0,
+    1, ... of the node behind that terminal's resistance: a number, so batches and tolerance
+    overrides carry it) with ``Y{i}_{j}``, ``Q{i}_{j}`` (S, F) over the terminals then those
+    internal nodes, which :func:`circuitlab.analysis.mna.assemble` makes unknowns.
 
     Parameters
     ----------
-    module
-        The device module.
+    module, p
+        The device module and a parameter row.
     g, cq
         Jacobian blocks at the operating point (``g`` as the AC model takes it).
-    p
-        Parameter row.
-
-    Returns
-    -------
-    dict
     """
     conductance, capacitance = terminal_admittance(module, g, cq, p)
     count = len(module.TERMINALS)

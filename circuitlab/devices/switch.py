@@ -1,13 +1,9 @@
 """Voltage- and current-controlled switches (S with ``SW`` models, W with ``CSW``) with hysteresis.
 
-A switch is a conductance ``RON^-1`` or ``ROFF^-1`` between its terminals, chosen by a control
-(``V(c+) - V(c-)`` for S, the current of a voltage source for W) as ngspice's ``sw``/``csw``
-devices choose it (``swload.c``): on above ``VT + VH``, off below ``VT - VH``, and in between
-the state of the last accepted time point.  The state is the device's memory: it lives in
-the parameter row (``p[STATE]``, 0 off, 1 on), :func:`evaluate` reads it, and the
-accepted-step hook :func:`accept` writes it (the transient kernel calls it after every
-accepted step, the host once at the operating point).  Controls: ``u0`` the switch voltage,
-``u1`` the control; one output, the switch current.
+A conductance ``1/RON`` or ``1/ROFF`` chosen by a control (``V(c+) - V(c-)`` for S, a voltage
+source's current for W) as ngspice's sw/csw (swload.c), with the hysteresis state kept in the
+parameter row (``p[STATE]``) and written by :func:`accept` (docs/devices.md, "Switches").
+Controls: ``u0`` the switch voltage, ``u1`` the control; one output, the switch current.
 """
 
 from __future__ import annotations
@@ -79,21 +75,14 @@ def evaluate(u, p, c, g, q, cq):
 
 
 def limit(u_new, u_old, p, out):
-    """No limiting: ``out`` is ``u_new``.
+    """No limiting: ``out`` is ``u_new``; False.
 
     Parameters
     ----------
     u_new, u_old
-        Controls proposed by the Newton step and of the previous iterate.
-    p
-        Parameter row (:data:`PARAMETER_NAMES`).
-    out
-        Written: the controls to use.
-
-    Returns
-    -------
-    bool
-        False (never limited).
+        Controls of the Newton step and of the previous iterate.
+    p, out
+        Parameter row; the controls to use (written).
     """
     out[0] = u_new[0]
     out[1] = u_new[1]
@@ -130,11 +119,6 @@ def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
     ----------
     p
         Parameter row (:data:`PARAMETER_NAMES`).
-
-    Returns
-    -------
-    tuple
-        ``()``.
     """
     return ()
 
@@ -149,20 +133,20 @@ def parameters(model: Mapping[str, float], instance: Mapping[str, float], temper
         ``ron``, ``roff`` (ohm), ``threshold`` and ``hysteresis`` (V for S, A for W).
     instance
         ``on`` (0 or 1, default 0): the initial state.
-    temperature
-        Simulation temperature (degC), for the thermal noise.
-    nominal
-        TNOM (degC); unused (RON and ROFF have no temperature coefficient).
-
-    Returns
-    -------
-    numpy.ndarray
-        Row of :data:`PARAMETER_NAMES`.
+    temperature, nominal
+        Simulation temperature (degC, for the thermal noise); TNOM, unused (RON and ROFF have
+        no temperature coefficient).
 
     Raises
     ------
     NetlistError
         Unless RON, ROFF > 0 and the hysteresis >= 0.
+
+    Examples
+    --------
+    >>> row = parameters({"ron": 2.0, "roff": 1e6, "threshold": 1.0, "hysteresis": 0.5}, {"on": 1}, 27.0, 27.0)
+    >>> row.tolist()  # 1/RON, 1/ROFF, VT, VH, state, kelvin
+    [0.5, 1e-06, 1.0, 0.5, 1.0, 300.15]
     """
     ron, roff = model["ron"], model["roff"]
     if not (ron > 0 and roff > 0):
@@ -174,7 +158,7 @@ def parameters(model: Mapping[str, float], instance: Mapping[str, float], temper
 
 
 def small_signal(g, cq, p) -> dict[str, float]:
-    """The conductance of the state at the operating point.
+    """The conductance of the state at the operating point: ``{"conductance": g[0, 0]}``.
 
     Parameters
     ----------
@@ -182,27 +166,17 @@ def small_signal(g, cq, p) -> dict[str, float]:
         Jacobian blocks ``dc/du`` and ``dq/du`` (1 x 2) at the operating point.
     p
         Parameter row (:data:`PARAMETER_NAMES`).
-
-    Returns
-    -------
-    dict
-        ``conductance`` (S).
     """
     return {"conductance": float(g[0, 0])}
 
 
 def noise(u, p, c, g) -> list:
-    """Thermal noise of the present resistance, ``4 k T G`` (ngspice's switch noise).
+    """Thermal noise of the present conductance, ``[(0, "thermal", 4 k T G)]`` (as ngspice's switch).
 
     Parameters
     ----------
     u, p, c, g
         Controls, parameter row, output current and Jacobian at the operating point.
-
-    Returns
-    -------
-    list
-        ``[(0, "thermal", psd)]``, ``psd(f)`` in A^2/Hz.
     """
     return [(0, "thermal", lambda f, level=4 * BOLTZMANN * p[5] * float(g[0, 0]): level)]
 

@@ -122,11 +122,6 @@ def read_card(card: Card) -> Element:
     card
         The element card being read.
 
-    Returns
-    -------
-    Element
-        The element.
-
     Raises
     ------
     circuitlab.errors.NetlistError
@@ -169,9 +164,11 @@ def is_a(element: Element | Any, *categories: str) -> bool:
     *categories
         Categories of :data:`CATEGORIES`.
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> [is_a(e, RESISTOR, CAPACITOR) for e in Circuit.from_spice("t\\nR1 a 0 1k\\nV1 a 0 1\\n").elements]
+    [True, False]
     """
     return getattr(element, "category", None) in categories
 
@@ -184,9 +181,11 @@ def is_passive(element: Element | Any) -> bool:
     element
         A netlist element (or any object: one without a category is none of these).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> [is_passive(e) for e in Circuit.from_spice("t\\nR1 a 0 1k\\nV1 a 0 1\\n").elements]
+    [True, False]
     """
     return getattr(element, "category", None) in PASSIVES
 
@@ -199,9 +198,11 @@ def is_source(element: Element | Any) -> bool:
     element
         A netlist element (or any object: one without a category is none of these).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> [is_source(e) for e in Circuit.from_spice("t\\nR1 a 0 1k\\nV1 a 0 1\\n").elements]
+    [False, True]
     """
     return getattr(element, "category", None) in INDEPENDENT_SOURCES
 
@@ -214,9 +215,11 @@ def is_opamp(element: Element | Any) -> bool:
     element
         A netlist element (or any object: one without a category is none of these).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> [is_opamp(e) for e in Circuit.from_spice("t\\nR1 a 0 1k\\nX1 a 0 out TL072\\n").elements]
+    [False, True]
     """
     return getattr(element, "category", None) == OPAMP
 
@@ -229,9 +232,11 @@ def is_diode(element: Element | Any) -> bool:
     element
         A netlist element (or any object: one without a category is none of these).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> [is_diode(e) for e in Circuit.from_spice("t\\nR1 a 0 1k\\nD1 a 0 dm\\n.model dm d\\n").elements]
+    [False, True]
     """
     return getattr(element, "device_kind", None) == "diode"
 
@@ -244,9 +249,11 @@ def is_subcircuit(element: Element | Any) -> bool:
     element
         A netlist element (or any object: one without a category is none of these).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> [is_subcircuit(e) for e in Circuit.from_spice("t\\nR1 a 0 1k\\nX1 a 0 sub\\n").elements]
+    [False, True]
     """
     return getattr(element, "category", None) == SUBCIRCUIT
 
@@ -259,56 +266,61 @@ def is_board_part(element: Element | Any) -> bool:
     element
         A netlist element (or any object: one without a category is none of these).
 
-    Returns
-    -------
-    bool
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> [is_board_part(e) for e in Circuit.from_spice("t\\nR1 a 0 1k\\nV1 a 0 1\\n").elements]
+    [True, False]
     """
     return getattr(element, "bom_role", None) is not None
 
 
 def device_kind(element: Element | Any) -> str | None:
-    """The nonlinear device of ``element`` (None for a linear one).
+    """The nonlinear device of ``element`` (its device module's name; None for a linear one).
 
     Parameters
     ----------
     element
         A netlist element.
 
-    Returns
-    -------
-    str or None
-        The device module's name (e.g. ``"diode"``, ``"bjt"``).
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> [device_kind(e) for e in Circuit.from_spice("t\\nR1 a 0 1k\\nD1 a 0 dm\\n.model dm d\\n").elements]
+    [None, 'diode']
     """
     return getattr(element, "device_kind", None)
 
 
 def bom_value_key(element: Element | Any) -> str | None:
-    """The value/unit key (``"R"``, ``"C"``, ``"L"``) a bill of materials reads its value with.
+    """The key (``"R"``, ``"C"``, ``"L"``) a bill of materials reads the value with; None: not by value.
 
     Parameters
     ----------
     element
         A netlist element.
 
-    Returns
-    -------
-    str or None
-        The key; None for a part not listed by value.
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> [bom_value_key(e) for e in Circuit.from_spice("t\\nR1 a 0 1k\\nV1 a 0 1\\n").elements]
+    ['R', None]
     """
     return getattr(element, "bom_value_key", None)
 
 
 def letter_of(element: Element | Any) -> str:
-    """The SPICE letter of ``element``'s card.
+    """The SPICE letter (upper case) of ``element``'s card.
 
     Parameters
     ----------
     element
         A netlist element.
 
-    Returns
-    -------
-    str
-        The upper-case letter.
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> [letter_of(e) for e in Circuit.from_spice("t\\nR1 a 0 1k\\nX1 a 0 sub\\n").elements]
+    ['R', 'X']
     """
     return element.letter

@@ -6,16 +6,8 @@ evaluates them (to floats, numpy arrays or sympy expressions) and an analysis
 calls :meth:`Element.stamp` with a *stamper* that collects matrix entries.
 Each kind also reads and writes its SPICE card, names its category, symbolic
 treatment, bill-of-materials role, noise sources and nonlinear device
-(:mod:`circuitlab.netlist.elements.base`); :mod:`circuitlab.netlist.registry`
-lists the kinds.
-
-MNA convention (shared by every analysis)::
-
-    (G + s*C) x = b        x = [node voltages..., branch currents...]
-
-``G`` and ``C`` are filled through :class:`Stamper`; node index ``-1`` is
-ground and is dropped.  Current in a branch flows from the element's first
-node through the element to its second node, as in SPICE.
+(:mod:`circuitlab.netlist.elements.base`, which also states the MNA convention every
+analysis shares); :mod:`circuitlab.netlist.registry` lists the kinds.
 """
 
 from __future__ import annotations

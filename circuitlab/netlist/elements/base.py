@@ -162,16 +162,17 @@ def branch_voltage(stamper: Stamper, a: int, b: int, k: int) -> None:
 def format_expression(expression: Expression) -> str:
     """SPICE text of an expression: a number when constant, else ``{...}``.
 
+    Numbers are written by :func:`circuitlab.values.format_spice`.
+
     Parameters
     ----------
     expression
         Parsed value expression of a card.
 
-    Returns
-    -------
-    str
-        :func:`circuitlab.values.format_spice` of a constant, else the
-        expression text in braces.
+    Examples
+    --------
+    >>> format_expression(Expression.parse("4.7k")), format_expression(Expression.parse("{2*r}"))
+    ('4.7k', '{2*r}')
     """
     if expression.tree[0] == "num":
         return format_spice(expression.tree[1])
@@ -283,9 +284,9 @@ class Element:
         """Refuse evaluated values the element cannot be stamped with (numeric flattening); none by default."""
 
     def effective_values(self, values: Mapping[str, Any], context: Any, path: str) -> dict[str, Any]:
-        """The evaluated values as the element is in the circuit (its ``.model``, multiplier and
-        temperature applied; :mod:`circuitlab.netlist.elements.passive`); unchanged by default.
+        """The evaluated values with the element's ``.model``, multiplier and temperature applied.
 
+        Unchanged by default (R, C and L apply theirs with :mod:`circuitlab.netlist.elements.passive`).
         ``context`` is the flattening's: ``model(name)`` (``(Model, parameters)`` or None),
         ``temperature()`` (circuit temperature and TNOM, degC), ``number(x)``, ``numeric``.
         """
@@ -300,8 +301,7 @@ class Element:
         return {}
 
     def library_model(self) -> tuple[str, str] | None:
-        """``(model name, .model card)`` the writer adds when the netlist uses a preset model it
-        does not define (a diode preset); None by default."""
+        """``(name, .model card)`` of a preset the netlist uses undefined (a diode's); None here."""
         return None
 
     def library_subcircuit(self) -> tuple[str, str] | None:
@@ -321,11 +321,7 @@ class Element:
         return None
 
     def noise(self, item: Any, nodes: tuple[int, ...], environment: NoiseEnvironment) -> None:
-        """Add this element's noise sources (``item`` is its flat element).
-
-        An element backed by a nonlinear device (``device_kind``) takes the device's own
-        sources (:mod:`circuitlab.devices`); other elements are noiseless by default.
-        """
+        """Add this element's noise sources (``item`` its flat element): its device's, else none."""
         if self.device_kind is not None:
             environment.device_sources(item, nodes)
 

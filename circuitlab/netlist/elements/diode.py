@@ -89,6 +89,5 @@ class Diode(Element):
             admittance(stamper, "C", nodes[0], nodes[1], values["capacitance"])
 
     def noise(self, item, nodes, environment):
-        """Shot, flicker and series-resistance thermal noise, as the diode device declares them
-        (:func:`circuitlab.devices.diode.noise`)."""
+        """Shot, flicker and RS thermal noise, as :func:`circuitlab.devices.diode.noise` declares them."""
         environment.device_sources(item, nodes)

@@ -220,15 +220,9 @@ def format_semiconductor(element: Element, format_expression: Callable[[Expressi
 
     Parameters
     ----------
-    element
+    element, format_expression
         A :class:`BipolarTransistor`, :class:`JunctionFieldEffectTransistor` or
-        :class:`MosfetTransistor`.
-    format_expression
-        Writes an expression as netlist text.
-
-    Returns
-    -------
-    str
+        :class:`MosfetTransistor`, and the writer of an expression as netlist text.
     """
     line = f"{element.name} {' '.join(element.nodes)} {element.model}"  # type: ignore[attr-defined]
     names = (("l", "l"), ("w", "w"), ("ad", "ad"), ("as_", "as"), ("pd", "pd"), ("ps", "ps"),
