@@ -1,14 +1,11 @@
-"""Pieces shared by the BJT, JFET and MOSFET equations: junctions, depletion charge, limiting.
+"""Pieces shared by the device modules: junctions, depletion charge, limiting, card reading.
 
-The scalar functions are plain Python that numba compiles (math module only), used by
-:mod:`circuitlab.devices.bjt`, :mod:`circuitlab.devices.jfet` and
-:mod:`circuitlab.devices.mosfet`; the Python-only helpers compute the temperature
-factors ngspice 39 applies in its ``*temp.c`` routines and read model cards.
-
-References: ngspice 39 src/spicelib/devices/devsup.c (DEVpnjlim, DEVfetlim, DEVlimvds,
-DEVqmeyer) and bjt/bjttemp.c; P. Antognetti, G. Massobrio, *Semiconductor Device
-Modeling with SPICE*, 2nd ed., McGraw-Hill 1993, ch. 1 (junction), ch. 2 (BJT), ch. 3
-(JFET), ch. 4 (MOSFET).
+The scalar functions are plain Python that numba compiles (math module only); the
+Python-only helpers compute ngspice 39's ``*temp.c`` temperature factors, read model cards,
+list series resistances and their noise and fold the small-signal stamp (docs/devices.md,
+"Shared pieces").  References: ngspice 39 src/spicelib/devices/devsup.c (DEVpnjlim,
+DEVfetlim, DEVlimvds, DEVqmeyer) and bjt/bjttemp.c; P. Antognetti, G. Massobrio,
+*Semiconductor Device Modeling with SPICE*, 2nd ed., McGraw-Hill 1993, ch. 1-4.
 """
 
 from __future__ import annotations

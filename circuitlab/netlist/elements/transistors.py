@@ -1,12 +1,8 @@
 """Transistor elements and their SPICE cards: ``Q`` (BJT), ``J`` (JFET), ``M`` (MOSFET).
 
-Each element names its device module (:mod:`circuitlab.devices.bjt`, ``jfet``,
-``mosfet``) through ``device_kind``; the nonlinear analyses place it through the device
-contract (internal nodes, limiting, Jacobian).  Its small-signal stamp is the terminal
-admittance the device's ``small_signal`` hook computes at the operating point (series
-resistances folded in), which the symbolic analyses read; when the device has series
-resistances :func:`circuitlab.analysis.mna.assemble` stamps the hook's exact stamp over the
-terminals and internal nodes instead.  Cards, as ngspice 39 reads them::
+Each names its device module (:mod:`circuitlab.devices.bjt`, ``jfet``, ``mosfet``) through
+``device_kind``; its small-signal stamp is what the device's ``small_signal`` hook computes
+at the operating point (docs/devices.md).  Cards, as ngspice 39 reads them::
 
     Qname c b e [s] model [area] [m=..] [area=..]
     Jname d g s model [area] [m=..] [area=..]
