@@ -1,14 +1,11 @@
-"""Pieces shared by the BJT, JFET and MOSFET equations: junctions, depletion charge, limiting.
+"""Pieces shared by the device modules: junctions, depletion charge, limiting, card reading.
 
-The scalar functions are plain Python that numba compiles (math module only), used by
-:mod:`circuitlab.devices.bjt`, :mod:`circuitlab.devices.jfet` and
-:mod:`circuitlab.devices.mosfet`; the Python-only helpers compute the temperature
-factors ngspice 39 applies in its ``*temp.c`` routines and read model cards.
-
-References: ngspice 39 src/spicelib/devices/devsup.c (DEVpnjlim, DEVfetlim, DEVlimvds,
-DEVqmeyer) and bjt/bjttemp.c; P. Antognetti, G. Massobrio, *Semiconductor Device
-Modeling with SPICE*, 2nd ed., McGraw-Hill 1993, ch. 1 (junction), ch. 2 (BJT), ch. 3
-(JFET), ch. 4 (MOSFET).
+The scalar functions are plain Python that numba compiles (math module only); the
+Python-only helpers compute ngspice 39's ``*temp.c`` temperature factors, read model cards,
+list series resistances and their noise and fold the small-signal stamp (docs/devices.md,
+"Shared pieces").  References: ngspice 39 src/spicelib/devices/devsup.c (DEVpnjlim,
+DEVfetlim, DEVlimvds, DEVqmeyer) and bjt/bjttemp.c; P. Antognetti, G. Massobrio,
+*Semiconductor Device Modeling with SPICE*, 2nd ed., McGraw-Hill 1993, ch. 1-4.
 """
 
 from __future__ import annotations
@@ -22,7 +19,8 @@ from circuitlab.errors import NetlistError
 
 __all__ = ["junction_current", "depletion_charge", "pnjlim", "fetlim", "limvds", "meyer",
            "JIT_HELPERS", "REFERENCE_TEMPERATURE", "Physics", "SI_PHYSICS", "NGSPICE_PHYSICS",
-           "bandgap_factors", "model_value", "check_names", "polarity"]
+           "bandgap_factors", "model_value", "check_names", "polarity", "series_resistors",
+           "series_noise", "white", "flicker"]
 
 #: 27 degC in kelvin, ngspice's REFTEMP (the reference of the bandgap and junction laws)
 REFTEMP = 27.0 + CELSIUS_TO_KELVIN
@@ -111,25 +109,17 @@ def depletion_charge(v: float, cj0: float, pb: float, mj: float, fc: float,
 
 
 def pnjlim(new: float, old: float, vt: float, vcrit: float):
-    """ngspice 39 DEVpnjlim: the junction voltage to use for a Newton step, and whether it was limited.
+    """ngspice 39 DEVpnjlim: ``(value, limited)``, the junction voltage to use for a Newton step.
 
-    Above ``vcrit`` a step larger than ``2 vt`` becomes logarithmic,
-    ``old + vt (2 + ln((new - old)/vt - 2))``; a negative ``new`` is kept above
-    ``-old - 1`` (``old > 0``) or ``2 old - 1``.
+    Above ``vcrit`` a step over ``2 vt`` becomes ``old + vt (2 + ln((new - old)/vt - 2))``; a
+    negative ``new`` is kept above ``-old - 1`` (``old > 0``) or ``2 old - 1``.
 
     Parameters
     ----------
     new, old
         Proposed and previous junction voltages (V).
-    vt
-        Thermal voltage (V).
-    vcrit
-        Critical voltage ``vt ln(vt / (sqrt(2) IS))`` (V).
-
-    Returns
-    -------
-    (value, limited)
-        The voltage to use (V) and whether it was limited.
+    vt, vcrit
+        Thermal voltage and critical voltage ``vt ln(vt / (sqrt(2) IS))`` (V).
     """
     if new > vcrit and abs(new - old) > vt + vt:
         if old > 0.0:
@@ -192,17 +182,12 @@ def fetlim(new: float, old: float, vto: float) -> float:
 
 
 def limvds(new: float, old: float) -> float:
-    """ngspice 39 DEVlimvds: limit the change of a drain-source voltage.
+    """ngspice 39 DEVlimvds: the drain-source voltage (V) to use for a Newton step.
 
     Parameters
     ----------
     new, old
         Proposed and previous drain-source voltages (V).
-
-    Returns
-    -------
-    float
-        The drain-source voltage to use (V).
     """
     if old >= 3.5:
         if new > old:
@@ -298,15 +283,14 @@ def bandgap_factors(kelvin: float, physics: Physics):
 
     Parameters
     ----------
-    kelvin
-        Temperature (K).
-    physics
-        Constants k, q.
+    kelvin, physics
+        Temperature (K) and the constants k, q.
 
-    Returns
-    -------
-    (vt, egfet, pbfact)
-        Thermal voltage (V), bandgap (eV), junction-potential shift (V).
+    Examples
+    --------
+    >>> vt, egfet, pbfact = bandgap_factors(REFTEMP, SI_PHYSICS)
+    >>> round(vt, 6), round(egfet, 4), abs(pbfact) < 1e-6  # no shift at 300.15 K
+    (0.025865, 1.1151, True)
     """
     k = physics.boltzmann
     vt = kelvin * physics.k_over_q
@@ -328,11 +312,6 @@ def junction_temperature(cj0: float, pb: float, mj: float, kelvin: float, nomina
         Device and nominal temperatures (K).
     physics
         Constants k, q.
-
-    Returns
-    -------
-    (cj0, pb)
-        At ``kelvin``.
     """
     _, _, pbfact = bandgap_factors(kelvin, physics)
     _, _, pbfact1 = bandgap_factors(nominal_kelvin, physics)
@@ -359,11 +338,6 @@ def polarity(model: Mapping[str, object], positive: tuple[str, ...], negative: t
         Type names of the two polarities (``("npn",)``, ``("pnp",)``).
     device
         Device name for the message.
-
-    Returns
-    -------
-    float
-        +1 or -1.
     """
     kind = model.get("type", 1.0)
     if isinstance(kind, str):
@@ -389,12 +363,17 @@ def check_names(given: Mapping[str, object], known: Mapping[str, float], extra: 
     ----------
     given
         Card or instance values.
-    known
-        The modelled names (:data:`DEFAULTS` of the device).
-    extra
-        Further accepted names.
+    known, extra
+        The modelled names (the device's ``DEFAULTS``) and further accepted names.
     device, what
         Words of the message.
+
+    Examples
+    --------
+    >>> check_names({"bogus": 1.0}, {"is": 1e-14}, ("type",), "JFET", "model")
+    Traceback (most recent call last):
+    ...
+    circuitlab.errors.NetlistError: JFET model: parameter 'bogus' is not supported (known: is)
     """
     for name in given:
         if name not in known and name not in extra:
@@ -403,20 +382,14 @@ def check_names(given: Mapping[str, object], known: Mapping[str, float], extra: 
 
 
 def model_value(model: Mapping[str, object], defaults: Mapping[str, float], name: str) -> float:
-    """The float value of ``name`` on the card, or its ngspice default.
+    """The float value of ``name`` on the card, or its ngspice default (one-line errors otherwise).
 
     Parameters
     ----------
-    model
-        Card values.
-    defaults
-        The device's defaults.
+    model, defaults
+        Card values and the device's defaults.
     name
         Parameter name.
-
-    Returns
-    -------
-    float
     """
     if name not in model:
         return float(defaults[name])
@@ -428,6 +401,104 @@ def model_value(model: Mapping[str, object], defaults: Mapping[str, float], name
     if math.isnan(result) and not math.isnan(defaults[name]):
         raise NetlistError(f"model parameter {name} is NaN")
     return result
+
+
+def series_resistors(p, table, multiplier: float = 1.0) -> tuple[tuple[str, str, float], ...]:
+    """The contract's ``series_resistances`` of a row holding them at the indices of ``table``.
+
+    Parameters
+    ----------
+    p
+        Parameter row.
+    table
+        ``(terminal, internal, row index)`` per series resistance.
+    multiplier
+        The device multiplier m the row values are divided by (1: already per device).
+
+    Returns
+    -------
+    tuple
+        ``(terminal, internal, resistance)`` (ohm; 0 merges the internal node).
+
+    Examples
+    --------
+    >>> series_resistors([10.0, 4.0, 2.0], (("d", "d'", 0), ("s", "s'", 2)), multiplier=4.0)
+    (('d', "d'", 2.5), ('s', "s'", 0.5))
+    """
+    return tuple((terminal, internal, float(p[index]) / multiplier)
+                 for terminal, internal, index in table)
+
+
+def white(level: float):
+    """The psd ``f -> level`` of a white noise source (shaped like ``f``).
+
+    Parameters
+    ----------
+    level
+        Density (A^2/Hz).
+
+    Returns
+    -------
+    callable
+
+    Examples
+    --------
+    >>> white(2.0)(10.0)
+    2.0
+    """
+    return lambda f: level + 0.0 * f
+
+
+def flicker(level: float):
+    """The psd ``f -> level / f`` of a flicker noise source.
+
+    Parameters
+    ----------
+    level
+        Density at 1 Hz (A^2/Hz).
+
+    Returns
+    -------
+    callable
+
+    Examples
+    --------
+    >>> flicker(2.0)(10.0)
+    0.2
+    """
+    return lambda f: level / f
+
+
+def series_noise(p, table, four_kt: float, multiplier: float = 1.0, kind: str = "thermal") -> list:
+    """The thermal noise ``4kT m / R`` of each series resistance ``R > 0`` of the row.
+
+    The contract's ``noise`` entries ``((terminal, internal), kind, psd)``, as ngspice's
+    bjtnoise.c, jfetnoi.c, mos1noi.c and dionoise.c add them for RB/RC/RE, RD/RS and RS.
+
+    Parameters
+    ----------
+    p
+        Parameter row.
+    table
+        ``(terminal, internal, row index)`` per series resistance (as :func:`series_resistors`).
+    four_kt
+        ``4 k T`` at the device temperature (J).
+    multiplier
+        The device multiplier m the row values are divided by (1: already per device).
+    kind
+        The sources' label.
+
+    Returns
+    -------
+    list
+
+    Examples
+    --------
+    >>> [(pair, kind, psd(1.0)) for pair, kind, psd in series_noise([8.0, 0.0], (("d", "d'", 0), ("s", "s'", 1)), 4.0)]
+    [(('d', "d'"), 'thermal', 0.5)]
+    """
+    return [((terminal, internal), kind, white(four_kt * multiplier / float(p[index])))
+            for terminal, internal, index in table if p[index] > 0.0]
 
 
 def read_model_card(circuit, name: str, defaults: Mapping[str, float], aliases: Mapping[str, str],
@@ -571,26 +642,18 @@ def terminal_admittance(module, g, cq, p, keep_internal=False):
 def admittance_values(module, g, cq, p) -> dict:
     """The ``small_signal`` values of a transistor: folded terminal stamp and exact internal one.
 
-    ``G{i}_{j}``, ``C{i}_{j}`` between the terminals (series resistances folded in, as
-    :func:`terminal_admittance`; the symbolic analyses read these) and, when the device has
-    series resistances, ``internal:<terminal>`` (the position, 0, 1, ..., among the internal
-    nodes of the one behind that terminal's series resistance; numbers, so that batches and
-    tolerance overrides carry them like any value) with ``Y{i}_{j}``, ``Q{i}_{j}`` (S, F) over
-    the terminals then those internal nodes, which
-    :func:`circuitlab.analysis.mna.assemble` stamps with the internal nodes as unknowns.
+    ``G{i}_{j}``, ``C{i}_{j}`` between the terminals (:func:`terminal_admittance`; the symbolic
+    analyses read these) and, with series resistances, ``internal:<terminal>`` (the position 0,
+    1, ... of the node behind that terminal's resistance: a number, so batches and tolerance
+    overrides carry it) with ``Y{i}_{j}``, ``Q{i}_{j}`` (S, F) over the terminals then those
+    internal nodes, which :func:`circuitlab.analysis.mna.assemble` makes unknowns.
 
     Parameters
     ----------
-    module
-        The device module.
+    module, p
+        The device module and a parameter row.
     g, cq
         Jacobian blocks at the operating point (``g`` as the AC model takes it).
-    p
-        Parameter row.
-
-    Returns
-    -------
-    dict
     """
     conductance, capacitance = terminal_admittance(module, g, cq, p)
     count = len(module.TERMINALS)

@@ -121,15 +121,12 @@ def read_card(card: Card) -> Element:
     Parameters
     ----------
     card
-        The element card being read; an unknown letter or a card its kind refuses raises
-        :class:`~circuitlab.errors.NetlistError`.
+        The element card being read.
 
-    Examples
-    --------
-    >>> from circuitlab.netlist.elements import Origin
-    >>> from circuitlab.netlist.spice import _Card  # the reader's card
-    >>> read_card(_Card("R1 a 0 4.7k", Origin("<doc>", 1))).value.evaluate()
-    4700.0
+    Raises
+    ------
+    circuitlab.errors.NetlistError
+        For an unknown letter or a card its kind refuses.
     """
     return kind_for_letter(card.name[:1], card.origin, card.name).read_card(card)
 
@@ -274,7 +271,7 @@ def is_board_part(element: Element | Any) -> bool:
 
 
 def device_kind(element: Element | Any) -> str | None:
-    """The nonlinear device of ``element`` (None for a linear one).
+    """The nonlinear device of ``element`` (its device module's name; None for a linear one).
 
     Parameters
     ----------
@@ -306,7 +303,7 @@ def initial_condition_kind(element: Element | Any) -> str | None:
 
 
 def bom_value_key(element: Element | Any) -> str | None:
-    """The value/unit key (``"R"``, ``"C"``, ``"L"``) a bill of materials reads its value with.
+    """The key (``"R"``, ``"C"``, ``"L"``) a bill of materials reads the value with; None: not by value.
 
     Parameters
     ----------
@@ -322,7 +319,7 @@ def bom_value_key(element: Element | Any) -> str | None:
 
 
 def letter_of(element: Element | Any) -> str:
-    """The SPICE letter of ``element``'s card.
+    """The SPICE letter (upper case) of ``element``'s card.
 
     Parameters
     ----------

@@ -162,6 +162,8 @@ def branch_voltage(stamper: Stamper, a: int, b: int, k: int) -> None:
 def format_expression(expression: Expression) -> str:
     """SPICE text of an expression: a number when constant, else ``{...}``.
 
+    Numbers are written by :func:`circuitlab.values.format_spice`.
+
     Parameters
     ----------
     expression

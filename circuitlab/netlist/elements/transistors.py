@@ -1,12 +1,8 @@
 """Transistor elements and their SPICE cards: ``Q`` (BJT), ``J`` (JFET), ``M`` (MOSFET).
 
-Each element names its device module (:mod:`circuitlab.devices.bjt`, ``jfet``,
-``mosfet``) through ``device_kind``; the nonlinear analyses place it through the device
-contract (internal nodes, limiting, Jacobian).  Its small-signal stamp is the terminal
-admittance the device's ``small_signal`` hook computes at the operating point (series
-resistances folded in), which the symbolic analyses read; when the device has series
-resistances :func:`circuitlab.analysis.mna.assemble` stamps the hook's exact stamp over the
-terminals and internal nodes instead.  Cards, as ngspice 39 reads them::
+Each names its device module (:mod:`circuitlab.devices.bjt`, ``jfet``, ``mosfet``) through
+``device_kind``; its small-signal stamp is what the device's ``small_signal`` hook computes
+at the operating point (docs/devices.md).  Cards, as ngspice 39 reads them::
 
     Qname c b e [s] model [area] [m=..] [area=..]
     Jname d g s model [area] [m=..] [area=..]
@@ -220,15 +216,9 @@ def format_semiconductor(element: Element, format_expression: Callable[[Expressi
 
     Parameters
     ----------
-    element
+    element, format_expression
         A :class:`BipolarTransistor`, :class:`JunctionFieldEffectTransistor` or
-        :class:`MosfetTransistor`.
-    format_expression
-        Writes an expression as netlist text.
-
-    Returns
-    -------
-    str
+        :class:`MosfetTransistor`, and the writer of an expression as netlist text.
     """
     line = f"{element.name} {' '.join(element.nodes)} {element.model}"  # type: ignore[attr-defined]
     names = (("l", "l"), ("w", "w"), ("ad", "ad"), ("as_", "as"), ("pd", "pd"), ("ps", "ps"),
