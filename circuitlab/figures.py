@@ -22,6 +22,8 @@ Figures
   response to a burst), with optional sample instants.
 * :func:`noise_density_figure` — a noise density and its largest contributors
   on log-log axes, optionally with the band of interest shaded.
+* :func:`range_bars_figure` — one horizontal bar per row from its low to its high value
+  (sensitivities, worst-case contributions and ranges, yields per channel).
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ __all__ = [
     "histogram_figure",
     "transient_figure",
     "noise_density_figure",
+    "range_bars_figure",
 ]
 
 _MINUS_3DB = -HALF_POWER_DB  # -3.0103 dB (circuitlab.halfpower)
@@ -1144,4 +1147,63 @@ def samples_scatter_figure(
     ax.set_ylabel(ylabel)
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, alpha=0.3)
+    return figure
+
+
+def range_bars_figure(
+    labels: Sequence[str],
+    low: Any,
+    high: Any,
+    *,
+    xlabel: str = "",
+    title: str | None = None,
+    reference: float | None = None,
+    limits: tuple[float | None, float | None] | None = None,
+    ax: Any = None,
+    size: tuple[float, float] = (6.5, 4.0),
+) -> Any:
+    """One horizontal bar per label from ``low`` to ``high``, the first label on top.
+
+    Parameters
+    ----------
+    labels
+        Row names (elements, analyses, channels).
+    low, high
+        Ends of each bar, same length as ``labels``; a non-finite end draws no bar.
+    xlabel, title
+        Axis label and title.
+    reference
+        A value drawn as a black line (the nominal metric, zero).
+    limits
+        ``(lower, upper)`` drawn dashed (either may be ``None``).
+    ax
+        Axes to draw into (default a new figure).
+    size
+        Size in inches of a new figure.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure of ``ax`` or the new one.
+    """
+    low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+    if not (len(labels) == low.size == high.size):
+        raise CircuitlabError("range_bars_figure: labels, low and high differ in length")
+    if ax is None:
+        figure, ax = new_figure(size=size)
+    else:
+        figure = ax.figure
+    rows = np.arange(len(labels))[::-1]
+    drawn = np.isfinite(low) & np.isfinite(high)
+    ax.barh(rows[drawn], (high - low)[drawn], left=low[drawn], color="#5dade2", edgecolor="#2e86c1")
+    ax.set_yticks(rows, list(labels))
+    if reference is not None:
+        ax.axvline(reference, color="black", lw=1.2)
+    for bound in limits or ():
+        if bound is not None:
+            ax.axvline(bound, color=_LIMIT_COLOR, lw=1.5, ls="--")
+    ax.set_xlabel(xlabel)
+    if title is not None:
+        ax.set_title(title)
+    ax.grid(True, axis="x", alpha=0.3)
     return figure

@@ -3,11 +3,14 @@
 A result describes itself once as a table of named, equally long columns; CSV text (written
 atomically by :mod:`circuitlab.io.files`, never onto an input file) and a pandas DataFrame are
 both built from that table, so they hold the same numbers.  :func:`plain` turns numpy values
-into the plain Python data that :func:`json.dumps` accepts.
+into the plain Python data that :func:`json.dumps` accepts; :func:`json_safe` also writes
+non-finite numbers as None (strict JSON).  :func:`exact_csv_text` writes short tables with
+text columns and numbers that read back bit for bit.
 """
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Iterable, Mapping
 from typing import Any
@@ -16,7 +19,7 @@ import numpy as np
 
 from circuitlab.errors import AnalysisError
 
-__all__ = ["csv_text", "write_csv", "dataframe", "plain"]
+__all__ = ["csv_text", "exact_csv_text", "write_csv", "dataframe", "plain", "json_safe"]
 
 
 def csv_text(columns: Mapping[str, Any]) -> str:
@@ -57,6 +60,48 @@ def csv_text(columns: Mapping[str, Any]) -> str:
         raise AnalysisError("CSV columns must be one-dimensional and of one length; index the batch first")
     table = np.column_stack([values.astype(float) for values in arrays]) if arrays else np.zeros((0, 0))
     return ",".join(columns) + "\n" + (format_columns(table) if table.size else "")
+
+
+def exact_csv_text(columns: Mapping[str, Any]) -> str:
+    """CSV text of ``columns`` whose numbers read back exactly: text, integer and float columns.
+
+    Floats are written in their shortest round-trip form (``repr``; ``NaN``, ``inf``), None as an
+    empty field, text quoted where CSV needs it; meant for tables of a few thousand rows.
+
+    Parameters
+    ----------
+    columns
+        Column name -> sequence (all of one length), in output order.
+
+    Examples
+    --------
+    >>> print(exact_csv_text({"element": ["R1", "C1"], "s": [1 / 3, float("nan")]}), end="")
+    element,s
+    R1,0.3333333333333333
+    C1,NaN
+    """
+    import csv
+    import io
+
+    lists = [list(np.asarray(values).tolist()) if isinstance(values, np.ndarray) else list(values)
+             for values in columns.values()]
+    if len({len(values) for values in lists}) > 1:
+        raise AnalysisError("CSV columns must be of one length")
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(list(columns))
+    writer.writerows(zip(*(map(_exact_field, values) for values in lists)))
+    return buffer.getvalue()
+
+
+def _exact_field(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, (bool, np.bool_)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return "NaN" if math.isnan(value) else repr(float(value))
+    return str(value)
 
 
 def write_csv(text: str, path: str | os.PathLike[str] | None,
@@ -153,3 +198,29 @@ def plain(value: Any) -> Any:
     if value is None or isinstance(value, (bool, int, float, str)):
         return value
     raise AnalysisError(f"cannot export a {type(value).__name__} as plain data")
+
+
+def json_safe(value: Any) -> Any:
+    """:func:`plain` data with every non-finite float as None, which strict JSON accepts.
+
+    Parameters
+    ----------
+    value
+        What :func:`plain` accepts.
+
+    Examples
+    --------
+    >>> json_safe({"std": float("nan"), "v": np.array([1.0, np.inf])})
+    {'std': None, 'v': [1.0, None]}
+    """
+    return _finite_only(plain(value))
+
+
+def _finite_only(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {key: _finite_only(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_finite_only(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

@@ -13,14 +13,13 @@ channel has its own random stream, :func:`channel_seed`).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from circuitlab.tolerance.yield_ import wilson_interval
+from circuitlab.tolerance.results_board import BoardYield
 
-__all__ = ["BoardYield", "board_yield", "channel_seed"]
+__all__ = ["BoardYield", "board_yield", "channel_seed", "has_channels", "channel_tolerances", "single_channel"]
 
 
 def channel_seed(seed: int, index: int) -> int:
@@ -40,72 +39,6 @@ def channel_seed(seed: int, index: int) -> int:
         (``numpy.random.SeedSequence([seed, index])``).
     """
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(2, np.uint64)[0] >> np.uint64(1))
-
-
-@dataclass(frozen=True)
-class BoardYield:
-    """Per-channel and whole-board yield of a channel-by-channel Monte Carlo.
-
-    Attributes
-    ----------
-    channels
-        Channel instances (``X1`` ... ``X16``).
-    results
-        One :class:`~circuitlab.tolerance.montecarlo.MonteCarloResult` per channel, same ``n``.
-    limits
-        The ``(lower, upper)`` limits each channel was judged against.
-    passing
-        Boolean array ``(channel, sample)``: the sample meets the limits on that channel.
-    """
-
-    channels: tuple[str, ...]
-    results: tuple[Any, ...]
-    limits: tuple[tuple[float | None, float | None], ...]
-    passing: np.ndarray
-
-    @property
-    def n(self) -> int:
-        """Samples per channel (and boards)."""
-        return int(self.passing.shape[1])
-
-    @property
-    def channel_yields(self) -> np.ndarray:
-        """Fraction of samples passing, per channel."""
-        return self.passing.mean(axis=1)
-
-    @property
-    def board_passing(self) -> np.ndarray:
-        """Boolean per sample: every channel passes."""
-        return np.all(self.passing, axis=0)
-
-    @property
-    def board_yield(self) -> float:
-        """Fraction of boards whose every channel passes."""
-        return float(self.board_passing.mean())
-
-    def board_interval(self, confidence: float = 0.95) -> tuple[float, float]:
-        """Wilson interval of :attr:`board_yield`."""
-        return wilson_interval(int(self.board_passing.sum()), self.n, confidence)
-
-    def table(self) -> str:
-        """One line per channel (nominal, mean, std, yield), then the board's yield."""
-        lines = [f"{'channel':<8} {'nominal':>12} {'mean':>12} {'std':>10} {'yield':>8}"]
-        for name, result, fraction in zip(self.channels, self.results, self.channel_yields):
-            lines.append(f"{name:<8} {float(result.nominal_value):>12.6g} {result.mean:>12.6g} "
-                         f"{result.std:>10.4g} {100 * fraction:>7.1f}%")
-        low, high = self.board_interval()
-        passed = int(self.board_passing.sum())
-        lines.append(f"board: {100 * self.board_yield:.1f} % ({passed}/{self.n}) of boards pass on all "
-                     f"{len(self.channels)} channels, 95 % Wilson interval [{100 * low:.2f} %, {100 * high:.2f} %]")
-        return "\n".join(lines)
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-data summary (JSON-ready)."""
-        low, high = self.board_interval()
-        return {"n": self.n, "board_yield": self.board_yield, "board_interval": [low, high],
-                "channels": [{"channel": c, "nominal": float(r.nominal_value), "mean": float(r.mean),
-                              "std": float(r.std), "yield": float(y), "limits": list(lim)}
-                             for c, r, y, lim in zip(self.channels, self.results, self.channel_yields, self.limits)]}
 
 
 def board_yield(channels: Sequence[str], results: Sequence[Any],
@@ -132,3 +65,67 @@ def board_yield(channels: Sequence[str], results: Sequence[Any],
         raise AnalysisError(f"channels ran different sample counts {sorted(sizes)}")
     passing = np.array([~r.failing(lower=low, upper=high) for r, (low, high) in zip(results, limits)], dtype=bool)
     return BoardYield(tuple(channels), tuple(results), tuple(tuple(lim) for lim in limits), passing)
+
+
+def has_channels(design: Any) -> bool:
+    """Whether ``design`` repeats a channel subcircuit with an output (:func:`circuitlab.design.channels.channels`)."""
+    from circuitlab.design.channels import channels
+
+    return any(c.output is not None for c in channels(design))
+
+
+def channel_tolerances(single: Any, extra: Any, instance: str) -> Any:
+    """The tolerances of one channel alone: its ``[tolerances]`` plus the ``extra`` entries that name its parts.
+
+    Parameters
+    ----------
+    single
+        The channel alone (:func:`circuitlab.design.channels.channel_design`).
+    extra
+        Extra entries (a :class:`~circuitlab.tolerance.sampling.ToleranceSet`); one naming only other
+        channels' parts (``X3.R2`` on channel X5) is left out.
+    instance
+        The channel's instance, for the error message.
+    """
+    from dataclasses import replace
+
+    from circuitlab.errors import CircuitlabError
+    from circuitlab.tolerance.designs import design_tolerances
+    from circuitlab.tolerance.sampling import ToleranceSet
+
+    own = []
+    for item in extra.items:
+        try:
+            ToleranceSet((item,)).resolve(single.circuit)
+        except CircuitlabError:
+            continue  # names a part of another channel
+        own.append(item)
+    entries = replace(extra, items=tuple(own))
+    covered = frozenset(p.upper() for p in entries.resolve(single.circuit).paths) if own else frozenset()
+    tolerances = design_tolerances(single, skip=covered) + entries
+    if not tolerances.items:
+        raise CircuitlabError(f"no tolerances on channel {instance}: give --tol or [tolerances]")
+    return tolerances
+
+
+def single_channel(design: Any, node: str, extra: Any) -> tuple[Any, Any] | None:
+    """``(channel design, its tolerances)`` of the channel of ``design`` that holds ``node``; None if none does.
+
+    Channels meet only at ground and the supplies, so a node inside one channel is that channel's alone.
+
+    Parameters
+    ----------
+    design
+        A hierarchical design (settings applied).
+    node
+        The output node asked for.
+    extra
+        Extra tolerance entries, as for :func:`channel_tolerances`.
+    """
+    from circuitlab.design.channels import channel_design, channel_of_node
+
+    channel = channel_of_node(design, node)
+    if channel is None:
+        return None
+    single = channel_design(design, channel)
+    return single, channel_tolerances(single, extra, channel.instance)

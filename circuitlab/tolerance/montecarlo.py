@@ -49,7 +49,7 @@ from circuitlab.parallel import choose, task_map
 from circuitlab.tolerance.distributions import ToleranceError
 from circuitlab.tolerance.evaluators import build_evaluator
 from circuitlab.tolerance.metrics import Metric
-from circuitlab.tolerance.results_mc import MonteCarloResult, _jsonable, _moment_sums  # noqa: F401 (re-exported)
+from circuitlab.tolerance.results_mc import MonteCarloResult, _moment_sums
 from circuitlab.tolerance.sampling import ResolvedTolerances, as_tolerance_set
 
 __all__ = ["MonteCarloResult", "monte_carlo", "plan_memory", "DEFAULT_CHUNK", "KEEP_VALUES_LIMIT",

@@ -3,7 +3,9 @@
 :func:`load_problem` reads a netlist or a design folder, applies ``NAME=VALUE`` settings and
 merges the design's ``[tolerances]`` with extra tolerance entries (the ``--tol`` texts of
 ``circuitlab mc`` and ``wc``): an extra entry replaces everything the design says about the
-elements or ``.param`` it matches.
+elements or ``.param`` it matches.  :meth:`ToleranceProblem.limits_for` chooses the limits a
+metric is judged against (given ones, else the design's matching ``[spec]`` target), as ``mc`` and
+``wc`` do.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from circuitlab.tolerance.designs import design_tolerances
 from circuitlab.tolerance.sampling import ToleranceSet, parse_tolerance_entry
 from circuitlab.values import parse_assignments
 
-__all__ = ["ToleranceProblem", "load_problem", "merge_tolerances"]
+__all__ = ["ToleranceProblem", "load_problem", "merge_tolerances", "tolerance_entries"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +49,33 @@ class ToleranceProblem:
     inputs: tuple[str | Path, ...]
     design: Any = None
     settings: Mapping[str, str] = field(default_factory=dict)
+
+    def limits_for(self, metric: Any, *, lower: float | None = None, upper: float | None = None,
+                   use_spec: bool = True, ideal_opamps: bool = False, edge_given: bool = True,
+                   band_given: bool = False) -> Any:
+        """The :class:`~circuitlab.tolerance.spec_limits.MetricLimits` of ``metric`` on this problem.
+
+        :func:`~circuitlab.tolerance.spec_limits.resolve_limits` with this problem's design and settings.
+        """
+        from circuitlab.tolerance.spec_limits import resolve_limits
+
+        return resolve_limits(self.design, metric, lower=lower, upper=upper, use_spec=use_spec,
+                              ideal_opamps=ideal_opamps, at=self.settings, edge_given=edge_given,
+                              band_given=band_given)
+
+
+def tolerance_entries(texts: Sequence[str], *, distribution: str = "gauss", sigmas: float = 3.0) -> ToleranceSet:
+    """The :class:`ToleranceSet` of tolerance texts (``"R*=1%"``, ``"C*=5%,common=3%"``), in order.
+
+    Parameters
+    ----------
+    texts
+        Entries as :func:`~circuitlab.tolerance.sampling.parse_tolerance_entry` reads them.
+    distribution, sigmas
+        Law and sigma span of entries that do not name their own.
+    """
+    return ToleranceSet(tuple(item for text in texts
+                              for item in parse_tolerance_entry(text, distribution=distribution, sigmas=sigmas)))
 
 
 def merge_tolerances(design: Any, circuit: Any, extra: ToleranceSet) -> ToleranceSet:
@@ -123,8 +152,7 @@ def load_problem(
     settings = parse_assignments(at, option="--at")
     if settings:
         circuit = circuit.with_values(settings)
-    entries = tuple(item for text in tolerances
-                    for item in parse_tolerance_entry(text, distribution=distribution, sigmas=sigmas))
+    entries = tolerance_entries(tolerances, distribution=distribution, sigmas=sigmas).items
     extra = ToleranceSet(entries, temperature=temperature or (design.temperature if design is not None else None),
                          off_board=design.off_board if design is not None else frozenset())
     merged = merge_tolerances(design, circuit, extra)

@@ -10,7 +10,6 @@ from __future__ import annotations
 import functools
 import io
 import json
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from circuitlab.analysis.results_export import dataframe, write_csv
+from circuitlab.analysis.results_export import dataframe, json_safe, write_csv
 from circuitlab.errors import AnalysisError
 
 __all__ = ["MonteCarloResult"]
@@ -218,15 +217,15 @@ class MonteCarloResult:
         return "small-signal model at the nominal DC operating point (not re-solved per sample)"
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary (with a yield block when limits were given)."""
+        """JSON-safe :meth:`summary` (non-finite numbers as None), with a yield block when limits were given."""
         data = self.summary()
         if self.limits is not None:
             data["yield"] = self.yield_analysis(lower=self.limits[0], upper=self.limits[1]).to_dict()
-        return data
+        return json_safe(data)
 
     def to_json(self) -> str:
         """One-line JSON of :meth:`to_dict`."""
-        return json.dumps(_jsonable(self.to_dict()))
+        return json.dumps(self.to_dict())
 
     def _columns(self) -> dict[str, np.ndarray]:
         columns: dict[str, np.ndarray] = {"sample": np.arange(self.n)}
@@ -239,10 +238,10 @@ class MonteCarloResult:
         return columns
 
     def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
-        """CSV ``sample,<metric>[,<element>...]`` (element values when kept); atomic when ``path`` given."""
+        """CSV ``sample,<metric>[,<element>...]`` (element values when kept); atomic when ``path`` given, never onto ``inputs``."""
         columns = self._columns()
         table = np.column_stack(list(columns.values()))
-        formats = ["%d"] + ["%.12g"] * (table.shape[1] - 1)
+        formats = ["%d"] + ["%.17g"] * (table.shape[1] - 1)  # 17 digits: the samples read back exactly
         buffer = io.StringIO()
         np.savetxt(buffer, table, delimiter=",", fmt=formats)
         return write_csv(",".join(columns) + "\n" + buffer.getvalue(), path, inputs)
@@ -345,16 +344,3 @@ class MonteCarloResult:
                 return path
         raise AnalysisError(f"{element!r} is not a toleranced element ({', '.join(self.paths)})")
 
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    return value

@@ -60,7 +60,8 @@ from circuitlab.tolerance.metrics import (
     Zeta,
 )
 
-__all__ = ["SpecLimit", "SpecMatch", "spec_for_metric", "target_metric", "NOMINAL_RTOL", "CORNER_BAND"]
+__all__ = ["SpecLimit", "SpecMatch", "MetricLimits", "spec_for_metric", "resolve_limits", "target_metric",
+           "NOMINAL_RTOL", "CORNER_BAND"]
 
 #: the metric of the nominal circuit must equal the spec's own nominal measurement to this (relative)
 NOMINAL_RTOL = 1e-6
@@ -137,11 +138,13 @@ class SpecLimit:
         return f"spec {self.name} ({self.location}): {self.limits_text} -> [{low}, {high}]{self._unit}"
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary: name, location, limits, definition, changes and the spec's nominal."""
-        return {"name": self.name, "location": self.location, "limits": self.limits_text,
-                "lower": self.lower, "upper": self.upper, "unit": self.unit, "definition": self.definition,
-                "ideal_opamps": self.ideal_opamps, "changes": list(self.changes),
-                "spec_nominal": self.spec_nominal}
+        """JSON-safe dictionary: name, location, limits, definition, changes and the spec's nominal."""
+        from circuitlab.analysis.results_export import json_safe
+
+        return json_safe({"name": self.name, "location": self.location, "limits": self.limits_text,
+                          "lower": self.lower, "upper": self.upper, "unit": self.unit, "definition": self.definition,
+                          "ideal_opamps": self.ideal_opamps, "changes": list(self.changes),
+                          "spec_nominal": self.spec_nominal})
 
 
 @dataclass(frozen=True)
@@ -150,6 +153,85 @@ class SpecMatch:
 
     limit: SpecLimit | None
     skipped: tuple[str, ...] = field(default_factory=tuple)
+
+
+@dataclass(frozen=True)
+class MetricLimits:
+    """What a tolerance run judges its metric against, as :func:`resolve_limits` chose it.
+
+    Attributes
+    ----------
+    metric, ideal_opamps
+        The metric and op-amp level to run (a spec's own definition when a spec is used).
+    limits
+        ``(lower, upper)``, or ``None``: no yield.
+    spec
+        The ``[spec]`` target the limits come from (``None``: given limits, or none).
+    notes
+        Why targets were not used (one line each).
+    """
+
+    metric: Metric
+    ideal_opamps: bool
+    limits: tuple[float | None, float | None] | None = None
+    spec: SpecLimit | None = None
+    notes: tuple[str, ...] = ()
+
+    def checked(self, nominal_value: float) -> MetricLimits:
+        """These limits, or none when the run's nominal differs from the spec's (:meth:`SpecLimit.check_nominal`)."""
+        mismatch = self.spec.check_nominal(float(nominal_value)) if self.spec is not None else None
+        if mismatch is None:
+            return self
+        return replace(self, limits=None, spec=None, notes=(*self.notes, mismatch))
+
+
+def resolve_limits(
+    design: Any,
+    metric: Metric,
+    *,
+    lower: float | None = None,
+    upper: float | None = None,
+    use_spec: bool = True,
+    ideal_opamps: bool = False,
+    at: Mapping[str, Any] | None = None,
+    edge_given: bool = True,
+    band_given: bool = False,
+) -> MetricLimits:
+    """The limits of ``metric``: ``lower``/``upper`` when given, else the design's matching ``[spec]`` target.
+
+    A matching target (:func:`spec_for_metric`) replaces the metric and the op-amp level by its own
+    definition; after the run, :meth:`MetricLimits.checked` drops it when the nominals differ.
+
+    Parameters
+    ----------
+    design
+        A loaded design, or None (a plain netlist: no spec).
+    metric
+        The metric asked for.
+    lower, upper
+        Explicit limits; either one given overrides the spec.
+    use_spec
+        Look for a ``[spec]`` target at all (``circuitlab mc --no-spec``: False).
+    ideal_opamps, at, edge_given, band_given
+        As for :func:`spec_for_metric`; ``at`` values may be SPICE text (``"0.2"``, ``"1k"``).
+    """
+    from circuitlab.values import parse_value
+
+    if lower is not None or upper is not None:
+        return MetricLimits(metric, ideal_opamps, (lower, upper))
+    if design is None or not use_spec:
+        return MetricLimits(metric, ideal_opamps)
+    values = {name: parse_value(str(value)) for name, value in (at or {}).items()}
+    match = spec_for_metric(design, metric, ideal_opamps=ideal_opamps, at=values, edge_given=edge_given,
+                            band_given=band_given)
+    notes = match.skipped
+    if match.limit is None:
+        if not notes:
+            notes = (f"no [spec] target of {design.name} measures the {metric.label()}: no yield (give "
+                     "--lower/--upper)",)
+        return MetricLimits(metric, ideal_opamps, notes=notes)
+    spec = match.limit
+    return MetricLimits(spec.metric, spec.ideal_opamps, (spec.lower, spec.upper), spec, notes)
 
 
 def _target_line(design: Any, name: str) -> str:

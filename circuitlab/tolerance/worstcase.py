@@ -31,10 +31,8 @@ from __future__ import annotations
 
 import functools
 import itertools
-import json
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -44,6 +42,13 @@ from circuitlab.parallel import choose, opened, task_map
 from circuitlab.tolerance.distributions import ToleranceError
 from circuitlab.tolerance.evaluators import build_evaluator
 from circuitlab.tolerance.metrics import GainDb, Metric, PhaseDeg
+from circuitlab.tolerance.results_wc import (
+    NORMALIZATIONS,
+    CornerResult,
+    ExtremeValueResult,
+    SensitivityResult,
+    WorstCaseResult,
+)
 from circuitlab.tolerance.sampling import ResolvedTolerances, as_tolerance_set
 
 __all__ = [
@@ -64,14 +69,6 @@ MAX_EXHAUSTIVE_CORNERS = 12
 
 #: corners per batch (and per task on an executor or a dask client; 4096 corners: 16 tasks)
 CORNER_CHUNK = 256
-
-#: meaning of the normalized sensitivity per metric ``normalization`` (:class:`SensitivityResult`)
-NORMALIZATIONS = {
-    "relative": "d ln M / d ln x (relative change of the metric per relative change of the part)",
-    "db": "d ln|H| / d ln x = (dM/d ln x) * ln(10)/20 (magnitude sensitivity; M = 20 log10 |H| in dB)",
-    "phase_deg": "d phase / d ln x in rad per unit relative change (= Im d ln H / d ln x)",
-}
-
 
 @dataclass(frozen=True)
 class _Problem:
@@ -125,68 +122,6 @@ def _evaluate(problem: _Problem, factors: np.ndarray) -> np.ndarray:
     if values.ndim != 1:
         raise AnalysisError("worst-case analysis needs a scalar metric (one value per sample)")
     return values
-
-
-@dataclass(frozen=True)
-class SensitivityResult:
-    """Sensitivities of one metric to every toleranced element.
-
-    Attributes
-    ----------
-    paths
-        Toleranced elements.
-    nominal_value
-        Metric of the nominal circuit.
-    derivative
-        ``dM / d ln x`` (metric units per unit relative change), shape ``(k,)``.
-    normalized
-        The normalized sensitivity, whose meaning depends on the metric
-        (``normalization``, described by :attr:`definition`):
-        ``d ln M / d ln x`` (frequencies, damping, DC values; NaN when ``M``
-        is 0), ``d ln|H| / d ln x`` for a gain in dB, ``d phase / d ln x`` in
-        radians for a phase.
-    method
-        ``"numeric"`` (central differences, step ``step`` in ``ln x``) or ``"symbolic"``.
-    normalization
-        ``"relative"``, ``"db"`` or ``"phase_deg"`` (keys of :data:`NORMALIZATIONS`).
-    """
-
-    metric: str
-    unit: str
-    paths: tuple[str, ...]
-    nominal_value: float
-    derivative: np.ndarray
-    normalized: np.ndarray
-    method: str
-    step: float | None = None
-    normalization: str = "relative"
-
-    @property
-    def definition(self) -> str:
-        """What the ``normalized`` column is (one line)."""
-        return NORMALIZATIONS[self.normalization]
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary: metric, unit, nominal, method, step, the normalization and per-element values."""
-        return {"metric": self.metric, "unit": self.unit, "nominal": self.nominal_value,
-                "method": self.method, "step": self.step,
-                "normalization": self.normalization, "normalized_definition": self.definition,
-                "elements": {p: {"derivative": float(d), "normalized": _finite(s)}
-                             for p, d, s in zip(self.paths, self.derivative, self.normalized)}}
-
-    def table(self) -> str:
-        """Plain-text table of the sensitivities, largest ``|dM/d ln x|`` first."""
-        unit = f" ({self.unit})" if self.unit else ""
-        lines = [f"normalized = {self.definition}",
-                 f"{'element':<12} {'dM/dlnx' + unit:>14} {'normalized':>12}"]
-        order = np.argsort(-np.abs(self.derivative))
-        for j in order:
-            lines.append(f"{self.paths[j]:<12} {self.derivative[j]:>14.6g} {self.normalized[j]:>12.6g}")
-        return "\n".join(lines)
-
-
-def _finite(value: float) -> float | None:
-    return float(value) if math.isfinite(value) else None
 
 
 def sensitivities(
@@ -315,25 +250,6 @@ def _symbolic_derivatives(problem: _Problem, ideal_opamps: bool) -> np.ndarray:
     return np.array(derivatives)
 
 
-@dataclass(frozen=True)
-class ExtremeValueResult:
-    """Linear extreme-value bounds ``low <= M <= high``.
-
-    ``contributions`` holds each element's ``(down, up)`` change of the
-    metric at the limits of its tolerance band (first order).
-    """
-
-    nominal_value: float
-    low: float
-    high: float
-    contributions: Mapping[str, tuple[float, float]]
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary: nominal, low, high and the per-element contributions."""
-        return {"nominal": self.nominal_value, "low": self.low, "high": self.high,
-                "contributions": {k: list(v) for k, v in self.contributions.items()}}
-
-
 def _eva(sensitivity: SensitivityResult, resolved: ResolvedTolerances) -> ExtremeValueResult:
     low_factor, high_factor = resolved.bounds()
     down = sensitivity.derivative * np.log(low_factor)
@@ -366,38 +282,6 @@ def extreme_value_analysis(circuit: Any, tolerances: Any, metric: Metric, *, ste
     problem = _setup(circuit, tolerances, metric, method, ideal_opamps)
     return _eva(_sensitivities(problem, step=step, method="numeric", ideal_opamps=ideal_opamps),
                 problem.resolved)
-
-
-@dataclass(frozen=True)
-class CornerResult:
-    """Metric at the corners of the tolerance box.
-
-    Attributes
-    ----------
-    exhaustive
-        True when all ``2^k`` corners were evaluated.
-    low, high
-        Smallest and largest metric over the corners evaluated.
-    low_corner, high_corner
-        ``{element: "-" | "+"}`` of those corners.
-    count
-        Number of corners evaluated.
-    """
-
-    nominal_value: float
-    low: float
-    high: float
-    low_corner: Mapping[str, str]
-    high_corner: Mapping[str, str]
-    exhaustive: bool
-    count: int
-    values: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary of the fields (without the per-corner values)."""
-        return {"nominal": self.nominal_value, "low": self.low, "high": self.high,
-                "low_corner": dict(self.low_corner), "high_corner": dict(self.high_corner),
-                "exhaustive": self.exhaustive, "count": self.count}
 
 
 def _evaluate_rows(problem: _Problem, factors: np.ndarray) -> np.ndarray:
@@ -436,7 +320,8 @@ def _corners(problem: _Problem, derivative: np.ndarray | None, nominal: float,
         return {p: ("+" if signs[index, j] else "-") for j, p in enumerate(resolved.paths)}
 
     return CornerResult(nominal, float(values[low_index]), float(values[high_index]),
-                        corner(low_index), corner(high_index), exhaustive, int(values.size), values)
+                        corner(low_index), corner(high_index), exhaustive, int(values.size), values,
+                        resolved.paths, signs)
 
 
 def corners(circuit: Any, tolerances: Any, metric: Metric, *, method: str = "auto",
@@ -473,62 +358,6 @@ def corners(circuit: Any, tolerances: Any, metric: Metric, *, method: str = "aut
     nominal = float(_evaluate(problem, np.ones((1, k)))[0])
     with opened(target) as target:
         return _corners(problem, derivative, nominal, target)
-
-
-@dataclass(frozen=True)
-class WorstCaseResult:
-    """Sensitivities, EVA, corners, linear statistics and Monte Carlo extremes of one metric."""
-
-    metric: str
-    label: str
-    unit: str
-    nominal_value: float
-    sensitivity: SensitivityResult
-    eva: ExtremeValueResult
-    corners: CornerResult
-    linear_mean: float
-    linear_std: float
-    monte_carlo: Mapping[str, Any] | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary: nominal, sensitivities, eva, corners, linear and monte_carlo."""
-        data = {"metric": self.metric, "label": self.label, "unit": self.unit,
-                "nominal": self.nominal_value, "sensitivities": self.sensitivity.to_dict()["elements"],
-                "sensitivity_method": self.sensitivity.method,
-                "normalization": self.sensitivity.normalization,
-                "normalized_definition": self.sensitivity.definition,
-                "eva": self.eva.to_dict(), "corners": self.corners.to_dict(),
-                "linear": {"mean": self.linear_mean, "std": self.linear_std}}
-        if self.monte_carlo is not None:
-            data["monte_carlo"] = dict(self.monte_carlo)
-        return data
-
-    def to_json(self) -> str:
-        """:meth:`to_dict` as one line of JSON (non-finite numbers as ``null``)."""
-        from circuitlab.tolerance.montecarlo import _jsonable
-
-        return json.dumps(_jsonable(self.to_dict()))
-
-    def table(self) -> str:
-        """Plain-text report: sensitivities, then low/high of each analysis."""
-        unit = f" {self.unit}" if self.unit else ""
-        lines = [f"{self.label}: nominal {self.nominal_value:.6g}{unit}", "",
-                 "sensitivities (" + self.sensitivity.method + "):", self.sensitivity.table(), "",
-                 f"{'analysis':<26} {'low':>14} {'high':>14}",
-                 f"{'extreme value (linear)':<26} {self.eva.low:>14.6g} {self.eva.high:>14.6g}",
-                 f"{'corners (' + ('all ' if self.corners.exhaustive else '') + str(self.corners.count) + ')':<26} "
-                 f"{self.corners.low:>14.6g} {self.corners.high:>14.6g}",
-                 f"{'linear ±3 sigma':<26} {self.linear_mean - 3 * self.linear_std:>14.6g} "
-                 f"{self.linear_mean + 3 * self.linear_std:>14.6g}"]
-        if self.monte_carlo is not None:
-            mc = self.monte_carlo
-            lines.append(f"{'Monte Carlo min/max (n=' + str(mc['n']) + ')':<26} {mc['min']:>14.6g} {mc['max']:>14.6g}")
-            lines.append(f"{'Monte Carlo ±3 sigma':<26} {mc['mean'] - 3 * mc['std']:>14.6g} "
-                         f"{mc['mean'] + 3 * mc['std']:>14.6g}")
-        lines.append("")
-        lines.append("low corner:  " + " ".join(f"{p}{s}" for p, s in self.corners.low_corner.items()))
-        lines.append("high corner: " + " ".join(f"{p}{s}" for p, s in self.corners.high_corner.items()))
-        return "\n".join(lines)
 
 
 def worst_case(

@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from circuitlab.errors import AnalysisError
+from circuitlab.tolerance.results_yield import YieldResult
 
 __all__ = ["YieldResult", "yield_analysis", "wilson_interval"]
 
@@ -52,88 +51,6 @@ def wilson_interval(passed: int, n: int, confidence: float = 0.95) -> tuple[floa
     center = (p + z * z / (2 * n)) / denominator
     half = z / denominator * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
     return (max(0.0, center - half), min(1.0, center + half))
-
-
-@dataclass(frozen=True)
-class YieldResult:
-    """Yield of a Monte Carlo run against limits.
-
-    Attributes
-    ----------
-    n, passed
-        Samples and samples within the limits (non-finite metrics fail).
-    yield_fraction
-        ``passed / n``.
-    interval
-        Wilson interval at ``confidence``.
-    cp, cpk
-        Process capability ``(USL - LSL) / 6 sigma`` (both limits) and
-        ``min(USL - mean, mean - LSL) / 3 sigma``.
-    below, above
-        Samples below the lower and above the upper limit.
-    drivers
-        ``(element, r_low, r_high)`` ranked by ``max(|r_low|, |r_high|)``:
-        point-biserial correlation of "fails low" / "fails high" with the
-        element's value.  Empty when the factors were not available.
-    """
-
-    n: int
-    passed: int
-    yield_fraction: float
-    interval: tuple[float, float]
-    confidence: float
-    lower: float | None
-    upper: float | None
-    mean: float
-    std: float
-    cp: float | None
-    cpk: float | None
-    below: int
-    above: int
-    drivers: tuple[tuple[str, float, float], ...] = ()
-    metric: str = ""
-    unit: str = ""
-    samples: np.ndarray | None = None
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary of the result (without the samples)."""
-        return {
-            "n": self.n, "passed": self.passed, "yield": self.yield_fraction,
-            "interval": list(self.interval), "confidence": self.confidence,
-            "lower": self.lower, "upper": self.upper, "below": self.below, "above": self.above,
-            "cp": self.cp, "cpk": self.cpk,
-            "drivers": [{"element": e, "r_low": lo, "r_high": hi} for e, lo, hi in self.drivers],
-        }
-
-    def table(self) -> str:
-        """Text summary for terminals and reports."""
-        lines = [f"yield {self.yield_fraction * 100:.4g} % ({self.passed}/{self.n}), "
-                 f"{self.confidence * 100:g} % Wilson interval "
-                 f"[{self.interval[0] * 100:.4g} %, {self.interval[1] * 100:.4g} %]"]
-        if self.cpk is not None:
-            lines.append(f"Cpk {self.cpk:.3g}" + (f", Cp {self.cp:.3g}" if self.cp is not None else ""))
-        if self.drivers and self.passed == self.n:
-            lines.append("no failing samples: no failure drivers")
-        elif self.drivers:
-            lines.append("failure drivers (correlation with failing low / high):")
-            for element, low, high in self.drivers:
-                lines.append(f"  {element:<12} {low:+.3f} {high:+.3f}")
-        return "\n".join(lines)
-
-    def plot(self, *, ax: Any = None, bins: int = 80) -> Any:
-        """Histogram of the metric with the limits: :func:`circuitlab.figures.histogram_figure`.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure of ``ax`` or the new one.
-        """
-        from circuitlab.figures import histogram_figure
-
-        if self.samples is None:
-            raise AnalysisError("this yield result holds no samples to plot")
-        return histogram_figure(self.samples, label=self.metric, unit=self.unit, limits=(self.lower, self.upper),
-                                bins=bins, title=f"yield {self.yield_fraction * 100:.3g} %", ax=ax)
 
 
 def _point_biserial(count: float, f_sum: np.ndarray, ff_sum: np.ndarray,

@@ -171,10 +171,6 @@ KNOWN_PRIVATE_IMPORTS = {
         "the nonlinear engine evaluates element values as flattening does (ports branch file)",
     ("tolerance/sampling.py", "circuitlab.netlist.flatten", "_Evaluator"):
         "Monte Carlo samples evaluate element values as flattening does",
-    ("cli/commands/mc.py", "circuitlab.tolerance.montecarlo", "_jsonable"):
-        "the mc command writes results as JSON as the result objects do",
-    ("cli/commands/wc.py", "circuitlab.tolerance.montecarlo", "_jsonable"):
-        "the wc command writes results as JSON as the result objects do",
 }
 
 

@@ -32,7 +32,7 @@ import math
 from typing import Any
 
 from circuitlab.cli.numbers import count, quantity
-from circuitlab.cli.commands.mc_metrics import build_metric, find_spec, resolve_limits  # noqa: F401 (wc, tests)
+from circuitlab.cli.commands.mc_metrics import build_metric, resolve_limits  # noqa: F401 (wc, mc_channels)
 from circuitlab.cli.scheduler import add_scheduler_argument, scheduler_client
 
 METRICS = ("gain_db", "phase_deg", "peak_db", "f_peak", "f3db", "f0", "zeta", "dc_v", "attenuation_db")
@@ -161,7 +161,9 @@ def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from circuitlab.errors import CircuitlabError
+    from circuitlab.tolerance.channels import has_channels, single_channel
     from circuitlab.tolerance.montecarlo import monte_carlo
+    from circuitlab.tolerance.problem import tolerance_entries
 
     if args.n < 1:
         raise CircuitlabError(f"--n must be positive (got {args.n})")
@@ -177,24 +179,22 @@ def run(args: argparse.Namespace) -> int:
                                                  problem.inputs, problem.design)
     settings = dict(problem.settings)
     check_output(args.output, inputs, folders=[design.folder] if design is not None else [])
-    if design is not None and args.node is None and _has_channels(design):
+    if design is not None and args.node is None and has_channels(design):
         if args.output:
             raise CircuitlabError(f"-o writes one run's samples, but {design.name} is run channel by channel: "
                                   "give --node (one channel's output) with -o, or use --json")
         from circuitlab.cli.commands.mc_channels import run_channels
 
-        return run_channels(args, design.with_values(settings) if settings else design, _tol_entries(args), settings)
-    if design is not None and _has_channels(design):
-        # --node inside one channel of a hierarchical design: that channel alone (channels meet only at ground)
-        from circuitlab.cli.commands.mc_channels import channel_tolerances
-        from circuitlab.design.channels import channel_design, channel_of_node
-
-        channel = channel_of_node(design, node)
-        if channel is not None:
-            design = channel_design(design.with_values(settings) if settings else design, channel)
-            circuit, tolerances = design.circuit, channel_tolerances(design, _tol_entries(args), channel.instance)
-    metric = build_metric(args, node)
-    spec, metric, ideal_opamps, limits, notes = resolve_limits(args, design, metric, settings)
+        return run_channels(args, design.with_values(settings) if settings else design,
+                            tolerance_entries(args.tol, distribution=args.dist, sigmas=args.sigmas), settings)
+    if design is not None and has_channels(design):
+        channel = single_channel(design.with_values(settings) if settings else design, node,
+                                 tolerance_entries(args.tol, distribution=args.dist, sigmas=args.sigmas))
+        if channel is not None:  # --node inside one channel of a hierarchical design: that channel alone
+            design, tolerances = channel
+            circuit = design.circuit
+    choice = resolve_limits(args, design, build_metric(args, node), settings)
+    metric, ideal_opamps, limits, notes = choice.metric, choice.ideal_opamps, choice.limits, list(choice.notes)
     bar = None
     if args.progress is not False:
         try:
@@ -223,12 +223,10 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
         if executor is not None:
             executor.shutdown()
-    if spec is not None:
-        mismatch = spec.check_nominal(float(result.nominal_value))
-        if mismatch:
-            notes.append(mismatch)
-            spec, limits = None, None
-            result = replace(result, limits=None)
+    choice = choice.checked(result.nominal_value)
+    spec, limits, notes = choice.spec, choice.limits, list(choice.notes)
+    if result.limits != limits:
+        result = replace(result, limits=limits)
     if args.output:
         result.to_csv(args.output, inputs=inputs)
     if not args.json:
@@ -265,23 +263,8 @@ def run(args: argparse.Namespace) -> int:
             data["spec"] = spec.to_dict()
         if notes:
             data["spec_notes"] = notes
-        from circuitlab.tolerance.montecarlo import _jsonable
-
-        print(json.dumps(_jsonable(data)))
+        print(json.dumps(data))
     return 0
-
-
-def _has_channels(design: Any) -> bool:
-    from circuitlab.design.channels import channels
-
-    return any(c.output is not None for c in channels(design))
-
-
-def _tol_entries(args: argparse.Namespace):
-    from circuitlab.tolerance.sampling import ToleranceSet, parse_tolerance_entry
-
-    return ToleranceSet(tuple(item for text in args.tol
-                              for item in parse_tolerance_entry(text, distribution=args.dist, sigmas=args.sigmas)))
 
 
 def spec_lines(spec: Any, nominal: float) -> list[str]:

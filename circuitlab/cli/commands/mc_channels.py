@@ -14,40 +14,7 @@ import json
 import sys
 from typing import Any
 
-__all__ = ["run_channels", "channel_tolerances"]
-
-
-def channel_tolerances(single: Any, extra: Any, instance: str) -> Any:
-    """The tolerances of one channel alone: its ``[tolerances]`` plus the ``--tol`` entries that name its parts.
-
-    Parameters
-    ----------
-    single
-        The channel alone (:func:`circuitlab.design.channels.channel_design`).
-    extra
-        The ``--tol`` entries; one naming only other channels' parts (``X3.R2`` on channel X5) is left out.
-    instance
-        The channel's instance, for the error message.
-    """
-    from dataclasses import replace
-
-    from circuitlab.tolerance.designs import design_tolerances
-    from circuitlab.errors import CircuitlabError
-    from circuitlab.tolerance.sampling import ToleranceSet
-
-    own = []
-    for item in extra.items:
-        try:
-            ToleranceSet((item,)).resolve(single.circuit)
-        except CircuitlabError:
-            continue  # names a part of another channel
-        own.append(item)
-    entries = replace(extra, items=tuple(own))
-    covered = frozenset(p.upper() for p in entries.resolve(single.circuit).paths) if own else frozenset()
-    tolerances = design_tolerances(single, skip=covered) + entries
-    if not tolerances.items:
-        raise CircuitlabError(f"no tolerances on channel {instance}: give --tol or [tolerances]")
-    return tolerances
+__all__ = ["run_channels"]
 
 
 def _first_output(design: Any) -> str:
@@ -89,27 +56,22 @@ def run_channels(args: argparse.Namespace, design: Any, extra: Any, settings: di
 def _run(args: argparse.Namespace, design: Any, extra: Any, settings: dict, executor: Any) -> int:
     from circuitlab.cli.commands.mc_metrics import build_metric, resolve_limits
     from circuitlab.design.channels import channel_design, channels
-    from circuitlab.tolerance.channels import board_yield, channel_seed
+    from circuitlab.tolerance.channels import board_yield, channel_seed, channel_tolerances
     from circuitlab.tolerance.montecarlo import monte_carlo
 
     names, results, limits_list, notes_all = [], [], [], []
     for index, channel in enumerate(c for c in channels(design) if c.output is not None):
         single = channel_design(design, channel)
         tolerances = channel_tolerances(single, extra, channel.instance)
-        metric = build_metric(args, single.io.output)
-        spec, metric, ideal_opamps, limits, notes = resolve_limits(args, single, metric, settings)
-        result = monte_carlo(single.circuit, tolerances, metric, n=args.n, seed=channel_seed(args.seed, index),
-                             chunk_size=args.chunk_size or 8192, method=args.method, limits=limits,
-                             ideal_opamps=ideal_opamps, executor=executor)
-        if spec is not None:
-            mismatch = spec.check_nominal(float(result.nominal_value))
-            if mismatch:
-                notes.append(mismatch)
-                limits = None
+        choice = resolve_limits(args, single, build_metric(args, single.io.output), settings)
+        result = monte_carlo(single.circuit, tolerances, choice.metric, n=args.n, seed=channel_seed(args.seed, index),
+                             chunk_size=args.chunk_size or 8192, method=args.method, limits=choice.limits,
+                             ideal_opamps=choice.ideal_opamps, executor=executor)
+        choice = choice.checked(result.nominal_value)
         names.append(channel.instance)
         results.append(result)
-        limits_list.append(tuple(limits) if limits is not None else (None, None))
-        notes_all += [f"{channel.instance}: {note}" for note in notes]
+        limits_list.append(tuple(choice.limits) if choice.limits is not None else (None, None))
+        notes_all += [f"{channel.instance}: {note}" for note in choice.notes]
     board = board_yield(names, results, limits_list)
     if args.json:
         print(json.dumps({**board.to_dict(), "seed": args.seed, "metric": results[0].metric, "notes": notes_all}))

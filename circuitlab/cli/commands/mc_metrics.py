@@ -1,11 +1,12 @@
-"""How ``mc`` turns its options into a metric and yield limits (shared by the per-channel runner)."""
+"""How ``mc`` and ``wc`` turn their options into a metric and its limits (shared by the per-channel runner)."""
 
 from __future__ import annotations
 
 import argparse
 from typing import Any
 
-__all__ = ["build_metric", "find_spec", "resolve_limits"]
+__all__ = ["build_metric", "resolve_limits"]
+
 
 def build_metric(args: argparse.Namespace, node: str):
     """The metric object of the options."""
@@ -23,37 +24,10 @@ def build_metric(args: argparse.Namespace, node: str):
                             source=args.source, **options)
 
 
-def find_spec(args: argparse.Namespace, design: Any, metric: Any, settings: dict) -> tuple[Any, list[str]]:
-    """The design's ``[spec]`` limit for ``metric`` (:func:`~circuitlab.tolerance.spec_limits.spec_for_metric`) and notes."""
-    from circuitlab.tolerance.spec_limits import spec_for_metric
-    from circuitlab.values import parse_value
+def resolve_limits(args: argparse.Namespace, design: Any, metric: Any, settings: dict) -> Any:
+    """The :class:`~circuitlab.tolerance.spec_limits.MetricLimits` of the options (``--lower/--upper``, ``--spec``)."""
+    from circuitlab.tolerance.spec_limits import resolve_limits as resolve
 
-    at = {name: parse_value(str(value)) for name, value in settings.items()}
-    match = spec_for_metric(design, metric, ideal_opamps=args.ideal_opamps, at=at,
-                            edge_given=getattr(args, "edge", None) is not None,
-                            band_given=getattr(args, "fstart", None) is not None
-                            or getattr(args, "fstop", None) is not None)
-    notes = list(match.skipped)
-    if match.limit is None and not notes:
-        notes.append(f"no [spec] target of {design.name} measures the {metric.label()}: no yield (give "
-                     "--lower/--upper)")
-    return match.limit, notes
-
-
-def resolve_limits(args: argparse.Namespace, design: Any, metric: Any,
-                   settings: dict) -> tuple[Any, Any, bool, tuple | None, list[str]]:
-    """``(spec, metric, ideal_opamps, limits, notes)``: ``--lower/--upper``, else the design's spec.
-
-    A matching ``[spec]`` target replaces the metric and the op-amp level by the
-    ones it is defined with (:func:`find_spec`); ``--no-spec`` or plain netlists
-    give no spec.
-    """
-    ideal_opamps = args.ideal_opamps
-    if args.lower is not None or args.upper is not None:
-        return None, metric, ideal_opamps, (args.lower, args.upper), []
-    if design is None or not args.spec:
-        return None, metric, ideal_opamps, None, []
-    spec, notes = find_spec(args, design, metric, settings)
-    if spec is None:
-        return None, metric, ideal_opamps, None, notes
-    return spec, spec.metric, spec.ideal_opamps, (spec.lower, spec.upper), notes
+    return resolve(design, metric, lower=args.lower, upper=args.upper, use_spec=args.spec,
+                   ideal_opamps=args.ideal_opamps, at=settings, edge_given=getattr(args, "edge", None) is not None,
+                   band_given=getattr(args, "fstart", None) is not None or getattr(args, "fstop", None) is not None)

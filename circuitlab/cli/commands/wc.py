@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
 
     from circuitlab.cli.commands.mc import build_metric, load_problem, resolve_limits, spec_lines
     from circuitlab.errors import CircuitlabError
-    from circuitlab.tolerance.montecarlo import _jsonable, monte_carlo
+    from circuitlab.tolerance.montecarlo import monte_carlo
     from circuitlab.tolerance.worstcase import worst_case
 
     if args.mc < 0:
@@ -60,25 +60,21 @@ def run(args: argparse.Namespace) -> int:
 
         check_job_size(args.mc)
     problem = load_problem(args)
-    circuit, node, tolerances, design = problem.circuit, problem.node, problem.tolerances, problem.design
-    settings = dict(problem.settings)
-    metric = build_metric(args, node)
-    spec, metric, ideal_opamps, limits, notes = resolve_limits(args, design, metric, settings)
+    circuit, tolerances = problem.circuit, problem.tolerances
+    choice = resolve_limits(args, problem.design, build_metric(args, problem.node), dict(problem.settings))
+    metric, ideal_opamps = choice.metric, choice.ideal_opamps
     samples = None
     with scheduler_client(args) as client:  # one connection for the Monte Carlo and the corners
         if args.mc:
             samples = monte_carlo(circuit, tolerances, metric, n=args.mc, seed=args.seed, method=args.method,
-                                  ideal_opamps=ideal_opamps, limits=limits, client=client)
+                                  ideal_opamps=ideal_opamps, limits=choice.limits, client=client)
         result = worst_case(circuit, tolerances, metric, step=args.step,
                             sensitivity_method="symbolic" if args.symbolic else "numeric",
                             method=args.method, monte_carlo=samples, ideal_opamps=ideal_opamps,
                             client=client)
-    if spec is not None:
-        mismatch = spec.check_nominal(result.nominal_value)
-        if mismatch:
-            notes.append(mismatch)
-            spec, limits = None, None
-    verdicts = _verdicts(result, samples, limits) if limits is not None else None
+    choice = choice.checked(result.nominal_value)
+    spec, limits, notes = choice.spec, choice.limits, list(choice.notes)
+    verdicts = result.verdicts(*limits, samples=samples) if limits is not None else None
     if args.json:
         data = result.to_dict()
         if spec is not None:
@@ -86,8 +82,8 @@ def run(args: argparse.Namespace) -> int:
         if notes:
             data["spec_notes"] = notes
         if verdicts is not None:
-            data["limits"] = {"lower": limits[0], "upper": limits[1], **verdicts}
-        print(json.dumps(_jsonable(data)))
+            data["limits"] = verdicts
+        print(json.dumps(data))
     else:
         print(result.table())
         for note in notes:
@@ -108,21 +104,3 @@ def run(args: argparse.Namespace) -> int:
 
 def _bound(value, infinite: str) -> str:
     return infinite if value is None else f"{value:.6g}"
-
-
-def _verdicts(result, samples, limits) -> dict:
-    """Whether each analysis' low/high stays within ``limits``; the Monte Carlo yield when run."""
-    lower, upper = limits
-
-    def verdict(low: float, high: float) -> str:
-        inside = (lower is None or low >= lower) and (upper is None or high <= upper)
-        return ("within the limits" if inside else "OUTSIDE the limits") + f" ([{low:.6g}, {high:.6g}])"
-
-    data = {"extreme_value": verdict(result.eva.low, result.eva.high),
-            "corners": verdict(result.corners.low, result.corners.high),
-            "linear_3sigma": verdict(result.linear_mean - 3 * result.linear_std,
-                                     result.linear_mean + 3 * result.linear_std)}
-    if samples is not None:
-        data["monte_carlo_range"] = verdict(samples.min, samples.max)
-        data["yield"] = samples.yield_analysis(lower=lower, upper=upper).to_dict()
-    return data
