@@ -330,21 +330,22 @@ def _linearization(model: BiasModel, g: np.ndarray, cq: np.ndarray) -> dict[str,
 
 
 def small_signal_values(model: BiasModel, factors: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
-    """Per-sample small-signal values of every nonlinear element, as :func:`~circuitlab.analysis.small_signal.linearize`.
+    """``{path (lower case): {name: (m,) array}}`` per sample, as :func:`~circuitlab.analysis.small_signal.linearize`.
 
     Parameters
     ----------
-    model
-        From :func:`bias_model`.
-    factors
-        ``(m, k)`` factors of the samples.
+    model, factors
+        From :func:`bias_model`; the ``(m, k)`` factors of the samples.
 
-    Returns
-    -------
-    dict
-        ``{path (lower case): {name: array (m,)}}``: each device module's ``small_signal``
-        values (``conductance`` and ``capacitance`` of a diode, ``a0`` and ``gbw`` of a
-        limited op-amp), for :func:`circuitlab.analysis.mna.assemble`.
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> from circuitlab.tolerance.sampling import as_tolerance_set
+    >>> diode = Circuit.from_spice("d\\nV1 in 0 dc 5\\nR1 in a 1k\\nD1 a 0 D1N4148\\n")
+    >>> model = bias_model(diode, as_tolerance_set({"R1": "1%"}).resolve(diode))
+    >>> g = small_signal_values(model, np.array([[1.0], [2.0]]))["d1"]["conductance"]
+    >>> round(float(g[0] / g[1]), 1)  # 2 R1: about half the current, so half of g = I / (n Vt)
+    1.9
     """
     x = solve_bias(model, factors)
     _c, g, cq = _evaluate(model, x @ model.incidence.T)

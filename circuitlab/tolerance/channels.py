@@ -32,11 +32,10 @@ def channel_seed(seed: int, index: int) -> int:
     index
         Channel position, from 0.
 
-    Returns
-    -------
-    int
-        A 63-bit seed; distinct channels get statistically independent streams
-        (``numpy.random.SeedSequence([seed, index])``).
+    Examples
+    --------
+    >>> channel_seed(1, 0) == channel_seed(1, 0) != channel_seed(1, 1)  # SeedSequence([seed, index]), 63 bits
+    True
     """
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(2, np.uint64)[0] >> np.uint64(1))
 
@@ -47,16 +46,8 @@ def board_yield(channels: Sequence[str], results: Sequence[Any],
 
     Parameters
     ----------
-    channels
-        Channel names, in order.
-    results
-        Their results (scalar metric, the same ``n``).
-    limits
-        ``(lower, upper)`` per channel.
-
-    Returns
-    -------
-    BoardYield
+    channels, results, limits
+        Channel names in order, their results (scalar metric, one ``n``) and ``(lower, upper)`` each.
     """
     from circuitlab.errors import AnalysisError
 
@@ -109,18 +100,12 @@ def channel_tolerances(single: Any, extra: Any, instance: str) -> Any:
 
 
 def single_channel(design: Any, node: str, extra: Any) -> tuple[Any, Any] | None:
-    """``(channel design, its tolerances)`` of the channel of ``design`` that holds ``node``; None if none does.
-
-    Channels meet only at ground and the supplies, so a node inside one channel is that channel's alone.
+    """``(channel design, its tolerances)`` of the channel of ``design`` holding ``node``, else None.
 
     Parameters
     ----------
-    design
-        A hierarchical design (settings applied).
-    node
-        The output node asked for.
-    extra
-        Extra tolerance entries, as for :func:`channel_tolerances`.
+    design, node, extra
+        A hierarchical design (settings applied), the output node, extra entries (:func:`channel_tolerances`).
     """
     from circuitlab.design.channels import channel_design, channel_of_node
 

@@ -84,21 +84,14 @@ def _compiled(module: Any) -> tuple[Any, Any] | None:
 
 
 def evaluate_samples(module: Any, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(c, dc/du, dq/du)`` of one device at the controls of every sample.
+    """Currents ``c (m, no)``, Jacobian ``dc/du (m, no, nc)`` and ``dq/du`` of one device for every sample.
 
     Parameters
     ----------
     module
         The device module (:data:`circuitlab.devices.DEVICES` ``[kind]``).
-    u
-        Controls, ``(m, nc)``.
-    p
-        The device's parameter row.
-
-    Returns
-    -------
-    (c, g, cq)
-        Currents ``(m, no)``, Jacobian blocks ``(m, no, nc)`` and ``dq/du`` ``(m, no, nc)``.
+    u, p
+        Controls ``(m, nc)``; the device's parameter row.
     """
     u = np.ascontiguousarray(u, dtype=float)
     p = np.ascontiguousarray(p, dtype=float)
@@ -116,21 +109,14 @@ def evaluate_samples(module: Any, u: np.ndarray, p: np.ndarray) -> tuple[np.ndar
 
 
 def limit_samples(module: Any, new: np.ndarray, old: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """One device's limiting (SPICE ``pnjlim`` for junctions) of every sample's Newton update.
+    """The limited controls ``(m, nc)`` (SPICE ``pnjlim`` for junctions) of every sample's Newton update.
 
     Parameters
     ----------
     module
         The device module.
-    new, old
-        Proposed and previous controls, ``(m, nc)``.
-    p
-        The device's parameter row.
-
-    Returns
-    -------
-    numpy.ndarray
-        The limited controls, ``(m, nc)``.
+    new, old, p
+        Proposed and previous controls, ``(m, nc)``; the device's parameter row.
     """
     new = np.ascontiguousarray(new, dtype=float)
     old = np.ascontiguousarray(old, dtype=float)

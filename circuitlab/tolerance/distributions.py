@@ -88,12 +88,7 @@ class Distribution:
         return (1.0 - self.bound, 1.0 + self.bound)
 
     def reaches_nonpositive(self) -> bool:
-        """Whether the law's support reaches a factor ``value / nominal <= 0``.
-
-        True for bounded laws whose half-range is 100 % or more; False for
-        the Gaussian (unbounded: such draws are redrawn), the lognormal
-        (always positive) and custom samplers (redrawn too).
-        """
+        """Whether the law's support reaches ``value / nominal <= 0`` (bounded laws of 100 % or more)."""
         return False
 
     def fill_factors(self, rng: np.random.Generator, out: np.ndarray) -> None:
@@ -405,12 +400,12 @@ def make_distribution(name: str, tolerance: float | str, *, sigmas: float = 3.0)
     tolerance
         Half-width as a fraction or text (:func:`parse_tolerance`).
     sigmas
-        For the Gaussian kinds and the lognormal: the tolerance spans this many standard deviations.
+        The tolerance spans this many standard deviations (Gaussian kinds, lognormal).
 
-    Returns
-    -------
-    Distribution
-        :class:`Uniform`, :class:`Gaussian`, :class:`TruncatedGaussian` or :class:`LogNormal`.
+    Examples
+    --------
+    >>> make_distribution("uniform", "5%"), make_distribution("gauss", 0.01)
+    (Uniform(tolerance=0.05), Gaussian(tolerance=0.01, sigmas=3.0))
     """
     key = DISTRIBUTION_NAMES.get(str(name).strip().lower())
     if key is None:

@@ -124,20 +124,19 @@ def _excitation(system, source: str | None) -> np.ndarray:
 
 
 def characteristic_frequency(G: np.ndarray, C: np.ndarray) -> float:
-    """Geometric mean of the finite pole magnitudes (rad/s); 1 if there are none.
+    """Geometric mean of the pole magnitudes ``1/|mu|`` (rad/s), ``mu`` the eigenvalues of ``G^-1 C``.
 
-    Poles are ``-1/mu`` for the nonzero eigenvalues ``mu`` of ``G^-1 C``
-    (numpy only: no scipy import on the Monte Carlo path).
+    1.0 when ``G`` is singular or there are no poles; numpy only (no scipy on the Monte Carlo path).
 
     Parameters
     ----------
     G, C
         Nominal MNA conductance and capacitance matrices, ``(n, n)``.
 
-    Returns
-    -------
-    float
-        rad/s (1.0 when ``G`` is singular or the circuit has no poles).
+    Examples
+    --------
+    >>> round(characteristic_frequency(np.array([[1e-3]]), np.array([[1e-7]])))  # 1/RC of 1 kOhm, 100 nF
+    10000
     """
     try:
         mu = np.linalg.eigvals(np.linalg.solve(G, C))
@@ -178,21 +177,10 @@ def nominal_linearization(circuit: Any, *, node: str | None = None, reference: s
                           source: str | None = None) -> dict[str, dict[str, Any]] | None:
     """Small-signal values of the nonlinear elements at the nominal operating point (None if none).
 
-    The nonlinear elements are diodes and swing-limited (``limited``, TL074)
-    op-amps, as :attr:`~circuitlab.netlist.circuit.FlatCircuit.is_linear`
-    counts them.  The nominal circuit's DC operating point is solved once
-    (:func:`circuitlab.analysis.small_signal.linearize`) and every sample of the
-    batch uses these values: a diode's junction conductance and capacitance,
-    and a limited op-amp's effective ``a0`` and ``gbw`` (a saturated output has
-    a tiny small-signal gain, as ngspice's ``.ac`` finds it).  The operating
-    point is *not* solved per sample (that is
-    :func:`circuitlab.analysis.small_signal.linearize_batch`, one Newton solve
-    per sample, far too slow for a Monte Carlo batch), so a
-    :class:`~circuitlab.errors.NumericalWarning` names the elements linearized
-    once.  A limited op-amp whose nominal operating point is in its linear
-    region (output within its swing, input stage unsaturated) keeps its own
-    values instead (per sample, so tolerances on its parameters still apply):
-    its linearization equals them to within ``1e-6``.
+    Diodes and limited (TL074) op-amps are linearized once at the nominal DC operating point
+    (:func:`circuitlab.analysis.small_signal.linearize`), not per sample, and a
+    :class:`~circuitlab.errors.NumericalWarning` names them; a limited op-amp in its linear
+    region keeps its own per-sample values (its linearization equals them to ``1e-6``).
 
     Parameters
     ----------

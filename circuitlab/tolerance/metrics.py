@@ -89,23 +89,7 @@ class Metric:
 
     def with_circuit(self, circuit: Any, resolved: Any, *, method: str = "auto",
                      ideal_opamps: bool = False) -> "Metric":
-        """A copy holding what it needs besides the main evaluator (default: itself).
-
-        Called by :func:`~circuitlab.tolerance.montecarlo.monte_carlo` and the
-        worst-case analyses before :meth:`prepare`; :class:`F3db` with
-        ``level_reference="ideal_peak"`` builds its ideal-op-amp evaluator here.
-
-        Parameters
-        ----------
-        circuit
-            The circuit being analysed.
-        resolved
-            Its resolved tolerances (the columns of the factor arrays).
-        method
-            Evaluator method (``auto``, ``rational``, ``mna``).
-        ideal_opamps
-            Whether the main evaluator has ideal op-amps.
-        """
+        """A copy with what it needs besides the main evaluator (the ``circuit``, ``resolved`` tolerances, ``method``, ``ideal_opamps``): itself by default."""
         return self
 
     def evaluate(self, evaluator: Any, factors: np.ndarray) -> np.ndarray:

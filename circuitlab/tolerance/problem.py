@@ -73,6 +73,11 @@ def tolerance_entries(texts: Sequence[str], *, distribution: str = "gauss", sigm
         Entries as :func:`~circuitlab.tolerance.sampling.parse_tolerance_entry` reads them.
     distribution, sigmas
         Law and sigma span of entries that do not name their own.
+
+    Examples
+    --------
+    >>> [item.pattern for item in tolerance_entries(["R*=1%", "C1=5%"]).items]
+    ['R*', 'C1']
     """
     return ToleranceSet(tuple(item for text in texts
                               for item in parse_tolerance_entry(text, distribution=distribution, sigmas=sigmas)))
@@ -83,17 +88,13 @@ def merge_tolerances(design: Any, circuit: Any, extra: ToleranceSet) -> Toleranc
 
     Parameters
     ----------
-    design
-        A loaded design, or None (then ``extra`` alone).
-    circuit
-        The circuit ``extra`` is resolved against, to find the elements it covers.
-    extra
-        Tolerances given on top of the design's.
+    design, circuit, extra
+        A loaded design (or None: ``extra`` alone), the circuit ``extra`` is resolved against, the extra set.
 
-    Returns
-    -------
-    ToleranceSet
-        The design's tolerances of the elements ``extra`` does not match, then ``extra``.
+    Examples
+    --------
+    >>> [item.pattern for item in merge_tolerances(None, None, tolerance_entries(["R1=1%"])).items]
+    ['R1']
     """
     if design is None:
         return extra

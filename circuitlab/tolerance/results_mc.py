@@ -288,35 +288,22 @@ class MonteCarloResult:
 
     def plot(self, *, ax: Any = None, kind: str = "histogram", element: str | None = None, bins: int = 80,
              max_points: int = 20000, lower: float | None = None, upper: float | None = None) -> Any:
-        """Histogram of the metric, or a scatter plot of the metric against ``element``'s value.
+        """Histogram of the metric, or a scatter plot against ``element``'s value; a matplotlib Figure.
 
-        Both draw the specification limits (``lower``/``upper``, default the
-        run's :attr:`limits`) as dashed lines: the histogram is
-        :func:`circuitlab.figures.histogram_figure`, the scatter plot
-        :func:`circuitlab.figures.samples_scatter_figure` (the failing samples
-        in red, all of them up to ``max_points``; the passing ones thinned to
-        ``max_points``).
+        The histogram is :func:`circuitlab.figures.histogram_figure`, the scatter plot
+        :func:`circuitlab.figures.samples_scatter_figure` (failing samples in red); both draw
+        ``lower``/``upper`` (default :attr:`limits`) dashed.
 
         Parameters
         ----------
-        ax
-            Matplotlib axes (default a new figure).
-        kind
-            ``"histogram"`` or ``"scatter"``.
+        ax, kind
+            Axes (default a new figure); ``"histogram"`` or ``"scatter"``.
         element
-            Scatter: the element on the x axis (default the one the metric
-            correlates with most).
-        bins
-            Histogram bins.
-        max_points
-            Scatter: most points drawn per class (passing / failing).
+            Scatter: the element on the x axis (default the one the metric correlates with most).
+        bins, max_points
+            Histogram bins; scatter: most points drawn per class (passing / failing).
         lower, upper
             Limits to draw and judge by (default :attr:`limits`).
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure of ``ax`` or the new one.
         """
         from circuitlab.figures import histogram_figure, samples_scatter_figure
 

@@ -263,21 +263,8 @@ class WorstCaseResult(_Table):
         return ranges
 
     def verdicts(self, lower: float | None, upper: float | None, *, samples: Any = None) -> dict[str, Any]:
-        """Whether each of :meth:`ranges` stays within ``[lower, upper]``, as text, and the Monte Carlo yield.
-
-        Parameters
-        ----------
-        lower, upper
-            Limits (``None``: unbounded).
-        samples
-            The :class:`~circuitlab.tolerance.results_mc.MonteCarloResult` compared with, if any: adds its
-            ``yield`` (:meth:`~circuitlab.tolerance.results_yield.YieldResult.to_dict`).
-
-        Returns
-        -------
-        dict
-            ``lower``, ``upper``, then ``"within the limits ([low, high])"`` or ``"OUTSIDE the limits (...)"``
-            per analysis (JSON-safe).
+        """JSON-safe ``lower``, ``upper``, then per :meth:`ranges` entry ``"within the limits ([low, high])"``
+        or ``"OUTSIDE the limits (...)"``; with the Monte Carlo result ``samples``, its ``yield`` too.
         """
         def verdict(low: float, high: float) -> str:
             inside = (lower is None or low >= lower) and (upper is None or high <= upper)

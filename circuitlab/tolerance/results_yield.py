@@ -109,13 +109,7 @@ class YieldResult:
         return "\n".join(lines)
 
     def plot(self, *, ax: Any = None, bins: int = 80) -> Any:
-        """Histogram of the metric with the limits: :func:`circuitlab.figures.histogram_figure`.
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure of ``ax`` or the new one.
-        """
+        """Histogram of the metric with the limits (:func:`circuitlab.figures.histogram_figure`): a Figure."""
         from circuitlab.figures import histogram_figure
 
         if self.samples is None:

@@ -84,21 +84,17 @@ REFERENCE_TEMPERATURE = 25.0
 
 
 def block_generator(seed: int, block: int) -> np.random.Generator:
-    """The random generator of sample block ``block`` for ``seed``.
+    """PCG64 of ``SeedSequence(seed, spawn_key=(block,))``: each block its own stream, whatever the chunking.
 
     Parameters
     ----------
-    seed
-        Master seed of the run.
-    block
-        Index of the block of samples (a chunk of a Monte Carlo run); each
-        block has its own stream, so results do not depend on the chunking
-        across workers.
+    seed, block
+        Master seed of the run; index of the block of samples.
 
-    Returns
-    -------
-    numpy.random.Generator
-        PCG64 seeded with ``SeedSequence(seed, spawn_key=(block,))``.
+    Examples
+    --------
+    >>> block_generator(1, 0).random() == block_generator(1, 0).random() != block_generator(1, 1).random()
+    True
     """
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(block,))))
 
@@ -591,23 +587,19 @@ class ResolvedTolerances:
 
 # ----------------------------------------------------------- mapping input
 def parse_tolerance_option(text: str, *, distribution: str = "gauss", sigmas: float = 3.0) -> Tolerance:
-    """A CLI option ``NAME=PCT%`` (``R*=1%``, ``C1=5%``, ``X1.R2=0.1%``) as a :class:`Tolerance`.
-
-    (Correlated groups: :func:`parse_tolerance_entry`.)
+    """A CLI option ``NAME=PCT%`` (path, glob or ``.param``) as a :class:`Tolerance` (groups: :func:`parse_tolerance_entry`).
 
     Parameters
     ----------
     text
-        ``PATTERN=TOLERANCE``: an element path, glob or ``.param`` name, and a
-        tolerance as for :func:`circuitlab.tolerance.distributions.parse_tolerance`.
-    distribution
-        Distribution name (:func:`~circuitlab.tolerance.distributions.make_distribution`).
-    sigmas
-        Standard deviations spanned by a Gaussian tolerance.
+        ``PATTERN=TOLERANCE`` (:func:`circuitlab.tolerance.distributions.parse_tolerance`).
+    distribution, sigmas
+        As for :func:`~circuitlab.tolerance.distributions.make_distribution`.
 
-    Returns
-    -------
-    Tolerance
+    Examples
+    --------
+    >>> parse_tolerance_option("R*=1%")
+    Tolerance(pattern='R*', distribution=Gaussian(tolerance=0.01, sigmas=3.0))
     """
     name, separator, value = str(text).partition("=")
     if not separator or not name.strip() or not value.strip():

@@ -110,15 +110,8 @@ class SpecLimit:
     unit: str = ""
 
     def check_nominal(self, nominal_value: float) -> str | None:
-        """``None`` when ``nominal_value`` (the metric of the nominal circuit) equals :attr:`spec_nominal`.
-
-        Otherwise the reason the spec cannot be applied (the definitions differ).
-
-        Parameters
-        ----------
-        nominal_value
-            The Monte Carlo result's ``nominal_value``.
-        """
+        """``None`` when ``nominal_value`` (a run's nominal metric) equals :attr:`spec_nominal`,
+        else why the spec cannot be applied (the definitions differ)."""
         if self.spec_nominal is None or not math.isfinite(self.spec_nominal):
             return None
         scale = max(abs(self.spec_nominal), abs(nominal_value), 1e-300)
@@ -199,8 +192,8 @@ def resolve_limits(
 ) -> MetricLimits:
     """The limits of ``metric``: ``lower``/``upper`` when given, else the design's matching ``[spec]`` target.
 
-    A matching target (:func:`spec_for_metric`) replaces the metric and the op-amp level by its own
-    definition; after the run, :meth:`MetricLimits.checked` drops it when the nominals differ.
+    A matching target (:func:`spec_for_metric`) brings its own metric and op-amp level;
+    :meth:`MetricLimits.checked` drops it after the run when the nominals differ.
 
     Parameters
     ----------
@@ -208,10 +201,8 @@ def resolve_limits(
         A loaded design, or None (a plain netlist: no spec).
     metric
         The metric asked for.
-    lower, upper
-        Explicit limits; either one given overrides the spec.
-    use_spec
-        Look for a ``[spec]`` target at all (``circuitlab mc --no-spec``: False).
+    lower, upper, use_spec
+        Explicit limits (either one overrides the spec); False: no ``[spec]`` lookup (``--no-spec``).
     ideal_opamps, at, edge_given, band_given
         As for :func:`spec_for_metric`; ``at`` values may be SPICE text (``"0.2"``, ``"1k"``).
     """

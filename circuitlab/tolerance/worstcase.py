@@ -158,6 +158,16 @@ def sensitivities(
     Returns
     -------
     SensitivityResult
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> from circuitlab.tolerance.metrics import GainDb
+    >>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 100n\\n")
+    >>> at_fc = GainDb("out", frequency=1591.55)  # 1/(2 pi R C)
+    >>> result = sensitivities(rc, {"R1": "1%", "C1": "5%"}, at_fc)
+    >>> [round(float(s), 4) for s in result.normalized]  # d ln|H| / d ln x = -1/2 at the corner
+    [-0.5, -0.5]
     """
     problem = _setup(circuit, tolerances, metric, evaluator_method, ideal_opamps)
     return _sensitivities(problem, step=step, method=method, ideal_opamps=ideal_opamps)
@@ -278,6 +288,16 @@ def extreme_value_analysis(circuit: Any, tolerances: Any, metric: Metric, *, ste
     Returns
     -------
     ExtremeValueResult
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> from circuitlab.tolerance.metrics import GainDb
+    >>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 100n\\n")
+    >>> at_fc = GainDb("out", frequency=1591.55)  # 1/(2 pi R C)
+    >>> bounds = extreme_value_analysis(rc, {"R1": "1%", "C1": "5%"}, at_fc)
+    >>> round(bounds.low - bounds.nominal_value, 3)  # -(20/ln 10)/2 * (ln 1.01 + ln 1.05)
+    -0.255
     """
     problem = _setup(circuit, tolerances, metric, method, ideal_opamps)
     return _eva(_sensitivities(problem, step=step, method="numeric", ideal_opamps=ideal_opamps),
@@ -347,6 +367,16 @@ def corners(circuit: Any, tolerances: Any, metric: Metric, *, method: str = "aut
     Returns
     -------
     CornerResult
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> from circuitlab.tolerance.metrics import GainDb
+    >>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 100n\\n")
+    >>> at_fc = GainDb("out", frequency=1591.55)  # 1/(2 pi R C)
+    >>> box = corners(rc, {"R1": "1%", "C1": "5%"}, at_fc)
+    >>> box.count, box.low_corner  # 2^2 corners; the largest R C is the lowest gain
+    (4, {'R1': '+', 'C1': '+'})
     """
     target = choose(executor, client)
     problem = _setup(circuit, tolerances, metric, method, ideal_opamps)
@@ -403,6 +433,16 @@ def worst_case(
     Returns
     -------
     WorstCaseResult
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> from circuitlab.tolerance.metrics import GainDb
+    >>> rc = Circuit.from_spice("rc\\nV1 in 0 ac 1\\nR1 in out 1k\\nC1 out 0 100n\\n")
+    >>> at_fc = GainDb("out", frequency=1591.55)  # 1/(2 pi R C)
+    >>> result = worst_case(rc, {"R1": "1%", "C1": "5%"}, at_fc)
+    >>> round(result.corners.low, 3), round(result.eva.low, 3)
+    (-3.273, -3.265)
     """
     target = choose(executor, client)
     problem = _setup(circuit, tolerances, metric, method, ideal_opamps)

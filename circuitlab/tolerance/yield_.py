@@ -34,10 +34,10 @@ def wilson_interval(passed: int, n: int, confidence: float = 0.95) -> tuple[floa
     confidence
         Two-sided confidence level in (0, 1).
 
-    Returns
-    -------
-    tuple of float
-        ``(low, high)``, clipped to [0, 1].
+    Examples
+    --------
+    >>> [round(bound, 4) for bound in wilson_interval(95, 100)]  # (low, high), clipped to [0, 1]
+    [0.8882, 0.9785]
     """
     if n <= 0:
         return (float("nan"), float("nan"))
