@@ -125,13 +125,9 @@ class StageGain:
 
     @property
     def closed_loop_bandwidth(self) -> float:
-        """Highest frequency where the open-loop gain falls to the noise gain curve (Hz), ``nan`` if none.
+        """Highest frequency where the open-loop gain meets the noise gain (Hz, ``nan`` if none), as in :func:`gbw_figure`.
 
-        This is where the two curves of :func:`gbw_figure` meet.  The ``gbw``
-        check (and the report's table) uses GBW / (largest noise gain over the
-        band of interest) instead; the two agree for a flat noise gain (a
-        non-inverting stage) and differ where the noise gain falls above the
-        band (a Sallen-Key stage: 2.38 in band, 1 at MHz, so 1.26 MHz vs 3 MHz).
+        The ``gbw`` check uses GBW / (largest in-band noise gain) instead: equal for a flat noise gain.
         """
         open_loop = np.abs(open_loop_gain(self.frequency, self.a0, self.gbw))
         difference = 20 * np.log10(open_loop) - 20 * np.log10(np.abs(self.noise_gain))
@@ -152,14 +148,16 @@ def new_figure(*, rows: int = 1, columns: int = 1, size: tuple[float, float] = (
 
     Parameters
     ----------
-    rows, columns
-        Grid of axes.
-    size
-        Figure size in inches ``(width, height)``.
-    sharex
-        Share the x axis between the axes.
-    height_ratios
-        Relative heights of the rows (default equal).
+    rows, columns, size
+        Grid of axes; figure size in inches ``(width, height)``.
+    sharex, height_ratios
+        Share the x axis between the axes; relative heights of the rows (default equal).
+
+    Examples
+    --------
+    >>> figure, (top, bottom) = new_figure(rows=2, sharex=True)
+    >>> len(figure.axes), figure.get_size_inches().tolist()
+    (2, [7.5, 4.5])
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -239,14 +237,8 @@ def save_figure(figure: Any, path: str | Path, *, dpi: int = 110, inputs: Sequen
 
     Parameters
     ----------
-    figure
-        A matplotlib figure.
-    path
-        Destination file ending in ``.png`` or ``.svg``; its folder must exist.
-    dpi
-        Resolution, as for :func:`figure_bytes`.
-    inputs
-        Input files of the run, never overwritten.
+    figure, path, dpi, inputs
+        The figure; a ``.png``/``.svg`` file in an existing folder; :func:`figure_bytes`'s dpi; files never overwritten.
     """
     from circuitlab.io.files import atomic_write_bytes
 
@@ -714,16 +706,12 @@ def curve_family_figure(
     ax: Any = None,
     size: tuple[float, float] = (7.5, 4.8),
 ) -> Any:
-    """A family of curves ``curves[k](x)`` with optional shaded x-bands ``(low, high, label)``.
+    """A family of curves ``curves[k](x)`` with optional shaded x-bands ``(low, high, label)``; the Figure.
 
     Parameters
     ----------
-    x
-        Abscissa, shape ``(n,)``.
-    curves
-        Ordinates, shape ``(len(labels), n)``.
-    labels
-        Legend label of each curve.
+    x, curves, labels
+        Abscissa ``(n,)``, ordinates ``(len(labels), n)`` and the legend label of each curve.
     xlabel, ylabel, title
         Axis labels and title (no title when empty).
     highlight
@@ -732,15 +720,8 @@ def curve_family_figure(
         ``(low, high, label)`` x-ranges shaded behind the curves.
     xscale
         ``"linear"`` or ``"log"``.
-    ax
-        Axes to draw into (default a new figure).
-    size
-        Size in inches of a new figure.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The figure of ``ax`` or the new one.
+    ax, size
+        Axes to draw into (default a new figure of ``size`` inches).
     """
     x = np.asarray(x, dtype=float)
     curves = np.atleast_2d(np.asarray(curves, dtype=float))
@@ -1048,22 +1029,16 @@ def noise_density_figure(
 
     Parameters
     ----------
-    frequency
-        Frequencies in Hz, shape ``(n,)``.
-    total
-        The total density, shape ``(n,)``.
+    frequency, total
+        Frequencies in Hz and the total density, shape ``(n,)``.
     contributions
         Label -> density of one source, each shape ``(n,)`` (drawn in order).
-    unit
-        Unit of the densities for the y label.
-    title
-        Axes title (none when empty).
+    unit, title
+        Unit of the densities for the y label; axes title (none when empty).
     band
         ``(low, high)`` in Hz shaded behind the curves (the band of interest).
-    ax
-        Axes to draw into (default a new figure).
-    size
-        Size in inches of a new figure.
+    ax, size
+        Axes to draw into (default a new figure of ``size`` inches).
     """
     frequency = np.asarray(frequency, dtype=float)
     if ax is None:
@@ -1172,19 +1147,18 @@ def range_bars_figure(
         Ends of each bar, same length as ``labels``; a non-finite end draws no bar.
     xlabel, title
         Axis label and title.
-    reference
-        A value drawn as a black line (the nominal metric, zero).
-    limits
-        ``(lower, upper)`` drawn dashed (either may be ``None``).
-    ax
-        Axes to draw into (default a new figure).
-    size
-        Size in inches of a new figure.
+    reference, limits
+        A value drawn as a black line (the nominal, zero); ``(lower, upper)`` drawn dashed (either may be None).
+    ax, size
+        Axes to draw into (default a new figure of ``size`` inches).
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The figure of ``ax`` or the new one.
+    Examples
+    --------
+    >>> figure = range_bars_figure(["R1", "C1"], [-0.2, -0.1], [0.3, 0.1], reference=0.0)
+    >>> {label.get_text(): float(label.get_position()[1]) for label in figure.axes[0].get_yticklabels()}  # R1 on top
+    {'R1': 1.0, 'C1': 0.0}
+    >>> [round(float(bar.get_width()), 3) for bar in figure.axes[0].patches]  # high - low
+    [0.5, 0.2]
     """
     low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
     if not (len(labels) == low.size == high.size):

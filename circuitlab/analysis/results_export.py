@@ -110,17 +110,13 @@ def write_csv(text: str, path: str | os.PathLike[str] | None,
 
     Parameters
     ----------
-    text
-        The file's content.
-    path
-        Where to write it; None writes nothing.
-    inputs
-        Files the result was read from, which ``path`` must not be.
+    text, path, inputs
+        The content; where to write it (None: nowhere); the files read, which ``path`` must not be.
 
-    Returns
-    -------
-    str
-        ``text``.
+    Examples
+    --------
+    >>> write_csv("f,v\\n1,0.5\\n", None)  # no path: the text alone
+    'f,v\\n1,0.5\\n'
     """
     if path is not None:
         from circuitlab.io.files import atomic_write_text
@@ -130,23 +126,12 @@ def write_csv(text: str, path: str | os.PathLike[str] | None,
 
 
 def dataframe(columns: Mapping[str, Any]) -> Any:
-    """A :class:`pandas.DataFrame` of ``columns``; a one-line error when pandas is not installed.
+    """A :class:`pandas.DataFrame` of ``columns`` (name -> array-like), else a one-line error naming pandas.
 
     Parameters
     ----------
     columns
-        Column name -> array-like, in column order.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One column per entry.
-
-    Raises
-    ------
-    AnalysisError
-        When pandas is not installed.
-    """
+        Column name -> array-like, in column order."""
     try:
         import pandas
     except ImportError:
