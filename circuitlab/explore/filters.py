@@ -6,20 +6,17 @@ RC high-pass and unity-gain equal-C Sallen-Key high-pass; see
 
 from __future__ import annotations
 
-import csv
-import io
 import itertools
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from circuitlab.explore._common import _check_range, _check_series
+from circuitlab.explore.results_filters import FilterCandidate, FilterExploration
 from circuitlab.errors import AnalysisError
-from circuitlab.values import format_engineering, series_values
+from circuitlab.values import series_values
 
 __all__ = [
     "FilterCandidate",
@@ -100,150 +97,6 @@ def sallen_key_highpass(r2: Any, r3: Any, c2: Any, c3: Any | None = None) -> dic
         "f0": 1.0 / (2.0 * np.pi * np.sqrt(product)),
         "zeta": 0.5 * (c2 + c3) * np.sqrt(r2 / (r3 * c2 * c3)),
     }
-
-
-@dataclass(frozen=True)
-class FilterCandidate:
-    """One choice of component values for a filter stage.
-
-    Attributes
-    ----------
-    rank
-        1 = smallest error.
-    values
-        Component name -> value (Ω or F).
-    achieved
-        Quantity (``"fc"``, ``"f0"``, ``"zeta"``) -> value.
-    errors
-        Quantity -> relative error ``achieved/target − 1``.
-    error
-        ``sqrt(Σ errors²)``, the ranking key.
-    sensitivities
-        Quantity -> {component -> ``∂ln q/∂ln x``}.
-    worst_case
-        Quantity -> (min, max) over all corners of the tolerances.
-    sigma
-        Quantity -> relative 1-σ spread from the sensitivities with
-        uniformly distributed values (``tol/√3``).
-    """
-
-    rank: int
-    values: Mapping[str, float]
-    achieved: Mapping[str, float]
-    errors: Mapping[str, float]
-    error: float
-    sensitivities: Mapping[str, Mapping[str, float]]
-    worst_case: Mapping[str, tuple[float, float]]
-    sigma: Mapping[str, float]
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-Python form (JSON-ready)."""
-        return {
-            "rank": self.rank,
-            "values": dict(self.values),
-            "achieved": dict(self.achieved),
-            "errors": dict(self.errors),
-            "error": self.error,
-            "sensitivities": {q: dict(s) for q, s in self.sensitivities.items()},
-            "worst_case": {q: list(v) for q, v in self.worst_case.items()},
-            "sigma_relative": dict(self.sigma),
-        }
-
-
-@dataclass(frozen=True)
-class FilterExploration:
-    """Result of :func:`explore_highpass_rc` / :func:`explore_sallen_key`.
-
-    Attributes
-    ----------
-    kind
-        ``"highpass-rc"`` or ``"sallen-key-highpass"``.
-    targets
-        Quantity -> target value.
-    series
-        Resistor series and capacitor series (``{"R": "E24", "C": "E12"}``;
-        ``C`` is ``"fixed"`` when the capacitor was given).
-    tolerances
-        Component name -> relative tolerance used for the spread.
-    candidates
-        The best choices, smallest error first.
-    searched
-        Number of value combinations evaluated.
-    """
-
-    kind: str
-    targets: Mapping[str, float]
-    series: Mapping[str, str]
-    tolerances: Mapping[str, float]
-    candidates: tuple[FilterCandidate, ...]
-    searched: int
-
-    @property
-    def best(self) -> FilterCandidate:
-        """The top-ranked candidate."""
-        return self.candidates[0]
-
-    def find(self, **values: float) -> FilterCandidate | None:
-        """The candidate with these component values (rel. tol. 1e-6), or ``None``."""
-        for item in self.candidates:
-            if all(abs(item.values[k] - v) <= 1e-6 * abs(v) for k, v in values.items()):
-                return item
-        return None
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary."""
-        return {
-            "kind": self.kind,
-            "targets": dict(self.targets),
-            "series": dict(self.series),
-            "tolerances": dict(self.tolerances),
-            "searched": self.searched,
-            "candidates": [c.to_dict() for c in self.candidates],
-        }
-
-    def to_csv(self, path: str | Path | None = None) -> str:
-        """One row per candidate; written atomically when ``path`` is given."""
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        names = list(self.candidates[0].values) if self.candidates else []
-        quantities = list(self.targets)
-        writer.writerow(["rank", *names, *quantities, *(f"error_{q}" for q in quantities), "error",
-                         *(f"wc_min_{q}" for q in quantities), *(f"wc_max_{q}" for q in quantities)])
-        for c in self.candidates:
-            writer.writerow([c.rank, *(f"{c.values[n]:.6g}" for n in names),
-                             *(f"{c.achieved[q]:.6g}" for q in quantities),
-                             *(f"{c.errors[q]:.6g}" for q in quantities), f"{c.error:.6g}",
-                             *(f"{c.worst_case[q][0]:.6g}" for q in quantities),
-                             *(f"{c.worst_case[q][1]:.6g}" for q in quantities)])
-        text = buffer.getvalue()
-        if path is not None:
-            from circuitlab.io.files import atomic_write_text
-
-            atomic_write_text(path, text)
-        return text
-
-    def table(self) -> str:
-        """Fixed-width text table of the candidates."""
-        quantities = list(self.targets)
-        names = list(self.candidates[0].values) if self.candidates else []
-        units = {"fc": "Hz", "f0": "Hz", "zeta": ""}
-        head = " ".join(f"{n:>8}" for n in names)
-        qhead = " ".join(f"{q:>10} {'err':>7}" for q in quantities)
-        whead = " ".join(f"{q + ' worst case':>23}" for q in quantities)
-        lines = [f"{'rank':>4} {head} {qhead} {whead}"]
-        for c in self.candidates:
-            vals = " ".join(f"{format_engineering(c.values[n], digits=3):>8}" for n in names)
-            qs = " ".join(f"{format_engineering(c.achieved[q], units[q], digits=4):>10} {c.errors[q] * 100:>+6.2f}%"
-                          for q in quantities)
-            wc = " ".join(f"{format_engineering(c.worst_case[q][0], digits=4):>10} .. "
-                          f"{format_engineering(c.worst_case[q][1], units[q], digits=4):<10}" for q in quantities)
-            lines.append(f"{c.rank:>4} {vals} {qs} {wc}")
-        if self.candidates:
-            best = self.candidates[0]
-            for q in quantities:
-                sens = ", ".join(f"S({n}) = {s:+.3g}" for n, s in best.sensitivities[q].items())
-                lines.append(f"sensitivities of {q} (rank 1): {sens}")
-        return "\n".join(lines)
 
 
 def _parse_tolerances(tolerances: Mapping[str, float] | None, names: Sequence[str],

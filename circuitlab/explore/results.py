@@ -1,7 +1,8 @@
 """Results of the design search: the targets as searched, each candidate, the exploration.
 
 :class:`DesignExploration` holds the ranked candidates, the Pareto front and the figure of
-merit's weights; it prints a table, exports JSON and CSV, and plots the front
+merit's weights; it prints a table, exports like every result (``to_dict`` JSON-safe,
+``to_csv`` exact and atomic, ``to_dataframe``) and plots the front
 (:func:`circuitlab.explore.plots.pareto_figure`).
 """
 
@@ -13,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.explore.space import SearchSpace
 
 __all__ = ["DEFAULT_WEIGHTS", "SearchTarget", "DesignCandidate", "DesignExploration"]
@@ -105,12 +107,12 @@ class DesignCandidate:
     pareto: bool = False
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form."""
-        return {"rank": self.rank, "values": dict(self.values), "achieved": dict(self.achieved),
-                "worst_case": {k: list(v) for k, v in self.worst_case.items()},
-                "sensitivity": dict(self.sensitivity), "yield": self.yield_fraction,
-                "target_yields": dict(self.target_yields), "terms": dict(self.terms), "fom": self.fom,
-                "pareto": self.pareto}
+        """JSON-safe form (non-finite numbers as None)."""
+        return json_safe({"rank": self.rank, "values": dict(self.values), "achieved": dict(self.achieved),
+                          "worst_case": {k: list(v) for k, v in self.worst_case.items()},
+                          "sensitivity": dict(self.sensitivity), "yield": self.yield_fraction,
+                          "target_yields": dict(self.target_yields), "terms": dict(self.terms), "fom": self.fom,
+                          "pareto": self.pareto})
 
 
 @dataclass(frozen=True)
@@ -187,8 +189,8 @@ class DesignExploration:
                 f"{w['uncommon']:g}*uncommon (smaller is better)")
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary."""
-        return {
+        """JSON-safe summary (non-finite numbers as None)."""
+        return json_safe({
             "design": self.design, "searched": self.searched, "mc_samples": self.mc_samples, "seed": self.seed,
             "shortlisted": self.shortlisted, "elapsed_s": self.elapsed, "cross_check": self.cross_check,
             "space": [{"parts": list(v.parts), "series": v.series, "range": list(v.value_range),
@@ -199,31 +201,31 @@ class DesignExploration:
             "skipped": list(self.skipped), "notes": list(self.notes), "weights": dict(self.weights), "figure_of_merit": self.definition(),
             "candidates": [c.to_dict() for c in self.candidates],
             "pareto": [c.to_dict() for c in self.pareto],
-        }
+        })
 
-    def to_csv(self, path: Any = None, *, inputs: Sequence[Any] = ()) -> str:
-        """One row per candidate then per Pareto point; written atomically when ``path`` is given."""
-        import csv
-        import io
-
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
+    def _columns(self) -> dict[str, Any]:
         parts = [p for v in self.space.variables for p in v.parts]
         names = [t.name for t in self.targets]
-        terms = list(DEFAULT_WEIGHTS)
-        writer.writerow(["set", "rank", *parts, *names, "yield", *terms, "fom", "pareto"])
-        for label, items in (("ranked", self.candidates), ("pareto", self.pareto)):
-            for c in items:
-                writer.writerow([label, c.rank, *(f"{c.values[p]:.6g}" for p in parts),
-                                 *(f"{c.achieved[n]:.6g}" for n in names),
-                                 "" if c.yield_fraction is None else f"{c.yield_fraction:.6g}",
-                                 *(f"{c.terms[t]:.6g}" for t in terms), f"{c.fom:.6g}", int(c.pareto)])
-        text = buffer.getvalue()
-        if path is not None:
-            from circuitlab.io.files import atomic_write_text
+        rows = [(label, c) for label, items in (("ranked", self.candidates), ("pareto", self.pareto)) for c in items]
+        columns: dict[str, Any] = {"set": [label for label, _ in rows], "rank": [c.rank for _, c in rows]}
+        columns.update({p: [c.values[p] for _, c in rows] for p in parts})
+        columns.update({n: [c.achieved[n] for _, c in rows] for n in names})
+        columns["yield"] = [c.yield_fraction for _, c in rows]
+        # "term_": the yield term (1 - yield) would otherwise repeat the yield column's name
+        columns.update({f"term_{t}": [c.terms[t] for _, c in rows] for t in DEFAULT_WEIGHTS})
+        columns.update({"fom": [c.fom for _, c in rows], "pareto": [int(c.pareto) for _, c in rows]})
+        return columns
 
-            atomic_write_text(path, text, inputs=inputs)
-        return text
+    def to_csv(self, path: Any = None, *, inputs: Sequence[Any] = ()) -> str:
+        """``set,rank,<parts>,<targets>,yield,term_<term>...,fom,pareto`` per candidate then Pareto point (exact numbers).
+
+        Written atomically when ``path`` is given, never onto ``inputs``.
+        """
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def table(self, count: int | None = None, *, pareto: bool = False) -> str:
         """Fixed-width table of the candidates (or of the Pareto front), each term shown."""

@@ -5,8 +5,6 @@ The figures of merit are described in :mod:`circuitlab.explore`.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -15,6 +13,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.explore._common import _check_range, _check_series
 from circuitlab.errors import AnalysisError
 from circuitlab.values import format_engineering, series_values
@@ -248,8 +247,8 @@ class RwCandidate:
         return self.adc_excess <= 0.0
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain-Python form (JSON-ready)."""
-        return {
+        """JSON-safe form (non-finite numbers as None)."""
+        return json_safe({
             "rw_ohm": self.rw,
             "rank": self.rank,
             "fom": self.fom,
@@ -261,7 +260,7 @@ class RwCandidate:
             "vout_range_v": list(self.vout_range),
             "adc_excess_v": self.adc_excess,
             "within_adc": self.within_adc,
-        }
+        })
 
 
 @dataclass(frozen=True)
@@ -345,9 +344,9 @@ class RwExploration:
         return self._law.vout(force, rw)
 
     def to_dict(self, *, top: int | None = None) -> dict[str, Any]:
-        """JSON-ready summary (``top`` candidates, default all)."""
+        """JSON-safe summary (``top`` candidates, default all; non-finite numbers as None)."""
         chosen = self.candidates if top is None else self.candidates[:top]
-        return {
+        return json_safe({
             "series": self.series,
             "figure_of_merit": self.figure_of_merit,
             "definition": self.definition,
@@ -360,38 +359,38 @@ class RwExploration:
             "outside_adc": sum(not c.within_adc for c in self.candidates),
             "reference_values_ohm": list(self.reference_values),
             "candidates": [c.to_dict() for c in chosen],
-        }
+        })
 
-    def to_csv(self, path: str | Path | None = None) -> str:
-        """One row per candidate, best first; written atomically when ``path`` is given."""
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        band_names = [f"span_{lo:g}_{hi:g}N_v" for lo, hi in self.bands]
-        sub_names = [f"span_{lo:g}_{hi:g}N_v" for lo, hi in self.subranges]
-        writer.writerow(["rank", "rw_ohm", "fom", *band_names, "sens_low_v_per_n", *sub_names,
-                         "worst_resolution_n", "worst_resolution_force_n"])
-        for c in self.candidates:
-            writer.writerow([c.rank, f"{c.rw:.6g}", f"{c.fom:.6g}", *(f"{x:.6g}" for x in c.band_spans),
-                             f"{c.low_force_sensitivity:.6g}", *(f"{x:.6g}" for x in c.subrange_spans),
-                             f"{c.worst_resolution:.6g}", f"{c.worst_resolution_force:.6g}"])
-        text = buffer.getvalue()
-        if path is not None:
-            from circuitlab.io.files import atomic_write_text
+    def _columns(self) -> dict[str, Any]:
+        items = self.candidates
+        columns: dict[str, Any] = {"rank": [c.rank for c in items], "rw_ohm": [c.rw for c in items],
+                                   "fom": [c.fom for c in items]}
+        columns.update({f"span_{lo:g}_{hi:g}N_v": [c.band_spans[j] for c in items]
+                        for j, (lo, hi) in enumerate(self.bands)})
+        columns["sens_low_v_per_n"] = [c.low_force_sensitivity for c in items]
+        columns.update({f"span_{lo:g}_{hi:g}N_v": [c.subrange_spans[j] for c in items]
+                        for j, (lo, hi) in enumerate(self.subranges)})
+        columns.update({"worst_resolution_n": [c.worst_resolution for c in items],
+                        "worst_resolution_force_n": [c.worst_resolution_force for c in items]})
+        return columns
 
-            atomic_write_text(path, text)
-        return text
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """One row per candidate, best first (numbers exact); atomic when ``path`` is given, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def plot(self, ax: Any = None, *, rw: Sequence[float] | None = None, highlight: Sequence[float] = ()) -> Any:
-        """``Vout(F)`` for several ``Rw`` (like thesis Fig. 2.10); returns the axes.
+        """``Vout(F)`` for several ``Rw`` (like thesis Fig. 2.10): :func:`circuitlab.figures.rw_family_figure`'s Figure.
 
-        ``rw`` selects the curves (default :meth:`plot_values`); ``highlight``
-        are drawn thicker.
+        ``rw`` selects the curves (default :meth:`plot_values`); ``highlight`` are drawn thicker.
         """
         from circuitlab.figures import rw_family_figure
 
         chosen = list(rw) if rw is not None else list(self.plot_values())
-        figure = rw_family_figure(self, rw=chosen, highlight=tuple(highlight) or (self.best.rw,), ax=ax)
-        return ax if ax is not None else figure.axes[0]
+        return rw_family_figure(self, rw=chosen, highlight=tuple(highlight) or (self.best.rw,), ax=ax)
 
     def plot_values(self) -> tuple[float, ...]:
         """Resistances drawn by default: the best, the series values nearest a third and three
