@@ -217,10 +217,7 @@ class DesignExploration:
         return columns
 
     def to_csv(self, path: Any = None, *, inputs: Sequence[Any] = ()) -> str:
-        """``set,rank,<parts>,<targets>,yield,term_<term>...,fom,pareto`` per candidate then Pareto point (exact numbers).
-
-        Written atomically when ``path`` is given, never onto ``inputs``.
-        """
+        """``set,rank,<parts>,<targets>,yield,term_<term>...,fom,pareto`` rows, exact; atomic, never onto ``inputs``."""
         return write_csv(exact_csv_text(self._columns()), path, inputs)
 
     def to_dataframe(self) -> Any:

@@ -403,11 +403,8 @@ class RwExploration:
         return tuple(sorted(values))
 
     def fom_text(self, candidate: Any) -> str:
-        """A candidate's figure of merit as the table shows it: the span in V, or the resolution in mN.
-
-        The stored :attr:`RwCandidate.fom` of ``resolution`` is the negated force step per LSB, so that
-        a larger FOM is better for both figures of merit.
-        """
+        """A candidate's figure of merit as the table shows it: the span in V, or the resolution in mN."""
+        # a resolution's stored fom is the negated force step per LSB: larger is better for both
         if self.figure_of_merit == "span":
             return f"{candidate.fom:.4g} V"
         return f"{-candidate.fom * 1e3:.3g} mN"
