@@ -22,6 +22,7 @@ Figures
   response to a burst), with optional sample instants.
 * :func:`noise_density_figure` — a noise density and its largest contributors
   on log-log axes, optionally with the band of interest shaded.
+* :func:`decisions_figure` — 0/1 decisions (slip groups and the final one) as stacked steps.
 * :func:`range_bars_figure` — one horizontal bar per row from its low to its high value
   (sensitivities, worst-case contributions and ranges, yields per channel).
 """
@@ -59,6 +60,7 @@ __all__ = [
     "transient_figure",
     "noise_density_figure",
     "range_bars_figure",
+    "decisions_figure",
 ]
 
 _MINUS_3DB = -HALF_POWER_DB  # -3.0103 dB (circuitlab.halfpower)
@@ -1180,4 +1182,34 @@ def range_bars_figure(
     if title is not None:
         ax.set_title(title)
     ax.grid(True, axis="x", alpha=0.3)
+    return figure
+
+
+def decisions_figure(time: Any, rows: Any, labels: Sequence[str], *, final: Any = None, title: str = "",
+                     ax: Any = None, size: tuple[float, float] = (7.5, 3.5)) -> Any:
+    """0/1 decisions against time as stacked steps: ``rows`` above, ``final`` (black) at the bottom.
+
+    Parameters
+    ----------
+    time, rows, labels
+        Sample times (s) ``(n,)``, decisions ``(k, n)`` and their legend labels.
+    final, title
+        The final decision ``(n,)`` (None: none), drawn as "slip"; axes title.
+    ax, size
+        Axes to draw into (default a new figure of ``size`` inches).
+    """
+    if ax is None:
+        figure, ax = new_figure(size=size)
+    else:
+        figure = ax.figure
+    time = np.asarray(time, dtype=float)
+    for index, (row, label) in enumerate(zip(np.atleast_2d(rows), labels)):
+        ax.step(time, np.asarray(row, dtype=float) * 0.8 + 1.2 * (index + 1), where="post", label=label)
+    if final is not None:
+        ax.step(time, np.asarray(final, dtype=float) * 0.8, where="post", color="black", label="slip")
+    ax.set_xlabel("time (s)")
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title)
+    ax.legend(loc="upper right", fontsize="small")
     return figure

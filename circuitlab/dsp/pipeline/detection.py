@@ -91,32 +91,14 @@ class SlipDetection:
             envelope=join("envelope"),
         )
 
-    def to_csv_text(
-        self,
-        *,
-        time: np.ndarray | None = None,
-        per_channel: bool = False,
-        channel_names: Sequence[str] | None = None,
-    ) -> str:
-        """CSV text with header ``time_s,slip`` (plus ``slip_<channel>`` columns).
-
-        Parameters
-        ----------
-        time
-            Sample times (defaults to :meth:`time`).  Written with full
-            precision (``repr``).
-        per_channel
-            Add one 0/1 column per channel, named ``slip_<name>``.
-        channel_names
-            Channel names (default ``ch1, ch2, ...``).
-        """
+    def _columns(self, time: np.ndarray | None, per_channel: bool,
+                 channel_names: Sequence[str] | None) -> dict[str, np.ndarray]:
         times = self.time() if time is None else np.asarray(time, dtype=float)
         if times.shape != (self.n_samples,):
             raise CircuitlabError(
                 f"time has {times.shape} values for {self.n_samples} decision samples"
             )
-        header = ["time_s", "slip"]
-        columns = [self.decision.astype(np.int8)]
+        columns = {"time_s": times, "slip": self.decision.astype(np.int8)}
         if per_channel:
             n_channels = self.channel_decisions.shape[0]
             names = list(channel_names) if channel_names is not None else [
@@ -124,53 +106,62 @@ class SlipDetection:
             ]
             if len(names) != n_channels:
                 raise CircuitlabError(f"{len(names)} channel names for {n_channels} channels")
-            header += [f"slip_{name}" for name in names]
-            columns += list(self.channel_decisions.astype(np.int8))
-        digits = np.stack(columns, axis=1).astype("U1") if columns else None
-        rows = [",".join(header)]
-        flags = [",".join(row) for row in digits]  # type: ignore[union-attr]
-        rows += [f"{float(t)!r},{f}" for t, f in zip(times.tolist(), flags)]
+            columns.update({f"slip_{name}": row.astype(np.int8) for name, row in zip(names, self.channel_decisions)})
+        return columns
+
+    def to_csv_text(
+        self,
+        *,
+        time: np.ndarray | None = None,
+        per_channel: bool = False,
+        channel_names: Sequence[str] | None = None,
+    ) -> str:
+        """CSV ``time_s,slip[,slip_<channel>...]``: ``time`` (default :meth:`time`) in full precision (``repr``),
+        0/1 decisions; ``per_channel`` adds a column per channel named by ``channel_names`` (``ch1, ...``)."""
+        columns = self._columns(time, per_channel, channel_names)
+        times = columns.pop("time_s")
+        digits = np.stack(list(columns.values()), axis=1).astype("U1")
+        rows = [",".join(["time_s", *columns])]
+        rows += [f"{float(t)!r},{','.join(flags)}" for t, flags in zip(times.tolist(), digits)]
         return "\n".join(rows) + "\n"
 
     def to_csv(
         self,
-        path: str | os.PathLike[str],
+        path: str | os.PathLike[str] | None = None,
         *,
         time: np.ndarray | None = None,
         per_channel: bool = False,
         channel_names: Sequence[str] | None = None,
         inputs: Iterable[str | os.PathLike[str]] = (),
-    ) -> None:
-        """Write :meth:`to_csv_text` atomically to ``path`` (never onto ``inputs``)."""
-        from circuitlab.io.files import atomic_write_text
+    ) -> str:
+        """:meth:`to_csv_text`, written atomically to ``path`` when given (never onto ``inputs``)."""
+        from circuitlab.analysis.results_export import write_csv
 
-        atomic_write_text(
-            path,
-            self.to_csv_text(time=time, per_channel=per_channel, channel_names=channel_names),
-            inputs=inputs,
-        )
+        text = self.to_csv_text(time=time, per_channel=per_channel, channel_names=channel_names)
+        return write_csv(text, path, inputs)
+
+    def to_dataframe(self, *, time: np.ndarray | None = None, per_channel: bool = False,
+                     channel_names: Sequence[str] | None = None) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        from circuitlab.analysis.results_export import dataframe
+
+        return dataframe(self._columns(time, per_channel, channel_names))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe: configuration name, ``fs_hz``, ``start_index``, group names and the 0/1 decisions."""
+        from circuitlab.analysis.results_export import json_safe
+
+        return json_safe({"config": self.config.name, "fs_hz": self.fs, "start_index": self.start_index,
+                          "n_samples": self.n_samples, "group_names": list(self.group_names),
+                          "decision": self.decision.astype(int), "group_decisions": self.group_decisions.astype(int),
+                          "channel_decisions": self.channel_decisions.astype(int)})
 
     def plot(self, ax: Any = None, *, t0: float = 0.0) -> Any:
-        """Plot the group decisions and the final decision against time.
+        """Group decisions and the final one against time (``t0``: time of sample 0, s); a Figure.
 
-        Parameters
-        ----------
-        ax
-            Matplotlib axes (a new figure if None).
-        t0
-            Time of sample 0 in seconds.
+        :func:`circuitlab.figures.decisions_figure` into ``ax`` (default a new figure).
         """
-        if ax is None:
-            import matplotlib.pyplot as plt
+        from circuitlab.figures import decisions_figure
 
-            _, ax = plt.subplots()
-        t = self.time(t0)
-        n_groups = self.group_decisions.shape[0]
-        for g in range(n_groups):
-            ax.step(t, self.group_decisions[g] * 0.8 + 1.2 * (g + 1), where="post",
-                    label=self.group_names[g])
-        ax.step(t, self.decision * 0.8, where="post", color="black", label="slip")
-        ax.set_xlabel("time (s)")
-        ax.set_yticks([])
-        ax.set_title(f"slip decisions ({self.config.name})")
-        return ax
+        return decisions_figure(self.time(t0), self.group_decisions, self.group_names, final=self.decision,
+                                title=f"slip decisions ({self.config.name})", ax=ax)
