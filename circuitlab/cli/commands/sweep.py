@@ -40,66 +40,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    import numpy as np
-
     from circuitlab.analysis.sweep import SweepAxis, ac_family, dc_family
-    from circuitlab.budgets import require
+    from circuitlab.design.sweeps import sweep_problem
     from circuitlab.errors import CircuitlabError
+    from circuitlab.io.files import check_output
 
     if args.plot:
         _plot_format(args.plot)  # refuse a bad suffix before computing
     if args.points < 1:
         raise CircuitlabError(f"--points must be >= 1 (got {args.points})")
     axes = [SweepAxis.parse(text) for text in args.param]
-    from circuitlab.io.files import check_output
-
-    target = Path(args.design)
-    inputs: tuple[Path, ...] = ()
-    folders: list[Path] = []
-    if target.is_dir() or target.suffix.lower() == ".toml":
-        from circuitlab.design import load_design
-
-        design = load_design(target)
-        inputs = design.input_files
-        folders = [design.folder]
-        circuit = design.linear_circuit()
-        node = args.node or design.io.output
-        analysis = args.analysis or design.io.analysis
-        source = design.io.input
-        dc_param, dc_range = design.io.dc_param, design.io.dc_range or design.spec.force_range_n
-    else:
-        from circuitlab.netlist.circuit import Circuit
-
-        circuit = Circuit.from_spice(target)
-        inputs = circuit.input_files or (target,)
-        if not args.node:
-            raise CircuitlabError("--node is required when sweeping a plain netlist")
-        node, analysis, source, dc_param, dc_range = args.node, args.analysis or "ac", None, None, None
+    problem = sweep_problem(args.design, node=args.node, analysis=args.analysis)
+    inputs = problem.inputs
     for output in (args.output, args.plot):
-        check_output(output, inputs, folders=folders)
-    if analysis == "ac":
+        check_output(output, inputs, folders=list(problem.folders))
+    if problem.analysis == "ac":
         if not axes:
             raise CircuitlabError("give at least one --param NAME=start:stop:points[:log]")
         with scheduler_client(args) as client:
-            family = ac_family(circuit, axes, node=node, source=source, fstart=args.fstart, fstop=args.fstop,
-                               points_per_decade=args.ppd, ideal_opamps=args.ideal_opamps, client=client)
+            family = ac_family(problem.circuit, axes, node=problem.node, source=problem.source, fstart=args.fstart,
+                               fstop=args.fstop, points_per_decade=args.ppd, ideal_opamps=args.ideal_opamps,
+                               client=client)
         xlabel = None
     else:
-        variable = next((a for a in axes if dc_param and a.name.lower() == dc_param.lower()), None)
-        if variable is None:
-            if dc_param is None or dc_range is None:
-                raise CircuitlabError("a DC sweep needs the swept .param: give it with --param NAME=start:stop:points")
-            low, high = dc_range
-            require("sweep_points", args.points, "--points")
-            values = np.linspace(low, high, args.points)
-            variable = SweepAxis(dc_param, values)
-        axes = [a for a in axes if a is not variable]
+        variable, axes = problem.split_axes(axes, points=args.points)
         with scheduler_client(args) as client:
-            family = dc_family(circuit, variable, axes, node=node, client=client)
-        xlabel = "force F (N)" if design_has_force(args, dc_param, target) else None
-    if args.minus_3db and analysis == "ac":
+            family = dc_family(problem.circuit, variable, axes, node=problem.node, client=client)
+        xlabel = "force F (N)" if problem.sweeps_force() else None
+    if args.minus_3db and problem.analysis == "ac":
         import sys
 
         from circuitlab.values import format_engineering
@@ -114,19 +82,6 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         _plot(family, args.plot, inputs, xlabel)
     return 0
-
-
-def design_has_force(args: argparse.Namespace, dc_param: str | None, target) -> bool:
-    if dc_param is None:
-        return False
-    try:
-        from circuitlab.design import load_design
-
-        design = load_design(target)
-    except Exception:  # noqa: BLE001 - only a label
-        return False
-    fsr = design.parts.fsr
-    return fsr is not None and fsr.force_param.lower() == dc_param.lower()
 
 
 def _plot_format(path: str) -> str:
