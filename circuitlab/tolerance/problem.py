@@ -153,7 +153,8 @@ def load_problem(
     settings = parse_assignments(at, option="--at")
     if settings:
         circuit = circuit.with_values(settings)
-    entries = tolerance_entries(tolerances, distribution=distribution, sigmas=sigmas).items
+    entries = tuple(item for text in tolerances  # a ToleranceSet only with the temperature below
+                    for item in parse_tolerance_entry(text, distribution=distribution, sigmas=sigmas))
     extra = ToleranceSet(entries, temperature=temperature or (design.temperature if design is not None else None),
                          off_board=design.off_board if design is not None else frozenset())
     merged = merge_tolerances(design, circuit, extra)
