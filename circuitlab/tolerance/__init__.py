@@ -20,6 +20,12 @@ Modules (import from them directly; this package imports nothing on its own):
 * :mod:`.worstcase` — ``sensitivities``, ``extreme_value_analysis``, ``corners``,
   ``worst_case(...) -> WorstCaseResult``.
 * :mod:`.yield_` — ``yield_analysis``, ``wilson_interval``, ``YieldResult``.
+* :mod:`.results_mc`, :mod:`.results_yield`, :mod:`.results_wc`, :mod:`.results_board` — the
+  result objects; each exports like every result (``to_dict`` JSON-safe, ``to_csv``,
+  ``to_dataframe``) and plots through :mod:`circuitlab.figures`.
+* :mod:`.problem`, :mod:`.spec_limits` — ``load_problem`` (netlist or design with its merged
+  tolerances) and ``resolve_limits`` / ``ToleranceProblem.limits_for`` (given limits, else the
+  design's ``[spec]`` target measuring the metric, as ``circuitlab mc`` and ``wc`` judge it).
 
 Example
 -------

@@ -59,7 +59,19 @@ def board_yield(channels: Sequence[str], results: Sequence[Any],
 
 
 def has_channels(design: Any) -> bool:
-    """Whether ``design`` repeats a channel subcircuit with an output (:func:`circuitlab.design.channels.channels`)."""
+    """Whether ``design`` repeats a channel subcircuit with an output (:func:`circuitlab.design.channels.channels`).
+
+    Parameters
+    ----------
+    design
+        A loaded design.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> has_channels(load_design("designs/slip_board_16")), has_channels(load_design("designs/slip_stage"))
+    (True, False)
+    """
     from circuitlab.design.channels import channels
 
     return any(c.output is not None for c in channels(design))
