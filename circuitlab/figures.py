@@ -22,6 +22,9 @@ Figures
   response to a burst), with optional sample instants.
 * :func:`noise_density_figure` — a noise density and its largest contributors
   on log-log axes, optionally with the band of interest shaded.
+* :func:`decisions_figure` — 0/1 decisions (slip groups and the final one) as stacked steps.
+* :func:`range_bars_figure` — one horizontal bar per row from its low to its high value
+  (sensitivities, worst-case contributions and ranges, yields per channel).
 """
 
 from __future__ import annotations
@@ -56,6 +59,8 @@ __all__ = [
     "histogram_figure",
     "transient_figure",
     "noise_density_figure",
+    "range_bars_figure",
+    "decisions_figure",
 ]
 
 _MINUS_3DB = -HALF_POWER_DB  # -3.0103 dB (circuitlab.halfpower)
@@ -122,7 +127,7 @@ class StageGain:
 
     @property
     def closed_loop_bandwidth(self) -> float:
-        """Highest frequency where the open-loop gain falls to the noise gain curve (Hz), ``nan`` if none.
+        """Highest frequency where the open-loop gain meets the noise gain (Hz, ``nan`` if none), as in :func:`gbw_figure`.
 
         Where :func:`gbw_figure`'s curves meet (the ``gbw`` check's differs: docs/reports.md).
         """
@@ -695,16 +700,12 @@ def curve_family_figure(
     ax: Any = None,
     size: tuple[float, float] = (7.5, 4.8),
 ) -> Any:
-    """A family of curves ``curves[k](x)`` with optional shaded x-bands ``(low, high, label)``.
+    """A family of curves ``curves[k](x)`` with optional shaded x-bands ``(low, high, label)``; the Figure.
 
     Parameters
     ----------
-    x
-        Abscissa, shape ``(n,)``.
-    curves
-        Ordinates, shape ``(len(labels), n)``.
-    labels
-        Legend label of each curve.
+    x, curves, labels
+        Abscissa ``(n,)``, ordinates ``(len(labels), n)`` and the legend label of each curve.
     xlabel, ylabel, title
         Axis labels and title (no title when empty).
     highlight
@@ -1027,10 +1028,8 @@ def noise_density_figure(
 
     Parameters
     ----------
-    frequency
-        Frequencies in Hz, shape ``(n,)``.
-    total
-        The total density, shape ``(n,)``.
+    frequency, total
+        Frequencies in Hz and the total density, shape ``(n,)``.
     contributions
         Label -> density of one source, each shape ``(n,)`` (drawn in order).
     unit, title
@@ -1122,4 +1121,92 @@ def samples_scatter_figure(
     ax.set_ylabel(ylabel)
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, alpha=0.3)
+    return figure
+
+
+def range_bars_figure(
+    labels: Sequence[str],
+    low: Any,
+    high: Any,
+    *,
+    xlabel: str = "",
+    title: str | None = None,
+    reference: float | None = None,
+    limits: tuple[float | None, float | None] | None = None,
+    ax: Any = None,
+    size: tuple[float, float] = (6.5, 4.0),
+) -> Any:
+    """One horizontal bar per label from ``low`` to ``high``, the first label on top.
+
+    Parameters
+    ----------
+    labels
+        Row names (elements, analyses, channels).
+    low, high
+        Ends of each bar, same length as ``labels``; a non-finite end draws no bar.
+    xlabel, title
+        Axis label and title.
+    reference, limits
+        A value drawn as a black line (the nominal, zero); ``(lower, upper)`` drawn dashed (either may be None).
+    ax, size
+        Axes to draw into (default a new figure of ``size`` inches).
+
+    Examples
+    --------
+    >>> figure = range_bars_figure(["R1", "C1"], [-0.2, -0.1], [0.3, 0.1], reference=0.0)
+    >>> {label.get_text(): float(label.get_position()[1]) for label in figure.axes[0].get_yticklabels()}  # R1 on top
+    {'R1': 1.0, 'C1': 0.0}
+    >>> [round(float(bar.get_width()), 3) for bar in figure.axes[0].patches]  # high - low
+    [0.5, 0.2]
+    """
+    low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+    if not (len(labels) == low.size == high.size):
+        raise CircuitlabError("range_bars_figure: labels, low and high differ in length")
+    if ax is None:
+        figure, ax = new_figure(size=size)
+    else:
+        figure = ax.figure
+    rows = np.arange(len(labels))[::-1]
+    drawn = np.isfinite(low) & np.isfinite(high)
+    ax.barh(rows[drawn], (high - low)[drawn], left=low[drawn], color="#5dade2", edgecolor="#2e86c1")
+    ax.set_yticks(rows, list(labels))
+    if reference is not None:
+        ax.axvline(reference, color="black", lw=1.2)
+    for bound in limits or ():
+        if bound is not None:
+            ax.axvline(bound, color=_LIMIT_COLOR, lw=1.5, ls="--")
+    ax.set_xlabel(xlabel)
+    if title is not None:
+        ax.set_title(title)
+    ax.grid(True, axis="x", alpha=0.3)
+    return figure
+
+
+def decisions_figure(time: Any, rows: Any, labels: Sequence[str], *, final: Any = None, title: str = "",
+                     ax: Any = None, size: tuple[float, float] = (7.5, 3.5)) -> Any:
+    """0/1 decisions against time as stacked steps: ``rows`` above, ``final`` (black) at the bottom.
+
+    Parameters
+    ----------
+    time, rows, labels
+        Sample times (s) ``(n,)``, decisions ``(k, n)`` and their legend labels.
+    final, title
+        The final decision ``(n,)`` (None: none), drawn as "slip"; axes title.
+    ax, size
+        Axes to draw into (default a new figure of ``size`` inches).
+    """
+    if ax is None:
+        figure, ax = new_figure(size=size)
+    else:
+        figure = ax.figure
+    time = np.asarray(time, dtype=float)
+    for index, (row, label) in enumerate(zip(np.atleast_2d(rows), labels)):
+        ax.step(time, np.asarray(row, dtype=float) * 0.8 + 1.2 * (index + 1), where="post", label=label)
+    if final is not None:
+        ax.step(time, np.asarray(final, dtype=float) * 0.8, where="post", color="black", label="slip")
+    ax.set_xlabel("time (s)")
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title)
+    ax.legend(loc="upper right", fontsize="small")
     return figure

@@ -10,7 +10,6 @@ from __future__ import annotations
 import functools
 import io
 import json
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from circuitlab.analysis.results_export import dataframe, write_csv
+from circuitlab.analysis.results_export import dataframe, json_safe, write_csv
 from circuitlab.errors import AnalysisError
 
 __all__ = ["MonteCarloResult"]
@@ -218,15 +217,15 @@ class MonteCarloResult:
         return "small-signal model at the nominal DC operating point (not re-solved per sample)"
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary (with a yield block when limits were given)."""
+        """JSON-safe :meth:`summary` (non-finite numbers as None), with a yield block when limits were given."""
         data = self.summary()
         if self.limits is not None:
             data["yield"] = self.yield_analysis(lower=self.limits[0], upper=self.limits[1]).to_dict()
-        return data
+        return json_safe(data)
 
     def to_json(self) -> str:
         """One-line JSON of :meth:`to_dict`."""
-        return json.dumps(_jsonable(self.to_dict()))
+        return json.dumps(self.to_dict())
 
     def _columns(self) -> dict[str, np.ndarray]:
         columns: dict[str, np.ndarray] = {"sample": np.arange(self.n)}
@@ -239,10 +238,10 @@ class MonteCarloResult:
         return columns
 
     def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
-        """CSV ``sample,<metric>[,<element>...]`` (element values when kept); atomic when ``path`` given."""
+        """CSV ``sample,<metric>[,<element>...]`` (element values when kept); atomic when ``path`` given, never onto ``inputs``."""
         columns = self._columns()
         table = np.column_stack(list(columns.values()))
-        formats = ["%d"] + ["%.12g"] * (table.shape[1] - 1)
+        formats = ["%d"] + ["%.17g"] * (table.shape[1] - 1)  # 17 digits: the samples read back exactly
         buffer = io.StringIO()
         np.savetxt(buffer, table, delimiter=",", fmt=formats)
         return write_csv(",".join(columns) + "\n" + buffer.getvalue(), path, inputs)
@@ -289,35 +288,22 @@ class MonteCarloResult:
 
     def plot(self, *, ax: Any = None, kind: str = "histogram", element: str | None = None, bins: int = 80,
              max_points: int = 20000, lower: float | None = None, upper: float | None = None) -> Any:
-        """Histogram of the metric, or a scatter plot of the metric against ``element``'s value.
+        """Histogram of the metric, or a scatter plot against ``element``'s value; a matplotlib Figure.
 
-        Both draw the specification limits (``lower``/``upper``, default the
-        run's :attr:`limits`) as dashed lines: the histogram is
-        :func:`circuitlab.figures.histogram_figure`, the scatter plot
-        :func:`circuitlab.figures.samples_scatter_figure` (the failing samples
-        in red, all of them up to ``max_points``; the passing ones thinned to
-        ``max_points``).
+        The histogram is :func:`circuitlab.figures.histogram_figure`, the scatter plot
+        :func:`circuitlab.figures.samples_scatter_figure` (failing samples in red); both draw
+        ``lower``/``upper`` (default :attr:`limits`) dashed.
 
         Parameters
         ----------
-        ax
-            Matplotlib axes (default a new figure).
-        kind
-            ``"histogram"`` or ``"scatter"``.
+        ax, kind
+            Axes (default a new figure); ``"histogram"`` or ``"scatter"``.
         element
-            Scatter: the element on the x axis (default the one the metric
-            correlates with most).
-        bins
-            Histogram bins.
-        max_points
-            Scatter: most points drawn per class (passing / failing).
+            Scatter: the element on the x axis (default the one the metric correlates with most).
+        bins, max_points
+            Histogram bins; scatter: most points drawn per class (passing / failing).
         lower, upper
             Limits to draw and judge by (default :attr:`limits`).
-
-        Returns
-        -------
-        matplotlib.figure.Figure
-            The figure of ``ax`` or the new one.
         """
         from circuitlab.figures import histogram_figure, samples_scatter_figure
 
@@ -345,16 +331,3 @@ class MonteCarloResult:
                 return path
         raise AnalysisError(f"{element!r} is not a toleranced element ({', '.join(self.paths)})")
 
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (np.floating, float)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    return value

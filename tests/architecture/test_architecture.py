@@ -161,12 +161,7 @@ def test_the_dispatch_scan_sees_dispatch() -> None:
 KNOWN_CYCLES: dict[frozenset[str], str] = {}
 
 #: private names imported from another package: (importing module, imported module, name) -> why
-KNOWN_PRIVATE_IMPORTS = {
-    ("cli/commands/mc.py", "circuitlab.tolerance.montecarlo", "_jsonable"):
-        "the mc command writes results as JSON as the result objects do",
-    ("cli/commands/wc.py", "circuitlab.tolerance.montecarlo", "_jsonable"):
-        "the wc command writes results as JSON as the result objects do",
-}
+KNOWN_PRIVATE_IMPORTS: dict[tuple[str, str, str], str] = {}
 
 
 def _module_names() -> dict[str, Path]:
