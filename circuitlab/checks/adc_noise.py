@@ -21,13 +21,19 @@ def applies(context: CheckContext) -> str | None:
 
     Parameters
     ----------
-    context
-        The design's :class:`~circuitlab.checks.context.CheckContext`.
+    context : CheckContext
+        The design's check context.
 
     Returns
     -------
     str or None
         The reason to skip (it needs ``[adc]`` and ``[spec] band_hz``), or ``None``.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> applies(CheckContext(load_design("designs/accelerometer_rc")))
+    'no [adc] (bits, full_scale_v)'
     """
     if context.design.adc is None:
         return "no [adc] (bits, full_scale_v)"

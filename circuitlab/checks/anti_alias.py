@@ -26,6 +26,12 @@ def applies(context: CheckContext) -> str | None:
     ----------
     context : CheckContext
         The design's check context.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> applies(CheckContext(load_design("designs/fsr_force_channel")))
+    'no [spec] sampling_rate_hz'
     """
     if context.spec.sampling_rate_hz is None:
         return "no [spec] sampling_rate_hz"
@@ -53,14 +59,19 @@ def check(context: CheckContext) -> list[Finding]:
 
     Parameters
     ----------
-    context
-        The design's :class:`~circuitlab.checks.context.CheckContext`; limits from
-        ``[checks.anti-alias]``.
+    context : CheckContext
+        The design's check context; limits from ``[checks.anti-alias]``.
 
     Returns
     -------
     list of Finding
         One per sampled node: fail when the attenuation is below ``min_attenuation_db``.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> [f.severity for f in check(CheckContext(load_design("designs/accelerometer_rc")))]
+    ['fail']
     """
     return [_check_node(context, node, envelope, source) for node, envelope, source in _sampled_nodes(context)]
 

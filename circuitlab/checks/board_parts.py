@@ -115,22 +115,25 @@ def channel_parts(design: Design) -> dict[str, str]:
 
     Parameters
     ----------
-    design
+    design : Design
         The design.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> channel_parts(load_design("designs/slip_board_16"))["R101"]
+    'X1.R1'
     """
     return dict(_channel_parts(design))
 
 
 def board_elements(design: Design) -> dict[str, Any]:
-    """Elements a board may carry by name: the top level, plus channel parts by flattened path.
-
-    A channel part is its element renamed to its path (``X3.R1``), so values, tolerances and
-    findings are keyed by the path.
+    """Elements a board may carry by name: the top level, plus channel parts renamed to their path.
 
     Parameters
     ----------
-    design
-        The design.
+    design : Design
+        The design (values, tolerances and findings of a channel part are keyed by ``X3.R1``).
     """
     elements = {e.name: e for e in design.circuit.elements}
     if design.board.channel_designators is not None:
@@ -145,8 +148,14 @@ def board_part_names(design: Design) -> tuple[str, ...]:
 
     Parameters
     ----------
-    design
+    design : Design
         The design.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> board_part_names(load_design("designs/slip_board_16"))[:2]
+    ('X1.C1', 'X1.R1')
     """
     paths = tuple(channel_parts(design).values())
     if not paths:

@@ -26,6 +26,12 @@ def applies(context: CheckContext) -> str | None:
     ----------
     context : CheckContext
         The design's check context.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> applies(CheckContext(load_design("designs/accelerometer_rc")))
+    'the design has no op-amps'
     """
     if not context.opamps:
         return "the design has no op-amps"

@@ -39,6 +39,12 @@ def applies(context: CheckContext) -> str | None:
     ----------
     context : CheckContext
         The design's check context.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> applies(CheckContext(load_design("designs/accelerometer_rc")))
+    'the design has no diodes'
     """
     if not context.rectifiers:
         return "the design has no diodes"

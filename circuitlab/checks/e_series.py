@@ -19,6 +19,12 @@ def applies(context: CheckContext) -> str | None:
     ----------
     context : CheckContext
         The design's check context.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> applies(CheckContext(load_design("designs/accelerometer_rc"))) is None
+    True
     """
     if not context.design.series:
         return "no [series] declared"

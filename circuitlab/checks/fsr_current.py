@@ -23,6 +23,12 @@ def applies(context: CheckContext) -> str | None:
     ----------
     context : CheckContext
         The design's check context.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> applies(CheckContext(load_design("designs/accelerometer_rc")))
+    'no [parts.fsr]'
     """
     if context.design.parts.fsr is None:
         return "no [parts.fsr]"

@@ -29,6 +29,12 @@ def applies(context: CheckContext) -> str | None:
     ----------
     context : CheckContext
         The design's check context.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> applies(CheckContext(load_design("designs/fsr_force_channel")))
+    'no [spec] sampling_rate_hz'
     """
     if context.spec.sampling_rate_hz is None:
         return "no [spec] sampling_rate_hz"

@@ -25,6 +25,12 @@ def applies(context: CheckContext) -> str | None:
     ----------
     context : CheckContext
         The design's check context.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> applies(CheckContext(load_design("designs/accelerometer_rc"))) is None
+    True
     """
     if not any(registry.is_a(f.element, registry.RESISTOR) for f in context.flat.elements):
         return "the design has no resistors"

@@ -131,11 +131,9 @@ def check_output(path: PathLike | None, inputs: Iterable[PathLike | None] = (), 
     ----------
     path
         The requested output path; ``None`` (no output asked for) passes and is returned.
-    inputs
-        Every file the run reads (``None`` entries are skipped).
-    folders
-        Folders the output may not lie in (``None`` skipped); any folder holding a ``design.toml``
-        and the circuitlab package are refused as well.
+    inputs, folders
+        Every file the run reads, and folders the output may not lie in (``None`` entries skipped);
+        any folder holding a ``design.toml`` and the circuitlab package are refused as well.
     what
         What the folders are, for the message.
 
@@ -259,10 +257,15 @@ def mark_output_folder(path: PathLike, *, command: str) -> Path | None:
 
     Parameters
     ----------
-    path
-        The output folder.
-    command
-        The command that wrote it, for the marker text.
+    path, command
+        The output folder, and the command that wrote it (for the marker text).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     mark_output_folder(folder, command="report").name
+    '.circuitlab-output'
     """
     target = Path(path)
     if not target.is_dir():
@@ -381,13 +384,16 @@ def atomic_write_text(
 
     Parameters
     ----------
-    path
-        Destination file, returned.
-    text
-        Text to write.
+    path, text, encoding
+        Destination file (returned), the text and its encoding.
     inputs
         Input files of the run; writing onto one of them raises :class:`circuitlab.errors.CircuitlabError`.
-    encoding
-        Text encoding.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     atomic_write_text(Path(folder) / "out.txt", "a\\nb\\n").read_text()
+    'a\\nb\\n'
     """
     return atomic_write_bytes(path, text.encode(encoding), inputs=inputs)

@@ -50,10 +50,8 @@ def input_size(path: str | os.PathLike[str], *, what: str) -> int:
 
     Parameters
     ----------
-    path
-        The file.
-    what
-        What the file is, for messages (``"netlist"``).
+    path, what
+        The file, and what it is for messages (``"netlist"``).
 
     Raises
     ------
@@ -63,6 +61,11 @@ def input_size(path: str | os.PathLike[str], *, what: str) -> int:
         One line naming the file: a folder, FIFO, device or socket.
     circuitlab.budgets.BudgetError
         A file larger than the budget.
+
+    Examples
+    --------
+    >>> input_size("designs/accelerometer_rc/design.toml", what="design.toml") > 0
+    True
     """
     descriptor, size = _open(Path(path), what)
     os.close(descriptor)
@@ -70,15 +73,20 @@ def input_size(path: str | os.PathLike[str], *, what: str) -> int:
 
 
 def read_input_bytes(path: str | os.PathLike[str], *, what: str) -> bytes:
-    """The bytes of the regular file ``path``, refused as :func:`input_size` refuses it or when it grew
-    past the ``input_bytes`` budget while read.
+    """The bytes of the regular file ``path``, refused as by :func:`input_size` or when it grew past the budget while read.
 
     Parameters
     ----------
-    path
-        The file.
-    what
-        What the file is, for messages (``"recording"``, ``"design.toml"``).
+    path, what
+        The file, and what it is for messages (``"recording"``, ``"design.toml"``).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     _ = Path(folder, "trace.bin").write_bytes(bytes(3))
+    ...     read_input_bytes(Path(folder, "trace.bin"), what="recording")
+    b'\\x00\\x00\\x00'
     """
     path = Path(path)
     descriptor, size = _open(path, what)
@@ -93,12 +101,18 @@ def read_input_text(path: str | os.PathLike[str], *, what: str, encoding: str = 
 
     Parameters
     ----------
-    path
-        The file.
-    what
-        What the file is, for messages (``"design.toml"``).
+    path, what
+        The file, and what it is for messages (``"design.toml"``).
     encoding
         Text encoding (``"utf-8-sig"`` also drops a byte-order mark).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     _ = Path(folder, "design.toml").write_bytes("\\ufeffa = 1\\n".encode("utf-8"))
+    ...     read_input_text(Path(folder, "design.toml"), what="design.toml", encoding="utf-8-sig")
+    'a = 1\\n'
     """
     data = read_input_bytes(path, what=what)
     try:

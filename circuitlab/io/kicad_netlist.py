@@ -281,10 +281,8 @@ def parse_kicad_netlist(text: str, *, source: str = "<string>") -> KicadNetlist:
 
     Parameters
     ----------
-    text
-        The netlist text.
-    source
-        File name used in messages.
+    text, source
+        The netlist text, and the file name used in messages.
 
     Raises
     ------
@@ -310,15 +308,20 @@ def read_kicad_netlist(path_or_text: str | Path, *, name: str | None = None) -> 
 
     Parameters
     ----------
-    path_or_text
-        File path, or netlist text (any string containing a newline).
-    name
-        Name used in messages for text input.
+    path_or_text, name
+        File path, or netlist text (any string containing a newline) named ``name`` in messages.
 
     Raises
     ------
     KicadNetlistError
         A file that is not a small regular file, or not a KiCad netlist.
+
+    Examples
+    --------
+    >>> netlist = read_kicad_netlist('(export (version "E") (components (comp (ref "R1") (value "10k")))\\n'
+    ...                              '(nets (net (code "1") (name "in") (node (ref "R1") (pin "1")))))\\n')
+    >>> netlist.format, netlist.components[0].value, netlist.nets[0].nodes[0][:2]
+    ('kicadsexpr', '10k', ('R1', '1'))
     """
     if is_path(path_or_text):
         source = str(path_or_text)

@@ -46,18 +46,22 @@ def read_bom(path_or_text: str | Path, *, name: str | None = None,
 
     Parameters
     ----------
-    path_or_text
-        File path, or the file's text (any string containing a newline).
-    name
-        Name used in messages for text input.
+    path_or_text, name
+        File path, or the file's text (any string containing a newline) named ``name`` in messages.
     columns
         Role -> header name, overriding the automatic roles (:func:`circuitlab.io.bom.columns.parse_column_mapping`).
 
     Raises
     ------
     BomError
-        A file that is not a small regular text file; no header, missing columns, unreadable
-        designators, values or tolerances, duplicate designators, or no parts.
+        Not a small regular text file; no header, missing columns, unreadable designators, values or
+        tolerances, duplicate designators, or no parts.
+
+    Examples
+    --------
+    >>> bom = read_bom("Reference,Value,Footprint\\nR1,10k,Resistor_SMD:R_0603_1608Metric\\n")
+    >>> bom.format, bom.rows[0].designator, bom.rows[0].value, bom.rows[0].package
+    ('kicad', 'R1', 10000.0, '0603')
     """
     if is_path(path_or_text):
         source = str(path_or_text)

@@ -45,22 +45,27 @@ def aliasing_errors(dx12: float, dx23: float, dp_values: Any, noise: PhaseNoise,
 
     Parameters
     ----------
-    dx12, dx23
-        Spacings, m.
-    dp_values
-        Actual pitches, m, shape ``(n,)``.
+    dx12, dx23, dp_values
+        Spacings and actual pitches (shape ``(n,)``), m.
     noise
         The phase noise (as generated and as assumed by the estimator).
-    dp_min, dp_max
-        A-priori bounds of the estimator, m.
-    z, rule
-        As for :func:`~circuitlab.sensors.pitch.estimate.estimate_pitch`.
+    dp_min, dp_max, z, rule
+        A-priori bounds (m) and options of :func:`~circuitlab.sensors.pitch.estimate.estimate_pitch`.
 
     Returns
     -------
     (expected_error, wrong_probability)
-        Each of shape ``(n,)``; the error in m (a candidate not found counts as an error of
-        the actual pitch itself).
+        Shape ``(n,)``; error in m (a candidate not found counts as an error of the pitch itself).
+
+    Examples
+    --------
+    A wrong candidate becomes likely as the phase noise grows (1 mm pitch, 2.3/2.5 mm spacings):
+
+    >>> def wrong(sigma):
+    ...     return aliasing_errors(2.3e-3, 2.5e-3, [1e-3], PhaseNoise(phase_sigma=sigma),
+    ...                            dp_min=5e-5, dp_max=2.5e-3)[1][0]
+    >>> bool(wrong(0.001) < 0.01), bool(wrong(0.3) > 0.9)
+    (True, True)
     """
     dp_values = np.asarray(dp_values, dtype=float).ravel()
     sigma_r, _ = noise_sigmas(noise, dp_values, dx12, dx23)
@@ -105,26 +110,14 @@ class SpacingRanking:
     rank_by: str
 
     def top(self, count: int = 10) -> list[dict[str, float]]:
-        """The ``count`` best pairs as dicts (metres, probabilities).
-
-        Parameters
-        ----------
-        count
-            How many pairs.
-        """
+        """The ``count`` best pairs as dicts (spacings and errors in m, probabilities)."""
         return [{"dx12": float(self.dx12[i]), "dx23": float(self.dx23[i]),
                  "worst_error": float(self.worst_error[i]), "mean_error": float(self.mean_error[i]),
                  "worst_wrong_probability": float(self.worst_wrong_probability[i])}
                 for i in range(min(count, self.dx12.size))]
 
     def lookup(self, dx12: float, dx23: float) -> dict[str, float]:
-        """The entry of one pair (nearest grid point) with its rank (1 = best).
-
-        Parameters
-        ----------
-        dx12, dx23
-            Spacings, m.
-        """
+        """The entry of the grid pair nearest the spacings ``dx12, dx23`` (m), with its rank (1 = best)."""
         index = int(np.argmin(np.hypot(self.dx12 - dx12, self.dx23 - dx23)))
         entry = self.top(self.dx12.size)[index]
         entry["rank"] = index + 1

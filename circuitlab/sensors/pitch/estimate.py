@@ -74,7 +74,7 @@ class PhaseNoise:
                 raise AnalysisError(f"noise {name} must be finite and >= 0, got {value!r}")
 
     def difference_covariance(self, dp: Any, dx12: float, dx23: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Variances and covariance of the phase differences ``φ1 − φ2`` and ``φ2 − φ3`` at pitch ``dp``.
+        """``(var12, var23, cov)`` of the phase differences ``φ1 − φ2``, ``φ2 − φ3``, rad², shaped like ``dp``.
 
         Parameters
         ----------
@@ -82,11 +82,6 @@ class PhaseNoise:
             Pitch at which eq. 3.2 is linearised, m (array).
         dx12, dx23
             Unit spacings, m.
-
-        Returns
-        -------
-        (var12, var23, cov)
-            rad², each shaped like ``dp``.
         """
         dp = np.abs(np.asarray(dp, dtype=float))
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -154,17 +149,9 @@ class PitchEstimate:
     rule: str
 
     def solutions(self, index: tuple[int, ...] = ()) -> list[dict[str, float | int]]:
-        """The allowed candidates of one phase triple, in search order.
+        """The allowed candidates of the triple at batch ``index`` (``()`` for one), in search order.
 
-        Parameters
-        ----------
-        index
-            Batch index of the triple (``()`` for a single triple).
-
-        Returns
-        -------
-        list of dict
-            ``{"dp", "k", "m", "residual"}`` per allowed candidate (``dp`` in m, residual in rad).
+        One ``{"dp", "k", "m", "residual"}`` dict each (``dp`` in m, residual in rad).
         """
         allowed = self.candidate_allowed[index]
         return [{"dp": float(self.candidate_dp[index][j]), "k": int(self.candidate_k[index][j]),
@@ -345,15 +332,21 @@ def noise_sigmas(noise: PhaseNoise, dp: Any, dx12: float, dx23: float) -> tuple[
     ----------
     noise
         The phase noise.
-    dp
-        Pitch at which the noise is linearised, m.
-    dx12, dx23
-        Spacings, m.
+    dp, dx12, dx23
+        Pitch at which the noise is linearised, and the spacings, m.
 
     Returns
     -------
     (sigma_residual, sigma_inverse_pitch)
         Shaped like ``dp``.
+
+    Examples
+    --------
+    Independent phase noise of σ per unit gives a residual of σ exactly (the residual direction
+    is a unit vector), whatever the pitch and spacings:
+
+    >>> round(float(noise_sigmas(PhaseNoise(phase_sigma=0.01), 1e-3, 2.3e-3, 2.5e-3)[0]), 12)
+    0.01
     """
     gain12, gain23, w_norm = _line_fit(dx12, dx23)
     var12, var23, cov = noise.difference_covariance(dp, dx12, dx23)

@@ -78,16 +78,12 @@ def perturbed_phases(dp: Any, dx12: float, dx23: float, noise: PhaseNoise, norma
 
     Parameters
     ----------
-    dp
-        Actual pitch, m, shape ``S``.
+    dp, phase0
+        Actual pitch, m, and phase of unit 1 before noise, rad, each of shape ``S``.
     dx12, dx23
         Spacings, m.
-    noise
-        From :func:`noise_model`: which quantity is perturbed and by how much.
-    normals
-        Standard normal draws, shape ``S + (3,)`` (two are used for pitch and spacing noise).
-    phase0
-        Phase of unit 1 before noise, rad, shape ``S``.
+    noise, normals
+        Noise of :func:`noise_model`; standard normal draws ``S + (3,)`` (two used for pitch and spacing).
 
     Returns
     -------
@@ -165,32 +161,14 @@ class PitchMonteCarlo:
         return np.abs(self.errors) / scale if scale > 0 else np.zeros_like(self.errors)
 
     def gross_fraction(self, modulus: float = 0.1) -> np.ndarray:
-        """Fraction of iterations per pitch whose error modulus exceeds ``modulus``.
-
-        Parameters
-        ----------
-        modulus
-            Threshold on the error modulus (0.1: a tenth of the largest error).
-
-        Returns
-        -------
-        numpy.ndarray
-            Shape ``(n,)``; an iteration without an allowed candidate counts as gross.
-        """
+        """Fraction of iterations per pitch, shape ``(n,)``, whose error modulus exceeds ``modulus``
+        (0.1: a tenth of the largest error); an iteration without an allowed candidate counts as gross."""
         gross = np.where(np.isfinite(self.recognized), self.error_modulus > modulus, True)
         return gross.mean(axis=1)
 
     def significant_until(self, *, modulus: float = 0.1, fraction: float = 0.05) -> float:
-        """Largest actual pitch whose gross-error fraction reaches ``fraction``, m (NaN if none).
-
-        Parameters
-        ----------
-        modulus
-            Error modulus counted as gross (see :meth:`gross_fraction`).
-        fraction
-            Share of the iterations that makes errors "significant" at a pitch; 5 % is well
-            above the 0.27 % of true solutions a 3σ acceptance test rejects by itself.
-        """
+        """Largest actual pitch, m, whose :meth:`gross_fraction` at ``modulus`` reaches ``fraction`` (NaN if none)."""
+        # fraction 5 %: well above the 0.27 % of true solutions a 3σ acceptance test rejects by itself
         significant = self.gross_fraction(modulus) >= fraction
         return float(self.dp_values[significant].max()) if significant.any() else math.nan
 
@@ -302,14 +280,10 @@ def pitch_monte_carlo(dx12: float, dx23: float, *, dp_values: Any = None, iterat
         Spacings, m.
     dp_values
         Actual pitches, m (default :data:`THESIS_PITCHES`, 0.05-2.5 mm by 0.01 mm).
-    iterations
-        Noise draws per pitch (500 in the thesis).
-    snr_db
-        Signal-to-noise ratio, dB (35 in the thesis).
-    perturb
-        What the noise perturbs, one of :data:`PERTURBATIONS` (see :func:`noise_model`).
-    snr_reference
-        ``"ramp"`` or ``"value"`` (see :func:`noise_model`).
+    iterations, snr_db
+        Noise draws per pitch, and signal-to-noise ratio, dB (thesis: 500 and 35 dB).
+    perturb, snr_reference
+        What the noise perturbs (:data:`PERTURBATIONS`), and ``"ramp"`` or ``"value"`` (:func:`noise_model`).
     seed
         Seed of :func:`numpy.random.default_rng`; the whole result follows from it.
     dp_min, dp_max
@@ -317,8 +291,7 @@ def pitch_monte_carlo(dx12: float, dx23: float, *, dp_values: Any = None, iterat
     rule, z
         Selection rule and acceptance width of :func:`estimate_pitch`.
     noise
-        The noise itself, instead of its mapping from ``perturb``, ``snr_db`` and
-        ``snr_reference`` (e.g. the σ of the thesis ramp on a subset of its pitches).
+        The noise itself, instead of ``perturb``, ``snr_db``, ``snr_reference`` (e.g. the thesis ramp's σ).
     progress
         Called as ``progress(done, total)`` in phase triples after each chunk.
 
