@@ -195,6 +195,13 @@ def channel_of(design_channels: tuple[Channel, ...], path: str) -> Channel | Non
         The channels, as :func:`channels` gives them.
     path
         A flattened element path (``X3.R1``) or a top-level name.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> board = channels(load_design("designs/slip_board_16"))
+    >>> channel_of(board, "X3.R1").instance, channel_of(board, "V3").instance, channel_of(board, "X99.R1")
+    ('X3', 'X3', None)
     """
     return next((c for c in design_channels if c.owns(path)), None)
 

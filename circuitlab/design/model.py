@@ -278,11 +278,9 @@ class Design:
 
     # ------------------------------------------------------------ lookups
     def tolerance_of(self, name: str) -> Tolerance | None:
-        """Tolerance of element or .param ``name``: exact names first, then globs in file order.
-
-        Only entries giving a part a tolerance of its own count (a plain ``tolerance``, or a matched
-        network's absolute ``common``); purely correlated parts are :meth:`groups_of`.
-        """
+        """Own tolerance of element or .param ``name``: exact names first, then globs in file order."""
+        # own: a plain ``tolerance`` or a matched network's absolute ``common``; purely correlated
+        # parts have none here (they are :meth:`groups_of`)
         return self._first_rule(name, lambda rule: rule.part_tolerance is not None, "part_tolerance")
 
     def own_tolerance_of(self, name: str) -> Tolerance | None:
@@ -369,12 +367,9 @@ class Design:
         return env
 
     def linear_circuit(self, *, conducting_precision: bool = True) -> Circuit:
-        """The circuit up to the rectifiers, for the linear analyses.
-
-        Plain rectifier diodes are opened; a precision rectifier's diode is shorted when
-        ``conducting_precision`` is true (its loop then makes the envelope follow the signal); why, in
-        designs/README.md, "Linear view of a design".
-        """
+        """The circuit up to the rectifiers, for the linear analyses (designs/README.md, "Linear view of a design")."""
+        # plain rectifier diodes are opened; a precision rectifier's diode is shorted when
+        # conducting_precision is true, as its loop then makes the envelope follow the signal
         return _linear_view(self.circuit, conducting_precision=conducting_precision)
 
     def precision_rectifiers(self) -> dict[str, str]:

@@ -293,6 +293,15 @@ def stage_poles(design: SpecDesign, node: str, after: str, *, ideal_opamps: bool
         Output node of the stages, and the node before them.
     ideal_opamps
         Take the poles with ideal op-amps.
+
+    Examples
+    --------
+    The stages between ``n1`` and ``out`` of the slip stage hold the Sallen-Key pair (f2, §4.4.2):
+
+    >>> from circuitlab.design import load_design
+    >>> poles = stage_poles(load_design("designs/slip_stage"), "out", "n1")
+    >>> [round(float(abs(p)) / (2 * math.pi), 1) for p in poles]
+    [670.2, 670.2]
     """
     return _without(_raw_poles(design, node, ideal_opamps), _raw_poles(design, after, ideal_opamps))
 

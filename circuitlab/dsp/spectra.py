@@ -382,14 +382,12 @@ def spectrogram(
     Parameters
     ----------
     x, fs, window_seconds, nperseg, overlap, window, detrend, scaling
-        As for :func:`welch_psd` (signal in volts, sampling rate in Hz,
-        segment length, overlap fraction, window, detrending, scaling).
+        As for :func:`welch_psd` (signal in volts, sampling rate in Hz).
 
     Returns
     -------
     Spectrogram
-        ``power`` has shape ``(n_channels, n_freqs, n_times)``.
-    """
+        ``power`` of shape ``(n_channels, n_freqs, n_times)``."""
     fs, segs, win, win_name, length, noverlap, step = _prepare(
         x, fs, window_seconds, nperseg, overlap, window, detrend
     )

@@ -378,23 +378,14 @@ def mems_thesis_protocol(*, pitch_um: float = 400.0, extra_events: bool = False,
 
 def fsr_thesis_protocol(*, speed_cm_s: float = 4.0, roughness_um: float = 0.8, extra_events: bool = False,
                         band_hz: tuple[float, float] = (500.0, 5e3), **overrides: Any) -> TrialProtocol:
-    """The FSR protocol with a vibration model argued from the thesis (§3, §4.4.2).
-
-    Band-limited noise where the hardware stage of §4.4.2 was designed to look (first-order
-    high-pass at 500 Hz, second-order low-pass at 5 kHz, the latter an assumption), no taps or
-    bumps, rendered at 100 kHz for the analog stage; the argument is in docs/slip.md,
-    "Calibrated trials".
+    """The FSR protocol with the vibration where the stage of §4.4.2 looks (docs/slip.md, "Calibrated trials").
 
     Parameters
     ----------
-    speed_cm_s
-        Slide velocity in cm/s (thesis: 2, 4, 8).
-    roughness_um
-        Surface roughness in um (thesis: 0.2, 0.8, 3.2).
-    extra_events
-        Add the taps and bump of :func:`fsr_protocol`.
-    band_hz
-        High-pass and low-pass corners of the vibration, Hz.
+    speed_cm_s, roughness_um
+        Slide velocity, cm/s, and surface roughness, µm (thesis: 2, 4, 8 cm/s; 0.2, 0.8, 3.2 µm).
+    extra_events, band_hz
+        Add the taps and bump of :func:`fsr_protocol`; high-pass and low-pass corners of the vibration, Hz.
     **overrides
         Any :class:`TrialProtocol` field.
     """
@@ -402,9 +393,10 @@ def fsr_thesis_protocol(*, speed_cm_s: float = 4.0, roughness_um: float = 0.8, e
     if not 0.0 < high_pass < low_pass:
         raise SpecificationError(f"band_hz = {band_hz!r}: need 0 < high-pass < low-pass (Hz)")
     stimulus = RoughSurface(roughness=roughness_um * 1e-6, bandwidth=low_pass, high_pass=high_pass)
+    # rendered at 100 kHz for the analog stage (docs/slip.md, "Calibrated trials")
     values: dict[str, Any] = dict(fs=100e3, stimulus=stimulus, onset_distance=0.0,
                                   slip_start_displacement=0.0)
-    if not extra_events:
+    if not extra_events:  # the thesis protocol has contact, slide and release only
         values.update(n_taps=0, n_bumps=0)
     values.update(overrides)
     protocol = fsr_protocol(speed_cm_s=speed_cm_s, roughness_um=roughness_um, **values)
@@ -878,19 +870,20 @@ def generate_trials(
 ) -> tuple[Trial, ...]:
     """Render ``n_trials`` independent trials (thesis §4.3.2: 10 per grating).
 
-    Child seeds are ``numpy.random.SeedSequence(seed).generate_state(n_trials)``, recorded in
-    each trial.
-
     Parameters
     ----------
     protocol
         A :class:`TrialProtocol`, or ``"mems"`` / ``"fsr"`` (as for :func:`generate_trial`).
-    n_trials
-        Number of trials.
-    seed
-        Master seed of the child seeds.
+    n_trials, seed
+        Number of trials, and the master seed of the child seeds recorded in each trial.
     **overrides
         Passed to every :func:`generate_trial`.
+
+    Examples
+    --------
+    >>> trials = generate_trials("mems", n_trials=2, seed=0)
+    >>> [t.seed for t in trials] == list(np.random.SeedSequence(0).generate_state(2))
+    True
     """
     if n_trials < 1:
         raise SpecificationError("n_trials must be at least 1")

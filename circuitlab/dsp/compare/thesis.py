@@ -264,28 +264,19 @@ def _running_mean(values: np.ndarray, window: int) -> np.ndarray:
 
 
 def decision_statistic(envelope: np.ndarray, config: Any) -> np.ndarray:
-    """The combined statistic whose crossing of the threshold is the final decision.
+    """The combined statistic (per-channel rule over ``h_d``, AND groups, OR across) the threshold decides on.
 
-    Per channel: the envelope (``"envelope"``), its running minimum over ``h_d``
-    (``"all"``), its running mean (``"mean"``) or the running minimum of the
-    running mean (``"whole-window"``); then the minimum within each AND group
-    and the maximum across groups (or across channels without groups).  The
-    final decision at a sample is ON exactly when this statistic exceeds the
-    threshold (trailing alignment), so ``margin`` x its largest non-slip value
-    is a threshold with that margin of no false positive on those samples.
+    The final decision is ON exactly when it exceeds the threshold (trailing alignment), so
+    ``margin`` x its largest non-slip value is a threshold with that margin of no false positive.
 
     Parameters
     ----------
-    envelope
-        Envelopes, shape ``(n_channels, n_samples)``, in the threshold's units.
-    config
-        The :class:`~circuitlab.dsp.pipeline.SlipConfig`.
+    envelope, config
+        Envelopes ``(n_channels, n_samples)`` in the threshold's units; the :class:`~circuitlab.dsp.pipeline.SlipConfig`.
 
     Returns
     -------
-    numpy.ndarray
-        Shape ``(n_samples,)``.
-    """
+    numpy.ndarray of shape (n_samples,)"""
     hd = config.effective_decision_window
     e = np.asarray(envelope, dtype=float)
     if config.decision == "all":

@@ -106,10 +106,8 @@ def compare_methods(
     prewarp
         If given, Tustin is run a second time with this pre-warp frequency
         (label ``"tustin@<f> Hz"``).
-    n
-        Number of frequencies in each report.
-    check
-        Passed to :func:`discretize` (faithfulness warnings).
+    n, check
+        Frequencies per report; faithfulness warnings of :func:`discretize` on or off.
     """
     filters: dict[str, DiscreteFilter] = {}
     band_of_interest = (float(band[0]), float(band[1]))

@@ -129,32 +129,12 @@ class SlipPipeline:
         keep: Iterable[str] = (),
         method: Literal["fused", "stages"] = "fused",
     ) -> tuple[SlipDetection, SlipState]:
-        """Process a chunk of samples from ``state``; the input state is left unchanged.
+        """Process samples ``x`` ``(n_channels, n_samples)`` from ``state`` (None: :meth:`initial_state`).
 
-        Parameters
-        ----------
-        x
-            Samples, shape ``(n_channels, n_samples)`` (``n_samples`` may be 0).
-        state
-            State before the chunk; None starts from :meth:`initial_state`.
-        keep
-            Intermediate signals to return: ``"filtered"``, ``"envelope"``.
-        method
-            ``"fused"`` (one compiled pass) or ``"stages"`` (the stage objects in turn; same arithmetic).
-
-        Returns
-        -------
-        result : SlipDetection
-            Decisions for the chunk (``start_index = state.count``).
-        state : SlipState
-            State after the chunk.
-
-        Raises
-        ------
-        circuitlab.errors.CircuitlabError
-            For a wrong shape or channel count, a non-finite sample, or ``alignment="forward"``
-            (offline only: use :meth:`run_batch`).
-        """
+        Returns the chunk's :class:`SlipDetection` (``start_index = state.count``) and the :class:`SlipState`
+        after it; ``state`` is unchanged.  ``keep``: intermediate signals (``"filtered"``, ``"envelope"``);
+        ``method``: ``"fused"`` (one compiled pass) or ``"stages"`` (the stages in turn, same arithmetic).
+        A wrong shape, a non-finite sample or ``alignment="forward"`` (offline only) raise ``CircuitlabError``."""
         if self.config.alignment == "forward":
             raise CircuitlabError(
                 "alignment='forward' labels each window at its first sample, which needs samples "
@@ -256,20 +236,10 @@ class SlipPipeline:
     def run_batch(
         self, x: np.ndarray, *, keep: Iterable[str] = (), method: Literal["fused", "stages"] = "fused"
     ) -> SlipDetection:
-        """Process a whole recording from the initial state.
+        """Process a whole recording ``x`` from the initial state (``keep``, ``method``: :meth:`process`).
 
         With ``alignment="forward"`` each window's value is labelled at its first sample (thesis eq.
-        4.8); the last samples, whose window runs past the record, are OFF.
-
-        Parameters
-        ----------
-        x
-            Samples, shape ``(n_channels, n_samples)``.
-        keep
-            ``"filtered"`` and/or ``"envelope"`` to keep intermediate signals.
-        method
-            ``"fused"`` or ``"stages"`` (see :meth:`process`).
-        """
+        4.8); the last samples, whose window runs past the record, are OFF."""
         result, _ = self._process(x, None, keep, method)
         if self.config.alignment == "forward":
             result = _align_forward(result, *self.config.alignment_lag)
@@ -451,11 +421,16 @@ def run_batch(
 
     Parameters
     ----------
-    x
-        Samples, shape ``(n_channels, n_samples)``.
-    config
-        Pipeline configuration.
+    x, config
+        Samples ``(n_channels, n_samples)``, and the pipeline configuration.
     keep
         ``"filtered"`` and/or ``"envelope"`` to keep intermediate signals.
+
+    Examples
+    --------
+    >>> from circuitlab.dsp.presets import preset
+    >>> result = run_batch(np.zeros((16, 380)), preset("mems"), keep=("envelope",))
+    >>> result.decision.shape, result.envelope.shape
+    ((380,), (16, 380))
     """
     return SlipPipeline(config).run_batch(x, keep=keep)
