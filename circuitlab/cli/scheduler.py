@@ -56,6 +56,12 @@ def scheduler_client(args: argparse.Namespace) -> Iterator[Any]:
     ------
     circuitlab.parallel.DistributedError
         dask is missing or the scheduler does not answer.
+
+    Examples
+    --------
+    >>> with scheduler_client(argparse.Namespace(dask_scheduler=None)) as client:
+    ...     print(client)
+    None
     """
     address = getattr(args, "dask_scheduler", None)
     if address is None:

@@ -404,13 +404,11 @@ class RwExploration:
         return tuple(sorted(values))
 
     def fom_text(self, candidate: Any) -> str:
-        """A candidate's figure of merit as the table shows it: the span in V, or the resolution in mN.
-
-        The stored :attr:`RwCandidate.fom` of ``resolution`` is the negated force step per LSB, so that
-        a larger FOM is better for both figures of merit.
-        """
+        """A candidate's figure of merit as the table shows it: the span in V, or the resolution in mN."""
         if self.figure_of_merit == "span":
             return f"{candidate.fom:.4g} V"
+        # RwCandidate.fom of ``resolution`` is the negated force step per LSB, so that a larger FOM
+        # is better for both figures of merit
         return f"{-candidate.fom * 1e3:.3g} mN"
 
     def table(self, count: int = 10) -> str:

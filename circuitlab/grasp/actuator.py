@@ -58,35 +58,16 @@ class DiscreteActuator:
         return force[:, None] * x_unit[None, :]
 
     def step(self, state: np.ndarray, command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Advance a batch one step; ``command`` is clipped to ``[0, max_force_n]``.
-
-        Parameters
-        ----------
-        state
-            ``(n_batch, n)`` states.
-        command
-            ``(n_batch,)`` force references, N.
-
-        Returns
-        -------
-        (new_state, force)
-            The next states and the force output at the *current* step.
-        """
+        """Advance ``(n_batch, n)`` states one step under ``(n_batch,)`` force references, N, ``command``
+        (clipped to ``[0, max_force_n]``); returns the next states and the force at the *current* step."""
         u = np.clip(command, 0.0, self.max_force_n)
         force = state @ self.c[0] + self.d[0, 0] * u
         new_state = state @ self.a.T + u[:, None] * self.b[:, 0][None, :]
         return new_state, force
 
     def simulate(self, command: np.ndarray, initial_force: float = 0.0) -> np.ndarray:
-        """Force response to a command sequence (one trial), N.
-
-        Parameters
-        ----------
-        command
-            ``(n_steps,)`` references, held over each step.
-        initial_force
-            Force at rest before the first step.
-        """
+        """Force response, N, of one trial to ``(n_steps,)`` references ``command`` held over each step,
+        from rest at ``initial_force``."""
         command = np.asarray(command, dtype=float)
         state = self.steady_state(np.array([initial_force]))
         out = np.empty(command.size)

@@ -329,6 +329,11 @@ def simulate_grasp(obj: GraspObject | str, *, speed_m_s: float = 0.04, control: 
         Pushes per trial (default as in the thesis: 1 with control, 2 without).
     keep_trace
         Keep trial 0's time series.
+
+    Examples
+    --------
+    >>> simulate_grasp("cup", trials=2).failures, simulate_grasp("cup", trials=2, control=False).failures
+    (0, 2)
     """
     grasp_object = _object(obj)
     setup = setup or GraspSetup()
@@ -343,19 +348,14 @@ def simulate_grasp(obj: GraspObject | str, *, speed_m_s: float = 0.04, control: 
 
 def sweep_delays(obj: GraspObject | str, delays_s: Sequence[float], *, speed_m_s: float = 0.04, trials: int = 50,
                  seed: int = 0, setup: GraspSetup | None = None) -> DelaySweep:
-    """Failure rate with slip control against a fixed detection delay.
-
-    The detector's miss and false-positive figures are kept; its delay is set
-    to each value of ``delays_s`` (no spread) for the same ``trials`` trials.
+    """Failure rate with slip control against a fixed detection delay (miss and false-positive figures kept).
 
     Parameters
     ----------
-    obj
-        Object (as for :func:`simulate_grasp`).
-    delays_s
-        Delays, s (>= 0).
+    obj, delays_s
+        Object (as for :func:`simulate_grasp`), and the delays, s (>= 0), each without spread.
     speed_m_s, trials, seed, setup
-        As for :func:`simulate_grasp` (one push).
+        As for :func:`simulate_grasp` (one push; the same trials for every delay).
     """
     grasp_object = _object(obj)
     setup = setup or GraspSetup()

@@ -103,10 +103,8 @@ def check_output_folder(design: Any, output_dir: str | os.PathLike[str]) -> Path
 
     Parameters
     ----------
-    design
-        The design (its folder and input files).
-    output_dir
-        The requested report folder.
+    design, output_dir
+        The design (its folder and input files), and the requested report folder.
 
     Raises
     ------

@@ -163,6 +163,11 @@ def raw(fragment: str) -> _Raw:
     ----------
     fragment
         HTML already escaped where needed (never user text as is).
+
+    Examples
+    --------
+    >>> table(["part"], [["<b>"], [raw("<b>R1</b>")]]).splitlines()[3:5]
+    ['<tr><td>&lt;b&gt;</td></tr>', '<tr><td><b>R1</b></td></tr>']
     """
     return _Raw(fragment)
 
@@ -212,14 +217,18 @@ def figure(png: bytes, caption: str, *, alt: str | None = None, links: Sequence[
 
     Parameters
     ----------
-    png
-        PNG bytes (see :func:`circuitlab.figures.figure_bytes`).
-    caption
-        Caption text.
+    png, caption
+        PNG bytes (see :func:`circuitlab.figures.figure_bytes`), and the caption text.
     alt
         Alternative text (default the caption).
     links
         ``(text, relative href)`` pairs shown after the caption (e.g. the SVG).
+
+    Examples
+    --------
+    >>> figure(b"PNG", "V(out) < 1 V", links=[("SVG", "gain.svg")])  # doctest: +NORMALIZE_WHITESPACE
+    '<figure><img src="data:image/png;base64,UE5H" alt="V(out) &lt; 1 V"><figcaption>V(out) &lt; 1 V
+    <a href="gain.svg">SVG</a></figcaption></figure>'
     """
     data = base64.b64encode(png).decode("ascii")
     link_html = "".join(f' <a href="{escape(href)}">{escape(text)}</a>' for text, href in links)
@@ -249,12 +258,15 @@ def render_page(title: str, body: Iterable[str], *, generator: str = "circuitlab
 
     Parameters
     ----------
-    title
-        Page title.
+    title, generator
+        Page title, and the content of the ``generator`` meta tag.
     body
         HTML fragments made with this module, joined by newlines.
-    generator
-        Content of the ``generator`` meta tag.
+
+    Examples
+    --------
+    >>> render_page("Slip stage", ["<p>ok</p>"]).splitlines()[0]
+    '<!DOCTYPE html>'
     """
     content = "\n".join(body)
     return (
