@@ -134,6 +134,12 @@ def board_elements(design: Design) -> dict[str, Any]:
     ----------
     design : Design
         The design (values, tolerances and findings of a channel part are keyed by ``X3.R1``).
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> board_elements(load_design("designs/slip_board_16"))["X3.R1"].name
+    'X3.R1'
     """
     elements = {e.name: e for e in design.circuit.elements}
     if design.board.channel_designators is not None:
