@@ -1,28 +1,10 @@
 """Connectivity check: the board's KiCad netlist against the design's netlist.
 
 Each board pin is mapped to a design terminal through the designators
-(:func:`circuitlab.checks.board_parts.resolve_designator`): ``R2`` pin 1/2 are
-the resistor's two ends (either way round), a diode's ``A``/``K`` pins (KiCad's
-``Device:D``: pin 1 cathode, pin 2 anode) its anode and cathode, and an op-amp
-package's pins its units' inputs and output (:mod:`circuitlab.models.pinouts`:
-``U1`` pin 6 is unit B's inverting input, X2 when ``U1 = ["X1", "X2"]``).
-
-The nets are then matched as a graph: every design node is paired with the
-board net that holds most of its terminals, anchored first by the polarized
-terminals (op-amp pins, diodes) and by net names equal to node names (``/out``
-is ``out``, ``GND`` is ``0``), and each resistor, capacitor or inductor is
-turned the way that fits the pairing best.  Terminals that then sit on another
-net are reported as
-
-* ``swapped`` — two parts of one kind exchanged (R2 where R3 belongs and back),
-  or a part's own terminals exchanged (``reversed``: a diode the wrong way round,
-  an op-amp's inputs crossed);
-* ``connection-extra`` — one board net joins two design nodes (a short);
-* ``connection-missing`` — a terminal not on its node's net (open, or moved);
-* ``not-on-board`` — a design part the board netlist does not have.
-
-Parts the design does not simulate (decoupling, connectors, test points) and
-op-amp supply pins are not compared.
+(:func:`circuitlab.checks.board_parts.resolve_designator`, :mod:`circuitlab.models.pinouts`), the
+nets are matched as a graph, and terminals left on another net are reported as ``swapped``,
+``reversed``, ``connection-extra``, ``connection-missing`` or ``not-on-board``.  The mapping, the
+matching and what is not compared: docs/pcb.md, "5. Connectivity".
 """
 
 from __future__ import annotations

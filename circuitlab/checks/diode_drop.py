@@ -1,18 +1,10 @@
 """``diode-drop``: the expected signal at a rectifier diode vs the diode's forward voltage.
 
-The forward voltage comes from the diode's ``.model`` card (``IS``, ``N``,
-``RS``) at a relevant current: the current the envelope load draws when it
-follows the signal peak, ``I = Vpeak / R_load``, where ``R_load`` is the DC
-resistance from the cathode to ground (R6 for the slip stage):
-``Vf = N·Vt·ln(1 + I/IS) + I·RS``.  The fraction ``Vf/Vpeak`` of the signal
-never reaches the envelope; a precision rectifier (the diode inside an
-op-amp's feedback loop) divides the drop by the loop gain.
-
-The finding's ``measured`` is that lost fraction in percent (what the verdict
-is decided on), ``limit`` the threshold it was compared with: ``fail_loss`` for
-a failure, ``warn_loss`` otherwise (both in percent); the peak and the forward
-voltage are in the sentence and in ``details`` (``peak_v``, ``forward_voltage_v``,
-``effective_drop_v``).  ``margin`` is ``1 - loss/fail_loss``.
+``Vf = N·Vt·ln(1 + I/IS) + I·RS`` from the diode's ``.model`` at the current the envelope load
+draws at the signal peak, ``I = Vpeak / R_load`` (``R_load``: DC resistance from the cathode to
+ground, R6 for the slip stage).  The fraction ``Vf/Vpeak`` never reaches the envelope; a
+precision rectifier divides the drop by the loop gain.  The finding's fields: docs/designs.md,
+"Design-rule checks".
 """
 
 from __future__ import annotations

@@ -1,19 +1,9 @@
 """``output-swing``: headroom of every op-amp output to its swing limits (VOMAX/VOMIN).
 
-The expected excursion is the DC operating point (over the DC sweep for a
-DC design) plus the peak AC signal over the band for the expected input
-amplitude.  The swing of a part of the op-amp library is the design's rails
-minus the part's output headroom from each rail (its datasheet figure, see
-:mod:`circuitlab.models.opamp_parts`); VOMAX/VOMIN given on the netlist
-instance are absolute limits and used as they are.
-
-An op-amp with a diode in its feedback loop (a precision rectifier) is not
-linear: the linear view shorts its rectifier diode, which says nothing about
-where its output goes while that diode is off (a superdiode without a clamp
-saturates at its negative limit every cycle).  For those op-amps the swing is
-taken from a short transient of the full circuit instead: a sine of the
-expected amplitude at the input source's SIN frequency (else the geometric
-centre of the band), 30 periods, the last 10 measured.
+The excursion is the DC operating point (over the DC sweep for a DC design) plus the peak AC
+signal over the band; a library part's swing is the design's rails minus its output headroom
+(:mod:`circuitlab.models.opamp_parts`), netlist VOMAX/VOMIN are absolute.  A precision
+rectifier's op-amp is measured on a short transient instead (docs/designs.md, "Design-rule checks").
 """
 
 from __future__ import annotations

@@ -1,50 +1,10 @@
 """Validating a PCB against its design: :func:`validate_bom` (values, parts, tolerances, connectivity).
 
-One run reports every finding.  The BOM is matched to the design through the
-design's ``[board]`` table (packages holding op-amp units, off-design parts),
-its values, tolerances and packages are substituted into the design, the
-specification and every check are rerun, and — when a KiCad netlist of the
-board is given — its connections are compared with the design's netlist
-(:mod:`circuitlab.checks.connectivity`).  Finding kinds (docs/pcb.md is the
-one place that lists them with the exit codes):
-
-=====================  ========  ======================================================
-kind                   severity  meaning
-=====================  ========  ======================================================
-``wrong-value``        fail      a value differs from the design and a target or check
-                                 involving the part fails with it (or a 0 Ω jumper
-                                 stands where the design has a resistor)
-``substitution``       fail      a value differs from the design, spec and checks still
-                                 hold; info when allowed (``allow_substitutes`` or
-                                 ``[board] substitutes``)
-``missing``            fail      a part of the design is not on the BOM
-``dnp``                fail      a part of the design is marked not fitted (info for an
-                                 off-design part)
-``extra``              fail      a BOM part the design neither has nor classifies
-``part-mismatch``      fail      an op-amp or diode part number differs from ``[parts]``
-``off-design``         info      a part ``[board]`` classifies (decoupling, connector...)
-``package``            warning   a package differs from the design's (the power check
-                                 is rerun with it); ``package-unknown`` (info): no rating
-``tolerance-looser``   warning   a BOM tolerance looser than the design's
-``tolerance-default``  info      neither BOM nor design gives one: the stated default
-``bom-issue``          warning   the file disagrees with itself (quantity vs designators)
-``bom-netlist``        warning   the BOM and the board netlist disagree (a value, a part)
-``spec-missed``        fail      a target the nominal design meets is missed
-``check-failed``       fail      a check the nominal design passes fails
-``failing-worse``      fail      a check failing on the nominal design is made worse
-``still-failing``      info      the design's own failure, not caused by the board
-``not-in-series``,     warning   a value outside its E-series; a check degraded to a
-``check-worse``,                 warning; most of a margin gone
-``margin-lost``
-connectivity kinds     fail      ``connection-missing``, ``connection-extra``,
-                                 ``swapped``, ``reversed``, ``not-on-board``
-=====================  ========  ======================================================
-
-:attr:`ValidationReport.exit_code` (the ``circuitlab validate`` status): 0 the PCB
-passes (every designed part present with its designed value or an allowed
-substitution, every connection right, the spec holds, no check fails); 1 a
-fail-level finding; 3 the PCB matches the design but the design itself fails
-(only ``still-failing``); 2 is the command line's status for unreadable input.
+One run reports every finding: the BOM is matched to the design through its ``[board]`` table,
+its values, tolerances and packages are substituted into the design, the spec and every check
+are rerun and, given a KiCad netlist of the board, its connections are compared
+(:mod:`circuitlab.checks.connectivity`).  The finding kinds, their severities and the exit codes
+of :attr:`ValidationReport.exit_code` are listed in docs/pcb.md, "4. The findings".
 """
 
 from __future__ import annotations

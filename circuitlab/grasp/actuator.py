@@ -1,15 +1,9 @@
 """The finger force loop: python-control for the linear part, a fixed step for the rest.
 
-The closed-loop force response of a finger is linear (``1/(τs + 1)`` or a
-second-order pair) and is built with ``control.tf`` and discretised exactly
-with ``control.sample_system(..., method="zoh")``: with a command held over
-each step, the sampled response equals the continuous one at the sample
-instants.  The simulation then steps that discrete state-space model itself,
-one step at a time over the whole batch of trials, because what surrounds it
-is not linear: the command is clipped to ``[0, F_max]`` (saturation), it
-changes with the detector's ON signal, and the object's stick/slip switches
-the contact's equations.  ``control.forced_response`` would need the whole
-input in advance, which the feedback through the detector does not allow.
+The linear closed-loop response (``1/(τs + 1)`` or a second-order pair) is built with
+``control.tf`` and discretised exactly with ``control.sample_system(..., method="zoh")``, then
+stepped by hand over the batch with the saturation to ``[0, F_max]``; why not
+``control.forced_response``: docs/grasp.md, "The model" (finger force loop).
 """
 
 from __future__ import annotations

@@ -1,15 +1,9 @@
 """Normal forces of the grasp and the Coulomb limit on the tangential load.
 
-Geometry: the fingertip normals lie in a horizontal plane and the object's
-weight and the probe's push act along the vertical, tangential to every
-contact, so friction alone carries them.  Along the grasp axis the forces
-balance as in eq. 2.17 (thesis §2.4.3) with the weight term zero because
-gravity is not along that axis: a tripod's thumb carries
-``Ft = (Fi + Fm)·sin(π/3)`` (:func:`circuitlab.sensors.grasp.tripod_thumb_force`
-with ``mass=0``); a bipod's thumb opposes the index directly, ``Ft = Fi``.
-The thumb therefore *follows* the index when the controller raises it, as the
-thesis observes.  Each contact resists up to ``μ·N`` tangentially; the object
-stays while the tangential load is below ``μs·ΣN``.
+Along the grasp axis the forces balance as in eq. 2.17 (thesis §2.4.3) with the weight term zero
+(gravity is tangential to every contact): a tripod's thumb carries ``Ft = (Fi + Fm)·sin(π/3)``, a
+bipod's ``Ft = Fi``; the object stays while the tangential load is below ``μs·ΣN``.  The
+geometry: docs/grasp.md, "The model".
 """
 
 from __future__ import annotations

@@ -1,19 +1,9 @@
 """Seeded batch simulation of the §4.4.4 slip-prevention trials, and the delay sweep.
 
-One trial: the object rests in the grasp at the steady-state forces; the probe
-pushes it (1 cm at the given speed, two pushes without slip control, one with
-it, as in the thesis); the object sticks or slides on the fingertips
-(Coulomb, :mod:`circuitlab.grasp.contact`); the detector turns ON after its
-delay (or misses the event, or fires falsely); with control on the index
-reference rises while ON and the thumb follows by equilibrium.  The trial
-fails when the object has slid the contact's travel off the sensed pad.
-
-Trials form a batch axis (first), integrated together with a fixed step: the
-stick/slip switch and the saturation are evaluated per step (see
-:mod:`circuitlab.grasp.actuator` for why not ``control.forced_response``).
-Randomness comes from one ``numpy.random.Generator`` seeded by ``seed``, with
-common random numbers across the delays of a sweep (trial ``i`` has the same
-friction and force errors at every delay), so the design curve is smooth.
+Trials are a batch axis (first), integrated together with a fixed step; randomness comes from
+one ``numpy.random.Generator`` seeded by ``seed``, with common random numbers across the delays
+of a sweep.  The trial (probe pushes, Coulomb stick/slip, detector, reaction, failure):
+docs/grasp.md, "The model".
 """
 
 from __future__ import annotations

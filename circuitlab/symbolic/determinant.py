@@ -1,22 +1,9 @@
 """Bounded determinants of sparse polynomial matrices (memoized Laplace expansion).
 
-The determinant of an MNA matrix is computed by expanding along the sparsest
-remaining row or column and memoizing every minor under the pair of bit masks
-``(remaining rows, remaining columns)``.  Minors that different expansion paths
-reach are computed once, which is the idea behind determinant decision
-diagrams in symbolic circuit analysis.  Entries are elements of a sympy sparse
-polynomial ring (:class:`sympy.polys.rings.PolyElement`), so the arithmetic
-never touches generic :class:`sympy.Expr` trees.
-
-For an 8-section RC ladder with every R and C symbolic (17 ring generators,
-1,597 denominator terms) the expansion takes a few milliseconds; fraction-free
-elimination or :meth:`DomainMatrix.det` take seconds on the same ring because
-they build huge intermediate quotients.
-
-The expansion is bounded: a structural pass counts the distinct minors before
-any polynomial arithmetic, and the arithmetic stops as soon as a minor grows
-past a term budget.  Both raise :class:`~circuitlab.errors.AnalysisError`
-with the limit in the message.
+Expansion along the sparsest row or column with every minor memoized, over a sympy sparse
+polynomial ring; bounded by a structural count of the minors and a term budget, both raising
+:class:`~circuitlab.errors.AnalysisError`.  Why this method and what it costs: docs/symbolic.md,
+"circuitlab.symbolic.determinant".
 """
 
 from __future__ import annotations
