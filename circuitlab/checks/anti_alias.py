@@ -92,7 +92,7 @@ def _check_node(context: CheckContext, node: str, envelope: str | None, source: 
         grid_low, grid_high = (band if band is not None else (1.0, nyquist))
         from circuitlab.analysis.ac import frequency_grid
 
-        grid_low = max(grid_low, 1e-3)
+        grid_low = max(grid_low, 1e-3)  # frequency_grid is logarithmic: a band from 0 Hz starts at 1 mHz
         # the pass band below Nyquist; a band lying wholly above Nyquist is its own reference
         grid_high = min(grid_high, nyquist) if min(grid_high, nyquist) > grid_low else max(grid_high, 2 * grid_low)
         grid = frequency_grid(grid_low, grid_high, 50)

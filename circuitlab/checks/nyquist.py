@@ -82,6 +82,8 @@ def _attenuation_at_nyquist(context: CheckContext, node: str, nyquist: float) ->
     band = context.spec.band_hz
     low, high = band if band is not None else (1.0, nyquist)
     high = min(high, nyquist) if high > low else high
+    # frequency_grid is logarithmic: a band from 0 Hz starts at 1 mHz, and a band clipped to
+    # nothing by Nyquist still spans an octave
     grid = frequency_grid(max(low, 1e-3), max(high, 2 * max(low, 1e-3)), 50)
     reference = float(np.max(db(context.response(node, grid))))
     return reference - float(db(context.response(node, [nyquist])[0]))

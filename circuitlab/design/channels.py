@@ -1,20 +1,9 @@
 """Hierarchical designs: subcircuit internals by flattened path, and channels found by role.
 
-A board of repeated stages (the 16 taxel channels of ``designs/slip_board_16``,
-thesis sec. 4.2 and 4.4.2) instantiates one subcircuit per channel.  Two views
-of such a design are needed by the checks, the Monte Carlo and the report:
-
-* :func:`rectifier_diodes` lists the rectifier diodes of the *flattened*
-  circuit (``X3.D1``), each with the op-amp of its precision-rectifier loop,
-  found scope by scope with the same rules as the top-level ones
-  (:meth:`circuitlab.design.Design.precision_rectifiers`);
-* :func:`channels` finds the channels: the connected parts of the top-level
-  netlist (ground excluded) that hold one subcircuit instance each.  The
-  ``[io]`` roles (input source, output, envelope, sampled node) are named for
-  one channel; every other instance of the same subcircuit gets the nodes at
-  the same ports, and the source driving the same port.
-  :func:`channel_design` is one channel alone, its roles rebound, its input
-  source carrying the AC test signal.
+:func:`rectifier_diodes` lists the rectifier diodes of the flattened circuit (``X3.D1``);
+:func:`channels` finds the repeated stages (one subcircuit instance per connected part of the
+top-level netlist) with the ``[io]`` roles mapped onto each; :func:`channel_design` is one channel
+alone.  The rules: docs/designs.md, "Hierarchical designs: channels".
 """
 
 from __future__ import annotations

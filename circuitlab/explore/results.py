@@ -17,7 +17,8 @@ from circuitlab.explore.space import SearchSpace
 
 __all__ = ["DEFAULT_WEIGHTS", "SearchTarget", "DesignCandidate", "DesignExploration"]
 
-#: default weights of the figure-of-merit terms
+#: default weights of the figure-of-merit terms (the order of concerns they set: docs/explore.md,
+#: "The figure of merit")
 DEFAULT_WEIGHTS: dict[str, float] = {
     "yield": 10.0, "worst_case": 2.0, "error": 1.0, "sensitivity": 0.1,
     "distinct": 0.05, "parts": 0.01, "uncommon": 0.2,

@@ -377,6 +377,7 @@ def _fit_grid(time: np.ndarray) -> tuple[float, float, np.ndarray]:
 
 
 def _resample_uniform(time: np.ndarray, data: np.ndarray, fs: float, source: str) -> tuple[np.ndarray, np.ndarray]:
+    # + 1e-9: a record of a whole number of periods keeps its last sample despite float rounding
     count = math.floor((time[-1] - time[0]) * fs + 1e-9) + 1.0
     require_memory(count * (data.shape[0] + 1) * 8.0 * 2, f"interpolating onto {count:.3g} samples at "
                    f"{fs:.6g} Hz", source=source)

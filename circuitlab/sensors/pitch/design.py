@@ -1,14 +1,10 @@
 """Which unit spacings recognize a pitch range best at a given S/N (the design question of §3.5).
 
-For every pair ``(ΔX12, ΔX23)`` on a placement grid, :func:`rank_spacings` runs the estimator of
-:mod:`circuitlab.sensors.pitch.estimate` on noise-free phases of pitches across the range,
-shifted along the one direction that changes the consistency residual
-(:func:`~circuitlab.sensors.pitch.estimate.inconsistency_direction`).  That direction alone
-decides which candidate is recognized (every candidate's residual moves by the same ``ε``; the
-orthogonal noise only moves the fitted pitch by its few-µm σ), so a 1-D quadrature over
-``ε ~ N(0, σ_ε(Δp))`` gives the probability of recognizing a wrong candidate and the expected
-aliasing error, deterministically, in seconds for a thousand pairs.  The Monte Carlo of
-:mod:`circuitlab.sensors.pitch.montecarlo` checks it (tests/sensors/test_pitch.py).
+:func:`rank_spacings` runs the estimator on noise-free phases shifted along the one direction
+that changes the consistency residual, and a 1-D quadrature over that shift gives, per pair
+``(ΔX12, ΔX23)``, the probability of a wrong candidate and the expected aliasing error,
+deterministically.  Why that suffices and how it is checked against the Monte Carlo:
+docs/pitch.md, "Spacing design".
 """
 
 from __future__ import annotations
@@ -74,6 +70,8 @@ def aliasing_errors(dx12: float, dx23: float, dp_values: Any, noise: PhaseNoise,
         + epsilon[..., None] * inconsistency_direction(dx12, dx23)               # (n, Q, 3)
     result = estimate_pitch(phases, dx12, dx23, dp_min=dp_min, dp_max=dp_max, noise=noise, z=z, rule=rule)
     error = np.where(result.found, np.abs(result.dp - dp_values[:, None]), dp_values[:, None])
+    # the shift along the inconsistency direction leaves the fitted pitch unchanged, so the right
+    # candidate errs by rounding only and anything above a millionth of the pitch is an alias
     wrong = error > 1e-6 * dp_values[:, None]
     return error @ _WEIGHTS, wrong.astype(float) @ _WEIGHTS
 
@@ -177,6 +175,7 @@ def rank_spacings(dp_range: tuple[float, float], snr_db: float, *, dx_range: tup
         raise AnalysisError(f"unknown ranking {rank_by!r} (worst or mean)")
     if int(pitches) < 2:
         raise AnalysisError("at least 2 pitches are needed to cover the range")
+    # + 1e-9: a range of a whole number of steps keeps its upper end despite float rounding
     grid = low + step * np.arange(int(math.floor((high - low) / step + 1e-9)) + 1)
     first, second = (g.ravel() for g in np.meshgrid(grid, grid, indexing="ij"))
     dp_values = np.linspace(dp_min, dp_max, int(pitches))

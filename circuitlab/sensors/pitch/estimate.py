@@ -1,21 +1,10 @@
 """Grating pitch from the wrapped phases of three tactile units (thesis §3.5, eq. 3.1-3.9).
 
-Three units in line at spacings ``ΔX12`` and ``ΔX23`` see a grating of pitch ``Δp`` moving at
-constant speed; each output has the same frequency ``f = v/Δp`` and a phase ``φ_i`` (eq. 3.1).
-Only the phases modulo 2π are measured (eq. 3.4), so eq. 3.9 leaves two unknown integers
-``k, m``:
-
-    Δp = 2π ΔX12 / (φ̄1 − φ̄2 + 2πk) = 2π ΔX23 / (φ̄2 − φ̄3 − 2πm),
-    φ̄1 + 2πk > φ̄2 > φ̄3 + 2πm,   Δp > 0.
-
-:func:`estimate_pitch` enumerates ``k`` over the a-priori bounds, takes for each ``k`` the ``m``
-closest to consistency, scores the pair by the least-squares line fit of the unwrapped phases
-against the unit positions (residual in radians, zero for exact data) and returns the first
-allowed pair in the order eq. 3.9 is parametrised (``k`` increasing, i.e. ``Δp`` decreasing from
-the upper bound), as the thesis recognizes "the first allowed solution" (§3.5).  Sign
-convention: eq. 3.7-3.9 as printed (``φ1 > φ2 > φ3`` unwrapped for ``Δp > 0``); eq. 3.2 has the
-opposite sign, which only renames the direction (docs/pitch.md).  Batch axes come first;
-everything is vectorised over many phase triples.
+:func:`estimate_pitch` enumerates the unknown integers ``k, m`` of eq. 3.9 over the a-priori
+bounds, scores each pair by the least-squares line fit of the unwrapped phases against the unit
+positions (residual in rad) and returns the first allowed pair in ``k`` order ("the first allowed
+solution", §3.5).  Batch axes come first.  The method, its sign convention (eq. 3.7-3.9 as
+printed) and the uniqueness argument: docs/pitch.md, "Method".
 """
 
 from __future__ import annotations
