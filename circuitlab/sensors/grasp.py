@@ -1,16 +1,9 @@
 """Grasp-force relations of the instrumented objects (thesis §2.4.3 and §2.5.2).
 
-* Tripod-grasp equilibrium (eq. 2.17): with the object held still, thumb
-  force ``Ft`` balances the weight ``M·g`` and the components of index and
-  middle forces along the thumb direction, which act at π/3 to the contact
-  plane: ``Ft = M·g + (Fi + Fm)·sin(π/3)`` (friction neglected).  The thesis
-  reports a mean error of 0.12 N (± 0.06) on one trial.
-* Projections on the object's frontal plane with the pitch angle θc
-  (eq. 2.18): thumb along θc, index along 30° + θc, middle along 30° − θc
-  from the X axis.  As printed, every Y component is positive
-  (``F·sin(angle)``): the middle finger's Y component is counted toward its
-  own side, i.e. it is the mirror image of a rigid rotation of the middle
-  force by θc.
+Tripod-grasp equilibrium (eq. 2.17), ``Ft = M·g + (Fi + Fm)·sin(π/3)`` with friction neglected,
+and the projections of the finger forces on the object's frontal plane at pitch θc (eq. 2.18,
+every Y component positive as printed).  The reading of eq. 2.18 and the thesis' 0.12 N
+(± 0.06) equilibrium error: docs/sensors.md, "Grasp".
 """
 
 from __future__ import annotations
