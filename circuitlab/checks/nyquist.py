@@ -66,6 +66,7 @@ def _involved(design, node: str, poles, channel=None) -> list[tuple[str, ...]]:
             if not same:
                 continue
             nearest = min(same, key=lambda p: abs(math.log(p[0] / frequency)))
+            # log-sensitivity d ln f / d ln x of the corner, from the 1 % step above
             sensitivity = math.log(nearest[0] / frequency) / math.log(1.01)
             if abs(sensitivity) > 0.1:
                 involved[index].append(name)

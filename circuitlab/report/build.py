@@ -428,6 +428,7 @@ def _measured_corners(design: Any, node: str, points: Sequence[float], *, ideal_
             value = float(measure(design, Measure("corner", node, {"edge": edge, "reference": reference})))
         except CircuitlabError:
             continue
+        # only a measurement within 5 % of the grid's point is the same corner, and refines it
         if abs(math.log(value / points[index])) < math.log(1.05):
             points[index] = value
     return points
@@ -483,6 +484,7 @@ def _e6_neighbours(value: float, count: int = 2) -> list[float]:
     from circuitlab.values import series_values
 
     candidates = series_values("E6", value / 20, value * 20)
+    # relative guards: a nominal that is itself an E6 value is not listed as its own neighbour
     below = [v for v in candidates if v < value * (1 - 1e-9)][-count:]
     above = [v for v in candidates if v > value * (1 + 1e-9)][:count]
     return below + [value] + above
