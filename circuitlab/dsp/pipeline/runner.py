@@ -129,12 +129,12 @@ class SlipPipeline:
         keep: Iterable[str] = (),
         method: Literal["fused", "stages"] = "fused",
     ) -> tuple[SlipDetection, SlipState]:
-        """Process samples ``x`` ``(n_channels, n_samples)`` from ``state`` (None: :meth:`initial_state`).
+        """Process a chunk ``x`` ``(n_channels, n_samples)``, maybe empty, from ``state`` (None: :meth:`initial_state`).
 
         Returns the chunk's :class:`SlipDetection` (``start_index = state.count``) and the :class:`SlipState`
         after it; ``state`` is unchanged.  ``keep``: intermediate signals (``"filtered"``, ``"envelope"``);
         ``method``: ``"fused"`` (one compiled pass) or ``"stages"`` (the stages in turn, same arithmetic).
-        A wrong shape, a non-finite sample or ``alignment="forward"`` (offline only) raise ``CircuitlabError``."""
+        Wrong shape or channel count, non-finite samples, ``alignment="forward"`` (use :meth:`run_batch`): CircuitlabError."""
         if self.config.alignment == "forward":
             raise CircuitlabError(
                 "alignment='forward' labels each window at its first sample, which needs samples "
