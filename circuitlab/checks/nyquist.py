@@ -29,6 +29,12 @@ def applies(context: CheckContext) -> str | None:
     ----------
     context : CheckContext
         The design's check context.
+
+    Examples
+    --------
+    >>> from circuitlab.design import load_design
+    >>> applies(CheckContext(load_design("designs/fsr_force_channel")))
+    'no [spec] sampling_rate_hz'
     """
     if context.spec.sampling_rate_hz is None:
         return "no [spec] sampling_rate_hz"
@@ -60,6 +66,7 @@ def _involved(design, node: str, poles, channel=None) -> list[tuple[str, ...]]:
             if not same:
                 continue
             nearest = min(same, key=lambda p: abs(math.log(p[0] / frequency)))
+            # log-sensitivity d ln f / d ln x of the corner, from the 1 % step above
             sensitivity = math.log(nearest[0] / frequency) / math.log(1.01)
             if abs(sensitivity) > 0.1:
                 involved[index].append(name)
@@ -76,6 +83,8 @@ def _attenuation_at_nyquist(context: CheckContext, node: str, nyquist: float) ->
     band = context.spec.band_hz
     low, high = band if band is not None else (1.0, nyquist)
     high = min(high, nyquist) if high > low else high
+    # frequency_grid is logarithmic: a band from 0 Hz starts at 1 mHz, and a band clipped to
+    # nothing by Nyquist still spans an octave
     grid = frequency_grid(max(low, 1e-3), max(high, 2 * max(low, 1e-3)), 50)
     reference = float(np.max(db(context.response(node, grid))))
     return reference - float(db(context.response(node, [nyquist])[0]))

@@ -1,19 +1,9 @@
 """Seeded batch simulation of the §4.4.4 slip-prevention trials, and the delay sweep.
 
-One trial: the object rests in the grasp at the steady-state forces; the probe
-pushes it (1 cm at the given speed, two pushes without slip control, one with
-it, as in the thesis); the object sticks or slides on the fingertips
-(Coulomb, :mod:`circuitlab.grasp.contact`); the detector turns ON after its
-delay (or misses the event, or fires falsely); with control on the index
-reference rises while ON and the thumb follows by equilibrium.  The trial
-fails when the object has slid the contact's travel off the sensed pad.
-
-Trials form a batch axis (first), integrated together with a fixed step: the
-stick/slip switch and the saturation are evaluated per step (see
-:mod:`circuitlab.grasp.actuator` for why not ``control.forced_response``).
-Randomness comes from one ``numpy.random.Generator`` seeded by ``seed``, with
-common random numbers across the delays of a sweep (trial ``i`` has the same
-friction and force errors at every delay), so the design curve is smooth.
+Trials are a batch axis (first), integrated together with a fixed step; randomness comes from
+one ``numpy.random.Generator`` seeded by ``seed``, with common random numbers across the delays
+of a sweep.  The trial (probe pushes, Coulomb stick/slip, detector, reaction, failure):
+docs/grasp.md, "The model".
 """
 
 from __future__ import annotations
@@ -329,6 +319,11 @@ def simulate_grasp(obj: GraspObject | str, *, speed_m_s: float = 0.04, control: 
         Pushes per trial (default as in the thesis: 1 with control, 2 without).
     keep_trace
         Keep trial 0's time series.
+
+    Examples
+    --------
+    >>> simulate_grasp("cup", trials=2).failures, simulate_grasp("cup", trials=2, control=False).failures
+    (0, 2)
     """
     grasp_object = _object(obj)
     setup = setup or GraspSetup()
@@ -343,19 +338,14 @@ def simulate_grasp(obj: GraspObject | str, *, speed_m_s: float = 0.04, control: 
 
 def sweep_delays(obj: GraspObject | str, delays_s: Sequence[float], *, speed_m_s: float = 0.04, trials: int = 50,
                  seed: int = 0, setup: GraspSetup | None = None) -> DelaySweep:
-    """Failure rate with slip control against a fixed detection delay.
-
-    The detector's miss and false-positive figures are kept; its delay is set
-    to each value of ``delays_s`` (no spread) for the same ``trials`` trials.
+    """Failure rate with slip control against a fixed detection delay (miss and false-positive figures kept).
 
     Parameters
     ----------
-    obj
-        Object (as for :func:`simulate_grasp`).
-    delays_s
-        Delays, s (>= 0).
+    obj, delays_s
+        Object (as for :func:`simulate_grasp`), and the delays, s (>= 0), each without spread.
     speed_m_s, trials, seed, setup
-        As for :func:`simulate_grasp` (one push).
+        As for :func:`simulate_grasp` (one push; the same trials for every delay).
     """
     grasp_object = _object(obj)
     setup = setup or GraspSetup()

@@ -1,14 +1,10 @@
 """Which unit spacings recognize a pitch range best at a given S/N (the design question of §3.5).
 
-For every pair ``(ΔX12, ΔX23)`` on a placement grid, :func:`rank_spacings` runs the estimator of
-:mod:`circuitlab.sensors.pitch.estimate` on noise-free phases of pitches across the range,
-shifted along the one direction that changes the consistency residual
-(:func:`~circuitlab.sensors.pitch.estimate.inconsistency_direction`).  That direction alone
-decides which candidate is recognized (every candidate's residual moves by the same ``ε``; the
-orthogonal noise only moves the fitted pitch by its few-µm σ), so a 1-D quadrature over
-``ε ~ N(0, σ_ε(Δp))`` gives the probability of recognizing a wrong candidate and the expected
-aliasing error, deterministically, in seconds for a thousand pairs.  The Monte Carlo of
-:mod:`circuitlab.sensors.pitch.montecarlo` checks it (tests/sensors/test_pitch.py).
+:func:`rank_spacings` runs the estimator on noise-free phases shifted along the one direction
+that changes the consistency residual, and a 1-D quadrature over that shift gives, per pair
+``(ΔX12, ΔX23)``, the probability of a wrong candidate and the expected aliasing error,
+deterministically.  Why that suffices and how it is checked against the Monte Carlo:
+docs/pitch.md, "Spacing design".
 """
 
 from __future__ import annotations
@@ -45,22 +41,27 @@ def aliasing_errors(dx12: float, dx23: float, dp_values: Any, noise: PhaseNoise,
 
     Parameters
     ----------
-    dx12, dx23
-        Spacings, m.
-    dp_values
-        Actual pitches, m, shape ``(n,)``.
+    dx12, dx23, dp_values
+        Spacings and actual pitches (shape ``(n,)``), m.
     noise
         The phase noise (as generated and as assumed by the estimator).
-    dp_min, dp_max
-        A-priori bounds of the estimator, m.
-    z, rule
-        As for :func:`~circuitlab.sensors.pitch.estimate.estimate_pitch`.
+    dp_min, dp_max, z, rule
+        A-priori bounds (m) and options of :func:`~circuitlab.sensors.pitch.estimate.estimate_pitch`.
 
     Returns
     -------
     (expected_error, wrong_probability)
-        Each of shape ``(n,)``; the error in m (a candidate not found counts as an error of
-        the actual pitch itself).
+        Shape ``(n,)``; error in m (a candidate not found counts as an error of the pitch itself).
+
+    Examples
+    --------
+    A wrong candidate becomes likely as the phase noise grows (1 mm pitch, 2.3/2.5 mm spacings):
+
+    >>> def wrong(sigma):
+    ...     return aliasing_errors(2.3e-3, 2.5e-3, [1e-3], PhaseNoise(phase_sigma=sigma),
+    ...                            dp_min=5e-5, dp_max=2.5e-3)[1][0]
+    >>> bool(wrong(0.001) < 0.01), bool(wrong(0.3) > 0.9)
+    (True, True)
     """
     dp_values = np.asarray(dp_values, dtype=float).ravel()
     sigma_r, _ = noise_sigmas(noise, dp_values, dx12, dx23)
@@ -69,6 +70,8 @@ def aliasing_errors(dx12: float, dx23: float, dp_values: Any, noise: PhaseNoise,
         + epsilon[..., None] * inconsistency_direction(dx12, dx23)               # (n, Q, 3)
     result = estimate_pitch(phases, dx12, dx23, dp_min=dp_min, dp_max=dp_max, noise=noise, z=z, rule=rule)
     error = np.where(result.found, np.abs(result.dp - dp_values[:, None]), dp_values[:, None])
+    # the shift along the inconsistency direction leaves the fitted pitch unchanged, so the right
+    # candidate errs by rounding only and anything above a millionth of the pitch is an alias
     wrong = error > 1e-6 * dp_values[:, None]
     return error @ _WEIGHTS, wrong.astype(float) @ _WEIGHTS
 
@@ -105,26 +108,14 @@ class SpacingRanking:
     rank_by: str
 
     def top(self, count: int = 10) -> list[dict[str, float]]:
-        """The ``count`` best pairs as dicts (metres, probabilities).
-
-        Parameters
-        ----------
-        count
-            How many pairs.
-        """
+        """The ``count`` best pairs as dicts (spacings and errors in m, probabilities)."""
         return [{"dx12": float(self.dx12[i]), "dx23": float(self.dx23[i]),
                  "worst_error": float(self.worst_error[i]), "mean_error": float(self.mean_error[i]),
                  "worst_wrong_probability": float(self.worst_wrong_probability[i])}
                 for i in range(min(count, self.dx12.size))]
 
     def lookup(self, dx12: float, dx23: float) -> dict[str, float]:
-        """The entry of one pair (nearest grid point) with its rank (1 = best).
-
-        Parameters
-        ----------
-        dx12, dx23
-            Spacings, m.
-        """
+        """The entry of the grid pair nearest the spacings ``dx12, dx23`` (m), with its rank (1 = best)."""
         index = int(np.argmin(np.hypot(self.dx12 - dx12, self.dx23 - dx23)))
         entry = self.top(self.dx12.size)[index]
         entry["rank"] = index + 1
@@ -184,6 +175,7 @@ def rank_spacings(dp_range: tuple[float, float], snr_db: float, *, dx_range: tup
         raise AnalysisError(f"unknown ranking {rank_by!r} (worst or mean)")
     if int(pitches) < 2:
         raise AnalysisError("at least 2 pitches are needed to cover the range")
+    # + 1e-9: a range of a whole number of steps keeps its upper end despite float rounding
     grid = low + step * np.arange(int(math.floor((high - low) / step + 1e-9)) + 1)
     first, second = (g.ravel() for g in np.meshgrid(grid, grid, indexing="ij"))
     dp_values = np.linspace(dp_min, dp_max, int(pitches))

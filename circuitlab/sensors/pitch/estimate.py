@@ -1,21 +1,10 @@
 """Grating pitch from the wrapped phases of three tactile units (thesis §3.5, eq. 3.1-3.9).
 
-Three units in line at spacings ``ΔX12`` and ``ΔX23`` see a grating of pitch ``Δp`` moving at
-constant speed; each output has the same frequency ``f = v/Δp`` and a phase ``φ_i`` (eq. 3.1).
-Only the phases modulo 2π are measured (eq. 3.4), so eq. 3.9 leaves two unknown integers
-``k, m``:
-
-    Δp = 2π ΔX12 / (φ̄1 − φ̄2 + 2πk) = 2π ΔX23 / (φ̄2 − φ̄3 − 2πm),
-    φ̄1 + 2πk > φ̄2 > φ̄3 + 2πm,   Δp > 0.
-
-:func:`estimate_pitch` enumerates ``k`` over the a-priori bounds, takes for each ``k`` the ``m``
-closest to consistency, scores the pair by the least-squares line fit of the unwrapped phases
-against the unit positions (residual in radians, zero for exact data) and returns the first
-allowed pair in the order eq. 3.9 is parametrised (``k`` increasing, i.e. ``Δp`` decreasing from
-the upper bound), as the thesis recognizes "the first allowed solution" (§3.5).  Sign
-convention: eq. 3.7-3.9 as printed (``φ1 > φ2 > φ3`` unwrapped for ``Δp > 0``); eq. 3.2 has the
-opposite sign, which only renames the direction (docs/pitch.md).  Batch axes come first;
-everything is vectorised over many phase triples.
+:func:`estimate_pitch` enumerates the unknown integers ``k, m`` of eq. 3.9 over the a-priori
+bounds, scores each pair by the least-squares line fit of the unwrapped phases against the unit
+positions (residual in rad) and returns the first allowed pair in ``k`` order ("the first allowed
+solution", §3.5).  Batch axes come first.  The method, its sign convention (eq. 3.7-3.9 as
+printed) and the uniqueness argument: docs/pitch.md, "Method".
 """
 
 from __future__ import annotations
@@ -74,7 +63,7 @@ class PhaseNoise:
                 raise AnalysisError(f"noise {name} must be finite and >= 0, got {value!r}")
 
     def difference_covariance(self, dp: Any, dx12: float, dx23: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Variances and covariance of the phase differences ``φ1 − φ2`` and ``φ2 − φ3`` at pitch ``dp``.
+        """``(var12, var23, cov)`` of the phase differences ``φ1 − φ2``, ``φ2 − φ3``, rad², shaped like ``dp``.
 
         Parameters
         ----------
@@ -82,11 +71,6 @@ class PhaseNoise:
             Pitch at which eq. 3.2 is linearised, m (array).
         dx12, dx23
             Unit spacings, m.
-
-        Returns
-        -------
-        (var12, var23, cov)
-            rad², each shaped like ``dp``.
         """
         dp = np.abs(np.asarray(dp, dtype=float))
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -154,17 +138,9 @@ class PitchEstimate:
     rule: str
 
     def solutions(self, index: tuple[int, ...] = ()) -> list[dict[str, float | int]]:
-        """The allowed candidates of one phase triple, in search order.
+        """The allowed candidates of the triple at batch ``index`` (``()`` for one), in search order.
 
-        Parameters
-        ----------
-        index
-            Batch index of the triple (``()`` for a single triple).
-
-        Returns
-        -------
-        list of dict
-            ``{"dp", "k", "m", "residual"}`` per allowed candidate (``dp`` in m, residual in rad).
+        One ``{"dp", "k", "m", "residual"}`` dict each (``dp`` in m, residual in rad).
         """
         allowed = self.candidate_allowed[index]
         return [{"dp": float(self.candidate_dp[index][j]), "k": int(self.candidate_k[index][j]),
@@ -345,15 +321,21 @@ def noise_sigmas(noise: PhaseNoise, dp: Any, dx12: float, dx23: float) -> tuple[
     ----------
     noise
         The phase noise.
-    dp
-        Pitch at which the noise is linearised, m.
-    dx12, dx23
-        Spacings, m.
+    dp, dx12, dx23
+        Pitch at which the noise is linearised, and the spacings, m.
 
     Returns
     -------
     (sigma_residual, sigma_inverse_pitch)
         Shaped like ``dp``.
+
+    Examples
+    --------
+    Independent phase noise of σ per unit gives a residual of σ exactly (the residual direction
+    is a unit vector), whatever the pitch and spacings:
+
+    >>> round(float(noise_sigmas(PhaseNoise(phase_sigma=0.01), 1e-3, 2.3e-3, 2.5e-3)[0]), 12)
+    0.01
     """
     gain12, gain23, w_norm = _line_fit(dx12, dx23)
     var12, var23, cov = noise.difference_covariance(dp, dx12, dx23)
