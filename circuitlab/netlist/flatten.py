@@ -216,10 +216,13 @@ def _flatten(circuit: Circuit, substitutions: Mapping[str, Any], *, domain: str,
         raise NetlistError(f"no element or .param named {unknown[0]!r} to substitute",
                            source=circuit.source)
     nodes: dict[str, str] = {}
+    seen: set[str] = set()  # node names as written, each looked at once
     for element in flat:
         for node in element.nodes:
-            if not is_ground(node):
-                nodes.setdefault(node.lower(), node)
+            if node not in seen:
+                seen.add(node)
+                if not is_ground(node):
+                    nodes.setdefault(node.lower(), node)
     result = FlatCircuit(circuit=circuit, elements=tuple(flat), nodes=tuple(nodes.values()),
                          domain=domain)
     if check:
@@ -294,13 +297,16 @@ def expansion_size(circuit: Circuit) -> tuple[int, int, Element | None]:
 def _own_size(elements: tuple[Element, ...], ports: set[str]) -> tuple[int, int]:
     """Primitive elements, and their internal nodes plus branch currents, of one scope."""
     nodes = set()
+    seen: set[str] = set()  # node names as written, each looked at once
     count = branches = 0
     for element in elements:
         for node in element.nodes:
-            if not is_ground(node):
-                key = node.lower()
-                if key not in ports:
-                    nodes.add(key)
+            if node not in seen:
+                seen.add(node)
+                if not is_ground(node):
+                    key = node.lower()
+                    if key not in ports:
+                        nodes.add(key)
         if not registry.is_subcircuit(element):
             count += 1
             branches += element.branch_count
@@ -367,6 +373,8 @@ def _expand(
     shared: Mapping[str, str],
     context: _Context,
 ) -> None:
+    mapped: dict[str, str] = {}  # node name as written -> flat name, in this scope
+
     def map_node(node: str) -> str:
         if is_ground(node):
             return "0"
@@ -375,9 +383,16 @@ def _expand(
             return node_map[key]
         return f"{prefix}{node}"
 
+    numeric = domain == "numeric"
     for element in elements:
         path = f"{prefix}{element.name}"
-        nodes = tuple([map_node(n) for n in element.nodes])
+        nodes = []
+        for node in element.nodes:
+            flat_node = mapped.get(node)
+            if flat_node is None:
+                flat_node = mapped[node] = map_node(node)
+            nodes.append(flat_node)
+        nodes = tuple(nodes)
         if registry.is_subcircuit(element):
             definition = circuit.subcircuit(element.subcircuit)
             if definition is None:
@@ -411,12 +426,13 @@ def _expand(
                     context)
             continue
         values = {}
-        overridden = path.lower() in overrides and element.primary_field is not None
-        if overridden:  # an edit sets the value in the circuit: the element becomes plain
-            element = element.with_value(overrides[path.lower()])
+        key = path.lower()
+        if overrides and key in overrides and element.primary_field is not None:
+            # an edit sets the value in the circuit: the element becomes plain
+            element = element.with_value(overrides[key])
         for field_name, expression in element.expressions().items():
             try:
-                values[field_name] = evaluator(expression, env)
+                values[field_name] = expression.evaluate(env) if numeric else evaluator(expression, env)
             except CircuitlabError as error:
                 raise error.located(element=path, **_location(element.origin)) from None
         defaults = element.default_values()  # an op-amp's library A0, GBW, ... under its own values
@@ -425,14 +441,13 @@ def _expand(
         # the value in the circuit (.model, m=, scale=, temperature); a substitution below sets
         # that effective value (Monte Carlo samples around it)
         values = element.effective_values(values, context, path)
-        key = path.lower()
         if key in substitutions:
             field_name = element.primary_field
             if field_name is None:
                 raise NetlistError("this element has no single value to substitute", element=path,
                                    **_location(element.origin))
             values[field_name] = substitutions[key]
-        if domain == "numeric":
+        if numeric:
             element.check_values(path, values)  # the kind refuses values it cannot stamp
         if element.control_field is not None:
             element = replace(element, control=element.control)
@@ -572,22 +587,43 @@ def check_topology(flat_circuit: FlatCircuit) -> None:
                     f"{flat.element.kind} {flat.path} closes it (its voltage is over-determined)",
                     element=flat.path, **_location(flat.origin),
                 )
-    # DC path to ground
-    paths = _UnionFind()
-    first_seen: dict[str, FlatElement] = {}
+    # DC path to ground: union-find over node numbers (a large netlist has one per node)
+    numbers: dict[str, int] = {}  # node name (lower case, ground "0") -> number
+    written: dict[str, int] = {}  # node name as written -> number
+    parent: list[int] = []
+    first_seen: list[FlatElement | None] = []  # the first element at each node
+
+    def number_of(key: str, flat: FlatElement | None) -> int:
+        found = numbers.get(key)
+        if found is None:
+            found = numbers[key] = len(parent)
+            parent.append(found)
+            first_seen.append(flat)
+        return found
+
+    def find(node: int) -> int:
+        while parent[node] != node:
+            parent[node] = parent[parent[node]]
+            node = parent[node]
+        return node
+
     for flat in flat_circuit.elements:
+        terminals = []
         for node in flat.nodes:
-            key = "0" if is_ground(node) else node.lower()
-            paths.find(key)
-            first_seen.setdefault(key, flat)
-        for pair in flat.element.dc_paths:
-            a, b = _pair_nodes(flat, pair)
-            paths.union(a, b)
-    ground = paths.find("0")
+            found = written.get(node)
+            if found is None:
+                found = written[node] = number_of("0" if is_ground(node) else node.lower(), flat)
+            terminals.append(found)
+        for a, b in flat.element.dc_paths:
+            first = find(terminals[a] if a >= 0 else number_of("0", None))
+            second = find(terminals[b] if b >= 0 else number_of("0", None))
+            if first != second:
+                parent[first] = second
+    ground = find(number_of("0", None))
     for node in flat_circuit.nodes:
         key = node.lower()
-        if paths.find(key) != ground:
-            culprit = first_seen[key]
+        if find(numbers[key]) != ground:
+            culprit = first_seen[numbers[key]]
             raise TopologyError(
                 f"node {node!r} has no DC path to ground (it is connected only through "
                 "capacitors, current sources or amplifier inputs); add a resistor to ground",

@@ -313,15 +313,26 @@ def _note_rkm(text: str, origin: Origin, element: str | None) -> None:
     codes = _RKM_CODES.get()
     if codes is None:
         return
-    if is_rkm(text):
-        if spice_number(text) != try_parse_value(text):
-            codes.append((origin, element, text.strip()))
-        return
-    match = _TRAILING_RE.match(text.strip())
-    if match and match.group(1) and match.group(1).lower() not in UNIT_WORDS:
+    note = _value_note(text)
+    if note == "rkm":
+        codes.append((origin, element, text.strip()))
+    elif note == "letters":
         ignored = _IGNORED_LETTERS.get()
         if ignored is not None:
             ignored.append((origin, element, text.strip()))
+
+
+# a netlist repeats a few value words thousands of times (1k, 1n): classify each once
+@functools.lru_cache(maxsize=4096)
+def _value_note(text: str) -> str:
+    """``"rkm"`` for an RKM code ngspice reads differently, ``"letters"`` for ignored letters after
+    a value, ``""`` otherwise (what :func:`_note_rkm` remembers)."""
+    if is_rkm(text):
+        return "rkm" if spice_number(text) != try_parse_value(text) else ""
+    match = _TRAILING_RE.match(text.strip())
+    if match and match.group(1) and match.group(1).lower() not in UNIT_WORDS:
+        return "letters"
+    return ""
 
 
 def _ignored_letters_warning(codes: list[tuple[Origin, str | None, str]]) -> str:
@@ -371,6 +382,10 @@ def _expression(text: str, origin: Origin, element: str | None) -> Expression:
     value that is not a finite real number (``1e400``, ``{10^400}``, ``{0^-1}``,
     ``{sqrt(-1)}``) is refused when the netlist is read, at its file, line and element."""
     try:
+        plain = _plain_number(text)
+        if plain is not None:  # a finite plain number: one immutable Expression per distinct word
+            _note_rkm(text, origin, element)
+            return plain
         number = try_parse_value(text)
         if number is not None:  # a plain number or RKM code (4k7, R47): no expression parse
             _note_rkm(text, origin, element)
@@ -384,6 +399,18 @@ def _expression(text: str, origin: Origin, element: str | None) -> Expression:
         return expression
     except ValueParseError as error:
         raise error.located(source=origin.source, line=origin.line, element=element) from None
+
+
+@functools.lru_cache(maxsize=4096)
+def _plain_number(text: str) -> Expression | None:
+    """The constant Expression of a finite plain number or RKM code, None for anything else.
+
+    Expressions are immutable, so the elements of a large netlist share one per value word.
+    """
+    number = try_parse_value(text)
+    if number is None or not math.isfinite(number):
+        return None
+    return Expression(text, ("num", number))
 
 
 def _shown(text: str) -> str:
@@ -440,8 +467,10 @@ class _Reader:
                 continue
             origin = line.origin
             head = line.text.split(None, 1)[0]
+            if head[0] != ".":  # an element card: none of the dot-cards below
+                (stack[-1].body if stack else elements).append(_element_in(line.text, origin, stack))
+                continue
             lower = head.lower()
-            target = stack[-1].body if stack else elements
             if lower == ".subckt" and not stack:
                 end = _library_copy_end(lines, position)
                 if end is not None:  # verbatim copy of a library model: keep the library model
@@ -522,27 +551,14 @@ class _Reader:
                                        line=origin.line)
                 self._keep(line.text, origin, parse_directive(line.text, origin))
                 continue
-            if lower.startswith("."):
-                if lower not in KEPT_DIRECTIVES:
-                    raise NetlistError(f"unknown card {head!r}", source=origin.source, line=origin.line)
-                card = parse_directive(line.text, origin)
-                if isinstance(card, IgnoredAnalysis):
-                    where = _where(origin)
-                    warnings.warn(f"{where}: {lower}: {card.description} is not run by circuitlab "
-                                  "(the card is kept for ngspice)", NetlistWarning, stacklevel=3)
-                self._keep(line.text, origin, card)
-                continue
-            try:
-                element = _parse_element(line.text, origin)
-            except NetlistError as error:
-                if len(stack) == 1 and stack[-1].name.upper() in LIBRARY:
-                    raise NetlistError(
-                        f"{error.message} (this .subckt {stack[-1].name} is not a verbatim copy of "
-                        "circuitlab's library model of that name: copy LIBRARY text unchanged, or "
-                        "rename the subcircuit)", source=error.source, line=error.line,
-                        element=error.element) from None
-                raise
-            target.append(element)
+            if lower not in KEPT_DIRECTIVES:
+                raise NetlistError(f"unknown card {head!r}", source=origin.source, line=origin.line)
+            card = parse_directive(line.text, origin)
+            if isinstance(card, IgnoredAnalysis):
+                where = _where(origin)
+                warnings.warn(f"{where}: {lower}: {card.description} is not run by circuitlab "
+                              "(the card is kept for ngspice)", NetlistWarning, stacklevel=3)
+            self._keep(line.text, origin, card)
         if stack:
             raise NetlistError(f".subckt {stack[-1].name} has no .ends", source=stack[-1].origin.source,
                                line=stack[-1].origin.line)
@@ -829,7 +845,27 @@ class _Card:
 
 def _parse_element(text: str, origin: Origin) -> Element:
     """The element of one card, read by the kind of its letter (:mod:`circuitlab.netlist.registry`)."""
-    return registry.read_card(_Card(text, origin))
+    card = _Card(text, origin)
+    letter = card.name[:1].upper()
+    kind = registry.READERS.get(letter)
+    if kind is None or letter in registry.UNSUPPORTED_LETTERS:
+        return registry.read_card(card)  # its one-line refusal
+    return kind.read_card(card)
+
+
+def _element_in(text: str, origin: Origin, stack: list[_Open]) -> Element:
+    """The element of one card inside the ``.subckt`` blocks ``stack``; a refusal inside a
+    library model's name says the block is no verbatim copy of it."""
+    try:
+        return _parse_element(text, origin)
+    except NetlistError as error:
+        if len(stack) == 1 and stack[-1].name.upper() in LIBRARY:
+            raise NetlistError(
+                f"{error.message} (this .subckt {stack[-1].name} is not a verbatim copy of "
+                "circuitlab's library model of that name: copy LIBRARY text unchanged, or "
+                "rename the subcircuit)", source=error.source, line=error.line,
+                element=error.element) from None
+        raise
 
 
 def _resolve_opamps(elements: list[Element], defined: set[str]) -> tuple[Element, ...]:

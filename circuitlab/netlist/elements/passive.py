@@ -120,6 +120,8 @@ def read_passive_card(cls: type, card: Card, rules: PassiveRules) -> Any:
         The element; its ``value`` is None when a ``.model`` gives it.
     """
     words, pairs = card.split(card.words)
+    if not pairs and len(words) == 3 and _is_value(words[2]):  # "R1 a b 1k": most cards
+        return cls(card.name, (words[0], words[1]), value=card.expression(words[2]), origin=card.origin)
     card.need(words, 2, "two nodes")
     rest = words[2:]
     value = model = None
