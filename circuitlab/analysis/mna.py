@@ -31,7 +31,7 @@ class _CollectingStamper:
 
     def begin_element(self, flat_element: Any) -> None:
         # a device with internal nodes is stamped by assemble itself (_stamp_internal)
-        self.muted = flat_element.path.lower() in self.replaced
+        self.muted = bool(self.replaced) and flat_element.path.lower() in self.replaced
         self.marks.append((flat_element, len(self.entries["G"]), len(self.entries["C"]),
                            len(self.sources)))
 

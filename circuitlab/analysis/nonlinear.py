@@ -526,13 +526,14 @@ def _newton(
     worst_port = -1
     previous_residual = math.inf
     last_update = np.zeros_like(x)
+    evaluate = _LastEvaluation(system)
     for iteration in range(1, max_iterations + 1):
         u_new = system.port_voltages(x)
         if iteration > 1 or x0.any():
             u, limited_any = system.limit(u_new, u_used)
         else:  # first iteration from zero: junctions start at vcrit (SPICE MODEINITJCT)
             u, limited_any = system.initial_controls(u_new)
-        c, g, _, _ = system.evaluate(u)
+        c, g, _, _ = evaluate(u)
         J = G - (N @ g) @ K if jacobian is None else jacobian.matrix(g)
         rhs = rhs_base + N @ (c - g @ u)
         try:
@@ -549,11 +550,11 @@ def _newton(
             return _NewtonOutcome(x, False, iteration, int(np.argmax(~np.isfinite(x_new))), -1)
         delta = x_new - x
         # damping: shrink steps that make the (unlimited) residual grow a lot
-        residual = _residual_norm(system, G, rhs_base, x_new)
+        residual = _residual_norm(system, G, rhs_base, x_new, evaluate)
         factor = 1.0
         while residual > 10 * previous_residual and factor > 1 / 64 and not limited_any:
             factor /= 2
-            residual = _residual_norm(system, G, rhs_base, x + factor * delta)
+            residual = _residual_norm(system, G, rhs_base, x + factor * delta, evaluate)
         x_new = x + factor * delta
         previous_residual = residual
         scale = np.maximum(np.abs(x_new), np.abs(x))
@@ -565,7 +566,7 @@ def _newton(
         converged = bool(np.all(excess <= 1.0)) and not limited_any and factor == 1.0
         # device currents must agree with their linearization
         u_next = system.port_voltages(x_new)
-        c_next, _, _, _ = system.evaluate(u_next)
+        c_next, _, _, _ = evaluate(u_next)
         predicted = c + g @ (u_next - u)
         device_excess = np.abs(c_next - predicted) / (reltol * np.maximum(np.abs(c_next),
                                                                            np.abs(predicted)) + abstol)
@@ -584,8 +585,30 @@ def _newton(
 _IC_CONDUCTANCE = 1e4  # holds .ic / nodeset nodes during the operating point (SPICE uses 1e4 too)
 
 
-def _residual_norm(system: NonlinearSystem, G: np.ndarray, b: np.ndarray, x: np.ndarray) -> float:
-    c, _, _, _ = system.evaluate(system.port_voltages(x))
+class _LastEvaluation:
+    """``system.evaluate`` that returns its last result again for the same controls.
+
+    A Newton iteration evaluates the devices at the new iterate for the residual, again for
+    the linearization check, and once more as the next iteration's Jacobian when no limiting
+    moved the controls: equal controls give the same evaluation, computed once.
+    """
+
+    def __init__(self, system: NonlinearSystem) -> None:
+        self.system = system
+        self.controls: np.ndarray | None = None
+        self.result: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def __call__(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        if self.controls is not None and np.array_equal(self.controls, u):
+            return self.result
+        self.result = self.system.evaluate(u)
+        self.controls = np.array(u, dtype=float)
+        return self.result
+
+
+def _residual_norm(system: NonlinearSystem, G: np.ndarray, b: np.ndarray, x: np.ndarray,
+                   evaluate: Any = None) -> float:
+    c, _, _, _ = (evaluate or system.evaluate)(system.port_voltages(x))
     with np.errstate(over="ignore", invalid="ignore"):  # an overflowing residual only damps the step
         r = G @ x - b - system.injection @ c
     return float(np.max(np.abs(r))) if r.size else 0.0

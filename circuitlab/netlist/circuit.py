@@ -571,20 +571,29 @@ class FlatCircuit:
         """
         begin = getattr(stamper, "begin_element", None)
         index_of: dict[str, int] = {}  # node name as written -> unknown index, looked up once
+        branch_index = self.branch_index
+        resolvers: dict[str, Callable[[str], int]] = {}  # one branch lookup per subcircuit scope
         for flat in self.elements:
             if begin is not None:
                 begin(flat)
+            nodes = []
             for name in flat.nodes:
-                if name not in index_of:
-                    index_of[name] = self.node(name)
-            nodes = tuple(index_of[name] for name in flat.nodes)
-            branches = self.branch_index[flat.path.lower()]
+                index = index_of.get(name)
+                if index is None:
+                    index = index_of[name] = self.node(name)
+                nodes.append(index)
+            path = flat.path
+            key = path.lower()
             element_values = flat.values
-            if values and flat.path.lower() in values:
-                element_values = {**flat.values, **values[flat.path.lower()]}
+            if values and key in values:
+                element_values = {**flat.values, **values[key]}
             if values and flat.element.linked_elements():  # a K reads its inductors' replaced values
                 element_values = {**element_values, **self._linked_values(flat, values)}
-            flat.element.stamp(stamper, nodes, branches, element_values, self.branch_resolver(flat.path))
+            scope = path.rpartition(".")[0]
+            branch_of = resolvers.get(scope)
+            if branch_of is None:
+                branch_of = resolvers[scope] = self.branch_resolver(path)
+            flat.element.stamp(stamper, tuple(nodes), branch_index[key], element_values, branch_of)
 
     def _linked_values(self, flat: FlatElement, values: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
         """The values ``flat`` reads from the elements it links, with their replacements in ``values``."""

@@ -8,7 +8,9 @@ subcircuits instantiate each other exponentially is refused in one line by the
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import contextlib
+import gc
+from collections.abc import Iterator, Mapping
 from dataclasses import replace
 from typing import Any
 
@@ -188,9 +190,23 @@ def flatten_circuit(
         When ``check`` is set and the circuit cannot be solved at DC.
     """
     try:
-        return _flatten(circuit, substitutions, domain=domain, check=check)
+        with _collection_paused():
+            return _flatten(circuit, substitutions, domain=domain, check=check)
     except CircuitlabError as error:
         raise without_foreign_text(error, circuit.source) from None
+
+
+@contextlib.contextmanager
+def _collection_paused() -> Iterator[None]:
+    """Cyclic garbage collection off for a while: a large netlist allocates hundreds of
+    thousands of acyclic objects, and the collector's passes over them cost ~25 % of the time."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def _flatten(circuit: Circuit, substitutions: Mapping[str, Any], *, domain: str, check: bool) -> FlatCircuit:

@@ -7,12 +7,14 @@ name them: ``slip.cir:12: R4: cannot read 'l.5k' as a number``.
 from __future__ import annotations
 
 import codecs
+import contextlib
 import contextvars
 import functools
+import gc
 import math
 import re
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -64,6 +66,19 @@ def _load(text_or_path: str | Path, name: str | None) -> tuple[str, str]:
     text = text_or_path
     require("input_bytes", len(text), "reading the netlist text", source=name or "<string>")
     return _check_text(text, name or "<string>"), name or "<string>"
+
+
+@contextlib.contextmanager
+def _collection_paused() -> Iterator[None]:
+    """Cyclic garbage collection off for a while: a large netlist allocates hundreds of
+    thousands of acyclic objects, and the collector's passes over them cost ~25 % of the time."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 # C0 control characters other than tab, LF, FF and CR, and DEL: never in a text netlist
@@ -946,7 +961,8 @@ def read_spice(text_or_path: str | Path, *, name: str | None = None,
     ignored_token = _IGNORED_LETTERS.set(ignored)
     functions_token = _USER_FUNCTIONS.set({})
     try:
-        title, elements = reader.read(text, source)
+        with _collection_paused():
+            title, elements = reader.read(text, source)
     except CircuitlabError as error:
         raise without_foreign_text(error.located(source=source), source) from None
     finally:

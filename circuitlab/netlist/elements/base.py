@@ -350,16 +350,16 @@ def check_valued(element: Any, path: str, values: Mapping[str, Any], *, zero: st
                  negative: bool = True) -> None:
     """Refuse a non-finite ``value`` of a resistor, capacitor or inductor, a zero one when ``zero``
     says why, and a negative one when ``negative`` is False (one value or one per sample)."""
-    import numpy
-
-    from circuitlab.errors import ValueParseError
-
     if "value" not in values:
         return
     scalar = values["value"]
     if type(scalar) is float and scalar == scalar and abs(scalar) != float("inf") \
             and scalar != 0 and (negative or scalar > 0):  # the common case, without numpy
         return
+    import numpy
+
+    from circuitlab.errors import ValueParseError
+
     where = {"source": element.origin.source, "line": element.origin.line} if element.origin else {}
     value = numpy.asarray(values["value"])
     if not numpy.all(numpy.isfinite(value)):
