@@ -16,6 +16,7 @@ import numpy as np
 from circuitlab.budgets import require_memory
 from circuitlab.errors import AnalysisError
 from circuitlab.netlist.circuit import FlatCircuit
+from circuitlab.netlist.elements import Capacitor, Resistor
 
 __all__ = ["MnaSystem", "assemble", "unit_excitation", "stamp_internal_device", "internal_node_count"]
 
@@ -145,6 +146,10 @@ def assemble(flat: FlatCircuit, values: Mapping[str, Mapping[str, Any]] | None =
     -------
     MnaSystem
     """
+    if values is None and sparse is not False:
+        system = _assemble_by_kind(flat, sparse)
+        if system is not None:
+            return system
     stamper = _CollectingStamper()
     internal_nodes = _stamp_internal(flat, values, stamper)
     flat.stamp(stamper, values)
@@ -283,16 +288,26 @@ def _excitations(flat: FlatCircuit, stamper: _CollectingStamper, n: int,
 
 
 def _assemble_sparse(flat: FlatCircuit, stamper: _CollectingStamper, n: int,
-                     internal_nodes: Mapping[str, int]) -> MnaSystem:
-    """The MNA system with CSC ``G`` and ``C``, checked against the memory budget first."""
+                     internal_nodes: Mapping[str, int],
+                     triplets: Mapping[str, tuple[np.ndarray, ...]] | None = None) -> MnaSystem | None:
+    """The MNA system with CSC ``G`` and ``C``, checked against the memory budget first.
+
+    ``triplets``: the entries as arrays (kind-wise assembly); a value that is not finite then
+    gives None, for the per-element path to name the element.
+    """
     from circuitlab.analysis.sparse import Pencil, coo_to_csc, factor_memory
 
     matrices = {}
     for name, entries in stamper.entries.items():
-        rows = np.array([e[0] for e in entries], dtype=np.int64)
-        columns = np.array([e[1] for e in entries], dtype=np.int64)
-        data = np.array([float(e[2]) for e in entries], dtype=float)
+        if triplets is not None:
+            rows, columns, data = triplets[name]
+        else:
+            rows = np.array([e[0] for e in entries], dtype=np.int64)
+            columns = np.array([e[1] for e in entries], dtype=np.int64)
+            data = np.array([float(e[2]) for e in entries], dtype=float)
         if not np.isfinite(data).all():
+            if triplets is not None:
+                return None
             raise _not_finite(flat, stamper)
         matrices[name] = coo_to_csc(rows, columns, data, n)
     pattern = Pencil(matrices["G"], matrices["C"]).matrix(0.0)
@@ -302,8 +317,114 @@ def _assemble_sparse(flat: FlatCircuit, stamper: _CollectingStamper, n: int,
     b_dc, b_ac, source_rows = _excitations(flat, stamper, n)
     if not (np.isfinite(matrices["G"].data).all() and np.isfinite(matrices["C"].data).all()
             and np.isfinite(b_dc).all() and np.isfinite(b_ac).all()):
+        if triplets is not None:
+            return None
         raise _not_finite(flat, stamper)
     return MnaSystem(flat, matrices["G"], matrices["C"], b_dc, b_ac, source_rows, internal_nodes)
+
+
+#: kinds whose stamp is straight-line code over two node indices and a float ``value``: a large
+#: network's resistors and capacitors are stamped once per kind with index and value arrays
+_BY_KIND = (Resistor, Capacitor)
+#: elements of one kind from which that pays (below, the per-element loop is as fast)
+_BY_KIND_FROM = 64
+
+
+class _ArrayStamper:
+    """Takes one kind's ``stamp`` called once with arrays: node indices and values of all its
+    elements.  Each ``add`` is one entry per element, kept with the elements' positions and the
+    add's rank, so the merged entries come in the order the per-element loop makes them."""
+
+    def __init__(self, positions: np.ndarray) -> None:
+        self.positions = positions
+        self.chunks: dict[str, list[tuple[np.ndarray, ...]]] = {"G": [], "C": []}
+        self.rank = 0
+
+    def add(self, matrix: str, row: Any, column: Any, value: Any) -> None:
+        row, column = np.asarray(row), np.asarray(column)
+        keep = (row >= 0) & (column >= 0)
+        data = np.broadcast_to(np.asarray(value, dtype=float), self.positions.shape)
+        self.chunks[matrix].append((row[keep], column[keep], data[keep], self.positions[keep],
+                                    np.full(int(keep.sum()), self.rank)))
+        self.rank += 1
+
+    def add_source(self, row: int, **_: Any) -> None:
+        raise _NotByKind
+
+
+class _NotByKind(Exception):
+    """The kind-wise assembly does not apply (the per-element path runs instead)."""
+
+
+def _assemble_by_kind(flat: FlatCircuit, sparse: bool | None) -> MnaSystem | None:
+    """The sparse MNA system with the resistors and capacitors stamped per kind (index arrays);
+    None where it does not apply (small, a batch axis, a value that is not finite): there the
+    per-element path runs and gives the same system, or its located error."""
+    from circuitlab.analysis.sparse import use_sparse
+
+    n = flat.size
+    if not (sparse or use_sparse(n)):
+        return None
+    groups: dict[type, list[int]] = {}
+    for position, item in enumerate(flat.elements):
+        kind = type(item.element)
+        if kind in _BY_KIND:
+            if type(item.values.get("value")) is not float:
+                return None  # a batch of values (Monte Carlo) or an exact one: per element
+            groups.setdefault(kind, []).append(position)
+    groups = {kind: positions for kind, positions in groups.items() if len(positions) >= _BY_KIND_FROM}
+    if not groups:
+        return None
+    skipped = {position for positions in groups.values() for position in positions}
+    stamper = _CollectingStamper()
+    regular = [position for position in range(len(flat.elements)) if position not in skipped]
+    flat.stamp(stamper, skip=skipped)
+    scalar = (float, int)
+    for matrix in stamper.entries.values():
+        if any(type(value) not in scalar and np.ndim(value) for _, _, value in matrix):
+            return None
+    if any(type(value) not in scalar and np.ndim(value)
+           for _, dc, ac, _ in stamper.sources for value in (dc, ac)):
+        return None
+    chunks: dict[str, list[tuple[np.ndarray, ...]]] = {"G": [], "C": []}
+    for index, name in enumerate(("G", "C")):
+        entries = stamper.entries[name]
+        starts = np.array([mark[1 + index] for mark in stamper.marks] + [len(entries)], dtype=np.int64)
+        counts = np.diff(starts)
+        chunks[name].append((
+            np.array([e[0] for e in entries], dtype=np.int64),
+            np.array([e[1] for e in entries], dtype=np.int64),
+            np.array([float(e[2]) for e in entries], dtype=float),
+            np.repeat(np.array(regular, dtype=np.int64), counts),
+            np.arange(len(entries), dtype=np.int64) - np.repeat(starts[:-1], counts)))
+    elements = flat.elements
+    index_of: dict[str, int] = {}  # node name as written -> unknown index, looked up once
+
+    def node(name: str) -> int:
+        index = index_of.get(name)
+        if index is None:
+            index = index_of[name] = flat.node(name)
+        return index
+
+    for kind, positions in groups.items():
+        array_stamper = _ArrayStamper(np.array(positions, dtype=np.int64))
+        first = np.array([node(elements[p].nodes[0]) for p in positions], dtype=np.int64)
+        second = np.array([node(elements[p].nodes[1]) for p in positions], dtype=np.int64)
+        value = np.array([elements[p].values["value"] for p in positions], dtype=float)
+        try:
+            with np.errstate(all="ignore"):  # a value that is not finite: the per-element path
+                elements[positions[0]].element.stamp(array_stamper, (first, second), (),
+                                                     {"value": value}, None)
+        except _NotByKind:
+            return None
+        for name in ("G", "C"):
+            chunks[name] += array_stamper.chunks[name]
+    triplets = {}
+    for name, parts in chunks.items():
+        rows, columns, data, owners, ranks = (np.concatenate(column) for column in zip(*parts))
+        order = np.lexsort((ranks, owners))  # element order, then each element's own add order
+        triplets[name] = rows[order], columns[order], data[order]
+    return _assemble_sparse(flat, stamper, n, {}, triplets)
 
 
 def _not_finite(flat: FlatCircuit, stamper: _CollectingStamper) -> AnalysisError:

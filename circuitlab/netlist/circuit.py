@@ -11,7 +11,7 @@ circuit can be solved at DC.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Container, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
@@ -563,17 +563,21 @@ class FlatCircuit:
 
         return branch_of
 
-    def stamp(self, stamper: Any, values: Mapping[str, Mapping[str, Any]] | None = None) -> None:
+    def stamp(self, stamper: Any, values: Mapping[str, Mapping[str, Any]] | None = None, *,
+              skip: Container[int] = ()) -> None:
         """Stamp every element; ``values`` optionally replaces per-element values by path.
 
         A stamper with a ``begin_element(flat_element)`` method is told which element
         stamps next (the numeric stamper uses it to name an element whose stamp is not finite).
+        ``skip`` holds positions in :attr:`elements` not stamped here (stamped by kind elsewhere).
         """
         begin = getattr(stamper, "begin_element", None)
         index_of: dict[str, int] = {}  # node name as written -> unknown index, looked up once
         branch_index = self.branch_index
         resolvers: dict[str, Callable[[str], int]] = {}  # one branch lookup per subcircuit scope
-        for flat in self.elements:
+        for position, flat in enumerate(self.elements):
+            if skip and position in skip:
+                continue
             if begin is not None:
                 begin(flat)
             nodes = []

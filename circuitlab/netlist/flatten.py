@@ -226,7 +226,7 @@ def _flatten(circuit: Circuit, substitutions: Mapping[str, Any], *, domain: str,
     _expand(circuit, circuit.elements, "", shared, env, evaluator, element_substitutions,
             overrides, flat, (), domain, shared, _Context(circuit, env, evaluator))
     flat = _link_values(flat)
-    used = {f.path.lower() for f in flat}
+    used = {f.path.lower() for f in flat} if element_substitutions else set()
     unknown = [k for k in element_substitutions if k not in used]
     if unknown:
         raise NetlistError(f"no element or .param named {unknown[0]!r} to substitute",
@@ -472,6 +472,8 @@ def _expand(
 
 def _link_values(flat: list[FlatElement]) -> list[FlatElement]:
     """Add the values an element reads from others (a K's inductances), names scoped as F/H controls."""
+    if not any(item.element.linked_elements() for item in flat):  # most circuits: no K element
+        return flat
     by_path = {f.path.lower(): f for f in flat}
     linked_flat = []
     for item in flat:

@@ -17,6 +17,7 @@ import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import NamedTuple
 
 from circuitlab.budgets import InputFileError, check_input_file, limit, read_input_file, require
 from circuitlab.errors import CircuitlabError, NetlistError, NetlistWarning, ValueParseError
@@ -45,8 +46,7 @@ _PI_RE = re.compile(r"\{[^{}]*(?<![A-Za-z0-9_.])pi(?![A-Za-z0-9_.(])[^{}]*\}", r
 KEPT_DIRECTIVES = KNOWN_KEYWORDS
 
 
-@dataclass(frozen=True)
-class _Line:
+class _Line(NamedTuple):  # immutable; a tuple is built faster than a frozen dataclass
     text: str
     origin: Origin
 
@@ -190,7 +190,7 @@ def _logical_lines(text: str, source: str, *, title: bool = True) -> tuple[str, 
             continue
         if not stripped or stripped.startswith("*"):
             continue
-        if stripped.lower().startswith(".control"):
+        if stripped[0] == "." and stripped.lower().startswith(".control"):
             in_control = True
             lines.append(_Line(stripped, Origin(source, number)))
             continue
