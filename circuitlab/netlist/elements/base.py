@@ -330,22 +330,6 @@ class Element:
             environment.device_sources(item, nodes)
 
 
-def read_valued_card(cls: type[Element], card: Card, options_allowed: frozenset[str]) -> Element:
-    """``Xname n+ n- value [name=value ...]`` (R, C, L): two nodes, a value and ``options_allowed``."""
-    words, pairs = card.split(card.words)
-    card.need(words, 3, "two nodes and a value")
-    if len(words) > 3:
-        raise card.error(f"unexpected {words[3]!r} (expected two nodes and one value)")
-    options = {k.lower(): v for k, v in pairs}
-    for key in options:
-        if key not in options_allowed:
-            raise card.error(f"unsupported parameter {key!r}")
-    kwargs = {"value": card.expression(words[2])}
-    if "ic" in options:
-        kwargs["initial_condition"] = card.expression(options["ic"])
-    return cls(card.name, tuple(words[:2]), origin=card.origin, **kwargs)
-
-
 def check_valued(element: Any, path: str, values: Mapping[str, Any], *, zero: str | None = None,
                  negative: bool = True) -> None:
     """Refuse a non-finite ``value`` of a resistor, capacitor or inductor, a zero one when ``zero``
@@ -369,11 +353,3 @@ def check_valued(element: Any, path: str, values: Mapping[str, Any], *, zero: st
     if not negative and numpy.any(value < 0):
         raise ValueParseError(f"negative {element.kind} value", element=path, **where)
 
-
-def write_valued_card(element: Any, override: Expression | None) -> str:
-    """The card of a resistor, capacitor or inductor (``ic=`` when it has one)."""
-    value = override if override is not None else element.value
-    line = f"{element.name} {' '.join(element.nodes)} {format_expression(value)}"
-    if getattr(element, "initial_condition", None) is not None:
-        line += f" ic={format_expression(element.initial_condition)}"
-    return line
