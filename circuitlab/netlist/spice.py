@@ -10,15 +10,17 @@ writer reads a circuit by its attributes: this module sits below the Circuit
 from __future__ import annotations
 
 import codecs
+import contextlib
 import contextvars
 import functools
+import gc
 import math
 import re
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from circuitlab.budgets import InputFileError, check_input_file, limit, read_input_file, require
 from circuitlab.errors import CircuitlabError, NetlistError, NetlistWarning, ValueParseError
@@ -53,8 +55,7 @@ _PI_RE = re.compile(r"\{[^{}]*(?<![A-Za-z0-9_.])pi(?![A-Za-z0-9_.(])[^{}]*\}", r
 KEPT_DIRECTIVES = KNOWN_KEYWORDS
 
 
-@dataclass(frozen=True)
-class _Line:
+class _Line(NamedTuple):  # immutable; a tuple is built faster than a frozen dataclass
     text: str
     origin: Origin
     card: Directive | None = None  # an .include/.lib card, in place of the lines it stands for
@@ -75,6 +76,19 @@ def _load(text_or_path: str | Path, name: str | None) -> tuple[str, str]:
     text = text_or_path
     require("input_bytes", len(text), "reading the netlist text", source=name or "<string>")
     return _check_text(text, name or "<string>"), name or "<string>"
+
+
+@contextlib.contextmanager
+def _collection_paused() -> Iterator[None]:
+    """Cyclic garbage collection off for a while: a large netlist allocates hundreds of
+    thousands of acyclic objects, and the collector's passes over them cost ~25 % of the time."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 # C0 control characters other than tab, LF, FF and CR, and DEL: never in a text netlist
@@ -186,7 +200,7 @@ def _logical_lines(text: str, source: str, *, title: bool = True) -> tuple[str, 
             continue
         if not stripped or stripped.startswith("*"):
             continue
-        if stripped.lower().startswith(".control"):
+        if stripped[0] == "." and stripped.lower().startswith(".control"):
             in_control = True
             lines.append(_Line(stripped, Origin(source, number)))
             continue
@@ -334,15 +348,26 @@ def _note_rkm(text: str, origin: Origin, element: str | None) -> None:
     codes = _RKM_CODES.get()
     if codes is None:
         return
-    if is_rkm(text):
-        if spice_number(text) != try_parse_value(text):
-            codes.append((origin, element, text.strip()))
-        return
-    match = _TRAILING_RE.match(text.strip())
-    if match and match.group(1) and match.group(1).lower() not in UNIT_WORDS:
+    note = _value_note(text)
+    if note == "rkm":
+        codes.append((origin, element, text.strip()))
+    elif note == "letters":
         ignored = _IGNORED_LETTERS.get()
         if ignored is not None:
             ignored.append((origin, element, text.strip()))
+
+
+# a netlist repeats a few value words thousands of times (1k, 1n): classify each once
+@functools.lru_cache(maxsize=4096)
+def _value_note(text: str) -> str:
+    """``"rkm"`` for an RKM code ngspice reads differently, ``"letters"`` for ignored letters after
+    a value, ``""`` otherwise (what :func:`_note_rkm` remembers)."""
+    if is_rkm(text):
+        return "rkm" if spice_number(text) != try_parse_value(text) else ""
+    match = _TRAILING_RE.match(text.strip())
+    if match and match.group(1) and match.group(1).lower() not in UNIT_WORDS:
+        return "letters"
+    return ""
 
 
 def _ignored_letters_warning(codes: list[tuple[Origin, str | None, str]]) -> str:
@@ -392,6 +417,10 @@ def _expression(text: str, origin: Origin, element: str | None) -> Expression:
     value that is not a finite real number (``1e400``, ``{10^400}``, ``{0^-1}``,
     ``{sqrt(-1)}``) is refused when the netlist is read, at its file, line and element."""
     try:
+        plain = _plain_number(text)
+        if plain is not None:  # a finite plain number: one immutable Expression per distinct word
+            _note_rkm(text, origin, element)
+            return plain
         number = try_parse_value(text)
         if number is not None:  # a plain number or RKM code (4k7, R47): no expression parse
             _note_rkm(text, origin, element)
@@ -405,6 +434,18 @@ def _expression(text: str, origin: Origin, element: str | None) -> Expression:
         return expression
     except ValueParseError as error:
         raise error.located(source=origin.source, line=origin.line, element=element) from None
+
+
+@functools.lru_cache(maxsize=4096)
+def _plain_number(text: str) -> Expression | None:
+    """The constant Expression of a finite plain number or RKM code, None for anything else.
+
+    Expressions are immutable, so the elements of a large netlist share one per value word.
+    """
+    number = try_parse_value(text)
+    if number is None or not math.isfinite(number):
+        return None
+    return Expression(text, ("num", number))
 
 
 def _shown(text: str) -> str:
@@ -465,8 +506,10 @@ class _Reader:
                 self.cards.append(line.card)
                 continue
             head = line.text.split(None, 1)[0]
+            if head[0] != ".":  # an element card: none of the dot-cards below
+                (stack[-1].body if stack else elements).append(_element_in(line.text, origin, stack))
+                continue
             lower = head.lower()
-            target = stack[-1].body if stack else elements
             if lower == ".subckt" and not stack:
                 end = _library_copy_end(lines, position)
                 if end is not None:  # verbatim copy of a library model: keep the library model
@@ -544,27 +587,14 @@ class _Reader:
                                        line=origin.line)
                 self._keep(line.text, origin, parse_directive(line.text, origin))
                 continue
-            if lower.startswith("."):
-                if lower not in KEPT_DIRECTIVES:
-                    raise NetlistError(f"unknown card {head!r}", source=origin.source, line=origin.line)
-                card = parse_directive(line.text, origin)
-                if isinstance(card, IgnoredAnalysis):
-                    where = _where(origin)
-                    warnings.warn(f"{where}: {lower}: {card.description} is not run by circuitlab "
-                                  "(the card is kept for ngspice)", NetlistWarning, stacklevel=3)
-                self._keep(line.text, origin, card)
-                continue
-            try:
-                element = _parse_element(line.text, origin)
-            except NetlistError as error:
-                if len(stack) == 1 and stack[-1].name.upper() in LIBRARY:
-                    raise NetlistError(
-                        f"{error.message} (this .subckt {stack[-1].name} is not a verbatim copy of "
-                        "circuitlab's library model of that name: copy LIBRARY text unchanged, or "
-                        "rename the subcircuit)", source=error.source, line=error.line,
-                        element=error.element) from None
-                raise
-            target.append(element)
+            if lower not in KEPT_DIRECTIVES:
+                raise NetlistError(f"unknown card {head!r}", source=origin.source, line=origin.line)
+            card = parse_directive(line.text, origin)
+            if isinstance(card, IgnoredAnalysis):
+                where = _where(origin)
+                warnings.warn(f"{where}: {lower}: {card.description} is not run by circuitlab "
+                              "(the card is kept for ngspice)", NetlistWarning, stacklevel=3)
+            self._keep(line.text, origin, card)
         if stack:
             raise NetlistError(f".subckt {stack[-1].name} has no .ends", source=stack[-1].origin.source,
                                line=stack[-1].origin.line)
@@ -858,7 +888,27 @@ class _Card:
 
 def _parse_element(text: str, origin: Origin) -> Element:
     """The element of one card, read by the kind of its letter (:mod:`circuitlab.netlist.registry`)."""
-    return registry.read_card(_Card(text, origin))
+    card = _Card(text, origin)
+    letter = card.name[:1].upper()
+    kind = registry.READERS.get(letter)
+    if kind is None or letter in registry.UNSUPPORTED_LETTERS:
+        return registry.read_card(card)  # its one-line refusal
+    return kind.read_card(card)
+
+
+def _element_in(text: str, origin: Origin, stack: list[_Open]) -> Element:
+    """The element of one card inside the ``.subckt`` blocks ``stack``; a refusal inside a
+    library model's name says the block is no verbatim copy of it."""
+    try:
+        return _parse_element(text, origin)
+    except NetlistError as error:
+        if len(stack) == 1 and stack[-1].name.upper() in LIBRARY:
+            raise NetlistError(
+                f"{error.message} (this .subckt {stack[-1].name} is not a verbatim copy of "
+                "circuitlab's library model of that name: copy LIBRARY text unchanged, or "
+                "rename the subcircuit)", source=error.source, line=error.line,
+                element=error.element) from None
+        raise
 
 
 def _resolve_opamps(elements: list[Element], defined: set[str]) -> tuple[Element, ...]:
@@ -940,7 +990,8 @@ def read_netlist(text_or_path: str | Path, *, name: str | None = None,
     ignored_token = _IGNORED_LETTERS.set(ignored)
     functions_token = _USER_FUNCTIONS.set({})
     try:
-        title, elements = reader.read(text, source)
+        with _collection_paused():
+            title, elements = reader.read(text, source)
     except CircuitlabError as error:
         raise without_foreign_text(error.located(source=source), source) from None
     finally:
