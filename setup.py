@@ -3,7 +3,7 @@
 The package list is made here too: the ``circuitlab*`` packages plus ``designs/`` as the data
 package ``circuitlab.designs_data`` (pyproject.toml's ``packages.find`` cannot list a package
 mapped from another folder with ``package-dir``).  Everything else is in pyproject.toml.  The transient time
-loop and the CSV writer are compiled here, once, into the extension module
+loop, the CSV writer and the sparse LU refactorization are compiled here, once, into the extension module
 ``circuitlab.analysis._precompiled_kernels`` (see
 :mod:`circuitlab.analysis.precompiled`), so that a first ``tran`` on a fresh
 installation does not spend 7-13 s of CPU in numba.  The step is optional:
@@ -36,7 +36,7 @@ def _kernel_extensions() -> list:
         sys.path.insert(0, str(ROOT))
         from numba.pycc import CC
 
-        from circuitlab.analysis import csv_kernel, precompiled, tran_kernel
+        from circuitlab.analysis import csv_kernel, precompiled, sparse_kernel, tran_kernel
 
         fingerprint_value = precompiled.sources_fingerprint()
 
@@ -48,6 +48,8 @@ def _kernel_extensions() -> list:
         compiler.export("run_sparse", f"int64({', '.join(precompiled.RUN_SPARSE_ARGUMENTS)})")(
             tran_kernel.run_sparse.py_func)
         compiler.export("format_table", f"int64({', '.join(precompiled.FORMAT_ARGUMENTS)})")(csv_kernel._format.py_func)
+        for export, (name, result, arguments) in precompiled.LU_EXPORTS.items():
+            compiler.export(export, f"{result}({', '.join(arguments)})")(getattr(sparse_kernel, name).py_func)
         compiler.export("fingerprint", "int64()")(fingerprint)
         extension = compiler.distutils_extension()
         extension.optional = True

@@ -622,9 +622,12 @@ def _conjugate_symmetric(values: np.ndarray) -> np.ndarray:
 # ------------------------------------------------- the sparse path (large circuits)
 def solve_sweep(pencil: Any, s_values: np.ndarray, rhs: np.ndarray, *, what: str,
                 flat: Any = None, frequency: np.ndarray | None = None, trans: str = "N") -> np.ndarray:
-    """``x_k = (G + s_k C)^-1 rhs_k`` for every ``s_k``: one sparse LU each, one column ordering.
+    """``x_k = (G + s_k C)^-1 rhs_k`` for every ``s_k``: refactorizations on one pivot order.
 
-    The sparse counterpart of :func:`circuitlab.analysis.linear.solve_stacked`, with the
+    All matrices are refactored on the pivots and fill pattern of the first in one compiled
+    call (:func:`circuitlab.analysis.sparse.sweep`); those whose pivots fail the growth
+    check get a fresh SuperLU factorization.  The sparse counterpart of
+    :func:`circuitlab.analysis.linear.solve_stacked`, with the
     same refusals: entries that are not finite, a singular matrix (located as there),
     a solution that overflows; and the same warning for an ill-conditioned matrix
     (:func:`condition_estimate` on at most 16 matrices spread over the sweep).
@@ -648,11 +651,13 @@ def solve_sweep(pencil: Any, s_values: np.ndarray, rhs: np.ndarray, *, what: str
     numpy.ndarray
         Solutions, shape ``(k, n)``.
     """
-    from circuitlab.analysis.sparse import condition_estimate, factor
+    from circuitlab.analysis import sparse
     from circuitlab.errors import warn_numerical
 
     s_values = np.atleast_1d(np.asarray(s_values))
     count, n = s_values.size, pencil.size
+    rhs = np.asarray(rhs)
+    rows = rhs.reshape(-1, n) if rhs.ndim == 2 and rhs.shape[0] == count else rhs.reshape(1, n)
     rhs = np.broadcast_to(rhs, (count, n))
     source = flat.circuit.source if flat is not None else None
     if not (np.isfinite(pencil.g_data).all() and np.isfinite(pencil.c_data).all()
@@ -662,24 +667,36 @@ def solve_sweep(pencil: Any, s_values: np.ndarray, rhs: np.ndarray, *, what: str
                             "numbers: element values (or their products with the frequency) beyond "
                             "the floating-point range", source=source)
     complex_result = np.iscomplexobj(s_values) or np.iscomplexobj(rhs)
-    solution = np.empty((count, n), dtype=complex if complex_result else float)
-    checked = set(np.unique(np.linspace(0, count - 1, min(16, count)).astype(int)).tolist())
+    checked = np.zeros(count, dtype=bool)
+    checked[np.unique(np.linspace(0, count - 1, min(16, count)).astype(int))] = True
     worst = 0.0
-    for k in range(count):
+    # every matrix refactored on the pivots of the first (one compiled call); the ones whose
+    # pivots do not hold, or whose solution is not finite, are factored afresh below
+    swept = sparse.sweep(pencil, s_values, rows, checked, trans=trans) if count else None
+    if swept is None:
+        solution = np.empty((count, n), dtype=complex if complex_result else float)
+        pending = np.arange(count)
+    else:
+        solution, status, conditions = swept
+        pending = np.flatnonzero((status != 0) | ~np.isfinite(solution).all(axis=1))
+        done = checked & (status == 0)
+        if done.any():
+            worst = float(np.max(conditions[done]))
+    for k in pending:
         matrix = pencil.matrix(s_values[k])
         at = None if frequency is None else np.atleast_1d(frequency)[k:k + 1]
         try:
-            factors = factor(matrix, pencil.key)
+            factors = sparse.factor(matrix, pencil.key, reuse_pivots=False)
         except np.linalg.LinAlgError:
             raise singular_matrix_error(matrix, what, flat, frequency=at) from None
         with np.errstate(all="ignore"):
             x = factors.solve(np.asarray(rhs[k]), trans=trans)
         if not np.isfinite(x).all():
-            if condition_estimate(factors) > 1 / np.finfo(float).eps:
+            if sparse.condition_estimate(factors) > 1 / np.finfo(float).eps:
                 raise singular_matrix_error(matrix, what, flat, frequency=at)
             raise _overflow_error(x[None], what, flat)
-        if k in checked:
-            worst = max(worst, condition_estimate(factors))
+        if checked[k]:
+            worst = max(worst, sparse.condition_estimate(factors))
         solution[k] = x
     if not math.isfinite(worst) or worst > CONDITION_LIMIT:
         warn_numerical(

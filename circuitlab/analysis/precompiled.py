@@ -3,7 +3,8 @@
 A first transient on a fresh installation used to spend 7-13 s of CPU in numba
 compiling the time loop (:mod:`circuitlab.analysis.tran_kernel`) and the CSV
 writer (:mod:`circuitlab.analysis.csv_kernel`).  ``setup.py`` therefore
-compiles both once, when the package is built, with numba's ``pycc``, into the
+compiles both, and the sparse LU refactorization of the AC and DC solves
+(:mod:`circuitlab.analysis.sparse_kernel`, real and complex: :data:`LU_EXPORTS`), once, when the package is built, with numba's ``pycc``, into the
 extension module ``circuitlab.analysis._precompiled_kernels`` — the same
 Python source, so the same arithmetic — together with a fingerprint of the
 sources it was built from.  :func:`load` returns that module only when its
@@ -24,18 +25,21 @@ from types import ModuleType
 
 import numpy as np
 
-__all__ = ["EXTENSION", "SOURCES", "RUN_ARGUMENTS", "RUN_SPARSE_ARGUMENTS", "FORMAT_ARGUMENTS", "device_sources", "sources_fingerprint", "load",
-           "checked_run", "format_table"]
+__all__ = ["EXTENSION", "SOURCES", "RUN_ARGUMENTS", "RUN_SPARSE_ARGUMENTS", "FORMAT_ARGUMENTS",
+           "LU_EXPORTS", "device_sources", "sources_fingerprint", "load", "checked_run", "format_table",
+           "lu_kernels"]
 
 #: Name of the extension module setup.py builds.
 EXTENSION = "circuitlab.analysis._precompiled_kernels"
 
 #: Files (in this package) whose text is compiled into the kernels (and the argument types);
 #: every module of :mod:`circuitlab.devices` is compiled in too (:data:`DEVICE_FOLDER`).
-SOURCES = ("tran_kernel.py", "tran_state.py", "waveforms.py", "csv_kernel.py", "precompiled.py")
+SOURCES = ("tran_kernel.py", "tran_state.py", "waveforms.py", "csv_kernel.py", "sparse_kernel.py",
+           "precompiled.py")
 
 _F1, _F2, _F3, _I1 = "float64[::1]", "float64[:, ::1]", "float64[:, :, ::1]", "int64[::1]"
 _I2 = "int64[:, ::1]"
+_C1, _C2 = "complex128[::1]", "complex128[:, ::1]"
 
 #: numba types of the arguments of :func:`circuitlab.analysis.tran_kernel.run`, in order
 #: (every array C-contiguous); setup.py compiles the loop for exactly these.
@@ -64,7 +68,32 @@ RUN_SPARSE_ARGUMENTS = (
 #: numba types of the arguments of the CSV writer's loop (table, output buffer).
 FORMAT_ARGUMENTS = (_F2, "uint8[::1]")
 
-_DTYPES = {"float64": np.dtype(np.float64), "int64": np.dtype(np.int64), "uint8": np.dtype(np.uint8)}
+
+def _lu_signatures(x1: str, x2: str, s1: str) -> dict[str, tuple[str, tuple[str, ...]]]:
+    """Result and argument types of :mod:`circuitlab.analysis.sparse_kernel`'s functions for
+    values of type ``x1`` (vectors) / ``x2`` (matrices) and complex frequencies ``s1``."""
+    factors = (_I1, _I1, x1, _I1, _I1, x1, x1)    # pinv Lp Li Lx Up Ui Ux Ud (after q / pinv)
+    return {
+        "factor": ("int64", (_I1, _I1, x1, _I1, "float64", _I1, _I1, _I1, x1, _I1, _I1, x1, x1, x1,
+                             _I1, _I1, _I1)),
+        "refactor": ("int64", (_I1, _I1, x1, _I1, _I1) + factors + (x1, "float64")),
+        "solve": ("int64", (_I1, _I1) + factors + (x1, x1, x1, "int64")),
+        "condition": ("float64", (_I1, _I1, x1, _I1, _I1) + factors + (x1,) * 5 + (_F1, _F1)),
+        "sweep": ("int64", (_I1, _I1, _F1, _F1, s1, x2, _I1, "float64", _I1, _I1) + factors
+                  + (x2, _I1, _F1, "int64")),
+    }
+
+
+#: The sparse LU kernels setup.py compiles: export name -> (function of
+#: :mod:`circuitlab.analysis.sparse_kernel`, result type, argument types); a real and a complex
+#: version of each.
+LU_EXPORTS = {f"lu_{name}_{kind}": (name, *types)
+              for kind, signatures in (("real", _lu_signatures(_F1, _F2, _F1)),
+                                       ("complex", _lu_signatures(_C1, _C2, _C1)))
+              for name, types in signatures.items()}
+
+_DTYPES = {"float64": np.dtype(np.float64), "int64": np.dtype(np.int64), "uint8": np.dtype(np.uint8),
+           "complex128": np.dtype(np.complex128)}
 _FOLDER = Path(__file__).resolve().parent
 #: the device modules' folder, relative to :data:`SOURCES`' folder
 DEVICE_FOLDER = Path("..") / "devices"
@@ -117,8 +146,8 @@ def load() -> ModuleType | None:
         The extension module, with ``run`` (the transient time loop, the
         arguments of :func:`circuitlab.analysis.tran_kernel.run`),
         ``format_table(table, buffer)`` (the loop of
-        :func:`circuitlab.analysis.csv_kernel.format_table`) and
-        ``fingerprint()``.
+        :func:`circuitlab.analysis.csv_kernel.format_table`), the LU kernels
+        (:func:`lu_kernels`) and ``fingerprint()``.
     """
     if os.environ.get("CIRCUITLAB_KERNELS", "").strip().lower() == "jit":
         return None
@@ -175,6 +204,37 @@ def checked_run(module: ModuleType, *, sparse: bool = False):
         return function(*arguments)
 
     return run
+
+
+def lu_kernels(module: ModuleType, kind: str) -> dict:
+    """The sparse LU kernels of the build for ``kind`` ``"real"`` or ``"complex"`` values.
+
+    Parameters
+    ----------
+    module
+        The module :func:`load` returned.
+    kind
+        ``"real"`` or ``"complex"``.
+
+    Returns
+    -------
+    dict
+        ``factor``, ``refactor``, ``solve``, ``condition``, ``sweep``: callables taking the
+        arguments of :mod:`circuitlab.analysis.sparse_kernel`'s functions, types checked.
+    """
+    kernels = {}
+    for export, (name, _result, types) in LU_EXPORTS.items():
+        if export.endswith("_" + kind):
+            kernels[name] = _checked(getattr(module, export), types)
+    return kernels
+
+
+def _checked(function, types: tuple[str, ...]):
+    def call(*arguments):  # noqa: ANN002, ANN202
+        _check(arguments, types)
+        return function(*arguments)
+
+    return call
 
 
 def format_table(table: np.ndarray) -> str | None:

@@ -1,14 +1,17 @@
-"""Sparse MNA: assembly into a fixed CSC pattern, LU with a reused column ordering, 1-norm estimates.
+"""Sparse MNA: assembly into a fixed CSC pattern, LU refactorization on that pattern, 1-norm estimates.
 
 An MNA matrix has a few entries per row, so above :data:`SPARSE_FROM` unknowns the linear
 analyses assemble ``G`` and ``C`` as sparse matrices (:class:`SparseStamper` collects COO
 triplets, converted once to CSC) instead of dense ``n x n`` arrays.  A family of matrices
 with one pattern -- ``G + j omega C`` over an AC sweep, the Newton Jacobians
 ``G - N diag(g) K`` of a DC solve -- is kept as that pattern plus a data array
-(:class:`Pencil`, :class:`Jacobian`), so each member costs a vector operation, and the
-column ordering of the LU factorization (COLAMD, a property of the pattern alone) is
-computed once per pattern and reused with ``permc_spec='NATURAL'`` on pre-permuted
-matrices (:func:`factor`).  :func:`condition_estimate` is the cheap 1-norm condition
+(:class:`Pencil`, :class:`Jacobian`), so each member costs a vector operation.  Its first
+member is factored with SuperLU's COLAMD column ordering and then by the compiled kernel
+(:mod:`circuitlab.analysis.sparse_kernel`, partial pivoting), which fixes the row pivots
+and the patterns of ``L`` and ``U`` (:class:`Analysis`); every later member is only
+refactored numerically on them (:func:`factor`, and :func:`sweep` for all frequencies of
+an AC sweep in one compiled call).  A pivot that fails the growth check sends that matrix
+to a fresh SuperLU factorization.  :func:`condition_estimate` is the cheap 1-norm condition
 estimate of the sparse path (Hager's estimate of the norm of the inverse through the LU
 solves; never an SVD, never a dense matrix), and :func:`factor_memory` the sparse memory
 estimate the budgets check before anything is factored.
@@ -17,6 +20,7 @@ estimate the budgets check before anything is factored.
 from __future__ import annotations
 
 import math
+import sys
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,7 +31,7 @@ import numpy as np
 from circuitlab.errors import AnalysisError
 
 __all__ = ["SPARSE_FROM", "use_sparse", "is_sparse", "SparseStamper", "Pencil", "Jacobian",
-           "Factors", "factor", "condition_estimate", "factor_memory"]
+           "Factors", "KernelFactors", "Analysis", "factor", "sweep", "condition_estimate", "factor_memory"]
 
 #: From this many unknowns the op, dc sweep, AC and noise analyses of one circuit assemble and
 #: factor sparse matrices (measured in benchmarks/README.md "Board scale": below it the batched
@@ -343,14 +347,16 @@ class Factors:
         return self.lu.solve(rhs[self.perm], trans=trans)
 
 
-def factor(matrix: Any, key: int | None = None) -> Factors:
-    """Sparse LU of ``matrix`` (CSC), reusing the column ordering of its pattern ``key``.
+def factor(matrix: Any, key: int | None = None, *, reuse_pivots: bool = True) -> Factors | KernelFactors:
+    """Sparse LU of ``matrix`` (CSC), reusing what is known of its pattern ``key``.
 
-    The first matrix of a pattern is factored with SuperLU's COLAMD ordering and its
-    final column permutation ``perm_c`` is kept; later matrices with the same pattern
-    are permuted by it (an index gather of the data array) and factored with
-    ``permc_spec='NATURAL'``, which skips the ordering (row pivoting still happens per
-    matrix, so accuracy is that of a fresh factorization).
+    With a ``key``, the first matrix of a pattern gets its column ordering from SuperLU
+    (COLAMD) and is factored by the compiled kernel with partial pivoting
+    (:class:`Analysis`); later matrices with the same pattern are refactored on its
+    pivots and fill pattern (:func:`circuitlab.analysis.sparse_kernel.refactor`).  A
+    matrix whose pivots fail the growth check (:data:`REFACTOR_THRESHOLD`), or any matrix
+    with ``reuse_pivots=False`` or without a ``key``, is factored afresh by SuperLU, the
+    column ordering still reused (``permc_spec='NATURAL'`` on the pre-permuted matrix).
 
     Parameters
     ----------
@@ -359,36 +365,54 @@ def factor(matrix: Any, key: int | None = None) -> Factors:
     key
         Identity of its pattern (:attr:`Pencil.key`, :attr:`Jacobian.key`); ``None`` orders
         it afresh.
+    reuse_pivots
+        ``False``: SuperLU only.
 
     Returns
     -------
-    Factors
+    Factors or KernelFactors
 
     Raises
     ------
     numpy.linalg.LinAlgError
         For an exactly singular matrix.
     """
+    if key is not None and reuse_pivots and _kernels_available():
+        factors = _kernel_factor(matrix, key)
+        if factors is not None:
+            return factors
+    return _superlu_factor(matrix, key)
+
+
+def _superlu_factor(matrix: Any, key: int | None) -> Factors:
+    """SuperLU factors of ``matrix``, its pattern's COLAMD ordering computed once (see :func:`factor`)."""
     import scipy.sparse.linalg
 
     try:
-        known = _ORDERINGS.get(key) if key is not None else None
-        if known is not None and not (np.array_equal(known[5], matrix.indptr)
-                                      and np.array_equal(known[6], matrix.indices)):
-            known = None  # another pattern with the same hash: order this one afresh
+        known = _ordering(key, matrix)
         if known is None:
             lu = scipy.sparse.linalg.splu(matrix, permc_spec="COLAMD", **_SUPERNODES)
             if key is not None:
                 _remember_ordering(key, matrix, lu.perm_c)
             # splu applied perm_c itself: its solve is the solve of the unpermuted matrix
             return Factors(lu, None, matrix)
-        _ORDERINGS.move_to_end(key)
         perm, gather, indices, indptr, templates = known[:5]
         permuted = _with_data(templates, matrix.data[gather], indices, indptr, matrix.shape[0])
         lu = scipy.sparse.linalg.splu(permuted, permc_spec="NATURAL", **_SUPERNODES)
     except RuntimeError as error:  # "Factor is exactly singular"
         raise np.linalg.LinAlgError(str(error)) from None
     return Factors(lu, perm, matrix)
+
+
+def _ordering(key: int | None, matrix: Any) -> tuple | None:
+    """The remembered column ordering of this exact pattern, or None."""
+    known = _ORDERINGS.get(key) if key is not None else None
+    if known is not None and not (np.array_equal(known[5], matrix.indptr)
+                                  and np.array_equal(known[6], matrix.indices)):
+        return None  # another pattern with the same hash: order this one afresh
+    if known is not None:
+        _ORDERINGS.move_to_end(key)
+    return known
 
 
 def _remember_ordering(key: int, matrix: Any, perm_c: np.ndarray) -> None:
@@ -406,7 +430,273 @@ def _remember_ordering(key: int, matrix: Any, perm_c: np.ndarray) -> None:
         _ORDERINGS.popitem(last=False)
 
 
-def condition_estimate(factors: Factors) -> float:
+#: the first factorization keeps the diagonal as pivot down to this fraction of the largest
+#: candidate in its column (partial pivoting otherwise): fewer fill-ins on MNA patterns
+PIVOT_TOLERANCE = 0.1
+
+#: a refactorization reuses a pivot down to this fraction of the largest entry below it in
+#: its column (KLU's and ngspice's Sparse use 1e-3; 1e-2 bounds the growth tighter, and a
+#: sweep refines each solution once); below it the matrix is factored afresh
+REFACTOR_THRESHOLD = 1e-2
+
+#: analyses (pivots and fill patterns) by pattern key; a few kept
+_ANALYSES: OrderedDict[int, Analysis] = OrderedDict()
+
+
+@dataclass(frozen=True, eq=False)
+class Analysis:
+    """Column order, row pivots and ``L``/``U`` patterns of a first factorization (``Pr A Q = L U``).
+
+    Attributes
+    ----------
+    indptr, indices
+        The pattern of ``A`` analysed (int64 CSC arrays).
+    q, pinv
+        Column ``k`` of ``Pr A Q`` is column ``q[k]`` of ``A``; row ``i`` of ``A`` is row ``pinv[i]``.
+    lower_pointers, lower_rows, upper_pointers, upper_rows
+        CSC patterns of ``L`` (strictly lower, unit diagonal) and ``U`` (strictly upper).
+    """
+
+    indptr: np.ndarray
+    indices: np.ndarray
+    q: np.ndarray
+    pinv: np.ndarray
+    lower_pointers: np.ndarray
+    lower_rows: np.ndarray
+    upper_pointers: np.ndarray
+    upper_rows: np.ndarray
+
+    @property
+    def fill(self) -> int:
+        """Stored entries of ``L`` and ``U`` (diagonal included)."""
+        return int(self.lower_rows.size + self.upper_rows.size + self.q.size)
+
+    def matches(self, matrix: Any) -> bool:
+        """Whether ``matrix`` has exactly the pattern analysed."""
+        return (np.array_equal(self.indptr, matrix.indptr) and np.array_equal(self.indices, matrix.indices))
+
+    def pattern(self) -> tuple[np.ndarray, ...]:
+        """``pinv, Lp, Li`` and ``Up, Ui``: the pattern arguments of the kernels, in order."""
+        return self.pinv, self.lower_pointers, self.lower_rows, self.upper_pointers, self.upper_rows
+
+
+@dataclass(frozen=True, eq=False)
+class KernelFactors:
+    """LU factors of one matrix on an :class:`Analysis` (the values of ``L``, ``U`` and the diagonal).
+
+    Attributes
+    ----------
+    analysis
+        Pivots and patterns.
+    lower, upper, diagonal
+        Values of ``L``, ``U`` (on the analysis' patterns) and of ``U``'s diagonal.
+    matrix
+        The matrix factored, for norms and messages.
+    """
+
+    analysis: Analysis
+    lower: np.ndarray
+    upper: np.ndarray
+    diagonal: np.ndarray
+    matrix: Any
+
+    @property
+    def fill(self) -> int:
+        """Stored entries of ``L`` and ``U``."""
+        return self.analysis.fill
+
+    def _arguments(self) -> tuple:
+        a = self.analysis
+        return (a.pinv, a.q, a.lower_pointers, a.lower_rows, self.lower, a.upper_pointers,
+                a.upper_rows, self.upper, self.diagonal)
+
+    def solve(self, rhs: np.ndarray, trans: str = "N") -> np.ndarray:
+        """``A^-1 rhs`` (``trans="T"``: ``A^-T rhs``; ``"H"``: ``A^-H rhs``); ``rhs`` of shape (n,) or (n, k)."""
+        rhs = np.asarray(rhs)
+        dtype = self.diagonal.dtype
+        if np.iscomplexobj(rhs) and dtype.kind != "c":  # real factors: real and imaginary parts apart
+            return self.solve(rhs.real.copy(), trans) + 1j * self.solve(rhs.imag.copy(), trans)
+        kernels = _kernels(dtype)
+        mode = {"N": 0, "T": 1, "H": 2}[trans]
+        columns = np.ascontiguousarray(rhs.reshape(rhs.shape[0], -1).T, dtype=dtype)  # a row per rhs
+        out = np.empty_like(columns)
+        work = np.empty(rhs.shape[0], dtype=dtype)
+        for b, x in zip(columns, out):
+            kernels["solve"](*self._arguments(), b, x, work, mode)
+        return out.T.reshape(rhs.shape)
+
+
+#: without the ahead-of-time build, a sweep is worth loading numba's compiled kernels (about
+#: 0.5-1 s of CPU per process, more on a first run) from this many matrix entries factored
+#: (frequencies times nonzeros); smaller ones stay on SuperLU
+JIT_FROM = 5e6
+
+
+def _kernels_available(work: float = 0.0) -> bool:
+    """Whether the compiled LU kernels are cheap to reach: built ahead of time, numba already
+    loaded, or ``work`` (entries factored) large enough to pay for loading them."""
+    from circuitlab.analysis import precompiled
+
+    return precompiled.load() is not None or "numba" in sys.modules or work >= JIT_FROM
+
+
+def _kernels(dtype: Any) -> dict:
+    """The LU kernels for real or complex values: the ahead-of-time build, else numba's JIT."""
+    kind = "complex" if np.dtype(dtype).kind == "c" else "real"
+    if kind not in _KERNELS:
+        from circuitlab.analysis import precompiled
+
+        module = precompiled.load()
+        if module is not None:
+            _KERNELS[kind] = precompiled.lu_kernels(module, kind)
+        else:
+            from circuitlab.analysis import sparse_kernel
+
+            _KERNELS[kind] = {name: getattr(sparse_kernel, name)
+                              for name in ("factor", "refactor", "solve", "condition", "sweep")}
+    return _KERNELS[kind]
+
+
+_KERNELS: dict[str, dict] = {}
+
+
+def _int64(array: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(array, dtype=np.int64)
+
+
+def analyse(matrix: Any, key: int) -> KernelFactors | None:
+    """First factorization of a pattern by the kernel (its :class:`Analysis` remembered under ``key``).
+
+    The column order is SuperLU's COLAMD ordering of the pattern (computed once); the row
+    pivots are chosen here (:data:`PIVOT_TOLERANCE`).  ``None`` when the matrix is singular
+    (SuperLU then names the problem).
+    """
+    import scipy.sparse.linalg
+
+    n = matrix.shape[0]
+    known = _ordering(key, matrix)
+    estimate = 0
+    if known is None:
+        try:
+            lu = scipy.sparse.linalg.splu(matrix, permc_spec="COLAMD", **_SUPERNODES)
+        except RuntimeError:
+            return None
+        _remember_ordering(key, matrix, lu.perm_c)
+        known = _ORDERINGS[key]
+        estimate = lu.L.nnz + lu.U.nnz
+    q = _int64(known[0])
+    dtype = np.result_type(matrix.dtype, float)
+    indptr, indices = _int64(matrix.indptr), _int64(matrix.indices)
+    values = np.ascontiguousarray(matrix.data, dtype=dtype)
+    kernels = _kernels(dtype)
+    capacity = max(2 * estimate, 4 * matrix.nnz) + n
+    while True:
+        from circuitlab.budgets import require_memory
+
+        require_memory(2 * 24.0 * capacity, f"the sparse LU factors ({n} unknowns, {capacity:,} entries)")
+        pinv, Lp, Up = (np.empty(n, np.int64), np.empty(n + 1, np.int64), np.empty(n + 1, np.int64))
+        Li, Ui = np.empty(capacity, np.int64), np.empty(capacity, np.int64)
+        Lx, Ux, Ud = np.empty(capacity, dtype), np.empty(capacity, dtype), np.empty(n, dtype)
+        status = kernels["factor"](indptr, indices, values, q, PIVOT_TOLERANCE, pinv, Lp, Li, Lx, Up, Ui,
+                                   Ux, Ud, np.empty(n, dtype), np.empty(2 * n, np.int64),
+                                   np.empty(n, np.int64), np.empty(n, np.int64))
+        if status != -2:  # sparse_kernel.FULL: more room
+            break
+        capacity *= 2
+    if status != 0:
+        return None
+    lnz, unz = int(Lp[n]), int(Up[n])
+    analysis = Analysis(indptr, indices, q, pinv, Lp, Li[:lnz].copy(), Up, Ui[:unz].copy())
+    _ANALYSES[key] = analysis
+    while len(_ANALYSES) > _ORDERINGS_KEPT:
+        _ANALYSES.popitem(last=False)
+    return KernelFactors(analysis, Lx[:lnz].copy(), Ux[:unz].copy(), Ud, matrix)
+
+
+def _analysis(key: int, matrix: Any) -> Analysis | None:
+    analysis = _ANALYSES.get(key)
+    if analysis is None or not analysis.matches(matrix):
+        return None
+    _ANALYSES.move_to_end(key)
+    return analysis
+
+
+def _kernel_factor(matrix: Any, key: int) -> KernelFactors | None:
+    """The kernel's factors of ``matrix``: refactored on its pattern's analysis, or a first one."""
+    analysis = _analysis(key, matrix)
+    if analysis is None:
+        return analyse(matrix, key)
+    dtype = np.result_type(matrix.dtype, float)
+    lower = np.empty(analysis.lower_rows.size, dtype)
+    upper = np.empty(analysis.upper_rows.size, dtype)
+    diagonal = np.empty(analysis.q.size, dtype)
+    pinv, Lp, Li, Up, Ui = analysis.pattern()
+    failed = _kernels(dtype)["refactor"](analysis.indptr, analysis.indices,
+                                         np.ascontiguousarray(matrix.data, dtype=dtype), analysis.q, pinv,
+                                         Lp, Li, lower, Up, Ui, upper, diagonal,
+                                         np.empty(analysis.q.size, dtype), REFACTOR_THRESHOLD)
+    if failed:
+        _ANALYSES.pop(key, None)  # the next matrix chooses its pivots afresh
+        return None
+    return KernelFactors(analysis, lower, upper, diagonal, matrix)
+
+
+def sweep(pencil: Pencil, s_values: np.ndarray, rhs: np.ndarray, checked: np.ndarray,
+          trans: str = "N") -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """``(G + s_k C)^-1 rhs_k`` for every ``s_k`` by refactorizations in one compiled call.
+
+    Parameters
+    ----------
+    pencil
+        The matrices' pattern and data.
+    s_values
+        Shape ``(k,)``; the first one's matrix is analysed when the pattern has no analysis.
+    rhs
+        Shape ``(1, n)`` or ``(k, n)``.
+    checked
+        Booleans ``(k,)``: where to estimate the condition number.
+    trans
+        ``"T"``: solve the transposed systems.
+
+    Returns
+    -------
+    tuple or None
+        ``(solutions, status, conditions)``: ``status[k]`` nonzero where the pivots did not
+        hold (that solution is not computed), ``conditions[k]`` the estimate where
+        checked (else ``nan``); ``None`` when the first matrix is singular, for a single
+        matrix of a pattern not analysed yet, and when the kernels are not worth loading
+        (:data:`JIT_FROM`): factor with :func:`factor` instead.
+    """
+    count, n = s_values.size, pencil.size
+    if not _kernels_available(float(count) * pencil.nnz):
+        return None
+    complex_values = np.iscomplexobj(s_values) or np.iscomplexobj(rhs)
+    dtype = np.dtype(complex if complex_values else float)
+    first = pencil.matrix(s_values[0].astype(dtype) if complex_values else float(s_values[0]))
+    analysis = _analysis(pencil.key, first)
+    if analysis is None:
+        if count == 1:  # a one-off solve: SuperLU alone is cheaper than analysing the pattern
+            return None
+        if analyse(first, pencil.key) is None:
+            return None
+        analysis = _ANALYSES[pencil.key]
+    lower = np.empty(analysis.lower_rows.size, dtype)
+    upper = np.empty(analysis.upper_rows.size, dtype)
+    diagonal = np.empty(n, dtype)
+    out = np.zeros((count, n), dtype)
+    status = np.zeros(count, np.int64)
+    conditions = np.full(count, np.nan)
+    pinv, Lp, Li, Up, Ui = analysis.pattern()
+    _kernels(dtype)["sweep"](analysis.indptr, analysis.indices, np.ascontiguousarray(pencil.g_data, float),
+                             np.ascontiguousarray(pencil.c_data, float),
+                             np.ascontiguousarray(s_values, dtype=dtype),
+                             np.ascontiguousarray(rhs, dtype=dtype), _int64(checked), REFACTOR_THRESHOLD,
+                             analysis.q, pinv, Lp, Li, lower, Up, Ui, upper, diagonal, out, status,
+                             conditions, 1 if trans == "T" else 0)
+    return out, status, conditions
+
+
+def condition_estimate(factors: Factors | KernelFactors) -> float:
     """1-norm condition estimate of the row- and column-equilibrated matrix, from its LU factors.
 
     ``kappa_1 = ||D_r A D_c||_1 ||(D_r A D_c)^-1||_1`` with ``D_r``, ``D_c`` the max-abs
@@ -424,12 +714,18 @@ def condition_estimate(factors: Factors) -> float:
     float
         The estimate; ``inf`` when the solves overflow.
     """
-    import scipy.sparse.linalg
-
     matrix = factors.matrix
     n = matrix.shape[0]
     if n == 0:
         return 0.0
+    if isinstance(factors, KernelFactors):
+        dtype = factors.diagonal.dtype
+        a = factors.analysis
+        work = [np.empty(n, dtype) for _ in range(5)]
+        return float(_kernels(dtype)["condition"](
+            a.indptr, a.indices, np.ascontiguousarray(matrix.data, dtype=dtype), a.pinv, a.q,
+            a.lower_pointers, a.lower_rows, factors.lower, a.upper_pointers, a.upper_rows, factors.upper,
+            factors.diagonal, *work, np.empty(n), np.empty(n)))
     magnitude = np.abs(matrix.data)
     row_of = matrix.indices
     counts = np.diff(matrix.indptr)
