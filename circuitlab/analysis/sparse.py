@@ -31,7 +31,8 @@ import numpy as np
 from circuitlab.errors import AnalysisError
 
 __all__ = ["SPARSE_FROM", "use_sparse", "is_sparse", "SparseStamper", "Pencil", "Jacobian",
-           "Factors", "KernelFactors", "Analysis", "factor", "sweep", "condition_estimate", "factor_memory"]
+           "Factors", "KernelFactors", "Analysis", "factor", "analyse", "sweep", "condition_estimate",
+           "factor_memory"]
 
 #: From this many unknowns the op, dc sweep, AC and noise analyses of one circuit assemble and
 #: factor sparse matrices (measured in benchmarks/README.md "Board scale": below it the batched
@@ -350,32 +351,30 @@ class Factors:
 def factor(matrix: Any, key: int | None = None, *, reuse_pivots: bool = True) -> Factors | KernelFactors:
     """Sparse LU of ``matrix`` (CSC), reusing what is known of its pattern ``key``.
 
-    With a ``key``, the first matrix of a pattern gets its column ordering from SuperLU
-    (COLAMD) and is factored by the compiled kernel with partial pivoting
-    (:class:`Analysis`); later matrices with the same pattern are refactored on its
-    pivots and fill pattern (:func:`circuitlab.analysis.sparse_kernel.refactor`).  A
-    matrix whose pivots fail the growth check (:data:`REFACTOR_THRESHOLD`), or any matrix
-    with ``reuse_pivots=False`` or without a ``key``, is factored afresh by SuperLU, the
-    column ordering still reused (``permc_spec='NATURAL'`` on the pre-permuted matrix).
+    With a ``key``, the first matrix of a pattern is ordered by SuperLU (COLAMD) and factored
+    by the kernel with partial pivoting (:func:`analyse`); later ones are refactored on those
+    pivots.  One whose pivots fail the growth check (:data:`REFACTOR_THRESHOLD`), or any with
+    ``reuse_pivots=False`` or no ``key``, is factored afresh by SuperLU (ordering reused).
 
     Parameters
     ----------
     matrix
         Square CSC matrix with sorted indices.
     key
-        Identity of its pattern (:attr:`Pencil.key`, :attr:`Jacobian.key`); ``None`` orders
-        it afresh.
+        Identity of its pattern (:attr:`Pencil.key`, :attr:`Jacobian.key`), or ``None``.
     reuse_pivots
         ``False``: SuperLU only.
 
     Returns
     -------
     Factors or KernelFactors
+        Raises ``numpy.linalg.LinAlgError`` for an exactly singular matrix.
 
-    Raises
-    ------
-    numpy.linalg.LinAlgError
-        For an exactly singular matrix.
+    Examples
+    --------
+    >>> import scipy.sparse
+    >>> factor(scipy.sparse.csc_matrix([[4.0, 1.0], [1.0, 3.0]])).solve(np.array([1.0, 2.0])).round(6)
+    array([0.090909, 0.636364])
     """
     if key is not None and reuse_pivots and _kernels_available():
         factors = _kernel_factor(matrix, key)
@@ -568,8 +567,19 @@ def analyse(matrix: Any, key: int) -> KernelFactors | None:
     """First factorization of a pattern by the kernel (its :class:`Analysis` remembered under ``key``).
 
     The column order is SuperLU's COLAMD ordering of the pattern (computed once); the row
-    pivots are chosen here (:data:`PIVOT_TOLERANCE`).  ``None`` when the matrix is singular
-    (SuperLU then names the problem).
+    pivots are chosen here (:data:`PIVOT_TOLERANCE`).
+
+    Parameters
+    ----------
+    matrix
+        Square CSC matrix with sorted indices.
+    key
+        Identity of its pattern.
+
+    Returns
+    -------
+    KernelFactors or None
+        ``None`` when the matrix is singular (SuperLU then names the problem).
     """
     import scipy.sparse.linalg
 
