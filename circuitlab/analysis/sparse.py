@@ -678,6 +678,8 @@ def sweep(pencil: Pencil, s_values: np.ndarray, rhs: np.ndarray, checked: np.nda
         (:data:`JIT_FROM`): factor with :func:`factor` instead.
     """
     count, n = s_values.size, pencil.size
+    if count == 1 and pencil.key not in _ANALYSES:  # a one-off solve: SuperLU alone is cheaper
+        return None
     if not _kernels_available(float(count) * pencil.nnz):
         return None
     complex_values = np.iscomplexobj(s_values) or np.iscomplexobj(rhs)
@@ -685,8 +687,6 @@ def sweep(pencil: Pencil, s_values: np.ndarray, rhs: np.ndarray, checked: np.nda
     first = pencil.matrix(s_values[0].astype(dtype) if complex_values else float(s_values[0]))
     analysis = _analysis(pencil.key, first)
     if analysis is None:
-        if count == 1:  # a one-off solve: SuperLU alone is cheaper than analysing the pattern
-            return None
         if analyse(first, pencil.key) is None:
             return None
         analysis = _ANALYSES[pencil.key]
