@@ -5,7 +5,8 @@ Run from the repository root:
     python benchmarks/bench_discretization.py [--repeats 5]
 
 Prints (1) the error of every discrete equivalent of the analog slip stage
-(brief §3 values) against the analog response at fs = 2 kHz and 50 kHz,
+(thesis sec. 4.4.2; resistor values derived from its corners with C = 10 nF,
+docs/fidelity.md) against the analog response at fs = 2 kHz and 50 kHz,
 (2) the throughput of the diode + RC envelope model (16 channels, 50 kHz),
 (3) the time to generate synthetic trials.
 """

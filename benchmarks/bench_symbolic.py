@@ -3,7 +3,7 @@
 Cases (every R and C a symbol):
 
 * RC ladders of 4, 6, 8 (and 12) sections, ``V(out)/V1``;
-* the slip stage (brief §3, ``../shared/reference/ngspice/slip_ac.cir``):
+* the slip stage (thesis sec. 4.4.2, eqs. 4.13-4.19, ``../shared/reference/ngspice/slip_ac.cir``):
   circuitlab with single-pole library op-amps (symbols ``A0``, ``GBW``) and the
   ideal limit taken with ``limit_ideal()``; Lcapy with its ``opamp`` VCVS of
   finite gain ``A`` and ``limit(A, oo)`` (Lcapy's op-amp has no GBW, so its

@@ -51,8 +51,8 @@ def slip_stage_rows() -> list[dict]:
     return [
         _row("slip stage f_c1 (eq. 4.17)", "1.06 kHz", f"{real['f_hz']:.1f} Hz", command,
              REPRODUCED if ok_fc1 else NOT_REPRODUCED,
-             "R1 = 15 k, C1 = 10 n; the resistor values are derived (brief §3), not printed in the thesis, "
-             "which gives only C1 = C2 = C3 = 0.01 uF and the corners"),
+             "R1 = 15 k, C1 = 10 n; the resistor values are derived from the corners with C = 10 nF; "
+             "the thesis prints only C1 = C2 = C3 = 0.01 uF and the corners"),
         _row("slip stage f_c2 (eq. 4.18)", "0.67 kHz", f"{pair['f_hz']:.1f} Hz", command,
              REPRODUCED if ok_fc2 else NOT_REPRODUCED,
              "R2 = 12 k, R3 = 47 k derived from f_c2 and zeta (E12 values), not printed in the thesis"),

@@ -1,7 +1,7 @@
 """Families of responses over element and .param values (``circuitlab sweep``).
 
-Oracles: the closed forms G = 1 + R5/R4 (brief §3) and the bridge law
-c/(Rw + R_FSR) − d from circuitlab.sensors.fsr.bridge_constants (brief §1),
+Oracles: the closed forms G = 1 + R5/R4 (thesis eq. 4.16) and the bridge law
+c/(Rw + R_FSR) − d from circuitlab.sensors.fsr.bridge_constants (thesis eq. 2.2),
 and one-at-a-time AC analyses for the batched family.
 """
 

@@ -1,10 +1,11 @@
 """Execute the shipped notebooks (nbclient) and check their key figures.
 
 Each notebook asserts its own figures; it also prints one ``SUMMARY {json}`` line that is
-checked here against independent oracles: the thesis' statements about Rw (§2.3.3), the
-bridge closed form, the brief's component values and closed forms (fc1 = 1/(2π·R1·C1),
+checked here against independent oracles: the thesis' statements about Rw (§2.3.2, Fig. 2.10), the
+bridge closed form, the component values derived from the corners of thesis sec. 4.4.2 with
+C = 10 nF and its closed forms (fc1 = 1/(2π·R1·C1),
 f2, ζ = sqrt(R2/R3), G = 1 + R5/R4, GBW/G), the ngspice reference corner of the slip design
-(849.6 Hz) and the brief's diode drop (0.3-0.6 V).
+(849.6 Hz) and one plain silicon diode drop (~0.3-0.6 V at these currents).
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Design-rule checks and design.toml validation.
 
 Every measured figure is compared with a closed form computed here from the
-element values (brief §2–§3), the Shockley diode equation, the FSR module's
+element values (thesis sec. 2.3.4 RC low-pass, sec. 4.4.2 eqs. 4.16-4.19), the Shockley diode equation, the FSR module's
 current density, or reference-values.md.
 """
 

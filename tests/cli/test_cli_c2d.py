@@ -2,7 +2,7 @@
 
 Oracles: scipy.signal.bilinear_zpk on the analog ZPK (Tustin), exp(p/fs) for matched
 poles, closed-form ZOH and impulse-invariant equivalents of an RC low-pass, and the
-closed-form ideal-op-amp slip stage of brief §3.
+closed-form ideal-op-amp slip stage of thesis sec. 4.4.2 (eqs. 4.13-4.19).
 """
 
 from __future__ import annotations
@@ -127,7 +127,7 @@ def test_slip_stage_at_100khz_is_faithful_for_the_stage_corners() -> None:
     assert _warnings(ideal) == [] and data["warnings"] == []
     assert data["error_report"]["band_hz"] == [1.0, 45000.0]
     assert data["error_report"]["max_magnitude_error_db"] < 0.1
-    # closed form of brief §3 (G = 1 + R5/R4), bilinear transform by scipy
+    # closed form of thesis eqs. 4.15-4.16 (G = 1 + R5/R4), bilinear transform by scipy
     wc1 = 1 / (15e3 * 10e-9)
     w2 = 1 / math.sqrt(12e3 * 47e3 * 10e-9 * 10e-9)
     zeta = math.sqrt(12e3 / 47e3)

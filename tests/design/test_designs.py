@@ -1,6 +1,6 @@
 """The shipped designs: they load, run unchanged in ngspice, and give the thesis' figures.
 
-Oracles: closed forms of brief §1–§3 evaluated here from the element values,
+Oracles: closed forms of thesis eq. 2.2, sec. 2.3.4 and eqs. 4.13-4.19 evaluated here from the element values,
 the published thesis numbers, /work/shared/spec/reference-values.md, live
 ngspice runs of the design netlists, and circuitlab.sensors.fsr's bridge
 constants (derived with sympy by another module).
@@ -26,13 +26,13 @@ from support import DESIGNS
 
 DESIGN_NAMES = ("slip_stage", "slip_stage_precision", "accelerometer_rc", "fsr_force_channel")
 
-# brief §3 values
+# values derived from the corners of thesis sec. 4.4.2 with C = 10 nF (docs/fidelity.md)
 R1, R2, R3, R4, R5 = 15e3, 12e3, 47e3, 1.5e3, 100e3
 C = 10e-9
 
 
 def _cascade(f):
-    """Ideal-op-amp slip stage response from the brief's closed forms H1·G·H2."""
+    """Ideal-op-amp slip stage response from thesis eqs. 4.13-4.16, H1·G·H2."""
     s = 2j * np.pi * np.asarray(f, dtype=float)
     w1 = 1 / (R1 * C)
     w2 = 1 / math.sqrt(R2 * R3 * C * C)

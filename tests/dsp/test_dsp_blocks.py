@@ -1,6 +1,6 @@
 """Analog blocks of circuits and the slip-stage model (circuitlab.dsp.blocks).
 
-Oracles: closed forms (RC ladder, ideal-op-amp slip stage of brief §3), ngspice's AC
+Oracles: closed forms (RC ladder, ideal-op-amp slip stage of thesis sec. 4.4.2), ngspice's AC
 output of the slip stage (tests/data/slip_stage.ngspice.txt), ngspice's transient of the
 slip chain with its 1N4148 envelope (tests/data/tran/slip_chain.ngspice.txt), and the
 sine steady state |H(j w)| A.
@@ -29,7 +29,7 @@ from support import DATA, DESIGNS
 LADDER = "two RCs\nV1 in 0 ac 1\nR1 in a 1k\nC1 a 0 1u\nR2 a out 2k\nC2 out 0 470n\n"
 R1, C1, R2, C2 = 1e3, 1e-6, 2e3, 470e-9
 
-# brief §3 values
+# values derived from the corners of thesis sec. 4.4.2 with C = 10 nF (docs/fidelity.md)
 S_R1, S_C1, S_R2, S_R3, S_C2, S_C3, S_R4, S_R5 = 15e3, 10e-9, 12e3, 47e3, 10e-9, 10e-9, 1.5e3, 100e3
 
 
@@ -76,7 +76,7 @@ def test_differential_output_and_reference() -> None:
     np.testing.assert_allclose(block.frequency_response(f), v_a - v_out, rtol=1e-9)
 
 
-def test_slip_stage_ideal_opamps_matches_brief_closed_form() -> None:
+def test_slip_stage_ideal_opamps_matches_thesis_closed_form() -> None:
     block = analog_block(DESIGNS / "slip_stage" / "slip_stage.cir", "out", ideal_opamps=True)
     f = np.geomspace(10, 1e5, 40)
     np.testing.assert_allclose(block.frequency_response(f), _ideal_slip_response(f), rtol=1e-8)

@@ -146,7 +146,7 @@ def test_error_reports_against_mna(comparison, analog_zpk) -> None:  # noqa: ANN
     _, discrete = freqz_zpk(z, p, k, worN=signal.freqs, fs=FS_INT)
     expected = np.max(np.abs(20 * np.log10(np.abs(discrete / analog))))
     assert signal.max_magnitude_error_db == pytest.approx(expected, abs=1e-6)
-    assert expected < 0.1  # the brief's faithfulness requirement for (b)
+    assert expected < 0.1  # faithful at the internal rate, unlike at the 2 kHz DAQ rate
     text = " ".join(comparison.notes)
     assert "Nyquist" in text and "1.061 kHz" in text and "670 Hz" in text
     assert "circuitlab.analysis.tran) was not used" in text

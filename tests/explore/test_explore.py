@@ -1,10 +1,10 @@
 """Tests of circuitlab.explore (resistor-choice explorer) and ``circuitlab explore``.
 
-Oracles: the thesis' statements about Rw = 1k / 2.2k / 30k (§2.3.3, brief §1), Table 2.2.1
+Oracles: the thesis' statements about Rw = 1k / 2.2k / 30k (§2.3.2, Fig. 2.10), Table 2.2.1
 as printed, the bridge law written out here (Vout = G·Vs·(1/2 − Rw/(Rw + R)) + V_off),
 scipy root finding of the balanced Rw, a plain Python loop over the E24 pairs, the circuit's
-own poles (MNA of a Sallen-Key netlist with an ideal op-amp) and the brief's component values
-(R1 = 15k; R2 = 12k, R3 = 47k with C = 10 nF).
+own poles (MNA of a Sallen-Key netlist with an ideal op-amp) and the component values derived
+from the corners of thesis sec. 4.4.2 (R1 = 15k; R2 = 12k, R3 = 47k with C = 10 nF).
 
 Bridge model used throughout (stated in the module and the report): the physical (a < 0) row
 "tripod (human), thumb" of Table 2.2.1, a = −1.585, b = 4.267; its c = −8542 V·Ω at
@@ -93,7 +93,7 @@ def test_unknown_row_is_a_clear_error():
 
 
 # ---------------------------------------------------------------------------
-# The thesis' statements (brief §1)
+# The thesis' statements (sec. 2.3.2, Fig. 2.10)
 # ---------------------------------------------------------------------------
 
 
@@ -236,33 +236,33 @@ def test_rw_csv_and_dict(tmp_path, e24):
 
 def test_highpass_thesis_target_with_10n():
     result = explore.explore_highpass_rc(fc=1.06e3, capacitor=10e-9, series="E24")
-    brief = result.find(R1=15e3)
-    assert brief is not None and brief.rank <= 3
-    brief_error = abs(1 / (2 * math.pi * 15e3 * 10e-9) / 1.06e3 - 1)
-    assert brief.error == pytest.approx(brief_error, rel=1e-9)
-    assert result.best.error <= brief_error + 1e-15
+    derived = result.find(R1=15e3)
+    assert derived is not None and derived.rank <= 3
+    derived_error = abs(1 / (2 * math.pi * 15e3 * 10e-9) / 1.06e3 - 1)
+    assert derived.error == pytest.approx(derived_error, rel=1e-9)
+    assert result.best.error <= derived_error + 1e-15
     # worst case over the corners of R ±1 %, C ±5 % (closed form)
     fc = 1 / (2 * math.pi * 15e3 * 10e-9)
-    low, high = brief.worst_case["fc"]
+    low, high = derived.worst_case["fc"]
     assert low == pytest.approx(fc / (1.01 * 1.05), rel=1e-12)
     assert high == pytest.approx(fc / (0.99 * 0.95), rel=1e-12)
-    assert brief.sensitivities["fc"] == {"R1": pytest.approx(-1, abs=1e-6), "C1": pytest.approx(-1, abs=1e-6)}
+    assert derived.sensitivities["fc"] == {"R1": pytest.approx(-1, abs=1e-6), "C1": pytest.approx(-1, abs=1e-6)}
     sigma = math.sqrt((0.01 / math.sqrt(3)) ** 2 + (0.05 / math.sqrt(3)) ** 2)
-    assert brief.sigma["fc"] == pytest.approx(sigma, rel=1e-6)
+    assert derived.sigma["fc"] == pytest.approx(sigma, rel=1e-6)
 
 
 def test_sallen_key_thesis_target_with_10n():
     result = explore.explore_sallen_key(f0=670.0, zeta=0.5, capacitor=10e-9, series="E24")
     f0 = 1 / (2 * math.pi * 10e-9 * math.sqrt(12e3 * 47e3))
     zeta = math.sqrt(12e3 / 47e3)
-    brief_error = math.hypot(f0 / 670 - 1, zeta / 0.5 - 1)
-    brief = result.find(R2=12e3, R3=47e3)
-    assert brief is not None and brief.rank <= 3
-    assert brief.error == pytest.approx(brief_error, rel=1e-9)
-    assert result.best.error <= brief_error + 1e-15
-    assert brief.achieved["f0"] == pytest.approx(670.2, abs=0.05)  # brief: 670.2 Hz
-    assert brief.achieved["zeta"] == pytest.approx(0.505, abs=5e-4)  # brief: 0.505
-    s = brief.sensitivities
+    derived_error = math.hypot(f0 / 670 - 1, zeta / 0.5 - 1)
+    derived = result.find(R2=12e3, R3=47e3)
+    assert derived is not None and derived.rank <= 3
+    assert derived.error == pytest.approx(derived_error, rel=1e-9)
+    assert result.best.error <= derived_error + 1e-15
+    assert derived.achieved["f0"] == pytest.approx(670.2, abs=0.05)  # derived values: 670.2 Hz
+    assert derived.achieved["zeta"] == pytest.approx(0.505, abs=5e-4)  # derived values: 0.505
+    s = derived.sensitivities
     assert s["f0"] == {k: pytest.approx(-0.5, abs=1e-6) for k in ("R2", "R3", "C2", "C3")}
     assert s["zeta"]["R2"] == pytest.approx(0.5, abs=1e-6)
     assert s["zeta"]["R3"] == pytest.approx(-0.5, abs=1e-6)

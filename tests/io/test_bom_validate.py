@@ -1,6 +1,6 @@
 """Bills of materials: reading, matching to a design, validation of a PCB's values.
 
-Oracles: the brief's closed forms (G = 1 + R5/R4, ζ = √(R2/R3)) evaluated
+Oracles: the thesis' closed forms (eq. 4.16 G = 1 + R5/R4, eq. 4.19 ζ = √(R2/R3)) evaluated
 here for the BOM values, and the designators written in the test BOMs.
 """
 

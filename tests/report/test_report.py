@@ -2,7 +2,7 @@
 
 Oracles: closed forms (RC corner 1/(2π·R·C), non-inverting gain 1 + R5/R4, the single-pole
 open-loop line crossing at GBW/noise gain), the ngspice reference corner quoted in the slip
-design (849.6 Hz), the brief's diode drop (0.3-0.6 V), the PNG/SVG file formats, the checks
+design (849.6 Hz), one plain silicon diode drop (~0.3-0.6 V), the PNG/SVG file formats, the checks
 run independently with circuitlab.checks.run_checks, and the bytes written on disk.
 """
 
@@ -271,7 +271,7 @@ def test_slip_stage_burst_envelope(reports):
     out_peak = float(np.max(data["vout"]))
     env_peak = float(np.max(data["venv"]))
     drop = out_peak - env_peak
-    assert 0.2 < drop < 0.7  # brief: a plain diode drops ~0.3-0.6 V (here at a few µA)
+    assert 0.2 < drop < 0.7  # a plain silicon diode drops ~0.3-0.6 V (here at a few µA)
     # the envelope decays with tau = R6 C6 = 10 ms after the burst (ends at 30 ms)
     t = data["time_s"]
     v35, v45 = np.interp([0.035, 0.045], t, data["venv"])

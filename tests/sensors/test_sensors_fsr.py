@@ -154,8 +154,8 @@ def test_agreement_function_reports_the_same_figures():
         assert item.physical.a < 0
 
 
-def test_brief_statement_vout_at_0p2_and_falling():
-    """Brief: with Rw = 2.2 kΩ, Vout(0.2 N) ≈ 3.7-3.9 V and Vout falls with force.
+def test_table_2_2_1_vout_at_0p2_near_3p8_and_falling():
+    """Table 2.2.1 rows in eq. 2.2 (Rw = 2.2 kΩ): Vout(0.2 N) ≈ 3.7-3.9 V, falling with force.
 
     Found: every row falls with force over 0.2-8 N and has Vout(0.2 N) in
     [3.68, 3.91] V (3.7-3.9 V after rounding to 0.1 V); read strictly (3.7 <= V

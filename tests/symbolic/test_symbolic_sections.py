@@ -1,4 +1,4 @@
-"""Sections, w0/zeta/Q and poles: brief §3 closed forms and the thesis' slip-stage figures."""
+"""Sections, w0/zeta/Q and poles: thesis eqs. 4.13-4.19 closed forms and the thesis' slip-stage figures."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ from support import REFERENCE_NGSPICE
 
 SLIP = REFERENCE_NGSPICE / "slip_ac.cir"
 
-# brief §3 topology of slip_ac.cir: C2 o1-a, C3 a-b, R2 a-out (to the op-amp output), R3 b-0,
+# topology of slip_ac.cir (Fig. 4.15 is not in the thesis text; R2 to the op-amp output gives eq. 4.19): C2 o1-a, C3 a-b, R2 a-out (to the op-amp output), R3 b-0,
 # X2 a unity-gain buffer b-out-out
 SALLEN_KEY = """sallen-key high-pass
 V1 o1 0 ac 1
@@ -70,7 +70,8 @@ def test_slip_stage_ideal_factorizes_into_first_and_second_order_sections() -> N
     assert sympy.simplify(second.zeta.subs(x["C3"], x["C2"]) - sympy.sqrt(x["R2"] / x["R3"])) == 0
     assert sympy.simplify(factorization.gain - (1 + x["R5"] / x["R4"])) == 0
     assert sympy.cancel(factorization.expression() - result.expression) == 0
-    # brief §3: fc1 = 1061 Hz, f2 = 670.2 Hz, zeta = 0.505 (thesis values R1 = 15k, R2 = 12k, R3 = 47k)
+    # fc1 = 1061 Hz, f2 = 670.2 Hz, zeta = 0.505 (eqs. 4.17-4.19 at R1 = 15k, R2 = 12k, R3 = 47k,
+    # values derived from the thesis' corners with C = 10 nF)
     point = {symbol: result.nominal[symbol] for symbol in result.nominal}
     assert float(first.f0.subs(point)) == pytest.approx(1061, rel=1e-3)
     assert float(second.f0.subs(point)) == pytest.approx(670.2, rel=1e-3)

@@ -146,7 +146,7 @@ def test_symbolic_and_numeric_paths_agree_on_the_ideal_slip_stage() -> None:
             numeric = sensitivity(result, parameter, quantity, symbolic=False)
             assert symbolic.expression is not None
             assert symbolic.value == pytest.approx(numeric.value, rel=1e-9, abs=1e-12)
-    # brief closed forms at the thesis values (equal capacitors): S_R2^zeta = 1/2, S_C2^zeta = 0
+    # eq. 4.19 closed form at the derived values (equal capacitors): S_R2^zeta = 1/2, S_C2^zeta = 0
     assert sensitivity(result, "R2", "zeta").value == pytest.approx(0.5, rel=1e-12)
     assert sensitivity(result, "C2", "zeta").value == pytest.approx(0.0, abs=1e-12)
 
