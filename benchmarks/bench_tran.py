@@ -37,7 +37,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
-NETLIST = """* slip chain (thesis sec. 4.4.2) driven by SIN and PULSE sources: force step + 20 mV 1.5 kHz burst
+NETLIST = """* slip chain (thesis 4.4.2) driven by SIN and PULSE sources: force step + 20 mV 1.5 kHz burst
 .param GBW=3e6 A0=2e5
 .subckt opamp inp inn out
 G1 0 p inp inn 1

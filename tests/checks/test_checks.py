@@ -1,8 +1,8 @@
 """Design-rule checks and design.toml validation.
 
 Every measured figure is compared with a closed form computed here from the
-element values (thesis sec. 2.3.4 RC low-pass, sec. 4.4.2 eqs. 4.16-4.19), the Shockley diode equation, the FSR module's
-current density, or reference-values.md.
+element values (thesis sec. 2.3.4 RC low-pass, sec. 4.4.2 eqs. 4.16-4.19),
+the Shockley diode equation, the FSR module's current density, or reference-values.md.
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ from circuitlab.errors import NumericalWarning, SpecificationError
 
 
 def slip_stage_zpk() -> tuple[np.ndarray, np.ndarray, float]:
-    """Thesis sec. 4.4.2 (values derived from its corners with C = 10 nF): H1 = s/(s+w1), Sallen-Key HP, gain 1 + R5/R4."""
+    """Thesis sec. 4.4.2 (R from its corners, C = 10 nF): H1 = s/(s+w1), Sallen-Key HP, gain 1 + R5/R4."""
     c = 10e-9
     w1 = 1 / (15e3 * c)
     r2, r3 = 12e3, 47e3

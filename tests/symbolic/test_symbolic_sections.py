@@ -25,7 +25,8 @@ from support import REFERENCE_NGSPICE
 
 SLIP = REFERENCE_NGSPICE / "slip_ac.cir"
 
-# topology of slip_ac.cir (Fig. 4.15 is not in the thesis text; R2 to the op-amp output gives eq. 4.19): C2 o1-a, C3 a-b, R2 a-out (to the op-amp output), R3 b-0,
+# topology of slip_ac.cir (Fig. 4.15 is not in the thesis text; R2 to the op-amp output
+# gives eq. 4.19): C2 o1-a, C3 a-b, R2 a-out (to the op-amp output), R3 b-0,
 # X2 a unity-gain buffer b-out-out
 SALLEN_KEY = """sallen-key high-pass
 V1 o1 0 ac 1
