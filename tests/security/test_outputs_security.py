@@ -264,7 +264,8 @@ def test_an_interrupted_write_leaves_no_temporary_file(tmp_path: Path, signal_nu
 
 
 # ------------------------------------------------------------------ numba's cache
-NUMBA_MODULES = ["circuitlab.analysis.csv_kernel", "circuitlab.analysis.tran_kernel",
+NUMBA_MODULES = ["circuitlab.analysis.csv_kernel", "circuitlab.analysis.sparse_kernel",
+                 "circuitlab.analysis.tran_kernel",
                  "circuitlab.dsp._kernels", "circuitlab.dsp.envelope", "circuitlab.tolerance.device_batch"]
 CACHE_PATHS = f"""\
 import numba

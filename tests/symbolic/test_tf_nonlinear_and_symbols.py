@@ -66,7 +66,9 @@ def test_symbolic_tf_of_a_diode_is_a_located_one_line_error(capsys) -> None:
     assert status == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1
-    assert f"{SLIP}:25: D1: the diode is nonlinear" in lines[0]  # D1's card is line 25
+    line = next(number for number, text in enumerate(Path(SLIP).read_text().splitlines(), 1)
+                if text.startswith("D1 "))  # located at D1's own card
+    assert f"{SLIP}:{line}: D1: the diode is nonlinear" in lines[0]
     assert "without --symbolic" in lines[0]
 
 
