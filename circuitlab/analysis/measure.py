@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.budgets import require
 from circuitlab.errors import AnalysisError, CircuitlabError
 from circuitlab.netlist.directives import Ac, Dc, Measure, Step, Tran, directive_cards
@@ -82,6 +84,30 @@ class MeasurementResult:
         step = "".join(f" {name}={value:g}" for name, value in self.step)
         shown = f"failed ({self.failure})" if self.failed else f"{self.value:.6e}"
         return f"{self.name:<20}=  {shown}" + (f"   (.step{step})" if step else "")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: ``name``, ``value`` (None when it failed), ``analysis``, ``card``, ``step``, ``failure``."""
+        return json_safe({"name": self.name, "value": self.value, "analysis": self.analysis,
+                          "card": self.card.text, "step": {name: value for name, value in self.step},
+                          "failure": self.failure})
+
+    def _columns(self) -> dict[str, list[Any]]:
+        columns: dict[str, list[Any]] = {"name": [self.name], "analysis": [self.analysis], "value": [self.value]}
+        columns.update({f"step_{name}": [value] for name, value in self.step})
+        columns["failure"] = [self.failure]
+        return columns
+
+    def to_csv(self, path: str | os.PathLike[str] | None = None, *,
+               inputs: Sequence[str | os.PathLike[str]] = ()) -> str:
+        """CSV, one row ``name,analysis,value,step_<parameter>...,failure`` (exact; a failure's value is NaN).
+
+        Written atomically when ``path`` is given, never onto ``inputs``.
+        """
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
 
 def _signals(card: Measure) -> list[str]:

@@ -15,10 +15,12 @@ rms the analog noise is, and which of the two dominates the converted signal's n
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from circuitlab.analysis.noise import noise_analysis
+from circuitlab.analysis.results_export import json_safe
 from circuitlab.analysis.results_noise import NoiseResult
 from circuitlab.design.adc import Adc
 from circuitlab.design.model import Design
@@ -130,7 +132,7 @@ class NoiseSection:
         return lines
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary (the result's :meth:`~NoiseResult.to_dict` plus the LSB comparison)."""
+        """JSON-safe summary (the result's :meth:`~NoiseResult.to_dict` plus the LSB comparison)."""
         summary = self.result.to_dict(self.band_hz)
         summary.update({"design": self.design, "top": [list(row) for row in self.top],
                         "adc_lsb_v": self.adc_lsb_v, "lsb_fraction": self.lsb_fraction,
@@ -139,11 +141,15 @@ class NoiseSection:
                         "adc_node": self.adc_node, "adc_rms_v": self.adc_rms_v,
                         "quantization_rms_v": self.quantization_rms_v, "dominant": self.dominant,
                         "notes": list(self.notes)})
-        return summary
+        return json_safe(summary)
 
-    def to_csv(self, path: Any = None) -> str:
-        """The densities as CSV (see :meth:`NoiseResult.to_csv`)."""
-        return self.result.to_csv(path)
+    def to_csv(self, path: Any = None, *, inputs: Sequence[Any] = ()) -> str:
+        """The densities as CSV (:meth:`NoiseResult.to_csv`); atomic when ``path`` is given, never onto ``inputs``."""
+        return self.result.to_csv(path, inputs=inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return self.result.to_dataframe()
 
     def plot(self, ax: Any = None, *, top: int = 5) -> Any:
         """Output density and the largest contributors, the band shaded; returns the figure."""

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.design.targets import Measure, Spec, Target
 from circuitlab.errors import AnalysisError, CircuitlabError, DesignError
 from circuitlab.halfpower import HalfPowerPoints
@@ -102,8 +103,8 @@ class TargetResult:
         return min(self.target.margin(v) for v in self.values)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary: target, limits, both values, verdict, margin (``None`` if infinite)."""
-        return {
+        """JSON-safe dictionary: target, limits, both values, verdict, margin (non-finite numbers as None)."""
+        return json_safe({
             "name": self.name,
             "unit": self.target.unit,
             "target": self.target.target,
@@ -116,9 +117,21 @@ class TargetResult:
             "definition": self.definition,
             "passed": self.passed,
             "error": self.error,
-            "margin": None if not math.isfinite(self.margin) else self.margin,
+            "margin": self.margin,
             "note": self.target.note,
-        }
+        })
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV, one row of the :meth:`to_dict` entries (None as an empty field); atomic, never onto ``inputs``."""
+        return write_csv(exact_csv_text(_rows([self])), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(_rows([self]))
+
+    def plot(self, *, ax: Any = None) -> Any:
+        """The target's band with its computed values (:func:`~circuitlab.figures.range_bars_figure`)."""
+        return _limits_figure([self], ax=ax)
 
 
 @dataclass(frozen=True)
@@ -147,6 +160,18 @@ class SpecReport:
         """:meth:`to_dict` as indented JSON text."""
         return json.dumps(self.to_dict(), indent=2)
 
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV, one row per target (:meth:`TargetResult.to_dict`); atomic when ``path`` is given, never onto ``inputs``."""
+        return write_csv(exact_csv_text(_rows(self.results)), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(_rows(self.results))
+
+    def plot(self, *, ax: Any = None) -> Any:
+        """Every target's band, normalized to it, with its values (:func:`~circuitlab.figures.range_bars_figure`)."""
+        return _limits_figure(self.results, ax=ax, title=f"{self.design}: [spec] targets")
+
     def table(self) -> str:
         """Plain-text table: name, limits, closed form, measured, verdict."""
         rows = [("target", "limits", "formula", "measured", "")]
@@ -160,6 +185,35 @@ class SpecReport:
             ))
         widths = [max(len(row[i]) for row in rows) for i in range(5)]
         return "\n".join("  ".join(cell.ljust(w) for cell, w in zip(row, widths)).rstrip() for row in rows)
+
+
+def _rows(results: Sequence[TargetResult]) -> dict[str, list[Any]]:
+    dicts = [result.to_dict() for result in results]
+    return {name: [entry[name] for entry in dicts] for name in (dicts[0] if dicts else {})}
+
+
+def _limits_figure(results: Sequence[TargetResult], *, ax: Any = None, title: str | None = None) -> Any:
+    """Each target's band drawn from -1 (low) to +1 (high) with its values placed on that scale."""
+    from circuitlab.figures import range_bars_figure
+
+    def place(result: TargetResult, value: float) -> float:
+        target = result.target
+        low, high = target.low, target.high
+        if low is None or high is None or not high > low:
+            return math.nan
+        return 2 * (value - low) / (high - low) - 1
+
+    banded = [r.target.low is not None and r.target.high is not None for r in results]
+    figure = range_bars_figure([r.name for r in results], [-1.0 if b else math.nan for b in banded],
+                               [1.0 if b else math.nan for b in banded],
+                               xlabel="value across the band (-1: low bound, +1: high bound)",
+                               title=title, reference=0.0, ax=ax)
+    axes = figure.axes[0]
+    for row, result in zip(range(len(results) - 1, -1, -1), results):
+        for value, marker in ((result.formula_value, "s"), (result.measured_value, "o")):
+            if value is not None and math.isfinite(place(result, value)):
+                axes.plot([place(result, value)], [row], marker, color="black" if result.passed else "C3")
+    return figure
 
 
 def evaluate_spec(design: SpecDesign) -> SpecReport:

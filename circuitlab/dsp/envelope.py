@@ -10,6 +10,7 @@ chunk by chunk.  The models, the integration and the validity limits: docs/dsp_d
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -17,6 +18,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.constants import BOLTZMANN, ELEMENTARY_CHARGE
 from circuitlab.models.diodes import DiodeLaw as DiodeModel  # the one diode law (models.diodes)
 from circuitlab.errors import ConvergenceError, SpecificationError
@@ -106,33 +108,34 @@ class EnvelopeResult:
             )
         return self.time[::factor], self.output[:, ::factor]
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write ``time_s,ch1,...`` (atomically)."""
-        import io
+    def _columns(self) -> dict[str, Any]:
+        columns: dict[str, Any] = {"time_s": self.time}
+        columns.update({f"ch{i + 1}": row for i, row in enumerate(self.output)})
+        return columns
 
-        from circuitlab.io.files import atomic_write_text
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: ``fs``, ``time_s``, ``envelope`` per channel, the detector's R, C and rectifier."""
+        return json_safe({"fs": self.fs, "time_s": self.time, "envelope": self.output,
+                          "resistance": self.detector.resistance, "capacitance": self.detector.capacitance,
+                          "rectifier": self.detector.rectifier, "integration": self.detector.integration,
+                          "max_newton_iterations": self.max_newton_iterations})
 
-        buffer = io.StringIO()
-        header = "time_s," + ",".join(f"ch{i + 1}" for i in range(self.output.shape[0]))
-        np.savetxt(buffer, np.column_stack([self.time, self.output.T]), delimiter=",",
-                   fmt="%.17g", header=header, comments="")
-        return atomic_write_text(path, buffer.getvalue())
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV ``time_s,ch1,...`` (exact numbers); atomic when ``path`` is given, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def plot(self, ax: Any = None, *, channels: Any = None) -> Any:
-        """Plot the envelope of ``channels`` (default all, at most 8); return the axes."""
-        import matplotlib.pyplot as plt
+        """Envelope of ``channels`` (default all, at most 8) against time (:func:`~circuitlab.figures.transient_figure`)."""
+        from circuitlab.figures import transient_figure
 
-        if ax is None:
-            _, ax = plt.subplots()
         chosen = range(min(self.output.shape[0], 8)) if channels is None else np.atleast_1d(channels)
-        for c in chosen:
-            ax.plot(self.time, self.output[int(c)], label=f"ch{int(c) + 1}")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("envelope (V)")
-        ax.set_title(f"{self.detector.rectifier} rectifier, RC = {self.detector.time_constant * 1e3:.3g} ms")
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-        return ax
+        return transient_figure(self.time, {f"ch{int(c) + 1}": self.output[int(c)] for c in chosen}, ax=ax,
+                                title=f"{self.detector.rectifier} rectifier, "
+                                      f"RC = {self.detector.time_constant * 1e3:.3g} ms")
 
 
 # ---------------------------------------------------------------------------

@@ -25,6 +25,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.budgets import require, require_memory
 from circuitlab.errors import SpecificationError, warn_numerical
 from circuitlab.grasp.actuator import discretize_actuator
@@ -215,16 +216,37 @@ class GraspSimResult:
         return wilson_interval(self.failures, self.n_trials)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary with per-trial outcomes."""
+        """JSON-safe summary with per-trial outcomes (non-finite numbers as None)."""
         low, high = self.failure_interval
-        return {
+        return json_safe({
             "object": self.object.name, "grasp": self.object.grasp, "mass_kg": self.object.mass_kg,
             "speed_m_s": self.speed_m_s, "control": "on" if self.control else "off", "pushes": self.pushes,
             "seed": self.seed, "trials": self.n_trials, "failures": self.failures,
             "failure_rate": self.failure_rate, "failure_rate_wilson95": [low, high],
             "detector": asdict(self.setup.detector),
             "outcomes": [o.to_dict() for o in self.outcomes],
-        }
+        })
+
+    def _columns(self) -> dict[str, list[Any]]:
+        names = ("index", "failed", "failure_push", "failure_time_s", "max_slip_m", "detected",
+                 "detection_delay_s", "mu_static", "delay_s", "index_force_start_n", "index_force_peak_n",
+                 "thumb_force_peak_n")
+        return {("trial" if name == "index" else name): [getattr(o, name) for o in self.outcomes] for name in names}
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV, one row per trial (the :class:`TrialOutcome` numbers, exact); atomic to ``path``, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
+
+    def plot(self) -> Any:
+        """Trial 0's forces, slip and detector output (:meth:`GraspTrace.figure`); the Figure."""
+        if self.trace is None:
+            raise SpecificationError("this result kept no trace to plot: run simulate_grasp(..., keep_trace=True)")
+        control = "slip control on" if self.control else "no slip control"
+        return self.trace.figure(title=f"{self.object.name}, {self.speed_m_s * 100:g} cm/s, {control}")
 
 
 @dataclass(frozen=True)

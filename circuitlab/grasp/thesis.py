@@ -11,9 +11,12 @@ failures without control and 1 of 24 at each speed with it (1/48 overall,
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Iterable
+from pathlib import Path
+from typing import Any
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.grasp.simulate import GraspSimResult, wilson_interval
 
 __all__ = ["CONDITIONS", "TABLE_4_3", "TABLE_TRIALS", "TableComparison", "compare_with_table"]
@@ -81,6 +84,37 @@ class TableComparison:
     def intervals_overlap(self) -> bool:
         """The two Wilson intervals overlap (a weaker, symmetric check)."""
         return self.thesis_interval[0] <= self.model_interval[1] and self.model_interval[0] <= self.thesis_interval[1]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary of the cell: both counts, rates and Wilson intervals, and the two verdicts."""
+        return json_safe({"object": self.object, "condition": self.condition,
+                          "thesis_failures": self.thesis_failures, "thesis_trials": self.thesis_trials,
+                          "thesis_rate": self.thesis_rate, "thesis_interval": list(self.thesis_interval),
+                          "model_failures": self.model_failures, "model_trials": self.model_trials,
+                          "model_rate": self.model_rate, "model_interval": list(self.model_interval),
+                          "agrees": self.agrees, "intervals_overlap": self.intervals_overlap})
+
+    def _columns(self) -> dict[str, list[Any]]:
+        data = self.to_dict()
+        for side in ("thesis", "model"):
+            data[f"{side}_low"], data[f"{side}_high"] = data.pop(f"{side}_interval")
+        return {name: [value] for name, value in data.items()}
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV, one row: the :meth:`to_dict` entries, intervals as ``*_low``/``*_high``; atomic, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
+
+    def plot(self, *, ax: Any = None) -> Any:
+        """The thesis' and the model's Wilson 95 % intervals as bars (:func:`~circuitlab.figures.range_bars_figure`)."""
+        from circuitlab.figures import range_bars_figure
+
+        return range_bars_figure(["thesis (Table 4.3)", "model"], [self.thesis_interval[0], self.model_interval[0]],
+                                 [self.thesis_interval[1], self.model_interval[1]], xlabel="failure rate",
+                                 title=f"{self.object}, {self.condition}", ax=ax)
 
 
 def _condition_of(result: GraspSimResult) -> str | None:

@@ -385,8 +385,8 @@ def test_error_report_band_validation_and_exports(tmp_path):
     # the report's maximum is the maximum of its own independent pieces
     ratio = filt.frequency_response(report.freqs) / analog_frequency_response(z, p, k, report.freqs)
     assert report.max_magnitude_error_db == pytest.approx(np.max(np.abs(20 * np.log10(np.abs(ratio)))), rel=1e-12)
-    out = report.to_csv(tmp_path / "err.csv")
-    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    report.to_csv(tmp_path / "err.csv")
+    data = np.loadtxt(tmp_path / "err.csv", delimiter=",", skiprows=1)
     assert data.shape == (50, 9)
     payload = json.loads(json.dumps(filt.to_json_dict()))
     assert payload["fs"] == 50_000.0 and len(payload["p"]) == 3 and len(payload["z"][0]) == 2

@@ -9,7 +9,7 @@ by default), simulated sample by sample or in the transient engine
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.dsp.blocks.block import AnalogBlock
 from circuitlab.dsp.blocks.extract import _as_circuit, analog_block
 from circuitlab.dsp.discretize import DiscreteFilter, DiscretizationErrorReport
@@ -77,34 +78,37 @@ class SlipStageResult:
         """Envelope sampled at ``fs`` (an integer divisor of the simulation rate): ``(time, values)``."""
         return self.envelope.sampled(fs)
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write ``time_s,filtered_ch1,...,envelope_ch1,...`` (atomically)."""
-        import io
-
-        from circuitlab.io.files import atomic_write_text
-
+    def _columns(self) -> dict[str, Any]:
         n = self.filtered.shape[0]
-        header = ",".join(["time_s"] + [f"filtered_ch{i + 1}" for i in range(n)]
-                          + [f"envelope_ch{i + 1}" for i in range(n)])
-        buffer = io.StringIO()
-        np.savetxt(buffer, np.column_stack([self.envelope.time, self.filtered.T, self.envelope.output.T]),
-                   delimiter=",", fmt="%.10g", header=header, comments="")
-        return atomic_write_text(path, buffer.getvalue())
+        columns: dict[str, Any] = {"time_s": self.envelope.time}
+        columns.update({f"filtered_ch{i + 1}": self.filtered[i] for i in range(n)})
+        columns.update({f"envelope_ch{i + 1}": self.envelope.output[i] for i in range(n)})
+        return columns
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: ``engine``, ``fs``, ``notes``, the :meth:`to_csv` columns and the error report's maxima."""
+        report = self.error_report
+        maxima = None if report is None else {"max_magnitude_error_db": report.max_magnitude_error_db,
+                                              "max_phase_error_deg": report.max_phase_error_deg}
+        return json_safe({"engine": self.engine, "fs": self.fs, "notes": list(self.notes),
+                          "time_s": self.envelope.time, "filtered": self.filtered,
+                          "envelope": self.envelope.output, "error_report": maxima})
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV ``time_s,filtered_ch1,...,envelope_ch1,...`` (exact); atomic when ``path`` is given, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def plot(self, ax: Any = None, *, channel: int = 0) -> Any:
-        """Rectifier input and envelope of one channel; returns the axes."""
-        import matplotlib.pyplot as plt
+        """Rectifier input and envelope of one channel (:func:`~circuitlab.figures.transient_figure`); the Figure."""
+        from circuitlab.figures import transient_figure
 
-        if ax is None:
-            _, ax = plt.subplots()
-        t = self.envelope.time
-        ax.plot(t, self.filtered[channel], lw=0.4, alpha=0.6, label="rectifier input")
-        ax.plot(t, self.envelope.output[channel], lw=1.2, label="envelope")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("V")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right")
-        return ax
+        return transient_figure(self.envelope.time, {"rectifier input": self.filtered[channel],
+                                                     "envelope": self.envelope.output[channel]},
+                                sampled="envelope", ax=ax, title=f"slip stage ({self.engine}), channel {channel + 1}")
 
 
 @dataclass(frozen=True, eq=False)

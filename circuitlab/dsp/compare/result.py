@@ -8,7 +8,6 @@ tables, CSV files, plots and :meth:`SlipComparison.write`.
 
 from __future__ import annotations
 
-import io
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -17,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.dsp.blocks import SlipStage
 from circuitlab.dsp.compare.protocol import MAX_DELAY_S, THESIS_FIGURES, DetectorSpec
 from circuitlab.dsp.discretize import DiscretizationErrorReport
@@ -293,16 +293,56 @@ class SlipComparison:
                          f"{r.max_phase_error_deg:.3g} | {a_end:.1f} | {d_end:.1f} |")
         return "\n".join(lines)
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write the per-detector, per-set table (atomically)."""
-        from circuitlab.io.files import atomic_write_text
-
+    def _columns(self) -> dict[str, list[Any]]:
         rows = self.table_rows()
-        header = list(rows[0])
-        text = [",".join(header)]
-        for row in rows:
-            text.append(",".join(_csv_value(row[k]) for k in header))
-        return atomic_write_text(path, "\n".join(text) + "\n")
+        return {name: [row[name] for row in rows] for name in rows[0]} if rows else {}
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: what was run, the thresholds, the :meth:`table_rows`, the error reports' maxima, notes."""
+        reports = [(f"internal tustin ({k})", r) for k, r in self.internal_reports.items()]
+        reports += list(self.daq_reports.items())
+        return json_safe({
+            "protocol": self.protocol, "n_trials": self.n_trials, "seed": self.seed, "fs_daq": self.fs_daq,
+            "internal_rate": self.internal_rate, "margin": self.margin,
+            "post_slip_exclusion": self.post_slip_exclusion, "detectors": [d.label for d in self.detectors],
+            "thresholds": dict(self.thresholds), "threshold_sources": dict(self.threshold_sources),
+            "summaries": self.table_rows(),
+            "error_reports": [{"filter": label, "fs": r.fs, "band": list(r.band),
+                               "max_magnitude_error_db": r.max_magnitude_error_db,
+                               "max_phase_error_deg": r.max_phase_error_deg} for label, r in reports],
+            "daq_warnings": list(self.daq_warnings), "notes": list(self.notes), "elapsed_s": self.elapsed_s,
+        })
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV of the per-detector, per-set table (:meth:`table_rows`); atomic when ``path`` is given, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
+
+    def plot(self, kind: str = "delays") -> Any:
+        """One figure of the run on a :func:`~circuitlab.figures.new_figure` canvas; returns the Figure.
+
+        Parameters
+        ----------
+        kind
+            ``"delays"`` (:meth:`plot_delays`), ``"false_positives"``, ``"responses"`` or ``"example"``.
+        """
+        from circuitlab.figures import new_figure
+
+        draw = {"delays": (self.plot_delays, (10, 4.5)), "false_positives": (self.plot_false_positives, (10, 4.5)),
+                "responses": (self.plot_responses, (8, 4.5))}
+        if kind == "example":
+            figure, axes = new_figure(rows=3, sharex=True, size=(10, 7))
+            self.plot_example(axes)
+            return figure
+        if kind not in draw:
+            raise SpecificationError(f"unknown plot kind {kind!r}: use {', '.join(draw)} or example")
+        function, size = draw[kind]
+        figure, ax = new_figure(size=size)
+        function(ax)
+        return figure
 
     def outcomes_to_csv(self, path: str | Path) -> Path:
         """Write one row per detector and trial (atomically)."""
@@ -334,14 +374,16 @@ class SlipComparison:
     # -- plots
     def plot_delays(self, ax: Any = None) -> Any:
         """Per-trial delays (ms) by detector and set, thesis means marked; returns the axes."""
-        import matplotlib.pyplot as plt
+        import matplotlib
+
+        from circuitlab.figures import new_figure
 
         if ax is None:
-            _, ax = plt.subplots(figsize=(10, 4.5))
+            _, ax = new_figure(size=(10, 4.5))
         labels = [d.label for d in self.detectors]
         sets = self.set_labels
         width = 0.8 / max(len(sets), 1)
-        colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
         from matplotlib.transforms import blended_transform_factory
 
         blend = blended_transform_factory(ax.transData, ax.transAxes)
@@ -383,10 +425,10 @@ class SlipComparison:
 
     def plot_false_positives(self, ax: Any = None) -> Any:
         """Mean false positives (% of time outside slip) by detector and set; returns the axes."""
-        import matplotlib.pyplot as plt
+        from circuitlab.figures import new_figure
 
         if ax is None:
-            _, ax = plt.subplots(figsize=(10, 4.5))
+            _, ax = new_figure(size=(10, 4.5))
         labels = [d.label for d in self.detectors]
         sets = self.set_labels
         width = 0.8 / max(len(sets), 1)
@@ -411,10 +453,10 @@ class SlipComparison:
 
     def plot_responses(self, ax: Any = None) -> Any:
         """Analog stage magnitude against its DAQ-rate equivalents up to Nyquist; returns the axes."""
-        import matplotlib.pyplot as plt
+        from circuitlab.figures import new_figure
 
         if ax is None:
-            _, ax = plt.subplots(figsize=(8, 4.5))
+            _, ax = new_figure(size=(8, 4.5))
         f = np.geomspace(10.0, max(50e3, 0.45 * self.internal_rate), 600)
         with np.errstate(divide="ignore"):
             ax.semilogx(f, 20 * np.log10(np.abs(self.stage.block.frequency_response(f))), "k", lw=2,
@@ -433,13 +475,13 @@ class SlipComparison:
 
     def plot_example(self, axes: Any = None) -> Any:
         """One trial: input, rectifier input and envelopes, decisions; returns the axes."""
-        import matplotlib.pyplot as plt
+        from circuitlab.figures import new_figure
 
         ex = self.example
         if not ex:
             raise SpecificationError("no example trial was kept")
         if axes is None:
-            _, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+            _, axes = new_figure(rows=3, sharex=True, size=(10, 7))
         axes[0].plot(ex["time_internal"], ex["input"], lw=0.4)
         axes[0].set_ylabel("sensor (V)")
         axes[0].set_title(f"example trial: set {ex['trial_set']}, {ex['condition']}, seed {ex['seed']}")
@@ -492,38 +534,22 @@ class SlipComparison:
 
     def write(self, folder: str | Path, *, inputs: Sequence[str | Path] = ()) -> list[Path]:
         """Write CSV, PNG and ``summary.md`` into ``folder`` (created if needed; atomic writes)."""
-        import matplotlib
-
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-
+        from circuitlab.figures import figure_bytes
         from circuitlab.io.files import atomic_write_bytes, atomic_write_text
 
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
+        self.to_csv(folder / "summary.csv", inputs=inputs)
         written = [
-            self.to_csv(folder / "summary.csv"),
+            folder / "summary.csv",
             self.outcomes_to_csv(folder / "trials.csv"),
             self.error_reports_to_csv(folder / "error_reports.csv"),
         ]
-        for name, draw, size in (("delays.png", self.plot_delays, (10, 4.5)),
-                                 ("false_positives.png", self.plot_false_positives, (10, 4.5)),
-                                 ("responses.png", self.plot_responses, (8, 4.5))):
-            fig, ax = plt.subplots(figsize=size)
-            draw(ax)
-            fig.tight_layout()
-            buffer = io.BytesIO()
-            fig.savefig(buffer, format="png", dpi=110)
-            plt.close(fig)
-            written.append(atomic_write_bytes(folder / name, buffer.getvalue(), inputs=inputs))
-        if self.example:
-            fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
-            self.plot_example(axes)
-            fig.tight_layout()
-            buffer = io.BytesIO()
-            fig.savefig(buffer, format="png", dpi=110)
-            plt.close(fig)
-            written.append(atomic_write_bytes(folder / "example_trial.png", buffer.getvalue(), inputs=inputs))
+        kinds = [("delays.png", "delays"), ("false_positives.png", "false_positives"),
+                 ("responses.png", "responses")] + ([("example_trial.png", "example")] if self.example else [])
+        for name, kind in kinds:
+            png = figure_bytes(self.plot(kind), "png", dpi=110)
+            written.append(atomic_write_bytes(folder / name, png, inputs=inputs))
         if self.daq_warnings:
             written.append(atomic_write_text(folder / "warnings.txt", "\n".join(self.daq_warnings) + "\n",
                                              inputs=inputs))

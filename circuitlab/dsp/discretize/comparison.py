@@ -10,6 +10,7 @@ from typing import Any
 
 from numpy.typing import ArrayLike
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.dsp.discretize._common import _format_hz
 from circuitlab.dsp.discretize.methods import METHODS, discretize
 from circuitlab.dsp.discretize.results import DiscreteFilter, DiscretizationErrorReport
@@ -54,31 +55,41 @@ class MethodComparison:
                          f"{rep.max_phase_error_deg:>10.4g} {rep.max_group_delay_error_s * 1e6:>12.4g}")
         return "\n".join(lines)
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write one row per method: ``method,fs,f_lo,f_hi,max_magnitude_error_db,max_phase_error_deg,max_group_delay_error_s``."""
-        from circuitlab.io.files import atomic_write_text
+    def _columns(self) -> dict[str, Any]:
+        reports = list(self.reports.values())
+        return {"method": list(self.reports), "fs": [self.fs] * len(reports),
+                "f_lo": [self.band[0]] * len(reports), "f_hi": [self.band[1]] * len(reports),
+                "max_magnitude_error_db": [r.max_magnitude_error_db for r in reports],
+                "max_phase_error_deg": [r.max_phase_error_deg for r in reports],
+                "max_group_delay_error_s": [r.max_group_delay_error_s for r in reports]}
 
-        rows = ["method,fs,f_lo,f_hi,max_magnitude_error_db,max_phase_error_deg,max_group_delay_error_s"]
-        for label, rep in self.reports.items():
-            rows.append(f"{label},{self.fs!r},{self.band[0]!r},{self.band[1]!r},"
-                        f"{rep.max_magnitude_error_db!r},{rep.max_phase_error_deg!r},"
-                        f"{rep.max_group_delay_error_s!r}")
-        return atomic_write_text(path, "\n".join(rows) + "\n")
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: ``fs``, ``band`` and one entry per method (its maxima and its filter)."""
+        columns = self._columns()
+        methods = [{name: columns[name][k] for name in columns if name not in ("fs", "f_lo", "f_hi")}
+                   | {"filter": self.filters[label].to_json_dict()} for k, label in enumerate(self.reports)]
+        return json_safe({"fs": self.fs, "band": list(self.band), "methods": methods})
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV, one row per method: ``method,fs,f_lo,f_hi,max_magnitude_error_db,max_phase_error_deg,max_group_delay_error_s``.
+
+        Written atomically when ``path`` is given, never onto ``inputs``.
+        """
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def plot(self, ax: Any = None) -> Any:
-        """Magnitude error (dB) of every method over the band; return the axes."""
-        import matplotlib.pyplot as plt
+        """Magnitude error (dB) of every method over the band (:func:`~circuitlab.figures.curve_family_figure`)."""
+        from circuitlab.figures import curve_family_figure
 
-        if ax is None:
-            _, ax = plt.subplots()
-        for label, rep in self.reports.items():
-            ax.semilogx(rep.freqs, rep.magnitude_error_db, label=label)
-        ax.set_xlabel("frequency (Hz)")
-        ax.set_ylabel("magnitude error (dB)")
-        ax.set_title(f"discrete - analog at fs = {_format_hz(self.fs)} Hz")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend()
-        return ax
+        reports = list(self.reports.values())
+        return curve_family_figure(
+            reports[0].freqs, [r.magnitude_error_db for r in reports], list(self.reports),
+            xlabel="frequency (Hz)", ylabel="magnitude error (dB)", xscale="log", ax=ax,
+            title=f"discrete - analog at fs = {_format_hz(self.fs)} Hz")
 
 
 def compare_methods(

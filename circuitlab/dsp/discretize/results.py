@@ -7,6 +7,7 @@ the conventions of each method are described in :mod:`circuitlab.dsp.discretize`
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -14,6 +15,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.dsp.discretize._common import _format_hz, _readonly
 from circuitlab.dsp.discretize.responses import (
     _discrete_group_delay_samples,
@@ -90,51 +92,46 @@ class DiscretizationErrorReport:
             f"max |group delay error| {self.max_group_delay_error_s * 1e6:.3g} us"
         )
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write the per-frequency comparison to ``path`` (atomically).
+    def _columns(self) -> dict[str, Any]:
+        with np.errstate(divide="ignore"):
+            analog_db, discrete_db = 20 * np.log10(np.abs(self.analog)), 20 * np.log10(np.abs(self.discrete))
+        return {"frequency_hz": self.freqs, "analog_db": analog_db, "discrete_db": discrete_db,
+                "magnitude_error_db": self.magnitude_error_db,
+                "analog_phase_deg": np.degrees(np.angle(self.analog)),
+                "discrete_phase_deg": np.degrees(np.angle(self.discrete)),
+                "phase_error_deg": self.phase_error_deg, "group_delay_analog_s": self.group_delay_analog,
+                "group_delay_discrete_s": self.group_delay_discrete}
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: ``method``, ``fs``, ``band``, the three maxima and the :meth:`to_csv` columns."""
+        return json_safe({"method": self.method, "fs": self.fs, "band": list(self.band),
+                          "max_magnitude_error_db": self.max_magnitude_error_db,
+                          "max_phase_error_deg": self.max_phase_error_deg,
+                          "max_group_delay_error_s": self.max_group_delay_error_s, **self._columns()})
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV of the per-frequency comparison (exact numbers); atomic when ``path`` is given, never onto ``inputs``.
 
         Columns: ``frequency_hz, analog_db, discrete_db, magnitude_error_db,
         analog_phase_deg, discrete_phase_deg, phase_error_deg,
         group_delay_analog_s, group_delay_discrete_s``.
         """
-        from circuitlab.io.files import atomic_write_text
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
 
-        rows = ["frequency_hz,analog_db,discrete_db,magnitude_error_db,analog_phase_deg,"
-                "discrete_phase_deg,phase_error_deg,group_delay_analog_s,group_delay_discrete_s"]
-        with np.errstate(divide="ignore"):
-            adb = 20 * np.log10(np.abs(self.analog))
-            ddb = 20 * np.log10(np.abs(self.discrete))
-        for i, f in enumerate(self.freqs):
-            rows.append(
-                ",".join(
-                    repr(float(v))
-                    for v in (
-                        f, adb[i], ddb[i], self.magnitude_error_db[i],
-                        np.degrees(np.angle(self.analog[i])), np.degrees(np.angle(self.discrete[i])),
-                        self.phase_error_deg[i], self.group_delay_analog[i],
-                        self.group_delay_discrete[i],
-                    )
-                )
-            )
-        return atomic_write_text(path, "\n".join(rows) + "\n")
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def plot(self, ax: Any = None) -> Any:
-        """Plot magnitude of both responses (and the error) on ``ax``; return the axes."""
-        import matplotlib.pyplot as plt
+        """Magnitude of both responses (:func:`~circuitlab.figures.curve_family_figure`); returns the Figure."""
+        from circuitlab.figures import curve_family_figure
 
-        if ax is None:
-            _, ax = plt.subplots()
-        with np.errstate(divide="ignore"):
-            ax.semilogx(self.freqs, 20 * np.log10(np.abs(self.analog)), label="analog")
-            ax.semilogx(self.freqs, 20 * np.log10(np.abs(self.discrete)), "--",
-                        label=f"{self.method} (fs = {_format_hz(self.fs)} Hz)")
-        ax.set_xlabel("frequency (Hz)")
-        ax.set_ylabel("magnitude (dB)")
-        ax.set_title(f"max error {self.max_magnitude_error_db:.2g} dB, "
-                     f"{self.max_phase_error_deg:.2g} deg")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend()
-        return ax
+        columns = self._columns()
+        return curve_family_figure(
+            self.freqs, [columns["analog_db"], columns["discrete_db"]],
+            ["analog", f"{self.method} (fs = {_format_hz(self.fs)} Hz)"], xlabel="frequency (Hz)",
+            ylabel="magnitude (dB)", xscale="log", ax=ax,
+            title=f"max error {self.max_magnitude_error_db:.2g} dB, {self.max_phase_error_deg:.2g} deg")
 
 
 @dataclass(frozen=True, eq=False)

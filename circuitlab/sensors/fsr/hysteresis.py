@@ -6,11 +6,14 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.errors import AnalysisError
 
 __all__ = [
@@ -37,6 +40,9 @@ class HysteresisResult:
         ``max − min`` of ``Vout`` over the whole cycle (both branches), V.
     overlap
         Force range common to both branches, N.
+    force, vout_load, vout_unload
+        Both branches interpolated on the forces where their difference is evaluated
+        (N and V; empty when not given).
     """
 
     percent: float
@@ -44,6 +50,36 @@ class HysteresisResult:
     force_at_max: float
     full_scale: float
     overlap: tuple[float, float]
+    force: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False, compare=False)
+    vout_load: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False, compare=False)
+    vout_unload: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False, compare=False)
+
+    def _columns(self) -> dict[str, Any]:
+        return {"force_n": self.force, "vout_load_v": self.vout_load, "vout_unload_v": self.vout_unload,
+                "difference_v": np.abs(self.vout_load - self.vout_unload)}
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: the scalars, ``overlap`` and the :meth:`to_csv` columns."""
+        return json_safe({"percent": self.percent, "max_difference": self.max_difference,
+                          "force_at_max": self.force_at_max, "full_scale": self.full_scale,
+                          "overlap": list(self.overlap), **self._columns()})
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV ``force_n,vout_load_v,vout_unload_v,difference_v`` (exact); atomic to ``path``, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
+
+    def plot(self, *, ax: Any = None) -> Any:
+        """Loading and unloading branches against force (:func:`~circuitlab.figures.curve_family_figure`)."""
+        from circuitlab.figures import curve_family_figure
+
+        return curve_family_figure(self.force, [self.vout_load, self.vout_unload], ["loading", "unloading"],
+                                   xlabel="force (N)", ylabel="Vout (V)", ax=ax,
+                                   title=f"hysteresis {self.percent:.3g} % of full scale "
+                                         f"(at {self.force_at_max:.3g} N)")
 
 
 def _branch(force: Any, vout: Any, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -96,7 +132,8 @@ def hysteresis(force_load: Any, vout_load: Any, force_unload: Any, vout_unload: 
         raise AnalysisError("loading and unloading branches do not overlap in force")
     grid = np.union1d(load_force, unload_force)
     grid = np.union1d(grid[(grid >= low) & (grid <= high)], [low, high])
-    difference = np.abs(np.interp(grid, load_force, load_vout) - np.interp(grid, unload_force, unload_vout))
+    load_on_grid, unload_on_grid = np.interp(grid, load_force, load_vout), np.interp(grid, unload_force, unload_vout)
+    difference = np.abs(load_on_grid - unload_on_grid)
     index = int(np.argmax(difference))
     all_vout = np.concatenate([np.asarray(vout_load, dtype=float).ravel(), np.asarray(vout_unload, dtype=float).ravel()])
     full_scale = float(all_vout.max() - all_vout.min())
@@ -108,6 +145,9 @@ def hysteresis(force_load: Any, vout_load: Any, force_unload: Any, vout_unload: 
         force_at_max=float(grid[index]),
         full_scale=full_scale,
         overlap=(float(low), float(high)),
+        force=grid,
+        vout_load=load_on_grid,
+        vout_unload=unload_on_grid,
     )
 
 

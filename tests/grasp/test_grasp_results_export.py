@@ -1,0 +1,98 @@
+"""The grasp results speak the export vocabulary of ``analysis/results_ac.py``.
+
+For a :class:`GraspSimResult` and its :class:`TableComparison` with Table 4.3: ``to_csv``
+read back equals ``to_dict`` to 1e-12, ``to_dict`` is strict JSON, ``to_dataframe`` raises one
+line naming pandas (or gives the CSV's columns), ``plot`` returns a Figure, and a CSV is never
+written onto an input.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import matplotlib
+
+matplotlib.use("Agg")
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from circuitlab.errors import AnalysisError, CircuitlabError, SpecificationError
+from circuitlab.grasp.simulate import simulate_grasp, wilson_interval
+from circuitlab.grasp.thesis import compare_with_table
+
+try:
+    import pandas  # noqa: F401
+    HAVE_PANDAS = True
+except ImportError:
+    HAVE_PANDAS = False
+
+
+@pytest.fixture(scope="module")
+def results():
+    run = simulate_grasp("cup", speed_m_s=0.04, control=False, trials=3, seed=2, keep_trace=True)
+    (cell,) = compare_with_table([run])
+    return {"run": run, "cell": cell}
+
+
+def read_back(result, path):
+    text = result.to_csv(path)
+    assert path.read_text() == text
+    rows = list(csv.DictReader(io.StringIO(text)))
+    return {name: [row[name] for row in rows] for name in rows[0]}
+
+
+def close(texts, expected):
+    actual = np.array([float(t) if t != "" else np.nan for t in texts])
+    expected = np.array([np.nan if e is None else float(e) for e in expected])
+    return np.allclose(actual, expected, rtol=1e-12, atol=0, equal_nan=True)
+
+
+def test_run_csv_is_the_dict(results, tmp_path):
+    data = results["run"].to_dict()
+    columns = read_back(results["run"], tmp_path / "run.csv")
+    outcomes = data["outcomes"]
+    assert columns["trial"] == [str(o["index"]) for o in outcomes] == ["0", "1", "2"]
+    for name in ("failure_time_s", "max_slip_m", "detection_delay_s", "mu_static", "index_force_peak_n"):
+        assert close(columns[name], [o[name] for o in outcomes]), name
+    assert [int(v) for v in columns["failed"]] == [int(o["failed"]) for o in outcomes]
+    assert sum(int(v) for v in columns["failed"]) == data["failures"]
+
+
+def test_cell_csv_is_the_dict(results, tmp_path):
+    data = results["cell"].to_dict()
+    columns = read_back(results["cell"], tmp_path / "cell.csv")
+    assert columns["object"] == ["cup"] and columns["condition"] == [data["condition"]]
+    assert close(columns["thesis_low"] + columns["thesis_high"], data["thesis_interval"])
+    assert close(columns["model_rate"], [data["model_rate"]])
+    # Table 4.3: the cup fails 5 of 6 times without slip control; the interval is Wilson's
+    assert data["thesis_failures"] == 5 and data["thesis_interval"] == list(wilson_interval(5, 6))
+
+
+@pytest.mark.parametrize("name", ["run", "cell"])
+def test_dict_json_dataframe_plot_and_inputs(results, name, tmp_path):
+    result = results[name]
+    data = result.to_dict()
+    assert json.loads(json.dumps(data, allow_nan=False)) == data
+    figure = result.plot()
+    assert isinstance(figure, Figure) and figure.axes
+    if HAVE_PANDAS:
+        assert list(result.to_dataframe().columns) == next(csv.reader(io.StringIO(result.to_csv())))
+    else:
+        with pytest.raises(AnalysisError) as error:
+            result.to_dataframe()
+        assert "pandas" in str(error.value) and "\n" not in str(error.value)
+    source = tmp_path / "in.csv"
+    source.write_text("x\n")
+    with pytest.raises(CircuitlabError):
+        result.to_csv(source, inputs=[source])
+    assert source.read_text() == "x\n"
+
+
+def test_plot_without_trace_is_a_one_line_error():
+    run = simulate_grasp("highlighter", control=False, trials=1, seed=1, pushes=1)
+    with pytest.raises(SpecificationError, match="keep_trace=True") as error:
+        run.plot()
+    assert "\n" not in str(error.value)
