@@ -8,6 +8,7 @@ first.  The scalings and defaults: docs/dsp_design.md, "circuitlab.dsp.spectra".
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -15,6 +16,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.errors import SpecificationError
 
 __all__ = [
@@ -209,37 +211,36 @@ class WelchPSD:
             raise SpecificationError("total power needs scaling='density'")
         return np.sum(self.psd, axis=1) * self.resolution
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write ``frequency_hz,ch1,...`` rows (atomically) and return the path."""
-        from circuitlab.io.files import atomic_write_text
+    def _columns(self) -> dict[str, Any]:
+        return {"frequency_hz": self.freqs, **{f"ch{i + 1}": row for i, row in enumerate(self.psd)}}
 
-        header = "frequency_hz," + ",".join(f"ch{i + 1}" for i in range(self.n_channels))
-        rows = [header]
-        for j, f in enumerate(self.freqs):
-            rows.append(",".join([repr(float(f))] + [repr(float(v)) for v in self.psd[:, j]]))
-        return atomic_write_text(path, "\n".join(rows) + "\n")
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: ``frequency_hz``, ``psd`` per channel and how it was computed."""
+        return json_safe({"frequency_hz": self.freqs, "psd": self.psd, "fs": self.fs, "nperseg": self.nperseg,
+                          "noverlap": self.noverlap, "n_segments": self.n_segments, "window": self.window,
+                          "detrend": self.detrend, "scaling": self.scaling})
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV ``frequency_hz,ch1,...`` (exact); atomic when ``path`` is given, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def plot(self, ax: Any = None, *, channels: Any = None, db: bool = True) -> Any:
-        """Plot the PSD of ``channels`` (default all) on ``ax``; return the axes."""
-        import matplotlib.pyplot as plt
+        """PSD of ``channels`` (default all) (:func:`~circuitlab.figures.curve_family_figure`); the Figure."""
+        from circuitlab.figures import curve_family_figure
 
-        if ax is None:
-            _, ax = plt.subplots()
-        chosen = range(self.n_channels) if channels is None else np.atleast_1d(channels)
-        for c in chosen:
-            values = self.psd[int(c)]
-            if db:
-                with np.errstate(divide="ignore"):
-                    values = 10 * np.log10(values)
-            ax.plot(self.freqs, values, label=f"ch{int(c) + 1}")
+        chosen = [int(c) for c in (range(self.n_channels) if channels is None else np.atleast_1d(channels))]
+        values = self.psd[chosen]
+        if db:
+            with np.errstate(divide="ignore"):
+                values = 10 * np.log10(values)
         unit = {"density": "V²/Hz", "spectrum": "V²", "thesis": "eq. 2.5"}[self.scaling]
-        ax.set_xlabel("frequency (Hz)")
-        ax.set_ylabel(f"PSD ({'dB ' if db else ''}{unit})")
-        ax.set_title(f"Welch, {self.window}, {self.nperseg} samples, {self.n_segments} segments")
-        ax.grid(True, alpha=0.3)
-        if self.n_channels <= 8:
-            ax.legend()
-        return ax
+        return curve_family_figure(self.freqs, values, [f"ch{c + 1}" for c in chosen], xlabel="frequency (Hz)",
+                                   ylabel=f"PSD ({'dB ' if db else ''}{unit})", ax=ax,
+                                   title=f"Welch, {self.window}, {self.nperseg} samples, {self.n_segments} segments")
 
 
 def welch_psd(
@@ -337,33 +338,41 @@ class Spectrogram:
         """Number of channels."""
         return int(self.power.shape[0])
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write long-format rows ``time_s,frequency_hz,ch1,...`` (atomically)."""
-        from circuitlab.io.files import atomic_write_text
+    def _columns(self) -> dict[str, Any]:
+        times, freqs = np.meshgrid(self.times, self.freqs, indexing="ij")  # time-major rows
+        columns: dict[str, Any] = {"time_s": times.ravel(), "frequency_hz": freqs.ravel()}
+        columns.update({f"ch{i + 1}": self.power[i].T.ravel() for i in range(self.n_channels)})
+        return columns
 
-        rows = ["time_s,frequency_hz," + ",".join(f"ch{i + 1}" for i in range(self.n_channels))]
-        for k, t in enumerate(self.times):
-            for j, f in enumerate(self.freqs):
-                rows.append(",".join([repr(float(t)), repr(float(f))]
-                                     + [repr(float(v)) for v in self.power[:, j, k]]))
-        return atomic_write_text(path, "\n".join(rows) + "\n")
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: ``time_s``, ``frequency_hz``, ``power`` ``(channel, frequency, time)`` and the settings."""
+        return json_safe({"time_s": self.times, "frequency_hz": self.freqs, "power": self.power, "fs": self.fs,
+                          "nperseg": self.nperseg, "noverlap": self.noverlap, "window": self.window,
+                          "scaling": self.scaling})
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """Long-format CSV ``time_s,frequency_hz,ch1,...`` (exact); atomic to ``path``, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def plot(self, ax: Any = None, *, channel: int = 0, db: bool = True) -> Any:
-        """Colour map of one channel (dB by default); return the axes."""
-        import matplotlib.pyplot as plt
+        """Colour map of one channel (dB by default) on a :func:`~circuitlab.figures.new_figure`; the Figure."""
+        from circuitlab.figures import new_figure
 
-        if ax is None:
-            _, ax = plt.subplots()
+        figure, ax = new_figure() if ax is None else (ax.figure, ax)
         values = self.power[channel]
         if db:
             with np.errstate(divide="ignore"):
                 values = 10 * np.log10(np.maximum(values, np.finfo(float).tiny))
         mesh = ax.pcolormesh(self.times, self.freqs, values, shading="nearest")
-        ax.figure.colorbar(mesh, ax=ax, label="dB" if db else self.scaling)
+        figure.colorbar(mesh, ax=ax, label="dB" if db else self.scaling)
         ax.set_xlabel("time (s)")
         ax.set_ylabel("frequency (Hz)")
         ax.set_title(f"ch{channel + 1}: {self.window}, {self.nperseg} samples")
-        return ax
+        return figure
 
 
 def spectrogram(
@@ -467,32 +476,37 @@ class SuggestedBand:
     active: NDArray[np.float64]
     rest: NDArray[np.float64]
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Write ``frequency_hz,active,rest,excess,in_band`` rows (atomically)."""
-        from circuitlab.io.files import atomic_write_text
+    def _columns(self) -> dict[str, Any]:
+        inside = (self.freqs >= self.f_low) & (self.freqs <= self.f_high)
+        return {"frequency_hz": self.freqs, "active": self.active, "rest": self.rest, "excess": self.excess,
+                "in_band": inside.astype(int)}
 
-        rows = ["frequency_hz,active,rest,excess,in_band"]
-        for f, a, r, e in zip(self.freqs, self.active, self.rest, self.excess):
-            inside = int(self.f_low <= f <= self.f_high)
-            rows.append(f"{float(f)!r},{float(a)!r},{float(r)!r},{float(e)!r},{inside}")
-        return atomic_write_text(path, "\n".join(rows) + "\n")
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: the band, the fractions and the :meth:`to_csv` columns."""
+        return json_safe({"f_low": self.f_low, "f_high": self.f_high, "fraction": self.fraction,
+                          "captured": self.captured, **self._columns()})
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV ``frequency_hz,active,rest,excess,in_band`` (exact); atomic to ``path``, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def plot(self, ax: Any = None) -> Any:
-        """Active and rest PSDs with the suggested band shaded; return the axes."""
-        import matplotlib.pyplot as plt
+        """Active and rest PSDs with the band shaded (:func:`~circuitlab.figures.curve_family_figure`); the Figure."""
+        from circuitlab.figures import curve_family_figure
 
-        if ax is None:
-            _, ax = plt.subplots()
-        ax.semilogy(self.freqs, np.maximum(self.active, 1e-30), label="active (slip)")
+        curves, labels = [np.maximum(self.active, 1e-30)], ["active (slip)"]
         if np.any(self.rest > 0):
-            ax.semilogy(self.freqs, np.maximum(self.rest, 1e-30), label="rest")
-        ax.axvspan(self.f_low, self.f_high, alpha=0.2, label=f"{self.captured:.0%} band")
-        ax.set_xlabel("frequency (Hz)")
-        ax.set_ylabel("PSD (V²/Hz)")
-        ax.set_title(f"suggested band {self.f_low:.4g}-{self.f_high:.4g} Hz")
-        ax.grid(True, alpha=0.3)
-        ax.legend()
-        return ax
+            curves.append(np.maximum(self.rest, 1e-30))
+            labels.append("rest")
+        figure = curve_family_figure(self.freqs, curves, labels, xlabel="frequency (Hz)", ylabel="PSD (V²/Hz)",
+                                     bands=[(self.f_low, self.f_high, f"{self.captured:.0%} band")], ax=ax,
+                                     title=f"suggested band {self.f_low:.4g}-{self.f_high:.4g} Hz")
+        figure.axes[0].set_yscale("log")
+        return figure
 
 
 def suggest_band(

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.results_export import json_safe
 from circuitlab.errors import CircuitlabError
 from circuitlab.netlist import registry
 from circuitlab.report.format import UNITS as _UNITS
@@ -68,6 +69,14 @@ class ReportResult:
     def paths(self) -> tuple[Path, ...]:
         """Alias of :attr:`files`."""
         return self.files
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: the paths as text, the figures' PNG and SVG paths, notes and build time."""
+        return json_safe({"folder": str(self.folder), "html": str(self.html),
+                          "figures": {name: {"png": str(png), "svg": str(svg)}
+                                      for name, (png, svg) in self.figures.items()},
+                          "files": [str(path) for path in self.files], "notes": list(self.notes),
+                          "seconds": self.seconds, "schematic": None if self.schematic is None else str(self.schematic)})
 
 
 # ---------------------------------------------------------------------------

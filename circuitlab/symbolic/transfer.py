@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import operator
+import os
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -29,6 +30,7 @@ import sympy
 from sympy.polys.domains import QQ, ZZ
 from sympy.polys.rings import PolyRing
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.errors import AnalysisError
 from circuitlab.netlist import registry
 from circuitlab.netlist.circuit import Circuit, FlatCircuit
@@ -798,30 +800,42 @@ class TransferFunctionResult:
     def _texts(self) -> tuple[str, str]:
         return polynomial_text(self.ring_numerator), polynomial_text(self.ring_denominator)
 
-    def plot(self, *, frequencies: Any = None, axes: Any = None, label: str | None = None) -> Any:
-        """Bode plot (magnitude in dB and phase in degrees) on two matplotlib axes; returns them.
+    def plot(self, *, frequencies: Any = None, label: str | None = None, **options: Any) -> Any:
+        """Bode plot (:func:`circuitlab.figures.bode_figure`, ``options`` passed on); returns the Figure.
 
         ``frequencies`` in Hz default to 1 Hz - 1 MHz, 50 points per decade;
         a symbolic result is drawn at its netlist values.
         """
-        import matplotlib.pyplot as plt
         import numpy as np
 
+        from circuitlab.figures import bode_figure
+
         frequency = np.logspace(0, 6, 301) if frequencies is None else np.asarray(frequencies, float)
-        response = self.evaluate(frequency)
-        if axes is None:
-            _figure, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
-        magnitude_axes, phase_axes = axes
-        with np.errstate(divide="ignore"):
-            magnitude_axes.semilogx(frequency, 20 * np.log10(np.abs(response)), label=label)
-        phase_axes.semilogx(frequency, np.degrees(np.unwrap(np.angle(response))))
-        magnitude_axes.set_ylabel("|H| (dB)")
-        phase_axes.set_ylabel("phase (deg)")
-        phase_axes.set_xlabel("frequency (Hz)")
-        magnitude_axes.set_title(f"{self.output} / {self.source}")
-        for ax in axes:
-            ax.grid(True, which="both", alpha=0.3)
-        return axes
+        options.setdefault("title", f"{self.output} / {self.source}")
+        return bode_figure(frequency, self.evaluate(frequency), label=label, **options)
+
+    def _columns(self) -> dict[str, list[Any]]:
+        numeric = self._numeric()
+        numerator, denominator = numeric.num, numeric.den
+        order = max(len(numerator), len(denominator)) - 1
+
+        def padded(coefficients: list[float]) -> list[float]:
+            return [0.0] * (order + 1 - len(coefficients)) + list(coefficients)
+
+        return {"power": list(range(order, -1, -1)), "numerator": padded(numerator),
+                "denominator": padded(denominator)}
+
+    def to_csv(self, path: str | os.PathLike[str] | None = None, *,
+               inputs: Sequence[str | os.PathLike[str]] = ()) -> str:
+        """CSV ``power,numerator,denominator``: the coefficients of ``s**power`` (exact floats; symbols at netlist values).
+
+        Written atomically when ``path`` is given, never onto ``inputs``.
+        """
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def numerator_text(self) -> str:
         """The numerator as sympy-parsable text (see :func:`polynomial_text`)."""
@@ -869,7 +883,7 @@ class TransferFunctionResult:
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict of the result.
+        """JSON-safe dict of the result (non-finite numbers as None).
 
         Keys: ``expression``, ``numerator``, ``denominator`` (Python-syntax text in
         ``s`` and the element symbols); ``symbols``, the list of every name that
@@ -905,7 +919,7 @@ class TransferFunctionResult:
                 data["zeros"] = [[float(z.real), float(z.imag)] for z in self.zeros()]
             else:
                 data["zeros"] = []
-        return data
+        return json_safe(data)
 
     def __str__(self) -> str:
         return self.expression_text()

@@ -24,6 +24,7 @@ from circuitlab.dsp.blocks import slip_stage
 from circuitlab.dsp.compare import DetectorSpec, compare_slip_detection
 from circuitlab.dsp.discretize import compare_methods, discretize
 from circuitlab.dsp.envelope import EnvelopeDetector
+from circuitlab.dsp.spectra import spectrogram, suggest_band, welch_psd
 from circuitlab.errors import AnalysisError, CircuitlabError
 
 try:
@@ -49,8 +50,12 @@ def results():
     detectors = (DetectorSpec("analog", "b", "analog"),
                  DetectorSpec("c2d-tustin", "c", "tustin", method="tustin"))
     comparison = compare_slip_detection(n_trials=1, seed=5, calibration_trials=1, detectors=detectors)
+    noise = np.random.default_rng(4).normal(0.0, 0.01, (2, 4096))
+    tone = np.sin(2 * np.pi * 1250.0 * np.arange(4096) / fs)
+    psd = welch_psd(noise + tone, fs, nperseg=256)
     return {"envelope": envelope, "stage": stage, "report": report, "methods": methods,
-            "comparison": comparison}
+            "comparison": comparison, "psd": psd, "spectrogram": spectrogram(noise + tone, fs, nperseg=256),
+            "band": suggest_band(psd, welch_psd(noise, fs, nperseg=256), fraction=0.9)}
 
 
 def read_back(result, path):
@@ -120,7 +125,25 @@ def test_slip_comparison_csv_is_the_dict(results, tmp_path):
     assert data["thresholds"]["analog"] == pytest.approx(rows[0]["threshold"], rel=1e-12)
 
 
-@pytest.mark.parametrize("name", ["envelope", "stage", "report", "methods", "comparison"])
+def test_spectra_csv_is_the_dict(results, tmp_path):
+    psd, data = results["psd"], results["psd"].to_dict()
+    columns = read_back(psd, tmp_path / "psd.csv")
+    assert close(columns["frequency_hz"], data["frequency_hz"]) and close(columns["ch2"], data["psd"][1])
+    # the 1250 Hz tone sits on a bin (fs / nperseg = 78.125 Hz): the peak of both channels
+    assert list(psd.peak_frequency(f_min=100.0)) == [1250.0, 1250.0]
+    grid = results["spectrogram"].to_dict()
+    columns = read_back(results["spectrogram"], tmp_path / "spectrogram.csv")
+    n_freqs = len(grid["frequency_hz"])
+    assert close(columns["time_s"][:n_freqs], [grid["time_s"][0]] * n_freqs)
+    assert close(columns["ch1"], np.array(grid["power"][0]).T.ravel())
+    band = results["band"].to_dict()
+    columns = read_back(results["band"], tmp_path / "band.csv")
+    assert close(columns["excess"], band["excess"]) and close(columns["in_band"], band["in_band"])
+    assert band["f_low"] <= 1250.0 <= band["f_high"] and band["captured"] >= 0.9
+
+
+@pytest.mark.parametrize("name", ["envelope", "stage", "report", "methods", "comparison", "psd", "spectrogram",
+                                  "band"])
 def test_dict_json_dataframe_plot_and_inputs(results, name, tmp_path):
     result = results[name]
     data = result.to_dict()

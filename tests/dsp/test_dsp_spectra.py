@@ -137,7 +137,8 @@ def test_errors_and_exports(tmp_path, noisy_channels):
     with pytest.raises(SpecificationError, match="NaN"):
         welch_psd(bad, fs)
     ours = welch_psd(x, fs, nperseg=128)
-    path = ours.to_csv(tmp_path / "psd.csv")
+    path = tmp_path / "psd.csv"
+    ours.to_csv(path)
     with open(path) as handle:
         assert handle.readline().strip() == "frequency_hz,ch1,ch2,ch3"
     data = np.loadtxt(path, delimiter=",", skiprows=1)

@@ -333,6 +333,6 @@ def test_plot_draws_the_evaluated_response() -> None:
 
     matplotlib.use("Agg")
     result = transfer_function(Circuit.from_spice(CIRCUITS["rc"][0]), node="out", symbolic=True)
-    magnitude_axes, _phase_axes = result.plot(frequencies=[10.0, 159.15494309189535, 1e4])
+    magnitude_axes = result.plot(frequencies=[10.0, 159.15494309189535, 1e4]).axes[0]
     y = magnitude_axes.get_lines()[0].get_ydata()
     assert y[1] == pytest.approx(-10 * np.log10(2), abs=1e-9)
