@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.errors import CircuitlabError
 
 __all__ = [
@@ -241,39 +242,45 @@ class DetectionMetrics:
         values = [d for d in self.delays_s if not math.isnan(d)]
         return float(np.mean(values)) if values else math.nan
 
+    def _columns(self) -> dict[str, Any]:
+        return {"start_s": [start for start, _ in self.intervals], "end_s": [end for _, end in self.intervals],
+                "delay_s": list(self.delays_s), "detected": list(self.detected),
+                "on_at_slip_start": list(self.on_at_slip_start)}
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: the rates and times, and one entry per slip interval (:meth:`to_csv` columns)."""
+        return json_safe({"true_positive_rate": self.true_positive_rate,
+                          "false_positive_percent": self.false_positive_percent,
+                          "false_positive_time_s": self.false_positive_time_s, "t_fp_s": self.t_fp_s,
+                          "trial_time_s": self.trial_time_s, "max_delay_s": self.max_delay_s,
+                          "post_slip_grace_s": self.post_slip_grace_s, "mean_delay_s": self.mean_delay_s,
+                          **self._columns()})
+
     def to_csv_text(self) -> str:
-        """One row per interval: ``start_s,end_s,delay_s,detected,on_at_slip_start``."""
-        rows = ["start_s,end_s,delay_s,detected,on_at_slip_start"]
-        for (start, end), delay, hit, on in zip(
-            self.intervals, self.delays_s, self.detected, self.on_at_slip_start
-        ):
-            rows.append(f"{start!r},{end!r},{delay!r},{int(hit)},{int(on)}")
-        rows.append(
-            f"# true_positive_rate={self.true_positive_rate!r},"
-            f"false_positive_percent={self.false_positive_percent!r},t_fp_s={self.t_fp_s!r}"
-        )
-        return "\n".join(rows) + "\n"
+        """:meth:`to_csv` without a path (kept for older callers)."""
+        return self.to_csv()
 
-    def to_csv(self, path: str | os.PathLike[str]) -> None:
-        """Write :meth:`to_csv_text` atomically."""
-        from circuitlab.io.files import atomic_write_text
+    def to_csv(self, path: str | os.PathLike[str] | None = None, *,
+               inputs: Sequence[str | os.PathLike[str]] = ()) -> str:
+        """CSV, one row per interval: ``start_s,end_s,delay_s,detected,on_at_slip_start`` (exact; rates in :meth:`to_dict`).
 
-        atomic_write_text(path, self.to_csv_text())
+        Written atomically when ``path`` is given, never onto ``inputs``.
+        """
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def plot(self, ax: Any = None) -> Any:
-        """Bar chart of the per-interval delays (ms); returns the axes."""
-        if ax is None:
-            import matplotlib.pyplot as plt
+        """Per-interval delays (ms) as bars from 0 (:func:`~circuitlab.figures.range_bars_figure`); a missed slip has none."""
+        from circuitlab.figures import range_bars_figure
 
-            _, ax = plt.subplots()
-        delays_ms = [1e3 * d if not math.isnan(d) else 0.0 for d in self.delays_s]
-        ax.bar(range(1, len(delays_ms) + 1), delays_ms)
-        ax.set_xlabel("slip")
-        ax.set_ylabel("delay (ms)")
-        ax.set_title(
-            f"TPR {self.true_positive_rate:.2f}, false positives {self.false_positive_percent:.2f} %"
-        )
-        return ax
+        delays_ms = [1e3 * d for d in self.delays_s]
+        return range_bars_figure([f"slip {k + 1}" for k in range(len(delays_ms))], [0.0] * len(delays_ms), delays_ms,
+                                 xlabel="delay (ms)", reference=0.0, ax=ax,
+                                 title=f"TPR {self.true_positive_rate:.2f}, "
+                                       f"false positives {self.false_positive_percent:.2f} %")
 
 
 def evaluate_detection(

@@ -9,12 +9,14 @@ V/g, the tilt formulas and their singularities: docs/sensors.md, "Accelerometer"
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.errors import AnalysisError, warn_numerical
 
 __all__ = [
@@ -140,16 +142,23 @@ class AccelerometerCalibration:
         g = self.to_g(voltages)
         return pitch_roll(g[..., 0], g[..., 1], g[..., 2], order=order, singular_tolerance=singular_tolerance)
 
-    def to_csv(self, path: str) -> None:
-        """Write S (V/g and V·s²/m) and O per axis as CSV."""
-        from circuitlab.io.files import atomic_write_text
+    def _columns(self) -> dict[str, Any]:
+        return {"axis": list("xyz"), "sensitivity_V_per_g": self.sensitivity,
+                "sensitivity_V_s2_per_m": self.sensitivity_v_per_ms2, "offset_V": self.offset}
 
-        lines = ["axis,sensitivity_V_per_g,sensitivity_V_s2_per_m,offset_V"]
-        for axis, s, s_si, o in zip(
-            "xyz", self.sensitivity.tolist(), self.sensitivity_v_per_ms2.tolist(), self.offset.tolist()
-        ):
-            lines.append(f"{axis},{s!r},{s_si!r},{o!r}")
-        atomic_write_text(path, "\n".join(lines) + "\n")
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: per axis ``sensitivity_V_per_g``, ``offset_V``, and the sensitivity matrix and residuals."""
+        return json_safe({**self._columns(), "sensitivity_matrix": self.sensitivity_matrix,
+                          "cross_axis_sensitivity": self.cross_axis_sensitivity, "residuals": self.residuals})
+
+    def to_csv(self, path: str | os.PathLike[str] | None = None, *,
+               inputs: Sequence[str | os.PathLike[str]] = ()) -> str:
+        """CSV ``axis,sensitivity_V_per_g,sensitivity_V_s2_per_m,offset_V`` (exact); atomic, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
 
 def _readings_array(readings: Any) -> np.ndarray:

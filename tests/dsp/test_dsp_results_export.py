@@ -24,6 +24,7 @@ from circuitlab.dsp.blocks import slip_stage
 from circuitlab.dsp.compare import DetectorSpec, compare_slip_detection
 from circuitlab.dsp.discretize import compare_methods, discretize
 from circuitlab.dsp.envelope import EnvelopeDetector
+from circuitlab.dsp.metrics import evaluate_detection
 from circuitlab.dsp.spectra import spectrogram, suggest_band, welch_psd
 from circuitlab.errors import AnalysisError, CircuitlabError
 
@@ -53,7 +54,10 @@ def results():
     noise = np.random.default_rng(4).normal(0.0, 0.01, (2, 4096))
     tone = np.sin(2 * np.pi * 1250.0 * np.arange(4096) / fs)
     psd = welch_psd(noise + tone, fs, nperseg=256)
-    return {"envelope": envelope, "stage": stage, "report": report, "methods": methods,
+    trial = np.arange(6500) / 1000.0
+    metrics = evaluate_detection(trial, ((trial >= 2.05) & (trial < 4.0)) | ((trial >= 5.0) & (trial < 5.2)),
+                                 [(2.0, 4.5), (6.0, 6.3)])
+    return {"metrics": metrics, "envelope": envelope, "stage": stage, "report": report, "methods": methods,
             "comparison": comparison, "psd": psd, "spectrogram": spectrogram(noise + tone, fs, nperseg=256),
             "band": suggest_band(psd, welch_psd(noise, fs, nperseg=256), fraction=0.9)}
 
@@ -125,6 +129,17 @@ def test_slip_comparison_csv_is_the_dict(results, tmp_path):
     assert data["thresholds"]["analog"] == pytest.approx(rows[0]["threshold"], rel=1e-12)
 
 
+def test_detection_metrics_csv_is_the_dict(results, tmp_path):
+    data = results["metrics"].to_dict()
+    columns = read_back(results["metrics"], tmp_path / "metrics.csv")
+    for name in ("start_s", "end_s", "delay_s", "detected"):
+        assert close(columns[name], data[name]), name
+    # the first slip is found 50 ms after its start, the second never; 0.2 s ON outside 4.2 s of no slip
+    assert data["delay_s"][0] == pytest.approx(0.05, abs=1e-9) and data["delay_s"][1] is None
+    assert data["true_positive_rate"] == 0.5
+    assert data["false_positive_percent"] == pytest.approx(100 * 0.2 / (6.5 - 2.5 - 0.3), rel=1e-9)
+
+
 def test_spectra_csv_is_the_dict(results, tmp_path):
     psd, data = results["psd"], results["psd"].to_dict()
     columns = read_back(psd, tmp_path / "psd.csv")
@@ -142,7 +157,7 @@ def test_spectra_csv_is_the_dict(results, tmp_path):
     assert band["f_low"] <= 1250.0 <= band["f_high"] and band["captured"] >= 0.9
 
 
-@pytest.mark.parametrize("name", ["envelope", "stage", "report", "methods", "comparison", "psd", "spectrogram",
+@pytest.mark.parametrize("name", ["metrics", "envelope", "stage", "report", "methods", "comparison", "psd", "spectrogram",
                                   "band"])
 def test_dict_json_dataframe_plot_and_inputs(results, name, tmp_path):
     result = results[name]

@@ -467,11 +467,11 @@ def test_fit_to_csv_and_plot(tmp_path):
     fit = fsr.fit_calibration(force, vout, constrain_a_negative=True)
     path = tmp_path / "fit.csv"
     fit.to_csv(str(path))
-    data = np.loadtxt(path, delimiter=",", comments="#", skiprows=4)
+    data = np.loadtxt(path, delimiter=",", skiprows=1)
     np.testing.assert_array_equal(data[:, 0], force)
     np.testing.assert_array_equal(data[:, 1], vout)
     np.testing.assert_allclose(data[:, 2], vout_closed_form(force, *fit.parameters.as_tuple()), rtol=1e-15)
-    ax = fit.plot()
+    ax = fit.plot().axes[0]
     assert len(ax.lines) == 2
 
 

@@ -1,9 +1,11 @@
-""":class:`HysteresisResult` speaks the export vocabulary of ``analysis/results_ac.py``.
+"""The sensors results speak the export vocabulary of ``analysis/results_ac.py``.
 
-A load/unload cycle whose branches differ by ``0.2 sin(pi F / 10)`` V over a 3 V span
-(hysteresis 0.2 / 3 = 6.667 %): ``to_csv`` read back equals ``to_dict`` to 1e-12 and the
-branches, ``to_dict`` is strict JSON, ``to_dataframe`` raises one line naming pandas (or gives
-the CSV's columns), ``plot`` returns a Figure, and a CSV is never written onto an input.
+:class:`HysteresisResult` of a load/unload cycle whose branches differ by ``0.2 sin(pi F / 10)`` V
+over a 3 V span (hysteresis 0.2 / 3 = 6.667 %), an :class:`FsrFit` of the thesis' eq. 2.7 with
+noise, and a six-position :class:`AccelerometerCalibration`: ``to_csv`` read back equals
+``to_dict`` to 1e-12, ``to_dict`` is strict JSON, ``to_dataframe`` raises one line naming pandas
+(or gives the CSV's columns), ``plot`` returns a Figure (the calibration, a table of six numbers,
+has none), and a CSV is never written onto an input.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from circuitlab.errors import AnalysisError, CircuitlabError
+from circuitlab.sensors import accelerometer, fsr
 from circuitlab.sensors.fsr.hysteresis import hysteresis
 
 try:
@@ -47,14 +50,43 @@ def test_csv_is_the_dict_and_the_branches(tmp_path):
     assert max(data["difference_v"]) == pytest.approx(data["max_difference"], rel=1e-12)
 
 
-def test_dict_json_dataframe_plot_and_inputs(tmp_path):
-    result = hysteresis(FORCE, LOAD, FORCE, UNLOAD)
+def fsr_fit():
+    force = np.linspace(0.2, 8.0, 30)
+    true = (-2.691, 4.917, -5426.0, -3.901)  # thesis Table 2.2.1, robotic tripod, thumb
+    vout = true[2] / (2200.0 + 10.0 ** true[1] * force ** true[0]) - true[3]
+    return fsr.fit_calibration(force, vout + np.random.default_rng(9).normal(0.0, 0.01, force.size),
+                               constrain_a_negative=True)
+
+
+def calibration():
+    sensitivity, offset = np.array([0.175, 0.174, 0.181]), np.array([0.890, 0.887, 0.958])
+    return accelerometer.six_position_calibration(accelerometer.ORIENTATION_GRAVITY * sensitivity + offset)
+
+
+def test_fit_and_calibration_csv_are_the_dict(tmp_path):
+    fit, data = fsr_fit(), fsr_fit().to_dict()
+    rows = list(csv.DictReader(io.StringIO(fit.to_csv(tmp_path / "fit.csv"))))
+    for name in ("force_N", "vout_V", "fitted_V", "residual_V"):
+        assert np.allclose([float(row[name]) for row in rows], data[name], rtol=1e-12, atol=1e-15), name
+    assert data["a"] < 0 and data["r_squared"] > 0.99
+    cal, data = calibration(), calibration().to_dict()
+    rows = list(csv.DictReader(io.StringIO(cal.to_csv(tmp_path / "cal.csv"))))
+    assert [row["axis"] for row in rows] == data["axis"] == ["x", "y", "z"]
+    assert np.allclose([float(row["offset_V"]) for row in rows], data["offset_V"], rtol=1e-12)
+    assert np.allclose(data["sensitivity_V_per_g"], [0.175, 0.174, 0.181], rtol=1e-12)  # the readings' own S
+
+
+@pytest.mark.parametrize("name", ["hysteresis", "fit", "calibration"])
+def test_dict_json_dataframe_plot_and_inputs(tmp_path, name):
+    result = {"hysteresis": lambda: hysteresis(FORCE, LOAD, FORCE, UNLOAD), "fit": fsr_fit,
+              "calibration": calibration}[name]()
     data = result.to_dict()
     assert json.loads(json.dumps(data, allow_nan=False)) == data
-    figure = result.plot()
-    assert isinstance(figure, Figure) and figure.axes
+    if name != "calibration":
+        figure = result.plot()
+        assert isinstance(figure, Figure) and figure.axes
     if HAVE_PANDAS:
-        assert list(result.to_dataframe().columns) == ["force_n", "vout_load_v", "vout_unload_v", "difference_v"]
+        assert list(result.to_dataframe().columns) == next(csv.reader(io.StringIO(result.to_csv())))
     else:
         with pytest.raises(AnalysisError) as error:
             result.to_dataframe()

@@ -10,12 +10,14 @@ explained in :mod:`circuitlab.sensors.fsr`.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.errors import AnalysisError, warn_numerical
 from circuitlab.sensors.fsr.law import DEFAULT_RW, FsrParameters, _EXPONENT_LIMIT, _as_force, _check_rw, _resistance
 
@@ -129,36 +131,45 @@ class FsrFit:
         """Fitted ``Vout`` at ``force`` (N)."""
         return self.parameters.vout(force)
 
-    def to_csv(self, path: str) -> None:
-        """Write data, fitted curve and residuals as CSV, parameters in ``#`` header lines."""
-        from circuitlab.io.files import atomic_write_text
+    def _columns(self) -> dict[str, Any]:
+        fitted = self.parameters.vout(self.force)
+        return {"force_N": self.force, "vout_V": self.vout, "fitted_V": fitted, "residual_V": self.vout - fitted}
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: parameters ``a, b, c, d, rw``, fit quality, identifiability and the :meth:`to_csv` columns."""
         p = self.parameters
-        lines = [
-            f"# a={p.a!r} b={p.b!r} c={p.c!r} d={p.d!r} rw={p.rw!r}",
-            f"# r_squared={self.r_squared!r} rmse_V={self.rmse!r} s_mean_V_per_N={self.s_mean!r}",
-            f"# identifiable={self.identifiable} sign_ambiguous={self.sign_ambiguous} "
-            f"locally_identifiable={self.locally_identifiable}",
-            "force_N,vout_V,fitted_V,residual_V",
-        ]
-        fitted = p.vout(self.force)
-        for f_value, v_value, fit_value in zip(self.force.tolist(), self.vout.tolist(), fitted.tolist()):
-            lines.append(f"{f_value!r},{v_value!r},{fit_value!r},{v_value - fit_value!r}")
-        atomic_write_text(path, "\n".join(lines) + "\n")
+        return json_safe({"a": p.a, "b": p.b, "c": p.c, "d": p.d, "rw": p.rw, "r_squared": self.r_squared,
+                          "rmse_V": self.rmse, "rms_residual_V": self.rms_residual, "s_mean_V_per_N": self.s_mean,
+                          "force_range": list(self.force_range), "standard_errors": self.standard_errors,
+                          "condition_number": self.condition_number, "sign_ambiguous": self.sign_ambiguous,
+                          "locally_identifiable": self.locally_identifiable, "identifiable": self.identifiable,
+                          "constrained": self.constrained, "diagnosis": self.diagnosis, **self._columns()})
+
+    def to_csv(self, path: str | os.PathLike[str] | None = None, *,
+               inputs: Sequence[str | os.PathLike[str]] = ()) -> str:
+        """CSV ``force_N,vout_V,fitted_V,residual_V`` (exact; the parameters are in :meth:`to_dict`).
+
+        Written atomically when ``path`` is given, never onto ``inputs``.
+        """
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def plot(self, ax: Any = None) -> Any:
-        """Plot data and fitted curve (and the mirror, which coincides) on ``ax``."""
-        import matplotlib.pyplot as plt
+        """Data and fitted curve on a :func:`~circuitlab.figures.new_figure` (or ``ax``); returns the Figure."""
+        from circuitlab.figures import new_figure
 
-        if ax is None:
-            _, ax = plt.subplots()
+        figure, ax = new_figure() if ax is None else (ax.figure, ax)
         grid = np.geomspace(self.force_range[0], self.force_range[1], 200)
         ax.plot(self.force, self.vout, ".", label="data")
         ax.plot(grid, self.predict(grid), "-", label=f"fit a={self.a:.3g}, R²={self.r_squared:.4f}")
         ax.set_xlabel("force (N)")
         ax.set_ylabel("Vout (V)")
+        ax.grid(True, alpha=0.3)
         ax.legend()
-        return ax
+        return figure
 
 
 def _model(params: np.ndarray, log_force: np.ndarray, rw: float) -> np.ndarray:
