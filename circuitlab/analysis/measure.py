@@ -86,7 +86,7 @@ class MeasurementResult:
         return f"{self.name:<20}=  {shown}" + (f"   (.step{step})" if step else "")
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe dictionary: ``name``, ``value`` (None when it failed), ``analysis``, ``card``, ``step``, ``failure``."""
+        """JSON-safe dictionary: ``name``, ``value`` (None if failed), ``analysis``, ``card``, ``step``, ``failure``."""
         return json_safe({"name": self.name, "value": self.value, "analysis": self.analysis,
                           "card": self.card.text, "step": {name: value for name, value in self.step},
                           "failure": self.failure})
@@ -99,10 +99,7 @@ class MeasurementResult:
 
     def to_csv(self, path: str | os.PathLike[str] | None = None, *,
                inputs: Sequence[str | os.PathLike[str]] = ()) -> str:
-        """CSV, one row ``name,analysis,value,step_<parameter>...,failure`` (exact; a failure's value is NaN).
-
-        Written atomically when ``path`` is given, never onto ``inputs``.
-        """
+        """CSV ``name,analysis,value,step_<parameter>...,failure`` (NaN if failed); atomic, never onto ``inputs``."""
         return write_csv(exact_csv_text(self._columns()), path, inputs)
 
     def to_dataframe(self) -> Any:

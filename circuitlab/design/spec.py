@@ -161,7 +161,7 @@ class SpecReport:
         return json.dumps(self.to_dict(), indent=2)
 
     def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
-        """CSV, one row per target (:meth:`TargetResult.to_dict`); atomic when ``path`` is given, never onto ``inputs``."""
+        """CSV, one row per target (:meth:`TargetResult.to_dict`); atomic to ``path``, never onto ``inputs``."""
         return write_csv(exact_csv_text(_rows(self.results)), path, inputs)
 
     def to_dataframe(self) -> Any:

@@ -129,7 +129,7 @@ class EnvelopeResult:
         return dataframe(self._columns())
 
     def plot(self, ax: Any = None, *, channels: Any = None) -> Any:
-        """Envelope of ``channels`` (default all, at most 8) against time (:func:`~circuitlab.figures.transient_figure`)."""
+        """Envelope of ``channels`` (default all, at most 8): :func:`~circuitlab.figures.transient_figure`."""
         from circuitlab.figures import transient_figure
 
         chosen = range(min(self.output.shape[0], 8)) if channels is None else np.atleast_1d(channels)

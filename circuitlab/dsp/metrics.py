@@ -262,10 +262,7 @@ class DetectionMetrics:
 
     def to_csv(self, path: str | os.PathLike[str] | None = None, *,
                inputs: Sequence[str | os.PathLike[str]] = ()) -> str:
-        """CSV, one row per interval: ``start_s,end_s,delay_s,detected,on_at_slip_start`` (exact; rates in :meth:`to_dict`).
-
-        Written atomically when ``path`` is given, never onto ``inputs``.
-        """
+        """CSV ``start_s,end_s,delay_s,detected,on_at_slip_start`` per slip; atomic, never onto ``inputs``."""
         return write_csv(exact_csv_text(self._columns()), path, inputs)
 
     def to_dataframe(self) -> Any:
@@ -273,7 +270,7 @@ class DetectionMetrics:
         return dataframe(self._columns())
 
     def plot(self, ax: Any = None) -> Any:
-        """Per-interval delays (ms) as bars from 0 (:func:`~circuitlab.figures.range_bars_figure`); a missed slip has none."""
+        """Per-interval delays (ms) as bars (:func:`~circuitlab.figures.range_bars_figure`); none for a miss."""
         from circuitlab.figures import range_bars_figure
 
         delays_ms = [1e3 * d for d in self.delays_s]

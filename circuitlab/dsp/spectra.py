@@ -345,7 +345,7 @@ class Spectrogram:
         return columns
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe dictionary: ``time_s``, ``frequency_hz``, ``power`` ``(channel, frequency, time)`` and the settings."""
+        """JSON-safe dictionary: ``time_s``, ``frequency_hz``, ``power`` ``(channel, frequency, time)``, settings."""
         return json_safe({"time_s": self.times, "frequency_hz": self.freqs, "power": self.power, "fs": self.fs,
                           "nperseg": self.nperseg, "noverlap": self.noverlap, "window": self.window,
                           "scaling": self.scaling})

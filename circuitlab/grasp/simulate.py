@@ -234,7 +234,7 @@ class GraspSimResult:
         return {("trial" if name == "index" else name): [getattr(o, name) for o in self.outcomes] for name in names}
 
     def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
-        """CSV, one row per trial (the :class:`TrialOutcome` numbers, exact); atomic to ``path``, never onto ``inputs``."""
+        """CSV, one row per trial (:class:`TrialOutcome` numbers, exact); atomic, never onto ``inputs``."""
         return write_csv(exact_csv_text(self._columns()), path, inputs)
 
     def to_dataframe(self) -> Any:

@@ -101,7 +101,7 @@ class TableComparison:
         return {name: [value] for name, value in data.items()}
 
     def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
-        """CSV, one row: the :meth:`to_dict` entries, intervals as ``*_low``/``*_high``; atomic, never onto ``inputs``."""
+        """CSV, one row of :meth:`to_dict`, intervals as ``*_low``/``*_high``; atomic, never onto ``inputs``."""
         return write_csv(exact_csv_text(self._columns()), path, inputs)
 
     def to_dataframe(self) -> Any:

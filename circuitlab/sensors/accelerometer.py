@@ -147,7 +147,7 @@ class AccelerometerCalibration:
                 "sensitivity_V_s2_per_m": self.sensitivity_v_per_ms2, "offset_V": self.offset}
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe dictionary: per axis ``sensitivity_V_per_g``, ``offset_V``, and the sensitivity matrix and residuals."""
+        """JSON-safe dictionary: the :meth:`to_csv` columns, the sensitivity matrix and the residuals."""
         return json_safe({**self._columns(), "sensitivity_matrix": self.sensitivity_matrix,
                           "cross_axis_sensitivity": self.cross_axis_sensitivity, "residuals": self.residuals})
 

@@ -827,10 +827,7 @@ class TransferFunctionResult:
 
     def to_csv(self, path: str | os.PathLike[str] | None = None, *,
                inputs: Sequence[str | os.PathLike[str]] = ()) -> str:
-        """CSV ``power,numerator,denominator``: the coefficients of ``s**power`` (exact floats; symbols at netlist values).
-
-        Written atomically when ``path`` is given, never onto ``inputs``.
-        """
+        """CSV ``power,numerator,denominator`` of ``s**power`` (netlist values); atomic, never onto ``inputs``."""
         return write_csv(exact_csv_text(self._columns()), path, inputs)
 
     def to_dataframe(self) -> Any:

@@ -86,7 +86,7 @@ class SlipStageResult:
         return columns
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe dictionary: ``engine``, ``fs``, ``notes``, the :meth:`to_csv` columns and the error report's maxima."""
+        """JSON-safe dictionary: ``engine``, ``fs``, ``notes``, the :meth:`to_csv` columns, the error maxima."""
         report = self.error_report
         maxima = None if report is None else {"max_magnitude_error_db": report.max_magnitude_error_db,
                                               "max_phase_error_deg": report.max_phase_error_deg}
@@ -95,7 +95,7 @@ class SlipStageResult:
                           "envelope": self.envelope.output, "error_report": maxima})
 
     def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
-        """CSV ``time_s,filtered_ch1,...,envelope_ch1,...`` (exact); atomic when ``path`` is given, never onto ``inputs``."""
+        """CSV ``time_s,filtered_ch1,...,envelope_ch1,...`` (exact); atomic to ``path``, never onto ``inputs``."""
         return write_csv(exact_csv_text(self._columns()), path, inputs)
 
     def to_dataframe(self) -> Any:

@@ -298,7 +298,7 @@ class SlipComparison:
         return {name: [row[name] for row in rows] for name in rows[0]} if rows else {}
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe dictionary: what was run, the thresholds, the :meth:`table_rows`, the error reports' maxima, notes."""
+        """JSON-safe dictionary: the run, thresholds, :meth:`table_rows`, error reports' maxima, notes."""
         reports = [(f"internal tustin ({k})", r) for k, r in self.internal_reports.items()]
         reports += list(self.daq_reports.items())
         return json_safe({
@@ -314,7 +314,7 @@ class SlipComparison:
         })
 
     def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
-        """CSV of the per-detector, per-set table (:meth:`table_rows`); atomic when ``path`` is given, never onto ``inputs``."""
+        """CSV of the per-detector, per-set :meth:`table_rows`; atomic to ``path``, never onto ``inputs``."""
         return write_csv(exact_csv_text(self._columns()), path, inputs)
 
     def to_dataframe(self) -> Any:

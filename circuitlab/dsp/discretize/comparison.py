@@ -71,10 +71,7 @@ class MethodComparison:
         return json_safe({"fs": self.fs, "band": list(self.band), "methods": methods})
 
     def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
-        """CSV, one row per method: ``method,fs,f_lo,f_hi,max_magnitude_error_db,max_phase_error_deg,max_group_delay_error_s``.
-
-        Written atomically when ``path`` is given, never onto ``inputs``.
-        """
+        """CSV, one row per method: ``method,fs,f_lo,f_hi``, the three maxima; atomic, never onto ``inputs``."""
         return write_csv(exact_csv_text(self._columns()), path, inputs)
 
     def to_dataframe(self) -> Any:

@@ -110,12 +110,7 @@ class DiscretizationErrorReport:
                           "max_group_delay_error_s": self.max_group_delay_error_s, **self._columns()})
 
     def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
-        """CSV of the per-frequency comparison (exact numbers); atomic when ``path`` is given, never onto ``inputs``.
-
-        Columns: ``frequency_hz, analog_db, discrete_db, magnitude_error_db,
-        analog_phase_deg, discrete_phase_deg, phase_error_deg,
-        group_delay_analog_s, group_delay_discrete_s``.
-        """
+        """CSV ``frequency_hz``, ``analog_db``, ..., ``group_delay_discrete_s`` (exact); atomic, never onto ``inputs``."""
         return write_csv(exact_csv_text(self._columns()), path, inputs)
 
     def to_dataframe(self) -> Any:

@@ -136,7 +136,7 @@ class FsrFit:
         return {"force_N": self.force, "vout_V": self.vout, "fitted_V": fitted, "residual_V": self.vout - fitted}
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe dictionary: parameters ``a, b, c, d, rw``, fit quality, identifiability and the :meth:`to_csv` columns."""
+        """JSON-safe dictionary: ``a, b, c, d, rw``, fit quality, identifiability, the :meth:`to_csv` columns."""
         p = self.parameters
         return json_safe({"a": p.a, "b": p.b, "c": p.c, "d": p.d, "rw": p.rw, "r_squared": self.r_squared,
                           "rmse_V": self.rmse, "rms_residual_V": self.rms_residual, "s_mean_V_per_N": self.s_mean,
@@ -147,10 +147,7 @@ class FsrFit:
 
     def to_csv(self, path: str | os.PathLike[str] | None = None, *,
                inputs: Sequence[str | os.PathLike[str]] = ()) -> str:
-        """CSV ``force_N,vout_V,fitted_V,residual_V`` (exact; the parameters are in :meth:`to_dict`).
-
-        Written atomically when ``path`` is given, never onto ``inputs``.
-        """
+        """CSV ``force_N,vout_V,fitted_V,residual_V`` (exact); atomic to ``path``, never onto ``inputs``."""
         return write_csv(exact_csv_text(self._columns()), path, inputs)
 
     def to_dataframe(self) -> Any:
