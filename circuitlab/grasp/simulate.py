@@ -283,23 +283,31 @@ class DelaySweep:
         """Wilson 95 % intervals, shape ``(n_delays, 2)``."""
         return np.array([wilson_interval(int(f), self.n_trials) for f in self.failures])
 
-    def to_csv(self) -> str:
-        """``delay_s,failures,trials,failure_rate,wilson_low,wilson_high`` rows."""
-        lines = ["delay_s,failures,trials,failure_rate,wilson_low,wilson_high"]
-        for delay, failures, (low, high) in zip(self.delays_s, self.failures, self.intervals):
-            lines.append(f"{delay:.6g},{int(failures)},{self.n_trials},{failures / self.n_trials:.6g},"
-                         f"{low:.6g},{high:.6g}")
-        return "\n".join(lines) + "\n"
+    def _columns(self) -> dict[str, Any]:
+        intervals = self.intervals
+        return {"delay_s": self.delays_s, "failures": self.failures.astype(int),
+                "trials": np.full(self.delays_s.size, self.n_trials), "failure_rate": self.failure_rate,
+                "wilson_low": intervals[:, 0], "wilson_high": intervals[:, 1]}
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV ``delay_s,failures,trials,failure_rate,wilson_low,wilson_high`` (exact); atomic, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary."""
-        return {
+        """JSON-safe summary: object, speed, seed, trials and the :meth:`to_csv` columns per delay."""
+        return json_safe({
             "object": self.object.name, "speed_m_s": self.speed_m_s, "seed": self.seed, "trials": self.n_trials,
-            "delays_s": [float(d) for d in self.delays_s],
-            "failures": [int(f) for f in self.failures],
-            "failure_rate": [float(r) for r in self.failure_rate],
-            "failure_rate_wilson95": [[float(a), float(b)] for a, b in self.intervals],
-        }
+            "delays_s": self.delays_s, "failures": self.failures.astype(int), "failure_rate": self.failure_rate,
+            "failure_rate_wilson95": self.intervals,
+        })
+
+    def plot(self) -> Any:
+        """The design curve (:meth:`figure`): failure rate with its Wilson band against the delay."""
+        return self.figure()
 
     def figure(self) -> Any:
         """Failure rate with its Wilson band against the delay."""

@@ -1,6 +1,7 @@
 """The grasp results speak the export vocabulary of ``analysis/results_ac.py``.
 
-For a :class:`GraspSimResult` and its :class:`TableComparison` with Table 4.3: ``to_csv``
+For a :class:`GraspSimResult`, its :class:`TableComparison` with Table 4.3 and a
+:class:`DelaySweep`: ``to_csv``
 read back equals ``to_dict`` to 1e-12, ``to_dict`` is strict JSON, ``to_dataframe`` raises one
 line naming pandas (or gives the CSV's columns), ``plot`` returns a Figure, and a CSV is never
 written onto an input.
@@ -20,7 +21,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from circuitlab.errors import AnalysisError, CircuitlabError, SpecificationError
-from circuitlab.grasp.simulate import simulate_grasp, wilson_interval
+from circuitlab.grasp.simulate import simulate_grasp, sweep_delays, wilson_interval
 from circuitlab.grasp.thesis import compare_with_table
 
 try:
@@ -34,7 +35,8 @@ except ImportError:
 def results():
     run = simulate_grasp("cup", speed_m_s=0.04, control=False, trials=3, seed=2, keep_trace=True)
     (cell,) = compare_with_table([run])
-    return {"run": run, "cell": cell}
+    sweep = sweep_delays("egg-bipod", [0.0, 0.2], trials=4, seed=0)
+    return {"run": run, "cell": cell, "sweep": sweep}
 
 
 def read_back(result, path):
@@ -71,7 +73,16 @@ def test_cell_csv_is_the_dict(results, tmp_path):
     assert data["thesis_failures"] == 5 and data["thesis_interval"] == list(wilson_interval(5, 6))
 
 
-@pytest.mark.parametrize("name", ["run", "cell"])
+def test_sweep_csv_is_the_dict(results, tmp_path):
+    data = results["sweep"].to_dict()
+    columns = read_back(results["sweep"], tmp_path / "sweep.csv")
+    assert close(columns["delay_s"], data["delays_s"]) and close(columns["failure_rate"], data["failure_rate"])
+    assert close(columns["wilson_low"], [low for low, _ in data["failure_rate_wilson95"]])
+    assert [int(v) for v in columns["failures"]] == data["failures"]
+    assert data["failure_rate_wilson95"][0] == pytest.approx(wilson_interval(data["failures"][0], 4), rel=1e-12)
+
+
+@pytest.mark.parametrize("name", ["run", "cell", "sweep"])
 def test_dict_json_dataframe_plot_and_inputs(results, name, tmp_path):
     result = results[name]
     data = result.to_dict()

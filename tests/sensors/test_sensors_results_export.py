@@ -96,3 +96,20 @@ def test_dict_json_dataframe_plot_and_inputs(tmp_path, name):
     with pytest.raises(CircuitlabError):
         result.to_csv(source, inputs=[source])
     assert source.read_text() == "x\n"
+
+
+def test_pitch_csv_text_is_written_atomically_and_never_onto_an_input(tmp_path):
+    from circuitlab.sensors.pitch.design import rank_spacings
+    from circuitlab.sensors.pitch.montecarlo import pitch_monte_carlo
+
+    ranking = rank_spacings((0.3e-3, 2.5e-3), 200.0, dx_range=(1.0e-3, 1.4e-3), step=0.2e-3, pitches=6)
+    run = pitch_monte_carlo(1.0e-3, 1.2e-3, dp_values=[0.5e-3, 1.0e-3], iterations=20, seed=2)
+    for result, rows in ((ranking, ranking.dx12.size), (run, 2)):
+        path = tmp_path / "out.csv"
+        text = result.to_csv(path)
+        assert path.read_text() == text == result.to_csv() and len(text.splitlines()) == 1 + rows
+        source = tmp_path / "in.csv"
+        source.write_text("x\n")
+        with pytest.raises(CircuitlabError):
+            result.to_csv(source, inputs=[source])
+        assert source.read_text() == "x\n"

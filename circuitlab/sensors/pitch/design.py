@@ -14,14 +14,16 @@ aliasing error, deterministically, in seconds for a thousand pairs.  The Monte C
 from __future__ import annotations
 
 import io
+import os
 import math
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.results_export import write_csv
 from circuitlab.budgets import require_memory
 from circuitlab.errors import AnalysisError, NumericalWarning, warn_numerical
 from circuitlab.sensors.pitch.estimate import (
@@ -130,15 +132,16 @@ class SpacingRanking:
         entry["rank"] = index + 1
         return entry
 
-    def to_csv(self) -> str:
-        """All pairs, best first, as CSV text (mm and probabilities)."""
+    def to_csv(self, path: str | os.PathLike[str] | None = None, *,
+               inputs: Sequence[str | os.PathLike[str]] = ()) -> str:
+        """All pairs, best first, as CSV text (mm and probabilities); atomic to ``path``, never onto ``inputs``."""
         buffer = io.StringIO()
         buffer.write("rank,dx12_mm,dx23_mm,worst_error_mm,mean_error_mm,worst_wrong_probability\n")
         for i in range(self.dx12.size):
             buffer.write(f"{i + 1},{self.dx12[i] * 1e3:.6g},{self.dx23[i] * 1e3:.6g},"
                          f"{self.worst_error[i] * 1e3:.6g},{self.mean_error[i] * 1e3:.6g},"
                          f"{self.worst_wrong_probability[i]:.6g}\n")
-        return buffer.getvalue()
+        return write_csv(buffer.getvalue(), path, inputs)
 
 
 def rank_spacings(dp_range: tuple[float, float], snr_db: float, *, dx_range: tuple[float, float] = (1.0e-3, 4.0e-3),

@@ -12,14 +12,16 @@ generator, so the result depends on the seed only, not on the chunking.
 from __future__ import annotations
 
 import io
+import os
 import math
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.results_export import write_csv
 from circuitlab.budgets import require_memory
 from circuitlab.errors import AnalysisError
 from circuitlab.sensors.pitch.estimate import TWO_PI, PhaseNoise, alias_limit, estimate_pitch
@@ -236,8 +238,9 @@ class PitchMonteCarlo:
             "not_found_fraction": float((~np.isfinite(self.recognized)).mean()),
         }
 
-    def to_csv(self) -> str:
-        """The per-pitch statistics as CSV text (pitches and errors in mm)."""
+    def to_csv(self, path: str | os.PathLike[str] | None = None, *,
+               inputs: Sequence[str | os.PathLike[str]] = ()) -> str:
+        """Per-pitch statistics as CSV text (mm); atomic to ``path``, never onto ``inputs``."""
         stats = self.statistics()
         columns = list(stats)
         buffer = io.StringIO()
@@ -245,7 +248,7 @@ class PitchMonteCarlo:
         for row in range(self.dp_values.size):
             values = [stats[c][row] * (1.0 if "fraction" in c else 1e3) for c in columns]
             buffer.write(",".join(f"{v:.6g}" for v in values) + "\n")
-        return buffer.getvalue()
+        return write_csv(buffer.getvalue(), path, inputs)
 
     def figure(self, *, ax: Any = None) -> Any:
         """Fig. 3.17: error modulus against the actual pitch, every iteration a dot.
