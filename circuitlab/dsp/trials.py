@@ -9,7 +9,6 @@ signal at every rendering rate.  The model and its assumed amplitudes: docs/dsp_
 
 from __future__ import annotations
 
-import io
 import json
 import math
 from dataclasses import asdict, dataclass, fields, replace
@@ -19,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.budgets import require, require_memory
 from circuitlab.errors import SpecificationError
 
@@ -548,15 +548,22 @@ class Trial:
             fs=self.fs / factor, position=_readonly(self.position[::factor]),
         )
 
-    def to_csv(self, path: str | Path, *, inputs: Any = ()) -> Path:
-        """Write ``time_s,ch1,...,chN`` (atomically; readable by ``circuitlab.io.recordings``)."""
-        from circuitlab.io.files import atomic_write_text
+    def _columns(self) -> dict[str, Any]:
+        return {"time_s": self.time, **{f"ch{i + 1}": row for i, row in enumerate(self.signals)}}
 
-        buffer = io.StringIO()
-        header = "time_s," + ",".join(f"ch{i + 1}" for i in range(self.n_channels))
-        np.savetxt(buffer, np.column_stack([self.time, self.signals.T]), delimiter=",",
-                   fmt="%.17g", header=header, comments="")
-        return atomic_write_text(path, buffer.getvalue(), inputs=inputs)
+    def to_csv(self, path: str | Path | None = None, *, inputs: Any = ()) -> str:
+        """CSV ``time_s,ch1,...,chN`` (exact; read by ``circuitlab.io.recordings``); atomic, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dictionary: seed, protocol name, ``fs``, ground truth, channel gains, times and signals."""
+        return json_safe({"seed": self.seed, "protocol": self.protocol.name, "fs": self.fs,
+                          "ground_truth": self.ground_truth.to_dict(), "channel_gains": self.channel_gains,
+                          "time_s": self.time, "signals": self.signals, "position_m": self.position})
 
     def ground_truth_json(self) -> str:
         """Ground truth, seed and protocol name as a JSON string."""
@@ -566,24 +573,20 @@ class Trial:
         return json.dumps(payload, indent=2)
 
     def plot(self, ax: Any = None, *, channels: Any = None) -> Any:
-        """Signals with the slip interval and transients marked; return the axes."""
-        import matplotlib.pyplot as plt
+        """Signals (:func:`~circuitlab.figures.transient_figure`, ms axis), slip shaded, taps and bumps marked."""
+        from circuitlab.figures import transient_figure
 
-        if ax is None:
-            _, ax = plt.subplots()
         chosen = range(min(self.n_channels, 4)) if channels is None else np.atleast_1d(channels)
-        for c in chosen:
-            ax.plot(self.time, self.signals[int(c)], lw=0.7, label=f"ch{int(c) + 1}")
+        figure = transient_figure(self.time, {f"ch{int(c) + 1}": self.signals[int(c)] for c in chosen}, ax=ax,
+                                  title=f"{self.protocol.name} trial, seed {self.seed}")
+        axes = figure.axes[0] if ax is None else ax
         gt = self.ground_truth
-        ax.axvspan(gt.slip_start, gt.slip_end, alpha=0.15, color="tab:red", label="slip")
+        axes.axvspan(gt.slip_start * 1e3, gt.slip_end * 1e3, alpha=0.15, color="tab:red", label="slip")
         for event in gt.events:
             if event.kind in ("tap", "bump"):
-                ax.axvline(event.time, color="k", ls=":", lw=0.8)
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("sensor output (V)")
-        ax.set_title(f"{self.protocol.name} trial, seed {self.seed}")
-        ax.legend(loc="upper right")
-        return ax
+                axes.axvline(event.time * 1e3, color="k", ls=":", lw=0.8)
+        axes.set_ylabel("sensor output (V)")
+        return figure
 
 
 def _readonly(array: Any) -> NDArray[Any]:

@@ -26,6 +26,7 @@ from circuitlab.dsp.discretize import compare_methods, discretize
 from circuitlab.dsp.envelope import EnvelopeDetector
 from circuitlab.dsp.metrics import evaluate_detection
 from circuitlab.dsp.spectra import spectrogram, suggest_band, welch_psd
+from circuitlab.dsp.trials import generate_trial
 from circuitlab.errors import AnalysisError, CircuitlabError
 
 try:
@@ -57,7 +58,7 @@ def results():
     trial = np.arange(6500) / 1000.0
     metrics = evaluate_detection(trial, ((trial >= 2.05) & (trial < 4.0)) | ((trial >= 5.0) & (trial < 5.2)),
                                  [(2.0, 4.5), (6.0, 6.3)])
-    return {"metrics": metrics, "envelope": envelope, "stage": stage, "report": report, "methods": methods,
+    return {"trial": generate_trial("mems", seed=3), "metrics": metrics, "envelope": envelope, "stage": stage, "report": report, "methods": methods,
             "comparison": comparison, "psd": psd, "spectrogram": spectrogram(noise + tone, fs, nperseg=256),
             "band": suggest_band(psd, welch_psd(noise, fs, nperseg=256), fraction=0.9)}
 
@@ -129,6 +130,13 @@ def test_slip_comparison_csv_is_the_dict(results, tmp_path):
     assert data["thresholds"]["analog"] == pytest.approx(rows[0]["threshold"], rel=1e-12)
 
 
+def test_trial_csv_is_the_dict(results, tmp_path):
+    data = results["trial"].to_dict()
+    columns = read_back(results["trial"], tmp_path / "trial.csv")
+    assert close(columns["time_s"], data["time_s"]) and close(columns["ch16"], data["signals"][15])
+    assert data["ground_truth"]["slip_start"] < data["ground_truth"]["slip_end"] and data["fs"] == 380.0
+
+
 def test_detection_metrics_csv_is_the_dict(results, tmp_path):
     data = results["metrics"].to_dict()
     columns = read_back(results["metrics"], tmp_path / "metrics.csv")
@@ -157,7 +165,7 @@ def test_spectra_csv_is_the_dict(results, tmp_path):
     assert band["f_low"] <= 1250.0 <= band["f_high"] and band["captured"] >= 0.9
 
 
-@pytest.mark.parametrize("name", ["metrics", "envelope", "stage", "report", "methods", "comparison", "psd", "spectrogram",
+@pytest.mark.parametrize("name", ["trial", "metrics", "envelope", "stage", "report", "methods", "comparison", "psd", "spectrogram",
                                   "band"])
 def test_dict_json_dataframe_plot_and_inputs(results, name, tmp_path):
     result = results[name]

@@ -140,7 +140,8 @@ def test_rough_surface_spectrum_follows_the_roughness_corner():
 def test_csv_round_trip_with_recording_reader(tmp_path):
     recordings = pytest.importorskip("circuitlab.io.recordings")
     trial = generate_trial("mems", seed=2)
-    path = trial.to_csv(tmp_path / "trial.csv")
+    path = tmp_path / "trial.csv"
+    assert trial.to_csv(path) == path.read_text()
     with open(path) as handle:
         assert handle.readline().strip() == "time_s," + ",".join(f"ch{i}" for i in range(1, 17))
     rec = recordings.read_recording(path, expected_fs=380.0)
