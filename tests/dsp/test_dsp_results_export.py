@@ -130,6 +130,22 @@ def test_slip_comparison_csv_is_the_dict(results, tmp_path):
     assert data["thresholds"]["analog"] == pytest.approx(rows[0]["threshold"], rel=1e-12)
 
 
+def test_analog_block_csv_is_its_response(tmp_path):
+    block = slip_stage().block
+    freqs = np.geomspace(10.0, 1e4, 30)
+    text = block.to_csv(tmp_path / "block.csv", freqs=freqs)
+    assert (tmp_path / "block.csv").read_text() == text
+    rows = list(csv.DictReader(io.StringIO(text)))
+    expected = 20 * np.log10(np.abs(block.frequency_response(freqs)))
+    assert close([row["mag_db"] for row in rows], expected) and close([row["freq_hz"] for row in rows], freqs)
+    assert isinstance(block.plot(freqs=freqs), Figure)
+    source = tmp_path / "in.csv"
+    source.write_text("x\n")
+    with pytest.raises(CircuitlabError):
+        block.to_csv(source, inputs=[source])
+    assert source.read_text() == "x\n"
+
+
 def test_trial_csv_is_the_dict(results, tmp_path):
     data = results["trial"].to_dict()
     columns = read_back(results["trial"], tmp_path / "trial.csv")

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, write_csv
 from circuitlab.halfpower import HALF_POWER_DB, db, half_power_points, reference_gain, refine_peak
 from circuitlab.dsp.discretize import (
     METHODS,
@@ -219,29 +220,26 @@ class AnalogBlock:
         lines.extend(f"  note: {note}" for note in self.notes)
         return "\n".join(lines)
 
-    def to_csv(self, path: str | Path, *, freqs: ArrayLike | None = None) -> Path:
-        """Write ``freq_hz,mag_db,phase_deg`` of the analog response (atomically)."""
-        from circuitlab.io.files import atomic_write_text
-
+    def _columns(self, freqs: ArrayLike | None) -> dict[str, Any]:
         f = self._grid()[::10] if freqs is None else np.asarray(freqs, dtype=float)
         response = self.frequency_response(f)
         with np.errstate(divide="ignore"):
-            mag = 20 * np.log10(np.abs(response))
-        phase = np.degrees(np.unwrap(np.angle(response)))
-        rows = ["freq_hz,mag_db,phase_deg"] + [f"{a!r},{b!r},{c!r}" for a, b, c in zip(f, mag, phase)]
-        return atomic_write_text(path, "\n".join(rows) + "\n")
+            magnitude = 20 * np.log10(np.abs(response))
+        return {"freq_hz": f, "mag_db": magnitude, "phase_deg": np.degrees(np.unwrap(np.angle(response)))}
 
-    def plot(self, ax: Any = None, *, freqs: ArrayLike | None = None) -> Any:
-        """Magnitude (dB) of the analog response; returns the axes."""
-        import matplotlib.pyplot as plt
+    def to_csv(self, path: str | Path | None = None, *, freqs: ArrayLike | None = None,
+               inputs: Sequence[str | Path] = ()) -> str:
+        """CSV ``freq_hz,mag_db,phase_deg`` of the analog response (exact); atomic, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns(freqs)), path, inputs)
 
-        if ax is None:
-            _, ax = plt.subplots()
+    def to_dataframe(self, *, freqs: ArrayLike | None = None) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns(freqs))
+
+    def plot(self, *, freqs: ArrayLike | None = None, **options: Any) -> Any:
+        """Bode plot of the analog response (:func:`circuitlab.figures.bode_figure`, ``options`` passed on)."""
+        from circuitlab.figures import bode_figure
+
         f = self._grid()[::4] if freqs is None else np.asarray(freqs, dtype=float)
-        with np.errstate(divide="ignore"):
-            ax.semilogx(f, 20 * np.log10(np.abs(self.frequency_response(f))), label=self.label)
-        ax.set_xlabel("frequency (Hz)")
-        ax.set_ylabel("magnitude (dB)")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend()
-        return ax
+        options.setdefault("title", f"analog block {self.label}")
+        return bode_figure(f, self.frequency_response(f), label=self.label, **options)
