@@ -15,6 +15,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.budgets import require, require_memory
 from circuitlab.errors import SpecificationError, warn_numerical
 from circuitlab.grasp.actuator import discretize_actuator
@@ -205,16 +206,37 @@ class GraspSimResult:
         return wilson_interval(self.failures, self.n_trials)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary with per-trial outcomes."""
+        """JSON-safe summary with per-trial outcomes (non-finite numbers as None)."""
         low, high = self.failure_interval
-        return {
+        return json_safe({
             "object": self.object.name, "grasp": self.object.grasp, "mass_kg": self.object.mass_kg,
             "speed_m_s": self.speed_m_s, "control": "on" if self.control else "off", "pushes": self.pushes,
             "seed": self.seed, "trials": self.n_trials, "failures": self.failures,
             "failure_rate": self.failure_rate, "failure_rate_wilson95": [low, high],
             "detector": asdict(self.setup.detector),
             "outcomes": [o.to_dict() for o in self.outcomes],
-        }
+        })
+
+    def _columns(self) -> dict[str, list[Any]]:
+        names = ("index", "failed", "failure_push", "failure_time_s", "max_slip_m", "detected",
+                 "detection_delay_s", "mu_static", "delay_s", "index_force_start_n", "index_force_peak_n",
+                 "thumb_force_peak_n")
+        return {("trial" if name == "index" else name): [getattr(o, name) for o in self.outcomes] for name in names}
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV, one row per trial (:class:`TrialOutcome` numbers, exact); atomic, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
+
+    def plot(self) -> Any:
+        """Trial 0's forces, slip and detector output (:meth:`GraspTrace.figure`); the Figure."""
+        if self.trace is None:
+            raise SpecificationError("this result kept no trace to plot: run simulate_grasp(..., keep_trace=True)")
+        control = "slip control on" if self.control else "no slip control"
+        return self.trace.figure(title=f"{self.object.name}, {self.speed_m_s * 100:g} cm/s, {control}")
 
 
 @dataclass(frozen=True)
@@ -251,23 +273,31 @@ class DelaySweep:
         """Wilson 95 % intervals, shape ``(n_delays, 2)``."""
         return np.array([wilson_interval(int(f), self.n_trials) for f in self.failures])
 
-    def to_csv(self) -> str:
-        """``delay_s,failures,trials,failure_rate,wilson_low,wilson_high`` rows."""
-        lines = ["delay_s,failures,trials,failure_rate,wilson_low,wilson_high"]
-        for delay, failures, (low, high) in zip(self.delays_s, self.failures, self.intervals):
-            lines.append(f"{delay:.6g},{int(failures)},{self.n_trials},{failures / self.n_trials:.6g},"
-                         f"{low:.6g},{high:.6g}")
-        return "\n".join(lines) + "\n"
+    def _columns(self) -> dict[str, Any]:
+        intervals = self.intervals
+        return {"delay_s": self.delays_s, "failures": self.failures.astype(int),
+                "trials": np.full(self.delays_s.size, self.n_trials), "failure_rate": self.failure_rate,
+                "wilson_low": intervals[:, 0], "wilson_high": intervals[:, 1]}
+
+    def to_csv(self, path: str | Path | None = None, *, inputs: Sequence[str | Path] = ()) -> str:
+        """CSV ``delay_s,failures,trials,failure_rate,wilson_low,wilson_high`` (exact); atomic, never onto ``inputs``."""
+        return write_csv(exact_csv_text(self._columns()), path, inputs)
+
+    def to_dataframe(self) -> Any:
+        """The :meth:`to_csv` table as a pandas DataFrame (needs pandas)."""
+        return dataframe(self._columns())
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary."""
-        return {
+        """JSON-safe summary: object, speed, seed, trials and the :meth:`to_csv` columns per delay."""
+        return json_safe({
             "object": self.object.name, "speed_m_s": self.speed_m_s, "seed": self.seed, "trials": self.n_trials,
-            "delays_s": [float(d) for d in self.delays_s],
-            "failures": [int(f) for f in self.failures],
-            "failure_rate": [float(r) for r in self.failure_rate],
-            "failure_rate_wilson95": [[float(a), float(b)] for a, b in self.intervals],
-        }
+            "delays_s": self.delays_s, "failures": self.failures.astype(int), "failure_rate": self.failure_rate,
+            "failure_rate_wilson95": self.intervals,
+        })
+
+    def plot(self) -> Any:
+        """The design curve (:meth:`figure`): failure rate with its Wilson band against the delay."""
+        return self.figure()
 
     def figure(self) -> Any:
         """Failure rate with its Wilson band against the delay."""
