@@ -264,9 +264,8 @@ def write_deck(circuit: Circuit, control: Sequence[str]) -> str:
     Parameters
     ----------
     circuit, control
-        The circuit (``PWL(file=...)`` inline; its analysis cards and ``.control`` blocks left
-        out, ``.ic`` ... ``.func`` rebuilt from checked tokens); circuitlab's commands, put
-        between ``set filetype=binary`` and ``quit``.
+        The circuit (``PWL(file=...)`` inline; analysis cards and ``.control`` blocks left out, ``.ic``
+        ... ``.func`` rebuilt from checked tokens); circuitlab's commands (``set filetype=binary`` ... ``quit``).
 
     Raises
     ------

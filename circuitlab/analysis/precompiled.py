@@ -207,6 +207,17 @@ def lu_kernels(module: ModuleType, kind: str) -> dict:
     dict
         ``factor``, ``refactor``, ``solve``, ``condition``, ``sweep``: callables taking the
         arguments of :mod:`circuitlab.analysis.sparse_kernel`'s functions, types checked.
+
+    Examples
+    --------
+    >>> import types
+    >>> kernels = lu_kernels(types.SimpleNamespace(**dict.fromkeys(LU_EXPORTS, print)), "real")  # a stand-in build
+    >>> sorted(kernels)
+    ['condition', 'factor', 'refactor', 'solve', 'sweep']
+    >>> kernels["solve"](1.0)
+    Traceback (most recent call last):
+    ...
+    TypeError: expected ... arguments, got 1
     """
     kernels = {}
     for export, (name, _result, types) in LU_EXPORTS.items():

@@ -71,5 +71,10 @@ def unregister(name: str) -> None:
     ----------
     name
         Its kind name.
+
+    Examples
+    --------
+    >>> unregister("no_such_device"); "no_such_device" in DEVICES
+    False
     """
     DEVICES.pop(name, None)

@@ -242,10 +242,15 @@ def limit(u_new, u_old, p, out):
 
     Parameters
     ----------
-    u_new, u_old
-        Controls of the Newton step and of the previous iterate.
-    p, out
-        Parameter row (``p[0]`` the number of controls); ``u_new`` copied (written).
+    u_new, u_old, p, out
+        Proposed and previous controls, the tape (``p[0]`` the number of controls), ``u_new``
+        copied (written).
+
+    Examples
+    --------
+    >>> out = np.zeros(2)
+    >>> limit(np.array([1.0, 2.0]), np.zeros(2), np.array([2.0]), out), out.tolist()
+    (False, [1.0, 2.0])
     """
     nc = int(p[0])
     for j in range(nc):
@@ -254,12 +259,17 @@ def limit(u_new, u_old, p, out):
 
 
 def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
-    """None: a behavioural source has no internal node.
+    """None: a behavioural source has no internal node (device contract: docs/devices.md).
 
     Parameters
     ----------
     p
         Parameter row (the tape).
+
+    Examples
+    --------
+    >>> series_resistances(np.array([1.0]))
+    ()
     """
     return ()
 
@@ -271,7 +281,14 @@ def parameters(model: Mapping[str, float], instance: Mapping[str, float], temper
     Parameters
     ----------
     model, instance, temperature, nominal
-        As in the device contract (ignored).
+        As in the device contract (docs/devices.md; ignored).
+
+    Examples
+    --------
+    >>> parameters({}, {}, 27.0, 27.0)
+    Traceback (most recent call last):
+    ...
+    NotImplementedError: a behavioural source's parameter row is its compiled tape
     """
     raise NotImplementedError("a behavioural source's parameter row is its compiled tape")
 
@@ -283,6 +300,11 @@ def noise(u, p, c, g) -> list:
     ----------
     u, p, c, g
         Controls, parameter row, output current and Jacobian at the operating point (unused).
+
+    Examples
+    --------
+    >>> noise(np.zeros(1), np.array([1.0]), np.zeros(1), np.zeros((1, 1)))
+    []
     """
     return []
 
@@ -301,5 +323,15 @@ def instance(element: Any, values: Mapping[str, float], nodes: tuple[int, ...], 
         Unknown indices of its nodes (``n+ n-`` then the controlling node pairs).
     context
         The host (:class:`circuitlab.analysis.device_instances.DeviceContext`).
+
+    Examples
+    --------
+    >>> from circuitlab.analysis.device_instances import DeviceContext
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> flat = Circuit.from_spice("t\\nV1 b 0 1\\nB1 a 0 I=3*V(b)^2\\nR1 a 0 1\\n").flatten()
+    >>> source, context = flat.elements[1], DeviceContext(flat, list(flat.unknown_names), 1e-12, 27.0, 27.0)
+    >>> placed = instance(source, {}, tuple(flat.node(n) for n in source.nodes), context)
+    >>> flat.unknown_names, placed.controls, placed.injections  # controlled by v(b); out of node a
+    (('v(b)', 'v(a)', 'i(V1)'), ((0, -1),), ({1: -1.0},))
     """
     return place(element, values, nodes, context)

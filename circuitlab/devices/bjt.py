@@ -525,22 +525,26 @@ def model_parameters(circuit, name: str, *, element: str | None = None, env=None
     -------
     dict
         Lower-case values (ngspice's aliases resolved) plus ``type`` (+1/-1).
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> circuit = Circuit.from_spice("t\\nQ1 c b 0 q2n\\n.model q2n pnp bf=200 va=50\\n")
+    >>> values = model_parameters(circuit, "q2n")
+    >>> values["type"], values["bf"], values["vaf"]  # VA: ngspice's alias of VAF
+    (-1.0, 200.0, 50.0)
     """
     return read_model_card(circuit, name, DEFAULTS, _ALIASES, {"npn": 1.0, "pnp": -1.0}, "bipolar transistor",
                            element=element, env=env or {}, origin=origin)
 
 
 def small_signal(g, cq, p) -> dict:
-    """The AC stamp (:func:`~circuitlab.devices.semiconductor.admittance_values`), RB as ``gx`` alone.
-
-    As ngspice's bjtacld.c, the dependence of RB on vbe, vbc (through qb or IRB) is left out.
+    """The AC stamp (:func:`~circuitlab.devices.semiconductor.admittance_values`), RB as bjtacld.c's ``gx`` alone.
 
     Parameters
     ----------
-    g, cq
-        ``dc/du`` (S) and ``dq/du`` (F) of :func:`evaluate` at the operating point.
-    p
-        Parameter row.
+    g, cq, p
+        ``dc/du`` (S), ``dq/du`` (F) of :func:`evaluate` at the operating point; parameter row.
     """
     import sys
 
@@ -559,6 +563,14 @@ def initial_controls(p, out) -> bool:
     ----------
     p, out
         Parameter row; the first controls (written, V).
+
+    Examples
+    --------
+    >>> out, vt = np.zeros(6), BOLTZMANN * 300.15 / ELEMENTARY_CHARGE
+    >>> initial_controls(parameters({"is": 1e-16}, {}, 27.0, 27.0), out), out[1:].tolist()
+    (True, [0.0, 0.0, 0.0, 0.0, 0.0])
+    >>> math.isclose(out[0], vt * math.log(vt / (math.sqrt(2) * 1e-16)))  # vcrit = vt ln(vt / (sqrt 2 IS))
+    True
     """
     for j in range(6):
         out[j] = 0.0

@@ -213,6 +213,14 @@ def initial_controls(p, out) -> bool:
     ----------
     p, out
         Parameter row; ``out[0] = vcrit`` (written, V).
+
+    Examples
+    --------
+    >>> out, vt = np.zeros(1), BOLTZMANN * 300.15 / ELEMENTARY_CHARGE
+    >>> initial_controls(parameters({"is": 1e-14}, {}, 27.0, 27.0), out)
+    True
+    >>> math.isclose(out[0], vt * math.log(vt / (math.sqrt(2) * 1e-14)))  # vcrit = vt ln(vt / (sqrt 2 IS))
+    True
     """
     out[0] = p[P_VCRIT]
     return True
@@ -225,6 +233,11 @@ def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
     ----------
     p
         Parameter row (:data:`PARAMETER_NAMES`).
+
+    Examples
+    --------
+    >>> series_resistances(parameters({"rs": 10.0}, {}, 27.0, 27.0))
+    (('anode', "anode'", 10.0),)
     """
     return series_resistors(p, _SERIES)
 

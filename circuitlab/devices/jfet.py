@@ -346,6 +346,14 @@ def model_parameters(circuit, name: str, *, element: str | None = None, env=None
     -------
     dict
         Lower-case values (ngspice's aliases resolved) plus ``type`` (+1/-1).
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> circuit = Circuit.from_spice("t\\nJ1 d g 0 jmod\\n.model jmod njf vt0=-1.5 beta=2m\\n")
+    >>> values = model_parameters(circuit, "jmod")
+    >>> values["type"], values["vto"], values["beta"]  # VT0: ngspice's alias of VTO
+    (1.0, -1.5, 0.002)
     """
     return read_model_card(circuit, name, DEFAULTS, _ALIASES, {"njf": 1.0, "pjf": -1.0}, "JFET",
                            element=element, env=env or {}, origin=origin)
@@ -356,10 +364,16 @@ def small_signal(g, cq, p) -> dict:
 
     Parameters
     ----------
-    g, cq
-        ``dc/du`` (S) and ``dq/du`` (F) of :func:`evaluate` at the operating point.
-    p
-        Parameter row.
+    g, cq, p
+        ``dc/du`` (S), ``dq/du`` (F) of :func:`evaluate` at the operating point; parameter row.
+
+    Examples
+    --------
+    >>> row = parameters({"vto": -2.0, "beta": 1e-4}, {}, 27.0, 27.0)
+    >>> c, g, q, cq = np.zeros(3), np.zeros((3, 2)), np.zeros(3), np.zeros((3, 2))
+    >>> evaluate(np.array([0.0, -5.0]), row, c, g, q, cq)  # vgs = 0, vgd = -5 V: saturation
+    >>> round(small_signal(g, cq, row)["G0_1"], 9)  # gm = 2 BETA (vgs - VTO), drain row, gate column
+    0.0004
     """
     import sys
 

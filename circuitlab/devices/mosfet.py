@@ -501,6 +501,14 @@ def model_parameters(circuit, name: str, *, element: str | None = None, env=None
     -------
     dict
         Lower-case values (ngspice's aliases resolved) plus ``type`` (+1/-1).
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> circuit = Circuit.from_spice("t\\nM1 d g 0 0 pmod\\n.model pmod pmos vt0=-0.7 kp=50u\\n")
+    >>> values = model_parameters(circuit, "pmod")
+    >>> values["type"], values["vto"], values["kp"]  # VT0: ngspice's alias of VTO
+    (-1.0, -0.7, 5e-05)
     """
     return read_model_card(circuit, name, DEFAULTS, _ALIASES, {"nmos": 1.0, "pmos": -1.0}, "MOSFET",
                            element=element, env=env or {}, origin=origin)
@@ -511,10 +519,16 @@ def small_signal(g, cq, p) -> dict:
 
     Parameters
     ----------
-    g, cq
-        ``dc/du`` (S) and ``dq/du`` (F) of :func:`evaluate` at the operating point.
-    p
-        Parameter row.
+    g, cq, p
+        ``dc/du`` (S), ``dq/du`` (F) of :func:`evaluate` at the operating point; parameter row.
+
+    Examples
+    --------
+    >>> row = parameters({"vto": 0.0, "kp": 2e-5}, {}, 27.0, 27.0)
+    >>> c, g, q, cq = np.zeros(6), np.zeros((6, 3)), np.zeros(6), np.zeros((6, 3))
+    >>> evaluate(np.array([1.0, 2.0, 0.0]), row, c, g, q, cq)  # vgs = 1 V, vds = 2 V: saturation
+    >>> round(small_signal(g, cq, row)["G0_1"], 12)  # gm = KP W/L (vgs - VTO), drain row, gate column
+    2e-05
     """
     import sys
 

@@ -124,14 +124,18 @@ def evaluate(u, p, c, g, q, cq):
 
 
 def limit(u_new, u_old, p, out):
-    """No limiting: the tanh and the clamp are bounded in slope; False.
+    """No limiting: the tanh and the clamp are bounded in slope; False (device contract: docs/devices.md).
 
     Parameters
     ----------
-    u_new, u_old
-        Proposed and previous controls (V).
-    p, out
-        Parameter row; ``u_new`` copied (written).
+    u_new, u_old, p, out
+        Proposed and previous controls (V), parameter row, ``u_new`` copied (written).
+
+    Examples
+    --------
+    >>> out = np.zeros(2)
+    >>> limit(np.array([1e-3, 12.0]), np.zeros(2), np.zeros(len(PARAMETER_NAMES)), out), out.tolist()
+    (False, [0.001, 12.0])
     """
     out[0] = u_new[0]
     out[1] = u_new[1]
@@ -139,12 +143,17 @@ def limit(u_new, u_old, p, out):
 
 
 def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
-    """None: the op-amp has no internal node.
+    """None: the op-amp has no internal node (device contract: docs/devices.md).
 
     Parameters
     ----------
     p
         Parameter row.
+
+    Examples
+    --------
+    >>> series_resistances(np.zeros(len(PARAMETER_NAMES)))
+    ()
     """
     return ()
 
@@ -225,7 +234,12 @@ def noise(u, p, c, g) -> list:
     Parameters
     ----------
     u, p, c, g
-        Operating point (unused).
+        Operating point (unused; device contract: docs/devices.md).
+
+    Examples
+    --------
+    >>> noise(np.zeros(2), np.zeros(len(PARAMETER_NAMES)), np.zeros(2), np.zeros((2, 2)))
+    []
     """
     return []
 
@@ -239,8 +253,7 @@ def instance(element: Any, values: Mapping[str, float], nodes: tuple[int, ...], 
         The flat element (``element.element.level``, ``element.path``) and its numeric values
         (``a0``, ``gbw``, ``sr``, ``vomax``, ``vomin``, ``ideal``).
     nodes, context
-        Unknown indices of ``inp``, ``inn``, ``out`` (``-1`` ground); the host
-        (:class:`circuitlab.analysis.device_instances.DeviceContext`: ``branches``).
+        Unknown indices of ``inp``, ``inn``, ``out`` (``-1`` ground); the host's ``DeviceContext`` (``branches``).
 
     Returns
     -------

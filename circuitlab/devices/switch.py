@@ -75,14 +75,18 @@ def evaluate(u, p, c, g, q, cq):
 
 
 def limit(u_new, u_old, p, out):
-    """No limiting: ``out`` is ``u_new``; False.
+    """No limiting: ``out`` is ``u_new``; False (device contract: docs/devices.md).
 
     Parameters
     ----------
-    u_new, u_old
-        Controls of the Newton step and of the previous iterate.
-    p, out
-        Parameter row; the controls to use (written).
+    u_new, u_old, p, out
+        Proposed and previous controls, parameter row, the controls to use (written).
+
+    Examples
+    --------
+    >>> out = np.zeros(2)
+    >>> limit(np.array([5.0, 1.5]), np.zeros(2), np.zeros(6), out), out.tolist()
+    (False, [5.0, 1.5])
     """
     out[0] = u_new[0]
     out[1] = u_new[1]
@@ -113,12 +117,17 @@ def accept(u, p):
 
 
 def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
-    """None: a switch has no internal node.
+    """None: a switch has no internal node (device contract: docs/devices.md).
 
     Parameters
     ----------
     p
         Parameter row (:data:`PARAMETER_NAMES`).
+
+    Examples
+    --------
+    >>> series_resistances(np.zeros(6))
+    ()
     """
     return ()
 
@@ -162,10 +171,16 @@ def small_signal(g, cq, p) -> dict[str, float]:
 
     Parameters
     ----------
-    g, cq
-        Jacobian blocks ``dc/du`` and ``dq/du`` (1 x 2) at the operating point.
-    p
-        Parameter row (:data:`PARAMETER_NAMES`).
+    g, cq, p
+        Jacobian blocks ``dc/du``, ``dq/du`` (1 x 2) at the operating point; parameter row.
+
+    Examples
+    --------
+    >>> row = parameters({"ron": 10.0, "roff": 1e6, "threshold": 1.0, "hysteresis": 0.0}, {}, 27.0, 27.0)
+    >>> c, g, q, cq = np.zeros(1), np.zeros((1, 2)), np.zeros(1), np.zeros((1, 2))
+    >>> evaluate(np.array([0.0, 2.0]), row, c, g, q, cq)  # control above VT: on
+    >>> small_signal(g, cq, row)  # 1/RON
+    {'conductance': 0.1}
     """
     return {"conductance": float(g[0, 0])}
 
@@ -177,6 +192,13 @@ def noise(u, p, c, g) -> list:
     ----------
     u, p, c, g
         Controls, parameter row, output current and Jacobian at the operating point.
+
+    Examples
+    --------
+    >>> row = parameters({"ron": 10.0, "roff": 1e6, "threshold": 1.0, "hysteresis": 0.0}, {"on": 1}, 27.0, 27.0)
+    >>> [(where, kind, round(float(psd(1e3)) / (4 * BOLTZMANN * 300.15 / 10.0), 12))  # 4kT/RON
+    ...  for where, kind, psd in noise(None, row, None, np.array([[0.1, 0.0]]))]
+    [(0, 'thermal', 1.0)]
     """
     return [(0, "thermal", lambda f, level=4 * BOLTZMANN * p[5] * float(g[0, 0]): level)]
 

@@ -707,9 +707,8 @@ KNOWN_KEYWORDS = frozenset({".tran", ".ac", ".op", ".dc", ".temp", ".ic", ".node
 def directive_cards(circuit: Any) -> tuple[Directive, ...]:
     """The typed dot-cards of ``circuit`` written back as read (``Circuit.directives``), in netlist order.
 
-    The reader stores them (:attr:`Circuit.cards`); a circuit built or edited
-    with other directive text (``dataclasses.replace(circuit, directives=...)``)
-    has its text read here, with the origins on record.
+    The reader's (:attr:`Circuit.cards`), or, for other directive text (a circuit built or
+    edited with ``dataclasses.replace``), that text read here with the origins on record.
 
     Parameters
     ----------
@@ -720,6 +719,16 @@ def directive_cards(circuit: Any) -> tuple[Directive, ...]:
     -------
     tuple of Directive
         One typed card per non-blank directive.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> circuit = Circuit.from_spice("t\\nR1 a 0 1k\\n.tran 1u 1m\\n.temp 85\\n")
+    >>> [type(card).__name__ for card in directive_cards(circuit)]
+    ['Tran', 'Temp']
+    >>> [card.keyword for card in directive_cards(dataclasses.replace(circuit, directives=(".op",)))]
+    ['.op']
     """
     texts = tuple(getattr(circuit, "directives", ()))
     stored = tuple(card for card in getattr(circuit, "cards", ()) if card.written)

@@ -127,6 +127,14 @@ def read_card(card: Card) -> Element:
     ------
     circuitlab.errors.NetlistError
         For an unknown letter or a card its kind refuses.
+
+    Examples
+    --------
+    >>> import types
+    >>> read_card(types.SimpleNamespace(name="Y1", origin=None, words=["a", "0"]))
+    Traceback (most recent call last):
+    ...
+    circuitlab.errors.NetlistError: Y1: unknown element letter 'Y'
     """
     return kind_for_letter(card.name[:1], card.origin, card.name).read_card(card)
 

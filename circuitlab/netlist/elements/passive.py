@@ -170,6 +170,13 @@ def write_passive_card(element: Any, override: Expression | None) -> str:
     -------
     str
         The card text, which ngspice 39 and :func:`read_passive_card` both read.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> resistor = Circuit.from_spice("t\\nR1 a 0 1k rmod m=2\\n.model rmod r tc1=1e-3\\n").elements[0]
+    >>> write_passive_card(resistor, None), write_passive_card(resistor, resistor.value)
+    ('R1 a 0 1k rmod m=2', 'R1 a 0 1k')
     """
     parts = [element.name, *element.nodes]
     if override is not None:
@@ -188,10 +195,8 @@ def write_passive_card(element: Any, override: Expression | None) -> str:
 def with_plain_value(element: Any, expression: Expression) -> Any:
     """``element`` set to the value ``expression`` in the circuit: without model or parameters.
 
-    ``Circuit.with_values``, a flattening substitution and the value the analyses, Monte Carlo
-    and the symbolic path see are all the effective value; an edit therefore drops ``m``,
-    ``scale``, the temperature coefficients and the model (the value is the one at the
-    netlist's temperature).
+    An edit (``Circuit.with_values``, a flattening substitution) sets the effective value (module
+    docstring), so ``m``, ``scale``, the temperature coefficients and the model go with it.
 
     Parameters
     ----------
@@ -204,6 +209,13 @@ def with_plain_value(element: Any, expression: Expression) -> Any:
     -------
     Element
         A new element; the argument is unchanged.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> resistor = Circuit.from_spice("t\\nR1 a 0 1k rmod m=2\\n.model rmod r tc1=1e-3\\n").elements[0]
+    >>> write_passive_card(with_plain_value(resistor, Expression.parse("500")), None)
+    'R1 a 0 500'
     """
 
     return replace(element, value=expression, model=None, parameters=())
@@ -221,6 +233,13 @@ def passive_expressions(element: Any) -> dict[str, Expression]:
     -------
     dict
         ``value``, ``initial_condition`` (when set) and each instance parameter, as expressions.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> resistor = Circuit.from_spice("t\\nR1 a 0 1k rmod m=2\\n.model rmod r tc1=1e-3\\n").elements[0]
+    >>> {name: expression.text for name, expression in passive_expressions(resistor).items()}
+    {'value': '1k', 'm': '2'}
     """
     values = {}
     for name in element.value_fields:
