@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
-import json
 import math
 
 import matplotlib
@@ -20,20 +19,11 @@ import matplotlib
 matplotlib.use("Agg")
 import numpy as np
 import pytest
-from matplotlib.figure import Figure
 
-from support import DESIGNS
+from support import assert_export_contract, DESIGNS
 from circuitlab.design import load_design
 from circuitlab.design.noise import noise_section
 from circuitlab.design.spec import SpecReport
-from circuitlab.errors import AnalysisError, CircuitlabError
-
-try:
-    import pandas  # noqa: F401
-    HAVE_PANDAS = True
-except ImportError:
-    HAVE_PANDAS = False
-
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
@@ -85,18 +75,4 @@ def test_failed_measurement_is_null_in_json_and_empty_in_csv(results, tmp_path):
 @pytest.mark.parametrize("name", ["report", "target", "failed", "failed_report", "noise"])
 def test_dict_json_dataframe_plot_and_inputs(results, name, tmp_path):
     result = results[name]
-    data = result.to_dict()
-    assert json.loads(json.dumps(data, allow_nan=False)) == data
-    figure = result.plot()
-    assert isinstance(figure, Figure) and figure.axes
-    if HAVE_PANDAS:
-        assert list(result.to_dataframe().columns) == next(csv.reader(io.StringIO(result.to_csv())))
-    else:
-        with pytest.raises(AnalysisError) as error:
-            result.to_dataframe()
-        assert "pandas" in str(error.value) and "\n" not in str(error.value)
-    source = tmp_path / "in.csv"
-    source.write_text("x\n")
-    with pytest.raises(CircuitlabError):
-        result.to_csv(source, inputs=[source])
-    assert source.read_text() == "x\n"
+    assert_export_contract(result, tmp_path)

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 
 import matplotlib
 
 matplotlib.use("Agg")
 import numpy as np
 import pytest
+
+from support import assert_export_contract
 from matplotlib.figure import Figure
 
 from circuitlab.dsp.blocks import slip_stage
@@ -27,7 +28,7 @@ from circuitlab.dsp.envelope import EnvelopeDetector
 from circuitlab.dsp.metrics import evaluate_detection
 from circuitlab.dsp.spectra import spectrogram, suggest_band, welch_psd
 from circuitlab.dsp.trials import generate_trial
-from circuitlab.errors import AnalysisError, CircuitlabError
+from circuitlab.errors import CircuitlabError
 
 try:
     import pandas  # noqa: F401
@@ -185,22 +186,7 @@ def test_spectra_csv_is_the_dict(results, tmp_path):
                                   "band"])
 def test_dict_json_dataframe_plot_and_inputs(results, name, tmp_path):
     result = results[name]
-    data = result.to_dict()
-    assert json.loads(json.dumps(data, allow_nan=False)) == data
-    figure = result.plot()
-    assert isinstance(figure, Figure) and figure.axes
-    if HAVE_PANDAS:
-        frame = result.to_dataframe()
-        assert list(frame.columns) == next(csv.reader(io.StringIO(result.to_csv())))
-    else:
-        with pytest.raises(AnalysisError) as error:
-            result.to_dataframe()
-        assert "pandas" in str(error.value) and "\n" not in str(error.value)
-    source = tmp_path / "in.csv"
-    source.write_text("x\n")
-    with pytest.raises(CircuitlabError):
-        result.to_csv(source, inputs=[source])
-    assert source.read_text() == "x\n"
+    assert_export_contract(result, tmp_path)
 
 
 def test_slip_comparison_plot_kinds(results):

@@ -11,25 +11,18 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 
 import matplotlib
 
 matplotlib.use("Agg")
 import numpy as np
 import pytest
-from matplotlib.figure import Figure
 
-from circuitlab.errors import AnalysisError, CircuitlabError, SpecificationError
+from support import assert_export_contract
+
+from circuitlab.errors import SpecificationError
 from circuitlab.grasp.simulate import simulate_grasp, sweep_delays, wilson_interval
 from circuitlab.grasp.thesis import compare_with_table
-
-try:
-    import pandas  # noqa: F401
-    HAVE_PANDAS = True
-except ImportError:
-    HAVE_PANDAS = False
-
 
 @pytest.fixture(scope="module")
 def results():
@@ -85,21 +78,7 @@ def test_sweep_csv_is_the_dict(results, tmp_path):
 @pytest.mark.parametrize("name", ["run", "cell", "sweep"])
 def test_dict_json_dataframe_plot_and_inputs(results, name, tmp_path):
     result = results[name]
-    data = result.to_dict()
-    assert json.loads(json.dumps(data, allow_nan=False)) == data
-    figure = result.plot()
-    assert isinstance(figure, Figure) and figure.axes
-    if HAVE_PANDAS:
-        assert list(result.to_dataframe().columns) == next(csv.reader(io.StringIO(result.to_csv())))
-    else:
-        with pytest.raises(AnalysisError) as error:
-            result.to_dataframe()
-        assert "pandas" in str(error.value) and "\n" not in str(error.value)
-    source = tmp_path / "in.csv"
-    source.write_text("x\n")
-    with pytest.raises(CircuitlabError):
-        result.to_csv(source, inputs=[source])
-    assert source.read_text() == "x\n"
+    assert_export_contract(result, tmp_path)
 
 
 def test_plot_without_trace_is_a_one_line_error():

@@ -12,16 +12,16 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 
 import matplotlib
 
 matplotlib.use("Agg")
 import numpy as np
 import pytest
-from matplotlib.figure import Figure
 
-from circuitlab.errors import AnalysisError, CircuitlabError
+from support import assert_export_contract
+
+from circuitlab.errors import CircuitlabError
 from circuitlab.sensors import accelerometer, fsr
 from circuitlab.sensors.fsr.hysteresis import hysteresis
 
@@ -80,22 +80,7 @@ def test_fit_and_calibration_csv_are_the_dict(tmp_path):
 def test_dict_json_dataframe_plot_and_inputs(tmp_path, name):
     result = {"hysteresis": lambda: hysteresis(FORCE, LOAD, FORCE, UNLOAD), "fit": fsr_fit,
               "calibration": calibration}[name]()
-    data = result.to_dict()
-    assert json.loads(json.dumps(data, allow_nan=False)) == data
-    if name != "calibration":
-        figure = result.plot()
-        assert isinstance(figure, Figure) and figure.axes
-    if HAVE_PANDAS:
-        assert list(result.to_dataframe().columns) == next(csv.reader(io.StringIO(result.to_csv())))
-    else:
-        with pytest.raises(AnalysisError) as error:
-            result.to_dataframe()
-        assert "pandas" in str(error.value) and "\n" not in str(error.value)
-    source = tmp_path / "in.csv"
-    source.write_text("x\n")
-    with pytest.raises(CircuitlabError):
-        result.to_csv(source, inputs=[source])
-    assert source.read_text() == "x\n"
+    assert_export_contract(result, tmp_path, plot=name != "calibration")
 
 
 def test_pitch_csv_text_is_written_atomically_and_never_onto_an_input(tmp_path):
