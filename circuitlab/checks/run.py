@@ -27,6 +27,7 @@ CHECKS: dict[str, str] = {
     "fsr-current": "fsr_current",
     "power": "power",
     "adc-noise": "adc_noise",
+    "stability": "stability",
 }
 assert tuple(CHECKS) == CHECK_IDS
 

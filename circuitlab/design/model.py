@@ -69,6 +69,7 @@ CHECK_OPTIONS: dict[str, dict[str, float]] = {
     "fsr-current": {"limit_ma_per_cm2": 1.0},
     "power": {"derating": 0.5},
     "adc-noise": {"max_lsb": 0.5},
+    "stability": {"min_damping_ratio": 0.05},
 }
 CHECK_IDS: tuple[str, ...] = tuple(CHECK_OPTIONS)
 

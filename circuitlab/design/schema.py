@@ -973,6 +973,7 @@ CHECK_OPTION_RANGES: dict[str, dict[str, tuple[float | None, bool, float | None,
     "fsr-current": {"limit_ma_per_cm2": (0.0, False, None, False)},
     "power": {"derating": (0.0, False, 1.0, True)},
     "adc-noise": {"max_lsb": (0.0, False, None, False)},
+    "stability": {"min_damping_ratio": (0.0, True, 1.0, True)},
 }
 
 

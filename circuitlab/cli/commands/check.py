@@ -10,7 +10,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the findings as JSON")
     parser.add_argument("--only", action="append", metavar="ID",
                         help="run only this check (repeatable): gbw, slew, output-swing, common-mode, "
-                             "diode-drop, anti-alias, nyquist, e-series, fsr-current, power, adc-noise, spec")
+                             "diode-drop, anti-alias, nyquist, e-series, fsr-current, power, adc-noise, stability, spec")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="check with an element or .param value replaced (repeatable), e.g. R4=1.2k")
     parser.add_argument("--spec", action="store_true", help="also print the specification targets")
