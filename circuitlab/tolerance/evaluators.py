@@ -43,7 +43,8 @@ sources at shared or per-sample frequencies, the poles, and DC outputs.
 ``AutoBiasEvaluator`` (``bias="auto"``, the default, nonlinear circuits)
     The nominal path (rational or MNA, one linearization) for the samples a
     cheap batched check proves keep the nominal small-signal values
-    (:func:`~circuitlab.tolerance.batched_bias.nominal_is_exact`), the
+    (:func:`~circuitlab.tolerance.batched_bias.nominal_is_exact`: an a-priori
+    bound without a solve, two Newton steps where it cannot decide), the
     per-sample path for the others: every sample exact, at the nominal path's
     speed where the bias does not move.
 
@@ -1180,8 +1181,10 @@ class AutoBiasEvaluator:
     """``bias="auto"``: the nominal path for the samples proved to keep it, the per-sample path for the rest.
 
     A batch is checked at once (:func:`~circuitlab.tolerance.batched_bias.nominal_is_exact`:
-    two batched Newton steps from the nominal operating point, whose small-signal values of
-    every device the output depends on must equal ``values``, the nominal path's, to
+    an a-priori bound on each sample's operating point from the residual of the affine DC model
+    at the nominal one, no solve; two batched Newton steps from the nominal operating point for
+    the samples it cannot decide; the small-signal values of every device the output depends on
+    must equal ``values``, the nominal path's, to
     :data:`~circuitlab.tolerance.batched_bias.EXACT_RTOL`).  Those samples are evaluated by
     ``nominal`` (the rational model or MNA with the nominal linearization); the others by the
     ``bias="per_sample"`` evaluator, built on first need.  :meth:`bias_paths` counts them.
@@ -1211,24 +1214,22 @@ class AutoBiasEvaluator:
         return getattr(self.nominal_evaluator, "terms", 0)
 
     def exact_rows(self, factors: np.ndarray) -> np.ndarray:
-        """Which samples keep the nominal linearization exactly, ``(n,)`` (the last batch is remembered)."""
+        """Which samples keep the nominal linearization exactly, ``(n,)`` (the last batches are remembered)."""
         from circuitlab.tolerance.batched_bias import nominal_is_exact
 
-        factors = np.ascontiguousarray(factors, dtype=float)
-        key = (factors.shape, factors.tobytes())
-        remembered = self._cache.setdefault("rows", {})  # a metric binds a block and parts of it
-        if key not in remembered:
-            if len(remembered) >= 4:
-                remembered.pop(next(iter(remembered)))
-            # the check holds a dense (m, n, n) Jacobian stack: blocks of at most ~32 MiB of it,
-            # so a chunk of a 1e7-sample run sized for the cheap nominal path stays in memory
-            size = self.model.system.size
-            block = max(1, (1 << 22) // max(1, size * size))
-            remembered[key] = np.concatenate([
-                nominal_is_exact(self.model, factors[start:start + block], self.values)
-                for start in range(0, factors.shape[0], block)]) if factors.shape[0] else \
-                np.zeros(0, dtype=bool)
-        return remembered[key]
+        factors = np.asarray(factors, dtype=float)
+        # a metric binds a block and parts of it, and the run then counts the block's split: the
+        # last few batches, found by value (a comparison, cheaper than hashing the bytes)
+        remembered = self._cache.setdefault("rows", [])
+        for seen, rows in remembered:
+            if seen.shape == factors.shape and np.array_equal(seen, factors):
+                return rows
+        rows = nominal_is_exact(self.model, factors, self.values) if factors.shape[0] else \
+            np.zeros(0, dtype=bool)
+        remembered.append((np.array(factors), rows))
+        if len(remembered) > 4:
+            remembered.pop(0)
+        return rows
 
     def bias_paths(self, factors: np.ndarray) -> tuple[int, int]:
         """``(samples on the nominal path, samples at their own operating point)`` of a batch."""

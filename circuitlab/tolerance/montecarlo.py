@@ -168,8 +168,10 @@ def _evaluate_chunk(evaluator: Any, resolved: ResolvedTolerances, metric: Metric
     start, stop = bounds
     factors, redrawn = resolved.sample(seed, start, stop)
     block = resolved.block_size
+    paths = getattr(evaluator, "bias_paths", None)  # bias="auto": which path each sample took
     parts = []
     sums = []
+    split = []
     for offset in range(0, stop - start, block):
         part = factors[offset:offset + block]
         try:
@@ -177,14 +179,12 @@ def _evaluate_chunk(evaluator: Any, resolved: ResolvedTolerances, metric: Metric
         except AnalysisError as error:
             raise _numbered_globally(error, start + offset) from None
         parts.append(values)
+        if paths is not None:  # right after the block: the evaluator still remembers its split
+            split.append(paths(part))
         if values.ndim == 1:
             sums.append(_block_sums(part, values, limits, shift))
     values = parts[0] if len(parts) == 1 else np.concatenate(parts)
-    paths = getattr(evaluator, "bias_paths", None)  # bias="auto": which path each sample took
-    counts = None
-    if paths is not None:
-        counts = tuple(int(sum(c)) for c in zip(*(paths(factors[offset:offset + block])
-                                                   for offset in range(0, stop - start, block))))
+    counts = None if paths is None else tuple(int(sum(c)) for c in zip(*split))
     return _ChunkOutput(start, values, np.array(factors, dtype=float) if keep else None, tuple(sums), redrawn,
                         counts)
 
