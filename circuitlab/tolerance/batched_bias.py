@@ -544,18 +544,16 @@ class ExactnessBound:
 
 
 def _perron(matrix: np.ndarray) -> np.ndarray:
-    """A positive Perron vector (largest entry 1) of a nonnegative matrix, lifted to be irreducible."""
+    """The Perron vector (positive, largest entry 1) of a nonnegative matrix, lifted to be irreducible."""
     n = matrix.shape[0]
     scale = float(np.max(matrix)) if matrix.size and np.max(matrix) > 0 else 1.0
-    lifted = matrix + 1e-9 * scale / n
-    w = np.ones(n)
-    for _ in range(500):
-        new = lifted @ w
-        new /= np.max(new)
-        if np.allclose(new, w, rtol=1e-6, atol=0):
-            return new
-        w = new
-    return w
+    lifted = matrix / scale + 1e-9 / n
+    values, vectors = np.linalg.eig(lifted)
+    w = np.abs(vectors[:, np.argmax(values.real)].real)
+    if not (np.all(np.isfinite(w)) and np.max(w) > 0):
+        return np.ones(n)
+    w = w / np.max(w)
+    return np.where(w > 0, w, np.finfo(float).tiny ** 0.5)
 
 
 def _device_margin(model: BiasModel, u0: np.ndarray, g0: np.ndarray, half: np.ndarray,
@@ -704,7 +702,7 @@ def exactness_bound(model: BiasModel, nominal_values: Mapping[str, Mapping[str, 
     if below == -1075:
         return none
     low, high = 2.0 ** below, 2.0 ** above
-    for _ in range(20):
+    for _ in range(8):
         middle = 0.5 * (low + high)
         if middle in (low, high):
             break
