@@ -496,6 +496,9 @@ class ExactnessBound:
     coarse
         ``(η0, η1, κ0, κ1)``: ``η <= η0 + η1 d`` and ``κ <= κ0 + κ1 d`` with ``d`` a sample's
         largest ``|δ_j|`` over ``columns``, the first test (most samples need no more).
+    reach
+        Per variable of ``columns``, its largest part of ``κ`` per unit ``|δ_j|`` over the
+        unknowns: ``κ >= |δ_j| reach_j`` rules a sample out without the full test.
     """
 
     active: bool
@@ -506,6 +509,7 @@ class ExactnessBound:
     matrix: np.ndarray
     columns: np.ndarray
     coarse: tuple[float, float, float, float]
+    reach: np.ndarray
 
     def proves(self, model: BiasModel, factors: np.ndarray) -> np.ndarray:
         """Which samples the bound proves keep the nominal linearization, ``(m,)`` of bool.
@@ -530,7 +534,10 @@ class ExactnessBound:
             largest = np.max(size, axis=0, initial=0.0)
             kappa = kappa0 + kappa1 * largest
             proved = (kappa <= CONTRACTION) & (eta0 + eta1 * largest <= 0.5 * (1.0 - kappa))
-            rest = np.flatnonzero(~proved)
+            # κ is at least every single term |δ_j| spread_ji: a sample over the limit by one of them
+            # alone (an E-series candidate far from nominal) cannot pass the full test either
+            hopeless = np.max(size * self.reach[:, None], axis=0, initial=0.0) > CONTRACTION
+            rest = np.flatnonzero(~proved & ~hopeless)
             if rest.size == 0:
                 return proved
             k = self.matrix.shape[0] // 2
@@ -640,7 +647,7 @@ def exactness_bound(model: BiasModel, nominal_values: Mapping[str, Mapping[str, 
         c0[o_0:o_1], g0[o_0:o_1, c_0:c_1] = own_c[0], own_g[0]
     A = model.G0 - N @ g0 @ K
     none = ExactnessBound(False, np.ones(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((2 * k, 3 * n)),
-                          np.arange(k), (np.inf, np.inf, np.inf, np.inf))
+                          np.arange(k), (np.inf, np.inf, np.inf, np.inf), np.zeros(k))
     try:
         X = np.linalg.inv(A)
     except np.linalg.LinAlgError:
@@ -734,7 +741,8 @@ def exactness_bound(model: BiasModel, nominal_values: Mapping[str, Mapping[str, 
     coarse = (float(np.max(np.abs(offset) + floor)),
               float(np.max(np.abs(matrix[:k, :n]).sum(axis=0) + matrix[k:, n:2 * n].sum(axis=0))),
               float(np.max(fixed)), float(np.max(matrix[k:, 2 * n:].sum(axis=0))))
-    return ExactnessBound(True, w, offset, floor, fixed, matrix, columns, coarse)
+    reach = np.max(matrix[k + columns, 2 * n:], axis=1, initial=0.0)
+    return ExactnessBound(True, w, offset, floor, fixed, matrix, columns, coarse, reach)
 
 
 def _cached_bound(model: BiasModel, nominal_values: Mapping[str, Mapping[str, float]]) -> ExactnessBound:
