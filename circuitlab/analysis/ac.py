@@ -106,13 +106,21 @@ def ac_analysis(
         if names:
             notes.append(f"nonlinear element(s) {names} linearized at the DC operating point"
                          + (" of each sample" if batch_shape(flat) else ""))
-    system = assemble(flat, linearization, sparse=None)
+    split = _may_split(flat)  # dense first, to solve only the components that reach the output
+    system = assemble(flat, linearization, sparse=False if split else None)
     b = system.pad(unit_excitation(flat, source)) if source is not None else system.b_ac
     if not np.any(b):
         raise AnalysisError("no AC excitation: give a source an 'ac 1' value or name one with source=",
                             source=flat.circuit.source)
     c = system.pad(output_vector(flat, node, reference))  # zero at devices' internal nodes
     omega = 2 * np.pi * frequency
+    if split and not system.batch_shape:
+        part = _output_part(system, b, c, frequency)
+        if part is None:  # one large component, or another one singular: the whole sparse system
+            system = assemble(flat, linearization, sparse=None)
+        else:
+            system, b, c = part
+    names = getattr(system, "names", None)  # the unknowns of a part of the circuit
     batch = system.batch_shape
     sparse = is_sparse(system.G)
     # sparse: one factorization at a time, the solutions (n per frequency) and their right-hand sides
@@ -134,7 +142,7 @@ def ac_analysis(
                                flat=flat, frequency=at)
         stack = G + 2j * np.pi * at.reshape(s_shape) * C
         return solve_stacked(stack, np.broadcast_to(rhs, stack.shape[:-1]), what="AC", flat=flat,
-                             frequency=at)
+                             frequency=at, names=names)
 
     def solve(rhs: np.ndarray) -> np.ndarray:
         return solve_at(frequency, rhs)
@@ -151,7 +159,7 @@ def ac_analysis(
     kept = solution if solution.nbytes <= KEEP_SOLUTION_BYTES else None
     solver = StackedAcSolver(flat=flat, G=system.G, C=system.C, b=b, c=c, frequency=frequency,
                              node=node, reference=reference, source=source,
-                             linearization=linearization, solution=kept, pencil=pencil)
+                             linearization=linearization, solution=kept, pencil=pencil, names=names)
     metadata: dict[str, Any] = {"engine": "builtin", "notes": tuple(notes)}
     if linearization is not None:
         metadata["linearization"] = linearization
@@ -180,6 +188,9 @@ class StackedAcSolver:
     pencil
         The sparse pencil ``G + sC`` of a large circuit (its column ordering reused), or
         ``None`` for dense (and batched) matrices.
+    names
+        Labels of the unknowns of ``G`` when they are a part of the circuit's (the components
+        that reach the output), else ``None``.
     """
 
     flat: FlatCircuit
@@ -194,6 +205,7 @@ class StackedAcSolver:
     linearization: Mapping[str, Any] | None = None
     solution: np.ndarray | None = None
     pencil: Any = None
+    names: tuple[str, ...] | None = None
 
     def _solve(self, frequency: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         if self.pencil is not None:  # one sparse LU per frequency, the column ordering computed once
@@ -203,7 +215,7 @@ class StackedAcSolver:
         s_shape = (1,) * len(batch) + (-1, 1, 1)
         stack = self.G[..., None, :, :] + 1j * (2 * np.pi * frequency).reshape(s_shape) * self.C[..., None, :, :]
         return solve_stacked(stack, np.broadcast_to(rhs, stack.shape[:-1]), what="AC", flat=self.flat,
-                             frequency=frequency)
+                             frequency=frequency, names=self.names)
 
     def evaluate(self, frequencies: np.ndarray) -> np.ndarray:
         """The exact response at any frequencies (0 included): the -3 dB root finding refines on it."""
@@ -227,6 +239,78 @@ class StackedAcSolver:
             raise AnalysisError("zpk() of a batch: analyse one sample at a time (values without arrays)")
         return transfer_function_zpk(self.flat, self.node, reference=self.reference, source=self.source,
                                      values=self.linearization)
+
+
+#: circuits of this many unknowns at most are assembled dense first, to look for the independent
+#: components that do not reach the output (a board's other channels)
+SPLIT_UP_TO = 1024
+
+
+def _may_split(flat: FlatCircuit) -> bool:
+    """Whether the AC system of ``flat`` is assembled dense and split (:func:`_output_part`): one
+    that would take the sparse path (:data:`circuitlab.analysis.sparse.SPARSE_FROM` unknowns or
+    more) and is small enough for dense matrices."""
+    from circuitlab.analysis.sparse import use_sparse
+
+    return use_sparse(flat.size) and flat.size <= SPLIT_UP_TO
+
+
+@dataclass(frozen=True)
+class _Part:
+    """The AC matrices of the components that reach the output (what :func:`ac_analysis` reads)."""
+
+    G: np.ndarray
+    C: np.ndarray
+    names: tuple[str, ...]
+    batch_shape: tuple[int, ...] = ()
+
+    @property
+    def size(self) -> int:
+        return self.G.shape[-1]
+
+
+def _output_part(system: Any, b: np.ndarray, c: np.ndarray,
+                 frequency: np.ndarray) -> tuple[_Part, np.ndarray, np.ndarray] | None:
+    """``(G + sC) x = b`` and ``c x`` on the independent components that hold the output.
+
+    ``G + sC`` is block diagonal over the components of the graph of its entries; the response
+    ``c x`` reads only the components where ``c`` is nonzero, so the other ones (a board's
+    other channels) need not be solved.  They are solved once, at the first frequency, so
+    that a singular or overflowing one is still reported as for the whole system.  None when
+    the output's components are :data:`~circuitlab.analysis.sparse.SPARSE_FROM` unknowns or
+    more (the sparse path is then faster) or another component does not solve.
+    """
+    from circuitlab.analysis.components import Blocks, component_labels
+    from circuitlab.analysis.sparse import SPARSE_FROM
+
+    G, C = system.G, system.C
+    pattern = G != 0
+    pattern |= C != 0
+    rows, columns = np.nonzero(pattern)
+    labels = component_labels(system.size, rows, columns)
+    reached = np.zeros(system.size + 1, dtype=bool)
+    reached[labels[np.flatnonzero(c)]] = True
+    reached = reached[labels]
+    keep = np.flatnonzero(reached)
+    if keep.size >= SPARSE_FROM:
+        return None
+    others = np.flatnonzero(~reached)
+    if others.size:
+        rest = Blocks.from_labels(labels, others)
+        s = 2j * np.pi * frequency[0]
+        matrices = [g + s * q for g, q in zip(rest.gather(G), rest.gather(C))]
+        try:
+            with np.errstate(all="ignore"):
+                x = rest.solve(matrices, b)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(x[others])):
+            return None
+    unknowns = list(system.flat.unknown_names) + [""] * len(system.internal_nodes)
+    for name, index in system.internal_nodes.items():
+        unknowns[index] = f"v({name})"
+    block = np.ix_(keep, keep)
+    return _Part(G=G[block], C=C[block], names=tuple(unknowns[k] for k in keep)), b[keep], c[keep]
 
 
 def _check_finite(response: np.ndarray, frequency: np.ndarray, flat: FlatCircuit) -> None:

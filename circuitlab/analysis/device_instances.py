@@ -52,6 +52,9 @@ class DeviceContext:
     nominal: float
     env: Mapping[str, Any] = field(default_factory=dict)
     branches: tuple[int, ...] = ()
+    #: parameter rows already computed, by (kind, model name, instance values): the devices of
+    #: a board's channels share a few models
+    rows: dict[tuple, np.ndarray] = field(default_factory=dict)
 
     def internal_node(self, label: str) -> int:
         """A new unknown ``v(label)``; returns its index."""
@@ -142,14 +145,19 @@ def _generic_instance(kind: str, module: Any, element: FlatElement, values: dict
                       nodes: tuple[int, ...], context: DeviceContext) -> DeviceInstance:
     path = element.path
     name = getattr(element.element, "model", None)
-    lookup = getattr(module, "model_parameters", None)
-    if lookup is not None:
-        model = lookup(context.flat.circuit, name, element=path, env=context.env, origin=element.origin)
-    else:
-        model = model_parameters(context.flat.circuit, name, module.DEFAULTS, element=path,
-                                 env=context.env, origin=element.origin)
-    row = np.asarray(module.parameters(model, {**values, "gmin": context.gmin}, context.temperature,
-                                       context.nominal), dtype=float)
+    key = (kind, name, tuple(sorted(values.items())))
+    row = context.rows.get(key)
+    if row is None:
+        lookup = getattr(module, "model_parameters", None)
+        if lookup is not None:
+            model = lookup(context.flat.circuit, name, element=path, env=context.env, origin=element.origin)
+        else:
+            model = model_parameters(context.flat.circuit, name, module.DEFAULTS, element=path,
+                                     env=context.env, origin=element.origin)
+        row = np.asarray(module.parameters(model, {**values, "gmin": context.gmin}, context.temperature,
+                                           context.nominal), dtype=float)
+        context.rows[key] = row
+    row = row.copy()
     where: dict[str, int] = {"0": -1}
     for index, terminal in enumerate(module.TERMINALS):
         where[terminal] = nodes[index] if index < len(nodes) else -1

@@ -104,7 +104,8 @@ def output_vector(flat: FlatCircuit, node: str, reference: str | None = None) ->
 
 
 def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str,
-                  flat: FlatCircuit | None = None, frequency: np.ndarray | None = None) -> np.ndarray:
+                  flat: FlatCircuit | None = None, frequency: np.ndarray | None = None,
+                  names: tuple[str, ...] | None = None) -> np.ndarray:
     """Solve a stack of small systems at once; singular or ill-conditioned ones are reported.
 
     Parameters
@@ -117,6 +118,8 @@ def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str,
     flat, frequency
         The circuit, if known (a singular matrix is then reported at its element, file and line,
         with the node or source loop it leaves undetermined); Hz of the last stack axis, if any.
+    names
+        Labels of the unknowns when they are not ``flat.unknown_names`` (a part of the circuit).
 
     Returns
     -------
@@ -145,12 +148,12 @@ def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str,
         with np.errstate(all="ignore"):
             solution = _solve(matrices, rhs)
     except np.linalg.LinAlgError:
-        raise singular_matrix_error(matrices, what, flat, frequency=frequency) from None
+        raise singular_matrix_error(matrices, what, flat, frequency=frequency, names=names) from None
     if not np.isfinite(solution).all():
         # a pivot that is tiny but not zero gives inf / nan instead of LinAlgError
         if _worst_condition(matrices) > 1 / np.finfo(float).eps:
-            raise singular_matrix_error(matrices, what, flat, frequency=frequency)
-        raise _overflow_error(solution, what, flat)
+            raise singular_matrix_error(matrices, what, flat, frequency=frequency, names=names)
+        raise _overflow_error(solution, what, flat, names)
     if matrices.shape[-1] <= 200:
         worst = _worst_condition(matrices)
         if not np.isfinite(worst) or worst > CONDITION_LIMIT:
@@ -182,12 +185,16 @@ def _solve(matrices: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return solution.reshape(shape + (n,))
 
 
-def _overflow_error(solution: np.ndarray, what: str, flat: FlatCircuit | None) -> NotFiniteResult:
+def _overflow_error(solution: np.ndarray, what: str, flat: FlatCircuit | None,
+                    names: tuple[str, ...] | None = None) -> NotFiniteResult:
     """One line naming the unknowns of a solution that are not finite (values overflow)."""
     n = solution.shape[-1]
     bad = np.flatnonzero(~np.isfinite(solution.reshape(-1, n)).all(axis=0))
-    names = (list(flat.unknown_names) if flat is not None and len(flat.unknown_names) == n
-             else [f"unknown {k}" for k in range(n)])
+    if names is not None:
+        names = list(names)
+    else:
+        names = (list(flat.unknown_names) if flat is not None and len(flat.unknown_names) == n
+                 else [f"unknown {k}" for k in range(n)])
     shown = ", ".join(names[k] for k in bad[:6]) + (f" and {bad.size - 6} more" if bad.size > 6 else "")
     location = {}
     if flat is not None:

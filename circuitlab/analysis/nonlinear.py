@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.components import Blocks, CooMatrix, component_labels
 from circuitlab.analysis.dense import DenseStamper
 from circuitlab.analysis.device_instances import DeviceContext, device_instance
 from circuitlab.analysis.lu import SPARSE_FROM, solve_dense_or_sparse  # noqa: F401 (SPARSE_FROM re-exported)
@@ -318,8 +319,99 @@ def _origin(element: FlatElement) -> dict[str, Any]:
     return {"source": origin.source, "line": origin.line} if origin is not None else {}
 
 
+class _TripletStamper:
+    """The stamps of one circuit as COO triplets, made dense or sparse once the layout is chosen.
+
+    The same ``add`` as :class:`~circuitlab.analysis.dense.DenseStamper` and
+    :class:`~circuitlab.analysis.sparse.SparseStamper`; :meth:`dense` sums the entries in the
+    order they came, as the dense stamper does, :meth:`sparse` gives the sparse stamper's matrix.
+    """
+
+    def __init__(self, size: int, *, not_finite: Any) -> None:
+        self.size = size
+        self.not_finite = not_finite
+        self.current: Any = None
+        self.entries: dict[str, tuple[list[int], list[int], list[float]]] = {
+            "G": ([], [], []), "C": ([], [], [])}
+
+    def add(self, matrix: str, row: int, column: int, value: Any) -> None:
+        if row >= 0 and column >= 0:
+            if type(value) is float:  # the common case, without a numpy call
+                number = value
+            else:
+                array = np.asarray(value, dtype=float)
+                if array.ndim:
+                    raise AnalysisError("element values are a batch (Monte Carlo axis): nonlinear and "
+                                        "transient analyses take one circuit at a time")
+                number = float(array)
+            if not math.isfinite(number):
+                raise self.not_finite(self.current)
+            rows, columns, values = self.entries[matrix]
+            rows.append(row)
+            columns.append(column)
+            values.append(number)
+
+    def add_source(self, row: int, *, dc: Any = 0, ac: Any = 0, name: str = "") -> None:
+        """Sources are collected by :func:`build_system`."""
+
+    def pattern(self, matrix: str) -> tuple[np.ndarray, np.ndarray]:
+        rows, columns, values = (np.array(part) for part in self.entries[matrix])
+        nonzero = values != 0
+        return rows[nonzero].astype(np.int64), columns[nonzero].astype(np.int64)
+
+    def triplets(self, matrix: str) -> CooMatrix:
+        rows, columns, values = self.entries[matrix]
+        return CooMatrix(self.size, np.array(rows, dtype=np.int64), np.array(columns, dtype=np.int64),
+                         np.array(values, dtype=float))
+
+    def sparse(self, matrix: str) -> Any:
+        from circuitlab.analysis.sparse import coo_to_csc
+
+        rows, columns, values = self.entries[matrix]
+        return coo_to_csc(np.array(rows, dtype=np.int64), np.array(columns, dtype=np.int64),
+                          np.array(values, dtype=float), self.size)
+
+
+def _dc_labels(size: int, rows: np.ndarray, columns: np.ndarray, plus: np.ndarray, minus: np.ndarray,
+               control_offsets: np.ndarray, injection: np.ndarray, output_offsets: np.ndarray) -> np.ndarray:
+    """Component labels of the DC equations: unknowns ``0..n-1``, then one vertex per device.
+
+    ``G``'s entries join their row and column; device ``d`` (vertex ``n + d``) joins its
+    controls' unknowns and the rows its outputs enter, so a device and everything its
+    Jacobian block couples lie in one component.
+    """
+    devices = len(control_offsets) - 1
+    of_control = size + np.repeat(np.arange(devices, dtype=np.int64), np.diff(control_offsets))
+    injected_rows, injected_outputs = np.nonzero(injection)
+    of_output = size + np.repeat(np.arange(devices, dtype=np.int64), np.diff(output_offsets))
+    edge_rows = np.concatenate([rows, of_control, of_control, of_output[injected_outputs]])
+    edge_columns = np.concatenate([columns, plus, minus, injected_rows])
+    return component_labels(size + devices, edge_rows, edge_columns)
+
+
+def _system_labels(system: NonlinearSystem) -> np.ndarray:
+    """:func:`_dc_labels` of ``system`` (kept in ``system.extra``)."""
+    labels = system.extra.get("dc_labels")
+    if labels is None:
+        from circuitlab.analysis.sparse import is_sparse
+
+        if isinstance(system.G, CooMatrix):
+            nonzero = system.G.values != 0
+            rows, columns = system.G.rows[nonzero], system.G.columns[nonzero]
+        elif is_sparse(system.G):
+            entries = system.G.tocoo()
+            nonzero = entries.data != 0
+            rows, columns = entries.row[nonzero], entries.col[nonzero]
+        else:
+            rows, columns = np.nonzero(system.G)
+        labels = _dc_labels(system.size, rows, columns, system.plus, system.minus,
+                            system.control_offsets, system.injection, system.output_offsets)
+        system.extra["dc_labels"] = labels
+    return labels
+
+
 def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
-                 sparse: bool | None = False) -> NonlinearSystem:
+                 sparse: bool | None = False, split: bool = False) -> NonlinearSystem:
     """Split ``flat`` into linear MNA matrices and nonlinear devices.
 
     Every element whose class names a ``device_kind`` is placed by
@@ -340,6 +432,11 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
         the default, which the transient kernel needs) or sparse from
         :data:`circuitlab.analysis.sparse.SPARSE_FROM` unknowns (``None``).  Dense
         matrices are checked against the memory budget (``n^2`` each).
+    split
+        With ``sparse=None``: dense matrices also from ``SPARSE_FROM`` unknowns when the circuit
+        falls apart into independent components (channels sharing only ground) of fewer than
+        ``SPARSE_FROM`` unknowns each, which the DC solver factors block by block
+        (docs/analysis.md, "Independent components").
     """
     if flat.domain != "numeric":
         raise AnalysisError("nonlinear analyses need a numeric circuit")
@@ -360,10 +457,12 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
         if instance is not None:
             placed[element.path.lower()] = instance
     size = len(names)
-    from circuitlab.analysis.sparse import SparseStamper, use_sparse
+    from circuitlab.analysis.sparse import SPARSE_FROM as ASSEMBLY_SPARSE_FROM, SparseStamper, use_sparse
 
-    if use_sparse(size) if sparse is None else sparse:
-        stamper: Any = SparseStamper(size, not_finite=_not_finite_stamp)
+    if split and sparse is None and use_sparse(size):
+        stamper: Any = _TripletStamper(size, not_finite=_not_finite_stamp)
+    elif use_sparse(size) if sparse is None else sparse:
+        stamper = SparseStamper(size, not_finite=_not_finite_stamp)
     else:
         from circuitlab.budgets import require_memory
 
@@ -375,17 +474,27 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
     dc_values: list[float] = []
     has_dc: list[bool] = []
     devices: list[DeviceInstance] = []
+    index_of: dict[str, int] = {}  # node name as written -> unknown index, looked up once
+    branch_index = flat.branch_index
+
+    def node(name: str) -> int:
+        index = index_of.get(name)
+        if index is None:
+            index = index_of[name] = flat.node(name)
+        return index
+
     for element in flat.elements:
         stamper.current = element
-        nodes = tuple(flat.node(n) for n in element.nodes)
-        branches = flat.branch_index[element.path.lower()]
-        device = element.element
-        instance = placed.get(element.path.lower())
+        path = element.path.lower()
+        instance = placed.get(path)
         if instance is not None:
             for matrix, row, column, value in instance.stamps:
                 stamper.add(matrix, row, column, value)
             devices.append(instance)
             continue
+        nodes = tuple(node(n) for n in element.nodes)
+        branches = branch_index[path]
+        device = element.element
         device.stamp(stamper, nodes, branches, element.values, flat.branch_resolver(element.path))
         if registry.is_source(device):
             index = len(sources)
@@ -424,18 +533,34 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
     for index, d in enumerate(devices):
         parameters[index, :len(d.parameters)] = d.parameters
     is_node = np.array([name.startswith("v(") for name in names], dtype=bool)
+    plus_array = np.array(plus, dtype=np.int64)
+    minus_array = np.array(minus, dtype=np.int64)
+    extra: dict[str, Any] = {}
+    if isinstance(stamper, _TripletStamper):
+        rows, columns = stamper.pattern("G")
+        labels = _dc_labels(size, rows, columns, plus_array, minus_array, control_offsets, injection,
+                            output_offsets)
+        blocks = Blocks.from_labels(labels[:size])
+        if blocks.largest < ASSEMBLY_SPARSE_FROM:  # kept as triplets, factored block by block
+            G, C = stamper.triplets("G"), stamper.triplets("C")
+            extra = {"dc_labels": labels, "dc_blocks": blocks}
+        else:
+            G, C = stamper.sparse("G"), stamper.sparse("C")
+            extra = {"dc_labels": labels}
+    else:
+        G, C = stamper.G, stamper.C
     return NonlinearSystem(
         flat=flat,
         names=tuple(names),
-        G=stamper.G,
-        C=stamper.C,
+        G=G,
+        C=C,
         sources=tuple(sources),
         source_rows=tuple(source_rows),
         dc_values=np.array(dc_values, dtype=float),
         has_dc=np.array(has_dc, dtype=bool),
         injection=injection,
-        plus=np.array(plus, dtype=np.int64),
-        minus=np.array(minus, dtype=np.int64),
+        plus=plus_array,
+        minus=minus_array,
         devices=tuple(devices),
         kinds=np.array([kind_index(d.kind) for d in devices], dtype=np.int64),
         parameters=parameters,
@@ -444,6 +569,7 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
         ports=tuple(ports),
         is_node=is_node,
         gmin=gmin,
+        extra=extra,
     )
 
 
@@ -495,14 +621,25 @@ def _newton(
     N = system.injection
     K = system.incidence()
     jacobian = None
-    if is_sparse(system.G) or use_sparse(system.size):
+    blocks = None if is_sparse(system.G) or not use_sparse(system.size) else _dc_blocks(system)
+    system_G = system.G.toarray() if blocks is None and isinstance(system.G, CooMatrix) else system.G
+    if blocks is not None:
+        # independent components, each small: dense blocks, factored by one batched call per size
+        jacobian = _BlockJacobian(system, blocks, diagonal)
+        if isinstance(system_G, CooMatrix):
+            G = system_G.plus_diagonal(diagonal)
+        else:
+            G = system_G.copy()
+            diagonal_at = np.flatnonzero(diagonal)
+            G[diagonal_at, diagonal_at] += diagonal[diagonal_at]
+    elif is_sparse(system_G) or use_sparse(system.size):
         # one fixed pattern for every iteration: G + diag(d) - N diag(g) K, data updated in place
         import scipy.sparse
 
-        jacobian = Jacobian(scipy.sparse.csc_matrix(system.G), diagonal, N, K, pairs=system.jacobian_pairs())
+        jacobian = Jacobian(scipy.sparse.csc_matrix(system_G), diagonal, N, K, pairs=system.jacobian_pairs())
         G = jacobian.G
     else:
-        G = system.G.copy()
+        G = system_G.copy()
         diagonal_at = np.flatnonzero(diagonal)
         G[diagonal_at, diagonal_at] += diagonal[diagonal_at]
     x = x0.copy()
@@ -523,9 +660,15 @@ def _newton(
         J = G - (N @ g) @ K if jacobian is None else jacobian.matrix(g)
         rhs = rhs_base + N @ (c - g @ u)
         try:
-            x_new = solve_dense_or_sparse(J, rhs, key=None if jacobian is None else jacobian.key)
+            if blocks is not None:
+                x_new = jacobian.solve(J, rhs)
+            else:
+                x_new = solve_dense_or_sparse(J, rhs, key=None if jacobian is None else jacobian.key)
         except np.linalg.LinAlgError:
             from circuitlab.analysis.linear import singular_matrix_error
+
+            if blocks is not None:
+                J = (G.toarray() if isinstance(G, CooMatrix) else G) - (N @ g) @ K
 
             # a Jacobian singular at this iterate (a junction switched off, an op-amp with
             # its feedback cut) may not be singular along a continuation path: report it
@@ -566,6 +709,104 @@ def _newton(
             return _NewtonOutcome(x, True, iteration, worst_unknown, worst_port)
     return _NewtonOutcome(x, False, max_iterations, worst_unknown, worst_port,
                           last_update=last_update)
+
+
+def _dc_blocks(system: NonlinearSystem) -> Blocks | None:
+    """The independent components of the DC equations when each is smaller than
+    :data:`circuitlab.analysis.sparse.SPARSE_FROM` unknowns (else None; kept in ``system.extra``)."""
+    from circuitlab.analysis.sparse import SPARSE_FROM as ASSEMBLY_SPARSE_FROM
+
+    if "dc_blocks" not in system.extra:
+        blocks = Blocks.from_labels(_system_labels(system)[:system.size])
+        system.extra["dc_blocks"] = blocks if blocks.largest < ASSEMBLY_SPARSE_FROM else None
+    return system.extra["dc_blocks"]
+
+
+class _BlockJacobian:
+    """Newton Jacobians ``G + diag(d) - N g K`` as the dense diagonal blocks of the components.
+
+    The entries ``N[r, k] g[k, j] K[j, c]`` of each structurally nonzero ``g[k, j]`` (an output
+    and a control of one device, hence of one component) are mapped once to their places in
+    the blocks; a Jacobian is then a copy of the blocks of ``G + diag(d)`` less one
+    ``bincount`` per block size.
+    """
+
+    def __init__(self, system: NonlinearSystem, blocks: Blocks, diagonal: np.ndarray) -> None:
+        self.blocks = blocks
+        terms = system.extra.get("dc_block_terms")
+        if terms is None:
+            terms = system.extra["dc_block_terms"] = _block_terms(system, blocks)
+        self.pair_outputs, self.pair_controls, self.terms = terms
+        if isinstance(system.G, CooMatrix):
+            self.base = [system.G.blocks(index) for index in blocks.groups]
+        else:
+            self.base = blocks.gather(system.G)
+        for base, index in zip(self.base, blocks.groups):
+            m = index.shape[1]
+            base.reshape(base.shape[0], m * m)[:, ::m + 1] += diagonal[index]
+
+    def matrix(self, g: np.ndarray) -> list[np.ndarray]:
+        """The blocks of the Jacobian for device Jacobians ``g`` (``(O, P)``)."""
+        values = g[self.pair_outputs, self.pair_controls]
+        out = []
+        for base, (positions, pairs, coefficients) in zip(self.base, self.terms):
+            block = base.copy()
+            if positions.size:
+                block.reshape(-1)[:] -= np.bincount(positions, weights=coefficients * values[pairs],
+                                                    minlength=block.size)
+            out.append(block)
+        return out
+
+    def solve(self, matrix: list[np.ndarray], rhs: np.ndarray) -> np.ndarray:
+        """``J^-1 rhs`` block by block (``numpy.linalg.LinAlgError`` for a singular block)."""
+        return self.blocks.solve(matrix, rhs)
+
+
+def _block_terms(system: NonlinearSystem, blocks: Blocks) -> tuple:
+    """``(pair outputs, pair controls, per block size (positions, pair, coefficient))``: where each
+    term ``N[r, k] g[k, j] K[j, c]`` of the Jacobian lands in the blocks of :class:`_BlockJacobian`."""
+    n = system.size
+    group_of = np.empty(n, dtype=np.int64)
+    slot_of = np.empty(n, dtype=np.int64)
+    local_of = np.empty(n, dtype=np.int64)
+    for number, index in enumerate(blocks.groups):
+        group_of[index] = number
+        slot_of[index] = np.arange(index.shape[0])[:, None]
+        local_of[index] = np.arange(index.shape[1])[None, :]
+    pair_outputs, pair_controls = system.jacobian_pairs()
+    N = system.injection
+    rows_of = [np.flatnonzero(N[:, k]) for k in range(N.shape[1])]
+    columns_of = []
+    signs_of = []
+    for j in range(system.control_count):  # K: +1 at plus, -1 at minus (ground dropped)
+        columns = [int(system.plus[j])] if system.plus[j] >= 0 else []
+        signs = [1.0] if system.plus[j] >= 0 else []
+        if system.minus[j] >= 0:
+            if system.minus[j] in columns:
+                signs[columns.index(int(system.minus[j]))] -= 1.0
+            else:
+                columns.append(int(system.minus[j]))
+                signs.append(-1.0)
+        columns_of.append(np.array(columns, dtype=np.int64))
+        signs_of.append(np.array(signs, dtype=float))
+    rows, columns, pairs, coefficients = [], [], [], []
+    for t, (k, j) in enumerate(zip(pair_outputs, pair_controls)):
+        r, c = rows_of[k], columns_of[j]
+        if r.size and c.size:
+            rows.append(np.repeat(r, c.size))
+            columns.append(np.tile(c, r.size))
+            pairs.append(np.full(r.size * c.size, t, dtype=np.int64))
+            coefficients.append(np.outer(N[r, k], signs_of[j]).ravel())
+    join = (lambda parts, dtype: np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype))
+    rows, columns = join(rows, np.int64), join(columns, np.int64)
+    pairs, coefficients = join(pairs, np.int64), join(coefficients, float)
+    per_group = []
+    for number, index in enumerate(blocks.groups):
+        m = index.shape[1]
+        mine = group_of[rows] == number
+        positions = (slot_of[rows[mine]] * m + local_of[rows[mine]]) * m + local_of[columns[mine]]
+        per_group.append((positions, pairs[mine], coefficients[mine]))
+    return pair_outputs, pair_controls, per_group
 
 
 _IC_CONDUCTANCE = 1e4  # holds .ic / nodeset nodes during the operating point (SPICE uses 1e4 too)
@@ -667,6 +908,12 @@ def solve_dc(
     options = dict(clamp_rows=rows, clamp_values=held, reltol=reltol, vntol=vntol, abstol=abstol,
                    max_iterations=max_iterations)
     total = 0
+    if system.port_count and system.size >= REPLICAS_FROM:
+        solved = _solve_copies(system, b, x0, hold, dict(
+            reltol=reltol, vntol=vntol, abstol=abstol, max_iterations=max_iterations,
+            gmin_steps=gmin_steps, source_steps=source_steps, aids=aids, where=where))
+        if solved is not None:
+            return solved
     if system.port_count == 0:
         outcome = _newton(system, b, x0, shunt=0.0, **options)
         if outcome.singular is not None:
@@ -696,6 +943,164 @@ def solve_dc(
         # (floating node, loop of voltage sources), which the singular-matrix error locates
         raise failures[0].singular
     raise _not_converged(system, b, failures[-1], where, ("Newton",) + aids)
+
+
+#: from this many unknowns the DC solver looks for identical independent components (channels)
+REPLICAS_FROM = 120
+
+
+def _replicas(system: NonlinearSystem, b: np.ndarray, x0: np.ndarray,
+              held: np.ndarray) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]] | None:
+    """Independent components of the DC equations that are exact copies of one another.
+
+    Two components are copies when, with their unknowns in increasing order, everything the
+    DC solver reads of them is bit for bit the same: the ``G`` block, which unknowns are node
+    voltages, ``b``, the starting point ``x0``, the held values (``held``, NaN where none),
+    and their devices in order (kind, parameter row, controls and output injections on the
+    local unknowns).  Newton then computes the same iterates on every copy, so one copy per
+    class is solved.  Returns ``(keep, copies)``: the unknowns to solve (increasing) and
+    ``(targets, sources)`` index arrays, ``x[targets] = x[sources]`` after the solve; None
+    when no two components are copies.
+    """
+    from circuitlab.analysis.sparse import is_sparse
+
+    n = system.size
+    labels = _system_labels(system)
+    roots, component, sizes = np.unique(labels[:n], return_inverse=True, return_counts=True)
+    devices = len(system.devices)
+    device_root = labels[n:]
+    if roots.size < 2 or devices == 0 or np.any(device_root >= n):
+        return None
+    device_component = np.searchsorted(roots, device_root)
+    count = roots.size
+    control_counts = np.diff(system.control_offsets)
+    output_counts = np.diff(system.output_offsets)
+    signature = np.stack([sizes, np.bincount(device_component, minlength=count),
+                          np.bincount(device_component, weights=control_counts, minlength=count),
+                          np.bincount(device_component, weights=output_counts, minlength=count)],
+                         axis=1).astype(np.int64)
+    kinds: dict[tuple[int, ...], list[int]] = {}
+    for number, row in enumerate(signature.tolist()):
+        kinds.setdefault(tuple(row), []).append(number)
+    candidates = [np.array(which) for which in kinds.values() if len(which) > 1]
+    if not candidates:
+        return None
+
+    def grouped(owner: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        order = np.argsort(owner, kind="stable")
+        return order, np.concatenate(([0], np.cumsum(np.bincount(owner, minlength=count))[:-1]))
+
+    unknown_order, unknown_start = grouped(component)
+    device_order, device_start = grouped(device_component)
+    control_order, control_start = grouped(np.repeat(device_component, control_counts))
+    output_order, output_start = grouped(np.repeat(device_component, output_counts))
+    local = np.empty(n + 1, dtype=np.int64)
+    local[unknown_order] = np.arange(n) - np.repeat(unknown_start, sizes)
+    local[n] = -1  # ground
+    dense_G = None if is_sparse(system.G) else system.G
+    drop = np.zeros(n, dtype=bool)
+    copies: list[tuple[np.ndarray, np.ndarray]] = []
+    for which in candidates:  # components in increasing order of their smallest unknown
+        m, nd, nc, no = (int(v) for v in signature[which[0]])
+        index = unknown_order[unknown_start[which][:, None] + np.arange(m)]
+        placed = device_order[device_start[which][:, None] + np.arange(nd)]
+        controls = control_order[control_start[which][:, None] + np.arange(nc)]
+        outputs = output_order[output_start[which][:, None] + np.arange(no)]
+        if isinstance(system.G, CooMatrix):
+            block = system.G.blocks(index)
+        elif dense_G is not None:
+            block = dense_G[index[:, :, None], index[:, None, :]]
+        else:
+            block = np.stack([system.G[row][:, row].toarray() for row in index])
+        k = which.size
+        features = np.concatenate([
+            block.reshape(k, -1), system.is_node[index].astype(float), b[index], x0[index], held[index],
+            system.kinds[placed].astype(float), control_counts[placed].astype(float),
+            output_counts[placed].astype(float), system.parameters[placed].reshape(k, -1),
+            local[system.plus[controls]].astype(float), local[system.minus[controls]].astype(float),
+            system.injection[index[:, :, None], outputs[:, None, :]].reshape(k, -1)], axis=1)
+        first: dict[bytes, int] = {}  # the bits of each component's features -> its first copy
+        source = np.array([first.setdefault(row.tobytes(), number)
+                           for number, row in enumerate(np.ascontiguousarray(features))])
+        duplicate = source != np.arange(k)
+        if duplicate.any():
+            drop[index[duplicate].ravel()] = True
+            copies.append((index[duplicate], index[source[duplicate]]))
+    if not copies:
+        return None
+    return np.flatnonzero(~drop), copies
+
+
+def _subsystem(system: NonlinearSystem, keep: np.ndarray) -> NonlinearSystem:
+    """The DC equations of the unknowns ``keep`` alone (a union of independent components)."""
+    from circuitlab.analysis.sparse import SPARSE_FROM as ASSEMBLY_SPARSE_FROM, is_sparse
+
+    n = system.size
+    new = np.full(n + 1, -1, dtype=np.int64)
+    new[keep] = np.arange(keep.size)
+    labels = _system_labels(system)
+    kept_roots = np.zeros(n, dtype=bool)
+    kept_roots[labels[keep]] = True
+    devices = np.flatnonzero(kept_roots[labels[n:]])
+    control_counts = np.diff(system.control_offsets)[devices]
+    output_counts = np.diff(system.output_offsets)[devices]
+    controls = np.concatenate([np.arange(system.control_offsets[d], system.control_offsets[d + 1])
+                               for d in devices] + [np.zeros(0)]).astype(np.int64)
+    outputs = np.concatenate([np.arange(system.output_offsets[d], system.output_offsets[d + 1])
+                              for d in devices] + [np.zeros(0)]).astype(np.int64)
+    position = {int(d): k for k, d in enumerate(devices)}
+
+    def block(matrix: Any) -> Any:
+        if isinstance(matrix, CooMatrix):
+            part = matrix.submatrix(keep)
+            return part.toarray() if keep.size < ASSEMBLY_SPARSE_FROM else part
+        if is_sparse(matrix):
+            part = matrix.tocsr()[keep][:, keep]
+            return part.toarray() if keep.size < ASSEMBLY_SPARSE_FROM else part.tocsc()
+        return matrix[np.ix_(keep, keep)]
+
+    ports = tuple(Port(p.element, position[p.device], int(new[p.plus]), int(new[p.minus]), p.label)
+                  for p in (system.ports[k] for k in outputs))
+    return NonlinearSystem(
+        flat=system.flat, names=tuple(system.names[k] for k in keep), G=block(system.G), C=block(system.C),
+        sources=system.sources,
+        source_rows=tuple((s, int(new[row]), value) for s, row, value in system.source_rows if new[row] >= 0),
+        dc_values=system.dc_values, has_dc=system.has_dc, injection=system.injection[np.ix_(keep, outputs)],
+        plus=new[system.plus[controls]], minus=new[system.minus[controls]],
+        devices=tuple(system.devices[d] for d in devices), kinds=system.kinds[devices],
+        parameters=system.parameters[devices],
+        control_offsets=np.concatenate(([0], np.cumsum(control_counts))).astype(np.int64),
+        output_offsets=np.concatenate(([0], np.cumsum(output_counts))).astype(np.int64),
+        ports=ports, is_node=system.is_node[keep], gmin=system.gmin)
+
+
+def _solve_copies(system: NonlinearSystem, b: np.ndarray, x0: np.ndarray, hold: Mapping[int, float] | None,
+                  options: dict[str, Any]) -> tuple[np.ndarray, dict[str, Any]] | None:
+    """:func:`solve_dc` on one copy of each class of identical components (:func:`_replicas`), the
+    solution copied to the others; None when there are no copies or that solve fails (the whole
+    system is then solved, and any error reported at its own unknowns and elements)."""
+    from circuitlab.errors import CircuitlabError
+
+    held = np.full(system.size, np.nan)
+    for row, value in (hold or {}).items():
+        held[row] = value
+    found = _replicas(system, b, x0, held)
+    if found is None:
+        return None
+    keep, copies = found
+    new = np.full(system.size, -1, dtype=np.int64)
+    new[keep] = np.arange(keep.size)
+    part = _subsystem(system, keep)
+    part_hold = {int(new[row]): value for row, value in (hold or {}).items()}
+    try:
+        x_part, info = solve_dc(part, b[keep], initial=x0[keep], hold=part_hold or None, **options)
+    except CircuitlabError:
+        return None
+    x = np.zeros(system.size)
+    x[keep] = x_part
+    for targets, sources in copies:
+        x[targets] = x[sources]
+    return x, info
 
 
 def _gmin_stepping(system: NonlinearSystem, b: np.ndarray, x0: np.ndarray, options: dict[str, Any],
@@ -884,7 +1289,7 @@ def solve_operating_point(flat: FlatCircuit, **options: Any):
                         f"(known: {', '.join(sorted(known))})")
     gmin = float(options.pop("gmin", DEFAULT_GMIN))
     guesses = options.pop("initial", None)
-    system = build_system(flat, gmin=gmin, sparse=None)
+    system = build_system(flat, gmin=gmin, sparse=None, split=True)
     waveforms = _dc_waveforms(system)
     b = system.rhs(source_values(system, waveforms=waveforms))
     initial = None
@@ -941,8 +1346,6 @@ def dc_waveforms(system: NonlinearSystem) -> list[Any]:
         One entry per source of ``system.sources``: its compiled waveform, or None when
         the source has a DC value or no waveform (for :func:`source_values`).
     """
-    from circuitlab.analysis.waveforms import compile_waveform
-
     specs: list[Any] = []
     env = None
     for k, source in enumerate(system.sources):
@@ -951,6 +1354,8 @@ def dc_waveforms(system: NonlinearSystem) -> list[Any]:
             specs.append(None)
             continue
         if env is None:
+            from circuitlab.analysis.waveforms import compile_waveform  # only when a source needs it
+
             env = circuit_env(system.flat.circuit)
         specs.append(compile_waveform(waveform, element=source.path, step=1.0, stop=1.0, env=env,
                                       base_directory=_base_directory(system.flat),

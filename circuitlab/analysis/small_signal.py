@@ -8,6 +8,7 @@ What each device gives: docs/analysis.md, "Small-signal linearization".
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -63,13 +64,23 @@ def linearized_names(flat: FlatCircuit, linearization: dict[str, dict[str, Any]]
         if values is None:
             continue
         if element.element.linear:  # a limited op-amp
-            if all(np.allclose(values[key], np.asarray(element.values[key], dtype=float), rtol=1e-6, atol=0)
-                   for key in ("a0", "gbw")):
+            if all(_close(values[key], element.values[key]) for key in ("a0", "gbw")):
                 continue
             names.append(f"{element.path} (saturated)")
         else:
             names.append(element.path)
     return ", ".join(names)
+
+
+def _close(value: Any, model: Any) -> bool:
+    """``numpy.allclose(value, model, rtol=1e-6, atol=0)``, without numpy for two finite floats."""
+    if type(value) is float and type(model) is float and math.isfinite(value) and math.isfinite(model):
+        return abs(value - model) <= 1e-6 * abs(model)
+    return bool(np.allclose(value, np.asarray(model, dtype=float), rtol=1e-6, atol=0))
+
+
+#: value types that never carry a batch axis (told apart without a numpy call)
+_SCALARS = (float, int, bool, str, type(None))
 
 
 def batch_shape(flat: FlatCircuit) -> tuple[int, ...]:
@@ -90,7 +101,7 @@ def batch_shape(flat: FlatCircuit) -> tuple[int, ...]:
     shape: tuple[int, ...] = ()
     for flat_element in flat.elements:
         for value in flat_element.values.values():
-            if np.ndim(value):
+            if type(value) not in _SCALARS and np.ndim(value):
                 shape = np.broadcast_shapes(shape, np.shape(value))
     return shape
 
@@ -202,7 +213,7 @@ def _linearize(flat: FlatCircuit, *, initial: np.ndarray | None = None,
     )
 
     gmin = float(options.pop("gmin", DEFAULT_GMIN))
-    system = build_system(flat, gmin=gmin, sparse=None)
+    system = build_system(flat, gmin=gmin, sparse=None, split=True)
     b = system.rhs(source_values(system, waveforms=_dc_waveforms(system)))
     if initial is not None and np.shape(initial) != (system.size,):
         initial = None
