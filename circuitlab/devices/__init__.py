@@ -9,18 +9,27 @@ the module, and its order is the kind number in the compiled kernel.
 
 from __future__ import annotations
 
+import importlib
 from types import ModuleType
+from typing import Any
 
-from circuitlab.devices import behavioral, bjt, diode, jfet, mosfet, opamp, switch
 from circuitlab.devices.instance import DEVICES, DeviceInstance
 
 __all__ = ["DEVICES", "BUILTIN", "DeviceInstance", "kind_index", "register", "unregister"]
 
-#: device kind name -> device module (insertion order = kind number in the kernel)
-DEVICES.update({"diode": diode, "opamp": opamp, "bjt": bjt, "jfet": jfet, "mosfet": mosfet,
-                "behavioral": behavioral, "switch": switch})
+#: device kind name -> device module (insertion order = kind number in the kernel); each module
+#: is imported when first asked for (:class:`~circuitlab.devices.instance.DeviceTable`)
+DEVICES.update({name: f"circuitlab.devices.{name}" for name in
+                ("diode", "opamp", "bjt", "jfet", "mosfet", "behavioral", "switch")})
 #: the devices of this package (those the ahead-of-time transient kernel is built for)
 BUILTIN: tuple[str, ...] = tuple(DEVICES)
+
+
+def __getattr__(name: str) -> Any:
+    """``circuitlab.devices.bjt`` and the other device modules, imported on first access."""
+    if name in BUILTIN:
+        return importlib.import_module(f"circuitlab.devices.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def kind_index(name: str) -> int:

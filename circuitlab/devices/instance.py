@@ -2,18 +2,52 @@
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["DeviceInstance"]
+__all__ = ["DeviceInstance", "DeviceTable"]
+
+
+class DeviceTable(dict):
+    """Device kind name -> device module; a module given by its import path is imported at first use.
+
+    A circuit with diodes and op-amps never pays for compiling the transistor and behavioral
+    modules: ``table["diode"]``, ``get``, ``values`` and ``items`` import what they return.
+
+    Examples
+    --------
+    >>> table = DeviceTable(math="math")
+    >>> table["math"].__name__, list(table)
+    ('math', ['math'])
+    """
+
+    def __getitem__(self, name: str) -> Any:
+        module = dict.__getitem__(self, name)
+        if isinstance(module, str):
+            module = importlib.import_module(module)
+            dict.__setitem__(self, name, module)
+        return module
+
+    def get(self, name: str, default: Any = None) -> Any:
+        """``self[name]``, or ``default`` for an unknown kind."""
+        return self[name] if name in self else default
+
+    def values(self) -> list[Any]:  # type: ignore[override]
+        """Every module, in kind order (all imported)."""
+        return [self[name] for name in self]
+
+    def items(self) -> list[tuple[str, Any]]:  # type: ignore[override]
+        """``(kind, module)`` pairs, in kind order (all imported)."""
+        return [(name, self[name]) for name in self]
 
 
 #: device kind name -> device module, filled by :mod:`circuitlab.devices` (insertion order is
 #: the kind number in the compiled kernel); kept here, below the device modules, so that a
 #: device module building a :class:`DeviceInstance` never imports the package that lists it
-DEVICES: dict[str, Any] = {}
+DEVICES: DeviceTable = DeviceTable()
 
 
 @dataclass(frozen=True)
