@@ -96,30 +96,27 @@ def ac_analysis(
         frequencies)
     flat = prepare(circuit, values=values, ideal_opamps=ideal_opamps)
     linearization = None
+    dc_system = None
     notes: list[str] = []
     if not flat.is_linear:
-        from circuitlab.analysis.small_signal import batch_shape, linearize_batch, linearized_names
+        from circuitlab.analysis.small_signal import (
+            batch_shape,
+            linearize_batch,
+            linearize_with_system,
+            linearized_names,
+        )
 
         # diodes and swing-limited op-amps: linearize at the OP (per sample), as ngspice's .ac
-        linearization = linearize_batch(flat)
-        names = linearized_names(flat, linearization)
-        if names:
-            notes.append(f"nonlinear element(s) {names} linearized at the DC operating point"
-                         + (" of each sample" if batch_shape(flat) else ""))
-    split = _may_split(flat)  # dense first, to solve only the components that reach the output
-    system = assemble(flat, linearization, sparse=False if split else None)
-    b = system.pad(unit_excitation(flat, source)) if source is not None else system.b_ac
-    if not np.any(b):
-        raise AnalysisError("no AC excitation: give a source an 'ac 1' value or name one with source=",
-                            source=flat.circuit.source)
-    c = system.pad(output_vector(flat, node, reference))  # zero at devices' internal nodes
-    omega = 2 * np.pi * frequency
-    if split and not system.batch_shape:
-        part = _output_part(system, b, c, frequency)
-        if part is None:  # one large component, or another one singular: the whole sparse system
-            system = assemble(flat, linearization, sparse=None)
+        if batch_shape(flat):
+            linearization = linearize_batch(flat)
         else:
-            system, b, c = part
+            linearization, dc_system = linearize_with_system(flat)
+        linearized = linearized_names(flat, linearization)
+        if linearized:
+            notes.append(f"nonlinear element(s) {linearized} linearized at the DC operating point"
+                         + (" of each sample" if batch_shape(flat) else ""))
+    system, b, c = _small_signal_system(flat, linearization, dc_system, node, reference, source, frequency)
+    omega = 2 * np.pi * frequency
     names = getattr(system, "names", None)  # the unknowns of a part of the circuit
     batch = system.batch_shape
     sparse = is_sparse(system.G)
@@ -241,6 +238,86 @@ class StackedAcSolver:
                                      values=self.linearization)
 
 
+def _small_signal_system(flat: FlatCircuit, linearization: Mapping[str, Any] | None, dc_system: Any,
+                         node: str, reference: str | None, source: str | None,
+                         frequency: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray]:
+    """``(system, b, c)``: the AC matrices, excitation and output vector to solve.
+
+    Of a board of independent channels only the channels that reach the output: for a nonlinear
+    circuit those found from its DC system (:func:`_output_circuit`, assembled alone), for a
+    linear one those of the dense matrices (:func:`_output_part`); else the whole circuit.
+    """
+    if dc_system is not None:
+        part = _output_circuit(flat, dc_system, linearization, node, reference)
+        if part is not None:
+            sub, sub_linearization = part
+            known = source is None or any(f.path.lower() == source.lower() for f in sub.sources)
+            if known:
+                system = assemble(sub, sub_linearization, sparse=None)
+                b = system.pad(unit_excitation(sub, source)) if source is not None else system.b_ac
+                if np.any(b):
+                    c = system.pad(output_vector(sub, node, reference))
+                    return _Part(G=system.G, C=system.C, names=_unknown_names(system)), b, c
+    split = _may_split(flat)  # dense first, to solve only the components that reach the output
+    system = assemble(flat, linearization, sparse=False if split else None)
+    b = system.pad(unit_excitation(flat, source)) if source is not None else system.b_ac
+    if not np.any(b):
+        raise AnalysisError("no AC excitation: give a source an 'ac 1' value or name one with source=",
+                            source=flat.circuit.source)
+    c = system.pad(output_vector(flat, node, reference))  # zero at devices' internal nodes
+    if split and not system.batch_shape:
+        part = _output_part(system, b, c, frequency)
+        if part is not None:
+            return part
+        system = assemble(flat, linearization, sparse=None)  # one large component: sparse
+    return system, b, c
+
+
+def _unknown_names(system: Any) -> tuple[str, ...]:
+    """Labels of the unknowns of an assembled system: the flat circuit's, then its internal nodes."""
+    unknowns = list(system.flat.unknown_names) + [""] * len(system.internal_nodes)
+    for name, index in system.internal_nodes.items():
+        unknowns[index] = f"v({name})"
+    return tuple(unknowns)
+
+
+def _output_circuit(flat: FlatCircuit, dc_system: Any, linearization: Mapping[str, Any] | None,
+                    node: str, reference: str | None) -> tuple[FlatCircuit, dict[str, Any]] | None:
+    """The elements of the independent components that hold the output, as a circuit of their own.
+
+    The components are those of the DC system's stamps, its capacitances and its devices
+    (:func:`circuitlab.analysis.nonlinear.element_components`): what couples the AC equations
+    of a linearized circuit.  None when that is unknown, an element spans two components (a
+    current source between channels), an element kept has a node outside them, or the part is
+    :data:`~circuitlab.analysis.sparse.SPARSE_FROM` unknowns or more.  The other components are
+    not solved: their DC operating point was, and they do not reach ``V(node)``.
+    """
+    from dataclasses import replace
+
+    from circuitlab.analysis.nonlinear import element_components
+    from circuitlab.analysis.sparse import SPARSE_FROM
+
+    found = element_components(dc_system)
+    if found is None:
+        return None
+    labels, element_label = found
+    reached = np.zeros(labels.size + 1, dtype=bool)
+    reached[labels[np.flatnonzero(output_vector(flat, node, reference))]] = True
+    nodes = [name for index, name in enumerate(flat.nodes) if reached[labels[index]]]
+    kept = [element for element, label in zip(flat.elements, element_label) if label >= 0 and reached[label]]
+    if len(kept) == len(flat.elements):
+        return None
+    inside = {name.lower() for name in nodes}
+    for element in kept:
+        if any(flat.node(name) >= 0 and name.lower() not in inside for name in element.nodes):
+            return None
+    sub = replace(flat, elements=tuple(kept), nodes=tuple(nodes))
+    if sub.size >= SPARSE_FROM:
+        return None
+    paths = {element.path.lower() for element in kept}
+    return sub, {path: value for path, value in (linearization or {}).items() if path in paths}
+
+
 #: circuits of this many unknowns at most are assembled dense first, to look for the independent
 #: components that do not reach the output (a board's other channels)
 SPLIT_UP_TO = 1024
@@ -306,9 +383,7 @@ def _output_part(system: Any, b: np.ndarray, c: np.ndarray,
             return None
         if not np.all(np.isfinite(x[others])):
             return None
-    unknowns = list(system.flat.unknown_names) + [""] * len(system.internal_nodes)
-    for name, index in system.internal_nodes.items():
-        unknowns[index] = f"v({name})"
+    unknowns = _unknown_names(system)
     block = np.ix_(keep, keep)
     return _Part(G=G[block], C=C[block], names=tuple(unknowns[k] for k in keep)), b[keep], c[keep]
 

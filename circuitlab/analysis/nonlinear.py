@@ -35,6 +35,7 @@ __all__ = [
     "NonlinearSystem",
     "Port",
     "build_system",
+    "element_components",
     "solve_dc",
     "solve_operating_point",
     "circuit_env",
@@ -331,8 +332,10 @@ class _TripletStamper:
         self.size = size
         self.not_finite = not_finite
         self.current: Any = None
+        self.owner = -1  # position of the element stamping (in flat.elements)
         self.entries: dict[str, tuple[list[int], list[int], list[float]]] = {
             "G": ([], [], []), "C": ([], [], [])}
+        self.owners: dict[str, list[int]] = {"G": [], "C": []}
 
     def add(self, matrix: str, row: int, column: int, value: Any) -> None:
         if row >= 0 and column >= 0:
@@ -350,9 +353,19 @@ class _TripletStamper:
             rows.append(row)
             columns.append(column)
             values.append(number)
+            self.owners[matrix].append(self.owner)
 
     def add_source(self, row: int, *, dc: Any = 0, ac: Any = 0, name: str = "") -> None:
         """Sources are collected by :func:`build_system`."""
+
+    def touches(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(element positions, unknowns)``: every row and column each element stamps."""
+        owners, unknowns = [], []
+        for matrix in ("G", "C"):
+            rows, columns, _ = self.entries[matrix]
+            owners += self.owners[matrix] * 2
+            unknowns += rows + columns
+        return np.array(owners, dtype=np.int64), np.array(unknowns, dtype=np.int64)
 
     def pattern(self, matrix: str) -> tuple[np.ndarray, np.ndarray]:
         rows, columns, values = (np.array(part) for part in self.entries[matrix])
@@ -408,6 +421,42 @@ def _system_labels(system: NonlinearSystem) -> np.ndarray:
                             system.control_offsets, system.injection, system.output_offsets)
         system.extra["dc_labels"] = labels
     return labels
+
+
+def element_components(system: NonlinearSystem) -> tuple[np.ndarray, np.ndarray] | None:
+    """The independent components of a circuit's small-signal equations, by unknown and by element.
+
+    Components of the graph of ``G``'s and ``C``'s stamps and of every device's controls and
+    output rows: what couples the AC equations of the circuit linearized at its operating point.
+
+    Parameters
+    ----------
+    system
+        A system of :func:`build_system` with ``split=True`` kept as triplets.
+
+    Returns
+    -------
+    (labels, element_labels) or None
+        The component label of every unknown, and of every element of ``system.flat`` (``-1``
+        for one that stamps nothing); None for another system, or when an element's unknowns
+        lie in two components (a current source between them).
+    """
+    found = system.extra.get("element_unknowns")
+    if found is None or not isinstance(system.G, CooMatrix) or not isinstance(system.C, CooMatrix):
+        return None
+    n = system.size
+    labels = _dc_labels(n, np.concatenate([system.G.rows, system.C.rows]),
+                        np.concatenate([system.G.columns, system.C.columns]), system.plus, system.minus,
+                        system.control_offsets, system.injection, system.output_offsets)[:n]
+    owners, unknowns = found
+    count = len(system.flat.elements)
+    low = np.full(count, n, dtype=np.int64)
+    high = np.full(count, -1, dtype=np.int64)
+    np.minimum.at(low, owners, labels[unknowns])
+    np.maximum.at(high, owners, labels[unknowns])
+    if np.any((high >= 0) & (low != high)):
+        return None
+    return labels, np.where(high >= 0, low, -1)
 
 
 def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
@@ -483,17 +532,25 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
             index = index_of[name] = flat.node(name)
         return index
 
-    for element in flat.elements:
+    split_up = isinstance(stamper, _TripletStamper)
+    own: list[tuple[int, int]] = []  # (element position, unknown) of each element's own unknowns
+    for position, element in enumerate(flat.elements):
         stamper.current = element
+        stamper.owner = position
         path = element.path.lower()
         instance = placed.get(path)
         if instance is not None:
             for matrix, row, column, value in instance.stamps:
                 stamper.add(matrix, row, column, value)
             devices.append(instance)
+            if split_up:
+                own += [(position, u) for pair in instance.controls for u in pair]
+                own += [(position, u) for column in instance.injections for u in column]
             continue
         nodes = tuple(node(n) for n in element.nodes)
         branches = branch_index[path]
+        if split_up:
+            own += [(position, u) for u in nodes + branches]
         device = element.element
         device.stamp(stamper, nodes, branches, element.values, flat.branch_resolver(element.path))
         if registry.is_source(device):
@@ -541,12 +598,17 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
         labels = _dc_labels(size, rows, columns, plus_array, minus_array, control_offsets, injection,
                             output_offsets)
         blocks = Blocks.from_labels(labels[:size])
+        owners, unknowns = stamper.touches()
+        pairs = np.array(own, dtype=np.int64).reshape(-1, 2)
+        keep = pairs[:, 1] >= 0
+        extra = {"dc_labels": labels,
+                 "element_unknowns": (np.concatenate([pairs[keep, 0], owners]),
+                                      np.concatenate([pairs[keep, 1], unknowns]))}
         if blocks.largest < ASSEMBLY_SPARSE_FROM:  # kept as triplets, factored block by block
             G, C = stamper.triplets("G"), stamper.triplets("C")
-            extra = {"dc_labels": labels, "dc_blocks": blocks}
+            extra["dc_blocks"] = blocks
         else:
             G, C = stamper.sparse("G"), stamper.sparse("C")
-            extra = {"dc_labels": labels}
     else:
         G, C = stamper.G, stamper.C
     return NonlinearSystem(

@@ -16,8 +16,8 @@ import numpy as np
 
 from circuitlab.netlist.circuit import FlatCircuit
 
-__all__ = ["linearize", "linearize_batch", "batch_shape", "batch_sample", "nonlinear_elements",
-           "linearized_names"]
+__all__ = ["linearize", "linearize_batch", "linearize_with_system", "batch_shape", "batch_sample",
+           "nonlinear_elements", "linearized_names"]
 
 
 def nonlinear_elements(flat: FlatCircuit) -> tuple[Any, ...]:
@@ -158,6 +158,24 @@ def linearize(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, float]]:
     return _linearize(flat, **options)[0]
 
 
+def linearize_with_system(flat: FlatCircuit, **options: Any) -> tuple[dict[str, dict[str, float]], Any]:
+    """:func:`linearize`, and the DC system it solved (which knows the circuit's independent components).
+
+    Parameters
+    ----------
+    flat, **options
+        As for :func:`linearize` (one circuit, no batch axis).
+
+    Returns
+    -------
+    (values, system)
+        The small-signal values and the :class:`~circuitlab.analysis.nonlinear.NonlinearSystem`
+        (:func:`~circuitlab.analysis.nonlinear.element_components` reads it).
+    """
+    values, _, system = _linearize(flat, **options)
+    return values, system
+
+
 def linearize_batch(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, Any]]:
     """Small-signal values of a batched circuit, each sample at its own operating point.
 
@@ -189,7 +207,7 @@ def linearize_batch(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, An
     for index in np.ndindex(*shape):
         sample = batch_sample(flat, index, shape)
         try:
-            values, start = _linearize(sample, initial=start, **dict(options))
+            values, start, _ = _linearize(sample, initial=start, **dict(options))
         except CircuitlabError as error:
             where = ", ".join(str(i) for i in index)
             raise type(error)(f"sample [{where}] of the batch: {error.message}", source=error.source,
@@ -202,8 +220,8 @@ def linearize_batch(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, An
 
 
 def _linearize(flat: FlatCircuit, *, initial: np.ndarray | None = None,
-               **options: Any) -> tuple[dict[str, dict[str, float]], np.ndarray]:
-    """:func:`linearize` and the operating-point solution it used (for warm starts)."""
+               **options: Any) -> tuple[dict[str, dict[str, float]], np.ndarray, Any]:
+    """:func:`linearize`, the operating-point solution it used (for warm starts) and the system."""
     from circuitlab.analysis.nonlinear import (
         DEFAULT_GMIN,
         _dc_waveforms,
@@ -234,4 +252,4 @@ def _linearize(flat: FlatCircuit, *, initial: np.ndarray | None = None,
             values.update({f"cq{k}_{j}": float(block_cq[k, j])
                            for k in range(o1 - o0) for j in range(c1 - c0)})
             result[device.element.lower()] = values
-    return result, x
+    return result, x, system

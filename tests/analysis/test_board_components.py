@@ -159,25 +159,43 @@ def test_board_ac_matches_ngspice(text: str, node: str) -> None:
     np.testing.assert_allclose(theirs.phase_deg(), ours.phase_deg(), rtol=0, atol=1e-3)
 
 
-def test_board_ac_equals_the_whole_sparse_system(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The output's channel alone against the whole board on the sparse sweep."""
-    circuit = Circuit.from_spice(biased_board(DISTINCT))
+@pytest.mark.parametrize("linear", [False, True], ids=["linearized", "linear"])
+def test_board_ac_equals_the_whole_sparse_system(monkeypatch: pytest.MonkeyPatch, linear: bool) -> None:
+    """The output's channel alone against the whole board on the sparse sweep.
+
+    Linearized (diodes, TL074): the channel's elements assembled alone; linear (a resistor for
+    the diode, ideal op-amps): the channel's block of the dense matrices.
+    """
+    text = biased_board(DISTINCT)
+    if linear:
+        text = text.replace("D1 o1 env D1N4148", "RD o1 env 1k")
+    circuit = Circuit.from_spice(text)
     frequency = np.logspace(0, 6, 61)
-    part = ac_analysis(circuit, node="env7", frequencies=frequency)
+    part = ac_analysis(circuit, node="env7", frequencies=frequency, ideal_opamps=linear)
     monkeypatch.setattr(ac_module, "SPLIT_UP_TO", 0)
-    whole = ac_analysis(circuit, node="env7", frequencies=frequency)
+    monkeypatch.setattr(ac_module, "_output_circuit", lambda *arguments: None)
+    whole = ac_analysis(circuit, node="env7", frequencies=frequency, ideal_opamps=linear)
     assert whole.solver.pencil is not None and part.solver.pencil is None
+    assert part.solver.G.shape == (9 - linear, 9 - linear)  # one channel (with D1's internal node)
     np.testing.assert_allclose(part.response, whole.response, rtol=1e-9, atol=0)
     np.testing.assert_allclose(part.solver.derivative(), whole.solver.derivative(), rtol=1e-7)
     np.testing.assert_allclose(part.solver.evaluate(np.array([123.0])),
                                whole.solver.evaluate(np.array([123.0])), rtol=1e-9)
+    assert part.metadata["notes"] == whole.metadata["notes"]
 
 
-def test_a_singular_channel_elsewhere_is_still_reported(tmp_path) -> None:
-    """+1k and -1k from node y to ground cancel: the AC error names y, as for the whole system."""
+@pytest.mark.parametrize("linear", [False, True], ids=["linearized", "linear"])
+def test_a_singular_channel_elsewhere_is_still_reported(linear: bool) -> None:
+    """+1k and -1k from node y to ground cancel: the error names y, as for the whole system.
+
+    Linearized: the DC operating point already fails there; linear: the other channels' blocks
+    are solved at the first frequency, and the singular one sends the sweep to the whole system.
+    """
     text = biased_board(DISTINCT).replace(".end\n", "Rp y 0 1k\nRm y 0 -1k\nIy 0 y 1m ac 1\n.end\n")
+    if linear:
+        text = text.replace("D1 o1 env D1N4148", "RD o1 env 1k")
     with pytest.raises(AnalysisError, match="the voltage of node 'y' is not determined"):
-        ac_analysis(Circuit.from_spice(text), node="out3", frequencies=[10.0, 100.0])
+        ac_analysis(Circuit.from_spice(text), node="out3", frequencies=[10.0, 100.0], ideal_opamps=linear)
 
 
 def test_a_failing_copy_solve_reports_as_the_whole_system(monkeypatch: pytest.MonkeyPatch) -> None:
