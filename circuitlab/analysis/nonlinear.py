@@ -424,10 +424,7 @@ def _system_labels(system: NonlinearSystem) -> np.ndarray:
 
 
 def element_components(system: NonlinearSystem) -> tuple[np.ndarray, np.ndarray] | None:
-    """The independent components of a circuit's small-signal equations, by unknown and by element.
-
-    Components of the graph of ``G``'s and ``C``'s stamps and of every device's controls and
-    output rows: what couples the AC equations of the circuit linearized at its operating point.
+    """The independent components of the small-signal equations (``G``, ``C``, devices), per unknown and element.
 
     Parameters
     ----------
@@ -437,9 +434,8 @@ def element_components(system: NonlinearSystem) -> tuple[np.ndarray, np.ndarray]
     Returns
     -------
     (labels, element_labels) or None
-        The component label of every unknown, and of every element of ``system.flat`` (``-1``
-        for one that stamps nothing); None for another system, or when an element's unknowns
-        lie in two components (a current source between them).
+        The label of every unknown and of every element of ``system.flat`` (``-1``: it stamps
+        nothing); None for another system or an element spanning two components.
     """
     found = system.extra.get("element_unknowns")
     if found is None or not isinstance(system.G, CooMatrix) or not isinstance(system.C, CooMatrix):

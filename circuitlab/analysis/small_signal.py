@@ -171,6 +171,14 @@ def linearize_with_system(flat: FlatCircuit, **options: Any) -> tuple[dict[str, 
     (values, system)
         The small-signal values and the :class:`~circuitlab.analysis.nonlinear.NonlinearSystem`
         (:func:`~circuitlab.analysis.nonlinear.element_components` reads it).
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> clamp = Circuit.from_spice("clamp\\nV1 in 0 5\\nR1 in a 1k\\nD1 a 0 DX\\n.model DX D(IS=1e-14)\\n")
+    >>> values, system = linearize_with_system(clamp.flatten())
+    >>> sorted(values), system.names
+    (['d1'], ('v(in)', 'v(a)', 'i(V1)'))
     """
     values, _, system = _linearize(flat, **options)
     return values, system
