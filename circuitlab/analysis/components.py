@@ -1,12 +1,24 @@
 """Connected components of an MNA system and block-diagonal solves over them.
 
-A board of independent channels (each channel tied to the others only through ground) has an
-MNA matrix that is block diagonal once its unknowns are grouped by channel: every factorization
-and solve splits into one small dense system per channel, and channels of the same size are
-solved together by one batched LAPACK call instead of one sparse factorization of the whole
-board.  The DC solver (:mod:`circuitlab.analysis.nonlinear`) and the AC analysis
-(:mod:`circuitlab.analysis.ac`) use it; design notes: docs/analysis.md, "Independent
-components".
+A board of independent channels (each channel tied to the others only through ground) has MNA
+equations that are block diagonal once the unknowns are grouped by channel.  Three analyses use
+that, each exactly equivalent to solving the whole system:
+
+* DC (:func:`circuitlab.analysis.nonlinear.solve_dc`, from
+  :data:`~circuitlab.analysis.nonlinear.REPLICAS_FROM` unknowns): components that are bit for
+  bit the same (``G`` block, sources, start, held values, devices and their parameters) get
+  the same Newton iterates, so one copy of each is solved and its solution copied; if that
+  solve fails, the whole system is solved, so any error names its own unknowns and elements.
+* Newton on a system of distinct small components factors the Jacobian block by block, one
+  batched LAPACK call per block size, instead of one sparse LU of the whole board
+  (``build_system(..., split=True)`` keeps ``G`` as its stamps, :class:`CooMatrix`).
+* AC (:func:`circuitlab.analysis.ac.ac_analysis`): ``V(node)`` reads only the components that
+  hold the output, so only those are assembled (a linearized circuit, its components found
+  from its DC system) or solved (a linear one up to ``SPLIT_UP_TO`` unknowns, whose other
+  components are solved once at the first frequency so that a singular one is still reported).
+
+None of this changes an answer beyond rounding; it spares a board the import of scipy.sparse
+and the factorization of a matrix many times the size of a channel.
 """
 
 from __future__ import annotations

@@ -71,7 +71,8 @@ class NonlinearSystem:
     names
         Labels of the unknowns: ``flat.unknown_names`` then internal nodes.
     G, C
-        Linear conductance and capacitance matrices, ``(n, n)``.
+        Linear conductance and capacitance matrices, ``(n, n)``: dense, scipy.sparse CSC, or
+        a :class:`~circuitlab.analysis.components.CooMatrix` (``build_system(split=True)``).
     sources
         Independent sources (flat elements) in order.
     source_rows
@@ -324,8 +325,10 @@ class _TripletStamper:
     """The stamps of one circuit as COO triplets, made dense or sparse once the layout is chosen.
 
     The same ``add`` as :class:`~circuitlab.analysis.dense.DenseStamper` and
-    :class:`~circuitlab.analysis.sparse.SparseStamper`; :meth:`dense` sums the entries in the
-    order they came, as the dense stamper does, :meth:`sparse` gives the sparse stamper's matrix.
+    :class:`~circuitlab.analysis.sparse.SparseStamper`, each entry kept with the position of the
+    element that stamped it (:attr:`owner`); the resistors and capacitors of a large circuit
+    come as arrays (:meth:`add_arrays`).  :meth:`arrays` puts every entry back in the order of
+    the elements, so sums come out as the dense stamper's ``+=`` makes them.
     """
 
     def __init__(self, size: int, *, not_finite: Any) -> None:
@@ -333,9 +336,10 @@ class _TripletStamper:
         self.not_finite = not_finite
         self.current: Any = None
         self.owner = -1  # position of the element stamping (in flat.elements)
-        self.entries: dict[str, tuple[list[int], list[int], list[float]]] = {
-            "G": ([], [], []), "C": ([], [], [])}
-        self.owners: dict[str, list[int]] = {"G": [], "C": []}
+        self.entries: dict[str, tuple[list[int], list[int], list[float], list[int]]] = {
+            "G": ([], [], [], []), "C": ([], [], [], [])}
+        self.chunks: dict[str, list[tuple[np.ndarray, ...]]] = {"G": [], "C": []}
+        self._merged: dict[str, tuple[np.ndarray, ...]] = {}
 
     def add(self, matrix: str, row: int, column: int, value: Any) -> None:
         if row >= 0 and column >= 0:
@@ -349,57 +353,142 @@ class _TripletStamper:
                 number = float(array)
             if not math.isfinite(number):
                 raise self.not_finite(self.current)
-            rows, columns, values = self.entries[matrix]
+            rows, columns, values, owners = self.entries[matrix]
             rows.append(row)
             columns.append(column)
             values.append(number)
-            self.owners[matrix].append(self.owner)
+            owners.append(self.owner)
 
     def add_source(self, row: int, *, dc: Any = 0, ac: Any = 0, name: str = "") -> None:
         """Sources are collected by :func:`build_system`."""
+
+    def add_arrays(self, matrix: str, rows: np.ndarray, columns: np.ndarray, values: np.ndarray,
+                   owners: np.ndarray, rank: int) -> None:
+        keep = (rows >= 0) & (columns >= 0)
+        self.chunks[matrix].append((rows[keep], columns[keep], values[keep], owners[keep],
+                                    np.full(int(keep.sum()), rank, dtype=np.int64)))
+
+    def arrays(self, matrix: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(rows, columns, values, owners)`` of every entry, in element order."""
+        if matrix not in self._merged:
+            rows, columns, values, owners = self.entries[matrix]
+            owners = np.array(owners, dtype=np.int64)
+            parts = [(np.array(rows, dtype=np.int64), np.array(columns, dtype=np.int64),
+                      np.array(values, dtype=float), owners)]
+            if self.chunks[matrix]:
+                # each element's own adds keep their order: rank within its run of entries
+                starts = np.flatnonzero(np.diff(owners, prepend=-1))
+                counts = np.diff(np.append(starts, owners.size))
+                ranks = [np.arange(owners.size, dtype=np.int64) - np.repeat(starts, counts)]
+                parts += [chunk[:4] for chunk in self.chunks[matrix]]
+                ranks += [chunk[4] for chunk in self.chunks[matrix]]
+                merged = [np.concatenate(column) for column in zip(*parts)]
+                order = np.lexsort((np.concatenate(ranks), merged[3]))
+                parts = [[column[order] for column in merged]]
+            self._merged[matrix] = tuple(parts[0])
+        return self._merged[matrix]
 
     def touches(self) -> tuple[np.ndarray, np.ndarray]:
         """``(element positions, unknowns)``: every row and column each element stamps."""
         owners, unknowns = [], []
         for matrix in ("G", "C"):
-            rows, columns, _ = self.entries[matrix]
-            owners += self.owners[matrix] * 2
-            unknowns += rows + columns
-        return np.array(owners, dtype=np.int64), np.array(unknowns, dtype=np.int64)
+            rows, columns, _, owner = self.arrays(matrix)
+            owners += [owner, owner]
+            unknowns += [rows, columns]
+        return np.concatenate(owners), np.concatenate(unknowns)
 
     def pattern(self, matrix: str) -> tuple[np.ndarray, np.ndarray]:
-        rows, columns, values = (np.array(part) for part in self.entries[matrix])
+        rows, columns, values, _ = self.arrays(matrix)
         nonzero = values != 0
-        return rows[nonzero].astype(np.int64), columns[nonzero].astype(np.int64)
+        return rows[nonzero], columns[nonzero]
 
     def triplets(self, matrix: str) -> CooMatrix:
-        rows, columns, values = self.entries[matrix]
-        return CooMatrix(self.size, np.array(rows, dtype=np.int64), np.array(columns, dtype=np.int64),
-                         np.array(values, dtype=float))
+        rows, columns, values, _ = self.arrays(matrix)
+        return CooMatrix(self.size, rows, columns, values)
 
     def sparse(self, matrix: str) -> Any:
         from circuitlab.analysis.sparse import coo_to_csc
 
-        rows, columns, values = self.entries[matrix]
-        return coo_to_csc(np.array(rows, dtype=np.int64), np.array(columns, dtype=np.int64),
-                          np.array(values, dtype=float), self.size)
+        rows, columns, values, _ = self.arrays(matrix)
+        return coo_to_csc(rows, columns, values, self.size)
 
 
-def _dc_labels(size: int, rows: np.ndarray, columns: np.ndarray, plus: np.ndarray, minus: np.ndarray,
-               control_offsets: np.ndarray, injection: np.ndarray, output_offsets: np.ndarray) -> np.ndarray:
+class _KindStamper:
+    """Takes one kind's ``stamp`` called once with arrays (node indices and values of all its
+    elements) into a :class:`_TripletStamper`, each ``add`` ranked after the previous one."""
+
+    def __init__(self, target: _TripletStamper, positions: np.ndarray) -> None:
+        self.target = target
+        self.positions = positions
+        self.rank = 0
+
+    def add(self, matrix: str, row: Any, column: Any, value: Any) -> None:
+        values = np.broadcast_to(np.asarray(value, dtype=float), self.positions.shape)
+        self.target.add_arrays(matrix, np.asarray(row), np.asarray(column), values, self.positions,
+                               self.rank)
+        self.rank += 1
+
+    def add_source(self, row: int, **_: Any) -> None:
+        raise TypeError("a source is stamped element by element")
+
+
+#: linear kinds whose stamp is straight-line code over two nodes and a float ``value``, stamped
+#: once per kind with arrays from this many elements (a board's resistors and capacitors)
+_BY_KIND_FROM = 64
+
+
+def _stamp_by_kind(flat: FlatCircuit, stamper: _TripletStamper, node: Any,
+                   placed: Mapping[str, Any]) -> set[int]:
+    """Stamp the resistors and capacitors of ``flat`` kind by kind; the positions stamped."""
+    from circuitlab.netlist.elements import Capacitor, Resistor
+
+    groups: dict[type, list[int]] = {}
+    for position, item in enumerate(flat.elements):
+        kind = type(item.element)
+        if (kind is Resistor or kind is Capacitor) and len(item.values) == 1 \
+                and type(item.values.get("value")) is float and item.path.lower() not in placed:
+            groups.setdefault(kind, []).append(position)
+    done: set[int] = set()
+    for kind, positions in groups.items():
+        if len(positions) < _BY_KIND_FROM:
+            continue
+        elements = [flat.elements[p] for p in positions]
+        value = np.array([e.values["value"] for e in elements], dtype=float)
+        first = np.array([node(e.nodes[0]) for e in elements], dtype=np.int64)
+        second = np.array([node(e.nodes[1]) for e in elements], dtype=np.int64)
+        with np.errstate(all="ignore"):
+            finite = np.isfinite(value) & (value != 0) & np.isfinite(1.0 / value)
+        if not finite.all():  # left to the element-by-element stamps, which name the element
+            continue
+        elements[0].element.stamp(_KindStamper(stamper, np.array(positions, dtype=np.int64)),
+                                  (first, second), (), {"value": value}, None)
+        done.update(positions)
+    return done
+
+
+def _dc_labels(size: int, rows: np.ndarray, columns: np.ndarray, system: Any) -> np.ndarray:
     """Component labels of the DC equations: unknowns ``0..n-1``, then one vertex per device.
 
-    ``G``'s entries join their row and column; device ``d`` (vertex ``n + d``) joins its
-    controls' unknowns and the rows its outputs enter, so a device and everything its
-    Jacobian block couples lie in one component.
+    ``rows``/``columns`` (matrix entries) join their ends; device ``d`` (vertex ``n + d``) joins
+    its controls' unknowns and the rows its outputs enter, so a device and everything its
+    Jacobian block couples lie in one component.  ``system`` gives ``plus``, ``minus``, the
+    offsets and the injection (:func:`_injected`).
     """
-    devices = len(control_offsets) - 1
-    of_control = size + np.repeat(np.arange(devices, dtype=np.int64), np.diff(control_offsets))
-    injected_rows, injected_outputs = np.nonzero(injection)
-    of_output = size + np.repeat(np.arange(devices, dtype=np.int64), np.diff(output_offsets))
+    devices = len(system.control_offsets) - 1
+    of_control = size + np.repeat(np.arange(devices, dtype=np.int64), np.diff(system.control_offsets))
+    injected_rows, injected_outputs = _injected(system)
+    of_output = size + np.repeat(np.arange(devices, dtype=np.int64), np.diff(system.output_offsets))
     edge_rows = np.concatenate([rows, of_control, of_control, of_output[injected_outputs]])
-    edge_columns = np.concatenate([columns, plus, minus, injected_rows])
+    edge_columns = np.concatenate([columns, system.plus, system.minus, injected_rows])
     return component_labels(size + devices, edge_rows, edge_columns)
+
+
+def _injected(system: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, outputs)`` of the injection's entries: the devices' own lists, else its nonzeros."""
+    pairs = system.extra.get("injected")
+    if pairs is None:
+        pairs = np.nonzero(system.injection)
+    return pairs
 
 
 def _system_labels(system: NonlinearSystem) -> np.ndarray:
@@ -417,8 +506,7 @@ def _system_labels(system: NonlinearSystem) -> np.ndarray:
             rows, columns = entries.row[nonzero], entries.col[nonzero]
         else:
             rows, columns = np.nonzero(system.G)
-        labels = _dc_labels(system.size, rows, columns, system.plus, system.minus,
-                            system.control_offsets, system.injection, system.output_offsets)
+        labels = _dc_labels(system.size, rows, columns, system)
         system.extra["dc_labels"] = labels
     return labels
 
@@ -442,8 +530,7 @@ def element_components(system: NonlinearSystem) -> tuple[np.ndarray, np.ndarray]
         return None
     n = system.size
     labels = _dc_labels(n, np.concatenate([system.G.rows, system.C.rows]),
-                        np.concatenate([system.G.columns, system.C.columns]), system.plus, system.minus,
-                        system.control_offsets, system.injection, system.output_offsets)[:n]
+                        np.concatenate([system.G.columns, system.C.columns]), system)[:n]
     owners, unknowns = found
     count = len(system.flat.elements)
     low = np.full(count, n, dtype=np.int64)
@@ -478,10 +565,11 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
         :data:`circuitlab.analysis.sparse.SPARSE_FROM` unknowns (``None``).  Dense
         matrices are checked against the memory budget (``n^2`` each).
     split
-        With ``sparse=None``: dense matrices also from ``SPARSE_FROM`` unknowns when the circuit
-        falls apart into independent components (channels sharing only ground) of fewer than
-        ``SPARSE_FROM`` unknowns each, which the DC solver factors block by block
-        (docs/analysis.md, "Independent components").
+        With ``sparse=None`` from ``SPARSE_FROM`` unknowns: ``G`` and ``C`` kept as their stamps
+        (:class:`~circuitlab.analysis.components.CooMatrix`) when the circuit falls apart into
+        independent components (channels sharing only ground) of fewer than ``SPARSE_FROM``
+        unknowns each, which the DC solver factors block by block, and the components recorded
+        (:func:`element_components`; :mod:`circuitlab.analysis.components`).
     """
     if flat.domain != "numeric":
         raise AnalysisError("nonlinear analyses need a numeric circuit")
@@ -530,7 +618,10 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
 
     split_up = isinstance(stamper, _TripletStamper)
     own: list[tuple[int, int]] = []  # (element position, unknown) of each element's own unknowns
+    by_kind = _stamp_by_kind(flat, stamper, node, placed) if split_up else set()
     for position, element in enumerate(flat.elements):
+        if by_kind and position in by_kind:
+            continue
         stamper.current = element
         stamper.owner = position
         path = element.path.lower()
@@ -574,12 +665,14 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
             label = d.labels[k] if k < len(d.labels) else f"{d.kind} {d.element} output {k}"
             ports.append(Port(d.element, index, d.controls[local][0], d.controls[local][1], label))
     injection = np.zeros((size, len(ports)))
+    injected: list[tuple[int, int]] = []
     column_index = 0
     for d in devices:
         for column in d.injections:
             for row_index, value in column.items():
                 if row_index >= 0:
                     injection[row_index, column_index] += value
+                    injected.append((row_index, column_index))
             column_index += 1
     width = max([len(d.parameters) for d in devices], default=0)
     parameters = np.zeros((len(devices), width))
@@ -588,18 +681,22 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
     is_node = np.array([name.startswith("v(") for name in names], dtype=bool)
     plus_array = np.array(plus, dtype=np.int64)
     minus_array = np.array(minus, dtype=np.int64)
-    extra: dict[str, Any] = {}
+    entries = np.array(injected, dtype=np.int64).reshape(-1, 2)
+    extra: dict[str, Any] = {"injected": (entries[:, 0], entries[:, 1])}
     if isinstance(stamper, _TripletStamper):
+        from types import SimpleNamespace
+
         rows, columns = stamper.pattern("G")
-        labels = _dc_labels(size, rows, columns, plus_array, minus_array, control_offsets, injection,
-                            output_offsets)
+        labels = _dc_labels(size, rows, columns, SimpleNamespace(
+            plus=plus_array, minus=minus_array, control_offsets=control_offsets,
+            output_offsets=output_offsets, injection=injection, extra=extra))
         blocks = Blocks.from_labels(labels[:size])
         owners, unknowns = stamper.touches()
         pairs = np.array(own, dtype=np.int64).reshape(-1, 2)
         keep = pairs[:, 1] >= 0
-        extra = {"dc_labels": labels,
-                 "element_unknowns": (np.concatenate([pairs[keep, 0], owners]),
-                                      np.concatenate([pairs[keep, 1], unknowns]))}
+        extra.update({"dc_labels": labels,
+                      "element_unknowns": (np.concatenate([pairs[keep, 0], owners]),
+                                           np.concatenate([pairs[keep, 1], unknowns]))})
         if blocks.largest < ASSEMBLY_SPARSE_FROM:  # kept as triplets, factored block by block
             G, C = stamper.triplets("G"), stamper.triplets("C")
             extra["dc_blocks"] = blocks
@@ -1149,7 +1246,7 @@ def _solve_copies(system: NonlinearSystem, b: np.ndarray, x0: np.ndarray, hold: 
     new = np.full(system.size, -1, dtype=np.int64)
     new[keep] = np.arange(keep.size)
     part = _subsystem(system, keep)
-    part_hold = {int(new[row]): value for row, value in (hold or {}).items()}
+    part_hold = {int(new[row]): value for row, value in (hold or {}).items() if new[row] >= 0}
     try:
         x_part, info = solve_dc(part, b[keep], initial=x0[keep], hold=part_hold or None, **options)
     except CircuitlabError:

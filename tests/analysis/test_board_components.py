@@ -210,6 +210,18 @@ def test_a_failing_copy_solve_reports_as_the_whole_system(monkeypatch: pytest.Mo
     assert str(split.value) == str(whole.value)
 
 
+@pytest.mark.parametrize("nodeset", ["v(X4.o1)=1.2", "v(X4.o1)=1.2 v(X9.o1)=1.2"], ids=["one", "two"])
+def test_nodeset_channels_are_solved_as_the_whole_system(monkeypatch: pytest.MonkeyPatch,
+                                                         nodeset: str) -> None:
+    """A .nodeset hold makes its channels differ from the others (held first, then released)."""
+    circuit = Circuit.from_spice(biased_board(IDENTICAL).replace(".end\n", f".nodeset {nodeset}\n.end\n"))
+    split = operating_point(circuit)
+    monkeypatch.setattr(nonlinear, "REPLICAS_FROM", 10**9)
+    whole = operating_point(circuit)
+    np.testing.assert_allclose(split.solution, whole.solution, rtol=1e-9, atol=1e-12)
+    assert split.voltage("env4") == pytest.approx(split.voltage("env1"), rel=1e-9)
+
+
 def test_channels_that_differ_in_one_value_are_not_copies() -> None:
     """R6 of channel 9 is 10 % larger: that channel is solved apart, the other 15 as copies."""
     text = biased_board(IDENTICAL).replace("X9 in9 out9 env9 BIASCH", "X9 in9 out9 env9 BIASCH2")
