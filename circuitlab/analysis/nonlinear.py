@@ -161,6 +161,24 @@ class NonlinearSystem:
         extended = np.append(x, 0.0)
         return extended[self.plus] - extended[self.minus]
 
+    def _plan(self) -> list[tuple[Any, int, int, int, int, np.ndarray]]:
+        """``(module, c0, c1, o0, o1, parameters)`` of every device, as plain ints.
+
+        The offsets are kept in ``extra`` (plain data, so a system still pickles); the modules
+        are looked up once per call.
+        """
+        offsets = self.extra.get("offsets")
+        if offsets is None:
+            controls, outputs = self.control_offsets.tolist(), self.output_offsets.tolist()
+            offsets = [(device.kind, controls[d], controls[d + 1], outputs[d], outputs[d + 1])
+                       for d, device in enumerate(self.devices)]
+            if isinstance(self.extra, dict):
+                self.extra["offsets"] = offsets
+        modules = {kind: DEVICES[kind] for kind in {entry[0] for entry in offsets}}
+        parameters = self.parameters
+        return [(modules[kind], c0, c1, o0, o1, parameters[d])
+                for d, (kind, c0, c1, o0, o1) in enumerate(offsets)]
+
     def evaluate(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(c, dc/du, q, dq/du)`` of every output at controls ``u``.
 
@@ -173,12 +191,11 @@ class NonlinearSystem:
         q = np.zeros(outputs)
         cq = np.zeros((outputs, controls))
         u = np.asarray(u, dtype=float)
-        for d, device in enumerate(self.devices):
-            c0, c1 = self.control_offsets[d], self.control_offsets[d + 1]
-            o0, o1 = self.output_offsets[d], self.output_offsets[d + 1]
-            block_g = np.zeros((o1 - o0, c1 - c0))
-            block_cq = np.zeros((o1 - o0, c1 - c0))
-            device.module.evaluate(u[c0:c1], self.parameters[d], c[o0:o1], block_g, q[o0:o1], block_cq)
+        zeros = np.zeros
+        for module, c0, c1, o0, o1, parameters in self._plan():
+            block_g = zeros((o1 - o0, c1 - c0))
+            block_cq = zeros((o1 - o0, c1 - c0))
+            module.evaluate(u[c0:c1], parameters, c[o0:o1], block_g, q[o0:o1], block_cq)
             g[o0:o1, c0:c1] = block_g
             cq[o0:o1, c0:c1] = block_cq
         return c, g, q, cq
@@ -187,10 +204,10 @@ class NonlinearSystem:
         """Every device's limiting of a Newton update of the controls: ``(u, any limited)``."""
         u = np.array(u_new, dtype=float)
         limited_any = False
-        for d, device in enumerate(self.devices):
-            c0, c1 = self.control_offsets[d], self.control_offsets[d + 1]
-            out = np.empty(c1 - c0)
-            limited_any |= bool(device.module.limit(u_new[c0:c1], u_old[c0:c1], self.parameters[d], out))
+        empty = np.empty
+        for module, c0, c1, _, _, parameters in self._plan():
+            out = empty(c1 - c0)
+            limited_any |= bool(module.limit(u_new[c0:c1], u_old[c0:c1], parameters, out))
             u[c0:c1] = out
         return u, limited_any
 

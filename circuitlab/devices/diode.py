@@ -14,7 +14,6 @@ import numpy as np
 
 from circuitlab.constants import BOLTZMANN, ELEMENTARY_CHARGE
 from circuitlab.devices.junction import dexp_limited, exp_limited, pnjlim
-from circuitlab.devices.semiconductor import flicker, series_noise, series_resistors, white
 
 __all__ = ["TERMINALS", "INTERNAL", "CONTROLS", "OUTPUTS", "PARAMETER_NAMES", "DEFAULTS",
            "diode_current", "diode_charge", "evaluate", "limit", "initial_controls",
@@ -239,7 +238,8 @@ def series_resistances(p) -> tuple[tuple[str, str, float], ...]:
     >>> series_resistances(parameters({"rs": 10.0}, {}, 27.0, 27.0))
     (('anode', "anode'", 10.0),)
     """
-    return series_resistors(p, _SERIES)
+    # as semiconductor.series_resistors does, without importing the transistors' helpers
+    return tuple((terminal, internal, float(p[index])) for terminal, internal, index in _SERIES)
 
 
 class ModelParameters(dict):
@@ -378,6 +378,8 @@ def noise(u, p, c, g) -> list[tuple[Any, str, Callable[[float], float]]]:
     >>> [(where, kind) for where, kind, psd in noise(None, row, np.array([1e-3]), None)]
     [(0, 'shot'), (('anode', "anode'"), 'rs')]
     """
+    from circuitlab.devices.semiconductor import flicker, series_noise, white
+
     current = abs(float(c[0]))
     sources: list[tuple[Any, str, Callable[[float], float]]] = [
         (0, "shot", white(2 * ELEMENTARY_CHARGE * current))]
