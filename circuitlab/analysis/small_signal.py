@@ -8,6 +8,7 @@ What each device gives: docs/analysis.md, "Small-signal linearization".
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -15,8 +16,8 @@ import numpy as np
 
 from circuitlab.netlist.circuit import FlatCircuit
 
-__all__ = ["linearize", "linearize_batch", "batch_shape", "batch_sample", "nonlinear_elements",
-           "linearized_names"]
+__all__ = ["linearize", "linearize_batch", "linearize_with_system", "batch_shape", "batch_sample",
+           "nonlinear_elements", "linearized_names"]
 
 
 def nonlinear_elements(flat: FlatCircuit) -> tuple[Any, ...]:
@@ -63,13 +64,23 @@ def linearized_names(flat: FlatCircuit, linearization: dict[str, dict[str, Any]]
         if values is None:
             continue
         if element.element.linear:  # a limited op-amp
-            if all(np.allclose(values[key], np.asarray(element.values[key], dtype=float), rtol=1e-6, atol=0)
-                   for key in ("a0", "gbw")):
+            if all(_close(values[key], element.values[key]) for key in ("a0", "gbw")):
                 continue
             names.append(f"{element.path} (saturated)")
         else:
             names.append(element.path)
     return ", ".join(names)
+
+
+def _close(value: Any, model: Any) -> bool:
+    """``numpy.allclose(value, model, rtol=1e-6, atol=0)``, without numpy for two finite floats."""
+    if type(value) is float and type(model) is float and math.isfinite(value) and math.isfinite(model):
+        return abs(value - model) <= 1e-6 * abs(model)
+    return bool(np.allclose(value, np.asarray(model, dtype=float), rtol=1e-6, atol=0))
+
+
+#: value types that never carry a batch axis (told apart without a numpy call)
+_SCALARS = (float, int, bool, str, type(None))
 
 
 def batch_shape(flat: FlatCircuit) -> tuple[int, ...]:
@@ -90,7 +101,7 @@ def batch_shape(flat: FlatCircuit) -> tuple[int, ...]:
     shape: tuple[int, ...] = ()
     for flat_element in flat.elements:
         for value in flat_element.values.values():
-            if np.ndim(value):
+            if type(value) not in _SCALARS and np.ndim(value):
                 shape = np.broadcast_shapes(shape, np.shape(value))
     return shape
 
@@ -147,6 +158,32 @@ def linearize(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, float]]:
     return _linearize(flat, **options)[0]
 
 
+def linearize_with_system(flat: FlatCircuit, **options: Any) -> tuple[dict[str, dict[str, float]], Any]:
+    """:func:`linearize`, and the DC system it solved (which knows the circuit's independent components).
+
+    Parameters
+    ----------
+    flat, **options
+        As for :func:`linearize` (one circuit, no batch axis).
+
+    Returns
+    -------
+    (values, system)
+        The small-signal values and the :class:`~circuitlab.analysis.nonlinear.NonlinearSystem`
+        (:func:`~circuitlab.analysis.nonlinear.element_components` reads it).
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> clamp = Circuit.from_spice("clamp\\nV1 in 0 5\\nR1 in a 1k\\nD1 a 0 DX\\n.model DX D(IS=1e-14)\\n")
+    >>> values, system = linearize_with_system(clamp.flatten())
+    >>> sorted(values), system.names
+    (['d1'], ('v(in)', 'v(a)', 'i(V1)'))
+    """
+    values, _, system = _linearize(flat, **options)
+    return values, system
+
+
 def linearize_batch(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, Any]]:
     """Small-signal values of a batched circuit, each sample at its own operating point.
 
@@ -178,7 +215,7 @@ def linearize_batch(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, An
     for index in np.ndindex(*shape):
         sample = batch_sample(flat, index, shape)
         try:
-            values, start = _linearize(sample, initial=start, **dict(options))
+            values, start, _ = _linearize(sample, initial=start, **dict(options))
         except CircuitlabError as error:
             where = ", ".join(str(i) for i in index)
             raise type(error)(f"sample [{where}] of the batch: {error.message}", source=error.source,
@@ -191,8 +228,8 @@ def linearize_batch(flat: FlatCircuit, **options: Any) -> dict[str, dict[str, An
 
 
 def _linearize(flat: FlatCircuit, *, initial: np.ndarray | None = None,
-               **options: Any) -> tuple[dict[str, dict[str, float]], np.ndarray]:
-    """:func:`linearize` and the operating-point solution it used (for warm starts)."""
+               **options: Any) -> tuple[dict[str, dict[str, float]], np.ndarray, Any]:
+    """:func:`linearize`, the operating-point solution it used (for warm starts) and the system."""
     from circuitlab.analysis.nonlinear import (
         DEFAULT_GMIN,
         _dc_waveforms,
@@ -202,7 +239,7 @@ def _linearize(flat: FlatCircuit, *, initial: np.ndarray | None = None,
     )
 
     gmin = float(options.pop("gmin", DEFAULT_GMIN))
-    system = build_system(flat, gmin=gmin, sparse=None)
+    system = build_system(flat, gmin=gmin, sparse=None, split=True)
     b = system.rhs(source_values(system, waveforms=_dc_waveforms(system)))
     if initial is not None and np.shape(initial) != (system.size,):
         initial = None
@@ -223,4 +260,4 @@ def _linearize(flat: FlatCircuit, *, initial: np.ndarray | None = None,
             values.update({f"cq{k}_{j}": float(block_cq[k, j])
                            for k in range(o1 - o0) for j in range(c1 - c0)})
             result[device.element.lower()] = values
-    return result, x
+    return result, x, system
