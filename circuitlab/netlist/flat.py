@@ -6,9 +6,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Container, Mapping
+from collections.abc import Callable, Container, Iterable, Mapping
 from dataclasses import dataclass, replace
 from functools import cached_property
+from itertools import accumulate, chain, compress
+from operator import attrgetter
 from typing import Any
 
 from circuitlab.errors import NetlistError, TopologyError
@@ -16,7 +18,7 @@ from circuitlab.netlist import registry
 from circuitlab.netlist.data import is_ground
 from circuitlab.netlist.elements import GROUND, Element, Origin
 
-__all__ = ["FlatElement", "FlatCircuit"]
+__all__ = ["FlatElement", "FlatCircuit", "flat_element"]
 
 
 @dataclass(frozen=True)
@@ -32,6 +34,25 @@ class FlatElement:
     def origin(self) -> Origin | None:
         """File and line of the element's card (in the subcircuit body for internals), if known."""
         return self.element.origin
+
+
+_new_object = object.__new__
+_ELEMENT = attrgetter("element")
+_PATH = attrgetter("path")
+_NODES = attrgetter("nodes")
+_BRANCH_COUNT = attrgetter("branch_count")
+
+
+def flat_element(path: str, element: Element, nodes: tuple[str, ...], values: Mapping[str, Any]) -> FlatElement:
+    """``FlatElement(path, element, nodes, values)``, built without the frozen dataclass'
+    ``__init__`` (flattening makes one per element: the same object, in about half the time)."""
+    flat = _new_object(FlatElement)
+    state = flat.__dict__
+    state["path"] = path
+    state["element"] = element
+    state["nodes"] = nodes
+    state["values"] = values
+    return flat
 
 
 @dataclass(frozen=True)
@@ -58,18 +79,88 @@ class FlatCircuit:
     @cached_property
     def branch_index(self) -> dict[str, tuple[int, ...]]:
         """Element path (lower case) -> indices of its branch-current unknowns."""
-        index = len(self.nodes)
-        result: dict[str, tuple[int, ...]] = {}
-        for flat in self.elements:
-            count = flat.element.branch_count
-            result[flat.path.lower()] = tuple(range(index, index + count))
-            index += count
-        return result
+        # the elements' branches in order, numbered after the nodes (one C-level pass each)
+        counts = tuple(map(_BRANCH_COUNT, map(_ELEMENT, self.elements)))
+        ends = accumulate(counts, initial=len(self.nodes))
+        starts = accumulate(counts, initial=len(self.nodes))
+        next(ends, None)
+        return dict(zip(map(str.lower, map(_PATH, self.elements)), map(tuple, map(range, starts, ends))))
 
-    @property
+    @cached_property
     def size(self) -> int:
         """Number of MNA unknowns."""
-        return len(self.nodes) + sum(flat.element.branch_count for flat in self.elements)
+        return len(self.nodes) + sum(map(_BRANCH_COUNT, map(_ELEMENT, self.elements)))
+
+    @cached_property
+    def element_kinds(self) -> tuple[type[Element], ...]:
+        """The kind (class) of each element, in :attr:`elements` order."""
+        return tuple(map(type, map(_ELEMENT, self.elements)))
+
+    def _of_kinds(self, test: Callable[[type[Element]], bool]) -> tuple[FlatElement, ...]:
+        """The elements whose kind passes ``test`` (asked once per kind: a kind declares its
+        category and its other answers as class attributes), in order."""
+        wanted = {kind for kind in set(self.element_kinds) if test(kind)}
+        if not wanted:
+            return ()
+        return tuple(compress(self.elements, map(wanted.__contains__, self.element_kinds)))
+
+    @cached_property
+    def terminal_index(self) -> dict[str, int]:
+        """Node name as the elements write it -> unknown index (ground gives -1)."""
+        written = list(dict.fromkeys(chain.from_iterable(map(_NODES, self.elements))))
+        result = dict(zip(written, map(self.node_index.get, map(str.lower, written))))
+        for name in [name for name, found in result.items() if found is None]:
+            result[name] = self.node(name)  # ground gives -1; a node not in ``nodes`` is refused
+        return result
+
+    def kind_terminals(self, kind: type[Element]) -> tuple[Any, Any] | None:
+        """The elements of one kind as arrays: their positions in :attr:`elements` and the unknown
+        index of each of their terminals (shape ``(count, terminals)``, ground -1).
+
+        Parameters
+        ----------
+        kind
+            An element kind (class); elements of its subclasses are not included.
+
+        Returns
+        -------
+        tuple or None
+            ``(positions, terminals)`` as int64 numpy arrays (empty without such elements);
+            None when its elements have different numbers of terminals.
+        """
+        import numpy as np
+
+        found = self._kind_groups.get(kind)
+        if found is None:
+            return np.zeros(0, dtype=np.int64), np.zeros((0, 0), dtype=np.int64)
+        positions, nodes = found
+        if len(set(map(len, nodes))) > 1:
+            return None
+        cache = self.__dict__.setdefault("_kind_terminals", {})
+        if kind not in cache:
+            width = len(nodes[0])
+            index = self.terminal_index
+            cache[kind] = (positions, np.fromiter(map(index.__getitem__, chain.from_iterable(nodes)),
+                                                  dtype=np.int64, count=len(nodes) * width
+                                                  ).reshape(len(nodes), width))
+        return cache[kind]
+
+    @cached_property
+    def _kind_groups(self) -> dict[type[Element], tuple[Any, list[tuple[str, ...]]]]:
+        """Per kind: the positions of its elements (int64 array, increasing) and their nodes."""
+        import numpy as np
+
+        kinds = self.element_kinds
+        codes = {kind: code for code, kind in enumerate(dict.fromkeys(kinds))}
+        numbers = np.fromiter(map(codes.__getitem__, kinds), dtype=np.int64, count=len(kinds))
+        order = np.argsort(numbers, kind="stable")
+        bounds = np.searchsorted(numbers[order], np.arange(len(codes) + 1))
+        nodes = list(map(_NODES, self.elements))
+        groups = {}
+        for kind, code in codes.items():
+            positions = order[bounds[code]:bounds[code + 1]]
+            groups[kind] = (positions, list(map(nodes.__getitem__, positions.tolist())))
+        return groups
 
     @cached_property
     def unknown_names(self) -> tuple[str, ...]:
@@ -93,10 +184,18 @@ class FlatCircuit:
 
     def element(self, path: str) -> FlatElement:
         """The flat element at ``path`` (``R1``, ``X1.R2``), case-insensitive."""
-        for flat in self.elements:
-            if flat.path.lower() == path.lower():
-                return flat
-        raise NetlistError(f"no element named {path!r}", source=self.circuit.source)
+        found = self._by_path.get(path.lower())
+        if found is None:
+            raise NetlistError(f"no element named {path!r}", source=self.circuit.source)
+        return found
+
+    @cached_property
+    def _by_path(self) -> dict[str, FlatElement]:
+        """The first element of each path (lower case)."""
+        found: dict[str, FlatElement] = {}
+        for key, flat in zip(map(str.lower, map(_PATH, self.elements)), self.elements):
+            found.setdefault(key, flat)
+        return found
 
     def branch_of(self, path: str) -> int:
         """The branch-current unknown of a voltage source (for F and H elements)."""
@@ -117,18 +216,21 @@ class FlatCircuit:
         return branch_of
 
     def stamp(self, stamper: Any, values: Mapping[str, Mapping[str, Any]] | None = None, *,
-              skip: Container[int] = ()) -> None:
+              skip: Container[int] = (), only: Iterable[int] | None = None) -> None:
         """Stamp every element; ``values`` optionally replaces per-element values by path.
 
         A stamper with a ``begin_element(flat_element)`` method is told which element
         stamps next (the numeric stamper uses it to name an element whose stamp is not finite).
-        ``skip`` holds positions in :attr:`elements` not stamped here (stamped by kind elsewhere).
+        ``skip`` holds positions in :attr:`elements` not stamped here (stamped by kind elsewhere);
+        ``only``, when given, the increasing positions stamped here instead.
         """
         begin = getattr(stamper, "begin_element", None)
         index_of: dict[str, int] = {}  # node name as written -> unknown index, looked up once
         branch_index = self.branch_index
         resolvers: dict[str, Callable[[str], int]] = {}  # one branch lookup per subcircuit scope
-        for position, flat in enumerate(self.elements):
+        chosen = enumerate(self.elements) if only is None else \
+            ((position, self.elements[position]) for position in only)
+        for position, flat in chosen:
             if skip and position in skip:
                 continue
             if begin is not None:
@@ -168,7 +270,7 @@ class FlatCircuit:
     @cached_property
     def sources(self) -> tuple[FlatElement, ...]:
         """Independent sources in order."""
-        return tuple(f for f in self.elements if registry.is_source(f.element))
+        return self._of_kinds(registry.is_source)
 
     @cached_property
     def is_linear(self) -> bool:
@@ -177,6 +279,10 @@ class FlatCircuit:
         A limited op-amp may saturate and has the small-signal gain of its operating point, as in
         ngspice's ``.ac``; analyses taking linear circuits only treat it by its linear region.
         """
+        kinds = set(self.element_kinds)
+        if all(getattr(kind, "linear", None) is True for kind in kinds):  # declared by the kinds
+            return all(not (flat.element.level == "limited" and not flat.values.get("ideal"))
+                       for flat in self.opamps())
         return all(
             flat.element.linear
             and not (registry.is_opamp(flat.element) and flat.element.level == "limited"
@@ -185,8 +291,8 @@ class FlatCircuit:
 
     def opamps(self) -> tuple[FlatElement, ...]:
         """The op-amp elements."""
-        return tuple(f for f in self.elements if registry.is_opamp(f.element))
+        return self._of_kinds(registry.is_opamp)
 
     def voltage_sources(self) -> tuple[FlatElement, ...]:
         """The independent voltage sources."""
-        return tuple(f for f in self.elements if registry.is_a(f.element, registry.VOLTAGE_SOURCE))
+        return self._of_kinds(lambda kind: registry.is_a(kind, registry.VOLTAGE_SOURCE))

@@ -12,7 +12,10 @@ from __future__ import annotations
 
 import contextlib
 import gc
+from collections import Counter
 from collections.abc import Iterator, Mapping
+from itertools import chain
+from operator import attrgetter
 from dataclasses import replace
 from typing import Any
 
@@ -20,11 +23,12 @@ from circuitlab.budgets import require
 from circuitlab.errors import CircuitlabError, NetlistError, TopologyError, ValueParseError
 from circuitlab.expressions import Expression
 from circuitlab.netlist import registry
-from circuitlab.netlist.data import SubcircuitDefinition, _location, is_ground, symbol_name, without_foreign_text
+from circuitlab.netlist.data import (GROUND_NAMES, SubcircuitDefinition, _location, is_ground, symbol_name,
+                                     without_foreign_text)
 from circuitlab.netlist.directives import Global, find_cards
 from circuitlab.netlist.elements import Element, SubcircuitInstance
 from circuitlab.netlist.evaluation import ValueEvaluator
-from circuitlab.netlist.flat import FlatCircuit, FlatElement
+from circuitlab.netlist.flat import FlatCircuit, FlatElement, flat_element
 
 MAX_DEPTH = 32
 _SATURATED = 10**18  # counts beyond this are reported as this (they are refused anyway)
@@ -144,7 +148,12 @@ def _collection_paused() -> Iterator[None]:
 
 
 def _flatten(circuit: Any, substitutions: Mapping[str, Any], *, domain: str, check: bool) -> FlatCircuit:
-    check_expansion_size(circuit)
+    kinds = Counter(map(type, circuit.elements))
+    top = None if any(registry.is_subcircuit(kind) for kind in kinds) else _TopLevel(circuit, kinds)
+    if top is None:
+        check_expansion_size(circuit)
+    else:  # no subcircuit instance: the counts of the circuit as it is
+        top.check_size()
     evaluator = ValueEvaluator(domain)
     lowered = {key.lower(): _number_if_text(value, key, circuit) for key, value in substitutions.items()}
     param_substitutions = {k: v for k, v in lowered.items() if circuit.param(k) is not None}
@@ -158,26 +167,83 @@ def _flatten(circuit: Any, substitutions: Mapping[str, Any], *, domain: str, che
     flat: list[FlatElement] = []
     shared = global_nodes(circuit)
     _expand(circuit, circuit.elements, "", shared, env, evaluator, element_substitutions,
-            overrides, flat, (), domain, shared, _Context(circuit, env, evaluator))
+            overrides, flat, (), domain, shared, _Context(circuit, env, evaluator),
+            None if top is None else top.mapped(shared))
     flat = _link_values(flat)
     used = {f.path.lower() for f in flat} if element_substitutions else set()
     unknown = [k for k in element_substitutions if k not in used]
     if unknown:
         raise NetlistError(f"no element or .param named {unknown[0]!r} to substitute",
                            source=circuit.source)
-    nodes: dict[str, str] = {}
-    seen: set[str] = set()  # node names as written, each looked at once
-    for element in flat:
-        for node in element.nodes:
-            if node not in seen:
-                seen.add(node)
-                if not is_ground(node):
-                    nodes.setdefault(node.lower(), node)
-    result = FlatCircuit(circuit=circuit, elements=tuple(flat), nodes=tuple(nodes.values()),
-                         domain=domain)
+    if top is not None:
+        result = top.flat_circuit(tuple(flat), domain, shared)
+    else:
+        nodes: dict[str, str] = {}
+        for node in dict.fromkeys(chain.from_iterable(element.nodes for element in flat)):
+            if not is_ground(node):  # node names as written, in order, each looked at once
+                nodes.setdefault(node.lower(), node)
+        result = FlatCircuit(circuit=circuit, elements=tuple(flat), nodes=tuple(nodes.values()),
+                             domain=domain)
     if check:
         check_topology(result)
     return result
+
+
+_NODES = attrgetter("nodes")
+
+
+class _TopLevel:
+    """The nodes of a circuit without subcircuit instances, found in one pass: the flat circuit's
+    nodes are its own (``gnd`` read as ``0``, a ``.global`` node by its first spelling), so its
+    counts, node numbering and flat node names need no expansion."""
+
+    def __init__(self, circuit: Any, kinds: Counter) -> None:
+        self.circuit = circuit
+        self.kinds = kinds
+        self.written = list(dict.fromkeys(chain.from_iterable(map(_NODES, circuit.elements))))
+        self.lowered = list(map(str.lower, self.written))
+        # a name is ground when its lower case is (is_ground: lower case never shortens a name)
+        self.keys = dict.fromkeys(self.lowered)
+        self.grounded = [name for name in GROUND_NAMES if self.keys.pop(name, "") is None]
+
+    def check_size(self) -> None:
+        """:func:`check_expansion_size` of the circuit: the same counts and refusals."""
+        elements = sum(self.kinds.values())
+        unknowns = len(self.keys) + sum(number * kind.branch_count for kind, number in self.kinds.items())
+        source = {"source": self.circuit.source}
+        require("elements", float(min(elements, _SATURATED)), "the circuit after subcircuit expansion",
+                **source)
+        require("unknowns", float(min(unknowns, _SATURATED)),
+                "the circuit's MNA system after subcircuit expansion", **source)
+
+    def mapped(self, shared: Mapping[str, str]) -> dict[str, str]:
+        """Each node name as written -> its flat name (what ``_expand``'s ``map_node`` gives)."""
+        if not shared:
+            mapped = dict(zip(self.written, self.written))
+        else:
+            mapped = {name: shared.get(key, name) for name, key in zip(self.written, self.lowered)}
+        for name, key in zip(self.written, self.lowered) if self.grounded else ():
+            if key in GROUND_NAMES:
+                mapped[name] = "0"
+        return mapped
+
+    def flat_circuit(self, elements: tuple[FlatElement, ...], domain: str,
+                     shared: Mapping[str, str]) -> FlatCircuit:
+        """The flat circuit of ``elements``, its node numbering known already."""
+        first = dict(zip(reversed(self.lowered), reversed(self.written)))  # first spelling of each
+        names = [shared.get(key) or first[key] for key in self.keys] if shared else \
+            list(map(first.__getitem__, self.keys))
+        result = FlatCircuit(circuit=self.circuit, elements=elements, nodes=tuple(names), domain=domain)
+        node_index = dict(zip(self.keys, range(len(names))))
+        result.__dict__["node_index"] = node_index  # the cached properties, as they compute them
+        if not shared:
+            terminals = dict(zip(self.written, map(node_index.get, self.lowered)))
+            for name in [name for name, index in terminals.items() if index is None]:
+                del terminals[name]  # ground spellings: the flat elements write "0"
+            if self.grounded:
+                terminals["0"] = -1
+            result.__dict__["terminal_index"] = terminals
+        return result
 
 
 def expansion_size(circuit: Any) -> tuple[int, int, Element | None]:
@@ -246,20 +312,14 @@ def expansion_size(circuit: Any) -> tuple[int, int, Element | None]:
 
 def _own_size(elements: tuple[Element, ...], ports: set[str]) -> tuple[int, int]:
     """Primitive elements, and their internal nodes plus branch currents, of one scope."""
-    nodes = set()
-    seen: set[str] = set()  # node names as written, each looked at once
+    # node names as written, each looked at once
+    written = dict.fromkeys(chain.from_iterable(element.nodes for element in elements))
+    nodes = {node.lower() for node in written if not is_ground(node)} - ports
     count = branches = 0
-    for element in elements:
-        for node in element.nodes:
-            if node not in seen:
-                seen.add(node)
-                if not is_ground(node):
-                    key = node.lower()
-                    if key not in ports:
-                        nodes.add(key)
-        if not registry.is_subcircuit(element):
-            count += 1
-            branches += element.branch_count
+    for kind, number in Counter(map(type, elements)).items():  # the kind declares its branches
+        if not registry.is_subcircuit(kind):
+            count += number
+            branches += number * kind.branch_count
     return count, len(nodes) + branches
 
 
@@ -318,8 +378,10 @@ def _expand(
     domain: str,
     shared: Mapping[str, str],
     context: _Context,
+    top_nodes: dict[str, str] | None = None,
 ) -> None:
-    mapped: dict[str, str] = {}  # node name as written -> flat name, in this scope
+    # node name as written -> flat name, in this scope (``top_nodes``: known for every node already)
+    mapped: dict[str, str] = {} if top_nodes is None else top_nodes
 
     def map_node(node: str) -> str:
         if is_ground(node):
@@ -330,15 +392,36 @@ def _expand(
         return f"{prefix}{node}"
 
     numeric = domain == "numeric"
+    lookup = mapped.__getitem__
+    edited = bool(substitutions or overrides)
+    renamed = None  # at the top level: the node names as written that flattening renames
+    if not prefix:
+        if top_nodes is None:
+            for node in dict.fromkeys(chain.from_iterable(element.nodes for element in elements)):
+                mapped[node] = map_node(node)
+        renamed = {node for node, flat_node in mapped.items() if flat_node != node}
     for element in elements:
-        path = f"{prefix}{element.name}"
-        nodes = []
-        for node in element.nodes:
-            flat_node = mapped.get(node)
-            if flat_node is None:
-                flat_node = mapped[node] = map_node(node)
-            nodes.append(flat_node)
-        nodes = tuple(nodes)
+        if renamed is not None:  # 'gnd' is '0' and a .global node has its first spelling
+            path = element.name
+            nodes = element.nodes if not renamed or renamed.isdisjoint(element.nodes) \
+                else tuple(map(lookup, element.nodes))
+        else:
+            path = f"{prefix}{element.name}"
+            try:
+                nodes = tuple(map(lookup, element.nodes))
+            except KeyError:
+                for node in element.nodes:
+                    if node not in mapped:
+                        mapped[node] = map_node(node)
+                nodes = tuple(map(lookup, element.nodes))
+        if numeric:
+            # a finite number alone (most elements of a large netlist): the value as evaluated
+            # below, which the kind's checks pass as is
+            value = element.plain_value()
+            if value is not None and not (edited and (path.lower() in substitutions
+                                                      or path.lower() in overrides)):
+                out.append(flat_element(path, element, nodes, {"value": value}))
+                continue
         if registry.is_subcircuit(element):
             definition = circuit.subcircuit(element.subcircuit)
             if definition is None:
@@ -351,8 +434,8 @@ def _expand(
                     **_location(element.origin),
                 )
             if definition.name.lower() in stack:
-                chain = " -> ".join(stack + (definition.name.lower(),))
-                raise NetlistError(f"recursive subcircuit definition ({chain})", element=path,
+                cycle = " -> ".join(stack + (definition.name.lower(),))
+                raise NetlistError(f"recursive subcircuit definition ({cycle})", element=path,
                                    **_location(element.origin))
             if len(stack) >= MAX_DEPTH:
                 raise NetlistError("subcircuits nested too deeply", element=path,
@@ -397,7 +480,7 @@ def _expand(
             element.check_values(path, values)  # the kind refuses values it cannot stamp
         if element.control_field is not None:
             element = replace(element, control=element.control)
-        out.append(FlatElement(path=path, element=element, nodes=nodes, values=values))
+        out.append(flat_element(path, element, nodes, values))
 
 
 def _link_values(flat: list[FlatElement]) -> list[FlatElement]:
@@ -491,6 +574,60 @@ def _pair_nodes(flat: FlatElement, pair: tuple[int, int]) -> tuple[str, str]:
     return ("0" if is_ground(first) else first), ("0" if is_ground(second) else second)
 
 
+#: rounds of hooking after which :func:`_grounded_at_dc` leaves the question to the walk
+_HOOKING_ROUNDS = 64
+
+
+def _grounded_at_dc(flat_circuit: FlatCircuit) -> bool:
+    """Whether every node of ``flat_circuit`` has a DC path to ground, by connected components
+    over arrays: True only when it does; False leaves the answer (and the message naming the
+    first node without one, at its first element) to the walk of :func:`check_topology`.
+
+    The components are found by hooking and pointer jumping: each edge of a DC path hooks the
+    larger of its two roots under the smaller, then every node jumps to its root; a parent is
+    never larger than its node, so the rounds end, and on the chains of a netlist after a few.
+    """
+    import numpy as np
+
+    size = len(flat_circuit.nodes)  # the unknown index of every node; ground is ``size`` here
+    firsts: list[np.ndarray] = []
+    seconds: list[np.ndarray] = []
+    try:
+        for kind in dict.fromkeys(flat_circuit.element_kinds):
+            if not kind.dc_paths:
+                continue
+            found = flat_circuit.kind_terminals(kind)
+            if found is None:
+                return False
+            terminals = found[1]
+            ground = np.full(len(terminals), -1, dtype=np.int64)
+            for a, b in kind.dc_paths:
+                firsts.append(terminals[:, a] if a >= 0 else ground)
+                seconds.append(terminals[:, b] if b >= 0 else ground)
+    except (CircuitlabError, KeyError, IndexError):
+        return False  # a flat circuit not made by flattening: the walk says what is wrong
+    first = np.concatenate(firsts) if firsts else np.zeros(0, dtype=np.int64)
+    second = np.concatenate(seconds) if seconds else np.zeros(0, dtype=np.int64)
+    first[first < 0] = size
+    second[second < 0] = size
+    parent = np.arange(size + 1)
+    for _ in range(_HOOKING_ROUNDS):
+        a, b = parent[first], parent[second]
+        apart = a != b
+        if not apart.any():
+            break
+        a, b = a[apart], b[apart]
+        parent[np.maximum(a, b)] = np.minimum(a, b)
+        while True:
+            jumped = parent[parent]
+            if np.array_equal(jumped, parent):
+                break
+            parent = jumped
+    else:
+        return False
+    return bool((parent == parent[size]).all())
+
+
 def check_topology(flat_circuit: FlatCircuit) -> None:
     """Raise :class:`TopologyError` if the circuit cannot be solved at DC.
 
@@ -511,7 +648,9 @@ def check_topology(flat_circuit: FlatCircuit) -> None:
         first = flat_circuit.elements[0]
         raise TopologyError("no element connects to ground (node 0 or gnd)",
                             element=first.path, **_location(first.origin))
-    for flat in flat_circuit.elements:
+    kinds = set(flat_circuit.element_kinds)
+    controlled = {kind for kind in kinds if kind.control_field is not None}
+    for flat in flat_circuit.elements if controlled else ():
         element = flat.element
         if element.control_field is not None:
             scope = flat.path.rpartition(".")[0]
@@ -526,7 +665,8 @@ def check_topology(flat_circuit: FlatCircuit) -> None:
                 )
     # voltage-source loops
     loops = _UnionFind()
-    for flat in flat_circuit.elements:
+    defining = {kind for kind in kinds if kind.voltage_defining}
+    for flat in flat_circuit.elements if defining else ():
         for pair in flat.element.voltage_defining:
             a, b = _pair_nodes(flat, pair)
             if a == b or not loops.union(a, b):
@@ -535,6 +675,8 @@ def check_topology(flat_circuit: FlatCircuit) -> None:
                     f"{flat.element.kind} {flat.path} closes it (its voltage is over-determined)",
                     element=flat.path, **_location(flat.origin),
                 )
+    if _grounded_at_dc(flat_circuit):
+        return
     # DC path to ground: union-find over node numbers (a large netlist has one per node)
     numbers: dict[str, int] = {}  # node name (lower case, ground "0") -> number
     written: dict[str, int] = {}  # node name as written -> number

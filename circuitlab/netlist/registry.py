@@ -33,6 +33,7 @@ from circuitlab.netlist.elements.base import (
 __all__ = [
     "KINDS",
     "READERS",
+    "PLAIN_READERS",
     "CATEGORIES",
     "PASSIVES",
     "INDEPENDENT_SOURCES",
@@ -67,6 +68,12 @@ __all__ = [
 KINDS: tuple[type[Element], ...] = elements.KINDS
 #: the kind that reads the cards of each SPICE letter
 READERS: dict[str, type[Element]] = {kind.letter: kind for kind in KINDS if kind.reads_card}
+#: the kinds whose card ``Xname n+ n- value`` (a plain number) is built by ``from_plain_card``,
+#: by the designator's first character in either case
+PLAIN_READERS: dict[str, type[Element]] = {
+    spelling: kind for letter, kind in READERS.items()
+    if kind.plain_field is not None and letter not in UNSUPPORTED_LETTERS
+    for spelling in (letter, letter.lower())}
 
 CATEGORIES = (RESISTOR, CAPACITOR, INDUCTOR, VOLTAGE_SOURCE, CURRENT_SOURCE, CONTROLLED_SOURCE,
               SEMICONDUCTOR, OPAMP, SUBCIRCUIT, COUPLING, SWITCH)

@@ -42,7 +42,7 @@ from circuitlab.netlist.directives import (
     parse_directive,
 )
 from circuitlab.netlist.elements import Element, OpAmp, Origin
-from circuitlab.netlist.elements.base import format_expression, format_pairs
+from circuitlab.netlist.elements.base import format_expression, format_pairs, origin_at
 from circuitlab.values import format_spice, is_rkm, spice_number, try_parse_value
 
 __all__ = ["read_netlist", "write_spice", "format_expression"]
@@ -184,12 +184,17 @@ def _logical_lines(text: str, source: str, *, title: bool = True) -> tuple[str, 
     without it (an ``.include`` file) every line is a card.  Each logical line
     keeps the 1-based number of its first physical line in ``source``.
     """
-    raw = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    normalized = text.replace("\r\n", "\n").replace("\r", "\n")
+    raw = normalized.split("\n")
     if not any(line.strip() for line in raw):
         raise NetlistError("the netlist is empty", source=source)
     heading = raw[0].strip() if title else ""
     first = 1 if title else 0
     lines: list[_Line] = []
+    append = lines.append
+    new_line = tuple.__new__  # a _Line without the NamedTuple's Python-level __new__
+    # no comment character below the title: every card is its stripped line (no character walk)
+    strip = _strip_comment if _COMMENT_CHARS_RE.search(normalized, len(raw[0]) if title else 0) else None
     in_control = False
     for number, line in enumerate(raw[first:], start=first + 1):
         stripped = line.strip()
@@ -198,22 +203,25 @@ def _logical_lines(text: str, source: str, *, title: bool = True) -> tuple[str, 
             if stripped.lower().startswith(".endc"):
                 in_control = False
             continue
-        if not stripped or stripped.startswith("*"):
+        if not stripped:
             continue
-        if stripped[0] == "." and stripped.lower().startswith(".control"):
+        head = stripped[0]
+        if head == "*":
+            continue
+        if head == "." and stripped.lower().startswith(".control"):
             in_control = True
-            lines.append(_Line(stripped, Origin(source, number)))
+            append(_Line(stripped, origin_at(source, number)))
             continue
-        if stripped.startswith("+"):
+        if head == "+":
             if not lines:
                 raise NetlistError("continuation line '+' with nothing to continue",
                                    source=source, line=number)
             content = _strip_comment(stripped[1:])
             lines[-1] = _Line(lines[-1].text + " " + content, lines[-1].origin)
             continue
-        content = _strip_comment(stripped)
+        content = stripped if strip is None else strip(stripped)
         if content:
-            lines.append(_Line(content, Origin(source, number)))
+            append(new_line(_Line, (content, origin_at(source, number), None)))
     if in_control:
         raise NetlistError(".control block without .endc", source=source, line=lines[-1].origin.line)
     return heading, lines
@@ -437,6 +445,18 @@ def _expression(text: str, origin: Origin, element: str | None) -> Expression:
 
 
 @functools.lru_cache(maxsize=4096)
+def _quiet_number(text: str) -> Expression | None:
+    """:func:`_plain_number` of a value the read notes nothing about (no RKM code or ignored
+    letters to warn of): what :func:`_expression` returns for it, with no other effect."""
+    plain = _plain_number(text)
+    return plain if plain is not None and _value_note(text) == "" else None
+
+
+#: characters after which a card is not split on white space alone (:func:`_tokens`)
+_NOT_PLAIN_RE = re.compile(r"[{}()\"'=,]")
+
+
+@functools.lru_cache(maxsize=4096)
 def _plain_number(text: str) -> Expression | None:
     """The constant Expression of a finite plain number or RKM code, None for anything else.
 
@@ -498,6 +518,7 @@ class _Reader:
         elements: list[Element] = []
         stack: list[_Open] = []
         skip_to = -1
+        plain_kinds = registry.PLAIN_READERS
         for position, line in enumerate(lines):
             if position <= skip_to:
                 continue
@@ -505,10 +526,22 @@ class _Reader:
             if line.card is not None:  # an .include or .lib card: its lines follow it
                 self.cards.append(line.card)
                 continue
-            head = line.text.split(None, 1)[0]
-            if head[0] != ".":  # an element card: none of the dot-cards below
-                (stack[-1].body if stack else elements).append(_element_in(line.text, origin, stack))
+            text = line.text
+            if text[0] != ".":  # an element card: none of the dot-cards below
+                element = None
+                kind = plain_kinds.get(text[0])
+                if kind is not None and not _NOT_PLAIN_RE.search(text):
+                    # 'R1 a b 1k': split on spaces gives the card's tokens (no groups, '=' or ',')
+                    words = text.split()
+                    if len(words) == 4:
+                        value = _quiet_number(words[3])
+                        if value is not None:
+                            element = kind.from_plain_card(words[0], (words[1], words[2]), value, origin)
+                if element is None:
+                    element = _element_in(text, origin, stack)
+                (stack[-1].body if stack else elements).append(element)
                 continue
+            head = text.split(None, 1)[0]
             lower = head.lower()
             if lower == ".subckt" and not stack:
                 end = _library_copy_end(lines, position)
@@ -612,7 +645,7 @@ class _Reader:
         """Read every top-level ``.func`` card first: values anywhere may call the functions."""
         definitions, origins = [], {}
         for line in lines:
-            if line.text.split(None, 1)[0].lower() != ".func":
+            if line.text[0] != "." or line.text.split(None, 1)[0].lower() != ".func":
                 continue
             card = parse_directive(line.text, line.origin)
             definitions.append((card.name, card.parameters, card.body))
@@ -653,6 +686,9 @@ class _Reader:
         section_end = -1
         for position, line in enumerate(lines):
             if position <= section_end:
+                continue
+            if line.text[0] != ".":  # an element card: none of the cards below
+                spliced.append(line)
                 continue
             head = line.text.split(None, 1)[0].lower()
             if head == ".end":
@@ -794,6 +830,9 @@ def _check_param_cycles(params: list[tuple[str, Expression]], origins: dict[str,
 
 def _check_unique(elements: list[Element]) -> None:
     """Refuse two elements of one scope (top level or one subcircuit body) with the same name."""
+    names = [element.name.lower() for element in elements]
+    if len(set(names)) == len(names):
+        return
     seen: dict[str, Origin | None] = {}
     for element in elements:
         key = element.name.lower()
@@ -912,6 +951,8 @@ def _element_in(text: str, origin: Origin, stack: list[_Open]) -> Element:
 
 
 def _resolve_opamps(elements: list[Element], defined: set[str]) -> tuple[Element, ...]:
+    if not any(registry.is_subcircuit(kind) for kind in {type(element) for element in elements}):
+        return tuple(elements)  # no X card (a large netlist of R, C, L and sources)
     resolved: list[Element] = []
     for element in elements:
         if registry.is_subcircuit(element) and element.subcircuit.lower() not in defined:
@@ -1037,7 +1078,13 @@ def _pwl_files(elements, subcircuits, source: str, roots: tuple[Path, ...] | Non
     """
     base = Path(source).resolve().parent if not source.startswith("<") and Path(source).is_file() else None
     found: list[Path] = []
-    for element in [*elements, *(e for s in subcircuits for e in s.elements)]:
+    every = [*elements, *(e for s in subcircuits for e in s.elements)]
+    # the kinds that may hold a waveform (a dataclass kind without that field holds none)
+    kinds = {kind for kind in {type(element) for element in every}
+             if hasattr(kind, "waveform") or "waveform" in getattr(kind, "__dataclass_fields__", "waveform")}
+    for element in every:
+        if type(element) not in kinds:
+            continue
         waveform = getattr(element, "waveform", None)
         if waveform is None or waveform.function.upper() != "PWL":
             continue

@@ -31,6 +31,7 @@ from circuitlab.values import format_spice
 __all__ = [
     "GROUND",
     "Origin",
+    "origin_at",
     "Stamper",
     "Card",
     "NoiseEnvironment",
@@ -72,6 +73,25 @@ class Origin:
 
     source: str | None = None
     line: int | None = None
+
+
+_new_object = object.__new__
+
+
+def origin_at(source: str | None, line: int | None) -> Origin:
+    """``Origin(source, line)``, built without the frozen dataclass' ``__init__`` (a large
+    netlist makes one per card: the same object, in about half the time).
+
+    Examples
+    --------
+    >>> origin_at("rc.cir", 3) == Origin("rc.cir", 3)
+    True
+    """
+    origin = _new_object(Origin)
+    state = origin.__dict__
+    state["source"] = source
+    state["line"] = line
+    return origin
 
 
 class Stamper(Protocol):
@@ -253,6 +273,29 @@ class Element:
     pin_names: ClassVar[tuple[str, ...]] = ("1", "2")
     #: names of the noise sources :meth:`noise` adds (documentation and tests)
     noise_sources: ClassVar[tuple[str, ...]] = ()
+    #: the field the card ``Xname n+ n- value`` sets when ``value`` is a plain number and the
+    #: card has nothing else (:meth:`from_plain_card`); None: the kind has no such card
+    plain_field: ClassVar[str | None] = None
+
+    @classmethod
+    def from_plain_card(cls, name: str, nodes: tuple[str, str], value: Expression,
+                        origin: Origin) -> Element:
+        """The element of the card ``name nodes[0] nodes[1] value`` (``value`` a plain number):
+        equal to what :meth:`read_card` reads from it, built without the card reader and the
+        frozen dataclass' ``__init__`` (a large netlist is mostly such cards)."""
+        element = _new_object(cls)
+        state = element.__dict__
+        state.update(_field_defaults(cls))
+        state["name"] = name
+        state["nodes"] = nodes
+        state["origin"] = origin
+        state[cls.plain_field] = value
+        return element
+
+    def plain_value(self) -> float | None:
+        """The one value flattening gives this element when a finite number alone sets it and the
+        kind's checks pass it as is (``{"value": x}``), else None (flattening evaluates it)."""
+        return None
 
     def expressions(self) -> dict[str, Expression]:
         """The value expressions of this element, by field name."""
@@ -325,6 +368,25 @@ class Element:
         for a ``device_kind``, none by default."""
         if self.device_kind is not None:
             environment.device_sources(item, nodes)
+
+
+_FIELD_DEFAULTS: dict[type, dict[str, Any]] = {}
+
+
+def _field_defaults(cls: type) -> dict[str, Any]:
+    """Every dataclass field of ``cls`` with its default, in field order (the state ``__init__``
+    would give an element of the kind before its name, nodes, origin and plain value)."""
+    defaults = _FIELD_DEFAULTS.get(cls)
+    if defaults is None:
+        from dataclasses import MISSING, fields
+
+        defaults = {}
+        for item in fields(cls):
+            if item.default_factory is not MISSING or hasattr(cls, "__post_init__"):
+                raise TypeError(f"{cls.__name__} cannot be built from a plain card directly")
+            defaults[item.name] = None if item.default is MISSING else item.default
+        _FIELD_DEFAULTS[cls] = defaults
+    return defaults
 
 
 def check_valued(element: Any, path: str, values: Mapping[str, Any], *, zero: str | None = None,

@@ -19,6 +19,7 @@ from circuitlab.netlist.elements.passive import (
     CAPACITOR_RULES,
     effective_values,
     passive_expressions,
+    plain_storage_value,
     read_passive_card,
     with_plain_value,
     write_passive_card,
@@ -42,6 +43,7 @@ class Capacitor(Element):
     category: ClassVar[str] = CAPACITOR
     value_fields: ClassVar[tuple[str, ...]] = ("value", "initial_condition")
     primary_field: ClassVar[str | None] = "value"
+    plain_field: ClassVar[str | None] = "value"
     initial_condition_kind: ClassVar[str | None] = "voltage"
     bom_role: ClassVar[str | None] = "value"
     bom_value_key: ClassVar[str | None] = "C"
@@ -61,6 +63,8 @@ class Capacitor(Element):
 
     def effective_values(self, values, context, path):
         return effective_values(self, CAPACITOR_RULES, values, context, path)
+
+    plain_value = plain_storage_value
 
     def check_values(self, path, values):
         check_valued(self, path, values, negative=False)

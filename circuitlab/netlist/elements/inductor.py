@@ -19,6 +19,7 @@ from circuitlab.netlist.elements.passive import (
     INDUCTOR_RULES,
     effective_values,
     passive_expressions,
+    plain_storage_value,
     read_passive_card,
     with_plain_value,
     write_passive_card,
@@ -43,6 +44,7 @@ class Inductor(Element):
     branch_count: ClassVar[int] = 1
     value_fields: ClassVar[tuple[str, ...]] = ("value", "initial_condition")
     primary_field: ClassVar[str | None] = "value"
+    plain_field: ClassVar[str | None] = "value"
     initial_condition_kind: ClassVar[str | None] = "current"
     dc_paths = ((0, 1),)
     voltage_defining = ((0, 1),)
@@ -64,6 +66,8 @@ class Inductor(Element):
 
     def effective_values(self, values, context, path):
         return effective_values(self, INDUCTOR_RULES, values, context, path)
+
+    plain_value = plain_storage_value
 
     def check_values(self, path, values):
         check_valued(self, path, values, negative=False)

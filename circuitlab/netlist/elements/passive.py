@@ -30,7 +30,7 @@ from circuitlab.netlist.elements.base import Card, format_expression
 
 __all__ = ["PassiveRules", "RESISTOR_RULES", "CAPACITOR_RULES", "INDUCTOR_RULES",
            "read_passive_card", "write_passive_card", "passive_expressions", "effective_values",
-           "with_plain_value"]
+           "with_plain_value", "plain_resistance", "plain_storage_value"]
 
 _TEMPERATURE = ("m", "tc1", "tc2", "temp", "dtemp", "scale")
 _KELVIN_OFFSET = 273.15
@@ -88,6 +88,31 @@ INDUCTOR_RULES = PassiveRules(
              "length": "the geometric form is not modelled: give IND",
              "mu": "the geometric form is not modelled: give IND"},
 )
+
+
+_INFINITY = float("inf")
+
+
+def plain_resistance(element: Any) -> float | None:
+    """:meth:`~circuitlab.netlist.elements.base.Element.plain_value` of a resistor: its card value
+    when a finite nonzero float without model or instance parameters (what
+    :func:`~circuitlab.netlist.elements.base.check_valued` passes without numpy), else None."""
+    if element.model is None and not element.parameters and element.value is not None:
+        tree = element.value.tree
+        if tree[0] == "num" and type(tree[1]) is float and 0 < abs(tree[1]) < _INFINITY:
+            return tree[1]
+    return None
+
+
+def plain_storage_value(element: Any) -> float | None:
+    """:meth:`~circuitlab.netlist.elements.base.Element.plain_value` of a capacitor or inductor:
+    its card value when a finite positive float without model, instance parameters or ``ic=``."""
+    if element.model is None and not element.parameters and element.initial_condition is None \
+            and element.value is not None:
+        tree = element.value.tree
+        if tree[0] == "num" and type(tree[1]) is float and 0 < tree[1] < _INFINITY:
+            return tree[1]
+    return None
 
 
 def _is_value(word: str) -> bool:

@@ -19,6 +19,7 @@ from circuitlab.netlist.elements.passive import (
     RESISTOR_RULES,
     effective_values,
     passive_expressions,
+    plain_resistance,
     read_passive_card,
     with_plain_value,
     write_passive_card,
@@ -41,6 +42,7 @@ class Resistor(Element):
     category: ClassVar[str] = RESISTOR
     value_fields: ClassVar[tuple[str, ...]] = ("value",)
     primary_field: ClassVar[str | None] = "value"
+    plain_field: ClassVar[str | None] = "value"
     dc_paths = ((0, 1),)
     symbolic: ClassVar[str] = "conductance"
     bom_role: ClassVar[str | None] = "value"
@@ -62,6 +64,8 @@ class Resistor(Element):
 
     def effective_values(self, values, context, path):
         return effective_values(self, RESISTOR_RULES, values, context, path)
+
+    plain_value = plain_resistance
 
     def check_values(self, path, values):
         check_valued(self, path, values, zero="a resistor of 0 ohm cannot be stamped (use a 0 V source)")

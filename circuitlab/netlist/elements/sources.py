@@ -126,6 +126,7 @@ class _IndependentSource(Element):
     waveform: Waveform | None = None
     value_fields: ClassVar[tuple[str, ...]] = ("dc", "ac_magnitude", "ac_phase")
     primary_field: ClassVar[str | None] = "dc"
+    plain_field: ClassVar[str | None] = "dc"  # 'V1 a 0 5': the DC value
     symbolic: ClassVar[str] = "silent source"
 
     @classmethod
