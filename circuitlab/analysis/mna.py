@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from operator import attrgetter, methodcaller
 from typing import Any
 
 import numpy as np
@@ -293,9 +294,9 @@ def _assemble_sparse(flat: FlatCircuit, stamper: _CollectingStamper, n: int,
     ``triplets``: the entries as arrays (kind-wise assembly); a value that is not finite then
     gives None, for the per-element path to name the element.
     """
-    from circuitlab.analysis.sparse import Pencil, coo_to_csc, factor_memory
+    from circuitlab.analysis.sparse import _BYTES_PER_FACTOR_ENTRY, coo_to_csc, pattern_fill
 
-    matrices = {}
+    found = {}
     for name, entries in stamper.entries.items():
         if triplets is not None:
             rows, columns, data = triplets[name]
@@ -307,11 +308,15 @@ def _assemble_sparse(flat: FlatCircuit, stamper: _CollectingStamper, n: int,
             if triplets is not None:
                 return None
             raise _not_finite(flat, stamper)
-        matrices[name] = coo_to_csc(rows, columns, data, n)
-    pattern = Pencil(matrices["G"], matrices["C"]).matrix(0.0)
-    need = 3 * 16.0 * pattern.nnz + factor_memory(pattern) + 64.0 * n
-    require_memory(need, f"the sparse MNA matrices ({n} unknowns, {pattern.nnz:,} nonzeros) and "
+        found[name] = rows, columns, data
+    # the pattern of G + s C (entries of G or C, explicit zeros too), checked before any matrix
+    keys = np.unique(np.concatenate([columns * n + rows for rows, columns, _ in found.values()]))
+    nonzeros = int(keys.size)
+    fill = max(pattern_fill(keys % n, keys // n, n), float(nonzeros))
+    need = 3 * 16.0 * nonzeros + _BYTES_PER_FACTOR_ENTRY * fill + 64.0 * n
+    require_memory(need, f"the sparse MNA matrices ({n} unknowns, {nonzeros:,} nonzeros) and "
                    "their estimated LU fill", source=flat.circuit.source)
+    matrices = {name: coo_to_csc(rows, columns, data, n) for name, (rows, columns, data) in found.items()}
     b_dc, b_ac, source_rows = _excitations(flat, stamper, n)
     if not (np.isfinite(matrices["G"].data).all() and np.isfinite(matrices["C"].data).all()
             and np.isfinite(b_dc).all() and np.isfinite(b_ac).all()):
@@ -326,6 +331,8 @@ def _assemble_sparse(flat: FlatCircuit, stamper: _CollectingStamper, n: int,
 _BY_KIND = (Resistor, Capacitor)
 #: elements of one kind from which that pays (below, the per-element loop is as fast)
 _BY_KIND_FROM = 64
+_VALUES = attrgetter("values")
+_VALUE = methodcaller("get", "value")
 
 
 class _ArrayStamper:
@@ -363,20 +370,27 @@ def _assemble_by_kind(flat: FlatCircuit, sparse: bool | None) -> MnaSystem | Non
     n = flat.size
     if not (sparse or use_sparse(n)):
         return None
-    groups: dict[type, list[int]] = {}
-    for position, item in enumerate(flat.elements):
-        kind = type(item.element)
-        if kind in _BY_KIND:
-            if type(item.values.get("value")) is not float:
-                return None  # a batch of values (Monte Carlo) or an exact one: per element
-            groups.setdefault(kind, []).append(position)
-    groups = {kind: positions for kind, positions in groups.items() if len(positions) >= _BY_KIND_FROM}
+    present = set(flat.element_kinds)
+    groups: dict[type, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    for kind in _BY_KIND:
+        if kind not in present:
+            continue
+        found = flat.kind_terminals(kind)
+        if found is None:
+            return None  # elements of one kind with different terminal counts: per element
+        positions, terminals = found
+        chosen = list(map(flat.elements.__getitem__, positions.tolist()))
+        values = list(map(_VALUE, map(_VALUES, chosen)))
+        if set(map(type, values)) != {float}:
+            return None  # a batch of values (Monte Carlo) or an exact one: per element
+        if len(positions) >= _BY_KIND_FROM:
+            groups[kind] = positions, terminals, np.array(values, dtype=float)
     if not groups:
         return None
-    skipped = {position for positions in groups.values() for position in positions}
+    skipped = np.concatenate([positions for positions, _, _ in groups.values()])
+    regular = np.setdiff1d(np.arange(len(flat.elements), dtype=np.int64), skipped)
     stamper = _CollectingStamper()
-    regular = [position for position in range(len(flat.elements)) if position not in skipped]
-    flat.stamp(stamper, skip=skipped)
+    flat.stamp(stamper, only=regular.tolist())
     scalar = (float, int)
     for matrix in stamper.entries.values():
         if any(type(value) not in scalar and np.ndim(value) for _, _, value in matrix):
@@ -393,26 +407,15 @@ def _assemble_by_kind(flat: FlatCircuit, sparse: bool | None) -> MnaSystem | Non
             np.array([e[0] for e in entries], dtype=np.int64),
             np.array([e[1] for e in entries], dtype=np.int64),
             np.array([float(e[2]) for e in entries], dtype=float),
-            np.repeat(np.array(regular, dtype=np.int64), counts),
+            np.repeat(regular, counts),
             np.arange(len(entries), dtype=np.int64) - np.repeat(starts[:-1], counts)))
     elements = flat.elements
-    index_of: dict[str, int] = {}  # node name as written -> unknown index, looked up once
-
-    def node(name: str) -> int:
-        index = index_of.get(name)
-        if index is None:
-            index = index_of[name] = flat.node(name)
-        return index
-
-    for kind, positions in groups.items():
-        array_stamper = _ArrayStamper(np.array(positions, dtype=np.int64))
-        first = np.array([node(elements[p].nodes[0]) for p in positions], dtype=np.int64)
-        second = np.array([node(elements[p].nodes[1]) for p in positions], dtype=np.int64)
-        value = np.array([elements[p].values["value"] for p in positions], dtype=float)
+    for kind, (positions, terminals, value) in groups.items():
+        array_stamper = _ArrayStamper(positions)
         try:
             with np.errstate(all="ignore"):  # a value that is not finite: the per-element path
-                elements[positions[0]].element.stamp(array_stamper, (first, second), (),
-                                                     {"value": value}, None)
+                elements[int(positions[0])].element.stamp(array_stamper, (terminals[:, 0], terminals[:, 1]),
+                                                          (), {"value": value}, None)
         except _NotByKind:
             return None
         for name in ("G", "C"):

@@ -23,7 +23,7 @@ from circuitlab.errors import AnalysisError
 
 __all__ = ["SPARSE_FROM", "use_sparse", "is_sparse", "SparseStamper", "Pencil", "Jacobian",
            "Factors", "KernelFactors", "Analysis", "factor", "analyse", "sweep", "condition_estimate",
-           "factor_memory"]
+           "factor_memory", "pattern_fill"]
 
 #: From this many unknowns the op, dc sweep, AC and noise analyses of one circuit assemble and
 #: factor sparse matrices (measured in benchmarks/README.md "Board scale": below it the batched
@@ -412,8 +412,9 @@ def _remember_ordering(key: int, matrix: Any, perm_c: np.ndarray) -> None:
     perm[perm_c] = np.arange(perm_c.size)
     counts = np.diff(matrix.indptr)[perm]
     indptr = np.concatenate([[0], np.cumsum(counts)]).astype(matrix.indptr.dtype)
-    gather = np.concatenate([np.arange(matrix.indptr[j], matrix.indptr[j + 1]) for j in perm]) \
-        if perm.size else np.zeros(0, dtype=np.int64)
+    # the entries of columns perm[0], perm[1], ... in turn: each column's start, then its offsets
+    starts = np.asarray(matrix.indptr, dtype=np.int64)[perm]
+    gather = np.repeat(starts - indptr[:-1].astype(np.int64), counts) + np.arange(int(counts.sum()), dtype=np.int64)
     _ORDERINGS[key] = (perm, gather, matrix.indices[gather], indptr, {}, matrix.indptr.copy(),
                        matrix.indices.copy())
     while len(_ORDERINGS) > _ORDERINGS_KEPT:
@@ -811,24 +812,62 @@ def factor_memory(matrix: Any) -> float:
 
 
 def envelope_fill(matrix: Any) -> float:
-    """Entries of ``L + U`` inside the reverse Cuthill-McKee envelope of ``|A| + |A|^T``."""
-    import scipy.sparse
-    from scipy.sparse.csgraph import reverse_cuthill_mckee
+    """:func:`pattern_fill` of the stored entries of a sparse matrix."""
+    coo = matrix.tocoo()
+    return pattern_fill(coo.row, coo.col, matrix.shape[0])
 
-    n = matrix.shape[0]
+
+def pattern_fill(rows: np.ndarray, columns: np.ndarray, size: int) -> float:
+    """Entries of ``L + U`` for the pattern of ``(rows, columns)``: an upper bound for one explicit
+    ordering, from numpy alone in O(nonzeros log n).
+
+    The pattern is symmetrized (``|A| + |A|^T``).  Rows with more than ``max(16, 10 sqrt(n))``
+    neighbours (a supply rail, as AMD calls them dense) are ordered last and counted whole, a
+    full row of ``L`` and column of ``U`` each (``2 n``).  The others are ordered by their
+    smallest neighbour (ties by index), which puts each branch-current row of MNA next to its
+    nodes and keeps chains and blocks banded.  LU without pivoting in that order stays inside the
+    envelope (profile) of the ordered pattern, since eliminating a row fills only between later
+    neighbours, which lie inside the envelope already; so ``2 sum(widths) + n`` bounds its
+    factors.  The factorization used (COLAMD, threshold pivoting) usually fills less: the bound
+    is an estimate of the memory, not of that factorization.
+
+    Parameters
+    ----------
+    rows, columns
+        Indices of the stored entries (repeats allowed).
+    size
+        Order ``n`` of the matrix.
+
+    Examples
+    --------
+    >>> path = np.arange(99)
+    >>> pattern_fill(np.r_[path, path + 1], np.r_[path + 1, path], 100)  # tridiagonal: no fill
+    298.0
+    """
+    n = int(size)
     if n == 0:
         return 0.0
-    pattern = scipy.sparse.csr_matrix((np.ones(matrix.nnz), matrix.indices, matrix.indptr),
-                                      shape=matrix.shape) if matrix.format == "csc" else matrix.tocsr()
-    symmetric = (abs(pattern) + abs(pattern).T).tocsr()
-    order = reverse_cuthill_mckee(symmetric, symmetric_mode=True)
-    permuted = symmetric[order][:, order].tocsr()
-    counts = np.diff(permuted.indptr)
-    first = np.full(n, n, dtype=np.int64)
-    nonempty = counts > 0
-    first[nonempty] = np.minimum.reduceat(permuted.indices, permuted.indptr[:-1][nonempty])
-    width = np.maximum(np.arange(n) - first, 0)
-    # lower envelope (L) plus its mirror (U) plus the diagonal
-    return float(2 * width.sum() + n)
-
-
+    rows = np.asarray(rows, dtype=np.int64)
+    columns = np.asarray(columns, dtype=np.int64)
+    apart = rows != columns
+    rows, columns = rows[apart], columns[apart]
+    pairs = np.unique(np.minimum(rows, columns) * n + np.maximum(rows, columns))
+    low, high = pairs // n, pairs % n
+    degree = np.bincount(low, minlength=n) + np.bincount(high, minlength=n)
+    dense = degree > max(16.0, 10.0 * math.sqrt(n))
+    kept = ~(dense[low] | dense[high])
+    low, high = low[kept], high[kept]
+    key = np.arange(n)
+    np.minimum.at(key, high, low)  # the smallest neighbour (or the row itself)
+    key[dense] = n  # dense rows last
+    order = np.lexsort((np.arange(n), key))
+    position = np.empty(n, dtype=np.int64)
+    position[order] = np.arange(n)
+    a, b = position[low], position[high]
+    first = np.arange(n)
+    np.minimum.at(first, np.maximum(a, b), np.minimum(a, b))
+    count = int(dense.sum())
+    sparse_rows = n - count
+    widths = float((np.arange(sparse_rows) - first[:sparse_rows]).sum()) if sparse_rows else 0.0
+    # lower envelope (L) plus its mirror (U) plus the diagonal, and the dense rows and columns whole
+    return 2.0 * widths + sparse_rows + 2.0 * count * n
