@@ -273,16 +273,44 @@ def format_engineering(value: float, unit: str = "", *, digits: int = 4) -> str:
     ('999.9 THz', '3e-18 A')
     """
     value = float(value)
-    if not math.isfinite(value):
-        return f"{value} {unit}".strip()
-    rounded = float(f"{value:.{digits}g}")  # round first: 999999.9 -> 1 M, not 1e+03 k
-    magnitude = abs(rounded)
+    if value == 0 or value != value:  # -0.0 equals 0.0 and NaN nothing: not looked up
+        return _engineering(value, unit, digits)
+    return _remembered_engineering(value, unit, digits)
+
+
+_INFINITY = float("inf")
+
+
+@functools.lru_cache(maxsize=64)
+def _engineering_table(unit: str, digits: int) -> tuple:
+    """The format, the range with prefixes and, per prefix, its threshold, scale and the text after
+    the mantissa, for one unit and number of digits (:func:`format_engineering`)."""
     largest, smallest = _FORMAT_PREFIXES[0][0], _FORMAT_PREFIXES[-1][0]
-    if magnitude and (magnitude >= 1000 * largest * (1 - 1e-12) or magnitude < smallest * (1 - 1e-12)):
-        return f"{rounded:.{digits}g} {unit}".rstrip()  # no prefix fits: plain exponent notation
-    scale, prefix, _spice = _choose_prefix(rounded)
-    mantissa = f"{rounded / scale:.{digits}g}"
-    return f"{mantissa} {prefix}{unit}".rstrip()
+    prefixes = tuple((scale * (1 - 1e-12), scale, f" {si}{unit}".rstrip())
+                     for scale, si, _spice in _FORMAT_PREFIXES)
+    return f".{digits}g", 1000 * largest * (1 - 1e-12), smallest * (1 - 1e-12), prefixes, f" {unit}".rstrip()
+
+
+def _engineering(value: float, unit: str, digits: int) -> str:
+    """:func:`format_engineering` of a float (the mantissa never ends in white space, so the text
+    after it is stripped once, in the table)."""
+    if value != value or value == _INFINITY or value == -_INFINITY:
+        return f"{value} {unit}".strip()
+    spec, high, low, prefixes, plain = _engineering_table(unit, digits)
+    rounded = float(format(value, spec))  # round first: 999999.9 -> 1 M, not 1e+03 k
+    magnitude = abs(rounded)
+    if magnitude == 0 or magnitude >= high or magnitude < low:  # no prefix, or none fits
+        return format(rounded, spec) + plain
+    for threshold, scale, tail in prefixes:
+        # 1e-12 below the scale: a computed 999.9999999999999 still prints as 1k, not 1000
+        if magnitude >= threshold:
+            return format(rounded / scale, spec) + tail
+    _threshold, scale, tail = prefixes[-1]
+    return format(rounded / scale, spec) + tail
+
+
+# a circuit repeats values (a supply, the nodes of a chain at DC): each text is made once
+_remembered_engineering = functools.lru_cache(maxsize=4096)(_engineering)
 
 
 def _series_base(count: int) -> tuple[float, ...]:

@@ -294,7 +294,7 @@ def _assemble_sparse(flat: FlatCircuit, stamper: _CollectingStamper, n: int,
     ``triplets``: the entries as arrays (kind-wise assembly); a value that is not finite then
     gives None, for the per-element path to name the element.
     """
-    from circuitlab.analysis.sparse import _BYTES_PER_FACTOR_ENTRY, coo_to_csc, pattern_fill
+    from circuitlab.analysis.sparse import _BYTES_PER_FACTOR_ENTRY, coo_to_csc, pattern_fill, sorted_unique
 
     found = {}
     for name, entries in stamper.entries.items():
@@ -310,7 +310,7 @@ def _assemble_sparse(flat: FlatCircuit, stamper: _CollectingStamper, n: int,
             raise _not_finite(flat, stamper)
         found[name] = rows, columns, data
     # the pattern of G + s C (entries of G or C, explicit zeros too), checked before any matrix
-    keys = np.unique(np.concatenate([columns * n + rows for rows, columns, _ in found.values()]))
+    keys = sorted_unique(np.concatenate([columns * n + rows for rows, columns, _ in found.values()]))
     nonzeros = int(keys.size)
     fill = max(pattern_fill(keys % n, keys // n, n), float(nonzeros))
     need = 3 * 16.0 * nonzeros + _BYTES_PER_FACTOR_ENTRY * fill + 64.0 * n
@@ -387,8 +387,10 @@ def _assemble_by_kind(flat: FlatCircuit, sparse: bool | None) -> MnaSystem | Non
             groups[kind] = positions, terminals, np.array(values, dtype=float)
     if not groups:
         return None
-    skipped = np.concatenate([positions for positions, _, _ in groups.values()])
-    regular = np.setdiff1d(np.arange(len(flat.elements), dtype=np.int64), skipped)
+    stamped_here = np.ones(len(flat.elements), dtype=bool)
+    for positions, _, _ in groups.values():
+        stamped_here[positions] = False
+    regular = np.flatnonzero(stamped_here).astype(np.int64)
     stamper = _CollectingStamper()
     flat.stamp(stamper, only=regular.tolist())
     scalar = (float, int)

@@ -23,7 +23,7 @@ from circuitlab.errors import AnalysisError
 
 __all__ = ["SPARSE_FROM", "use_sparse", "is_sparse", "SparseStamper", "Pencil", "Jacobian",
            "Factors", "KernelFactors", "Analysis", "factor", "analyse", "sweep", "condition_estimate",
-           "factor_memory", "pattern_fill"]
+           "factor_memory", "pattern_fill", "sorted_unique"]
 
 #: From this many unknowns the op, dc sweep, AC and noise analyses of one circuit assemble and
 #: factor sparse matrices (measured in benchmarks/README.md "Board scale": below it the batched
@@ -167,9 +167,34 @@ def _pattern_keys(matrix) -> np.ndarray:
     return columns * n + matrix.indices.astype(np.int64)
 
 
+def sorted_unique(values: np.ndarray) -> np.ndarray:
+    """``numpy.unique`` of an integer array, by one sort.
+
+    numpy 2.4's ``unique`` hashes first, which takes about 30 times as long on the pattern keys
+    of a large circuit (130 ms against 4 ms for 160,000 keys).
+
+    Parameters
+    ----------
+    values
+        Integers, any shape (flattened).
+
+    Examples
+    --------
+    >>> sorted_unique(np.array([3, 1, 3, 2]))
+    array([1, 2, 3])
+    """
+    ordered = np.sort(np.asarray(values).ravel())
+    if ordered.size < 2:
+        return ordered
+    keep = np.empty(ordered.size, dtype=bool)
+    keep[0] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=keep[1:])
+    return ordered[keep]
+
+
 def _union(size: int, *keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
     """Union pattern of several key sets: ``(indptr, indices, keys, positions of each set)``."""
-    union = np.unique(np.concatenate(keys)) if keys else np.zeros(0, dtype=np.int64)
+    union = sorted_unique(np.concatenate(keys)) if keys else np.zeros(0, dtype=np.int64)
     columns = union // size
     indices = (union % size).astype(np.int32)
     indptr = np.zeros(size + 1, dtype=np.int64)
@@ -851,7 +876,7 @@ def pattern_fill(rows: np.ndarray, columns: np.ndarray, size: int) -> float:
     columns = np.asarray(columns, dtype=np.int64)
     apart = rows != columns
     rows, columns = rows[apart], columns[apart]
-    pairs = np.unique(np.minimum(rows, columns) * n + np.maximum(rows, columns))
+    pairs = sorted_unique(np.minimum(rows, columns) * n + np.maximum(rows, columns))
     low, high = pairs // n, pairs % n
     degree = np.bincount(low, minlength=n) + np.bincount(high, minlength=n)
     dense = degree > max(16.0, 10.0 * math.sqrt(n))
