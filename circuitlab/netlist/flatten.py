@@ -148,8 +148,7 @@ def _collection_paused() -> Iterator[None]:
 
 
 def _flatten(circuit: Any, substitutions: Mapping[str, Any], *, domain: str, check: bool) -> FlatCircuit:
-    kinds = Counter(map(type, circuit.elements))
-    top = None if any(registry.is_subcircuit(kind) for kind in kinds) else _TopLevel(circuit, kinds)
+    top = _without_instances(circuit)
     if top is None:
         check_expansion_size(circuit)
     else:  # no subcircuit instance: the counts of the circuit as it is
@@ -190,6 +189,12 @@ def _flatten(circuit: Any, substitutions: Mapping[str, Any], *, domain: str, che
 
 
 _NODES = attrgetter("nodes")
+
+
+def _without_instances(circuit: Any) -> _TopLevel | None:
+    """The top level of a circuit without subcircuit instances; None for one with an instance."""
+    kinds = Counter(map(type, circuit.elements))
+    return None if any(registry.is_subcircuit(kind) for kind in kinds) else _TopLevel(circuit, kinds)
 
 
 class _TopLevel:

@@ -18,6 +18,8 @@ import math
 import re
 import warnings
 from collections.abc import Iterator, Sequence
+from itertools import compress
+from operator import attrgetter
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -53,6 +55,9 @@ PI_VALUE = float(format_spice(math.pi))
 _PI_RE = re.compile(r"\{[^{}]*(?<![A-Za-z0-9_.])pi(?![A-Za-z0-9_.(])[^{}]*\}", re.IGNORECASE)
 #: dot-cards kept (as typed :mod:`circuitlab.netlist.directives` objects and as text for the writer)
 KEPT_DIRECTIVES = KNOWN_KEYWORDS
+
+
+_NAME = attrgetter("name")
 
 
 class _Line(NamedTuple):  # immutable; a tuple is built faster than a frozen dataclass
@@ -193,6 +198,7 @@ def _logical_lines(text: str, source: str, *, title: bool = True) -> tuple[str, 
     lines: list[_Line] = []
     append = lines.append
     new_line = tuple.__new__  # a _Line without the NamedTuple's Python-level __new__
+    new_origin = object.__new__
     # no comment character below the title: every card is its stripped line (no character walk)
     strip = _strip_comment if _COMMENT_CHARS_RE.search(normalized, len(raw[0]) if title else 0) else None
     in_control = False
@@ -221,7 +227,11 @@ def _logical_lines(text: str, source: str, *, title: bool = True) -> tuple[str, 
             continue
         content = stripped if strip is None else strip(stripped)
         if content:
-            append(new_line(_Line, (content, origin_at(source, number), None)))
+            origin = new_origin(Origin)  # origin_at(source, number), inline: one per card
+            state = origin.__dict__
+            state["source"] = source
+            state["line"] = number
+            append(new_line(_Line, (content, origin, None)))
     if in_control:
         raise NetlistError(".control block without .endc", source=source, line=lines[-1].origin.line)
     return heading, lines
@@ -519,27 +529,27 @@ class _Reader:
         stack: list[_Open] = []
         skip_to = -1
         plain_kinds = registry.PLAIN_READERS
+        not_plain = _NOT_PLAIN_RE.search
+        quiet_number = _quiet_number
         for position, line in enumerate(lines):
             if position <= skip_to:
                 continue
-            origin = line.origin
-            if line.card is not None:  # an .include or .lib card: its lines follow it
-                self.cards.append(line.card)
+            text, origin, card = line
+            if card is not None:  # an .include or .lib card: its lines follow it
+                self.cards.append(card)
                 continue
-            text = line.text
             if text[0] != ".":  # an element card: none of the dot-cards below
-                element = None
                 kind = plain_kinds.get(text[0])
-                if kind is not None and not _NOT_PLAIN_RE.search(text):
+                if kind is not None and not not_plain(text):
                     # 'R1 a b 1k': split on spaces gives the card's tokens (no groups, '=' or ',')
                     words = text.split()
                     if len(words) == 4:
-                        value = _quiet_number(words[3])
+                        value = quiet_number(words[3])
                         if value is not None:
-                            element = kind.from_plain_card(words[0], (words[1], words[2]), value, origin)
-                if element is None:
-                    element = _element_in(text, origin, stack)
-                (stack[-1].body if stack else elements).append(element)
+                            (stack[-1].body if stack else elements).append(
+                                kind.from_plain_card(words[0], (words[1], words[2]), value, origin))
+                            continue
+                (stack[-1].body if stack else elements).append(_element_in(text, origin, stack))
                 continue
             head = text.split(None, 1)[0]
             lower = head.lower()
@@ -830,8 +840,7 @@ def _check_param_cycles(params: list[tuple[str, Expression]], origins: dict[str,
 
 def _check_unique(elements: list[Element]) -> None:
     """Refuse two elements of one scope (top level or one subcircuit body) with the same name."""
-    names = [element.name.lower() for element in elements]
-    if len(set(names)) == len(names):
+    if len(set(map(str.lower, map(_NAME, elements)))) == len(elements):
         return
     seen: dict[str, Origin | None] = {}
     for element in elements:
@@ -951,7 +960,7 @@ def _element_in(text: str, origin: Origin, stack: list[_Open]) -> Element:
 
 
 def _resolve_opamps(elements: list[Element], defined: set[str]) -> tuple[Element, ...]:
-    if not any(registry.is_subcircuit(kind) for kind in {type(element) for element in elements}):
+    if not any(registry.is_subcircuit(kind) for kind in set(map(type, elements))):
         return tuple(elements)  # no X card (a large netlist of R, C, L and sources)
     resolved: list[Element] = []
     for element in elements:
@@ -1080,11 +1089,9 @@ def _pwl_files(elements, subcircuits, source: str, roots: tuple[Path, ...] | Non
     found: list[Path] = []
     every = [*elements, *(e for s in subcircuits for e in s.elements)]
     # the kinds that may hold a waveform (a dataclass kind without that field holds none)
-    kinds = {kind for kind in {type(element) for element in every}
+    kinds = {kind for kind in set(map(type, every))
              if hasattr(kind, "waveform") or "waveform" in getattr(kind, "__dataclass_fields__", "waveform")}
-    for element in every:
-        if type(element) not in kinds:
-            continue
+    for element in compress(every, map(kinds.__contains__, map(type, every))):
         waveform = getattr(element, "waveform", None)
         if waveform is None or waveform.function.upper() != "PWL":
             continue
