@@ -273,12 +273,17 @@ def format_engineering(value: float, unit: str = "", *, digits: int = 4) -> str:
     ('999.9 THz', '3e-18 A')
     """
     value = float(value)
-    if value == 0 or value != value:  # -0.0 equals 0.0 and NaN nothing: not looked up
-        return _engineering(value, unit, digits)
-    return _remembered_engineering(value, unit, digits)
+    if value != value or value == _INFINITY or value == -_INFINITY:
+        return f"{value} {unit}".strip()
+    spec = _SPECS.get(digits) or _SPECS.setdefault(digits, f".{digits}g")
+    rounded = float(format(value, spec))  # round first: 999999.9 -> 1 M, not 1e+03 k
+    if rounded == 0:  # -0.0 equals 0.0: not looked up
+        return _prefixed(rounded, unit, digits)
+    return _remembered(rounded, unit, digits)
 
 
 _INFINITY = float("inf")
+_SPECS: dict[int, str] = {}
 
 
 @functools.lru_cache(maxsize=64)
@@ -291,13 +296,10 @@ def _engineering_table(unit: str, digits: int) -> tuple:
     return f".{digits}g", 1000 * largest * (1 - 1e-12), smallest * (1 - 1e-12), prefixes, f" {unit}".rstrip()
 
 
-def _engineering(value: float, unit: str, digits: int) -> str:
-    """:func:`format_engineering` of a float (the mantissa never ends in white space, so the text
-    after it is stripped once, in the table)."""
-    if value != value or value == _INFINITY or value == -_INFINITY:
-        return f"{value} {unit}".strip()
+def _prefixed(rounded: float, unit: str, digits: int) -> str:
+    """:func:`format_engineering` of a finite value already rounded to ``digits`` (the mantissa
+    never ends in white space, so the text after it is stripped once, in the table)."""
     spec, high, low, prefixes, plain = _engineering_table(unit, digits)
-    rounded = float(format(value, spec))  # round first: 999999.9 -> 1 M, not 1e+03 k
     magnitude = abs(rounded)
     if magnitude == 0 or magnitude >= high or magnitude < low:  # no prefix, or none fits
         return format(rounded, spec) + plain
@@ -309,8 +311,8 @@ def _engineering(value: float, unit: str, digits: int) -> str:
     return format(rounded / scale, spec) + tail
 
 
-# a circuit repeats values (a supply, the nodes of a chain at DC): each text is made once
-_remembered_engineering = functools.lru_cache(maxsize=4096)(_engineering)
+# the rounded values repeat (a supply, the nodes of a chain at DC): each text is made once
+_remembered = functools.lru_cache(maxsize=4096)(_prefixed)
 
 
 def _series_base(count: int) -> tuple[float, ...]:

@@ -8,7 +8,9 @@ helpers here are shared by the reader, the flattener and the analyses.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import contextlib
+import gc
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +28,7 @@ __all__ = [
     "resolve_data_file",
     "shows_text",
     "without_foreign_text",
+    "collection_paused",
 ]
 
 GROUND_NAMES = frozenset({"0", "gnd"})
@@ -234,3 +237,32 @@ def resolve_data_file(name: str, base_directory: str | Path | None,
         raise NetlistError(f"PWL(file={name!r}) resolves outside the folders this netlist may read "
                            f"({folders}){outside_hint}")
     return resolved
+
+
+#: objects made with the collector paused from which they are moved to the oldest generation
+#: unscanned (a 20,000-section ladder makes about 160,000; a small netlist a few hundred)
+_MANY_OBJECTS = 20_000
+
+
+@contextlib.contextmanager
+def collection_paused() -> Iterator[None]:
+    """Cyclic garbage collection off while a large netlist is read or flattened.
+
+    Such a netlist allocates hundreds of thousands of acyclic objects, and the collector's passes
+    over them cost about 25 % of the time.  When many were made, they are then moved to the
+    oldest generation unscanned (``gc.freeze`` and ``gc.unfreeze``: the documented "move to
+    the permanent generation" and "back into the oldest generation"), so the next young
+    collections do not walk them twice more (about 100 ms for that ladder); only when nothing
+    else is frozen, so a program's own ``gc.freeze`` stands.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            if gc.get_count()[0] > _MANY_OBJECTS and gc.get_freeze_count() == 0:
+                gc.freeze()
+                gc.unfreeze()
+            gc.enable()
+

@@ -45,7 +45,20 @@ _BRANCH_COUNT = attrgetter("branch_count")
 
 def flat_element(path: str, element: Element, nodes: tuple[str, ...], values: Mapping[str, Any]) -> FlatElement:
     """``FlatElement(path, element, nodes, values)``, built without the frozen dataclass'
-    ``__init__`` (flattening makes one per element: the same object, in about half the time)."""
+    ``__init__`` (flattening makes one per element: the same object, in about half the time).
+
+    Parameters
+    ----------
+    path, element, nodes, values
+        The fields of :class:`FlatElement`.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.elements import Resistor
+    >>> resistor = Resistor("R1", ("a", "0"))
+    >>> flat_element("R1", resistor, ("a", "0"), {"value": 1e3}) == FlatElement("R1", resistor, ("a", "0"), {"value": 1e3})
+    True
+    """
     flat = _new_object(FlatElement)
     state = flat.__dict__
     state["path"] = path

@@ -10,10 +10,8 @@ module sits below it (docs/architecture.md, "The netlist modules").
 
 from __future__ import annotations
 
-import contextlib
-import gc
 from collections import Counter
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from itertools import chain
 from operator import attrgetter
 from dataclasses import replace
@@ -23,8 +21,8 @@ from circuitlab.budgets import require
 from circuitlab.errors import CircuitlabError, NetlistError, TopologyError, ValueParseError
 from circuitlab.expressions import Expression
 from circuitlab.netlist import registry
-from circuitlab.netlist.data import (GROUND_NAMES, SubcircuitDefinition, _location, is_ground, symbol_name,
-                                     without_foreign_text)
+from circuitlab.netlist.data import (GROUND_NAMES, SubcircuitDefinition, _location, collection_paused, is_ground,
+                                     symbol_name, without_foreign_text)
 from circuitlab.netlist.directives import Global, find_cards
 from circuitlab.netlist.elements import Element, SubcircuitInstance
 from circuitlab.netlist.evaluation import ValueEvaluator
@@ -128,23 +126,12 @@ def flatten_circuit(
     2000.0
     """
     try:
-        with _collection_paused():
+        with collection_paused():
             return _flatten(circuit, substitutions, domain=domain, check=check)
     except CircuitlabError as error:
         raise without_foreign_text(error, circuit.source) from None
 
 
-@contextlib.contextmanager
-def _collection_paused() -> Iterator[None]:
-    """Cyclic garbage collection off for a while: a large netlist allocates hundreds of
-    thousands of acyclic objects, and the collector's passes over them cost ~25 % of the time."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def _flatten(circuit: Any, substitutions: Mapping[str, Any], *, domain: str, check: bool) -> FlatCircuit:

@@ -10,14 +10,12 @@ writer reads a circuit by its attributes: this module sits below the Circuit
 from __future__ import annotations
 
 import codecs
-import contextlib
 import contextvars
 import functools
-import gc
 import math
 import re
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from itertools import compress
 from operator import attrgetter
 from dataclasses import dataclass, field, replace
@@ -29,7 +27,7 @@ from circuitlab.errors import CircuitlabError, NetlistError, NetlistWarning, Val
 from circuitlab.expressions import Expression, UserFunction, user_functions
 from circuitlab.models.opamps import LIBRARY
 from circuitlab.netlist import registry
-from circuitlab.netlist.data import (Model, ParsedNetlist, SubcircuitDefinition, resolve_data_file,
+from circuitlab.netlist.data import (Model, ParsedNetlist, SubcircuitDefinition, collection_paused, resolve_data_file,
                                      without_foreign_text)
 from circuitlab.netlist.directives import (
     INCLUDE_SPELLINGS,
@@ -83,17 +81,6 @@ def _load(text_or_path: str | Path, name: str | None) -> tuple[str, str]:
     return _check_text(text, name or "<string>"), name or "<string>"
 
 
-@contextlib.contextmanager
-def _collection_paused() -> Iterator[None]:
-    """Cyclic garbage collection off for a while: a large netlist allocates hundreds of
-    thousands of acyclic objects, and the collector's passes over them cost ~25 % of the time."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
 
 
 # C0 control characters other than tab, LF, FF and CR, and DEL: never in a text netlist
@@ -1040,7 +1027,7 @@ def read_netlist(text_or_path: str | Path, *, name: str | None = None,
     ignored_token = _IGNORED_LETTERS.set(ignored)
     functions_token = _USER_FUNCTIONS.set({})
     try:
-        with _collection_paused():
+        with collection_paused():
             title, elements = reader.read(text, source)
     except CircuitlabError as error:
         raise without_foreign_text(error.located(source=source), source) from None

@@ -82,6 +82,11 @@ def origin_at(source: str | None, line: int | None) -> Origin:
     """``Origin(source, line)``, built without the frozen dataclass' ``__init__`` (a large
     netlist makes one per card: the same object, in about half the time).
 
+    Parameters
+    ----------
+    source, line
+        The file (or ``<string>``) and the 1-based line.
+
     Examples
     --------
     >>> origin_at("rc.cir", 3) == Origin("rc.cir", 3)
@@ -293,8 +298,7 @@ class Element:
         return element
 
     def plain_value(self) -> float | None:
-        """The one value flattening gives this element when a finite number alone sets it and the
-        kind's checks pass it as is (``{"value": x}``), else None (flattening evaluates it)."""
+        """The value flattening takes as is (a finite number alone, passing the kind's checks), or None."""
         return None
 
     def expressions(self) -> dict[str, Expression]:

@@ -96,7 +96,20 @@ _INFINITY = float("inf")
 def plain_resistance(element: Any) -> float | None:
     """:meth:`~circuitlab.netlist.elements.base.Element.plain_value` of a resistor: its card value
     when a finite nonzero float without model or instance parameters (what
-    :func:`~circuitlab.netlist.elements.base.check_valued` passes without numpy), else None."""
+    :func:`~circuitlab.netlist.elements.base.check_valued` passes without numpy), else None.
+
+    Parameters
+    ----------
+    element
+        The resistor.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> plain, scaled = Circuit.from_spice("t\\nR1 a 0 1k\\nR2 a 0 1k m=2\\n").elements
+    >>> plain_resistance(plain), plain_resistance(scaled)
+    (1000.0, None)
+    """
     if element.model is None and not element.parameters and element.value is not None:
         tree = element.value.tree
         if tree[0] == "num" and type(tree[1]) is float and 0 < abs(tree[1]) < _INFINITY:
@@ -106,7 +119,20 @@ def plain_resistance(element: Any) -> float | None:
 
 def plain_storage_value(element: Any) -> float | None:
     """:meth:`~circuitlab.netlist.elements.base.Element.plain_value` of a capacitor or inductor:
-    its card value when a finite positive float without model, instance parameters or ``ic=``."""
+    its card value when a finite positive float without model, instance parameters or ``ic=``.
+
+    Parameters
+    ----------
+    element
+        The capacitor or inductor.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> plain, charged = Circuit.from_spice("t\\nC1 a 0 1n\\nC2 a 0 1n ic=1\\n").elements
+    >>> plain_storage_value(plain), plain_storage_value(charged)
+    (1e-09, None)
+    """
     if element.model is None and not element.parameters and element.initial_condition is None \
             and element.value is not None:
         tree = element.value.tree
