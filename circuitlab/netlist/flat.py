@@ -92,12 +92,21 @@ class FlatCircuit:
     @cached_property
     def branch_index(self) -> dict[str, tuple[int, ...]]:
         """Element path (lower case) -> indices of its branch-current unknowns."""
-        # the elements' branches in order, numbered after the nodes (one C-level pass each)
-        counts = tuple(map(_BRANCH_COUNT, map(_ELEMENT, self.elements)))
-        ends = accumulate(counts, initial=len(self.nodes))
-        starts = accumulate(counts, initial=len(self.nodes))
-        next(ends, None)
-        return dict(zip(map(str.lower, map(_PATH, self.elements)), map(tuple, map(range, starts, ends))))
+        # the elements' branches in order, numbered after the nodes: most elements have none
+        counts = list(map(_BRANCH_COUNT, map(_ELEMENT, self.elements)))
+        keys = list(map(str.lower, map(_PATH, self.elements)))
+        result: dict[str, tuple[int, ...]] = dict.fromkeys(keys, ())
+        if len(result) != len(keys):  # a path twice (a flat circuit made by hand): the last one's
+            result = {}
+            starts = accumulate(counts, initial=len(self.nodes))
+            for key, start, count in zip(keys, starts, counts):
+                result[key] = tuple(range(start, start + count))
+            return result
+        index = len(self.nodes)
+        for position in compress(range(len(counts)), counts):
+            result[keys[position]] = tuple(range(index, index + counts[position]))
+            index += counts[position]
+        return result
 
     @cached_property
     def size(self) -> int:

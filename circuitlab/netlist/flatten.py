@@ -176,6 +176,7 @@ def _flatten(circuit: Any, substitutions: Mapping[str, Any], *, domain: str, che
 
 
 _NODES = attrgetter("nodes")
+_ELEMENT = attrgetter("element")
 
 
 def _without_instances(circuit: Any) -> _TopLevel | None:
@@ -477,8 +478,11 @@ def _expand(
 
 def _link_values(flat: list[FlatElement]) -> list[FlatElement]:
     """Add the values an element reads from others (a K's inductances), names scoped as F/H controls."""
-    if not any(item.element.linked_elements() for item in flat):  # most circuits: no K element
-        return flat
+    linking = {kind for kind in set(map(type, map(_ELEMENT, flat)))
+               if getattr(kind, "linked_elements", None) is not Element.linked_elements}
+    if not linking or not any(item.element.linked_elements() for item in flat
+                              if type(item.element) in linking):
+        return flat  # most circuits: no K element (a kind that links none keeps the default)
     by_path = {f.path.lower(): f for f in flat}
     linked_flat = []
     for item in flat:
