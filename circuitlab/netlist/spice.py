@@ -10,14 +10,14 @@ writer reads a circuit by its attributes: this module sits below the Circuit
 from __future__ import annotations
 
 import codecs
-import contextlib
 import contextvars
 import functools
-import gc
 import math
 import re
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
+from itertools import compress
+from operator import attrgetter
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -27,7 +27,7 @@ from circuitlab.errors import CircuitlabError, NetlistError, NetlistWarning, Val
 from circuitlab.expressions import Expression, UserFunction, user_functions
 from circuitlab.models.opamps import LIBRARY
 from circuitlab.netlist import registry
-from circuitlab.netlist.data import (Model, ParsedNetlist, SubcircuitDefinition, resolve_data_file,
+from circuitlab.netlist.data import (Model, ParsedNetlist, SubcircuitDefinition, collection_paused, resolve_data_file,
                                      without_foreign_text)
 from circuitlab.netlist.directives import (
     INCLUDE_SPELLINGS,
@@ -42,7 +42,7 @@ from circuitlab.netlist.directives import (
     parse_directive,
 )
 from circuitlab.netlist.elements import Element, OpAmp, Origin
-from circuitlab.netlist.elements.base import format_expression, format_pairs
+from circuitlab.netlist.elements.base import format_expression, format_pairs, origin_at
 from circuitlab.values import format_spice, is_rkm, spice_number, try_parse_value
 
 __all__ = ["read_netlist", "write_spice", "format_expression"]
@@ -53,6 +53,9 @@ PI_VALUE = float(format_spice(math.pi))
 _PI_RE = re.compile(r"\{[^{}]*(?<![A-Za-z0-9_.])pi(?![A-Za-z0-9_.(])[^{}]*\}", re.IGNORECASE)
 #: dot-cards kept (as typed :mod:`circuitlab.netlist.directives` objects and as text for the writer)
 KEPT_DIRECTIVES = KNOWN_KEYWORDS
+
+
+_NAME = attrgetter("name")
 
 
 class _Line(NamedTuple):  # immutable; a tuple is built faster than a frozen dataclass
@@ -78,17 +81,6 @@ def _load(text_or_path: str | Path, name: str | None) -> tuple[str, str]:
     return _check_text(text, name or "<string>"), name or "<string>"
 
 
-@contextlib.contextmanager
-def _collection_paused() -> Iterator[None]:
-    """Cyclic garbage collection off for a while: a large netlist allocates hundreds of
-    thousands of acyclic objects, and the collector's passes over them cost ~25 % of the time."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
 
 
 # C0 control characters other than tab, LF, FF and CR, and DEL: never in a text netlist
@@ -184,12 +176,18 @@ def _logical_lines(text: str, source: str, *, title: bool = True) -> tuple[str, 
     without it (an ``.include`` file) every line is a card.  Each logical line
     keeps the 1-based number of its first physical line in ``source``.
     """
-    raw = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    normalized = text.replace("\r\n", "\n").replace("\r", "\n")
+    raw = normalized.split("\n")
     if not any(line.strip() for line in raw):
         raise NetlistError("the netlist is empty", source=source)
     heading = raw[0].strip() if title else ""
     first = 1 if title else 0
     lines: list[_Line] = []
+    append = lines.append
+    new_line = tuple.__new__  # a _Line without the NamedTuple's Python-level __new__
+    new_origin = object.__new__
+    # no comment character below the title: every card is its stripped line (no character walk)
+    strip = _strip_comment if _COMMENT_CHARS_RE.search(normalized, len(raw[0]) if title else 0) else None
     in_control = False
     for number, line in enumerate(raw[first:], start=first + 1):
         stripped = line.strip()
@@ -198,22 +196,29 @@ def _logical_lines(text: str, source: str, *, title: bool = True) -> tuple[str, 
             if stripped.lower().startswith(".endc"):
                 in_control = False
             continue
-        if not stripped or stripped.startswith("*"):
+        if not stripped:
             continue
-        if stripped[0] == "." and stripped.lower().startswith(".control"):
+        head = stripped[0]
+        if head == "*":
+            continue
+        if head == "." and stripped.lower().startswith(".control"):
             in_control = True
-            lines.append(_Line(stripped, Origin(source, number)))
+            append(_Line(stripped, origin_at(source, number)))
             continue
-        if stripped.startswith("+"):
+        if head == "+":
             if not lines:
                 raise NetlistError("continuation line '+' with nothing to continue",
                                    source=source, line=number)
             content = _strip_comment(stripped[1:])
             lines[-1] = _Line(lines[-1].text + " " + content, lines[-1].origin)
             continue
-        content = _strip_comment(stripped)
+        content = stripped if strip is None else strip(stripped)
         if content:
-            lines.append(_Line(content, Origin(source, number)))
+            origin = new_origin(Origin)  # origin_at(source, number), inline: one per card
+            state = origin.__dict__
+            state["source"] = source
+            state["line"] = number
+            append(new_line(_Line, (content, origin, None)))
     if in_control:
         raise NetlistError(".control block without .endc", source=source, line=lines[-1].origin.line)
     return heading, lines
@@ -437,6 +442,18 @@ def _expression(text: str, origin: Origin, element: str | None) -> Expression:
 
 
 @functools.lru_cache(maxsize=4096)
+def _quiet_number(text: str) -> Expression | None:
+    """:func:`_plain_number` of a value the read notes nothing about (no RKM code or ignored
+    letters to warn of): what :func:`_expression` returns for it, with no other effect."""
+    plain = _plain_number(text)
+    return plain if plain is not None and _value_note(text) == "" else None
+
+
+#: characters after which a card is not split on white space alone (:func:`_tokens`)
+_NOT_PLAIN_RE = re.compile(r"[{}()\"'=,]")
+
+
+@functools.lru_cache(maxsize=4096)
 def _plain_number(text: str) -> Expression | None:
     """The constant Expression of a finite plain number or RKM code, None for anything else.
 
@@ -498,17 +515,30 @@ class _Reader:
         elements: list[Element] = []
         stack: list[_Open] = []
         skip_to = -1
+        plain_kinds = registry.PLAIN_READERS
+        not_plain = _NOT_PLAIN_RE.search
+        quiet_number = _quiet_number
         for position, line in enumerate(lines):
             if position <= skip_to:
                 continue
-            origin = line.origin
-            if line.card is not None:  # an .include or .lib card: its lines follow it
-                self.cards.append(line.card)
+            text, origin, card = line
+            if card is not None:  # an .include or .lib card: its lines follow it
+                self.cards.append(card)
                 continue
-            head = line.text.split(None, 1)[0]
-            if head[0] != ".":  # an element card: none of the dot-cards below
-                (stack[-1].body if stack else elements).append(_element_in(line.text, origin, stack))
+            if text[0] != ".":  # an element card: none of the dot-cards below
+                kind = plain_kinds.get(text[0])
+                if kind is not None and not not_plain(text):
+                    # 'R1 a b 1k': split on spaces gives the card's tokens (no groups, '=' or ',')
+                    words = text.split()
+                    if len(words) == 4:
+                        value = quiet_number(words[3])
+                        if value is not None:
+                            (stack[-1].body if stack else elements).append(
+                                kind.from_plain_card(words[0], (words[1], words[2]), value, origin))
+                            continue
+                (stack[-1].body if stack else elements).append(_element_in(text, origin, stack))
                 continue
+            head = text.split(None, 1)[0]
             lower = head.lower()
             if lower == ".subckt" and not stack:
                 end = _library_copy_end(lines, position)
@@ -612,7 +642,7 @@ class _Reader:
         """Read every top-level ``.func`` card first: values anywhere may call the functions."""
         definitions, origins = [], {}
         for line in lines:
-            if line.text.split(None, 1)[0].lower() != ".func":
+            if line.text[0] != "." or line.text.split(None, 1)[0].lower() != ".func":
                 continue
             card = parse_directive(line.text, line.origin)
             definitions.append((card.name, card.parameters, card.body))
@@ -653,6 +683,9 @@ class _Reader:
         section_end = -1
         for position, line in enumerate(lines):
             if position <= section_end:
+                continue
+            if line.text[0] != ".":  # an element card: none of the cards below
+                spliced.append(line)
                 continue
             head = line.text.split(None, 1)[0].lower()
             if head == ".end":
@@ -794,6 +827,8 @@ def _check_param_cycles(params: list[tuple[str, Expression]], origins: dict[str,
 
 def _check_unique(elements: list[Element]) -> None:
     """Refuse two elements of one scope (top level or one subcircuit body) with the same name."""
+    if len(set(map(str.lower, map(_NAME, elements)))) == len(elements):
+        return
     seen: dict[str, Origin | None] = {}
     for element in elements:
         key = element.name.lower()
@@ -912,6 +947,8 @@ def _element_in(text: str, origin: Origin, stack: list[_Open]) -> Element:
 
 
 def _resolve_opamps(elements: list[Element], defined: set[str]) -> tuple[Element, ...]:
+    if not any(registry.is_subcircuit(kind) for kind in set(map(type, elements))):
+        return tuple(elements)  # no X card (a large netlist of R, C, L and sources)
     resolved: list[Element] = []
     for element in elements:
         if registry.is_subcircuit(element) and element.subcircuit.lower() not in defined:
@@ -990,7 +1027,7 @@ def read_netlist(text_or_path: str | Path, *, name: str | None = None,
     ignored_token = _IGNORED_LETTERS.set(ignored)
     functions_token = _USER_FUNCTIONS.set({})
     try:
-        with _collection_paused():
+        with collection_paused():
             title, elements = reader.read(text, source)
     except CircuitlabError as error:
         raise without_foreign_text(error.located(source=source), source) from None
@@ -1037,7 +1074,11 @@ def _pwl_files(elements, subcircuits, source: str, roots: tuple[Path, ...] | Non
     """
     base = Path(source).resolve().parent if not source.startswith("<") and Path(source).is_file() else None
     found: list[Path] = []
-    for element in [*elements, *(e for s in subcircuits for e in s.elements)]:
+    every = [*elements, *(e for s in subcircuits for e in s.elements)]
+    # the kinds that may hold a waveform (a dataclass kind without that field holds none)
+    kinds = {kind for kind in set(map(type, every))
+             if hasattr(kind, "waveform") or "waveform" in getattr(kind, "__dataclass_fields__", "waveform")}
+    for element in compress(every, map(kinds.__contains__, map(type, every))):
         waveform = getattr(element, "waveform", None)
         if waveform is None or waveform.function.upper() != "PWL":
             continue
