@@ -872,6 +872,19 @@ def pattern_fill(rows: np.ndarray, columns: np.ndarray, size: int) -> float:
     n = int(size)
     if n == 0:
         return 0.0
+    position, count, (low, high) = _envelope_order(rows, columns, n)
+    a, b = position[low], position[high]
+    first = np.arange(n)
+    np.minimum.at(first, np.maximum(a, b), np.minimum(a, b))
+    sparse_rows = n - count
+    widths = float((np.arange(sparse_rows) - first[:sparse_rows]).sum()) if sparse_rows else 0.0
+    # lower envelope (L) plus its mirror (U) plus the diagonal, and the dense rows and columns whole
+    return 2.0 * widths + sparse_rows + 2.0 * count * n
+
+
+def _envelope_order(rows: np.ndarray, columns: np.ndarray, n: int) -> tuple[np.ndarray, int, tuple]:
+    """The ordering of :func:`pattern_fill`: the position of each row, how many dense rows come
+    last, and the off-diagonal pairs ``(low, high)`` between the other rows (each pair once)."""
     rows = np.asarray(rows, dtype=np.int64)
     columns = np.asarray(columns, dtype=np.int64)
     apart = rows != columns
@@ -888,11 +901,4 @@ def pattern_fill(rows: np.ndarray, columns: np.ndarray, size: int) -> float:
     order = np.lexsort((np.arange(n), key))
     position = np.empty(n, dtype=np.int64)
     position[order] = np.arange(n)
-    a, b = position[low], position[high]
-    first = np.arange(n)
-    np.minimum.at(first, np.maximum(a, b), np.minimum(a, b))
-    count = int(dense.sum())
-    sparse_rows = n - count
-    widths = float((np.arange(sparse_rows) - first[:sparse_rows]).sum()) if sparse_rows else 0.0
-    # lower envelope (L) plus its mirror (U) plus the diagonal, and the dense rows and columns whole
-    return 2.0 * widths + sparse_rows + 2.0 * count * n
+    return position, int(dense.sum()), (low, high)
