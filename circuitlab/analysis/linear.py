@@ -417,6 +417,10 @@ def _condition_estimate(matrix: np.ndarray) -> float:
     return float(1.0 / rcond)
 
 
+#: up to this size the condition number is computed exactly (an inverse costs what an LU does)
+EXACT_CONDITION_UP_TO = 200
+
+
 def _worst_condition(matrices: np.ndarray, samples: int = 16) -> float:
     """1-norm condition estimate of the row- and column-equilibrated matrices, on a spread sample.
 
@@ -432,6 +436,12 @@ def _worst_condition(matrices: np.ndarray, samples: int = 16) -> float:
     if not np.isfinite(stack).all():
         return np.inf
     picked = stack[np.unique(np.linspace(0, stack.shape[0] - 1, min(samples, stack.shape[0])).astype(int))]
+    if n <= EXACT_CONDITION_UP_TO:
+        # the exact 1-norm condition number through numpy's inverse: no scipy.linalg import (about
+        # 0.3 s of a short command's start-up) for the small systems every solve checks
+        with np.errstate(all="ignore"):
+            conditions = np.linalg.cond(_equilibrated(picked), 1)
+        return float(np.max(np.where(np.isnan(conditions), np.inf, conditions)))
     return max(_condition_estimate(matrix) for matrix in _equilibrated(picked))
 
 
