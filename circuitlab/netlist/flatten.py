@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Mapping
+from dataclasses import replace
 from itertools import chain
 from operator import attrgetter
-from dataclasses import replace
 from typing import Any
 
 from circuitlab.budgets import require
@@ -130,8 +130,6 @@ def flatten_circuit(
             return _flatten(circuit, substitutions, domain=domain, check=check)
     except CircuitlabError as error:
         raise without_foreign_text(error, circuit.source) from None
-
-
 
 
 def _flatten(circuit: Any, substitutions: Mapping[str, Any], *, domain: str, check: bool) -> FlatCircuit:

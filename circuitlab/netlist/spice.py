@@ -81,8 +81,6 @@ def _load(text_or_path: str | Path, name: str | None) -> tuple[str, str]:
     return _check_text(text, name or "<string>"), name or "<string>"
 
 
-
-
 # C0 control characters other than tab, LF, FF and CR, and DEL: never in a text netlist
 _CONTROL_RE = re.compile(r"[\x00-\x08\x0b\x0e-\x1f\x7f]")
 _LINE_BREAK_RE = re.compile(rb"\r\n|\r|\n")
