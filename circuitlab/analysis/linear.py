@@ -132,7 +132,8 @@ def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str,
         One line, for non-finite input, a singular matrix (the floating node or source loop;
         the frequency and sample) or a solution that overflows (the unknowns).  An ill-conditioned
         matrix (equilibrated 1-norm estimate above 1e13, on a sample of the stack for n <= 200)
-        emits a :class:`~circuitlab.errors.NumericalWarning`.
+        (or for one matrix up to :data:`EXACT_CONDITION_UP_TO`) emits a
+        :class:`~circuitlab.errors.NumericalWarning`.
     """
     source = flat.circuit.source if flat is not None else None
     from circuitlab.analysis.sparse import Pencil, is_sparse
@@ -154,7 +155,8 @@ def solve_stacked(matrices: np.ndarray, rhs: np.ndarray, *, what: str,
         if _worst_condition(matrices) > 1 / np.finfo(float).eps:
             raise singular_matrix_error(matrices, what, flat, frequency=frequency, names=names)
         raise _overflow_error(solution, what, flat, names)
-    if matrices.shape[-1] <= 200:
+    # every small stack (sampled), and one matrix up to EXACT_CONDITION_UP_TO (a dense DC system)
+    if matrices.shape[-1] <= 200 or (matrices.ndim == 2 and matrices.shape[-1] <= EXACT_CONDITION_UP_TO):
         worst = _worst_condition(matrices)
         if not np.isfinite(worst) or worst > CONDITION_LIMIT:
             warn_numerical(
@@ -418,7 +420,7 @@ def _condition_estimate(matrix: np.ndarray) -> float:
 
 
 #: up to this size the condition number is computed exactly (an inverse costs what an LU does)
-EXACT_CONDITION_UP_TO = 200
+EXACT_CONDITION_UP_TO = 1000
 
 
 def _worst_condition(matrices: np.ndarray, samples: int = 16) -> float:

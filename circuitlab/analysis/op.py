@@ -25,7 +25,14 @@ from circuitlab.analysis.results_op import OperatingPoint
 from circuitlab.errors import warn_numerical
 from circuitlab.netlist.circuit import Circuit, FlatCircuit
 
-__all__ = ["OperatingPoint", "operating_point"]
+__all__ = ["OperatingPoint", "operating_point", "DENSE_UP_TO"]
+
+#: a linear operating point is solved dense up to this many unknowns (a 1000-unknown LU takes
+#: ~20 ms, importing scipy.sparse for the sparse one ~200 ms), sparse above
+DENSE_UP_TO = 1000
+
+#: a linear operating point is solved dense up to this many unknowns (a 1000-unknown LU takes
+#: ~20 ms, importing scipy.sparse for the sparse one ~200 ms), sparse above
 
 
 def operating_point(
@@ -79,7 +86,8 @@ def operating_point(
         return solve_operating_point(flat, **options)
     if options:
         raise TypeError(f"unknown options for a linear operating point: {', '.join(options)}")
-    system = assemble(flat, sparse=None)
+    # one solve: dense LAPACK up to DENSE_UP_TO unknowns costs less than importing scipy.sparse
+    system = assemble(flat, sparse=None if flat.size > DENSE_UP_TO else False)
     try:
         solution = np.real(solve_stacked(system.G, system.b_dc.astype(float), what="DC", flat=flat))
     except NotFiniteResult:
