@@ -475,8 +475,9 @@ class ExactnessBound:
     ``κ_D / (1 - κ) <= 1/2`` a step (``κ_D = |||X N| Γ |K|||_w <=`` :data:`DEVICE_CONTRACTION`),
     and every iterate is within ``2 η / (1 - κ) <= 1`` of ``x0`` in the norm, where no device
     limits its step.  So the sample's small-signal values are the nominal path's to
-    :data:`EXACT_RTOL`.  The rounding of the residual's evaluation is added to ``η`` as an
-    a-priori bound; the factor 2 is the margin for the rest.
+    :data:`EXACT_RTOL`.  Rounding enters as a-priori bounds: of the residual's evaluation in
+    ``η``, of ``G0 + Σ_j δ_j dG_j`` (the per-sample path's own matrix) in ``κ``; the factor 2 is
+    the margin for the rest.
 
     Attributes
     ----------
