@@ -516,6 +516,9 @@ class _Reader:
         plain_kinds = registry.PLAIN_READERS
         not_plain = _NOT_PLAIN_RE.search
         quiet_number = _quiet_number
+        # plain top-level cards are each an element of the expanded circuit: past the budget, the
+        # read stops there instead of building every element first (flatten checks the exact count)
+        plain_budget, plain_count = limit("elements"), 0
         for position, line in enumerate(lines):
             if position <= skip_to:
                 continue
@@ -531,6 +534,11 @@ class _Reader:
                     if len(words) == 4:
                         value = quiet_number(words[3])
                         if value is not None:
+                            if not stack:
+                                plain_count += 1
+                                if plain_count > plain_budget:
+                                    require("elements", float(plain_count), "the circuit read so far",
+                                            source=origin.source, line=origin.line)
                             (stack[-1].body if stack else elements).append(
                                 kind.from_plain_card(words[0], (words[1], words[2]), value, origin))
                             continue

@@ -88,6 +88,22 @@ def test_a_raised_budget_lets_the_circuit_run(monkeypatch) -> None:
         circuit.flatten()
 
 
+def test_a_long_flat_netlist_is_refused_while_it_is_read(monkeypatch, tmp_path) -> None:
+    """Plain top-level cards past the element budget stop the read at the card that crosses it
+    (each is one element of the expanded circuit), naming the file and line; under the budget the
+    same netlist runs: 150 resistors of 1k in series, I = 1 V / 150 kohm (closed form)."""
+    path = tmp_path / "long.cir"
+    path.write_text("* long\nV1 n0 0 1\n" + "".join(f"R{i} n{i - 1} n{i} 1k\n" for i in range(1, 151))
+                    + "R151 n150 0 0.001\n.end\n")
+    monkeypatch.setenv("CIRCUITLAB_MAX_ELEMENTS", "100")
+    with pytest.raises(BudgetError, match=r"the circuit read so far would need 101 elements, over the "
+                                          r"'elements' budget of 100") as caught:
+        Circuit.from_spice(path)
+    assert f"{path}:102:" in str(caught.value)
+    monkeypatch.setenv("CIRCUITLAB_MAX_ELEMENTS", "1000")
+    assert operating_point(Circuit.from_spice(path)).current("V1") == pytest.approx(-1 / 150.000001e3, rel=1e-9)
+
+
 def test_mna_matrices_are_checked_against_the_memory_budget(monkeypatch) -> None:
     """The sparse path is budgeted by its nonzeros and estimated fill, not n^2.
 

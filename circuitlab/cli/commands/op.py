@@ -20,14 +20,15 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(point.to_json())
         return 0
+    import sys
+
     from circuitlab.values import format_engineering
 
-    for node, value in point.voltages.items():
-        print(f"v({node}) = {format_engineering(value, 'V', digits=6)}")
-    for element, value in point.currents.items():
-        print(f"i({element}) = {format_engineering(value, 'A', digits=6)}")
+    lines = [f"v({node}) = {format_engineering(value, 'V', digits=6)}" for node, value in point.voltages.items()]
+    lines += [f"i({element}) = {format_engineering(value, 'A', digits=6)}"
+              for element, value in point.currents.items()]
+    if lines:  # one write: on an unbuffered stdout a print per node is a system call per node
+        sys.stdout.write("\n".join(lines) + "\n")
     if point.note:  # which DC convergence aid was needed (stderr: stdout stays the values)
-        import sys
-
         print(f"note: {point.note}", file=sys.stderr)
     return 0
