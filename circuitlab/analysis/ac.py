@@ -19,7 +19,7 @@ from circuitlab.analysis.mna import assemble, unit_excitation
 from circuitlab.analysis.results_ac import AcResult
 from circuitlab.analysis.sparse import Pencil, is_sparse
 from circuitlab.budgets import require_memory
-from circuitlab.errors import AnalysisError
+from circuitlab.errors import AnalysisError, warn_numerical
 from circuitlab.netlist.circuit import Circuit, FlatCircuit
 
 __all__ = ["frequency_grid", "AcResult", "ac_analysis", "MAX_FREQUENCIES", "MAX_FREQUENCY"]
@@ -27,6 +27,9 @@ __all__ = ["frequency_grid", "AcResult", "ac_analysis", "MAX_FREQUENCIES", "MAX_
 
 #: node solutions up to this size are kept for the group delay (larger ones are solved again)
 KEEP_SOLUTION_BYTES = 64 * 2**20
+#: a single dense circuit up to this many unknowns is checked for right-half-plane natural
+#: frequencies (one eigenvalue problem, ~1 ms at 100 unknowns) and warned about
+STABILITY_CHECK_UP_TO = 150
 
 
 def ac_analysis(
@@ -153,6 +156,8 @@ def ac_analysis(
                             f"reaches node {node!r}; check the node name and which source has an "
                             "'ac' value", source=flat.circuit.source)
 
+    if not sparse and not batch and system.size <= STABILITY_CHECK_UP_TO:
+        _warn_if_unstable(system.G, system.C, node, reference)
     kept = solution if solution.nbytes <= KEEP_SOLUTION_BYTES else None
     solver = StackedAcSolver(flat=flat, G=system.G, C=system.C, b=b, c=c, frequency=frequency,
                              node=node, reference=reference, source=source,
@@ -386,6 +391,21 @@ def _output_part(system: Any, b: np.ndarray, c: np.ndarray,
     unknowns = _unknown_names(system)
     block = np.ix_(keep, keep)
     return _Part(G=G[block], C=C[block], names=tuple(unknowns[k] for k in keep)), b[keep], c[keep]
+
+
+def _warn_if_unstable(G: np.ndarray, C: np.ndarray, node: str, reference: str | None) -> None:
+    """Warn when the equations behind ``V(node)`` have natural frequencies in the right half-plane."""
+    from circuitlab.analysis.stability import right_half_plane_roots
+
+    roots = right_half_plane_roots(np.asarray(G, dtype=float), np.asarray(C, dtype=float))
+    if roots.size:
+        first = roots[np.argmax(roots.real)]
+        output = f"V({node}{', ' + reference if reference else ''})"
+        warn_numerical(
+            f"the circuit behind {output} is unstable: {roots.size} natural frequenc"
+            f"{'y lies' if roots.size == 1 else 'ies lie'} in the right half-plane (the fastest growing "
+            f"at {abs(first) / (2 * np.pi):.4g} Hz, as exp({first.real:.4g} t)); this AC response, like "
+            "ngspice's, describes no steady state: the circuit oscillates or latches")
 
 
 def _check_finite(response: np.ndarray, frequency: np.ndarray, flat: FlatCircuit) -> None:

@@ -27,7 +27,7 @@ from circuitlab.analysis.mna import assemble
 from circuitlab.errors import AnalysisError
 from circuitlab.netlist.circuit import Circuit, FlatCircuit
 
-__all__ = ["NaturalFrequencies", "natural_frequencies", "UNSTABLE_RTOL"]
+__all__ = ["NaturalFrequencies", "natural_frequencies", "right_half_plane_roots", "UNSTABLE_RTOL"]
 
 #: a root counts as in the right half-plane when its real part exceeds this fraction of its
 #: magnitude: a lossless LC tank or an ideal integrator has its roots on the axis, and QZ
@@ -113,6 +113,43 @@ def natural_frequencies(circuit: Circuit | FlatCircuit, *,
     roots = [_block_roots(G[np.ix_(block, block)], C[np.ix_(block, block)]) for block in _blocks(G, C)]
     poles = _clean(np.concatenate(roots)) if roots else np.zeros(0, dtype=complex)
     return NaturalFrequencies(poles=poles, unknowns=int(G.shape[0]))
+
+
+def right_half_plane_roots(G: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """The natural frequencies (rad/s) of the dense pencil ``G + s C`` in the right half-plane, numpy only.
+
+    With ``G`` invertible (a circuit with a DC solution), ``det(G + s C) = 0`` exactly when
+    ``mu = -1/s`` is an eigenvalue of ``G^-1 C``: a standard eigenvalue problem, which numpy solves
+    without importing scipy (the check :func:`circuitlab.analysis.ac.ac_analysis` makes of every
+    small circuit).  The zero eigenvalues are the infinite roots of a singular ``C``.  A singular
+    ``G`` gives an empty result (no check).
+
+    Parameters
+    ----------
+    G, C
+        Real square matrices of the same size.
+
+    Returns
+    -------
+    numpy.ndarray
+        The roots with a real part above :data:`UNSTABLE_RTOL` of their magnitude.
+
+    Examples
+    --------
+    >>> right_half_plane_roots(np.array([[-2.0]]), np.array([[1.0]]))   # s C + G = 0 at s = 2
+    array([2.+0.j])
+    """
+    try:
+        with np.errstate(all="ignore"):
+            mu = np.linalg.eigvals(np.linalg.solve(G, C))
+    except np.linalg.LinAlgError:
+        return np.zeros(0, dtype=complex)
+    mu = mu[np.isfinite(mu)]
+    if not mu.size:
+        return np.zeros(0, dtype=complex)
+    mu = mu[np.abs(mu) > 1e-12 * np.max(np.abs(mu))]
+    roots = -1.0 / mu
+    return roots[_right_half_plane(roots)]
 
 
 def _block_roots(G: np.ndarray, C: np.ndarray) -> np.ndarray:

@@ -96,3 +96,30 @@ def test_poles_match_ngspice_pole_zero_analysis(gain, tmp_path):
     assert theirs.size == 2
     # ngspice prints 7 significant digits
     np.testing.assert_allclose(ours, theirs, rtol=1e-6)
+
+
+def test_ac_analysis_warns_about_an_unstable_circuit_and_not_a_stable_one():
+    import warnings
+
+    from circuitlab.analysis.ac import ac_analysis
+    from circuitlab.errors import NumericalWarning
+
+    with pytest.warns(NumericalWarning, match=r"V\(out\) is unstable: 2 natural frequencies lie in the right "
+                                              r"half-plane .* as exp\(5000 t\)"):
+        ac_analysis(Circuit.from_spice(_sallen_key(4.0)), node="out")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", NumericalWarning)
+        ac_analysis(Circuit.from_spice(_sallen_key(2.0)), node="out")
+
+
+@pytest.mark.parametrize("gain", [2.0, 4.0, 5.5])
+def test_numpy_only_right_half_plane_roots_match_the_closed_form(gain):
+    from circuitlab.analysis.mna import assemble
+    from circuitlab.analysis.linear import prepare
+    from circuitlab.analysis.stability import right_half_plane_roots
+
+    system = assemble(prepare(Circuit.from_spice(_sallen_key(gain))))
+    expected = _closed_form(gain)
+    expected = expected[expected.real > 0]
+    np.testing.assert_allclose(np.sort_complex(right_half_plane_roots(system.G, system.C)),
+                               np.sort_complex(expected), rtol=1e-9)
