@@ -160,23 +160,12 @@ def _block_roots(G: np.ndarray, C: np.ndarray) -> np.ndarray:
 
 
 def _blocks(G: np.ndarray, C: np.ndarray) -> list[np.ndarray]:
-    """Index sets of the connected blocks of the pattern of ``|G| + |C|`` (union-find, no scipy.sparse)."""
-    n = G.shape[0]
-    parent = np.arange(n)
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
+    """Index sets of the connected blocks of the pattern of ``|G| + |C|``."""
+    from circuitlab.analysis.components import component_labels
 
     rows, columns = np.nonzero((G != 0) | (C != 0))
-    for row, column in zip(rows.tolist(), columns.tolist()):
-        a, b = find(row), find(column)
-        if a != b:
-            parent[max(a, b)] = min(a, b)
-    roots = np.array([find(i) for i in range(n)])
-    return [np.flatnonzero(roots == root) for root in np.unique(roots)]
+    labels = component_labels(G.shape[0], rows, columns)
+    return [np.flatnonzero(labels == label) for label in np.unique(labels)]
 
 
 def _right_half_plane(poles: np.ndarray) -> np.ndarray:
