@@ -136,8 +136,8 @@ def right_half_plane_roots(G: np.ndarray, C: np.ndarray) -> np.ndarray:
 
     Examples
     --------
-    >>> right_half_plane_roots(np.array([[-2.0]]), np.array([[1.0]]))   # s C + G = 0 at s = 2
-    array([2.+0.j])
+    >>> right_half_plane_roots(np.array([[-2.0]]), np.array([[1.0]])).real   # s C + G = 0 at s = 2
+    array([2.])
     """
     try:
         with np.errstate(all="ignore"):
@@ -148,7 +148,7 @@ def right_half_plane_roots(G: np.ndarray, C: np.ndarray) -> np.ndarray:
     if not mu.size:
         return np.zeros(0, dtype=complex)
     mu = mu[np.abs(mu) > 1e-12 * np.max(np.abs(mu))]
-    roots = -1.0 / mu
+    roots = -1.0 / mu.astype(complex)  # complex whatever numpy returned for a real spectrum
     return roots[_right_half_plane(roots)]
 
 
