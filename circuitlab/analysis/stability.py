@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from circuitlab.analysis.linear import _clean, _finite_eigenvalues, _frequency_scale, _polish_roots, prepare
+from circuitlab.analysis.linear import _clean, _finite_eigenvalues, _polish_roots, prepare
 from circuitlab.analysis.mna import assemble
 from circuitlab.errors import AnalysisError
 from circuitlab.netlist.circuit import Circuit, FlatCircuit
@@ -155,8 +155,12 @@ def right_half_plane_roots(G: np.ndarray, C: np.ndarray) -> np.ndarray:
 def _block_roots(G: np.ndarray, C: np.ndarray) -> np.ndarray:
     if not np.any(C):
         return np.zeros(0, dtype=complex)
-    scale = _frequency_scale(G, C)
-    return _polish_roots(G, C, _finite_eigenvalues(-G, C, scale), scale)
+    # one QZ: the scale (geometric mean of the finite roots) is taken from the same eigenvalues
+    values = _finite_eigenvalues(-G, C, None)
+    magnitudes = np.abs(values)
+    positive = magnitudes[magnitudes > 0]
+    scale = float(np.exp(np.mean(np.log(positive)))) if positive.size else 1e3
+    return _polish_roots(G, C, values[magnitudes < 1e10 * scale], scale)
 
 
 def _blocks(G: np.ndarray, C: np.ndarray) -> list[np.ndarray]:
