@@ -706,6 +706,9 @@ def undetermined(matrix: Any, dense_limit: int = 2000) -> list[int]:
     import scipy.sparse
     from scipy.sparse.csgraph import connected_components
 
+    if hasattr(matrix, "to_scipy"):  # a CscMatrix of the linear analyses
+        matrix = matrix.to_scipy()
+
 
     matrix = matrix.tocsc()
     magnitude = abs(matrix)

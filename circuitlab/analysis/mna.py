@@ -67,8 +67,9 @@ class MnaSystem:
     flat
         The flattened circuit.
     G, C
-        Real arrays of shape ``batch + (n, n)``, or scipy.sparse CSC matrices ``(n, n)``
-        (``assemble(..., sparse=True)``, no batch axis).
+        Real arrays of shape ``batch + (n, n)``, or sparse
+        :class:`~circuitlab.analysis.csc.CscMatrix` ``(n, n)`` (``assemble(..., sparse=True)``,
+        no batch axis).
     b_dc
         DC excitation, shape ``batch + (n,)``.
     b_ac
@@ -137,8 +138,8 @@ def assemble(flat: FlatCircuit, values: Mapping[str, Mapping[str, Any]] | None =
         :func:`circuitlab.analysis.small_signal.linearize_batch`) add to the
         batch shape like array-valued element values.
     sparse
-        ``True``: ``G`` and ``C`` are scipy.sparse CSC matrices (a system without a
-        batch axis only); ``None``: sparse from
+        ``True``: ``G`` and ``C`` are :class:`~circuitlab.analysis.csc.CscMatrix` (a system
+        without a batch axis only); ``None``: sparse from
         :data:`circuitlab.analysis.sparse.SPARSE_FROM` unknowns; ``False`` (default): dense.
         The sparse matrices are checked against the memory budget by their nonzeros and
         the estimated fill of their LU factors, the dense ones by ``n^2``.
@@ -294,7 +295,8 @@ def _assemble_sparse(flat: FlatCircuit, stamper: _CollectingStamper, n: int,
     ``triplets``: the entries as arrays (kind-wise assembly); a value that is not finite then
     gives None, for the per-element path to name the element.
     """
-    from circuitlab.analysis.sparse import _BYTES_PER_FACTOR_ENTRY, coo_to_csc, pattern_fill, sorted_unique
+    from circuitlab.analysis.csc import from_triplets
+    from circuitlab.analysis.sparse import _BYTES_PER_FACTOR_ENTRY, pattern_fill, sorted_unique
 
     found = {}
     for name, entries in stamper.entries.items():
@@ -316,7 +318,7 @@ def _assemble_sparse(flat: FlatCircuit, stamper: _CollectingStamper, n: int,
     need = 3 * 16.0 * nonzeros + _BYTES_PER_FACTOR_ENTRY * fill + 64.0 * n
     require_memory(need, f"the sparse MNA matrices ({n} unknowns, {nonzeros:,} nonzeros) and "
                    "their estimated LU fill", source=flat.circuit.source)
-    matrices = {name: coo_to_csc(rows, columns, data, n) for name, (rows, columns, data) in found.items()}
+    matrices = {name: from_triplets(rows, columns, data, n) for name, (rows, columns, data) in found.items()}
     b_dc, b_ac, source_rows = _excitations(flat, stamper, n)
     if not (np.isfinite(matrices["G"].data).all() and np.isfinite(matrices["C"].data).all()
             and np.isfinite(b_dc).all() and np.isfinite(b_ac).all()):

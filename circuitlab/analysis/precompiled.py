@@ -85,6 +85,8 @@ LU_EXPORTS = {f"lu_{name}_{kind}": (name, *types)
               for kind, signatures in (("real", _lu_signatures(_F1, _F2, _F1)),
                                        ("complex", _lu_signatures(_C1, _C2, _C1)))
               for name, types in signatures.items()}
+#: the column ordering takes only the pattern: one export for both kinds
+LU_EXPORTS["lu_order"] = ("order", "int64", (_I1, _I1, "int64", "int64", _I1))
 
 _DTYPES = {"float64": np.dtype(np.float64), "int64": np.dtype(np.int64), "uint8": np.dtype(np.uint8),
            "complex128": np.dtype(np.complex128)}
@@ -205,7 +207,7 @@ def lu_kernels(module: ModuleType, kind: str) -> dict:
     Returns
     -------
     dict
-        ``factor``, ``refactor``, ``solve``, ``condition``, ``sweep``: callables taking the
+        ``factor``, ``refactor``, ``solve``, ``condition``, ``sweep``, ``order``: callables taking the
         arguments of :mod:`circuitlab.analysis.sparse_kernel`'s functions, types checked.
 
     Examples
@@ -213,7 +215,7 @@ def lu_kernels(module: ModuleType, kind: str) -> dict:
     >>> import types
     >>> kernels = lu_kernels(types.SimpleNamespace(**dict.fromkeys(LU_EXPORTS, print)), "real")  # a stand-in build
     >>> sorted(kernels)
-    ['condition', 'factor', 'refactor', 'solve', 'sweep']
+    ['condition', 'factor', 'order', 'refactor', 'solve', 'sweep']
     >>> kernels["solve"](1.0)
     Traceback (most recent call last):
     ...
@@ -221,7 +223,7 @@ def lu_kernels(module: ModuleType, kind: str) -> dict:
     """
     kernels = {}
     for export, (name, _result, types) in LU_EXPORTS.items():
-        if export.endswith("_" + kind):
+        if export.endswith("_" + kind) or export == "lu_order":
             kernels[name] = _checked(getattr(module, export), types)
     return kernels
 

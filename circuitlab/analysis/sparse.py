@@ -19,10 +19,11 @@ from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.csc import CscMatrix, as_csc
 from circuitlab.errors import AnalysisError
 
 __all__ = ["SPARSE_FROM", "use_sparse", "is_sparse", "SparseStamper", "Pencil", "Jacobian",
-           "Factors", "KernelFactors", "Analysis", "factor", "analyse", "sweep", "condition_estimate",
+           "Factors", "KernelFactors", "Analysis", "factor", "ordering", "analyse", "sweep", "condition_estimate",
            "factor_memory", "pattern_fill", "sorted_unique"]
 
 #: From this many unknowns the op, dc sweep, AC and noise analyses of one circuit assemble and
@@ -54,7 +55,7 @@ def use_sparse(size: int, batch_shape: tuple[int, ...] = ()) -> bool:
 
 
 def is_sparse(matrix: Any) -> bool:
-    """True for a scipy.sparse matrix or array.
+    """True for a :class:`~circuitlab.analysis.csc.CscMatrix` or a scipy.sparse matrix or array.
 
     Parameters
     ----------
@@ -152,7 +153,10 @@ class SparseStamper:
 
 
 def coo_to_csc(rows: np.ndarray, columns: np.ndarray, values: np.ndarray, size: int):
-    """CSC matrix of COO triplets, duplicates summed, indices sorted (explicit zeros kept)."""
+    """scipy CSC matrix of COO triplets, duplicates summed, indices sorted (explicit zeros kept).
+
+    The nonlinear solvers' matrices; the linear analyses use :func:`circuitlab.analysis.csc.from_triplets`.
+    """
     import scipy.sparse
 
     matrix = scipy.sparse.coo_matrix((values, (rows, columns)), shape=(size, size)).tocsc()
@@ -210,38 +214,33 @@ class Pencil:
     Parameters
     ----------
     G, C
-        Square sparse matrices (any scipy format); ``C`` may be ``None`` (a DC matrix alone).
+        Square sparse matrices (:class:`~circuitlab.analysis.csc.CscMatrix` or any scipy
+        format); ``C`` may be ``None`` (a DC matrix alone).
     """
 
     def __init__(self, G: Any, C: Any = None) -> None:
-        import scipy.sparse
-
-        G = G.tocsc()
-        C = scipy.sparse.csc_matrix(G.shape) if C is None else C.tocsc()
-        G.sum_duplicates()
-        C.sum_duplicates()
+        G = as_csc(G)
         self.size = G.shape[0]
-        self.indptr, self.indices, keys, (g_at, c_at) = _union(self.size, _pattern_keys(G), _pattern_keys(C))
+        c_keys = np.zeros(0, dtype=np.int64) if C is None else _pattern_keys(as_csc(C))
+        self.indptr, self.indices, keys, (g_at, c_at) = _union(self.size, _pattern_keys(G), c_keys)
         self.g_data = np.zeros(keys.size)
         self.c_data = np.zeros(keys.size)
         np.add.at(self.g_data, g_at, G.data)
-        np.add.at(self.c_data, c_at, C.data)
+        if C is not None:
+            np.add.at(self.c_data, c_at, as_csc(C).data)
         self.key = hash((self.indptr.tobytes(), self.indices.tobytes()))
-        self._templates: dict[Any, Any] = {}
 
     @property
     def nnz(self) -> int:
         """Stored entries of the pattern."""
         return int(self.indices.size)
 
-    def matrix(self, s: complex):
-        """``G + s C`` as a CSC matrix (complex unless ``s`` is real), valid until the next call."""
-        # One matrix object, only its data replaced: building a scipy matrix costs more than
-        # factoring a small one.
+    def matrix(self, s: complex) -> CscMatrix:
+        """``G + s C`` as a CSC matrix (complex unless ``s`` is real)."""
         data = self.g_data + s * self.c_data if s else self.g_data.astype(np.result_type(s, float))
         if np.iscomplexobj(data) and not np.iscomplexobj(s):
             data = data.real
-        return _with_data(self._templates, data, self.indices, self.indptr, self.size)
+        return CscMatrix(self.size, self.indptr, self.indices, data)
 
 
 class Jacobian:
@@ -367,10 +366,12 @@ class Factors:
 def factor(matrix: Any, key: int | None = None, *, reuse_pivots: bool = True) -> Factors | KernelFactors:
     """Sparse LU of ``matrix`` (CSC), reusing what is known of its pattern ``key``.
 
-    With a ``key``, the first matrix of a pattern is ordered by SuperLU (COLAMD) and factored
+    With a ``key``, the first matrix of a pattern is ordered (:func:`ordering`) and factored
     by the kernel with partial pivoting (:func:`analyse`); later ones are refactored on those
     pivots.  One whose pivots fail the growth check (:data:`REFACTOR_THRESHOLD`), or any with
-    ``reuse_pivots=False`` or no ``key``, is factored afresh by SuperLU (ordering reused).
+    ``reuse_pivots=False``, is factored afresh by the kernel on the same column order.  SuperLU
+    factors a matrix without a ``key``, a singular one (it names the failure) and any matrix
+    when the compiled kernels are not at hand (:func:`_kernels_available`).
 
     Parameters
     ----------
@@ -379,7 +380,7 @@ def factor(matrix: Any, key: int | None = None, *, reuse_pivots: bool = True) ->
     key
         Identity of its pattern (:attr:`Pencil.key`, :attr:`Jacobian.key`), or ``None``.
     reuse_pivots
-        ``False``: SuperLU only.
+        ``False``: choose the row pivots afresh.
 
     Returns
     -------
@@ -392,8 +393,8 @@ def factor(matrix: Any, key: int | None = None, *, reuse_pivots: bool = True) ->
     >>> factor(scipy.sparse.csc_matrix([[4.0, 1.0], [1.0, 3.0]])).solve(np.array([1.0, 2.0])).round(6)
     array([0.090909, 0.636364])
     """
-    if key is not None and reuse_pivots and _kernels_available():
-        factors = _kernel_factor(matrix, key)
+    if key is not None and _kernels_available():
+        factors = _kernel_factor(matrix, key) if reuse_pivots else analyse(matrix, key)
         if factors is not None:
             return factors
     return _superlu_factor(matrix, key)
@@ -403,6 +404,8 @@ def _superlu_factor(matrix: Any, key: int | None) -> Factors:
     """SuperLU factors of ``matrix``, its pattern's COLAMD ordering computed once (see :func:`factor`)."""
     import scipy.sparse.linalg
 
+    if isinstance(matrix, CscMatrix):
+        matrix = matrix.to_scipy()
     try:
         known = _ordering(key, matrix)
         if known is None:
@@ -569,7 +572,7 @@ def _kernels(dtype: Any) -> dict:
             from circuitlab.analysis import sparse_kernel
 
             _KERNELS[kind] = {name: getattr(sparse_kernel, name)
-                              for name in ("factor", "refactor", "solve", "condition", "sweep")}
+                              for name in ("factor", "refactor", "solve", "condition", "sweep", "order")}
     return _KERNELS[kind]
 
 
@@ -580,11 +583,70 @@ def _int64(array: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(array, dtype=np.int64)
 
 
+#: the minimum-degree search gives up (SuperLU's COLAMD orders the matrix instead) past this
+#: many neighbour updates, or this many per stored entry when that is more: about 0.1 s, a
+#: pattern that fills as a dense one would
+ORDERING_WORK_LIMIT = (5e7, 200.0)
+
+#: kernel orderings by pattern key: ``(indptr, indices, q, estimate)``; a few kept
+_KERNEL_ORDERINGS: OrderedDict[int, tuple] = OrderedDict()
+
+
+def ordering(matrix: Any, key: int | None = None) -> tuple[np.ndarray | None, int]:
+    """Fill-reducing column order of a sparse matrix: minimum degree on ``A + A^T``.
+
+    The compiled kernel's search (:func:`circuitlab.analysis.sparse_kernel.order`), the
+    symmetric-pattern ordering KLU uses for circuit matrices; rows with more than
+    ``max(16, 10 sqrt(n))`` neighbours (supply rails) come last.  Remembered by pattern ``key``.
+
+    Parameters
+    ----------
+    matrix
+        Square sparse matrix (canonical CSC arrays).
+    key
+        Identity of its pattern, or None (not remembered).
+
+    Returns
+    -------
+    tuple
+        ``(q, estimate)``: column ``k`` of the ordered matrix is column ``q[k]``, and the
+        entries below the diagonal of ``L`` without pivoting; ``(None, 0)`` when the kernels
+        are not at hand or the search gave up (:data:`ORDERING_WORK_LIMIT`).
+
+    Examples
+    --------
+    >>> from circuitlab.analysis.csc import from_triplets
+    >>> star = from_triplets(np.r_[0, 0, 0, 1, 2, 3, 0, 1, 2, 3], np.r_[1, 2, 3, 0, 0, 0, 0, 1, 2, 3],
+    ...                      np.ones(10), 4)
+    >>> ordering(star)[0].tolist()  # the hub last: no fill
+    [1, 2, 0, 3]
+    """
+    known = _KERNEL_ORDERINGS.get(key) if key is not None else None
+    if known is not None and np.array_equal(known[0], matrix.indptr) and np.array_equal(known[1], matrix.indices):
+        _KERNEL_ORDERINGS.move_to_end(key)
+        return known[2], known[3]
+    if not _kernels_available():
+        return None, 0
+    n = matrix.shape[0]
+    q = np.empty(n, dtype=np.int64)
+    limit = max(ORDERING_WORK_LIMIT[0], ORDERING_WORK_LIMIT[1] * matrix.nnz)
+    estimate = _kernels("float64")["order"](_int64(matrix.indptr), _int64(matrix.indices),
+                                            int(max(16.0, 10.0 * math.sqrt(n))), int(limit), q)
+    if estimate < 0:
+        return None, 0
+    if key is not None:
+        _KERNEL_ORDERINGS[key] = (np.array(matrix.indptr), np.array(matrix.indices), q, int(estimate))
+        while len(_KERNEL_ORDERINGS) > _ORDERINGS_KEPT:
+            _KERNEL_ORDERINGS.popitem(last=False)
+    return q, int(estimate)
+
+
 def analyse(matrix: Any, key: int) -> KernelFactors | None:
     """First factorization of a pattern by the kernel (its :class:`Analysis` remembered under ``key``).
 
-    The column order is SuperLU's COLAMD ordering of the pattern (computed once); the row
-    pivots are chosen here (:data:`PIVOT_TOLERANCE`).
+    The column order is the kernel's minimum-degree ordering of the pattern (:func:`ordering`,
+    computed once; SuperLU's COLAMD where that search gives up); the row pivots are chosen
+    here (:data:`PIVOT_TOLERANCE`).
 
     Parameters
     ----------
@@ -597,21 +659,30 @@ def analyse(matrix: Any, key: int) -> KernelFactors | None:
     -------
     KernelFactors or None
         ``None`` when the matrix is singular (SuperLU then names the problem).
-    """
-    import scipy.sparse.linalg
 
+    Examples
+    --------
+    >>> from circuitlab.analysis.csc import from_triplets
+    >>> tridiagonal = from_triplets(np.r_[0, 1, 0, 1, 2, 1, 2], np.r_[0, 0, 1, 1, 1, 2, 2],
+    ...                             np.array([2.0, -1.0, -1.0, 2.0, -1.0, -1.0, 2.0]), 3)
+    >>> analyse(tridiagonal, key=1).solve(np.ones(3)).round(6)
+    array([1.5, 2. , 1.5])
+    """
     n = matrix.shape[0]
-    known = _ordering(key, matrix)
-    estimate = 0
-    if known is None:
-        try:
-            lu = scipy.sparse.linalg.splu(matrix, permc_spec="COLAMD", **_SUPERNODES)
-        except RuntimeError:
-            return None
-        _remember_ordering(key, matrix, lu.perm_c)
-        known = _ORDERINGS[key]
-        estimate = lu.L.nnz + lu.U.nnz
-    q = _int64(known[0])
+    q, estimate = ordering(matrix, key)
+    if q is None:
+        import scipy.sparse.linalg
+
+        known = _ordering(key, matrix)
+        if known is None:
+            try:
+                lu = scipy.sparse.linalg.splu(as_csc(matrix).to_scipy(), permc_spec="COLAMD", **_SUPERNODES)
+            except RuntimeError:
+                return None
+            _remember_ordering(key, matrix, lu.perm_c)
+            known = _ORDERINGS[key]
+            estimate = lu.L.nnz + lu.U.nnz
+        q = _int64(known[0])
     dtype = np.result_type(matrix.dtype, float)
     indptr, indices = _int64(matrix.indptr), _int64(matrix.indices)
     values = np.ascontiguousarray(matrix.data, dtype=dtype)
@@ -695,8 +766,6 @@ def sweep(pencil: Pencil, s_values: np.ndarray, rhs: np.ndarray, checked: np.nda
         (:data:`JIT_FROM`): factor with :func:`factor` instead.
     """
     count, n = s_values.size, pencil.size
-    if count == 1 and pencil.key not in _ANALYSES:  # a one-off solve: SuperLU alone is cheaper
-        return None
     if not _kernels_available(float(count) * pencil.nnz):
         return None
     complex_values = np.iscomplexobj(s_values) or np.iscomplexobj(rhs)
@@ -838,6 +907,8 @@ def factor_memory(matrix: Any) -> float:
 
 def envelope_fill(matrix: Any) -> float:
     """:func:`pattern_fill` of the stored entries of a sparse matrix."""
+    if isinstance(matrix, CscMatrix):
+        return pattern_fill(matrix.indices, matrix.column_of_entries(), matrix.shape[0])
     coo = matrix.tocoo()
     return pattern_fill(coo.row, coo.col, matrix.shape[0])
 

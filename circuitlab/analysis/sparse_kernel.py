@@ -441,3 +441,191 @@ def sweep(Ap, Ai, g, c, s, rhs, checked, threshold, q, pinv, Lp, Li, Lx, Up, Ui,
             conditions[k] = condition(Ap, Ai, values, pinv, q, Lp, Li, Lx, Up, Ui, Ux, Ud, v, y, z,
                                       x, t, rows, columns)
     return 0
+
+
+@_jit
+def _heap_push(heap, size, key):
+    """Push ``key`` on the binary min-heap ``heap[:size]`` (grown when full); the new heap and size."""
+    if size == heap.shape[0]:
+        grown = np.empty(2 * heap.shape[0] + 16, dtype=np.int64)
+        grown[:size] = heap[:size]
+        heap = grown
+    at = size
+    heap[at] = key
+    while at > 0:
+        parent = (at - 1) // 2
+        if heap[parent] <= heap[at]:
+            break
+        heap[parent], heap[at] = heap[at], heap[parent]
+        at = parent
+    return heap, size + 1
+
+
+@_jit
+def _heap_pop(heap, size):
+    """Remove the least key of ``heap[:size]``; returns it and the new size."""
+    top = heap[0]
+    size -= 1
+    heap[0] = heap[size]
+    at = 0
+    while True:
+        child = 2 * at + 1
+        if child >= size:
+            break
+        if child + 1 < size and heap[child + 1] < heap[child]:
+            child += 1
+        if heap[at] <= heap[child]:
+            break
+        heap[at], heap[child] = heap[child], heap[at]
+        at = child
+    return top, size
+
+
+@_jit
+def order(Ap, Ai, dense_from, work_limit, q):
+    """Minimum-degree column order of ``A`` from the pattern of ``A + A^T`` (as KLU orders by AMD).
+
+    The elimination graph is kept explicitly: eliminating a node joins its neighbours into a
+    clique, and the next node eliminated is one of least current degree (ties by index, so
+    the order is reproducible).  The degrees are exact, not AMD's approximations.  Nodes with
+    more than ``dense_from`` neighbours in ``A + A^T`` (a supply rail, which AMD too calls
+    dense) are ordered last, in increasing index, and left out of the graph.  Writes the
+    order to ``q`` (column ``k`` of the permuted matrix is column ``q[k]``) and returns the
+    entries of ``L`` below the diagonal that the order implies when every pivot is on the
+    diagonal (a symmetric-pattern estimate of the factor's size).
+
+    Updating the explicit graph costs about what one factorization does, which is little on
+    circuit matrices but not on patterns that fill heavily; past ``work_limit`` neighbour
+    updates the search stops and returns ``-1`` (``q`` then undefined: use another ordering).
+    """
+    n = Ap.shape[0] - 1
+    degree = np.zeros(n, dtype=np.int64)
+    for j in range(n):
+        for p in range(Ap[j], Ap[j + 1]):
+            i = Ai[p]
+            if i != j:
+                degree[i] += 1
+                degree[j] += 1
+    start = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        start[i + 1] = start[i] + degree[i]
+    both = np.empty(start[n], dtype=np.int64)
+    fill = start[:n].copy()
+    for j in range(n):
+        for p in range(Ap[j], Ap[j + 1]):
+            i = Ai[p]
+            if i != j:
+                both[fill[i]] = j
+                fill[i] += 1
+                both[fill[j]] = i
+                fill[j] += 1
+    # each list without repeats: the neighbours of a node in A + A^T
+    mark = np.full(n, -1, dtype=np.int64)
+    length = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        kept = start[i]
+        for p in range(start[i], start[i + 1]):
+            j = both[p]
+            if mark[j] != i:
+                mark[j] = i
+                both[kept] = j
+                kept += 1
+        length[i] = kept - start[i]
+    dense = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        dense[i] = length[i] > dense_from
+    # the graph of the other nodes, in a pool that new lists are appended to
+    capacity = 2 * start[n] + 4 * n + 16
+    pool = np.empty(capacity, dtype=np.int64)
+    head = np.zeros(n, dtype=np.int64)
+    top = 0
+    for i in range(n):
+        head[i] = top
+        if dense[i]:
+            length[i] = 0
+            continue
+        for p in range(start[i], start[i] + length[i]):
+            j = both[p]
+            if not dense[j]:
+                pool[top] = j
+                top += 1
+        length[i] = top - head[i]
+    heap = np.empty(2 * n + 16, dtype=np.int64)
+    size = 0
+    for i in range(n):
+        if not dense[i]:
+            heap, size = _heap_push(heap, size, length[i] * n + i)
+    eliminated = np.zeros(n, dtype=np.bool_)
+    clique = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        mark[i] = -1
+    generation = 0
+    count = 0
+    lower = 0
+    work = 0
+    while size > 0:
+        key, size = _heap_pop(heap, size)
+        v = key % n
+        if eliminated[v] or key // n != length[v]:
+            continue  # a stale entry: the node was eliminated or its degree changed since
+        eliminated[v] = True
+        q[count] = v
+        count += 1
+        members = length[v]
+        lower += members
+        for t in range(members):
+            clique[t] = pool[head[v] + t]
+        for t in range(members):
+            u = clique[t]
+            # the new neighbours of u: its old ones but v, and the rest of the clique
+            need = length[u] + members
+            work += need
+            if work > work_limit:
+                return -1
+            if top + need > capacity:
+                live = need
+                for w in range(n):
+                    if not eliminated[w] and w != u:
+                        live += length[w]
+                capacity = 2 * live + 16
+                compact = np.empty(capacity, dtype=np.int64)
+                top = 0
+                for w in range(n):
+                    if not eliminated[w] or w == u:
+                        for p in range(head[w], head[w] + length[w]):
+                            compact[top + p - head[w]] = pool[p]
+                        head[w] = top
+                        top += length[w]
+                pool = compact
+            generation += 1
+            mark[u] = generation
+            mark[v] = generation
+            new = top
+            for p in range(head[u], head[u] + length[u]):
+                w = pool[p]
+                if mark[w] != generation:
+                    mark[w] = generation
+                    pool[top] = w
+                    top += 1
+            for s in range(members):
+                w = clique[s]
+                if mark[w] != generation:
+                    mark[w] = generation
+                    pool[top] = w
+                    top += 1
+            head[u] = new
+            length[u] = top - new
+            heap, size = _heap_push(heap, size, length[u] * n + u)
+        length[v] = 0
+    dense_count = 0
+    for i in range(n):
+        if dense[i]:
+            q[count] = i
+            count += 1
+            dense_count += 1
+    # the dense rows, last, are full in L: each couples to every later one at most
+    lower += dense_count * (dense_count - 1) // 2
+    for i in range(n):
+        if dense[i]:
+            lower += n - dense_count
+    return lower

@@ -99,34 +99,42 @@ def test_sweep_equals_dense_solves_at_every_frequency() -> None:
             assert relative_error(solution[k], expected) < RELATIVE
 
 
-def test_a_pivot_that_does_not_hold_falls_back_to_superlu(monkeypatch) -> None:
+def test_a_pivot_that_does_not_hold_is_factored_afresh(monkeypatch) -> None:
     """Column 0's pivot 1 - s is kept at s = 0 and fails near s = 1 (below REFACTOR_THRESHOLD,
-    1e-2, of the entry under it): those matrices, and only those, are factored afresh by SuperLU."""
+    1e-2, of the entry under it): those matrices, and only those, get fresh pivots from the
+    kernel (on the same column order); SuperLU is never called."""
     G = scipy.sparse.csc_matrix(np.array([[1.0, 2.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 4.0]]))
     C = scipy.sparse.csc_matrix(np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]))
     pencil = sparse.Pencil(G, C)
-    sparse._remember_ordering(pencil.key, pencil.matrix(0.0), np.arange(3))  # columns in order
+    # columns in order
+    sparse._KERNEL_ORDERINGS[pencil.key] = (pencil.indptr.copy(), pencil.indices.copy(), np.arange(3), 0)
+    sparse._ANALYSES.pop(pencil.key, None)
     s_values = np.array([0.0, 0.5, 1.0 - 1e-5, 1.0, 2.0])
     calls = []
-    original = sparse._superlu_factor
+    original = sparse.analyse
 
     def counting(matrix, key):
         calls.append(matrix.toarray().copy())
         return original(matrix, key)
 
-    monkeypatch.setattr(sparse, "_superlu_factor", counting)
+    def refused(matrix, key):
+        raise AssertionError("SuperLU called")
+
+    monkeypatch.setattr(sparse, "analyse", counting)
+    monkeypatch.setattr(sparse, "_superlu_factor", refused)
     b = np.array([1.0, -2.0, 0.5])
     solution = solve_sweep(pencil, s_values, b, what="DC")
     for k, s in enumerate(s_values):
         matrix = (G + s * C).toarray()
         assert relative_error(solution[k], np.linalg.solve(matrix, b)) < RELATIVE
-    # the fallbacks: the two matrices whose pivot 1 - s is below 1e-2 of the 1 under it
-    fallen = [matrix[0, 0] for matrix in calls]
-    assert sorted(fallen) == pytest.approx([0.0, 1e-5])
-    # factor() falls back in the same way, then analyses the next matrix afresh
+    # the first analysis (s = 0), then the two matrices whose pivot 1 - s is below 1e-2 of the 1 under it
+    fresh = [matrix[0, 0] for matrix in calls]
+    assert sorted(fresh) == pytest.approx([0.0, 1e-5, 1.0])
+    # factor() refactors on the pivots chosen last (row 1 first: they hold at s = 1 and 2)
     key = pencil.key
-    assert isinstance(sparse.factor(pencil.matrix(1.0).copy(), key), sparse.Factors)
+    assert isinstance(sparse.factor(pencil.matrix(1.0).copy(), key), sparse.KernelFactors)
     assert isinstance(sparse.factor(pencil.matrix(2.0).copy(), key), sparse.KernelFactors)
+    assert len(calls) == 3
 
 
 def test_kernel_condition_estimate_against_lapack() -> None:
