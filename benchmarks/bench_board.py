@@ -13,7 +13,9 @@ circuitlab runs as ``python -m circuitlab CMD NETLIST ... -o FILE``, ngspice as
 ``ngspice -b -n DECK`` with the analysis card and a ``wrdata`` of the same node.  A Python
 process cannot start in ngspice's ~10 ms, so besides the whole-process medians the table gives
 *net* times: each engine's median minus its own median for the same command on the
-one-resistor netlist.  Peak RSS of each child (``ru_maxrss``) is reported; a run past
+one-resistor netlist.  Each command runs once untimed first; the children run with Python's
+bytecode cache (as an installed package does, whatever the calling shell's
+``PYTHONDONTWRITEBYTECODE``).  Peak RSS of each child (``ru_maxrss``) is reported; a run past
 ``--timeout`` is killed and reported as timed out.  The figures go to
 ``benchmarks/results/board.json`` and the plot of net time against size to
 ``benchmarks/board_scaling.png``.
@@ -139,9 +141,15 @@ def timed(command: list[str], env: dict[str, str],
 
 def run_pair(ours: list[str], theirs: list[str], repeats: int, env: dict[str, str],
              with_ngspice: bool, timeout: float | None = None) -> dict[str, float | str]:
-    """Interleaved repeats; medians of wall and CPU time, peak RSS of each engine's child."""
+    """Interleaved repeats after one untimed run of each (bytecode and file caches warm); medians
+    of wall and CPU time, peak RSS of each engine's child."""
     figures: dict[str, list[float]] = {key: [] for key in ("ours", "rss_mib", "cpu", "ngspice",
                                                            "ngspice_rss_mib", "ngspice_cpu")}
+    for command in (ours, theirs) if with_ngspice else (ours,):
+        try:
+            timed(command, env, timeout)
+        except (TimedOut, RuntimeError):
+            pass  # reported by the timed runs below
     for _ in range(repeats):
         try:
             wall, peak, cpu = timed(ours, env, timeout)
@@ -183,6 +191,10 @@ def main(argv: list[str] | None = None) -> int:
     with_ngspice = shutil.which("ngspice") is not None
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    # the children import circuitlab as an installation does, from Python's bytecode cache: a
+    # shell that sets PYTHONDONTWRITEBYTECODE would make every run compile the modules it
+    # imports again, which counts in the net time of every module the baseline does not import
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     workloads = [("resistor", *resistor_netlist(), (1e-3, 1e-6))]
     workloads += [(f"ladder{n}", *ladder_netlist(n), tuple(args.ladder_tran)) for n in args.ladders]
     workloads += [(f"board{k}", *board_netlist(k), tuple(args.board_tran)) for k in args.boards]

@@ -125,6 +125,10 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit("ngspice is not installed")
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    # the children import circuitlab as an installation does, from Python's bytecode cache: a
+    # shell that sets PYTHONDONTWRITEBYTECODE would make every run compile the modules it
+    # imports again, which counts in the net time of every module the baseline does not import
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     workloads = [(f"ladder{n}", ladder_netlist(n), f"n{n}", LADDER_TRAN) for n in args.ladders]
     workloads += [(f"board{k}", board_netlist(k), f"env{k}", BOARD_TRAN) for k in args.boards]
     print("| workload | tran | circuitlab wall / CPU s | ngspice wall / CPU s | net circuitlab "

@@ -238,11 +238,10 @@ class CooMatrix:
         >>> full.submatrix(np.array([1, 2])).toarray().tolist()
         [[0.0, 2.0], [0.0, 3.0]]
         """
-        new = np.full(self.size, -1, dtype=np.int64)
-        new[keep] = np.arange(keep.size)
-        rows, columns = new[self.rows], new[self.columns]
-        inside = (rows >= 0) & (columns >= 0)
-        return CooMatrix(int(keep.size), rows[inside], columns[inside], self.values[inside])
+        from circuitlab.analysis.csc import renumbered
+
+        rows, columns, inside = renumbered(self.size, keep, self.rows, self.columns)
+        return CooMatrix(int(keep.size), rows, columns, self.values[inside])
 
     def blocks(self, index: np.ndarray) -> np.ndarray:
         """The diagonal blocks on the components ``index`` (shape ``(count, m)``): ``(count, m, m)``.

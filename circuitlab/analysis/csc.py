@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CscMatrix", "from_triplets", "as_csc"]
+__all__ = ["CscMatrix", "from_triplets", "from_dense", "as_csc", "column_arrays", "renumbered"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,6 +70,43 @@ class CscMatrix:
     def with_data(self, data: np.ndarray) -> CscMatrix:
         """The same pattern with other values (``data`` of length :attr:`nnz`)."""
         return CscMatrix(self.size, self.indptr, self.indices, data)
+
+    def submatrix(self, keep: np.ndarray) -> CscMatrix:
+        """The rows and columns ``keep`` (increasing unknown indices), renumbered from 0.
+
+        Parameters
+        ----------
+        keep
+            Unknowns kept; entries coupling them to the others are dropped.
+
+        Examples
+        --------
+        >>> full = from_dense(np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 2.0], [0.0, 0.0, 3.0]]))
+        >>> full.submatrix(np.array([1, 2])).toarray().tolist()
+        [[0.0, 2.0], [0.0, 3.0]]
+        """
+        rows, columns, inside = renumbered(self.size, keep, self.indices, self.column_of_entries())
+        return from_triplets(rows, columns, self.data[inside], int(np.size(keep)))
+
+    def nonzero_columns(self) -> np.ndarray:
+        """Indices of the columns that hold an entry other than zero (increasing)."""
+        return np.unique(self.column_of_entries()[self.data != 0])
+
+    def __abs__(self) -> CscMatrix:
+        return self.with_data(np.abs(self.data))
+
+    def __add__(self, other: CscMatrix) -> CscMatrix:
+        """The sum with a matrix of the same order (on the union of the patterns)."""
+        other = as_csc(other)
+        return from_triplets(np.concatenate([self.indices, other.indices]),
+                             np.concatenate([self.column_of_entries(), other.column_of_entries()]),
+                             np.concatenate([self.data, other.data]), self.size)
+
+    def __mul__(self, scalar: complex) -> CscMatrix:
+        """The matrix times a number."""
+        return self.with_data(self.data * scalar)
+
+    __rmul__ = __mul__
 
     def __matmul__(self, x: np.ndarray) -> np.ndarray:
         """The product with a vector ``(n,)`` or a matrix ``(n, k)``."""
@@ -145,12 +182,96 @@ def as_csc(matrix: Any) -> CscMatrix:
     Parameters
     ----------
     matrix
-        A :class:`CscMatrix` or any scipy.sparse matrix (copied when not canonical CSC).
+        A :class:`CscMatrix`, a square dense array or any scipy.sparse matrix (copied when
+        not canonical CSC).
     """
     if isinstance(matrix, CscMatrix):
         return matrix
+    if isinstance(matrix, np.ndarray):
+        return from_dense(matrix)
     matrix = matrix.tocsc()
     if not matrix.has_canonical_format:
         matrix = matrix.copy()
         matrix.sum_duplicates()
     return CscMatrix(matrix.shape[0], np.asarray(matrix.indptr, dtype=np.int64), matrix.indices, matrix.data)
+
+
+def renumbered(size: int, keep: np.ndarray, rows: np.ndarray,
+               columns: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The entries ``(rows, columns)`` of an ``size x size`` matrix inside rows and columns ``keep``,
+    renumbered from 0: ``(new rows, new columns, mask of the entries kept)``.
+
+    Parameters
+    ----------
+    size
+        Order of the matrix.
+    keep
+        Unknowns kept, increasing.
+    rows, columns
+        Positions of the entries.
+
+    Examples
+    --------
+    >>> renumbered(3, np.array([1, 2]), np.array([0, 1, 2]), np.array([0, 2, 2]))[0].tolist()
+    [0, 1]
+    """
+    new = np.full(size, -1, dtype=np.int64)
+    new[np.asarray(keep, dtype=np.int64)] = np.arange(np.size(keep))
+    rows, columns = new[rows], new[columns]
+    inside = (rows >= 0) & (columns >= 0)
+    return rows[inside], columns[inside], inside
+
+
+def from_dense(array: np.ndarray) -> CscMatrix:
+    """The CSC matrix of the nonzero entries of a square dense ``array``.
+
+    Parameters
+    ----------
+    array
+        Shape ``(n, n)``.
+
+    Examples
+    --------
+    >>> from_dense(np.array([[0.0, 2.0], [1.0, 0.0]])).indices.tolist()
+    [1, 0]
+    """
+    array = np.asarray(array)
+    columns, rows = np.nonzero(array.T)  # column by column, rows increasing
+    return from_triplets(rows, columns, array[rows, columns], array.shape[0])
+
+
+def column_arrays(matrix: Any, columns: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(indptr, indices, data)`` (int64, int64, float64) of the CSC form of some columns.
+
+    Parameters
+    ----------
+    matrix
+        A :class:`CscMatrix`, a scipy.sparse matrix or a dense 2-D array (any shape).
+    columns
+        The columns kept, in this order (None: all).
+
+    Examples
+    --------
+    >>> indptr, indices, data = column_arrays(np.array([[1.0, 0.0], [2.0, 3.0]]), np.array([1]))
+    >>> indptr.tolist(), indices.tolist(), data.tolist()
+    ([0, 1], [1], [3.0])
+    """
+    if isinstance(matrix, np.ndarray) or not hasattr(matrix, "indptr"):
+        array = np.asarray(matrix, dtype=float)
+        if columns is not None:
+            array = array[:, columns]
+        column_of, rows = np.nonzero(array.T)
+        indptr = np.zeros(array.shape[1] + 1, dtype=np.int64)
+        np.cumsum(np.bincount(column_of, minlength=array.shape[1]), out=indptr[1:])
+        return indptr, rows.astype(np.int64), np.ascontiguousarray(array[rows, column_of], dtype=float)
+    matrix = as_csc(matrix)
+    pointers = np.asarray(matrix.indptr, dtype=np.int64)
+    if columns is None:
+        columns = np.arange(matrix.size)
+    columns = np.asarray(columns, dtype=np.int64)
+    counts = pointers[columns + 1] - pointers[columns]
+    indptr = np.zeros(columns.size + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    gather = np.repeat(pointers[columns] - indptr[:-1], counts) + np.arange(int(indptr[-1]), dtype=np.int64)
+    return (indptr, np.ascontiguousarray(matrix.indices[gather], dtype=np.int64),
+            np.ascontiguousarray(matrix.data[gather], dtype=float))

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from circuitlab.analysis.components import Blocks, CooMatrix, component_labels
+from circuitlab.analysis.csc import as_csc
 from circuitlab.analysis.dense import DenseStamper
 from circuitlab.analysis.device_instances import DeviceContext, device_instance
 from circuitlab.analysis.lu import SPARSE_FROM, solve_dense_or_sparse  # noqa: F401 (SPARSE_FROM re-exported)
@@ -71,7 +72,8 @@ class NonlinearSystem:
     names
         Labels of the unknowns: ``flat.unknown_names`` then internal nodes.
     G, C
-        Linear conductance and capacitance matrices, ``(n, n)``: dense, scipy.sparse CSC, or
+        Linear conductance and capacitance matrices, ``(n, n)``: dense,
+        :class:`~circuitlab.analysis.csc.CscMatrix`, or
         a :class:`~circuitlab.analysis.components.CooMatrix` (``build_system(split=True)``).
     sources
         Independent sources (flat elements) in order.
@@ -518,9 +520,9 @@ def _system_labels(system: NonlinearSystem) -> np.ndarray:
             nonzero = system.G.values != 0
             rows, columns = system.G.rows[nonzero], system.G.columns[nonzero]
         elif is_sparse(system.G):
-            entries = system.G.tocoo()
+            entries = as_csc(system.G)
             nonzero = entries.data != 0
-            rows, columns = entries.row[nonzero], entries.col[nonzero]
+            rows, columns = entries.indices[nonzero], entries.column_of_entries()[nonzero]
         else:
             rows, columns = np.nonzero(system.G)
         labels = _dc_labels(system.size, rows, columns, system)
@@ -577,7 +579,7 @@ def build_system(flat: FlatCircuit, *, gmin: float = DEFAULT_GMIN,
     gmin
         Conductance in parallel with every junction (SPICE GMIN).
     sparse
-        ``G`` and ``C`` as scipy.sparse CSC matrices (``True``), dense arrays (``False``,
+        ``G`` and ``C`` as :class:`~circuitlab.analysis.csc.CscMatrix` (``True``), dense arrays (``False``,
         the default, which the transient kernel needs) or sparse from
         :data:`circuitlab.analysis.sparse.SPARSE_FROM` unknowns (``None``).  Dense
         matrices are checked against the memory budget (``n^2`` each).
@@ -806,9 +808,7 @@ def _newton(
             G[diagonal_at, diagonal_at] += diagonal[diagonal_at]
     elif is_sparse(system_G) or use_sparse(system.size):
         # one fixed pattern for every iteration: G + diag(d) - N diag(g) K, data updated in place
-        import scipy.sparse
-
-        jacobian = Jacobian(scipy.sparse.csc_matrix(system_G), diagonal, N, K, pairs=system.jacobian_pairs())
+        jacobian = Jacobian(as_csc(system_G), diagonal, N, K, pairs=system.jacobian_pairs())
         G = jacobian.G
     else:
         G = system_G.copy()
@@ -1183,7 +1183,7 @@ def _replicas(system: NonlinearSystem, b: np.ndarray, x0: np.ndarray,
         elif dense_G is not None:
             block = dense_G[index[:, :, None], index[:, None, :]]
         else:
-            block = np.stack([system.G[row][:, row].toarray() for row in index])
+            block = np.stack([as_csc(system.G).submatrix(row).toarray() for row in index])
         k = which.size
         features = np.concatenate([
             block.reshape(k, -1), system.is_node[index].astype(float), b[index], x0[index], held[index],
@@ -1227,8 +1227,8 @@ def _subsystem(system: NonlinearSystem, keep: np.ndarray) -> NonlinearSystem:
             part = matrix.submatrix(keep)
             return part.toarray() if keep.size < ASSEMBLY_SPARSE_FROM else part
         if is_sparse(matrix):
-            part = matrix.tocsr()[keep][:, keep]
-            return part.toarray() if keep.size < ASSEMBLY_SPARSE_FROM else part.tocsc()
+            part = as_csc(matrix).submatrix(keep)
+            return part.toarray() if keep.size < ASSEMBLY_SPARSE_FROM else part
         return matrix[np.ix_(keep, keep)]
 
     ports = tuple(Port(p.element, position[p.device], int(new[p.plus]), int(new[p.minus]), p.label)

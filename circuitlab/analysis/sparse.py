@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from circuitlab.analysis.csc import CscMatrix, as_csc
+from circuitlab.analysis.csc import CscMatrix, as_csc, from_triplets
 from circuitlab.errors import AnalysisError
 
 __all__ = ["SPARSE_FROM", "use_sparse", "is_sparse", "SparseStamper", "Pencil", "Jacobian",
@@ -152,16 +152,12 @@ class SparseStamper:
         return self._matrix("C")
 
 
-def coo_to_csc(rows: np.ndarray, columns: np.ndarray, values: np.ndarray, size: int):
-    """scipy CSC matrix of COO triplets, duplicates summed, indices sorted (explicit zeros kept).
+def coo_to_csc(rows: np.ndarray, columns: np.ndarray, values: np.ndarray, size: int) -> CscMatrix:
+    """CSC matrix of COO triplets, duplicates summed, indices sorted (explicit zeros kept).
 
-    The nonlinear solvers' matrices; the linear analyses use :func:`circuitlab.analysis.csc.from_triplets`.
+    :func:`circuitlab.analysis.csc.from_triplets`: no scipy.
     """
-    import scipy.sparse
-
-    matrix = scipy.sparse.coo_matrix((values, (rows, columns)), shape=(size, size)).tocsc()
-    matrix.sum_duplicates()
-    return matrix
+    return from_triplets(rows, columns, values, size)
 
 
 def _pattern_keys(matrix) -> np.ndarray:
@@ -256,7 +252,7 @@ class Jacobian:
     Parameters
     ----------
     G
-        Sparse ``(n, n)``.
+        ``(n, n)``: a :class:`~circuitlab.analysis.csc.CscMatrix`, scipy.sparse or dense.
     diagonal
         Dense vector added to the diagonal (zeros for none).
     injection, incidence
@@ -268,10 +264,7 @@ class Jacobian:
 
     def __init__(self, G: Any, diagonal: np.ndarray, injection: np.ndarray, incidence: np.ndarray,
                  pairs: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-        import scipy.sparse
-
-        G = G.tocsc()
-        G.sum_duplicates()
+        G = as_csc(G)
         n = G.shape[0]
         self.size = n
         if pairs is None:
@@ -300,19 +293,21 @@ class Jacobian:
         self.base = np.zeros(keys.size)
         np.add.at(self.base, g_at, G.data)
         np.add.at(self.base, d_at, diagonal[diagonal_rows])
-        self.G = _csc(self.base.copy(), self.indices, self.indptr, n)  # G + diag(d): the residual's matrix
-        self.map = scipy.sparse.csr_matrix((cat(terms_value, float), (t_at, cat(terms_pair, np.int64))),
-                                           shape=(keys.size, self.pair_outputs.size))
+        self.G = CscMatrix(n, self.indptr, self.indices, self.base.copy())  # G + diag(d): the residual's matrix
+        # the map from g[pairs] to the Jacobian's data: entry map_at[t] gets map_value[t] g[map_pair[t]]
+        self.map_at = t_at.astype(np.int64)
+        self.map_pair = cat(terms_pair, np.int64)
+        self.map_value = cat(terms_value, float)
         self.key = hash((self.indptr.tobytes(), self.indices.tobytes()))
-        self._templates: dict[Any, Any] = {}
 
-    def matrix(self, g: np.ndarray):
-        """The Jacobian for device Jacobians ``g`` (``(O, P)``, or the diagonal ``(P,)``; CSC, the
-        object is reused, valid until the next call)."""
+    def matrix(self, g: np.ndarray) -> CscMatrix:
+        """The Jacobian for device Jacobians ``g`` (``(O, P)``, or the diagonal ``(P,)``; CSC)."""
         g = np.asarray(g)
         values = g[self.pair_outputs, self.pair_controls] if g.ndim == 2 else g
-        data = self.base - self.map @ values if self.map.shape[1] else self.base.copy()
-        return _with_data(self._templates, data, self.indices, self.indptr, self.size)
+        if not self.map_at.size:
+            return CscMatrix(self.size, self.indptr, self.indices, self.base.copy())
+        terms = np.bincount(self.map_at, weights=self.map_value * values[self.map_pair], minlength=self.base.size)
+        return CscMatrix(self.size, self.indptr, self.indices, self.base - terms)
 
 
 #: SuperLU's supernode relaxation and panel size: MNA matrices have 3-5 entries per column, and

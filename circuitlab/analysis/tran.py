@@ -590,7 +590,7 @@ def _integrate(system: Any, specs: Sequence[Any], x0: np.ndarray, *, stop: float
     E = np.zeros((n, S))
     for source, row, coefficient in system.source_rows:
         E[row, source] += coefficient
-    # G and C come dense, or as scipy.sparse matrices from a sparse MNA build; the sparse
+    # G and C come dense, or as CSC matrices from a sparse MNA build; the sparse
     # strategy keeps them sparse (memory with the nonzeros), the dense one needs arrays
     given_sparse = tran_sparse.is_sparse(system.G)
     dyn = _dynamic_columns(system.C).astype(np.int64)
@@ -611,20 +611,18 @@ def _integrate(system: Any, specs: Sequence[Any], x0: np.ndarray, *, stop: float
                 if a >= 0 and b >= 0:
                     reference_stamps.append((int(a), int(b), sa * sb * gref[o]))
     if sparse:
-        import scipy.sparse
+        from circuitlab.analysis.csc import as_csc, from_triplets
 
         rows, columns, stamp_values = (np.array([stamp[k] for stamp in reference_stamps])
                                        for k in range(3))
-        system_G = (scipy.sparse.csc_matrix(system.G)
-                    + scipy.sparse.csc_matrix((stamp_values, (rows.astype(np.int64), columns.astype(np.int64))),
-                                              shape=(n, n)))
-        system_C = scipy.sparse.csc_matrix(system.C)
+        system_G = as_csc(system.G) + from_triplets(rows, columns, stamp_values.astype(float), n)
+        system_C = as_csc(system.C)
     else:
         system_G = np.array(system.G.toarray() if given_sparse else system.G, dtype=float, order="C")
         for a, b, value in reference_stamps:
             system_G[a, b] += value
         system_C = np.ascontiguousarray(system.C.toarray() if given_sparse else system.C, dtype=float)
-    U = system_C[:, dyn] if sparse else np.ascontiguousarray(system_C[:, dyn], dtype=float)
+    U = None if sparse else np.ascontiguousarray(system_C[:, dyn], dtype=float)
     h_min = max(max_step * 1e-9, 1e-18)
     opts = np.array([reltol, vntol, trtol, max_step, h_min, stop, abstol,
                      min(reltol, 1e-6), min(vntol, 1e-9)], dtype=float)
@@ -696,14 +694,11 @@ def _integrate(system: Any, specs: Sequence[Any], x0: np.ndarray, *, stop: float
         (packed.length, np.int64), (packed.reset, np.int64), (packed.times, float),
         (packed.values, float))]
     if sparse:
-        import scipy.sparse
+        from circuitlab.analysis.csc import column_arrays
 
         factors = tran_sparse.SparseFactors(system_G, system_C, N, dyn, ports[0], ports[1], outs, K)
-        csc_sources = scipy.sparse.csc_matrix(E)
-        csc_dynamic = scipy.sparse.csc_matrix(U)
-        linear_in = tuple(np.ascontiguousarray(a, dtype=d) for matrix in (csc_sources, csc_dynamic)
-                          for a, d in ((matrix.indptr, np.int64), (matrix.indices, np.int64),
-                                       (matrix.data, float)))
+        # the kernel's CSC arrays of the sources' columns E and of C's dynamic columns C[:, dyn]
+        linear_in = column_arrays(E) + column_arrays(system_C, dyn)
         work = tuple(np.zeros(n) for _ in range(3))
 
         def step(target: float) -> int:
@@ -775,13 +770,13 @@ def _integrate(system: Any, specs: Sequence[Any], x0: np.ndarray, *, stop: float
 
 
 def _dynamic_columns(C: Any) -> np.ndarray:
-    """Indices of the columns of ``C`` (dense or scipy.sparse) that hold a nonzero: the dynamic unknowns."""
+    """Indices of the columns of ``C`` (dense or sparse) that hold a nonzero: the dynamic unknowns."""
     from circuitlab.analysis import tran_sparse
 
     if tran_sparse.is_sparse(C):
-        columns = abs(C).tocsc()
-        columns.eliminate_zeros()
-        return np.flatnonzero(np.diff(columns.indptr) > 0)
+        from circuitlab.analysis.csc import as_csc
+
+        return as_csc(C).nonzero_columns()
     return np.flatnonzero(np.any(C != 0, axis=0))
 
 

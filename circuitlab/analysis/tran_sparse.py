@@ -1,4 +1,4 @@
-"""Host side of the transient kernel's sparse strategy: SuperLU factors of ``A = G + a0 C``.
+"""Host side of the transient kernel's sparse strategy: sparse LU factors of ``A = G + a0 C``.
 
 Above :data:`SPARSE_FROM` unknowns the time loop (:data:`circuitlab.analysis.tran_kernel.run_sparse`)
 solves ``A x = b`` per step with sparse triangular solves instead of keeping dense
@@ -28,12 +28,12 @@ _FILL_GUESS = 4.0
 
 
 def is_sparse(matrix: Any) -> bool:
-    """True for a scipy.sparse matrix (without importing scipy when none was made).
+    """True for a sparse matrix, CSC of our own or scipy's (without importing scipy).
 
     Parameters
     ----------
     matrix
-        A dense array or a scipy.sparse matrix.
+        A dense array, a :class:`~circuitlab.analysis.csc.CscMatrix` or a scipy.sparse matrix.
 
     Examples
     --------
@@ -100,12 +100,17 @@ def dense_bytes(n: int, sources: int, dynamic: int, controls: int, outputs: int,
 
 
 class SparseFactors:
-    """SuperLU factors of ``A = G + a0 C`` per cache slot, as the arrays the kernel reads.
+    """LU factors of ``A = G + a0 C`` per cache slot, as the arrays the kernel reads.
+
+    The compiled LU of :mod:`circuitlab.analysis.sparse` factors the first ``a0`` (minimum-degree
+    column order, partial pivoting) and refactors the later ones on those pivots; SuperLU
+    factors them where the compiled kernels are not at hand.
 
     Parameters
     ----------
     G, C
-        The linear MNA matrices (dense arrays or scipy.sparse), ``n x n``.
+        The linear MNA matrices (dense arrays, :class:`~circuitlab.analysis.csc.CscMatrix` or
+        scipy.sparse), ``n x n``.
     N
         Device output injections, ``n x Q`` (dense).
     dyn, plus, minus, outs
@@ -116,10 +121,12 @@ class SparseFactors:
 
     def __init__(self, G: Any, C: Any, N: np.ndarray, dyn: np.ndarray, plus: np.ndarray,
                  minus: np.ndarray, outs: np.ndarray, slots: int) -> None:
-        import scipy.sparse
+        from circuitlab.analysis.csc import as_csc
+        from circuitlab.analysis.sparse import Pencil
 
-        self.G = scipy.sparse.csc_matrix(G)
-        self.C = scipy.sparse.csc_matrix(C)
+        self.G = as_csc(G)
+        self.C = as_csc(C)
+        self.pencil = Pencil(self.G, self.C)
         self.N = N
         self.dyn, self.plus, self.minus, self.outs = dyn, plus, minus, outs
         n = self.G.shape[0]
@@ -140,7 +147,7 @@ class SparseFactors:
     @property
     def nonzeros(self) -> int:
         """Nonzeros of ``G + C`` (for :func:`sparse_bytes`)."""
-        return int((abs(self.G) + abs(self.C)).nnz)
+        return self.pencil.nnz
 
     def arrays(self) -> tuple[np.ndarray, ...]:
         """``Lp, Li, Lv, Up, Ui, Uv, Ud, perm_r, perm_c`` (numpy arrays): the kernel's first nine arguments."""
@@ -166,29 +173,41 @@ class SparseFactors:
         bool
             False when ``A`` is singular (``c_key[slot]`` is then -1).
         """
-        import scipy.sparse
-        import scipy.sparse.linalg
+        from circuitlab.analysis import sparse as sparse_mna
 
-        from circuitlab.budgets import require_memory
-
-        A = (self.G + a0 * self.C).tocsc()
-        try:
-            lu = scipy.sparse.linalg.splu(A, permc_spec="COLAMD")
-        except RuntimeError:  # "Factor is exactly singular"
-            c_key[slot] = -1.0
-            return False
-        lower = scipy.sparse.tril(lu.L, -1, format="csc")
-        upper_full = lu.U.tocsc()
-        diagonal = upper_full.diagonal()
+        factors = None
+        if sparse_mna._kernels_available():
+            # the compiled LU: ordered once, then refactored on its pivots for every new a0
+            try:
+                factors = sparse_mna.factor(self.pencil.matrix(float(a0)), self.pencil.key)
+            except np.linalg.LinAlgError:
+                c_key[slot] = -1.0
+                return False
+        if isinstance(factors, sparse_mna.KernelFactors):
+            analysis = factors.analysis
+            lower = (analysis.lower_pointers, analysis.lower_rows, factors.lower)
+            upper = (analysis.upper_pointers, analysis.upper_rows, factors.upper)
+            diagonal = factors.diagonal
+            perm_r = analysis.pinv
+            perm_c = np.empty_like(analysis.q)
+            perm_c[analysis.q] = np.arange(analysis.q.size)
+            solve = factors.solve
+        else:
+            found = self._superlu(a0)
+            if found is None:
+                c_key[slot] = -1.0
+                return False
+            lower, upper, diagonal, perm_r, perm_c, solve = found
         if not (np.all(np.isfinite(diagonal)) and np.all(diagonal != 0.0)):
             c_key[slot] = -1.0
             return False
-        upper = scipy.sparse.triu(upper_full, 1, format="csc")
-        self._lower[slot] = (lower.indptr, lower.indices, lower.data)
-        self._upper[slot] = (upper.indptr, upper.indices, upper.data)
+        from circuitlab.budgets import require_memory
+
+        self._lower[slot] = lower
+        self._upper[slot] = upper
         self.Ud[slot] = diagonal
-        self.perm_r[slot] = lu.perm_r
-        self.perm_c[slot] = lu.perm_c
+        self.perm_r[slot] = perm_r
+        self.perm_c[slot] = perm_c
         total = sum(part[2].size for part in self._lower + self._upper if part is not None)
         require_memory(12.0 * total, f"the sparse LU factors of the transient matrix ({total} nonzeros "
                        f"in {sum(p is not None for p in self._lower)} factorizations)")
@@ -196,7 +215,7 @@ class SparseFactors:
         self.Lp, self.Li, self.Lv = self._concatenate(self._lower, self.Lp)
         self.Up, self.Ui, self.Uv = self._concatenate(self._upper, self.Up)
         if self.N.shape[1]:
-            Z = lu.solve(np.asfortranarray(self.N))
+            Z = solve(np.asfortranarray(self.N))
             c_yz[slot] = Z[self.dyn]
             c_zo[slot] = Z[self.outs]
             projected = np.zeros((self.plus.size, Z.shape[1]))
@@ -208,6 +227,23 @@ class SparseFactors:
             c_s[slot] = projected
         c_key[slot] = a0
         return True
+
+    def _superlu(self, a0: float) -> tuple | None:
+        """SuperLU's factors of ``G + a0 C`` as ``(lower, upper, diagonal, perm_r, perm_c, solve)``
+        (None when singular): the path without the compiled kernels."""
+        import scipy.sparse
+        import scipy.sparse.linalg
+
+        A = (self.G.to_scipy() + a0 * self.C.to_scipy()).tocsc()
+        try:
+            lu = scipy.sparse.linalg.splu(A, permc_spec="COLAMD")
+        except RuntimeError:  # "Factor is exactly singular"
+            return None
+        lower = scipy.sparse.tril(lu.L, -1, format="csc")
+        upper_full = lu.U.tocsc()
+        upper = scipy.sparse.triu(upper_full, 1, format="csc")
+        return ((lower.indptr, lower.indices, lower.data), (upper.indptr, upper.indices, upper.data),
+                upper_full.diagonal(), lu.perm_r, lu.perm_c, lu.solve)
 
     def _concatenate(self, parts, pointers: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every slot's CSC arrays end to end; ``pointers[slot]`` offset to its part."""

@@ -1,4 +1,4 @@
-"""The sparse path without scipy: CSC assembly, the minimum-degree ordering and its factors.
+"""The sparse path without scipy: CSC matrices, the minimum-degree ordering, factors, Jacobians.
 
 Oracles: scipy.sparse's own COO-to-CSC conversion, dense numpy products and solves, and
 SuperLU's fill for its minimum-degree (MMD on A + A^T) and COLAMD orderings of the same
@@ -17,7 +17,7 @@ import scipy.sparse
 import scipy.sparse.linalg
 
 from circuitlab.analysis import precompiled, sparse
-from circuitlab.analysis.csc import CscMatrix, as_csc, from_triplets
+from circuitlab.analysis.csc import CscMatrix, as_csc, column_arrays, from_dense, from_triplets
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -58,6 +58,45 @@ def test_as_csc_of_a_scipy_matrix_with_repeats() -> None:
     matrix = as_csc(coo)
     assert isinstance(matrix, CscMatrix)
     np.testing.assert_array_equal(matrix.toarray(), [[0.0, 3.0], [3.0, 0.0]])
+
+
+def test_submatrix_sum_and_columns_against_dense() -> None:
+    rows, columns, values, n = _random_triplets(6)
+    matrix = from_triplets(rows, columns, values, n)
+    dense = matrix.toarray()
+    keep = np.array([1, 4, 5, 17, 30])
+    np.testing.assert_array_equal(matrix.submatrix(keep).toarray(), dense[np.ix_(keep, keep)])
+    other = from_dense(np.diag(np.arange(n, dtype=float)))
+    np.testing.assert_allclose((matrix + 2.0 * other).toarray(), dense + 2.0 * np.diag(np.arange(n)), rtol=1e-15)
+    np.testing.assert_array_equal(abs(matrix).toarray(), np.abs(dense))
+    picked = np.array([3, 0, 7])
+    for source in (matrix, matrix.to_scipy(), dense):
+        indptr, indices, data = column_arrays(source, picked)
+        rebuilt = scipy.sparse.csc_matrix((data, indices, indptr), shape=(n, picked.size)).toarray()
+        np.testing.assert_array_equal(rebuilt, dense[:, picked])
+    np.testing.assert_array_equal(matrix.nonzero_columns(), np.flatnonzero((dense != 0).any(axis=0)))
+
+
+def test_jacobian_data_equals_the_dense_formula() -> None:
+    """``G + diag(d) - N g K`` with device Jacobian blocks, against numpy on dense matrices."""
+    rng = np.random.default_rng(7)
+    n, outputs, controls = 30, 4, 5
+    G = (np.diag(rng.uniform(1.0, 2.0, n)) + np.diag(rng.uniform(-0.5, 0.0, n - 1), 1)
+         + np.diag(rng.uniform(-0.5, 0.0, n - 1), -1))
+    N = np.zeros((n, outputs))
+    N[rng.integers(0, n, outputs), np.arange(outputs)] = 1.0
+    N[rng.integers(0, n, outputs), np.arange(outputs)] -= 1.0
+    K = np.zeros((controls, n))
+    K[np.arange(controls), rng.integers(0, n, controls)] = 1.0
+    pairs = (np.array([0, 1, 1, 2, 3]), np.array([0, 1, 2, 3, 4]))
+    d = np.zeros(n)
+    d[::3] = 1e-3
+    jacobian = sparse.Jacobian(from_dense(G), d, N, K, pairs=pairs)
+    g = np.zeros((outputs, controls))
+    g[pairs] = rng.normal(size=pairs[0].size)
+    expected = G + np.diag(d) - N @ g @ K
+    np.testing.assert_allclose(jacobian.matrix(g).toarray(), expected, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(jacobian.G.toarray(), G + np.diag(d), rtol=1e-15, atol=0)
 
 
 def _fill(matrix: scipy.sparse.csc_matrix, q: np.ndarray) -> int:
@@ -153,14 +192,15 @@ def test_kernel_factors_of_an_unsymmetric_mna_like_matrix(seed: int) -> None:
 
 
 @pytest.mark.skipif(precompiled.load() is None, reason="no ahead-of-time kernels in this installation")
-@pytest.mark.parametrize("command", [["op"], ["ac", "--node", "n2000", "--fstart", "1", "--fstop", "1e6"]])
+@pytest.mark.parametrize("command", [["op"], ["ac", "--node", "n2000", "--fstart", "1", "--fstop", "1e6"],
+                                     ["tran", "--node", "n2000", "--stop", "2e-5", "--step", "1e-6"]])
 def test_a_large_linear_circuit_never_imports_scipy_sparse(tmp_path: Path, command: list[str]) -> None:
     lines = ["* 2000-section ladder", "V1 n0 0 dc 1 ac 1"]
     for k in range(1, 2001):
         lines += [f"R{k} n{k - 1} n{k} 1k", f"C{k} n{k} 0 1n"]
     netlist = tmp_path / "ladder.cir"
     netlist.write_text("\n".join(lines) + "\n.end\n", encoding="utf-8")
-    extra = ["-o", str(tmp_path / "out.csv")] if command[0] == "ac" else []
+    extra = ["-o", str(tmp_path / "out.csv")] if command[0] != "op" else []
     script = ("import sys, runpy; sys.argv = ['circuitlab', *sys.argv[1:]]\n"
               "try:\n    runpy.run_module('circuitlab', run_name='__main__')\n"
               "except SystemExit as stop:\n    assert not stop.code, stop.code\n"

@@ -124,21 +124,19 @@ def test_against_live_ngspice(name: str, tmp_path) -> None:
 
 
 def test_sparse_matrices_from_the_mna_build_stay_sparse(monkeypatch) -> None:
-    # a sparse MNA build hands G and C over as scipy.sparse matrices: the sparse strategy
+    # G and C handed over as scipy.sparse matrices (a caller's own build): the sparse strategy
     # takes them as they are, the dense one densifies them; both give the dense result
     # (uic: the operating point is not part of this test)
     import dataclasses
 
-    import scipy.sparse
-
     from circuitlab.analysis import nonlinear
+    from circuitlab.analysis.csc import as_csc
 
     original = nonlinear.build_system
 
     def sparse_build(flat, **options):
         system = original(flat, **options)
-        return dataclasses.replace(system, G=scipy.sparse.csc_matrix(system.G),
-                                   C=scipy.sparse.csc_matrix(system.C))
+        return dataclasses.replace(system, G=as_csc(system.G).to_scipy(), C=as_csc(system.C).to_scipy())
 
     circuit = ladder(150)
     options = dict(stop=2e-3, step=1e-6, nodes=["n150"], uic=True)
