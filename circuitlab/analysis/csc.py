@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CscMatrix", "from_triplets", "from_dense", "as_csc", "column_arrays", "renumbered"]
+__all__ = ["CscMatrix", "from_triplets", "from_dense", "as_csc", "column_arrays", "renumbered",
+           "sorted_unique"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,7 +91,7 @@ class CscMatrix:
 
     def nonzero_columns(self) -> np.ndarray:
         """Indices of the columns that hold an entry other than zero (increasing)."""
-        return np.unique(self.column_of_entries()[self.data != 0])
+        return sorted_unique(self.column_of_entries()[self.data != 0])
 
     def __abs__(self) -> CscMatrix:
         return self.with_data(np.abs(self.data))
@@ -220,6 +221,32 @@ def renumbered(size: int, keep: np.ndarray, rows: np.ndarray,
     rows, columns = new[rows], new[columns]
     inside = (rows >= 0) & (columns >= 0)
     return rows[inside], columns[inside], inside
+
+
+def sorted_unique(values: np.ndarray) -> np.ndarray:
+    """``numpy.unique`` of an integer array, by one sort.
+
+    numpy 2.4's ``unique`` hashes first, which takes about 30 times as long on the pattern keys
+    of a large circuit (130 ms against 4 ms for 160,000 keys), and its plain form imports
+    ``numpy.ma`` (about 20 ms of a short command).
+
+    Parameters
+    ----------
+    values
+        Integers, any shape (flattened).
+
+    Examples
+    --------
+    >>> sorted_unique(np.array([3, 1, 3, 2]))
+    array([1, 2, 3])
+    """
+    ordered = np.sort(np.asarray(values).ravel())
+    if ordered.size < 2:
+        return ordered
+    keep = np.empty(ordered.size, dtype=bool)
+    keep[0] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=keep[1:])
+    return ordered[keep]
 
 
 def from_dense(array: np.ndarray) -> CscMatrix:

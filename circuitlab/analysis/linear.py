@@ -437,7 +437,9 @@ def _worst_condition(matrices: np.ndarray, samples: int = 16) -> float:
         return 0.0
     if not np.isfinite(stack).all():
         return np.inf
-    picked = stack[np.unique(np.linspace(0, stack.shape[0] - 1, min(samples, stack.shape[0])).astype(int))]
+    from circuitlab.analysis.csc import sorted_unique
+
+    picked = stack[sorted_unique(np.linspace(0, stack.shape[0] - 1, min(samples, stack.shape[0])).astype(int))]
     if n <= EXACT_CONDITION_UP_TO:
         # the exact 1-norm condition number through numpy's inverse: no scipy.linalg import (about
         # 0.3 s of a short command's start-up) for the small systems every solve checks
@@ -657,7 +659,7 @@ def solve_sweep(pencil: Any, s_values: np.ndarray, rhs: np.ndarray, *, what: str
                             "the floating-point range", source=source)
     complex_result = np.iscomplexobj(s_values) or np.iscomplexobj(rhs)
     checked = np.zeros(count, dtype=bool)
-    checked[np.unique(np.linspace(0, count - 1, min(16, count)).astype(int))] = True
+    checked[np.linspace(0, count - 1, min(16, count)).astype(int)] = True
     worst = 0.0
     # every matrix refactored on the pivots of the first (one compiled call); the ones whose
     # pivots do not hold, or whose solution is not finite, are factored afresh below

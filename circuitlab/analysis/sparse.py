@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from circuitlab.analysis.csc import CscMatrix, as_csc, from_triplets
+from circuitlab.analysis.csc import CscMatrix, as_csc, from_triplets, sorted_unique
 from circuitlab.errors import AnalysisError
 
 __all__ = ["SPARSE_FROM", "use_sparse", "is_sparse", "SparseStamper", "Pencil", "Jacobian",
@@ -165,31 +165,6 @@ def _pattern_keys(matrix) -> np.ndarray:
     n = matrix.shape[0]
     columns = np.repeat(np.arange(n, dtype=np.int64), np.diff(matrix.indptr))
     return columns * n + matrix.indices.astype(np.int64)
-
-
-def sorted_unique(values: np.ndarray) -> np.ndarray:
-    """``numpy.unique`` of an integer array, by one sort.
-
-    numpy 2.4's ``unique`` hashes first, which takes about 30 times as long on the pattern keys
-    of a large circuit (130 ms against 4 ms for 160,000 keys).
-
-    Parameters
-    ----------
-    values
-        Integers, any shape (flattened).
-
-    Examples
-    --------
-    >>> sorted_unique(np.array([3, 1, 3, 2]))
-    array([1, 2, 3])
-    """
-    ordered = np.sort(np.asarray(values).ravel())
-    if ordered.size < 2:
-        return ordered
-    keep = np.empty(ordered.size, dtype=bool)
-    keep[0] = True
-    np.not_equal(ordered[1:], ordered[:-1], out=keep[1:])
-    return ordered[keep]
 
 
 def _union(size: int, *keys: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:

@@ -169,7 +169,9 @@ def _blocks(G: np.ndarray, C: np.ndarray) -> list[np.ndarray]:
 
     rows, columns = np.nonzero((G != 0) | (C != 0))
     labels = component_labels(G.shape[0], rows, columns)
-    return [np.flatnonzero(labels == label) for label in np.unique(labels)]
+    from circuitlab.analysis.csc import sorted_unique
+
+    return [np.flatnonzero(labels == label) for label in sorted_unique(labels)]
 
 
 def _right_half_plane(poles: np.ndarray) -> np.ndarray:
