@@ -1,10 +1,12 @@
 """Sparse MNA: assembly into a fixed CSC pattern, LU refactorization on that pattern, 1-norm estimates.
 
-From :data:`SPARSE_FROM` unknowns the linear analyses of one circuit assemble ``G`` and ``C``
-as sparse matrices; a family with one pattern (:class:`Pencil`, :class:`Jacobian`) is ordered
-once (SuperLU's COLAMD), factored once with partial pivoting by the compiled kernel
+From :data:`SPARSE_FROM` unknowns the analyses of one circuit assemble ``G`` and ``C`` as sparse
+matrices (:class:`~circuitlab.analysis.csc.CscMatrix`, no scipy); a family with one pattern
+(:class:`Pencil`, :class:`Jacobian`) is ordered once (minimum degree, :func:`ordering`),
+factored once with partial pivoting by the compiled kernel
 (:mod:`circuitlab.analysis.sparse_kernel`) and then only refactored numerically on those pivots
-(:func:`factor`, :func:`sweep`); a pivot failing the growth check falls back to SuperLU.
+(:func:`factor`, :func:`sweep`); a pivot failing the growth check is chosen afresh.  Patterns
+that fill heavily, and every matrix when the kernels are not at hand, go to SuperLU.
 Design: docs/analysis.md, "Sparse MNA".
 """
 
@@ -553,10 +555,11 @@ def _int64(array: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(array, dtype=np.int64)
 
 
-#: the minimum-degree search gives up (SuperLU's COLAMD orders the matrix instead) past this
-#: many neighbour updates, or this many per stored entry when that is more: about 0.1 s, a
-#: pattern that fills as a dense one would
-ORDERING_WORK_LIMIT = (5e7, 200.0)
+#: the minimum-degree search gives up past this many neighbour updates, or this many per stored
+#: entry when that is more (about 0.2 s): a pattern that fills as a dense one would, which
+#: SuperLU's supernodal LU (COLAMD order) then factors far faster than the kernel's column by
+#: column one (a 5,000-node random resistor network: 75 s in the kernel)
+ORDERING_WORK_LIMIT = (1e7, 50.0)
 
 #: kernel orderings by pattern key: ``(indptr, indices, q, estimate)``; a few kept
 _KERNEL_ORDERINGS: OrderedDict[int, tuple] = OrderedDict()
@@ -603,8 +606,8 @@ def ordering(matrix: Any, key: int | None = None) -> tuple[np.ndarray | None, in
     estimate = _kernels("float64")["order"](_int64(matrix.indptr), _int64(matrix.indices),
                                             int(max(16.0, 10.0 * math.sqrt(n))), int(limit), q)
     if estimate < 0:
-        return None, 0
-    if key is not None:
+        q, estimate = None, 0
+    if key is not None:  # a search that gave up is remembered too: not run again for this pattern
         _KERNEL_ORDERINGS[key] = (np.array(matrix.indptr), np.array(matrix.indices), q, int(estimate))
         while len(_KERNEL_ORDERINGS) > _ORDERINGS_KEPT:
             _KERNEL_ORDERINGS.popitem(last=False)
@@ -615,8 +618,7 @@ def analyse(matrix: Any, key: int) -> KernelFactors | None:
     """First factorization of a pattern by the kernel (its :class:`Analysis` remembered under ``key``).
 
     The column order is the kernel's minimum-degree ordering of the pattern (:func:`ordering`,
-    computed once; SuperLU's COLAMD where that search gives up); the row pivots are chosen
-    here (:data:`PIVOT_TOLERANCE`).
+    computed once); the row pivots are chosen here (:data:`PIVOT_TOLERANCE`).
 
     Parameters
     ----------
@@ -628,7 +630,8 @@ def analyse(matrix: Any, key: int) -> KernelFactors | None:
     Returns
     -------
     KernelFactors or None
-        ``None`` when the matrix is singular (SuperLU then names the problem).
+        ``None`` when the matrix is singular (SuperLU then names the problem) or the ordering
+        gave up (a pattern that fills heavily: SuperLU factors it).
 
     Examples
     --------
@@ -640,19 +643,8 @@ def analyse(matrix: Any, key: int) -> KernelFactors | None:
     """
     n = matrix.shape[0]
     q, estimate = ordering(matrix, key)
-    if q is None:
-        import scipy.sparse.linalg
-
-        known = _ordering(key, matrix)
-        if known is None:
-            try:
-                lu = scipy.sparse.linalg.splu(as_csc(matrix).to_scipy(), permc_spec="COLAMD", **_SUPERNODES)
-            except RuntimeError:
-                return None
-            _remember_ordering(key, matrix, lu.perm_c)
-            known = _ORDERINGS[key]
-            estimate = lu.L.nnz + lu.U.nnz
-        q = _int64(known[0])
+    if q is None:  # no kernels, or a pattern that fills too much for the kernel: SuperLU
+        return None
     dtype = np.result_type(matrix.dtype, float)
     indptr, indices = _int64(matrix.indptr), _int64(matrix.indices)
     values = np.ascontiguousarray(matrix.data, dtype=dtype)

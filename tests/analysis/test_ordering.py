@@ -157,13 +157,19 @@ def test_ordering_is_reproducible() -> None:
 
 
 @needs_kernels
-def test_a_search_past_its_work_limit_falls_back_to_colamd(monkeypatch: pytest.MonkeyPatch) -> None:
-    grid = _grid(12)
+def test_a_pattern_past_the_work_limit_is_factored_by_superlu(monkeypatch: pytest.MonkeyPatch) -> None:
+    grid = as_csc(_grid(12))
+    key = hash(("work-limit", 12))
     monkeypatch.setattr(sparse, "ORDERING_WORK_LIMIT", (0.0, 0.0))
-    assert sparse.ordering(as_csc(grid)) == (None, 0)
+    assert sparse.ordering(grid) == (None, 0)
+    assert sparse.analyse(grid, key=key) is None  # the kernel gives way
+    factors = sparse.factor(grid, key)
+    assert isinstance(factors, sparse.Factors)  # SuperLU, COLAMD order
     b = np.arange(grid.shape[0], dtype=float)
-    factors = sparse.analyse(as_csc(grid), key=hash(("work-limit", 12)))
     np.testing.assert_allclose(factors.solve(b), np.linalg.solve(grid.toarray(), b), rtol=1e-12)
+    # the search that gave up is remembered for the pattern: not run again
+    monkeypatch.setattr(sparse, "ORDERING_WORK_LIMIT", (1e12, 1e12))
+    assert sparse.ordering(grid, key) == (None, 0)
 
 
 @needs_kernels
