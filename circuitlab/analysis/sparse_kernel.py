@@ -30,6 +30,11 @@ _jit = numba.njit(cache=True, nogil=True)
 #: status of :func:`factor`: done; a column without a nonzero pivot; ``L`` or ``U`` capacity exceeded
 FACTORED, SINGULAR, FULL = 0, -1, -2
 
+#: a sweep's solution is refined once unless its componentwise backward error is at most this
+#: (twice the double-precision epsilon: LAPACK's xGERFS stops at one epsilon, its rounding of
+#: the residual counted here)
+REFINED_BACKWARD_ERROR = 2.0 * 2.220446049250313e-16
+
 
 @_jit
 def _reach(column, Ap, Ai, Lp, Li, pinv, mark, generation, xi, pstack):
@@ -382,7 +387,8 @@ def sweep(Ap, Ai, g, c, s, rhs, checked, threshold, q, pinv, Lp, Li, Lx, Up, Ui,
     """``out[k] = (G + s[k] C)^-1 rhs[k or 0]`` for every ``k``: one refactorization each.
 
     ``mode`` 1 solves with the transposed matrices instead (as :func:`solve`).  Each solution
-    gets one step of iterative refinement (residual with the matrix itself, one more solve).
+    gets one step of iterative refinement (residual with the matrix itself, one more solve)
+    unless its componentwise backward error is already :data:`REFINED_BACKWARD_ERROR` or less.
     ``g``, ``c`` are the data of ``G`` and ``C`` on the pattern ``Ap``, ``Ai``; ``rhs`` has
     one row or one per ``s``.  ``status[k]`` is :func:`refactor`'s result (nonzero: ``out[k]``
     not computed, factor that matrix afresh); ``conditions[k]`` is :func:`condition` where
@@ -421,22 +427,40 @@ def sweep(Ap, Ai, g, c, s, rhs, checked, threshold, q, pinv, Lp, Li, Lx, Up, Ui,
         for p in range(nnz):
             values[p] = g[p] + s[k] * c[p]
         # one step of iterative refinement: the reused pivots may have grown the error
-        # (up to 1 / threshold per column) beyond that of a fresh partial pivoting
+        # (up to 1 / threshold per column) beyond that of a fresh partial pivoting.  As in
+        # LAPACK's xGERFS it is skipped when the componentwise backward error
+        # max |b - A x|_i / (|A| |x| + |b|)_i is at the rounding level already
+        # (|re| + |im| for the moduli: within a factor sqrt(2), without a square root per entry)
         for i in range(n):
             v[i] = b[i]
+            rows[i] = abs(b[i].real) + abs(b[i].imag)
         for j in range(n):
             if mode == 0:
                 xj = solution[j]
+                size = abs(xj.real) + abs(xj.imag)
                 for p in range(Ap[j], Ap[j + 1]):
-                    v[Ai[p]] -= values[p] * xj
+                    entry = values[p]
+                    v[Ai[p]] -= entry * xj
+                    rows[Ai[p]] += (abs(entry.real) + abs(entry.imag)) * size
             else:
                 total = v[j]
+                scale = rows[j]
                 for p in range(Ap[j], Ap[j + 1]):
-                    total -= values[p] * solution[Ai[p]]
+                    entry = values[p]
+                    other = solution[Ai[p]]
+                    total -= entry * other
+                    scale += (abs(entry.real) + abs(entry.imag)) * (abs(other.real) + abs(other.imag))
                 v[j] = total
-        solve(pinv, q, Lp, Li, Lx, Up, Ui, Ux, Ud, v, y, x, mode)
+                rows[j] = scale
+        backward = 0.0
         for i in range(n):
-            solution[i] += y[i]
+            error = abs(v[i].real) + abs(v[i].imag)
+            if error > 0.0:
+                backward = max(backward, error / rows[i] if rows[i] > 0.0 else np.inf)
+        if not backward <= REFINED_BACKWARD_ERROR:  # nan too: refine
+            solve(pinv, q, Lp, Li, Lx, Up, Ui, Ux, Ud, v, y, x, mode)
+            for i in range(n):
+                solution[i] += y[i]
         if checked[k]:
             conditions[k] = condition(Ap, Ai, values, pinv, q, Lp, Li, Lx, Up, Ui, Ux, Ud, v, y, z,
                                       x, t, rows, columns)
