@@ -115,7 +115,9 @@ class Blocks:
             order = np.asarray(unknowns)[order]
         starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
         groups = []
-        for m in np.unique(counts):
+        from circuitlab.analysis.csc import sorted_unique
+
+        for m in sorted_unique(counts):  # numpy's plain unique would import numpy.ma (~20 ms)
             which = np.flatnonzero(counts == m)
             groups.append(order[starts[which][:, None] + np.arange(m)])
         return cls(size=size, groups=tuple(groups))
