@@ -11,9 +11,9 @@ costs".
 
 from __future__ import annotations
 
-import hashlib
 import importlib
 import os
+import zlib
 from pathlib import Path
 from types import ModuleType
 
@@ -126,12 +126,15 @@ def sources_fingerprint(folder: Path = _FOLDER) -> int:
     >>> 0 <= sources_fingerprint() < 2**56
     True
     """
-    # 7 bytes: below 2**56, so it fits the int64 the extension's fingerprint() returns (setup.py)
-    digest = hashlib.sha256()
+    # CRC-32 and Adler-32 of the same bytes, 56 bits together: below 2**56, so it fits the int64
+    # the extension's fingerprint() returns (setup.py).  A check that the build is current, not
+    # a signature (whoever can edit the sources can edit the build); zlib, not hashlib, because
+    # importing hashlib costs a short command about 4 ms
+    crc, adler = 0, 1
     for name in SOURCES + device_sources(folder):
-        digest.update(name.encode())
-        digest.update((folder / name).read_bytes().replace(b"\r\n", b"\n"))
-    return int.from_bytes(digest.digest()[:7], "little")
+        for chunk in (name.encode(), (folder / name).read_bytes().replace(b"\r\n", b"\n")):
+            crc, adler = zlib.crc32(chunk, crc), zlib.adler32(chunk, adler)
+    return ((crc << 24) ^ adler) & (2**56 - 1)
 
 
 def load() -> ModuleType | None:
