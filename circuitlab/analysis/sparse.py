@@ -559,7 +559,7 @@ def _int64(array: np.ndarray) -> np.ndarray:
 #: entry when that is more (about 0.2 s): a pattern that fills as a dense one would, which
 #: SuperLU's supernodal LU (COLAMD order) then factors far faster than the kernel's column by
 #: column one (a 5,000-node random resistor network: 75 s in the kernel)
-ORDERING_WORK_LIMIT = (1e7, 50.0)
+ORDERING_WORK_LIMIT = (1e7, 20.0)
 
 #: kernel orderings by pattern key: ``(indptr, indices, q, estimate)``; a few kept
 _KERNEL_ORDERINGS: OrderedDict[int, tuple] = OrderedDict()
@@ -584,7 +584,8 @@ def ordering(matrix: Any, key: int | None = None) -> tuple[np.ndarray | None, in
     tuple
         ``(q, estimate)``: column ``k`` of the ordered matrix is column ``q[k]``, and the
         entries below the diagonal of ``L`` without pivoting; ``(None, 0)`` when the kernels
-        are not at hand or the search gave up (:data:`ORDERING_WORK_LIMIT`).
+        are not at hand or the search gave up (:data:`ORDERING_WORK_LIMIT`, or the memory
+        budget: the search's lists take up to 32 bytes per stored entry and update).
 
     Examples
     --------
@@ -602,7 +603,12 @@ def ordering(matrix: Any, key: int | None = None) -> tuple[np.ndarray | None, in
         return None, 0
     n = matrix.shape[0]
     q = np.empty(n, dtype=np.int64)
-    limit = max(ORDERING_WORK_LIMIT[0], ORDERING_WORK_LIMIT[1] * matrix.nnz)
+    from circuitlab.budgets import limit as budget
+
+    # the search's lists take at most about 4 (nonzeros + updates) int64 entries: within the
+    # memory budget, or the search gives up sooner (and SuperLU, checked on its own, takes over)
+    within_budget = budget("memory") / 32.0 - matrix.nnz
+    limit = min(max(ORDERING_WORK_LIMIT[0], ORDERING_WORK_LIMIT[1] * matrix.nnz), max(within_budget, 0.0))
     estimate = _kernels("float64")["order"](_int64(matrix.indptr), _int64(matrix.indices),
                                             int(max(16.0, 10.0 * math.sqrt(n))), int(limit), q)
     if estimate < 0:

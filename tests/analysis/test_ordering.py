@@ -173,6 +173,15 @@ def test_a_pattern_past_the_work_limit_is_factored_by_superlu(monkeypatch: pytes
 
 
 @needs_kernels
+def test_the_search_stays_within_the_memory_budget(monkeypatch: pytest.MonkeyPatch) -> None:
+    grid = as_csc(_grid(10))
+    monkeypatch.setenv("CIRCUITLAB_MAX_MEMORY", str(32 * grid.nnz))  # nothing left for updates
+    assert sparse.ordering(grid) == (None, 0)
+    monkeypatch.setenv("CIRCUITLAB_MAX_MEMORY", str(10**9))
+    assert sparse.ordering(grid)[0] is not None
+
+
+@needs_kernels
 @pytest.mark.parametrize("seed", [0, 1])
 def test_kernel_factors_of_an_unsymmetric_mna_like_matrix(seed: int) -> None:
     """Zero diagonals (voltage-source branch rows) force off-diagonal pivots."""
