@@ -7,6 +7,7 @@ patterns.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -16,10 +17,9 @@ import pytest
 import scipy.sparse
 import scipy.sparse.linalg
 
-from circuitlab.analysis import precompiled, sparse
+from circuitlab.analysis import sparse
 from circuitlab.analysis.csc import CscMatrix, as_csc, column_arrays, from_dense, from_triplets
 
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def _random_triplets(seed: int, n: int = 40, count: int = 300):
@@ -206,20 +206,28 @@ def test_kernel_factors_of_an_unsymmetric_mna_like_matrix(seed: int) -> None:
                                atol=1e-10 * np.abs(expected).max())
 
 
-@pytest.mark.skipif(precompiled.load() is None, reason="no ahead-of-time kernels in this installation")
 @pytest.mark.parametrize("command", [["op"], ["ac", "--node", "n2000", "--fstart", "1", "--fstop", "1e6"],
                                      ["tran", "--node", "n2000", "--stop", "2e-5", "--step", "1e-6"]])
 def test_a_large_linear_circuit_never_imports_scipy_sparse(tmp_path: Path, command: list[str]) -> None:
+    """Run as an installation runs: the package imported from where it is installed (the
+    ahead-of-time build sits there; a source tree without an in-place build has none)."""
     lines = ["* 2000-section ladder", "V1 n0 0 dc 1 ac 1"]
     for k in range(1, 2001):
         lines += [f"R{k} n{k - 1} n{k} 1k", f"C{k} n{k} 0 1n"]
     netlist = tmp_path / "ladder.cir"
     netlist.write_text("\n".join(lines) + "\n.end\n", encoding="utf-8")
     extra = ["-o", str(tmp_path / "out.csv")] if command[0] != "op" else []
-    script = ("import sys, runpy; sys.argv = ['circuitlab', *sys.argv[1:]]\n"
+    script = ("import sys, runpy\n"
+              "from circuitlab.analysis import precompiled\n"
+              "if precompiled.load() is None:\n    print('no build'); sys.exit(0)\n"
+              "sys.argv = ['circuitlab', *sys.argv[1:]]\n"
               "try:\n    runpy.run_module('circuitlab', run_name='__main__')\n"
               "except SystemExit as stop:\n    assert not stop.code, stop.code\n"
               "print('imported' if 'scipy.sparse' in sys.modules else 'not imported')\n")
-    done = subprocess.run([sys.executable, "-c", script, *command, str(netlist), *extra],
-                          capture_output=True, text=True, cwd=ROOT, timeout=120, check=True)
-    assert done.stdout.strip().splitlines()[-1] == "not imported", done.stderr
+    environment = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    done = subprocess.run([sys.executable, "-c", script, *command, str(netlist), *extra], capture_output=True,
+                          text=True, cwd=tmp_path, env=environment, timeout=120, check=True)
+    last = done.stdout.strip().splitlines()[-1]
+    if last == "no build":
+        pytest.skip("the installed package has no current ahead-of-time build")
+    assert last == "not imported", done.stderr
