@@ -107,7 +107,11 @@ def _fill(matrix: scipy.sparse.csc_matrix, q: np.ndarray) -> int:
     return lu.L.nnz + lu.U.nnz
 
 
-needs_kernels = pytest.mark.skipif(not sparse._kernels_available(1e12), reason="no compiled kernels")
+@pytest.fixture(autouse=True)
+def kernels_always(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled kernels without the ahead-of-time build too (numba's JIT then), however
+    small the matrix and whichever tests ran before."""
+    monkeypatch.setattr(sparse, "JIT_FROM", 0.0)
 
 
 def _grid(m: int) -> scipy.sparse.csc_matrix:
@@ -117,7 +121,6 @@ def _grid(m: int) -> scipy.sparse.csc_matrix:
                                    + scipy.sparse.kron(couple, scipy.sparse.eye(m)))
 
 
-@needs_kernels
 def test_ordering_is_a_permutation_and_keeps_a_chain_without_fill() -> None:
     n = 500
     chain = scipy.sparse.csc_matrix(scipy.sparse.diags([-1.0, 2.5, -1.0], [-1, 0, 1], shape=(n, n)))
@@ -127,7 +130,6 @@ def test_ordering_is_a_permutation_and_keeps_a_chain_without_fill() -> None:
     assert _fill(chain, q) == 4 * n - 2  # L (unit diagonal stored) and U, two diagonals each: no fill
 
 
-@needs_kernels
 def test_ordering_puts_a_rail_last() -> None:
     n = 400  # a supply rail touching every other node: dense by AMD's rule
     rows = np.r_[np.zeros(n - 1, int), np.arange(1, n), np.arange(n)]
@@ -137,7 +139,6 @@ def test_ordering_puts_a_rail_last() -> None:
     assert q[-1] == 0
 
 
-@needs_kernels
 @pytest.mark.parametrize("m", [20, 40])
 def test_ordering_fills_about_as_little_as_superlu_minimum_degree(m: int) -> None:
     grid = _grid(m)
@@ -150,13 +151,11 @@ def test_ordering_fills_about_as_little_as_superlu_minimum_degree(m: int) -> Non
     assert ours <= colamd.L.nnz + colamd.U.nnz
 
 
-@needs_kernels
 def test_ordering_is_reproducible() -> None:
     grid = as_csc(_grid(15))
     assert np.array_equal(sparse.ordering(grid)[0], sparse.ordering(grid)[0])
 
 
-@needs_kernels
 def test_a_pattern_past_the_work_limit_is_factored_by_superlu(monkeypatch: pytest.MonkeyPatch) -> None:
     grid = as_csc(_grid(12))
     key = hash(("work-limit", 12))
@@ -172,7 +171,6 @@ def test_a_pattern_past_the_work_limit_is_factored_by_superlu(monkeypatch: pytes
     assert sparse.ordering(grid, key) == (None, 0)
 
 
-@needs_kernels
 def test_the_search_stays_within_the_memory_budget(monkeypatch: pytest.MonkeyPatch) -> None:
     grid = as_csc(_grid(10))
     monkeypatch.setenv("CIRCUITLAB_MAX_MEMORY", str(32 * grid.nnz))  # nothing left for updates
@@ -181,7 +179,6 @@ def test_the_search_stays_within_the_memory_budget(monkeypatch: pytest.MonkeyPat
     assert sparse.ordering(grid)[0] is not None
 
 
-@needs_kernels
 @pytest.mark.parametrize("seed", [0, 1])
 def test_kernel_factors_of_an_unsymmetric_mna_like_matrix(seed: int) -> None:
     """Zero diagonals (voltage-source branch rows) force off-diagonal pivots."""

@@ -40,6 +40,12 @@ def mesh_netlist(side: int = SIDE) -> str:
     return "\n".join(lines) + "\n.end\n"
 
 
+@pytest.fixture(autouse=True)
+def kernels_always(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled kernels without the ahead-of-time build too (numba's JIT then)."""
+    monkeypatch.setattr(sparse, "JIT_FROM", 0.0)
+
+
 @pytest.fixture(scope="module")
 def mesh() -> Circuit:
     return Circuit.from_spice(mesh_netlist())
