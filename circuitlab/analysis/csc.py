@@ -1,12 +1,13 @@
 """A compressed-sparse-column matrix of numpy arrays: the sparse MNA matrices without scipy.
 
-The sparse path of the linear analyses assembles ``G`` and ``C``, orders, factors and solves
-them with numpy and the compiled kernels (:mod:`circuitlab.analysis.sparse_kernel`); importing
-``scipy.sparse`` costs a process more (about 0.2 s) than a whole AC sweep of a 2,000-section
-ladder.  :class:`CscMatrix` holds such a matrix in canonical form (indices sorted within each
-column, no repeats) and offers what those analyses use: its arrays, products with vectors,
-the transpose, the dense matrix for messages, and :meth:`CscMatrix.to_scipy` for the code
-paths that need scipy (the SuperLU fallback, the location of a singular block).
+The sparse path of the analyses (linear ones, the Newton solves, the transient's sparse
+strategy) assembles ``G`` and ``C``, orders, factors and solves them with numpy and the
+compiled kernels (:mod:`circuitlab.analysis.sparse_kernel`); importing ``scipy.sparse`` costs
+a process more (about 0.2 s) than a whole AC sweep of a 2,000-section ladder.
+:class:`CscMatrix` holds such a matrix in canonical form (indices sorted within each column,
+no repeats) and offers what those analyses use: its arrays, products with vectors, sums,
+sub-matrices, the transpose, the dense matrix for messages, and :meth:`CscMatrix.to_scipy`
+for the code paths that need scipy (SuperLU, the location of a singular block).
 """
 
 from __future__ import annotations
