@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+from itertools import compress
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -66,15 +67,22 @@ class OperatingPoint:
     @property
     def voltages(self) -> dict[str, float]:
         """Every node voltage by node name (single solution)."""
-        return {node: float(self.solution[..., i]) + 0.0 for i, node in enumerate(self.flat.nodes)}
+        nodes = self.flat.nodes
+        if self.solution.ndim == 1:  # one list conversion, not a numpy scalar per node
+            return dict(zip(nodes, [value + 0.0 for value in self.solution[:len(nodes)].tolist()]))
+        return {node: float(self.solution[..., i]) + 0.0 for i, node in enumerate(nodes)}
 
     @property
     def currents(self) -> dict[str, float]:
         """Every branch current by element path (single solution)."""
+        elements = self.flat.elements
+        # only the elements with a branch current (a large netlist is mostly resistors and capacitors)
+        with_branches = compress(elements, [flat.element.branch_count for flat in elements])
+        values = self.solution.tolist() if self.solution.ndim == 1 else None
         result = {}
-        for flat in self.flat.elements:
+        for flat in with_branches:
             for k in self.flat.branch_index[flat.path.lower()]:
-                result[flat.path] = float(self.solution[..., k]) + 0.0
+                result[flat.path] = (values[k] if values is not None else float(self.solution[..., k])) + 0.0
         return result
 
     # ---------------------------------------------------------------- export
