@@ -27,12 +27,12 @@ from circuitlab.netlist.circuit import Circuit, FlatCircuit
 
 __all__ = ["OperatingPoint", "operating_point", "DENSE_UP_TO"]
 
-#: a linear operating point is solved dense up to this many unknowns (a 1000-unknown LU takes
-#: ~20 ms, importing scipy.sparse for the sparse one ~200 ms), sparse above
+#: without the compiled sparse kernels (no ahead-of-time build, numba not loaded) a linear
+#: operating point stays dense up to this many unknowns: SuperLU would then import
+#: scipy.sparse (~200 ms), more than a dense LU of 1000 unknowns (~20 ms).  With the kernels
+#: it takes the sparse path from :data:`circuitlab.analysis.sparse.SPARSE_FROM` unknowns like
+#: every analysis (a 900-section ladder: 6.7 ms sparse against 66 ms dense)
 DENSE_UP_TO = 1000
-
-#: a linear operating point is solved dense up to this many unknowns (a 1000-unknown LU takes
-#: ~20 ms, importing scipy.sparse for the sparse one ~200 ms), sparse above
 
 
 def operating_point(
@@ -86,8 +86,7 @@ def operating_point(
         return solve_operating_point(flat, **options)
     if options:
         raise TypeError(f"unknown options for a linear operating point: {', '.join(options)}")
-    # one solve: dense LAPACK up to DENSE_UP_TO unknowns costs less than importing scipy.sparse
-    system = assemble(flat, sparse=None if flat.size > DENSE_UP_TO else False)
+    system = assemble(flat, sparse=False if _dense_without_kernels(flat.size) else None)
     try:
         solution = np.real(solve_stacked(system.G, system.b_dc.astype(float), what="DC", flat=flat))
     except NotFiniteResult:
@@ -105,6 +104,14 @@ def operating_point(
             "samples; a batched operating point is linear and does not clip them"
         )
     return OperatingPoint(flat=flat, solution=solution, info={"method": "linear"})
+
+
+def _dense_without_kernels(size: int) -> bool:
+    """Whether a linear operating point the sparse path would take is solved dense instead:
+    only without the compiled kernels, up to :data:`DENSE_UP_TO` unknowns."""
+    from circuitlab.analysis import sparse
+
+    return sparse.SPARSE_FROM <= size <= DENSE_UP_TO and not sparse._kernels_available()
 
 
 def _clipped_opamps(flat: FlatCircuit, solution: np.ndarray) -> list[str]:

@@ -228,3 +228,23 @@ def test_a_large_linear_circuit_never_imports_scipy_sparse(tmp_path: Path, comma
     if last == "no build":
         pytest.skip("the installed package has no current ahead-of-time build")
     assert last == "not imported", done.stderr
+
+
+def test_a_linear_op_goes_sparse_from_sparse_from_when_the_kernels_are_at_hand(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from circuitlab.analysis import op as op_module
+    from circuitlab.analysis.op import operating_point
+    from circuitlab.netlist.circuit import Circuit
+
+    assert not op_module._dense_without_kernels(300)  # the kernels (this module's fixture): sparse
+    lines = ["* 300-section ladder", "V1 n0 0 dc 1"]
+    for k in range(1, 301):
+        lines += [f"R{k} n{k - 1} n{k} {1000 + k}", f"R{k}g n{k} 0 1meg"]
+    circuit = Circuit.from_spice("\n".join(lines) + "\n")
+    ours = operating_point(circuit)
+    monkeypatch.setattr(sparse, "_kernels_available", lambda work=0.0: False)
+    assert op_module._dense_without_kernels(300)  # no kernels: dense up to DENSE_UP_TO
+    assert not op_module._dense_without_kernels(sparse.SPARSE_FROM - 1)  # dense anyway
+    assert not op_module._dense_without_kernels(op_module.DENSE_UP_TO + 1)  # SuperLU
+    dense = operating_point(circuit)
+    np.testing.assert_allclose(ours.solution, dense.solution, rtol=1e-11, atol=1e-15)

@@ -53,7 +53,7 @@ def mesh() -> Circuit:
 
 def test_the_mesh_takes_the_sparse_path_and_fills(mesh: Circuit) -> None:
     flat = mesh.flatten()
-    assert flat.size > op_module.DENSE_UP_TO
+    assert flat.size > op_module.DENSE_UP_TO  # sparse even without the compiled kernels
     from circuitlab.analysis.mna import assemble
 
     system = assemble(flat, sparse=None)
@@ -69,7 +69,7 @@ def test_the_mesh_takes_the_sparse_path_and_fills(mesh: Circuit) -> None:
 
 def test_mesh_operating_point_equals_the_dense_solve(mesh: Circuit, monkeypatch: pytest.MonkeyPatch) -> None:
     ours = operating_point(mesh)
-    monkeypatch.setattr(op_module, "DENSE_UP_TO", 10**9)
+    monkeypatch.setattr(sparse, "SPARSE_FROM", 10**9)
     dense = operating_point(mesh)
     for node, value in dense.voltages.items():
         assert ours.voltage(node) == pytest.approx(value, rel=1e-10, abs=1e-13), node
