@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from circuitlab.analysis.csc import renumbered, sorted_unique
+
 __all__ = ["component_labels", "Blocks", "CooMatrix"]
 
 
@@ -115,8 +117,6 @@ class Blocks:
             order = np.asarray(unknowns)[order]
         starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
         groups = []
-        from circuitlab.analysis.csc import sorted_unique
-
         for m in sorted_unique(counts):  # numpy's plain unique would import numpy.ma (~20 ms)
             which = np.flatnonzero(counts == m)
             groups.append(order[starts[which][:, None] + np.arange(m)])
@@ -240,8 +240,6 @@ class CooMatrix:
         >>> full.submatrix(np.array([1, 2])).toarray().tolist()
         [[0.0, 2.0], [0.0, 3.0]]
         """
-        from circuitlab.analysis.csc import renumbered
-
         rows, columns, inside = renumbered(self.size, keep, self.rows, self.columns)
         return CooMatrix(int(keep.size), rows, columns, self.values[inside])
 

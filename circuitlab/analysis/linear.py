@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.csc import sorted_unique
 from circuitlab.errors import AnalysisError, warn_numerical
 from circuitlab.netlist import registry
 from circuitlab.netlist.circuit import Circuit, FlatCircuit
@@ -437,8 +438,6 @@ def _worst_condition(matrices: np.ndarray, samples: int = 16) -> float:
         return 0.0
     if not np.isfinite(stack).all():
         return np.inf
-    from circuitlab.analysis.csc import sorted_unique
-
     picked = stack[sorted_unique(np.linspace(0, stack.shape[0] - 1, min(samples, stack.shape[0])).astype(int))]
     if n <= EXACT_CONDITION_UP_TO:
         # the exact 1-norm condition number through numpy's inverse: no scipy.linalg import (about
@@ -708,10 +707,8 @@ def undetermined(matrix: Any, dense_limit: int = 2000) -> list[int]:
     import scipy.sparse
     from scipy.sparse.csgraph import connected_components
 
-    if hasattr(matrix, "to_scipy"):  # a CscMatrix of the linear analyses
+    if hasattr(matrix, "to_scipy"):  # a CscMatrix of the sparse path
         matrix = matrix.to_scipy()
-
-
     matrix = matrix.tocsc()
     magnitude = abs(matrix)
     column_sums = np.asarray(magnitude.sum(axis=0)).ravel()

@@ -426,10 +426,10 @@ class _TripletStamper:
         return CooMatrix(self.size, rows, columns, values)
 
     def sparse(self, matrix: str) -> Any:
-        from circuitlab.analysis.sparse import coo_to_csc
+        from circuitlab.analysis.csc import from_triplets
 
         rows, columns, values, _ = self.arrays(matrix)
-        return coo_to_csc(rows, columns, values, self.size)
+        return from_triplets(rows, columns, values, self.size)
 
 
 class _KindStamper:

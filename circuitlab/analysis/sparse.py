@@ -25,8 +25,8 @@ from circuitlab.analysis.csc import CscMatrix, as_csc, from_triplets, sorted_uni
 from circuitlab.errors import AnalysisError
 
 __all__ = ["SPARSE_FROM", "use_sparse", "is_sparse", "SparseStamper", "Pencil", "Jacobian",
-           "Factors", "KernelFactors", "Analysis", "factor", "ordering", "analyse", "sweep", "condition_estimate",
-           "factor_memory", "pattern_fill", "sorted_unique"]
+           "Factors", "KernelFactors", "Analysis", "factor", "kernel_factors", "ordering", "analyse",
+           "sweep", "condition_estimate", "factor_memory", "pattern_fill", "sorted_unique"]
 
 #: From this many unknowns the op, dc sweep, AC and noise analyses of one circuit assemble and
 #: factor sparse matrices (measured in benchmarks/README.md "Board scale": below it the batched
@@ -139,8 +139,8 @@ class SparseStamper:
     def _matrix(self, name: str):
         if name not in self._built:
             rows, columns, values = self._entries[name]
-            self._built[name] = coo_to_csc(np.array(rows, dtype=np.int64), np.array(columns, dtype=np.int64),
-                                           np.array(values, dtype=float), self.size)
+            self._built[name] = from_triplets(np.array(rows, dtype=np.int64), np.array(columns, dtype=np.int64),
+                                              np.array(values, dtype=float), self.size)
         return self._built[name]
 
     @property
@@ -152,14 +152,6 @@ class SparseStamper:
     def C(self):
         """Capacitance matrix (CSC)."""
         return self._matrix("C")
-
-
-def coo_to_csc(rows: np.ndarray, columns: np.ndarray, values: np.ndarray, size: int) -> CscMatrix:
-    """CSC matrix of COO triplets, duplicates summed, indices sorted (explicit zeros kept).
-
-    :func:`circuitlab.analysis.csc.from_triplets`: no scipy.
-    """
-    return from_triplets(rows, columns, values, size)
 
 
 def _pattern_keys(matrix) -> np.ndarray:
@@ -366,7 +358,7 @@ def factor(matrix: Any, key: int | None = None, *, reuse_pivots: bool = True) ->
     array([0.090909, 0.636364])
     """
     if key is not None and _kernels_available():
-        factors = _kernel_factor(matrix, key) if reuse_pivots else analyse(matrix, key)
+        factors = kernel_factors(matrix, key) if reuse_pivots else analyse(matrix, key)
         if factors is not None:
             return factors
     return _superlu_factor(matrix, key)
@@ -687,8 +679,27 @@ def _analysis(key: int, matrix: Any) -> Analysis | None:
     return analysis
 
 
-def _kernel_factor(matrix: Any, key: int) -> KernelFactors | None:
-    """The kernel's factors of ``matrix``: refactored on its pattern's analysis, or a first one."""
+def kernel_factors(matrix: Any, key: int) -> KernelFactors | None:
+    """The compiled kernel's factors of ``matrix``, never SuperLU's.
+
+    Refactored on the pivots of its pattern's analysis when they hold; else a first, or a
+    fresh, factorization (:func:`analyse`, the column order kept).
+
+    Parameters
+    ----------
+    matrix
+        Square CSC matrix with sorted indices.
+    key
+        Identity of its pattern.
+
+    Returns
+    -------
+    KernelFactors or None
+        ``None`` when the matrix is singular, the pattern fills too much for the kernel
+        (:func:`ordering` gave up) or the kernels are not at hand: factor with SuperLU then.
+    """
+    if not _kernels_available():
+        return None
     analysis = _analysis(key, matrix)
     if analysis is None:
         return analyse(matrix, key)
@@ -701,9 +712,9 @@ def _kernel_factor(matrix: Any, key: int) -> KernelFactors | None:
                                          np.ascontiguousarray(matrix.data, dtype=dtype), analysis.q, pinv,
                                          Lp, Li, lower, Up, Ui, upper, diagonal,
                                          np.empty(analysis.q.size, dtype), REFACTOR_THRESHOLD)
-    if failed:
-        _ANALYSES.pop(key, None)  # the next matrix chooses its pivots afresh
-        return None
+    if failed:  # a pivot below the growth threshold: new pivots, same column order
+        _ANALYSES.pop(key, None)
+        return analyse(matrix, key)
     return KernelFactors(analysis, lower, upper, diagonal, matrix)
 
 

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from circuitlab.analysis.csc import sorted_unique
 from circuitlab.analysis.linear import _clean, _finite_eigenvalues, _polish_roots, prepare
 from circuitlab.analysis.mna import assemble
 from circuitlab.errors import AnalysisError
@@ -169,8 +170,6 @@ def _blocks(G: np.ndarray, C: np.ndarray) -> list[np.ndarray]:
 
     rows, columns = np.nonzero((G != 0) | (C != 0))
     labels = component_labels(G.shape[0], rows, columns)
-    from circuitlab.analysis.csc import sorted_unique
-
     return [np.flatnonzero(labels == label) for label in sorted_unique(labels)]
 
 

@@ -175,15 +175,10 @@ class SparseFactors:
         """
         from circuitlab.analysis import sparse as sparse_mna
 
-        factors = None
-        if sparse_mna._kernels_available():
-            # the compiled LU: ordered once, then refactored on its pivots for every new a0
-            try:
-                factors = sparse_mna.factor(self.pencil.matrix(float(a0)), self.pencil.key)
-            except np.linalg.LinAlgError:
-                c_key[slot] = -1.0
-                return False
-        if isinstance(factors, sparse_mna.KernelFactors):
+        # the compiled LU: ordered once, then refactored on its pivots for every new a0; SuperLU
+        # where it gives way (no kernels, a pattern that fills heavily, a singular matrix)
+        factors = sparse_mna.kernel_factors(self.pencil.matrix(float(a0)), self.pencil.key)
+        if factors is not None:
             analysis = factors.analysis
             lower = (analysis.lower_pointers, analysis.lower_rows, factors.lower)
             upper = (analysis.upper_pointers, analysis.upper_rows, factors.upper)

@@ -99,6 +99,27 @@ def test_sweep_equals_dense_solves_at_every_frequency() -> None:
             assert relative_error(solution[k], expected) < RELATIVE
 
 
+def test_factor_chooses_new_pivots_when_the_old_ones_fail(monkeypatch) -> None:
+    """factor() on a matrix whose reused pivot is zero: new kernel pivots, never SuperLU."""
+    G = scipy.sparse.csc_matrix(np.array([[1.0, 2.0, 0.0], [1.0, 3.0, 1.0], [0.0, 1.0, 4.0]]))
+    C = scipy.sparse.csc_matrix(np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]))
+    pencil = sparse.Pencil(G, C)
+    sparse._KERNEL_ORDERINGS[pencil.key] = (pencil.indptr.copy(), pencil.indices.copy(), np.arange(3), 0)
+    sparse._ANALYSES.pop(pencil.key, None)
+
+    def refused(matrix, key):
+        raise AssertionError("SuperLU called")
+
+    monkeypatch.setattr(sparse, "_superlu_factor", refused)
+    first = sparse.factor(pencil.matrix(0.0), pencil.key)  # pivot of column 0: row 0
+    assert first.analysis.pinv[0] == 0
+    singular_pivot = sparse.factor(pencil.matrix(1.0), pencil.key)  # A[0, 0] = 0 now
+    assert isinstance(singular_pivot, sparse.KernelFactors) and singular_pivot.analysis.pinv[1] == 0
+    b = np.array([1.0, -2.0, 0.5])
+    expected = np.linalg.solve((G + C).toarray(), b)
+    assert relative_error(singular_pivot.solve(b), expected) < RELATIVE
+
+
 def test_a_pivot_that_does_not_hold_is_factored_afresh(monkeypatch) -> None:
     """Column 0's pivot 1 - s is kept at s = 0 and fails near s = 1 (below REFACTOR_THRESHOLD,
     1e-2, of the entry under it): those matrices, and only those, get fresh pivots from the
