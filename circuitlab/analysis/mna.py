@@ -333,8 +333,6 @@ def _assemble_sparse(flat: FlatCircuit, stamper: _CollectingStamper, n: int,
 _BY_KIND = (Resistor, Capacitor)
 #: elements of one kind from which that pays (below, the per-element loop is as fast)
 _BY_KIND_FROM = 64
-_VALUES = attrgetter("values")
-_VALUE = methodcaller("get", "value")
 
 
 class _ArrayStamper:
@@ -381,8 +379,7 @@ def _assemble_by_kind(flat: FlatCircuit, sparse: bool | None) -> MnaSystem | Non
         if found is None:
             return None  # elements of one kind with different terminal counts: per element
         positions, terminals = found
-        chosen = list(map(flat.elements.__getitem__, positions.tolist()))
-        values = list(map(_VALUE, map(_VALUES, chosen)))
+        values = flat.values_at(positions.tolist())  # a table's rows stay columns
         if set(map(type, values)) != {float}:
             return None  # a batch of values (Monte Carlo) or an exact one: per element
         if len(positions) >= _BY_KIND_FROM:

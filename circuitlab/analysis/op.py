@@ -82,7 +82,7 @@ def operating_point(
     engines.refuse_options("operating_point", {"timeout": timeout}, engine="builtin",
                            why={"timeout": "only an ngspice run has a timeout"})
     flat = prepare(circuit, values=values)
-    if any(not f.element.linear for f in flat.elements):  # diodes: Newton
+    if not all(kind.linear for kind in set(flat.element_kinds)):  # diodes: Newton
         return solve_operating_point(flat, **options)
     if options:
         raise TypeError(f"unknown options for a linear operating point: {', '.join(options)}")

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-from itertools import compress
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -75,9 +74,8 @@ class OperatingPoint:
     @property
     def currents(self) -> dict[str, float]:
         """Every branch current by element path (single solution)."""
-        elements = self.flat.elements
         # only the elements with a branch current (a large netlist is mostly resistors and capacitors)
-        with_branches = compress(elements, [flat.element.branch_count for flat in elements])
+        with_branches = self.flat.of_kinds(lambda kind: kind.branch_count > 0)
         values = self.solution.tolist() if self.solution.ndim == 1 else None
         result = {}
         for flat in with_branches:

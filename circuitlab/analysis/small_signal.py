@@ -38,7 +38,7 @@ def nonlinear_elements(flat: FlatCircuit) -> tuple[Any, ...]:
     from circuitlab.netlist import registry
 
     return tuple(
-        f for f in flat.elements
+        f for f in flat.of_kinds(lambda kind: not kind.linear or registry.is_opamp(kind))
         if not f.element.linear
         or (registry.is_opamp(f.element) and f.element.level == "limited" and not f.values.get("ideal")))
 

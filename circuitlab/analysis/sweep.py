@@ -217,7 +217,7 @@ def _dc_chunk(problem: _SweepProblem, bounds: tuple[int, int]) -> np.ndarray:
 
     circuit = problem.circuit
     node, reference = problem.options["node"], problem.options["reference"]
-    linear = all(f.element.linear for f in circuit.flatten(check=False).elements)
+    linear = all(kind.linear for kind in set(circuit.flatten(check=False).element_kinds))
     start, stop = bounds
     parts = []
     for first in range(start, stop, SWEEP_BLOCK):

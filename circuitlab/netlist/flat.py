@@ -6,7 +6,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Container, Iterable, Mapping
+from collections.abc import Callable, Container, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
 from itertools import accumulate, chain, compress
@@ -17,8 +17,9 @@ from circuitlab.errors import NetlistError, TopologyError
 from circuitlab.netlist import registry
 from circuitlab.netlist.data import is_ground
 from circuitlab.netlist.elements import GROUND, Element, Origin
+from circuitlab.netlist.table import ElementTable, Rows, kinds_of, nodes_of
 
-__all__ = ["FlatElement", "FlatCircuit", "flat_element"]
+__all__ = ["FlatElement", "FlatCircuit", "FlatTable", "flat_element", "paths_of"]
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,87 @@ def flat_element(path: str, element: Element, nodes: tuple[str, ...], values: Ma
     return flat
 
 
+class FlatTable(Rows):
+    """Flat elements: those of a circuit's plain rows as columns, the others as flat elements.
+
+    Row ``i`` is ``special[i]`` when flattening built it (an expanded, edited or non-plain
+    element), else the flat element of row ``rows[i]`` of the circuit's :class:`ElementTable`
+    ``table``, at path ``paths[i]`` with flat nodes ``nodes[i]`` and the value ``{"value":
+    numbers[i]}``.
+
+    Parameters
+    ----------
+    table
+        The circuit's element table (None when every row is special).
+    kinds, paths, nodes
+        Per row: the element kind, the flat path and the flat node names.
+    numbers, rows
+        Per row: the evaluated value and the table row (unused for a special row).
+    special
+        The rows built as flat elements, by position.
+    """
+
+    __slots__ = ("table", "kinds", "paths", "nodes", "numbers", "rows", "special")
+
+    def __init__(self, table: ElementTable | None, kinds: Sequence[type[Element]], paths: Sequence[str],
+                 nodes: Sequence[tuple[str, ...]], numbers: Sequence[Any], rows: Sequence[int],
+                 special: Mapping[int, Any]) -> None:
+        self.table, self.kinds, self.paths, self.nodes = table, kinds, paths, nodes
+        self.numbers, self.rows, self.special = numbers, rows, special
+        self._built: dict[int, Any] = dict(special)
+        self._items = None
+
+    def _build(self, index: int) -> Any:
+        return flat_element(self.paths[index], self.table[self.rows[index]], self.nodes[index],
+                            {"value": self.numbers[index]})
+
+    def value(self, index: int) -> Any:
+        """``elements[index].values.get("value")`` without building the row."""
+        special = self.special.get(index)
+        return self.numbers[index] if special is None else special.values.get("value")
+
+    def values_at(self, positions: Sequence[int]) -> list[Any]:
+        """:meth:`value` of each row at ``positions``."""
+        found = list(map(self.numbers.__getitem__, positions))
+        if self.special:
+            special = self.special
+            for slot, index in enumerate(positions):
+                if index in special:
+                    found[slot] = special[index].values.get("value")
+        return found
+
+    def origin(self, index: int) -> Origin | None:
+        """``elements[index].origin`` without building the row."""
+        special = self.special.get(index)
+        return self.table.origin(self.rows[index]) if special is None else special.origin
+
+    def __len__(self) -> int:
+        return len(self.paths)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return FlatTable, (self.table, self.kinds, self.paths, self.nodes, self.numbers, self.rows,
+                           self.special)
+
+
+def paths_of(elements: Sequence[Any]) -> Sequence[str]:
+    """The path of each flat element, in order.
+
+    Parameters
+    ----------
+    elements
+        A tuple of flat elements or a :class:`FlatTable`.
+
+    Examples
+    --------
+    >>> from circuitlab.netlist.circuit import Circuit
+    >>> paths_of(Circuit.from_spice("t\\nV1 a 0 1\\nR1 a 0 1k\\n").flatten().elements)
+    ['V1', 'R1']
+    """
+    if isinstance(elements, FlatTable):
+        return elements.paths
+    return list(map(_PATH, elements))
+
+
 @dataclass(frozen=True)
 class FlatCircuit:
     """A flattened circuit ready for MNA: primitive elements and an unknown numbering.
@@ -93,8 +175,8 @@ class FlatCircuit:
     def branch_index(self) -> dict[str, tuple[int, ...]]:
         """Element path (lower case) -> indices of its branch-current unknowns."""
         # the elements' branches in order, numbered after the nodes: most elements have none
-        counts = list(map(_BRANCH_COUNT, map(_ELEMENT, self.elements)))
-        keys = list(map(str.lower, map(_PATH, self.elements)))
+        counts = list(map(_BRANCH_COUNT, self.element_kinds))
+        keys = list(map(str.lower, paths_of(self.elements)))
         result: dict[str, tuple[int, ...]] = dict.fromkeys(keys, ())
         if len(result) != len(keys):  # a path twice (a flat circuit made by hand): the last one's
             result = {}
@@ -111,25 +193,42 @@ class FlatCircuit:
     @cached_property
     def size(self) -> int:
         """Number of MNA unknowns."""
-        return len(self.nodes) + sum(map(_BRANCH_COUNT, map(_ELEMENT, self.elements)))
+        return len(self.nodes) + sum(map(_BRANCH_COUNT, self.element_kinds))
 
     @cached_property
     def element_kinds(self) -> tuple[type[Element], ...]:
         """The kind (class) of each element, in :attr:`elements` order."""
-        return tuple(map(type, map(_ELEMENT, self.elements)))
+        return tuple(kinds_of(self.elements))
 
-    def _of_kinds(self, test: Callable[[type[Element]], bool]) -> tuple[FlatElement, ...]:
+    def of_kinds(self, test: Callable[[type[Element]], bool]) -> tuple[FlatElement, ...]:
         """The elements whose kind passes ``test`` (asked once per kind: a kind declares its
-        category and its other answers as class attributes), in order."""
+        category and its other answers as class attributes), in order.
+
+        Only these are built when :attr:`elements` is a
+        :class:`~circuitlab.netlist.table.FlatTable`.
+
+        Parameters
+        ----------
+        test
+            Called with each element kind (class) of the circuit once.
+
+        Examples
+        --------
+        >>> from circuitlab.netlist.circuit import Circuit
+        >>> flat = Circuit.from_spice("t\\nV1 a 0 1\\nR1 a 0 1k\\nD1 a 0 DX\\n.model DX D\\n").flatten()
+        >>> [f.path for f in flat.of_kinds(lambda kind: not kind.linear)]
+        ['D1']
+        """
         wanted = {kind for kind in set(self.element_kinds) if test(kind)}
         if not wanted:
             return ()
-        return tuple(compress(self.elements, map(wanted.__contains__, self.element_kinds)))
+        chosen = compress(range(len(self.element_kinds)), map(wanted.__contains__, self.element_kinds))
+        return tuple(map(self.elements.__getitem__, chosen))  # a table builds only these
 
     @cached_property
     def terminal_index(self) -> dict[str, int]:
         """Node name as the elements write it -> unknown index (ground gives -1)."""
-        written = list(dict.fromkeys(chain.from_iterable(map(_NODES, self.elements))))
+        written = list(dict.fromkeys(chain.from_iterable(nodes_of(self.elements))))
         result = dict(zip(written, map(self.node_index.get, map(str.lower, written))))
         for name in [name for name, found in result.items() if found is None]:
             result[name] = self.node(name)  # ground gives -1; a node not in ``nodes`` is refused
@@ -177,7 +276,7 @@ class FlatCircuit:
         numbers = np.fromiter(map(codes.__getitem__, kinds), dtype=np.int64, count=len(kinds))
         order = np.argsort(numbers, kind="stable")
         bounds = np.searchsorted(numbers[order], np.arange(len(codes) + 1))
-        nodes = list(map(_NODES, self.elements))
+        nodes = nodes_of(self.elements)
         groups = {}
         for kind, code in codes.items():
             positions = order[bounds[code]:bounds[code + 1]]
@@ -188,9 +287,46 @@ class FlatCircuit:
     def unknown_names(self) -> tuple[str, ...]:
         """``v(node)`` and ``i(element)`` labels of the unknowns."""
         names = [f"v({node})" for node in self.nodes]
-        for flat in self.elements:
-            names += [f"i({flat.path})"] * flat.element.branch_count
+        for path, kind in zip(paths_of(self.elements), self.element_kinds):
+            names += [f"i({path})"] * kind.branch_count
         return tuple(names)
+
+    def values_at(self, positions: Sequence[int]) -> list[Any]:
+        """``elements[k].values.get("value")`` for each ``k`` of ``positions``, without building
+        a table's rows.
+
+        Parameters
+        ----------
+        positions
+            Positions in :attr:`elements`.
+
+        Examples
+        --------
+        >>> from circuitlab.netlist.circuit import Circuit
+        >>> Circuit.from_spice("t\\nV1 a 0 1\\nR1 a 0 1k\\n").flatten().values_at([1])
+        [1000.0]
+        """
+        if isinstance(self.elements, FlatTable):
+            return self.elements.values_at(positions)
+        return [self.elements[position].values.get("value") for position in positions]
+
+    def origin_of(self, position: int) -> Origin | None:
+        """``elements[position].origin``, without building a table's row.
+
+        Parameters
+        ----------
+        position
+            The element's position in :attr:`elements`.
+
+        Examples
+        --------
+        >>> from circuitlab.netlist.circuit import Circuit
+        >>> Circuit.from_spice("t\\nV1 a 0 1\\nR1 a 0 1k\\n").flatten().origin_of(1).line
+        3
+        """
+        if isinstance(self.elements, FlatTable):
+            return self.elements.origin(position)
+        return self.elements[position].origin
 
     def node(self, name: str) -> int:
         """Unknown index of node ``name`` (ground gives -1)."""
@@ -209,14 +345,14 @@ class FlatCircuit:
         found = self._by_path.get(path.lower())
         if found is None:
             raise NetlistError(f"no element named {path!r}", source=self.circuit.source)
-        return found
+        return self.elements[found]
 
     @cached_property
-    def _by_path(self) -> dict[str, FlatElement]:
-        """The first element of each path (lower case)."""
-        found: dict[str, FlatElement] = {}
-        for key, flat in zip(map(str.lower, map(_PATH, self.elements)), self.elements):
-            found.setdefault(key, flat)
+    def _by_path(self) -> dict[str, int]:
+        """The position of the first element of each path (lower case)."""
+        found: dict[str, int] = {}
+        for position, key in enumerate(map(str.lower, paths_of(self.elements))):
+            found.setdefault(key, position)
         return found
 
     def branch_of(self, path: str) -> int:
@@ -292,7 +428,7 @@ class FlatCircuit:
     @cached_property
     def sources(self) -> tuple[FlatElement, ...]:
         """Independent sources in order."""
-        return self._of_kinds(registry.is_source)
+        return self.of_kinds(registry.is_source)
 
     @cached_property
     def is_linear(self) -> bool:
@@ -313,8 +449,8 @@ class FlatCircuit:
 
     def opamps(self) -> tuple[FlatElement, ...]:
         """The op-amp elements."""
-        return self._of_kinds(registry.is_opamp)
+        return self.of_kinds(registry.is_opamp)
 
     def voltage_sources(self) -> tuple[FlatElement, ...]:
         """The independent voltage sources."""
-        return self._of_kinds(lambda kind: registry.is_a(kind, registry.VOLTAGE_SOURCE))
+        return self.of_kinds(lambda kind: registry.is_a(kind, registry.VOLTAGE_SOURCE))

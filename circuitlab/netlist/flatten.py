@@ -26,9 +26,11 @@ from circuitlab.netlist.data import (GROUND_NAMES, SubcircuitDefinition, _locati
 from circuitlab.netlist.directives import Global, find_cards
 from circuitlab.netlist.elements import Element, SubcircuitInstance
 from circuitlab.netlist.evaluation import ValueEvaluator
-from circuitlab.netlist.flat import FlatCircuit, FlatElement, flat_element
+from circuitlab.netlist.flat import FlatCircuit, FlatElement, FlatTable, flat_element, paths_of
+from circuitlab.netlist.table import ElementTable, kinds_of, nodes_of
 
 MAX_DEPTH = 32
+_UNSEEN = object()  # a key not looked up yet
 _SATURATED = 10**18  # counts beyond this are reported as this (they are refused anyway)
 
 
@@ -148,25 +150,25 @@ def _flatten(circuit: Any, substitutions: Mapping[str, Any], *, domain: str, che
                                 dict(circuit.param_origins))
     except CircuitlabError as error:
         raise error.located(source=circuit.source) from None
-    flat: list[FlatElement] = []
+    rows = _FlatRows(circuit.elements if isinstance(circuit.elements, ElementTable) else None)
     shared = global_nodes(circuit)
     _expand(circuit, circuit.elements, "", shared, env, evaluator, element_substitutions,
-            overrides, flat, (), domain, shared, _Context(circuit, env, evaluator),
+            overrides, rows, (), domain, shared, _Context(circuit, env, evaluator),
             None if top is None else top.mapped(shared))
-    flat = _link_values(flat)
-    used = {f.path.lower() for f in flat} if element_substitutions else set()
+    flat = _link_values(rows.elements())
+    used = set(map(str.lower, paths_of(flat))) if element_substitutions else set()
     unknown = [k for k in element_substitutions if k not in used]
     if unknown:
         raise NetlistError(f"no element or .param named {unknown[0]!r} to substitute",
                            source=circuit.source)
     if top is not None:
-        result = top.flat_circuit(tuple(flat), domain, shared)
+        result = top.flat_circuit(flat, domain, shared)
     else:
         nodes: dict[str, str] = {}
-        for node in dict.fromkeys(chain.from_iterable(element.nodes for element in flat)):
+        for node in dict.fromkeys(chain.from_iterable(nodes_of(flat))):
             if not is_ground(node):  # node names as written, in order, each looked at once
                 nodes.setdefault(node.lower(), node)
-        result = FlatCircuit(circuit=circuit, elements=tuple(flat), nodes=tuple(nodes.values()),
+        result = FlatCircuit(circuit=circuit, elements=flat, nodes=tuple(nodes.values()),
                              domain=domain)
     if check:
         check_topology(result)
@@ -179,8 +181,28 @@ _ELEMENT = attrgetter("element")
 
 def _without_instances(circuit: Any) -> _TopLevel | None:
     """The top level of a circuit without subcircuit instances; None for one with an instance."""
-    kinds = Counter(map(type, circuit.elements))
+    kinds = Counter(kinds_of(circuit.elements))
     return None if any(registry.is_subcircuit(kind) for kind in kinds) else _TopLevel(circuit, kinds)
+
+
+class _FlatRows:
+    """The flat elements as :func:`_expand` makes them: the plain rows of the circuit's
+    :class:`~circuitlab.netlist.table.ElementTable` as columns (``add_plain``), every other
+    element as a flat element (``append``); :meth:`elements` gives the
+    :class:`~circuitlab.netlist.table.FlatTable`."""
+
+    def __init__(self, table: ElementTable | None) -> None:
+        self.table = table
+        self.rows: list[tuple[Any, ...]] = []  # (kind, path, flat nodes, value, table row)
+        self.special: dict[int, FlatElement] = {}
+
+    def append(self, flat: FlatElement) -> None:
+        self.special[len(self.rows)] = flat
+        self.rows.append((type(flat.element), flat.path, flat.nodes, None, -1))
+
+    def elements(self) -> FlatTable:
+        kinds, paths, nodes, numbers, rows = tuple(map(list, zip(*self.rows))) if self.rows else ([],) * 5
+        return FlatTable(self.table, kinds, paths, nodes, numbers, rows, self.special)
 
 
 class _TopLevel:
@@ -191,7 +213,7 @@ class _TopLevel:
     def __init__(self, circuit: Any, kinds: Counter) -> None:
         self.circuit = circuit
         self.kinds = kinds
-        self.written = list(dict.fromkeys(chain.from_iterable(map(_NODES, circuit.elements))))
+        self.written = list(dict.fromkeys(chain.from_iterable(nodes_of(circuit.elements))))
         self.lowered = list(map(str.lower, self.written))
         # a name is ground when its lower case is (is_ground: lower case never shortens a name)
         self.keys = dict.fromkeys(self.lowered)
@@ -218,7 +240,7 @@ class _TopLevel:
                 mapped[name] = "0"
         return mapped
 
-    def flat_circuit(self, elements: tuple[FlatElement, ...], domain: str,
+    def flat_circuit(self, elements: FlatTable, domain: str,
                      shared: Mapping[str, str]) -> FlatCircuit:
         """The flat circuit of ``elements``, its node numbering known already."""
         first = dict(zip(reversed(self.lowered), reversed(self.written)))  # first spelling of each
@@ -292,8 +314,10 @@ def expansion_size(circuit: Any) -> tuple[int, int, Element | None]:
 
     elements, unknowns = _own_size(circuit.elements, set())
     largest: tuple[int, Element | None] = (-1, None)
-    for element in circuit.elements:
-        if registry.is_subcircuit(element):
+    instances = {kind for kind in set(kinds_of(circuit.elements)) if registry.is_subcircuit(kind)}
+    for index, kind in enumerate(kinds_of(circuit.elements)) if instances else ():
+        if kind in instances:
+            element = circuit.elements[index]
             inner = size_of(element.subcircuit)
             elements, unknowns = elements + inner[0], unknowns + inner[1]
             if inner[0] > largest[0]:
@@ -304,10 +328,10 @@ def expansion_size(circuit: Any) -> tuple[int, int, Element | None]:
 def _own_size(elements: tuple[Element, ...], ports: set[str]) -> tuple[int, int]:
     """Primitive elements, and their internal nodes plus branch currents, of one scope."""
     # node names as written, each looked at once
-    written = dict.fromkeys(chain.from_iterable(element.nodes for element in elements))
+    written = dict.fromkeys(chain.from_iterable(nodes_of(elements)))
     nodes = {node.lower() for node in written if not is_ground(node)} - ports
     count = branches = 0
-    for kind, number in Counter(map(type, elements)).items():  # the kind declares its branches
+    for kind, number in Counter(kinds_of(elements)).items():  # the kind declares its branches
         if not registry.is_subcircuit(kind):
             count += number
             branches += number * kind.branch_count
@@ -364,7 +388,7 @@ def _expand(
     evaluator: ValueEvaluator,
     substitutions: Mapping[str, Any],
     overrides: Mapping[str, Expression],
-    out: list[FlatElement],
+    out: _FlatRows,
     stack: tuple[str, ...],
     domain: str,
     shared: Mapping[str, str],
@@ -388,10 +412,12 @@ def _expand(
     renamed = None  # at the top level: the node names as written that flattening renames
     if not prefix:
         if top_nodes is None:
-            for node in dict.fromkeys(chain.from_iterable(element.nodes for element in elements)):
+            for node in dict.fromkeys(chain.from_iterable(nodes_of(elements))):
                 mapped[node] = map_node(node)
         renamed = {node for node, flat_node in mapped.items() if flat_node != node}
-    for element in elements:
+
+    def expand_one(element: Element) -> None:
+        """Add the flat element(s) of ``element`` to ``out``."""
         if renamed is not None:  # 'gnd' is '0' and a .global node has its first spelling
             path = element.name
             nodes = element.nodes if not renamed or renamed.isdisjoint(element.nodes) \
@@ -412,7 +438,7 @@ def _expand(
             if value is not None and not (edited and (path.lower() in substitutions
                                                       or path.lower() in overrides)):
                 out.append(flat_element(path, element, nodes, {"value": value}))
-                continue
+                return
         if registry.is_subcircuit(element):
             definition = circuit.subcircuit(element.subcircuit)
             if definition is None:
@@ -444,7 +470,7 @@ def _expand(
             _expand(circuit, definition.elements, f"{path}.", inner_map, inner_env, evaluator,
                     substitutions, overrides, out, stack + (definition.name.lower(),), domain, shared,
                     context)
-            continue
+            return
         values = {}
         key = path.lower()
         if overrides and key in overrides and element.primary_field is not None:
@@ -473,32 +499,60 @@ def _expand(
             element = replace(element, control=element.control)
         out.append(flat_element(path, element, nodes, values))
 
+    table = elements if isinstance(elements, ElementTable) and numeric else None
+    if table is None:
+        for element in elements:
+            expand_one(element)
+        return
+    # a circuit's plain rows (prefix "": a table is the top level): a finite number alone is
+    # the value as evaluated, which the kind's checks pass as is; no element object is built
+    add_plain = out.rows.append
+    special = table.special
+    numbers: dict[tuple[type, int], float | None] = {}  # the reader shares one Expression per word
+    for index, (kind, name, nodes, value) in enumerate(zip(table.kinds, table.names, table.nodes,
+                                                           table.values)):
+        if index not in special:
+            key = (kind, id(value))
+            number = numbers.get(key, _UNSEEN)
+            if number is _UNSEEN:
+                number = numbers[key] = kind.plain_card_value(value)
+            if number is not None and not (edited and (name.lower() in substitutions
+                                                       or name.lower() in overrides)):
+                if renamed and not renamed.isdisjoint(nodes):
+                    nodes = tuple(map(lookup, nodes))
+                add_plain((kind, name, nodes, number, index))
+                continue
+        expand_one(table[index])
 
-def _link_values(flat: list[FlatElement]) -> list[FlatElement]:
+
+def _link_values(flat: FlatTable) -> FlatTable:
     """Add the values an element reads from others (a K's inductances), names scoped as F/H controls."""
-    linking = {kind for kind in set(map(type, map(_ELEMENT, flat)))
+    kinds = kinds_of(flat)
+    linking = {kind for kind in set(kinds)
                if getattr(kind, "linked_elements", None) is not Element.linked_elements}
-    if not linking or not any(item.element.linked_elements() for item in flat
-                              if type(item.element) in linking):
+    positions = [index for index, kind in enumerate(kinds) if kind in linking] if linking else []
+    if not any(flat[index].element.linked_elements() for index in positions):
         return flat  # most circuits: no K element (a kind that links none keeps the default)
-    by_path = {f.path.lower(): f for f in flat}
-    linked_flat = []
-    for item in flat:
+    by_path: dict[str, int] = {}
+    for index, path in enumerate(paths_of(flat)):
+        by_path[path.lower()] = index
+    special = dict(flat.special)
+    for index in positions:
+        item = flat[index]
         names = item.element.linked_elements()
         if names:
             scope = item.path.rpartition(".")[0]
             found = []
             for name in names:
                 key = f"{scope}.{name}".lower() if scope else name.lower()
-                other = by_path.get(key) or by_path.get(name.lower())
+                other = by_path.get(key, by_path.get(name.lower()))
                 if other is None:
                     raise NetlistError(f"no element named {name!r}", element=item.path,
                                        **_location(item.element.origin))
-                found.append(other)
+                found.append(flat[other])
             values = {**item.values, **item.element.link_values(item.path, tuple(found))}
-            item = replace(item, values=values)
-        linked_flat.append(item)
-    return linked_flat
+            special[index] = replace(item, values=values)
+    return FlatTable(flat.table, flat.kinds, flat.paths, flat.nodes, flat.numbers, flat.rows, special)
 
 
 def _convert_defaults(defaults: Mapping[str, float], domain: str) -> dict[str, Any]:
@@ -638,13 +692,13 @@ def check_topology(flat_circuit: FlatCircuit) -> None:
     circuit = flat_circuit.circuit
     if not flat_circuit.elements:
         raise TopologyError("the circuit has no elements", source=circuit.source)
-    if not any(is_ground(n) for f in flat_circuit.elements for n in f.nodes):
+    if not any(map(is_ground, chain.from_iterable(nodes_of(flat_circuit.elements)))):
         first = flat_circuit.elements[0]
         raise TopologyError("no element connects to ground (node 0 or gnd)",
                             element=first.path, **_location(first.origin))
     kinds = set(flat_circuit.element_kinds)
     controlled = {kind for kind in kinds if kind.control_field is not None}
-    for flat in flat_circuit.elements if controlled else ():
+    for flat in flat_circuit.of_kinds(controlled.__contains__) if controlled else ():
         element = flat.element
         if element.control_field is not None:
             scope = flat.path.rpartition(".")[0]
@@ -660,7 +714,7 @@ def check_topology(flat_circuit: FlatCircuit) -> None:
     # voltage-source loops
     loops = _UnionFind()
     defining = {kind for kind in kinds if kind.voltage_defining}
-    for flat in flat_circuit.elements if defining else ():
+    for flat in flat_circuit.of_kinds(defining.__contains__) if defining else ():
         for pair in flat.element.voltage_defining:
             a, b = _pair_nodes(flat, pair)
             if a == b or not loops.union(a, b):

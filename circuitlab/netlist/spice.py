@@ -43,6 +43,7 @@ from circuitlab.netlist.directives import (
 )
 from circuitlab.netlist.elements import Element, OpAmp, Origin
 from circuitlab.netlist.elements.base import format_expression, format_pairs, origin_at
+from circuitlab.netlist.table import ElementTable, names_of
 from circuitlab.values import format_spice, is_rkm, spice_number, try_parse_value
 
 __all__ = ["read_netlist", "write_spice", "format_expression"]
@@ -60,8 +61,14 @@ _NAME = attrgetter("name")
 
 class _Line(NamedTuple):  # immutable; a tuple is built faster than a frozen dataclass
     text: str
-    origin: Origin
+    source: str | None
+    number: int | None  # the 1-based line of the card's first physical line
     card: Directive | None = None  # an .include/.lib card, in place of the lines it stands for
+
+    @property
+    def origin(self) -> Origin:
+        """File and line of the card (built when asked: a plain card's element needs none)."""
+        return origin_at(self.source, self.number)
 
 
 # ------------------------------------------------------------------ lexing
@@ -183,14 +190,13 @@ def _logical_lines(text: str, source: str, *, title: bool = True) -> tuple[str, 
     lines: list[_Line] = []
     append = lines.append
     new_line = tuple.__new__  # a _Line without the NamedTuple's Python-level __new__
-    new_origin = object.__new__
     # no comment character below the title: every card is its stripped line (no character walk)
     strip = _strip_comment if _COMMENT_CHARS_RE.search(normalized, len(raw[0]) if title else 0) else None
     in_control = False
     for number, line in enumerate(raw[first:], start=first + 1):
         stripped = line.strip()
         if in_control:
-            lines[-1] = _Line(lines[-1].text + "\n" + line.rstrip(), lines[-1].origin)
+            lines[-1] = lines[-1]._replace(text=lines[-1].text + "\n" + line.rstrip())
             if stripped.lower().startswith(".endc"):
                 in_control = False
             continue
@@ -201,22 +207,18 @@ def _logical_lines(text: str, source: str, *, title: bool = True) -> tuple[str, 
             continue
         if head == "." and stripped.lower().startswith(".control"):
             in_control = True
-            append(_Line(stripped, origin_at(source, number)))
+            append(_Line(stripped, source, number))
             continue
         if head == "+":
             if not lines:
                 raise NetlistError("continuation line '+' with nothing to continue",
                                    source=source, line=number)
             content = _strip_comment(stripped[1:])
-            lines[-1] = _Line(lines[-1].text + " " + content, lines[-1].origin)
+            lines[-1] = lines[-1]._replace(text=lines[-1].text + " " + content)
             continue
         content = stripped if strip is None else strip(stripped)
         if content:
-            origin = new_origin(Origin)  # origin_at(source, number), inline: one per card
-            state = origin.__dict__
-            state["source"] = source
-            state["line"] = number
-            append(new_line(_Line, (content, origin, None)))
+            append(new_line(_Line, (content, source, number, None)))
     if in_control:
         raise NetlistError(".control block without .endc", source=source, line=lines[-1].origin.line)
     return heading, lines
@@ -447,6 +449,8 @@ def _quiet_number(text: str) -> Expression | None:
     return plain if plain is not None and _value_note(text) == "" else None
 
 
+_UNSEEN = object()  # a value word not looked up yet
+
 #: characters after which a card is not split on white space alone (:func:`_tokens`)
 _NOT_PLAIN_RE = re.compile(r"[{}()\"'=,]")
 
@@ -506,11 +510,22 @@ class _Reader:
         self.include_reads = 0  # .include file reads so far (a file read twice counts twice)
         self.include_bytes = 0  # bytes read through .include so far
 
-    def read(self, text: str, source: str) -> tuple[str, list[Element]]:
+    def read(self, text: str, source: str) -> tuple[str, ElementTable]:
         title, lines = _logical_lines(text, source)
         lines = self._splice(lines, 0)
         self._read_functions(lines)
-        elements: list[Element] = []
+        # the top level as columns (an ElementTable): a plain card is a row, not an element object;
+        # each row (kind, name, nodes, value, file, line) is transposed into columns at the end
+        rows: list[tuple[Any, ...]] = []
+        add_row = rows.append
+        special: dict[int, Element] = {}
+        plain_values: dict[str, Expression | None] = {}  # value word -> _quiet_number (pure)
+
+        def add_element(element: Element) -> None:
+            special[len(rows)] = element
+            origin = element.origin or Origin()
+            add_row((type(element), element.name, element.nodes, None, origin.source, origin.line))
+
         stack: list[_Open] = []
         skip_to = -1
         plain_kinds = registry.PLAIN_READERS
@@ -522,7 +537,7 @@ class _Reader:
         for position, line in enumerate(lines):
             if position <= skip_to:
                 continue
-            text, origin, card = line
+            text, line_source, number, card = line
             if card is not None:  # an .include or .lib card: its lines follow it
                 self.cards.append(card)
                 continue
@@ -532,18 +547,27 @@ class _Reader:
                     # 'R1 a b 1k': split on spaces gives the card's tokens (no groups, '=' or ',')
                     words = text.split()
                     if len(words) == 4:
-                        value = quiet_number(words[3])
+                        word = words[3]
+                        value = plain_values.get(word, _UNSEEN)
+                        if value is _UNSEEN:
+                            value = plain_values[word] = quiet_number(word)
                         if value is not None:
-                            if not stack:
-                                plain_count += 1
-                                if plain_count > plain_budget:
-                                    require("elements", float(plain_count), "the circuit read so far",
-                                            source=origin.source, line=origin.line)
-                            (stack[-1].body if stack else elements).append(
-                                kind.from_plain_card(words[0], (words[1], words[2]), value, origin))
+                            if stack:
+                                stack[-1].body.append(kind.from_plain_card(
+                                    words[0], (words[1], words[2]), value, line.origin))
+                                continue
+                            plain_count += 1
+                            if plain_count > plain_budget:
+                                require("elements", float(plain_count), "the circuit read so far",
+                                        source=line_source, line=number)
+                            add_row((kind, words[0], (words[1], words[2]), value, line_source, number))
                             continue
-                (stack[-1].body if stack else elements).append(_element_in(text, origin, stack))
+                if stack:
+                    stack[-1].body.append(_element_in(text, line.origin, stack))
+                else:
+                    add_element(_element_in(text, line.origin, stack))
                 continue
+            origin = line.origin
             head = text.split(None, 1)[0]
             lower = head.lower()
             if lower == ".subckt" and not stack:
@@ -634,6 +658,8 @@ class _Reader:
         if stack:
             raise NetlistError(f".subckt {stack[-1].name} has no .ends", source=stack[-1].origin.source,
                                line=stack[-1].origin.line)
+        columns = tuple(map(list, zip(*rows))) if rows else ([],) * 6
+        elements = ElementTable(*columns, special)
         _check_unique(elements)
         _check_param_cycles(self.params, self.param_origins)
         return title, elements
@@ -687,21 +713,23 @@ class _Reader:
         """
         spliced: list[_Line] = []
         section_end = -1
-        for position, line in enumerate(lines):
+        copied = 0  # lines[:copied] are spliced or skipped; an element card is copied as it is
+        for position in [k for k, line in enumerate(lines) if line[0][0] == "."]:  # the dot-cards
             if position <= section_end:
                 continue
-            if line.text[0] != ".":  # an element card: none of the cards below
-                spliced.append(line)
-                continue
+            spliced += lines[copied:position]
+            copied = position + 1
+            line = lines[position]
             head = line.text.split(None, 1)[0].lower()
             if head == ".end":
-                break
+                return spliced
             if head == ".lib":
                 card = parse_directive(line.text, line.origin)
                 if isinstance(card, LibrarySection):  # read only when a .lib FILE SECTION asks for it
                     section_end = _section_end(lines, position)
+                    copied = section_end + 1
                     card = replace(card, end_line=lines[section_end].origin.line)
-                    spliced.append(_Line(line.text, line.origin, card))
+                    spliced.append(line._replace(card=card))
                 else:
                     spliced += self._include(card, depth)
                 continue
@@ -712,7 +740,7 @@ class _Reader:
                 spliced.append(line)
                 continue
             spliced += self._include(parse_directive(line.text, line.origin), depth)
-        return spliced
+        return spliced + lines[copied:]
 
     def _include(self, card: Include | LibraryCall, depth: int) -> list[_Line]:
         """The card, then the lines of its file, within the include budgets (see :mod:`circuitlab.budgets`).
@@ -751,7 +779,7 @@ class _Reader:
         text = _decode(data, str(path))
         if path not in self.files:
             self.files.append(path)
-        marker = _Line(card.text, origin, replace(card, resolved=path))
+        marker = _Line(card.text, origin.source, origin.line, replace(card, resolved=path))
         if section is not None:
             lines = _logical_lines(text, str(path), title=False)[1] if text.strip() else []
             start = next((k for k, line in enumerate(lines) if (found := _section_card(line)) is not None
@@ -831,22 +859,24 @@ def _check_param_cycles(params: list[tuple[str, Expression]], origins: dict[str,
                 branches.append(iter(needs[following]))
 
 
-def _check_unique(elements: list[Element]) -> None:
+def _check_unique(elements: Sequence[Element]) -> None:
     """Refuse two elements of one scope (top level or one subcircuit body) with the same name."""
-    if len(set(map(str.lower, map(_NAME, elements)))) == len(elements):
+    names = names_of(elements)
+    if len(set(map(str.lower, names))) == len(names):
         return
     seen: dict[str, Origin | None] = {}
-    for element in elements:
-        key = element.name.lower()
+    for index, name in enumerate(names):
+        key = name.lower()
+        origin = elements.origin(index) if isinstance(elements, ElementTable) else elements[index].origin
         if key in seen:
-            first, origin = seen[key], element.origin or Origin()
+            first, origin = seen[key], origin or Origin()
             where = ""
             if first is not None:
                 where = (f" (first defined at line {first.line})" if first.source == origin.source
                          else f" (first defined at {_where(first)})")
             raise NetlistError(f"duplicate element name{where}", source=origin.source,
-                               line=origin.line, element=element.name)
-        seen[key] = element.origin
+                               line=origin.line, element=name)
+        seen[key] = origin
 
 
 def _normalized_card(text: str) -> str:
@@ -952,7 +982,20 @@ def _element_in(text: str, origin: Origin, stack: list[_Open]) -> Element:
         raise
 
 
-def _resolve_opamps(elements: list[Element], defined: set[str]) -> tuple[Element, ...]:
+def _resolve_opamps(elements: Sequence[Element], defined: set[str]) -> Sequence[Element]:
+    """``elements`` with each X card naming a library op-amp (not a defined .subckt) an OpAmp."""
+    if isinstance(elements, ElementTable):  # the X cards are rows read as elements
+        kinds, names, nodes = list(elements.kinds), list(elements.names), list(elements.nodes)
+        special, changed = dict(elements.special), False
+        for index, element in elements.special.items():
+            resolved = _resolve_opamps((element,), defined)[0]
+            if resolved is not element:
+                special[index], kinds[index] = resolved, type(resolved)
+                names[index], nodes[index] = resolved.name, resolved.nodes
+                changed = True
+        if not changed:
+            return elements
+        return ElementTable(kinds, names, nodes, elements.values, elements.sources, elements.lines, special)
     if not any(registry.is_subcircuit(kind) for kind in set(map(type, elements))):
         return tuple(elements)  # no X card (a large netlist of R, C, L and sources)
     resolved: list[Element] = []
@@ -1080,7 +1123,9 @@ def _pwl_files(elements, subcircuits, source: str, roots: tuple[Path, ...] | Non
     """
     base = Path(source).resolve().parent if not source.startswith("<") and Path(source).is_file() else None
     found: list[Path] = []
-    every = [*elements, *(e for s in subcircuits for e in s.elements)]
+    # a table's plain rows are R, C and L cards: only its other rows may hold a waveform
+    top = elements.special.values() if isinstance(elements, ElementTable) else elements
+    every = [*top, *(e for s in subcircuits for e in s.elements)]
     # the kinds that may hold a waveform (a dataclass kind without that field holds none)
     kinds = {kind for kind in set(map(type, every))
              if hasattr(kind, "waveform") or "waveform" in getattr(kind, "__dataclass_fields__", "waveform")}

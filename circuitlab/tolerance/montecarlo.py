@@ -363,7 +363,7 @@ def monte_carlo(
         method=evaluator.method, redrawn=sum(o.redrawn for o in outputs),
         elapsed=time.perf_counter() - started, streamed=streamed, limits=limits,
         tolerances=tuple(resolved.describe()),
-        nonlinear=tuple(f.path for f in circuit.flatten().elements if not f.element.linear),
+        nonlinear=tuple(f.path for f in circuit.flatten().of_kinds(lambda kind: not kind.linear)),
         bias=bias,
         bias_samples=_bias_samples(evaluator, outputs),
     )

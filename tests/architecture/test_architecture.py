@@ -251,7 +251,7 @@ def test_no_import_cycles_inside_a_package() -> None:
 #: the netlist modules from the bottom up (docs/architecture.md, "The netlist modules"): each imports
 #: only modules before it, so the reader and the flattener never import the Circuit they serve
 NETLIST_ORDER = ("netlist.elements", "netlist.registry", "netlist.directives", "netlist.data",
-                 "netlist.evaluation", "netlist.flat", "netlist.flatten", "netlist.spice", "netlist.circuit")
+                 "netlist.evaluation", "netlist.table", "netlist.flat", "netlist.flatten", "netlist.spice", "netlist.circuit")
 
 
 def _netlist_rank(module: str) -> int | None:

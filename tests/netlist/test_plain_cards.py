@@ -36,6 +36,8 @@ def reference_paths():
         for kind in registry.KINDS:
             if "plain_value" in vars(kind):
                 patch.setattr(kind, "plain_value", Element.plain_value)
+            if "plain_card_value" in vars(kind):  # a table's plain rows flatten as elements
+                patch.setattr(kind, "plain_card_value", Element.plain_card_value)
         patch.setattr(flatten, "_without_instances", lambda circuit: None)
         patch.setattr(flatten, "_grounded_at_dc", lambda flat: False)
         yield
@@ -153,10 +155,13 @@ def test_the_paths_compared_are_the_plain_ones() -> None:
     with pytest.MonkeyPatch.context() as patch:
         for kind in set(registry.PLAIN_READERS.values()):
             patch.setattr(kind, "from_plain_card", classmethod(counted))
-        Circuit.from_spice(text)
-        assert len(calls) == 99
+        circuit = Circuit.from_spice(text)
+        assert calls == []  # the reader keeps the plain cards as columns: no element yet
+        assert len(list(circuit.elements)) == 99 and len(calls) == 99
+        list(circuit.elements)
+        assert len(calls) == 99  # built once
         with reference_paths():
-            Circuit.from_spice(text)
+            list(Circuit.from_spice(text).elements)
         assert len(calls) == 99
     assert flatten._without_instances(Circuit.from_spice(text)) is not None
     assert_same_reading(text)

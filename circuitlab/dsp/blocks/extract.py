@@ -70,7 +70,7 @@ def _node_responses(
 
 
 def _diode_paths(flat: Any) -> list[str]:
-    return [f.path.lower() for f in flat.elements if not f.element.linear]
+    return [f.path.lower() for f in flat.of_kinds(lambda kind: not kind.linear)]
 
 
 def _probe_overrides(paths: Sequence[str], conductances: Sequence[float]) -> dict[str, dict[str, float]]:

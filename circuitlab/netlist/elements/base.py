@@ -301,6 +301,12 @@ class Element:
         """The value flattening takes as is (a finite number alone, passing the kind's checks), or None."""
         return None
 
+    @classmethod
+    def plain_card_value(cls, value: Expression) -> float | None:
+        """:meth:`plain_value` of the element of a plain card (:meth:`from_plain_card`) with
+        ``value``, without building it (flattening a netlist's columns); None by default."""
+        return None
+
     def expressions(self) -> dict[str, Expression]:
         """The value expressions of this element, by field name."""
         values = {}

@@ -20,6 +20,7 @@ from circuitlab.netlist.elements.passive import (
     effective_values,
     passive_expressions,
     plain_storage_value,
+    positive_number,
     read_passive_card,
     with_plain_value,
     write_passive_card,
@@ -65,6 +66,11 @@ class Capacitor(Element):
         return effective_values(self, CAPACITOR_RULES, values, context, path)
 
     plain_value = plain_storage_value
+
+    @classmethod
+    def plain_card_value(cls, value: Expression) -> float | None:
+        """The plain value of the card ``Xname n+ n- value``: ``value`` when finite and positive."""
+        return positive_number(value)
 
     def check_values(self, path, values):
         check_valued(self, path, values, negative=False)

@@ -30,7 +30,8 @@ from circuitlab.netlist.elements.base import Card, format_expression
 
 __all__ = ["PassiveRules", "RESISTOR_RULES", "CAPACITOR_RULES", "INDUCTOR_RULES",
            "read_passive_card", "write_passive_card", "passive_expressions", "effective_values",
-           "with_plain_value", "plain_resistance", "plain_storage_value"]
+           "with_plain_value", "plain_resistance", "plain_storage_value", "nonzero_number",
+           "positive_number"]
 
 _TEMPERATURE = ("m", "tc1", "tc2", "temp", "dtemp", "scale")
 _KELVIN_OFFSET = 273.15
@@ -111,9 +112,46 @@ def plain_resistance(element: Any) -> float | None:
     (1000.0, None)
     """
     if element.model is None and not element.parameters and element.value is not None:
-        tree = element.value.tree
-        if tree[0] == "num" and type(tree[1]) is float and 0 < abs(tree[1]) < _INFINITY:
-            return tree[1]
+        return nonzero_number(element.value)
+    return None
+
+
+def nonzero_number(value: Expression) -> float | None:
+    """The float of a constant ``value`` when finite and nonzero (a plain resistance), else None.
+
+    Parameters
+    ----------
+    value
+        The card's value expression.
+
+    Examples
+    --------
+    >>> nonzero_number(Expression.parse("1k")), nonzero_number(Expression.parse("0"))
+    (1000.0, None)
+    """
+    tree = value.tree
+    if tree[0] == "num" and type(tree[1]) is float and 0 < abs(tree[1]) < _INFINITY:
+        return tree[1]
+    return None
+
+
+def positive_number(value: Expression) -> float | None:
+    """The float of a constant ``value`` when finite and positive (a plain capacitance or
+    inductance), else None.
+
+    Parameters
+    ----------
+    value
+        The card's value expression.
+
+    Examples
+    --------
+    >>> positive_number(Expression.parse("1n")), positive_number(Expression.parse("-1n"))
+    (1e-09, None)
+    """
+    tree = value.tree
+    if tree[0] == "num" and type(tree[1]) is float and 0 < tree[1] < _INFINITY:
+        return tree[1]
     return None
 
 
@@ -135,9 +173,7 @@ def plain_storage_value(element: Any) -> float | None:
     """
     if element.model is None and not element.parameters and element.initial_condition is None \
             and element.value is not None:
-        tree = element.value.tree
-        if tree[0] == "num" and type(tree[1]) is float and 0 < tree[1] < _INFINITY:
-            return tree[1]
+        return positive_number(element.value)
     return None
 
 

@@ -19,6 +19,7 @@ from circuitlab.netlist.elements.passive import (
     RESISTOR_RULES,
     effective_values,
     passive_expressions,
+    nonzero_number,
     plain_resistance,
     read_passive_card,
     with_plain_value,
@@ -66,6 +67,11 @@ class Resistor(Element):
         return effective_values(self, RESISTOR_RULES, values, context, path)
 
     plain_value = plain_resistance
+
+    @classmethod
+    def plain_card_value(cls, value: Expression) -> float | None:
+        """The plain value of the card ``Xname n+ n- value``: ``value`` when finite and nonzero."""
+        return nonzero_number(value)
 
     def check_values(self, path, values):
         check_valued(self, path, values, zero="a resistor of 0 ohm cannot be stamped (use a 0 V source)")
