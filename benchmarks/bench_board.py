@@ -12,8 +12,11 @@ Analyses: ``op``; ``ac`` 301 points (1 Hz - 1 MHz, 50 per decade) of the last no
 circuitlab runs as ``python -m circuitlab CMD NETLIST ... -o FILE``, ngspice as
 ``ngspice -b -n DECK`` with the analysis card and a ``wrdata`` of the same node.  A Python
 process cannot start in ngspice's ~10 ms, so besides the whole-process medians the table gives
-*net* times: each engine's median minus its own median for the same command on the
-one-resistor netlist.  Each command runs once untimed first; the children run with Python's
+*net* times: each engine's time minus its own time for the same command on the one-resistor
+netlist.  That run is repeated beside every timed run of a workload, and the net is the median of
+these paired differences: a shared machine's slower or faster spells (runs of one command differ
+by tens of milliseconds between minutes) then cancel out of each pair instead of entering the
+difference of two medians measured minutes apart.  Each command runs once untimed first; the children run with Python's
 bytecode cache (as an installed package does, whatever the calling shell's
 ``PYTHONDONTWRITEBYTECODE``).  Peak RSS of each child (``ru_maxrss``) is reported; a run past
 ``--timeout`` is killed and reported as timed out.  The figures go to
@@ -140,32 +143,43 @@ def timed(command: list[str], env: dict[str, str],
 
 
 def run_pair(ours: list[str], theirs: list[str], repeats: int, env: dict[str, str],
-             with_ngspice: bool, timeout: float | None = None) -> dict[str, float | str]:
+             with_ngspice: bool, timeout: float | None = None,
+             baseline: tuple[list[str], list[str]] | None = None) -> dict[str, float | str]:
     """Interleaved repeats after one untimed run of each (bytecode and file caches warm); medians
-    of wall and CPU time, peak RSS of each engine's child."""
-    figures: dict[str, list[float]] = {key: [] for key in ("ours", "rss_mib", "cpu", "ngspice",
-                                                           "ngspice_rss_mib", "ngspice_cpu")}
-    for command in (ours, theirs) if with_ngspice else (ours,):
-        try:
-            timed(command, env, timeout)
-        except (TimedOut, RuntimeError):
-            pass  # reported by the timed runs below
-    for _ in range(repeats):
-        try:
-            wall, peak, cpu = timed(ours, env, timeout)
-        except (TimedOut, RuntimeError) as error:
-            return {"error": str(error)}
-        figures["ours"].append(wall)
-        figures["rss_mib"].append(peak)
-        figures["cpu"].append(cpu)
-        if with_ngspice:
+    of wall and CPU time, peak RSS of each engine's child.
+
+    With ``baseline`` (the one-resistor commands of the same analysis) each repeat also runs
+    them, right after the engine's own run: the net figures are the medians of the paired
+    differences, so that a slower or faster spell of a shared machine cancels out of each pair.
+    """
+    keys = ("ours", "rss_mib", "cpu", "ngspice", "ngspice_rss_mib", "ngspice_cpu",
+            "net_ours", "net_cpu", "net_ngspice", "net_ngspice_cpu")
+    figures: dict[str, list[float]] = {key: [] for key in keys}
+    engines = [("", ours, baseline[0] if baseline else None)]
+    if with_ngspice:
+        engines.append(("ngspice", theirs, baseline[1] if baseline else None))
+    for _, command, base in engines:
+        for each in (command, base) if base else (command,):
             try:
-                wall, peak, cpu = timed(theirs, env, timeout)
+                timed(each, env, timeout)
+            except (TimedOut, RuntimeError):
+                pass  # reported by the timed runs below
+    for _ in range(repeats):
+        for prefix, command, base in engines:
+            try:
+                wall, peak, cpu = timed(command, env, timeout)
             except (TimedOut, RuntimeError) as error:
-                return {"error": f"ngspice: {error}", "ours": statistics.median(figures["ours"])}
-            figures["ngspice"].append(wall)
-            figures["ngspice_rss_mib"].append(peak)
-            figures["ngspice_cpu"].append(cpu)
+                if prefix:
+                    return {"error": f"ngspice: {error}", "ours": statistics.median(figures["ours"])}
+                return {"error": str(error)}
+            name = prefix or "ours"
+            figures[name].append(wall)
+            figures[f"{prefix}_rss_mib" if prefix else "rss_mib"].append(peak)
+            figures[f"{prefix}_cpu" if prefix else "cpu"].append(cpu)
+            if base:
+                base_wall, _, base_cpu = timed(base, env, timeout)
+                figures[f"net_{name}"].append(wall - base_wall)
+                figures[f"net_{prefix}_cpu" if prefix else "net_cpu"].append(cpu - base_cpu)
     return {key: (max(values) if key.endswith("rss_mib") else statistics.median(values))
             for key, values in figures.items() if values}
 
@@ -205,10 +219,14 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
+        base_commands = {}
         for name, text, node, (stop, step) in workloads:
             for analysis in args.analyses:
                 ours, theirs = commands(folder, name, text, node, analysis, stop, step)
-                figures = run_pair(ours, theirs, args.repeats, env, with_ngspice, args.timeout)
+                if name == "resistor":
+                    base_commands[analysis] = (ours, theirs)
+                figures = run_pair(ours, theirs, args.repeats, env, with_ngspice, args.timeout,
+                                   None if name == "resistor" else base_commands.get(analysis))
                 rows.append({"workload": name, "analysis": analysis, **figures})
                 if name == "resistor":
                     baseline[analysis] = figures
@@ -216,12 +234,15 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"| {name} | {analysis} | {figures['error']} | | | | | |", flush=True)
                     continue
                 base = baseline.get(analysis, {})
-                net_ours = figures["ours"] - base.get("ours", 0.0)
-                net_ngspice = figures.get("ngspice", float("nan")) - base.get("ngspice", 0.0)
-                ratio = net_ours / net_ngspice if net_ngspice > 0 else float("nan")
-                cpu_ours = figures["cpu"] - base.get("cpu", 0.0)
-                cpu_ngspice = figures.get("ngspice_cpu", float("nan")) - base.get("ngspice_cpu", 0.0)
-                cpu_ratio = cpu_ours / cpu_ngspice if cpu_ngspice > 0 else float("nan")
+                nan = float("nan")
+                # paired nets (each run minus the one-resistor run beside it) where measured
+                net_ours = figures.get("net_ours", figures["ours"] - base.get("ours", 0.0))
+                net_ngspice = figures.get("net_ngspice", figures.get("ngspice", nan) - base.get("ngspice", 0.0))
+                ratio = net_ours / net_ngspice if net_ngspice > 0 else nan
+                cpu_ours = figures.get("net_cpu", figures["cpu"] - base.get("cpu", 0.0))
+                cpu_ngspice = figures.get("net_ngspice_cpu",
+                                          figures.get("ngspice_cpu", nan) - base.get("ngspice_cpu", 0.0))
+                cpu_ratio = cpu_ours / cpu_ngspice if cpu_ngspice > 0 else nan
                 rows[-1].update(net_ours=net_ours, net_ngspice=net_ngspice, net_ratio=ratio,
                                 net_cpu=cpu_ours, net_ngspice_cpu=cpu_ngspice, cpu_ratio=cpu_ratio)
                 print(f"| {name} | {analysis} | {figures['ours']:.3f} | "

@@ -111,7 +111,7 @@ class FlatTable(Rows):
     def values_at(self, positions: Sequence[int]) -> list[Any]:
         """:meth:`value` of each row at ``positions``."""
         found = list(map(self.numbers.__getitem__, positions))
-        if self.special:
+        if self.special and None in found:  # a plain row has a number; special rows have None
             special = self.special
             for slot, index in enumerate(positions):
                 if index in special:

@@ -30,7 +30,6 @@ from circuitlab.netlist.flat import FlatCircuit, FlatElement, FlatTable, flat_el
 from circuitlab.netlist.table import ElementTable, kinds_of, nodes_of
 
 MAX_DEPTH = 32
-_UNSEEN = object()  # a key not looked up yet
 _SATURATED = 10**18  # counts beyond this are reported as this (they are refused anyway)
 
 
@@ -193,16 +192,34 @@ class _FlatRows:
 
     def __init__(self, table: ElementTable | None) -> None:
         self.table = table
-        self.rows: list[tuple[Any, ...]] = []  # (kind, path, flat nodes, value, table row)
+        # the FlatTable columns: kind, path, flat nodes, value and table row of each flat element
+        self.kinds: list[type[Element]] = []
+        self.paths: list[str] = []
+        self.nodes: list[tuple[str, ...]] = []
+        self.numbers: list[Any] = []
+        self.rows: list[int] = []
         self.special: dict[int, FlatElement] = {}
 
     def append(self, flat: FlatElement) -> None:
-        self.special[len(self.rows)] = flat
-        self.rows.append((type(flat.element), flat.path, flat.nodes, None, -1))
+        self.special[len(self.paths)] = flat
+        self.kinds.append(type(flat.element))
+        self.paths.append(flat.path)
+        self.nodes.append(flat.nodes)
+        self.numbers.append(None)
+        self.rows.append(-1)
+
+    def extend_plain(self, kinds: list[type[Element]], paths: list[str], nodes: list[tuple[str, ...]],
+                     numbers: list[float], rows: range) -> None:
+        """Add plain rows of the table (columns of equal length): no flat element is built."""
+        self.kinds += kinds
+        self.paths += paths
+        self.nodes += nodes
+        self.numbers += numbers
+        self.rows += rows
 
     def elements(self) -> FlatTable:
-        kinds, paths, nodes, numbers, rows = tuple(map(list, zip(*self.rows))) if self.rows else ([],) * 5
-        return FlatTable(self.table, kinds, paths, nodes, numbers, rows, self.special)
+        return FlatTable(self.table, self.kinds, self.paths, self.nodes, self.numbers, self.rows,
+                         self.special)
 
 
 class _TopLevel:
@@ -504,25 +521,35 @@ def _expand(
         for element in elements:
             expand_one(element)
         return
-    # a circuit's plain rows (prefix "": a table is the top level): a finite number alone is
-    # the value as evaluated, which the kind's checks pass as is; no element object is built
-    add_plain = out.rows.append
-    special = table.special
-    numbers: dict[tuple[type, int], float | None] = {}  # the reader shares one Expression per word
-    for index, (kind, name, nodes, value) in enumerate(zip(table.kinds, table.names, table.nodes,
-                                                           table.values)):
-        if index not in special:
-            key = (kind, id(value))
-            number = numbers.get(key, _UNSEEN)
-            if number is _UNSEEN:
-                number = numbers[key] = kind.plain_card_value(value)
-            if number is not None and not (edited and (name.lower() in substitutions
-                                                       or name.lower() in overrides)):
-                if renamed and not renamed.isdisjoint(nodes):
-                    nodes = tuple(map(lookup, nodes))
-                add_plain((kind, name, nodes, number, index))
-                continue
-        expand_one(table[index])
+    # the circuit's plain rows (prefix "": a table is the top level), column by column: a finite
+    # number alone is the value as evaluated, which the kind's checks pass as is (the kind says
+    # once per distinct value object: the reader shares one per value word); no element is built
+    kinds, names, values = table.kinds, table.names, table.values
+    identities = list(map(id, values))
+    keys = list(zip(kinds, identities))
+    by_identity = dict(zip(identities, values))
+    plain = dict.fromkeys(keys)
+    for kind, identity in plain:
+        value = by_identity[identity]
+        plain[kind, identity] = None if value is None else kind.plain_card_value(value)
+    numbers = list(map(plain.__getitem__, keys))
+    nodes = table.nodes
+    if renamed:  # 'gnd' is '0' and a .global node has its first spelling
+        nodes = [row if renamed.isdisjoint(row) else tuple(map(lookup, row)) for row in nodes]
+    # the rows flattened element by element: read as elements, not plain, or edited
+    one_by_one = set(table.special)
+    one_by_one.update(index for index, number in enumerate(numbers) if number is None)
+    if edited:
+        one_by_one.update(index for index, key in enumerate(map(str.lower, names))
+                          if key in substitutions or key in overrides)
+    start = 0
+    for index in sorted(one_by_one) + [len(names)]:
+        if index > start:
+            out.extend_plain(kinds[start:index], names[start:index], nodes[start:index],
+                             numbers[start:index], range(start, index))
+        if index < len(names):
+            expand_one(table[index])
+        start = index + 1
 
 
 def _link_values(flat: FlatTable) -> FlatTable:
