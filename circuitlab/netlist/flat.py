@@ -223,7 +223,9 @@ class FlatCircuit:
         if not wanted:
             return ()
         chosen = compress(range(len(self.element_kinds)), map(wanted.__contains__, self.element_kinds))
-        return tuple(map(self.elements.__getitem__, chosen))  # a table builds only these
+        if isinstance(self.elements, Rows):
+            return self.elements.take(chosen)  # a table builds only these
+        return tuple(map(self.elements.__getitem__, chosen))
 
     @cached_property
     def terminal_index(self) -> dict[str, int]:

@@ -659,8 +659,9 @@ def _grounded_at_dc(flat_circuit: FlatCircuit) -> bool:
     first node without one, at its first element) to the walk of :func:`check_topology`.
 
     The components are found by hooking and pointer jumping: each edge of a DC path hooks the
-    larger of its two roots under the smaller, then every node jumps to its root; a parent is
-    never larger than its node, so the rounds end, and on the chains of a netlist after a few.
+    larger of its two roots under the smallest root it meets, then every node jumps to its root;
+    a parent is never larger than its node, so the rounds end, and on the chains and boards of a
+    netlist after a few.
     """
     import numpy as np
 
@@ -692,7 +693,9 @@ def _grounded_at_dc(flat_circuit: FlatCircuit) -> bool:
         if not apart.any():
             break
         a, b = a[apart], b[apart]
-        parent[np.maximum(a, b)] = np.minimum(a, b)
+        # each root hooks under the smallest root next to it (minimum.at: every write counts, so a
+        # root with many neighbours, ground on a board of channels, moves in one round, not one each)
+        np.minimum.at(parent, np.maximum(a, b), np.minimum(a, b))
         while True:
             jumped = parent[parent]
             if np.array_equal(jumped, parent):

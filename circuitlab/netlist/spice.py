@@ -9,13 +9,16 @@ writer reads a circuit by its attributes: this module sits below the Circuit
 
 from __future__ import annotations
 
+import bisect
 import codecs
 import contextvars
 import functools
+import itertools
 import math
+import operator
 import re
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from itertools import compress
 from operator import attrgetter
 from dataclasses import dataclass, field, replace
@@ -90,6 +93,7 @@ def _load(text_or_path: str | Path, name: str | None) -> tuple[str, str]:
 
 # C0 control characters other than tab, LF, FF and CR, and DEL: never in a text netlist
 _CONTROL_RE = re.compile(r"[\x00-\x08\x0b\x0e-\x1f\x7f]")
+_CONTROL_CHARACTERS = tuple(map(chr, [*range(0x00, 0x09), 0x0b, *range(0x0e, 0x20), 0x7f]))
 _LINE_BREAK_RE = re.compile(rb"\r\n|\r|\n")
 
 
@@ -140,7 +144,8 @@ def _check_text(text: str, source: str) -> str:
     """
     if text.endswith("\x1a"):
         text = text[:-1]
-    found = _CONTROL_RE.search(text)
+    # a character test of the whole text each (memchr speed); the pattern only to locate one
+    found = _CONTROL_RE.search(text) if any(map(text.__contains__, _CONTROL_CHARACTERS)) else None
     if found is not None:
         line = len(re.split(r"\r\n|\r|\n", text[:found.start()]))
         raise _not_text(source, line)
@@ -191,7 +196,13 @@ def _logical_lines(text: str, source: str, *, title: bool = True) -> tuple[str, 
     append = lines.append
     new_line = tuple.__new__  # a _Line without the NamedTuple's Python-level __new__
     # no comment character below the title: every card is its stripped line (no character walk)
-    strip = _strip_comment if _COMMENT_CHARS_RE.search(normalized, len(raw[0]) if title else 0) else None
+    start = len(raw[0]) if title else 0
+    strip = _strip_comment if any(normalized.find(character, start) >= 0 for character in ";$\"'") else None
+    if strip is None and not any(normalized.find(mark, start) >= 0 for mark in ("+", ".c", ".C")):
+        # no comment, continuation or .control below the title: each card is its stripped line
+        cards = zip(itertools.count(first + 1), map(str.strip, raw[first:]))
+        return heading, [new_line(_Line, (card, source, number, None)) for number, card in cards
+                         if card and card[0] != "*"]
     in_control = False
     for number, line in enumerate(raw[first:], start=first + 1):
         stripped = line.strip()
@@ -452,7 +463,9 @@ def _quiet_number(text: str) -> Expression | None:
 _UNSEEN = object()  # a value word not looked up yet
 
 #: characters after which a card is not split on white space alone (:func:`_tokens`)
+_NOT_PLAIN_CHARACTERS = "{}()\"'=,"
 _NOT_PLAIN_RE = re.compile(r"[{}()\"'=,]")
+_IS_NONE = functools.partial(operator.is_, None)
 
 
 @functools.lru_cache(maxsize=4096)
@@ -493,6 +506,106 @@ class _Open:
     nested: list[SubcircuitDefinition] = field(default_factory=list)  # all levels below
 
 
+def _lines_with(characters: str, texts: Sequence[str]) -> set[int]:
+    """Indices of the ``texts`` holding any of ``characters``, by a search of their joined text."""
+    joined = "\n".join(texts)
+    found: set[int] = set()
+    starts: list[int] | None = None
+    for character in characters:
+        position = joined.find(character)
+        while position >= 0:
+            if starts is None:  # where each text starts in ``joined``
+                starts = list(itertools.accumulate(map((1).__add__, map(len, texts)), initial=0))
+            index = bisect.bisect_right(starts, position) - 1
+            found.add(index)
+            position = joined.find(character, starts[index + 1])  # the next text
+    return found
+
+
+def _positions(items: Sequence[Any], test: Callable[[Any], bool]) -> list[int]:
+    """Indices of the ``items`` that pass ``test`` (a C-level walk: no Python code per item)."""
+    return list(itertools.compress(range(len(items)), map(test, items)))
+
+
+def _dot_cards(lines: list[_Line]) -> list[int]:
+    """Positions of the dot-cards among ``lines`` (every other line is an element card)."""
+    first = operator.itemgetter(0)
+    return [match.start() for match in re.finditer(r"\.", "".join(map(first, map(first, lines))))]
+
+
+class _TopLevelRows:
+    """The columns of the :class:`~circuitlab.netlist.table.ElementTable` the reader builds.
+
+    :meth:`read` takes a run of top-level element cards (the lines between two dot-cards) and
+    reads it column by column: every card split at once, the value words looked up once per
+    distinct word; only the cards that are not plain (``V1 a 0 pulse(...)``, ``R1 a b 4k7``,
+    ``X1 ...``) are read one by one, as elements.  Plain top-level cards are each an element of
+    the expanded circuit: past the ``elements`` budget the read stops at the first card beyond it.
+    """
+
+    _BLANK = ("\0", "", "", "")  # the words of a card that is not split into four
+
+    def __init__(self) -> None:
+        self.kinds: list[type[Element]] = []
+        self.names: list[str] = []
+        self.nodes: list[tuple[str, ...]] = []
+        self.values: list[Expression | None] = []
+        self.sources: list[str | None] = []
+        self.lines: list[int | None] = []
+        self.special: dict[int, Element] = {}
+        self.plain_values: dict[str, Expression | None] = {}  # value word -> _quiet_number (pure)
+        self.budget, self.plain = limit("elements"), 0
+
+    def read(self, cards: list[_Line], stack: list[Any]) -> None:
+        texts, sources, numbers, _ = zip(*cards)
+        split = list(map(str.split, texts))
+        one_by_one = set(_positions(list(map(len, split)), (4).__ne__))
+        one_by_one.update(_lines_with(_NOT_PLAIN_CHARACTERS, texts))  # a group, '=' or ','
+        for index in one_by_one:
+            split[index] = self._BLANK
+        names, first, second, words = zip(*split)
+        names = list(names)
+        kinds = list(map(registry.PLAIN_READERS.get, map(operator.itemgetter(0), names)))
+        known = self.plain_values
+        for word in set(words).difference(known):
+            known[word] = _quiet_number(word)
+        values = list(map(known.__getitem__, words))
+        if None in kinds:
+            one_by_one.update(_positions(kinds, _IS_NONE))
+        if None in values:
+            one_by_one.update(_positions(values, _IS_NONE))
+        plain = len(cards) - len(one_by_one)
+        beyond = None  # the first plain card past the budget
+        if self.plain + plain > self.budget:
+            wanted = self.budget - self.plain + 1
+            beyond = next(index for index in range(len(cards)) if index not in one_by_one
+                          and (wanted := wanted - 1) == 0)
+        self.plain += plain
+        nodes = list(zip(first, second))
+        offset = len(self.names)
+        for index in sorted(one_by_one):
+            if beyond is not None and index > beyond:
+                break
+            element = _element_in(texts[index], origin_at(sources[index], numbers[index]), stack)
+            self.special[offset + index] = element
+            kinds[index], values[index] = type(element), None
+            nodes[index] = element.nodes
+            names[index] = element.name
+        if beyond is not None:
+            require("elements", float(self.budget + 1), "the circuit read so far",
+                    source=sources[beyond], line=numbers[beyond])
+        self.kinds += kinds
+        self.names += names
+        self.nodes += nodes
+        self.values += values
+        self.sources += sources
+        self.lines += numbers
+
+    def elements(self) -> ElementTable:
+        return ElementTable(self.kinds, self.names, self.nodes, self.values, self.sources, self.lines,
+                            self.special)
+
+
 class _Reader:
     def __init__(self, include_roots: tuple[Path, ...] | None = None, outside_hint: str = "") -> None:
         self.include_roots = include_roots  # folders .include may read from (None: anywhere)
@@ -514,58 +627,40 @@ class _Reader:
         title, lines = _logical_lines(text, source)
         lines = self._splice(lines, 0)
         self._read_functions(lines)
-        # the top level as columns (an ElementTable): a plain card is a row, not an element object;
-        # each row (kind, name, nodes, value, file, line) is transposed into columns at the end
-        rows: list[tuple[Any, ...]] = []
-        add_row = rows.append
-        special: dict[int, Element] = {}
-        plain_values: dict[str, Expression | None] = {}  # value word -> _quiet_number (pure)
-
-        def add_element(element: Element) -> None:
-            special[len(rows)] = element
-            origin = element.origin or Origin()
-            add_row((type(element), element.name, element.nodes, None, origin.source, origin.line))
-
+        # the top level as columns (an ElementTable): a plain card is a row, not an element object
+        table = _TopLevelRows()
         stack: list[_Open] = []
         skip_to = -1
         plain_kinds = registry.PLAIN_READERS
         not_plain = _NOT_PLAIN_RE.search
-        quiet_number = _quiet_number
-        # plain top-level cards are each an element of the expanded circuit: past the budget, the
-        # read stops there instead of building every element first (flatten checks the exact count)
-        plain_budget, plain_count = limit("elements"), 0
-        for position, line in enumerate(lines):
-            if position <= skip_to:
+        # the lines between two dot-cards are element cards: at the top level each run of them is
+        # read column by column (_TopLevelRows.read), in a subcircuit body card by card
+        start, end_of_lines = 0, len(lines)
+        for position in _dot_cards(lines) + [end_of_lines]:
+            if position <= skip_to:  # inside a library model's verbatim copy
                 continue
-            text, line_source, number, card = line
-            if card is not None:  # an .include or .lib card: its lines follow it
-                self.cards.append(card)
-                continue
-            if text[0] != ".":  # an element card: none of the dot-cards below
+            cards = lines[max(start, skip_to + 1):position]
+            if not stack and cards:
+                table.read(cards, stack)
+            for text, line_source, number, _ in cards if stack else ():
                 kind = plain_kinds.get(text[0])
-                if kind is not None and not not_plain(text):
+                if kind is not None:
                     # 'R1 a b 1k': split on spaces gives the card's tokens (no groups, '=' or ',')
                     words = text.split()
-                    if len(words) == 4:
-                        word = words[3]
-                        value = plain_values.get(word, _UNSEEN)
-                        if value is _UNSEEN:
-                            value = plain_values[word] = quiet_number(word)
+                    if len(words) == 4 and not not_plain(text):
+                        value = _quiet_number(words[3])
                         if value is not None:
-                            if stack:
-                                stack[-1].body.append(kind.from_plain_card(
-                                    words[0], (words[1], words[2]), value, line.origin))
-                                continue
-                            plain_count += 1
-                            if plain_count > plain_budget:
-                                require("elements", float(plain_count), "the circuit read so far",
-                                        source=line_source, line=number)
-                            add_row((kind, words[0], (words[1], words[2]), value, line_source, number))
+                            stack[-1].body.append(kind.from_plain_card(
+                                words[0], (words[1], words[2]), value, origin_at(line_source, number)))
                             continue
-                if stack:
-                    stack[-1].body.append(_element_in(text, line.origin, stack))
-                else:
-                    add_element(_element_in(text, line.origin, stack))
+                stack[-1].body.append(_element_in(text, origin_at(line_source, number), stack))
+            start = position + 1
+            if position == end_of_lines:
+                break
+            line = lines[position]
+            text, card = line.text, line.card
+            if card is not None:  # an .include or .lib card: its lines follow it
+                self.cards.append(card)
                 continue
             origin = line.origin
             head = text.split(None, 1)[0]
@@ -658,8 +753,7 @@ class _Reader:
         if stack:
             raise NetlistError(f".subckt {stack[-1].name} has no .ends", source=stack[-1].origin.source,
                                line=stack[-1].origin.line)
-        columns = tuple(map(list, zip(*rows))) if rows else ([],) * 6
-        elements = ElementTable(*columns, special)
+        elements = table.elements()
         _check_unique(elements)
         _check_param_cycles(self.params, self.param_origins)
         return title, elements
@@ -714,7 +808,7 @@ class _Reader:
         spliced: list[_Line] = []
         section_end = -1
         copied = 0  # lines[:copied] are spliced or skipped; an element card is copied as it is
-        for position in [k for k, line in enumerate(lines) if line[0][0] == "."]:  # the dot-cards
+        for position in _dot_cards(lines):
             if position <= section_end:
                 continue
             spliced += lines[copied:position]

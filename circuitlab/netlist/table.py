@@ -12,7 +12,7 @@ MNA assembly read the columns (:func:`kinds_of`, :func:`nodes_of`, :func:`names_
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from operator import attrgetter
 from typing import Any
 
@@ -49,6 +49,15 @@ class Rows(Sequence):
             items = self._items = tuple(built[i] if i in built else self._build(i)
                                         for i in range(len(self)))
         return items
+
+    def take(self, positions: Iterable[int]) -> tuple[Any, ...]:
+        """The rows at ``positions`` (non-negative, in range), building only those."""
+        if self._items is not None:
+            return tuple(map(self._items.__getitem__, positions))
+        built = self._built
+        if len(built) == len(self):  # every row built (a flattened board: expanded elements)
+            return tuple(map(built.__getitem__, positions))
+        return tuple(map(self.__getitem__, positions))
 
     def __getitem__(self, index: Any) -> Any:
         if isinstance(index, slice):
