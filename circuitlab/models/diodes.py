@@ -36,10 +36,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:  # annotations only: importing numpy.typing costs every board's run about 1.4 ms
+    from numpy.typing import ArrayLike, NDArray
 
 from circuitlab.constants import BOLTZMANN, CELSIUS_TO_KELVIN, ELEMENTARY_CHARGE, NOMINAL_TEMPERATURE
 from circuitlab.errors import CircuitlabError, NetlistError, SpecificationError
