@@ -13,7 +13,8 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import replace
-from itertools import chain
+import operator
+from itertools import chain, compress, repeat
 from operator import attrgetter
 from typing import Any
 
@@ -252,10 +253,15 @@ class _TopLevel:
             mapped = dict(zip(self.written, self.written))
         else:
             mapped = {name: shared.get(key, name) for name, key in zip(self.written, self.lowered)}
-        for name, key in zip(self.written, self.lowered) if self.grounded else ():
-            if key in GROUND_NAMES:
-                mapped[name] = "0"
+        for name in self.ground_spellings():
+            mapped[name] = "0"
         return mapped
+
+    def ground_spellings(self) -> list[str]:
+        """The names as written that are ground (``0``, ``gnd``, ``GND``, ...)."""
+        if not self.grounded:
+            return []
+        return list(compress(self.written, map(GROUND_NAMES.__contains__, self.lowered)))
 
     def flat_circuit(self, elements: FlatTable, domain: str,
                      shared: Mapping[str, str]) -> FlatCircuit:
@@ -268,8 +274,8 @@ class _TopLevel:
         result.__dict__["node_index"] = node_index  # the cached properties, as they compute them
         if not shared:
             terminals = dict(zip(self.written, map(node_index.get, self.lowered)))
-            for name in [name for name, index in terminals.items() if index is None]:
-                del terminals[name]  # ground spellings: the flat elements write "0"
+            for name in self.ground_spellings():
+                del terminals[name]  # the flat elements write "0"
             if self.grounded:
                 terminals["0"] = -1
             result.__dict__["terminal_index"] = terminals
@@ -431,7 +437,7 @@ def _expand(
         if top_nodes is None:
             for node in dict.fromkeys(chain.from_iterable(nodes_of(elements))):
                 mapped[node] = map_node(node)
-        renamed = {node for node, flat_node in mapped.items() if flat_node != node}
+        renamed = set(compress(mapped, map(operator.ne, mapped, mapped.values())))
 
     def expand_one(element: Element) -> None:
         """Add the flat element(s) of ``element`` to ``out``."""
@@ -538,7 +544,7 @@ def _expand(
         nodes = [row if renamed.isdisjoint(row) else tuple(map(lookup, row)) for row in nodes]
     # the rows flattened element by element: read as elements, not plain, or edited
     one_by_one = set(table.special)
-    one_by_one.update(index for index, number in enumerate(numbers) if number is None)
+    one_by_one.update(compress(range(len(numbers)), map(operator.is_, numbers, repeat(None))))
     if edited:
         one_by_one.update(index for index, key in enumerate(map(str.lower, names))
                           if key in substitutions or key in overrides)
