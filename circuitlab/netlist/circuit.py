@@ -38,6 +38,7 @@ from circuitlab.netlist.elements import Element, Origin
 from circuitlab.netlist.flat import FlatCircuit, FlatElement
 from circuitlab.netlist.flatten import flatten_circuit
 from circuitlab.netlist.spice import read_netlist, write_spice
+from circuitlab.netlist.table import ElementTable, names_of, nodes_of
 
 __all__ = [
     "Model",
@@ -143,8 +144,9 @@ class Circuit:
 
     # ------------------------------------------------------------- lookups
     @cached_property
-    def _element_map(self) -> dict[str, Element]:
-        return {element.name.lower(): element for element in self.elements}
+    def _element_positions(self) -> dict[str, int]:
+        """Position of each top-level element by lower-case name (the last of a name read twice)."""
+        return {name.lower(): position for position, name in enumerate(names_of(self.elements))}
 
     @cached_property
     def _subcircuit_map(self) -> dict[str, SubcircuitDefinition]:
@@ -153,7 +155,7 @@ class Circuit:
     def element(self, name: str) -> Element:
         """The top-level element called ``name`` (case-insensitive)."""
         try:
-            return self._element_map[name.lower()]
+            return self.elements[self._element_positions[name.lower()]]
         except KeyError:
             raise NetlistError(f"no element named {name!r} in the circuit", source=self.source) from None
 
@@ -179,8 +181,8 @@ class Circuit:
     def nodes(self) -> tuple[str, ...]:
         """Top-level node names in order of appearance (ground excluded)."""
         seen: dict[str, None] = {}
-        for element in self.elements:
-            for node in element.nodes:
+        for nodes in nodes_of(self.elements):
+            for node in nodes:
                 if not is_ground(node):
                     seen.setdefault(node, None)
         return tuple(seen)
@@ -201,7 +203,8 @@ class Circuit:
         """
         changes = dict(values or {})
         changes.update(kwargs)
-        elements = list(self.elements)
+        table = self.elements if isinstance(self.elements, ElementTable) else None
+        elements = dict(table.special) if table is not None else list(self.elements)  # edited rows
         params = list(self.params)
         overrides = dict(self.overrides)
         for key, raw in changes.items():
@@ -212,9 +215,12 @@ class Circuit:
                     _check_positive(key, raw, expression)
                 overrides[key] = expression
                 continue
-            index = next((i for i, e in enumerate(elements) if e.name.lower() == key.lower()), None)
+            if table is not None:  # read from a netlist: unique names
+                index = self._element_positions.get(key.lower())
+            else:  # built by hand: the first of a name
+                index = next((i for i, e in enumerate(elements) if e.name.lower() == key.lower()), None)
             if index is not None:
-                element = elements[index]
+                element = elements[index] if index in elements or table is None else table[index]
                 if element.primary_field is None:
                     raise NetlistError(f"element {element.name} has no single value to set")
                 if registry.is_passive(element):
@@ -226,8 +232,12 @@ class Circuit:
                 params[pindex] = (params[pindex][0], expression)
                 continue
             raise NetlistError(f"no element or .param named {key!r} to set", source=self.source)
-        return replace(self, elements=tuple(elements), params=tuple(params),
-                       overrides=tuple(overrides.items()))
+        if table is not None:  # a table stays one: the edited rows are its elements read as such
+            edited = ElementTable(table.kinds, table.names, table.nodes, table.values, table.sources,
+                                  table.lines, elements)
+        else:
+            edited = tuple(elements)
+        return replace(self, elements=edited, params=tuple(params), overrides=tuple(overrides.items()))
 
     def _check_path(self, path: str) -> None:
         names = {flat.path.lower() for flat in self.flatten(check=False).elements}

@@ -119,6 +119,19 @@ def test_flat_tables_equal_the_flat_elements(extra: str) -> None:
                           operating_point(slow.circuit).solution)
 
 
+def test_an_edited_table_stays_a_table(built) -> None:
+    circuit = Circuit.from_spice(LADDER)
+    edited = circuit.with_values(R5="2k", C7=2e-9)
+    assert isinstance(edited.elements, ElementTable) and set(edited.elements.special) == {0, 9, 14}
+    assert built == ["R5", "C7"]  # the rows edited, and nothing else
+    with reference_paths():
+        reference = Circuit.from_spice(LADDER).with_values(R5="2k", C7=2e-9)
+    assert edited == reference and edited.element("R5").value.evaluate() == 2000.0
+    assert np.array_equal(operating_point(edited).solution, operating_point(reference).solution)
+    assert circuit.element("R5").value.evaluate() == 1000.0  # the original is unchanged
+    assert edited.nodes == reference.nodes
+
+
 def test_edits_of_plain_rows_flatten_as_elements() -> None:
     circuit = Circuit.from_spice(LADDER)
     edited = circuit.with_values(R5="2k")
