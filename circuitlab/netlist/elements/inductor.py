@@ -20,7 +20,7 @@ from circuitlab.netlist.elements.passive import (
     effective_values,
     passive_expressions,
     plain_storage_value,
-    positive_number,
+    plain_number,
     read_passive_card,
     with_plain_value,
     write_passive_card,
@@ -73,7 +73,7 @@ class Inductor(Element):
     @classmethod
     def plain_card_value(cls, value: Expression) -> float | None:
         """The plain value of the card ``Xname n+ n- value``: ``value`` when finite and positive."""
-        return positive_number(value)
+        return plain_number(value, positive=True)
 
     def check_values(self, path, values):
         check_valued(self, path, values, negative=False)

@@ -30,8 +30,7 @@ from circuitlab.netlist.elements.base import Card, format_expression
 
 __all__ = ["PassiveRules", "RESISTOR_RULES", "CAPACITOR_RULES", "INDUCTOR_RULES",
            "read_passive_card", "write_passive_card", "passive_expressions", "effective_values",
-           "with_plain_value", "plain_resistance", "plain_storage_value", "nonzero_number",
-           "positive_number"]
+           "with_plain_value", "plain_resistance", "plain_storage_value", "plain_number"]
 
 _TEMPERATURE = ("m", "tc1", "tc2", "temp", "dtemp", "scale")
 _KELVIN_OFFSET = 273.15
@@ -112,45 +111,30 @@ def plain_resistance(element: Any) -> float | None:
     (1000.0, None)
     """
     if element.model is None and not element.parameters and element.value is not None:
-        return nonzero_number(element.value)
+        return plain_number(element.value)
     return None
 
 
-def nonzero_number(value: Expression) -> float | None:
-    """The float of a constant ``value`` when finite and nonzero (a plain resistance), else None.
+def plain_number(value: Expression, *, positive: bool = False) -> float | None:
+    """The float of a constant ``value`` when finite and nonzero (a plain resistance), and
+    positive as well with ``positive`` (a plain capacitance or inductance); else None.
 
     Parameters
     ----------
     value
         The card's value expression.
+    positive
+        Refuse negative values too.
 
     Examples
     --------
-    >>> nonzero_number(Expression.parse("1k")), nonzero_number(Expression.parse("0"))
+    >>> plain_number(Expression.parse("1k")), plain_number(Expression.parse("0"))
     (1000.0, None)
+    >>> plain_number(Expression.parse("-1n")), plain_number(Expression.parse("-1n"), positive=True)
+    (-1e-09, None)
     """
     tree = value.tree
-    if tree[0] == "num" and type(tree[1]) is float and 0 < abs(tree[1]) < _INFINITY:
-        return tree[1]
-    return None
-
-
-def positive_number(value: Expression) -> float | None:
-    """The float of a constant ``value`` when finite and positive (a plain capacitance or
-    inductance), else None.
-
-    Parameters
-    ----------
-    value
-        The card's value expression.
-
-    Examples
-    --------
-    >>> positive_number(Expression.parse("1n")), positive_number(Expression.parse("-1n"))
-    (1e-09, None)
-    """
-    tree = value.tree
-    if tree[0] == "num" and type(tree[1]) is float and 0 < tree[1] < _INFINITY:
+    if tree[0] == "num" and type(tree[1]) is float and 0 < (tree[1] if positive else abs(tree[1])) < _INFINITY:
         return tree[1]
     return None
 
@@ -173,7 +157,7 @@ def plain_storage_value(element: Any) -> float | None:
     """
     if element.model is None and not element.parameters and element.initial_condition is None \
             and element.value is not None:
-        return positive_number(element.value)
+        return plain_number(element.value, positive=True)
     return None
 
 

@@ -19,7 +19,7 @@ from circuitlab.netlist.elements.passive import (
     RESISTOR_RULES,
     effective_values,
     passive_expressions,
-    nonzero_number,
+    plain_number,
     plain_resistance,
     read_passive_card,
     with_plain_value,
@@ -71,7 +71,7 @@ class Resistor(Element):
     @classmethod
     def plain_card_value(cls, value: Expression) -> float | None:
         """The plain value of the card ``Xname n+ n- value``: ``value`` when finite and nonzero."""
-        return nonzero_number(value)
+        return plain_number(value)
 
     def check_values(self, path, values):
         check_valued(self, path, values, zero="a resistor of 0 ohm cannot be stamped (use a 0 V source)")
