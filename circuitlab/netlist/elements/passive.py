@@ -130,7 +130,8 @@ def plain_number(value: Expression, *, positive: bool = False) -> float | None:
     --------
     >>> plain_number(Expression.parse("1k")), plain_number(Expression.parse("0"))
     (1000.0, None)
-    >>> plain_number(Expression.parse("-1n")), plain_number(Expression.parse("-1n"), positive=True)
+    >>> negative = Expression("-1n", ("num", -1e-9))  # as the reader reads the value word -1n
+    >>> plain_number(negative), plain_number(negative, positive=True)
     (-1e-09, None)
     """
     tree = value.tree
