@@ -38,9 +38,7 @@ class FlatElement:
 
 
 _new_object = object.__new__
-_ELEMENT = attrgetter("element")
 _PATH = attrgetter("path")
-_NODES = attrgetter("nodes")
 _BRANCH_COUNT = attrgetter("branch_count")
 
 

@@ -15,7 +15,6 @@ from collections.abc import Mapping
 from dataclasses import replace
 import operator
 from itertools import chain, compress, repeat
-from operator import attrgetter
 from typing import Any
 
 from circuitlab.budgets import require
@@ -175,8 +174,6 @@ def _flatten(circuit: Any, substitutions: Mapping[str, Any], *, domain: str, che
     return result
 
 
-_NODES = attrgetter("nodes")
-_ELEMENT = attrgetter("element")
 
 
 def _without_instances(circuit: Any) -> _TopLevel | None:

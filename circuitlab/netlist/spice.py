@@ -20,7 +20,6 @@ import re
 import warnings
 from collections.abc import Callable, Sequence
 from itertools import compress
-from operator import attrgetter
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -59,7 +58,6 @@ _PI_RE = re.compile(r"\{[^{}]*(?<![A-Za-z0-9_.])pi(?![A-Za-z0-9_.(])[^{}]*\}", r
 KEPT_DIRECTIVES = KNOWN_KEYWORDS
 
 
-_NAME = attrgetter("name")
 
 
 class _Line(NamedTuple):  # immutable; a tuple is built faster than a frozen dataclass
@@ -460,7 +458,6 @@ def _quiet_number(text: str) -> Expression | None:
     return plain if plain is not None and _value_note(text) == "" else None
 
 
-_UNSEEN = object()  # a value word not looked up yet
 
 #: characters after which a card is not split on white space alone (:func:`_tokens`)
 _NOT_PLAIN_CHARACTERS = "{}()\"'=,"
