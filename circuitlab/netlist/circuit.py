@@ -64,7 +64,9 @@ class Circuit:
     title
         The first line of the netlist.
     elements
-        Top-level elements in netlist order.
+        Top-level elements in netlist order: a tuple, or (read from a netlist) an
+        :class:`~circuitlab.netlist.table.ElementTable` equal to that tuple, which keeps the
+        plain cards as columns and builds their elements when asked for.
     subcircuits
         Subcircuit definitions.
     params
@@ -108,7 +110,7 @@ class Circuit:
     """
 
     title: str = "circuit"
-    elements: tuple[Element, ...] = ()
+    elements: Sequence[Element] = ()
     subcircuits: tuple[SubcircuitDefinition, ...] = ()
     params: tuple[tuple[str, Expression], ...] = ()
     models: tuple[Model, ...] = ()

@@ -173,7 +173,7 @@ class ParsedNetlist:
     :class:`~circuitlab.netlist.circuit.Circuit` (see there), which ``Circuit.from_spice`` assembles."""
 
     title: str
-    elements: tuple[Element, ...]
+    elements: Sequence[Element]  # an ElementTable (circuitlab.netlist.table)
     subcircuits: tuple[SubcircuitDefinition, ...]
     params: tuple[tuple[str, Expression], ...]
     param_origins: tuple[tuple[str, Origin], ...]

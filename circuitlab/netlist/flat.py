@@ -157,10 +157,12 @@ class FlatCircuit:
     controlled voltage sources and op-amp outputs).  :attr:`circuit` is the
     :class:`~circuitlab.netlist.circuit.Circuit` it was flattened from (typed ``Any`` here:
     this module sits below the Circuit, docs/architecture.md, "The netlist modules").
+    :attr:`elements` is a tuple of flat elements, or (from flattening) a :class:`FlatTable`
+    equal to that tuple, whose plain rows are built only when asked for.
     """
 
     circuit: Any
-    elements: tuple[FlatElement, ...]
+    elements: Sequence[FlatElement]
     nodes: tuple[str, ...]
     domain: str = "numeric"
 

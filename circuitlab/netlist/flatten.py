@@ -10,10 +10,10 @@ module sits below it (docs/architecture.md, "The netlist modules").
 
 from __future__ import annotations
 
+import operator
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import replace
-import operator
 from itertools import chain, compress, repeat
 from typing import Any
 
