@@ -14,6 +14,8 @@ import pickle
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from circuitlab.analysis.op import operating_point
 from circuitlab.errors import CircuitlabError
@@ -21,7 +23,7 @@ from circuitlab.netlist import registry
 from circuitlab.netlist.circuit import Circuit
 from circuitlab.netlist.flat import FlatTable
 from circuitlab.netlist.table import ElementTable, kinds_of, names_of, nodes_of
-from test_plain_cards import assert_same_elements, reference_paths
+from test_plain_cards import assert_same_elements, outcome, reference_paths
 
 LADDER = "ladder\nV1 n0 0 dc 1 ac 1\n" + "".join(
     f"R{k} n{k - 1} n{k} 1k\nC{k} n{k} {'gnd' if k % 3 else '0'} 1n\n" for k in range(1, 200)) + "R999 n199 0 10k\n"
@@ -153,3 +155,37 @@ def test_errors_of_plain_rows_keep_file_line_and_element(tmp_path) -> None:
     path.write_text(LADDER + "C998 lone 0 1n\n")
     with pytest.raises(CircuitlabError, match=r"bad\.cir:402: C998: node 'lone' has no DC path"):
         Circuit.from_spice(path).flatten()
+
+
+#: cards mixed at random: plain, not plain (groups, RKM codes, instance parameters), malformed,
+#: dot-cards, comments and continuations, ground aliases, values out of range
+CARDS = ["R{k} n{a} n{b} 1k", "C{k} n{a} 0 1n", "L{k} n{a} n{b} 1u", "R{k} n{a} gnd 4k7", "r{k} N{a} n{b} 1K",
+         "R{k}\tn{a}\tn{b}\t1k", "V{k} n{a} 0 dc 1", "I{k} n{a} 0 1m", "E{k} n{a} 0 n{b} 0 2",
+         "C{k} n{a} 0 1n ic=1", "R{k} n{a} n{b} {{2*rr}}", "R{k} n{a} n{b} 0", "C{k} n{a} 0 -1n",
+         "R{k} n{a}", "R{k} n{a} n{b} 1k 2k", "R{k} n{a} n{b} 1e400", "R{k} n{a} n{b} 1e-320",
+         "R{k} n{a} n{a} 1k", "R1 n1 0 1k", "+ 5", "* comment", "R{k} n{a} n{b} 1k ; note", "$ note",
+         ".param rr=1k", ".global n3", "X{k} n{a} n{b} sub", ".subckt sub p q", ".ends", ".end"]
+
+
+@settings(max_examples=150, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@given(st.lists(st.tuples(st.sampled_from(CARDS), st.integers(0, 8), st.integers(0, 8)), max_size=40),
+       st.booleans())
+def test_random_netlists_read_flatten_and_solve_as_card_by_card(cards, crlf: bool) -> None:
+    """Columns or elements, the same outcome: elements (origins too), flat circuit and solution,
+    or the same one-line error, and the same warnings."""
+    lines = ["fuzz", "V1 n0 0 dc 1", "R0 n0 0 1k", ".subckt sub p q", "R1 p q 1k", ".ends"]
+    lines += [card.format(k=k + 2, a=a, b=b) for k, (card, a, b) in enumerate(cards)]
+    text = ("\r\n" if crlf else "\n").join(lines) + "\n"
+
+    def run():
+        circuit = Circuit.from_spice(text)
+        return [vars(e) for e in circuit.elements], circuit.flatten(), operating_point(circuit).solution
+
+    fast = outcome(run)
+    with reference_paths():
+        slow = outcome(run)
+    assert fast[1:] == slow[1:]  # warnings, error
+    if fast[0] is not None:
+        assert fast[0][0] == slow[0][0] and fast[0][1] == slow[0][1]
+        assert np.array_equal(fast[0][2], slow[0][2], equal_nan=True)
