@@ -263,8 +263,8 @@ def _small_signal_system(flat: FlatCircuit, linearization: Mapping[str, Any] | N
                 if np.any(b):
                     c = system.pad(output_vector(sub, node, reference))
                     return _Part(G=system.G, C=system.C, names=_unknown_names(system)), b, c
-    split = _may_split(flat)  # dense first, to solve only the components that reach the output
-    system = assemble(flat, linearization, sparse=False if split else None)
+    split = _may_split(flat)  # to solve only the components that reach the output
+    system = assemble(flat, linearization, sparse=None)
     b = system.pad(unit_excitation(flat, source)) if source is not None else system.b_ac
     if not np.any(b):
         raise AnalysisError("no AC excitation: give a source an 'ac 1' value or name one with source=",
@@ -274,7 +274,6 @@ def _small_signal_system(flat: FlatCircuit, linearization: Mapping[str, Any] | N
         part = _output_part(system, b, c, frequency)
         if part is not None:
             return part
-        system = assemble(flat, linearization, sparse=None)  # one large component: sparse
     return system, b, c
 
 
@@ -323,15 +322,16 @@ def _output_circuit(flat: FlatCircuit, dc_system: Any, linearization: Mapping[st
     return sub, {path: value for path, value in (linearization or {}).items() if path in paths}
 
 
-#: circuits of this many unknowns at most are assembled dense first, to look for the independent
-#: components that do not reach the output (a board's other channels)
+#: circuits of this many unknowns at most are looked at for the independent components that do
+#: not reach the output (a board's other channels): on the pattern of their sparse matrices, and
+#: the components kept are solved dense
 SPLIT_UP_TO = 1024
 
 
 def _may_split(flat: FlatCircuit) -> bool:
-    """Whether the AC system of ``flat`` is assembled dense and split (:func:`_output_part`): one
-    that would take the sparse path (:data:`circuitlab.analysis.sparse.SPARSE_FROM` unknowns or
-    more) and is small enough for dense matrices."""
+    """Whether the AC system of ``flat`` is split (:func:`_output_part`): one that takes the
+    sparse path (:data:`circuitlab.analysis.sparse.SPARSE_FROM` unknowns or more) and is small
+    enough for the dense matrices of its other components."""
     from circuitlab.analysis.sparse import use_sparse
 
     return use_sparse(flat.size) and flat.size <= SPLIT_UP_TO
@@ -363,19 +363,27 @@ def _output_part(system: Any, b: np.ndarray, c: np.ndarray,
     more (the sparse path is then faster) or another component does not solve.
     """
     from circuitlab.analysis.components import Blocks, component_labels
+    from circuitlab.analysis.csc import CscMatrix
     from circuitlab.analysis.sparse import SPARSE_FROM
 
     G, C = system.G, system.C
-    pattern = G != 0
-    pattern |= C != 0
-    rows, columns = np.nonzero(pattern)
+    if isinstance(G, CscMatrix):  # the entries other than zero, as the dense pattern below has them
+        kept = [(matrix.indices[matrix.data != 0], matrix.column_of_entries()[matrix.data != 0])
+                for matrix in (G, C)]
+        rows, columns = (np.concatenate(part) for part in zip(*kept))
+    else:
+        pattern = G != 0
+        pattern |= C != 0
+        rows, columns = np.nonzero(pattern)
     labels = component_labels(system.size, rows, columns)
     reached = np.zeros(system.size + 1, dtype=bool)
     reached[labels[np.flatnonzero(c)]] = True
     reached = reached[labels]
     keep = np.flatnonzero(reached)
     if keep.size >= SPARSE_FROM:
-        return None
+        return None  # one large component: the sparse system as it is
+    if isinstance(G, CscMatrix):  # a small part (SPLIT_UP_TO unknowns at most): dense from here
+        G, C = G.toarray(), C.toarray()
     others = np.flatnonzero(~reached)
     if others.size:
         rest = Blocks.from_labels(labels, others)
