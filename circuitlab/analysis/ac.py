@@ -362,7 +362,8 @@ def _output_part(system: Any, b: np.ndarray, c: np.ndarray,
     the output's components are :data:`~circuitlab.analysis.sparse.SPARSE_FROM` unknowns or
     more (the sparse path is then faster) or another component does not solve.
     """
-    from circuitlab.analysis.components import Blocks, component_labels
+    from circuitlab.analysis.components import Blocks
+    from circuitlab.netlist.flatten import component_labels
     from circuitlab.analysis.csc import CscMatrix
     from circuitlab.analysis.sparse import SPARSE_FROM
 

@@ -29,50 +29,7 @@ import numpy as np
 
 from circuitlab.analysis.csc import renumbered, sorted_unique
 
-__all__ = ["component_labels", "Blocks", "CooMatrix"]
-
-
-def component_labels(size: int, rows: np.ndarray, columns: np.ndarray) -> np.ndarray:
-    """The connected components of the graph on ``size`` vertices with edges ``rows[k] -- columns[k]``.
-
-    Parameters
-    ----------
-    size
-        Number of vertices (MNA unknowns, possibly followed by auxiliary vertices).
-    rows, columns
-        Edge end points (the row and column of every stored matrix entry); ground (``-1``) has
-        no edges.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``labels[v]``: the smallest vertex of ``v``'s component (int64, shape ``(size,)``).
-
-    Examples
-    --------
-    >>> component_labels(5, np.array([0, 3, 2]), np.array([2, 4, 2])).tolist()
-    [0, 1, 0, 3, 3]
-    """
-    parent = np.arange(size, dtype=np.int64)
-    rows = np.asarray(rows, dtype=np.int64)
-    columns = np.asarray(columns, dtype=np.int64)
-    keep = (rows != columns) & (rows >= 0) & (columns >= 0)
-    rows, columns = rows[keep], columns[keep]
-    # hooking and pointer jumping: every root joins the smallest root it shares an edge with,
-    # then every vertex points at its root again; each vertex only ever moves to smaller labels
-    while rows.size:
-        first, second = parent[rows], parent[columns]
-        differ = first != second
-        if not differ.any():
-            break
-        np.minimum.at(parent, np.maximum(first[differ], second[differ]),
-                      np.minimum(first[differ], second[differ]))
-        while True:
-            grand = parent[parent]
-            if np.array_equal(grand, parent):
-                break
-            parent = grand
-    return parent
+__all__ = ["Blocks", "CooMatrix"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -98,7 +55,7 @@ class Blocks:
         Parameters
         ----------
         labels
-            Component label of every unknown (:func:`component_labels`).
+            Component label of every unknown (:func:`~circuitlab.netlist.flatten.component_labels`).
         unknowns
             Only these unknowns (increasing; whole components), still numbered as in ``labels``.
 

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from circuitlab.analysis.components import Blocks, CooMatrix, component_labels
+from circuitlab.analysis.components import Blocks, CooMatrix
 from circuitlab.analysis.csc import as_csc
 from circuitlab.analysis.dense import DenseStamper
 from circuitlab.analysis.device_instances import DeviceContext, device_instance
@@ -30,6 +30,7 @@ from circuitlab.analysis.lu import SPARSE_FROM, solve_dense_or_sparse  # noqa: F
 from circuitlab.devices import DEVICES, DeviceInstance, kind_index
 from circuitlab.errors import AnalysisError, ConvergenceError
 from circuitlab.netlist.circuit import FlatCircuit, FlatElement
+from circuitlab.netlist.flatten import component_labels
 from circuitlab.netlist import registry
 
 __all__ = [

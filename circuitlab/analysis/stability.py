@@ -166,7 +166,7 @@ def _block_roots(G: np.ndarray, C: np.ndarray) -> np.ndarray:
 
 def _blocks(G: np.ndarray, C: np.ndarray) -> list[np.ndarray]:
     """Index sets of the connected blocks of the pattern of ``|G| + |C|``."""
-    from circuitlab.analysis.components import component_labels
+    from circuitlab.netlist.flatten import component_labels
 
     rows, columns = np.nonzero((G != 0) | (C != 0))
     labels = component_labels(G.shape[0], rows, columns)

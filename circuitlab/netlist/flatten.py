@@ -653,19 +653,57 @@ def _pair_nodes(flat: FlatElement, pair: tuple[int, int]) -> tuple[str, str]:
 
 
 #: rounds of hooking after which :func:`_grounded_at_dc` leaves the question to the walk
-_HOOKING_ROUNDS = 64
+def component_labels(size: int, rows: np.ndarray, columns: np.ndarray) -> np.ndarray:
+    """The connected components of the graph on ``size`` vertices with edges ``rows[k] -- columns[k]``.
+
+    Parameters
+    ----------
+    size
+        Number of vertices (MNA unknowns, possibly followed by auxiliary vertices).
+    rows, columns
+        Edge end points (the row and column of every stored matrix entry); ground (``-1``) has
+        no edges.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``labels[v]``: the smallest vertex of ``v``'s component (int64, shape ``(size,)``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> component_labels(5, np.array([0, 3, 2]), np.array([2, 4, 2])).tolist()
+    [0, 1, 0, 3, 3]
+    """
+    import numpy as np
+
+    parent = np.arange(size, dtype=np.int64)
+    rows = np.asarray(rows, dtype=np.int64)
+    columns = np.asarray(columns, dtype=np.int64)
+    keep = (rows != columns) & (rows >= 0) & (columns >= 0)
+    rows, columns = rows[keep], columns[keep]
+    # hooking and pointer jumping: every root joins the smallest root it shares an edge with,
+    # then every vertex points at its root again; each vertex only ever moves to smaller labels
+    while rows.size:
+        first, second = parent[rows], parent[columns]
+        differ = first != second
+        if not differ.any():
+            break
+        np.minimum.at(parent, np.maximum(first[differ], second[differ]),
+                      np.minimum(first[differ], second[differ]))
+        while True:
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            parent = grand
+    return parent
 
 
 def _grounded_at_dc(flat_circuit: FlatCircuit) -> bool:
     """Whether every node of ``flat_circuit`` has a DC path to ground, by connected components
-    over arrays: True only when it does; False leaves the answer (and the message naming the
-    first node without one, at its first element) to the walk of :func:`check_topology`.
-
-    The components are found by hooking and pointer jumping: each edge of a DC path hooks the
-    larger of its two roots under the smallest root it meets, then every node jumps to its root;
-    a parent is never larger than its node, so the rounds end, and on the chains and boards of a
-    netlist after a few.
-    """
+    over arrays (:func:`component_labels` of the DC paths, ground a vertex of its own): True only
+    when it does; False leaves the answer (and the message naming the first node without one, at
+    its first element) to the walk of :func:`check_topology`."""
     import numpy as np
 
     size = len(flat_circuit.nodes)  # the unknown index of every node; ground is ``size`` here
@@ -689,24 +727,8 @@ def _grounded_at_dc(flat_circuit: FlatCircuit) -> bool:
     second = np.concatenate(seconds) if seconds else np.zeros(0, dtype=np.int64)
     first[first < 0] = size
     second[second < 0] = size
-    parent = np.arange(size + 1)
-    for _ in range(_HOOKING_ROUNDS):
-        a, b = parent[first], parent[second]
-        apart = a != b
-        if not apart.any():
-            break
-        a, b = a[apart], b[apart]
-        # each root hooks under the smallest root next to it (minimum.at: every write counts, so a
-        # root with many neighbours, ground on a board of channels, moves in one round, not one each)
-        np.minimum.at(parent, np.maximum(a, b), np.minimum(a, b))
-        while True:
-            jumped = parent[parent]
-            if np.array_equal(jumped, parent):
-                break
-            parent = jumped
-    else:
-        return False
-    return bool((parent == parent[size]).all())
+    labels = component_labels(size + 1, first, second)
+    return bool((labels == labels[size]).all())
 
 
 def check_topology(flat_circuit: FlatCircuit) -> None:

@@ -20,7 +20,8 @@ import pytest
 from circuitlab.analysis import ac as ac_module
 from circuitlab.analysis import nonlinear
 from circuitlab.analysis.ac import ac_analysis
-from circuitlab.analysis.components import Blocks, CooMatrix, component_labels
+from circuitlab.analysis.components import Blocks, CooMatrix
+from circuitlab.netlist.flatten import component_labels
 from circuitlab.analysis.op import operating_point
 from circuitlab.errors import AnalysisError, ConvergenceError
 from circuitlab.netlist.circuit import Circuit
