@@ -147,8 +147,12 @@ class Circuit:
     # ------------------------------------------------------------- lookups
     @cached_property
     def _element_positions(self) -> dict[str, int]:
-        """Position of each top-level element by lower-case name (the last of a name read twice)."""
-        return {name.lower(): position for position, name in enumerate(names_of(self.elements))}
+        """Position of each top-level element by lower-case name (the first of a name given twice:
+        a circuit built by hand; the reader refuses duplicates)."""
+        positions: dict[str, int] = {}
+        for position, name in enumerate(names_of(self.elements)):
+            positions.setdefault(name.lower(), position)
+        return positions
 
     @cached_property
     def _subcircuit_map(self) -> dict[str, SubcircuitDefinition]:
@@ -205,8 +209,7 @@ class Circuit:
         """
         changes = dict(values or {})
         changes.update(kwargs)
-        table = self.elements if isinstance(self.elements, ElementTable) else None
-        elements = dict(table.special) if table is not None else list(self.elements)  # edited rows
+        edits: dict[int, Element] = {}  # position -> the element with its new value
         params = list(self.params)
         overrides = dict(self.overrides)
         for key, raw in changes.items():
@@ -217,28 +220,27 @@ class Circuit:
                     _check_positive(key, raw, expression)
                 overrides[key] = expression
                 continue
-            if table is not None:  # read from a netlist: unique names
-                index = self._element_positions.get(key.lower())
-            else:  # built by hand: the first of a name
-                index = next((i for i, e in enumerate(elements) if e.name.lower() == key.lower()), None)
+            index = self._element_positions.get(key.lower())
             if index is not None:
-                element = elements[index] if index in elements or table is None else table[index]
+                element = edits.get(index) or self.elements[index]
                 if element.primary_field is None:
                     raise NetlistError(f"element {element.name} has no single value to set")
                 if registry.is_passive(element):
                     _check_positive(element.name, raw, expression)
-                elements[index] = element.with_value(expression)
+                edits[index] = element.with_value(expression)
                 continue
             pindex = next((i for i, (n, _) in enumerate(params) if n.lower() == key.lower()), None)
             if pindex is not None:
                 params[pindex] = (params[pindex][0], expression)
                 continue
             raise NetlistError(f"no element or .param named {key!r} to set", source=self.source)
-        if table is not None:  # a table stays one: the edited rows are its elements read as such
-            edited = ElementTable(table.kinds, table.names, table.nodes, table.values, table.sources,
-                                  table.lines, elements)
+        if isinstance(self.elements, ElementTable):  # a table stays one, the edited rows elements
+            edited = self.elements.with_rows(edits)
         else:
-            edited = tuple(elements)
+            items = list(self.elements)
+            for index, element in edits.items():
+                items[index] = element
+            edited = tuple(items)
         return replace(self, elements=edited, params=tuple(params), overrides=tuple(overrides.items()))
 
     def _check_path(self, path: str) -> None:

@@ -101,11 +101,6 @@ class FlatTable(Rows):
         return flat_element(self.paths[index], self.table[self.rows[index]], self.nodes[index],
                             {"value": self.numbers[index]})
 
-    def value(self, index: int) -> Any:
-        """``elements[index].values.get("value")`` without building the row."""
-        special = self.special.get(index)
-        return self.numbers[index] if special is None else special.values.get("value")
-
     def values_at(self, positions: Sequence[int]) -> list[Any]:
         """:meth:`value` of each row at ``positions``."""
         found = list(map(self.numbers.__getitem__, positions))

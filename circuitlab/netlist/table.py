@@ -148,6 +148,26 @@ class ElementTable(Rows):
         return self.kinds[index].from_plain_card(self.names[index], self.nodes[index], self.values[index],
                                                  origin_at(self.sources[index], self.lines[index]))
 
+    def with_rows(self, rows: Mapping[int, Element]) -> ElementTable:
+        """The table with the rows at the positions of ``rows`` replaced by those elements.
+
+        Parameters
+        ----------
+        rows
+            Elements by position, each of the kind, name and nodes of the row it replaces (the
+            row with another value: ``Circuit.with_values``).
+
+        Examples
+        --------
+        >>> from circuitlab.netlist.circuit import Circuit
+        >>> from circuitlab.expressions import Expression
+        >>> table = Circuit.from_spice("t\\nV1 a 0 1\\nR1 a 0 1k\\n").elements
+        >>> table.with_rows({1: table[1].with_value(Expression.parse("2k"))})[1].value.text
+        '2k'
+        """
+        return ElementTable(self.kinds, self.names, self.nodes, self.values, self.sources, self.lines,
+                            {**self.special, **rows})
+
     def origin(self, index: int) -> Origin:
         """File and line of row ``index``, without building its element."""
         special = self.special.get(index)
