@@ -15,7 +15,7 @@ from collections import Counter
 from collections.abc import Mapping
 from dataclasses import replace
 from itertools import chain, compress, repeat
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from circuitlab.budgets import require
 from circuitlab.errors import CircuitlabError, NetlistError, TopologyError, ValueParseError
@@ -28,6 +28,9 @@ from circuitlab.netlist.elements import Element, SubcircuitInstance
 from circuitlab.netlist.evaluation import ValueEvaluator
 from circuitlab.netlist.flat import FlatCircuit, FlatElement, FlatTable, flat_element, paths_of
 from circuitlab.netlist.table import ElementTable, kinds_of, nodes_of
+
+if TYPE_CHECKING:  # annotations only (the functions import numpy where they use it)
+    import numpy as np
 
 MAX_DEPTH = 32
 _SATURATED = 10**18  # counts beyond this are reported as this (they are refused anyway)

@@ -461,7 +461,6 @@ def _quiet_number(text: str) -> Expression | None:
 
 #: characters after which a card is not split on white space alone (:func:`_tokens`)
 _NOT_PLAIN_CHARACTERS = "{}()\"'=,"
-_NOT_PLAIN_RE = re.compile(r"[{}()\"'=,]")
 _IS_NONE = functools.partial(operator.is_, None)
 
 
@@ -530,19 +529,20 @@ def _dot_cards(lines: list[_Line]) -> list[int]:
     return [match.start() for match in re.finditer(r"\.", "".join(map(first, map(first, lines))))]
 
 
-class _TopLevelRows:
-    """The columns of the :class:`~circuitlab.netlist.table.ElementTable` the reader builds.
+class _CardRows:
+    """The columns of an :class:`~circuitlab.netlist.table.ElementTable` being read.
 
-    :meth:`read` takes a run of top-level element cards (the lines between two dot-cards) and
-    reads it column by column: every card split at once, the value words looked up once per
-    distinct word; only the cards that are not plain (``V1 a 0 pulse(...)``, ``R1 a b 4k7``,
-    ``X1 ...``) are read one by one, as elements.  Plain top-level cards are each an element of
-    the expanded circuit: past the ``elements`` budget the read stops at the first card beyond it.
+    :meth:`read` takes a run of element cards (the lines between two dot-cards) and reads it
+    column by column: every card split at once, the value words looked up once per distinct
+    word; only the cards that are not plain (``V1 a 0 pulse(...)``, ``R1 a b 4k7``, ``X1 ...``)
+    are read one by one, as elements.  The top level's plain cards are each an element of the
+    expanded circuit: past ``budget`` (the ``elements`` budget) the read stops at the first card
+    beyond it; a subcircuit body's are counted on expansion (``budget`` None).
     """
 
     _BLANK = ("\0", "", "", "")  # the words of a card that is not split into four
 
-    def __init__(self) -> None:
+    def __init__(self, budget: float | None) -> None:
         self.kinds: list[type[Element]] = []
         self.names: list[str] = []
         self.nodes: list[tuple[str, ...]] = []
@@ -551,10 +551,11 @@ class _TopLevelRows:
         self.lines: list[int | None] = []
         self.special: dict[int, Element] = {}
         self.plain_values: dict[str, Expression | None] = {}  # value word -> _quiet_number (pure)
-        self.budget, self.plain = limit("elements"), 0
+        self.budget, self.plain = budget, 0
 
     def read(self, cards: list[_Line], stack: list[Any]) -> None:
         texts, sources, numbers, _ = zip(*cards)
+        # 'R1 a b 1k': without a group, '=' or ',' a split on spaces gives the card's tokens
         split = list(map(str.split, texts))
         one_by_one = set(_positions(list(map(len, split)), (4).__ne__))
         one_by_one.update(_lines_with(_NOT_PLAIN_CHARACTERS, texts))  # a group, '=' or ','
@@ -573,7 +574,7 @@ class _TopLevelRows:
             one_by_one.update(_positions(values, _IS_NONE))
         plain = len(cards) - len(one_by_one)
         beyond = None  # the first plain card past the budget
-        if self.plain + plain > self.budget:
+        if self.budget is not None and self.plain + plain > self.budget:
             wanted = self.budget - self.plain + 1
             beyond = next(index for index in range(len(cards)) if index not in one_by_one
                           and (wanted := wanted - 1) == 0)
@@ -625,32 +626,22 @@ class _Reader:
         lines = self._splice(lines, 0)
         self._read_functions(lines)
         # the top level as columns (an ElementTable): a plain card is a row, not an element object
-        table = _TopLevelRows()
+        table = _CardRows(limit("elements"))
         stack: list[_Open] = []
         skip_to = -1
-        plain_kinds = registry.PLAIN_READERS
-        not_plain = _NOT_PLAIN_RE.search
-        # the lines between two dot-cards are element cards: at the top level each run of them is
-        # read column by column (_TopLevelRows.read), in a subcircuit body card by card
+        # the lines between two dot-cards are element cards, each run of them read column by
+        # column: into the top level's table, or into the subcircuit body being read
         start, end_of_lines = 0, len(lines)
         for position in _dot_cards(lines) + [end_of_lines]:
             if position <= skip_to:  # inside a library model's verbatim copy
                 continue
             cards = lines[max(start, skip_to + 1):position]
-            if not stack and cards:
+            if cards and not stack:
                 table.read(cards, stack)
-            for text, line_source, number, _ in cards if stack else ():
-                kind = plain_kinds.get(text[0])
-                if kind is not None:
-                    # 'R1 a b 1k': split on spaces gives the card's tokens (no groups, '=' or ',')
-                    words = text.split()
-                    if len(words) == 4 and not not_plain(text):
-                        value = _quiet_number(words[3])
-                        if value is not None:
-                            stack[-1].body.append(kind.from_plain_card(
-                                words[0], (words[1], words[2]), value, origin_at(line_source, number)))
-                            continue
-                stack[-1].body.append(_element_in(text, origin_at(line_source, number), stack))
+            elif cards:
+                body = _CardRows(None)
+                body.read(cards, stack)
+                stack[-1].body.extend(body.elements())
             start = position + 1
             if position == end_of_lines:
                 break
