@@ -2,7 +2,7 @@
 
 The package is layered so that data flows one way (docs/architecture.md)::
 
-    errors -> values, budgets, constants, halfpower, tolerance_text
+    errors, data_classes -> values, budgets, constants, halfpower, tolerance_text
     -> expressions, io, parallel -> figures, models -> devices
     -> netlist (immutable data; element kinds in netlist.registry) -> analysis
     -> symbolic, sensors, dsp, design -> tolerance, checks, grasp -> explore

@@ -19,9 +19,9 @@ from __future__ import annotations
 import math
 import os
 import stat
-from dataclasses import dataclass
 from pathlib import Path
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import CircuitlabError
 
 __all__ = [

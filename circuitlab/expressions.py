@@ -33,9 +33,9 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import ValueParseError
 from circuitlab.values import try_parse_value
 

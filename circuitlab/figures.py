@@ -32,12 +32,12 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import CircuitlabError
 from circuitlab.halfpower import HALF_POWER_DB, half_power_points
 

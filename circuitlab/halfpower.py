@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
+
+from circuitlab.data_classes import dataclass
 
 __all__ = [
     "HALF_POWER_DB",

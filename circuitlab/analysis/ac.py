@@ -7,7 +7,6 @@ The result object is :class:`~circuitlab.analysis.results_ac.AcResult`; the grid
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -19,6 +18,7 @@ from circuitlab.analysis.mna import assemble, unit_excitation
 from circuitlab.analysis.results_ac import AcResult
 from circuitlab.analysis.sparse import Pencil, is_sparse
 from circuitlab.budgets import require_memory
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, warn_numerical
 from circuitlab.netlist.circuit import Circuit, FlatCircuit
 

@@ -23,11 +23,10 @@ and the factorization of a matrix many times the size of a channel.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from circuitlab.analysis.csc import renumbered, sorted_unique
+from circuitlab.data_classes import dataclass
 
 __all__ = ["Blocks", "CooMatrix"]
 

@@ -12,10 +12,11 @@ for the code paths that need scipy (SuperLU, the location of a singular block).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from circuitlab.data_classes import dataclass
 
 __all__ = ["CscMatrix", "from_triplets", "from_dense", "as_csc", "column_arrays", "renumbered",
            "sorted_unique"]

@@ -13,11 +13,12 @@ the solvers.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.devices import DEVICES, DeviceInstance
 from circuitlab.errors import AnalysisError, CircuitlabError, NetlistError
 from circuitlab.netlist.circuit import FlatCircuit, FlatElement

@@ -24,13 +24,14 @@ import math
 import os
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 import numpy as np
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.budgets import require
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, CircuitlabError
 from circuitlab.netlist.directives import Ac, Dc, Measure, Step, Tran, directive_cards
 

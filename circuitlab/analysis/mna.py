@@ -8,12 +8,13 @@ The arrays have a leading batch shape when element values are numpy arrays
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 import numpy as np
 
 from circuitlab.budgets import require_memory
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 from circuitlab.netlist.circuit import FlatCircuit
 from circuitlab.netlist.elements import Capacitor, Resistor

@@ -21,7 +21,7 @@ import shutil
 import subprocess
 import tempfile
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +36,7 @@ from circuitlab.analysis.ngspice_deck import (
     private_run,
     write_deck,
 )
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, CircuitlabError, EngineError
 from circuitlab.netlist import registry
 from circuitlab.netlist.circuit import Circuit, FlatCircuit, is_ground

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 import numpy as np
@@ -27,6 +27,7 @@ from circuitlab.analysis.csc import as_csc
 from circuitlab.analysis.dense import DenseStamper
 from circuitlab.analysis.device_instances import DeviceContext, device_instance
 from circuitlab.analysis.lu import SPARSE_FROM, solve_dense_or_sparse  # noqa: F401 (SPARSE_FROM re-exported)
+from circuitlab.data_classes import dataclass
 from circuitlab.devices import DEVICES, DeviceInstance, kind_index
 from circuitlab.errors import AnalysisError, ConvergenceError
 from circuitlab.netlist.circuit import FlatCircuit, FlatElement

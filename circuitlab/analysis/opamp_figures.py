@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +25,7 @@ import numpy as np
 from circuitlab.analysis.ac import ac_analysis
 from circuitlab.analysis.op import operating_point
 from circuitlab.analysis.tran import transient
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, warn_numerical
 from circuitlab.netlist.circuit import Circuit
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from functools import cached_property
 from pathlib import Path
 from typing import Any, Protocol
@@ -17,6 +17,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from circuitlab.analysis.results_export import csv_text, dataframe, plain, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, warn_numerical
 from circuitlab.halfpower import HalfPowerPoints, db, half_power_points, refine_peak
 

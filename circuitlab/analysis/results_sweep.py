@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +17,7 @@ import numpy as np
 
 from circuitlab.analysis.results_export import csv_text, dataframe, plain, write_csv
 from circuitlab.budgets import require
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, ValueParseError
 from circuitlab.values import format_spice, parse_value
 

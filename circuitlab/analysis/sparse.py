@@ -16,12 +16,12 @@ import math
 import sys
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from circuitlab.analysis.csc import CscMatrix, as_csc, from_triplets, sorted_unique
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 
 __all__ = ["SPARSE_FROM", "use_sparse", "is_sparse", "SparseStamper", "Pencil", "Jacobian",

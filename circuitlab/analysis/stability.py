@@ -17,7 +17,6 @@ generalized eigenvalues of ``(-G, C)``, Newton-polished as in
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -25,6 +24,7 @@ import numpy as np
 from circuitlab.analysis.csc import sorted_unique
 from circuitlab.analysis.linear import _clean, _finite_eigenvalues, _polish_roots, prepare
 from circuitlab.analysis.mna import assemble
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 from circuitlab.netlist.circuit import Circuit, FlatCircuit
 

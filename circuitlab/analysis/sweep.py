@@ -16,13 +16,13 @@ import functools
 import math
 from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from circuitlab.analysis.results_sweep import AcFamily, DcFamily, SweepAxis
 from circuitlab.budgets import require, require_memory
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 from circuitlab.netlist.circuit import Circuit
 from circuitlab.parallel import choose, task_map

@@ -27,12 +27,13 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, CircuitlabError, NetlistError
 from circuitlab.netlist.circuit import resolve_data_file
 

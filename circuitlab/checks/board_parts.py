@@ -16,9 +16,10 @@ A designator on a BOM or in a board netlist is one of:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.design.board import unit_letter
 from circuitlab.design.model import Design
 from circuitlab.netlist import registry

@@ -10,10 +10,11 @@ matching and what is not compared: docs/pcb.md, "5. Connectivity".
 from __future__ import annotations
 
 from collections import defaultdict
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 from circuitlab.checks.board_parts import Deviation, resolve_designator
+from circuitlab.data_classes import dataclass
 from circuitlab.design.model import Design
 from circuitlab.io.kicad_netlist import KicadNetlist
 from circuitlab.models.pinouts import pinout_of

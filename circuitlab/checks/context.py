@@ -10,7 +10,6 @@ run of all checks solves each system once.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
@@ -18,6 +17,7 @@ import numpy as np
 
 from circuitlab.analysis.linear import prepare, solve_stacked
 from circuitlab.analysis.mna import assemble
+from circuitlab.data_classes import dataclass
 from circuitlab.design.channels import channel_design, channel_of, channels, rectifier_diodes
 from circuitlab.design.model import Design
 from circuitlab.errors import AnalysisError, DesignError

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
+
+from circuitlab.data_classes import dataclass
 
 __all__ = ["SEVERITIES", "Finding", "worst_severity"]
 

@@ -5,10 +5,11 @@ from __future__ import annotations
 import importlib
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from typing import Any
 
 from circuitlab.checks.finding import SEVERITIES, Finding, worst_severity
+from circuitlab.data_classes import dataclass
 from circuitlab.design.model import CHECK_IDS, Design
 from circuitlab.errors import CircuitlabError, DesignError
 

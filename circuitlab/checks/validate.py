@@ -12,12 +12,13 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import Any
 
 from circuitlab.checks.board_parts import Deviation, board_elements, board_part_names, resolve_designator
 from circuitlab.checks.finding import SEVERITIES, Finding
+from circuitlab.data_classes import dataclass
 from circuitlab.design.board import OFF_DESIGN_CLASSES
 from circuitlab.checks.run import CheckReport, run_checks
 from circuitlab.design.model import PACKAGE_RATINGS_W, Design, Tolerance

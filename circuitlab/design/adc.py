@@ -17,8 +17,9 @@ sampling rate is ``[spec] sampling_rate_hz``, the one the anti-alias and Nyquist
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
+
+from circuitlab.data_classes import dataclass
 
 __all__ = ["Adc", "adc_section", "ADC_KEYS", "MAX_BITS"]
 

@@ -11,10 +11,11 @@ from __future__ import annotations
 import fnmatch
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from pathlib import Path
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import CircuitlabError
 from circuitlab.io.bom import expand_designators, parse_bom_value
 from circuitlab.models.pinouts import pinout_of

@@ -9,9 +9,10 @@ alone.  The rules: docs/designs.md, "Hierarchical designs: channels".
 from __future__ import annotations
 
 from collections import defaultdict
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.design.model import _clamp_diodes, _precision_rectifiers
 from circuitlab.errors import DesignError
 from circuitlab.expressions import Expression

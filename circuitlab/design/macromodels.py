@@ -12,11 +12,12 @@ analysis and check of the design sees the measured part.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from circuitlab.analysis.opamp_figures import OpAmpFigures, measure_opamp
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import CircuitlabError, DesignError
 from circuitlab.expressions import Expression
 from circuitlab.netlist.circuit import Circuit

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import fnmatch
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.design.adc import Adc
 from circuitlab.design.board import Board
 from circuitlab.design.targets import Measure, Spec, Target  # re-exported: defined apart for design.spec

@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 from circuitlab.analysis.noise import noise_analysis
 from circuitlab.analysis.results_export import json_safe
 from circuitlab.analysis.results_noise import NoiseResult
+from circuitlab.data_classes import dataclass
 from circuitlab.design.adc import Adc
 from circuitlab.design.model import Design
 from circuitlab.errors import AnalysisError, CircuitlabError

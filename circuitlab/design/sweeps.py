@@ -8,10 +8,10 @@ variable among the swept axes (default the design's swept ``.param`` over its ra
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import CircuitlabError
 
 __all__ = ["SweepProblem", "sweep_problem"]

@@ -8,9 +8,10 @@ offers :meth:`~circuitlab.design.Design.evaluate_spec`, import it without import
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import DesignError
 from circuitlab.expressions import Expression
 

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import importlib
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from circuitlab.data_classes import dataclass
 
 __all__ = ["DeviceInstance", "DeviceTable"]
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.constants import BOLTZMANN, ELEMENTARY_CHARGE
+from circuitlab.data_classes import dataclass
 from circuitlab.models.diodes import DiodeLaw as DiodeModel  # the one diode law (models.diodes)
 from circuitlab.errors import ConvergenceError, SpecificationError
 

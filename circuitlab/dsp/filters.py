@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import SpecificationError, warn_numerical
 
 __all__ = [

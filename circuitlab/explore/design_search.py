@@ -13,12 +13,13 @@ import functools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import Executor
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, warn_numerical
 from circuitlab.explore.results import DEFAULT_WEIGHTS, DesignCandidate, DesignExploration, SearchTarget
 from circuitlab.explore.space import (

@@ -9,12 +9,13 @@ merit's weights; it prints a table, exports like every result (``to_dict`` JSON-
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 import numpy as np
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.explore.space import SearchSpace
 
 __all__ = ["DEFAULT_WEIGHTS", "SearchTarget", "DesignCandidate", "DesignExploration"]

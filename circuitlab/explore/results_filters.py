@@ -8,11 +8,11 @@ JSON-safe, ``to_csv`` exact and atomic, ``to_dataframe``, ``plot`` through :mod:
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.values import format_engineering
 
 __all__ = ["FilterCandidate", "FilterExploration"]

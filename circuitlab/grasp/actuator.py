@@ -9,10 +9,10 @@ stepped by hand over the batch with the saturation to ``[0, F_max]``; why not
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.grasp.parameters import ActuatorModel
 
 __all__ = ["DiscreteActuator", "discretize_actuator", "step_response_closed_form"]

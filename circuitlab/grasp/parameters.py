@@ -14,9 +14,10 @@ each, and every one can be overridden.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import fields, replace
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import SpecificationError
 
 __all__ = [

@@ -9,7 +9,7 @@ docs/grasp.md, "The model".
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, field, replace
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -17,6 +17,7 @@ import numpy as np
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
 from circuitlab.budgets import require, require_memory
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import SpecificationError, warn_numerical
 from circuitlab.grasp.actuator import discretize_actuator
 from circuitlab.grasp.contact import normal_forces

@@ -12,11 +12,11 @@ failures without control and 1 of 24 at each speed with it (1/48 overall,
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.grasp.simulate import GraspSimResult, wilson_interval
 
 __all__ = ["CONDITIONS", "TABLE_4_3", "TABLE_TRIALS", "TableComparison", "compare_with_table"]

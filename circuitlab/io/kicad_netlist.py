@@ -10,10 +10,11 @@ docs/security.md).
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import CircuitlabError, ValueParseError
 from circuitlab.io.bom.footprints import normalize_package
 from circuitlab.io.bom.model import Bom, BomError, BomIssue, BomRow

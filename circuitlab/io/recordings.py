@@ -13,7 +13,6 @@ import io
 import math
 import os
 import tokenize
-from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from circuitlab.budgets import format_bytes, require_memory
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import CircuitlabError
 from circuitlab.io.inputs import read_input_bytes, read_input_text
 

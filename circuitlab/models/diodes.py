@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -44,6 +44,7 @@ if TYPE_CHECKING:  # annotations only: importing numpy.typing costs every board'
     from numpy.typing import ArrayLike, NDArray
 
 from circuitlab.constants import BOLTZMANN, CELSIUS_TO_KELVIN, ELEMENTARY_CHARGE, NOMINAL_TEMPERATURE
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import CircuitlabError, NetlistError, SpecificationError
 
 __all__ = [

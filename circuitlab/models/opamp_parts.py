@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import DesignError
 
 __all__ = ["OpAmpPart", "parts", "lookup_part", "limits_at", "PART_FIELDS", "DEFAULT_NOISE"]

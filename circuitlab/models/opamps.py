@@ -12,8 +12,7 @@ library (:mod:`circuitlab.models.opamp_parts`: TL072, LM358, MCP6002...) is a
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+from circuitlab.data_classes import dataclass
 from circuitlab.models.opamp_parts import parts
 
 __all__ = ["OpAmpModel", "LIBRARY", "lookup"]

@@ -22,7 +22,7 @@ and most others listed in :data:`PINOUTS`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from circuitlab.data_classes import dataclass
 
 __all__ = ["OpAmpPinout", "PINOUTS", "pinout_of", "TERMINALS"]
 

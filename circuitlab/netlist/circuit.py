@@ -14,11 +14,12 @@ here as well.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import field, fields, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import NetlistError, ValueParseError
 from circuitlab.expressions import Expression
 from circuitlab.netlist import registry

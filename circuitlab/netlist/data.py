@@ -11,10 +11,11 @@ from __future__ import annotations
 import contextlib
 import gc
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import CircuitlabError, NetlistError
 from circuitlab.expressions import Expression
 from circuitlab.netlist.elements import Element, Origin

@@ -23,13 +23,14 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
 from circuitlab.budgets import require
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import NetlistError, ValueParseError
 from circuitlab.expressions import Expression
 from circuitlab.netlist.elements import Origin

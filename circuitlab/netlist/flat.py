@@ -7,12 +7,13 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Container, Iterable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from functools import cached_property
 from itertools import accumulate, chain, compress
 from operator import attrgetter
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import NetlistError, TopologyError
 from circuitlab.netlist import registry
 from circuitlab.netlist.data import is_ground

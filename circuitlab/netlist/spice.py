@@ -20,11 +20,12 @@ import re
 import warnings
 from collections.abc import Callable, Sequence
 from itertools import compress
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
 from circuitlab.budgets import InputFileError, check_input_file, limit, read_input_file, require
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import CircuitlabError, NetlistError, NetlistWarning, ValueParseError
 from circuitlab.expressions import Expression, UserFunction, user_functions
 from circuitlab.models.opamps import LIBRARY

@@ -13,13 +13,14 @@ import os
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from circuitlab.analysis.results_export import json_safe
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import CircuitlabError
 from circuitlab.netlist import registry
 from circuitlab.report.format import UNITS as _UNITS

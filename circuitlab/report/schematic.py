@@ -10,9 +10,10 @@ from __future__ import annotations
 import math
 from collections import defaultdict, deque
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from html import escape
 
+from circuitlab.data_classes import dataclass
 from circuitlab.netlist import registry
 
 __all__ = ["Part", "Schematic", "schematic_of_circuit", "layout", "render_svg"]

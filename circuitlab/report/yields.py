@@ -13,11 +13,11 @@ measured per sample nor computed from a formula is listed with the reason.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.netlist import registry
 
 __all__ = ["TargetYield", "spec_yields"]

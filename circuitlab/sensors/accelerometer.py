@@ -11,12 +11,13 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any, Literal
 
 import numpy as np
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, warn_numerical
 
 __all__ = [

@@ -9,11 +9,11 @@ every Y component positive as printed).  The reading of eq. 2.18 and the thesis'
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 
 __all__ = [

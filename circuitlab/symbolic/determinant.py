@@ -9,9 +9,9 @@ polynomial ring; bounded by a structural count of the minors and a term budget, 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 
 __all__ = [

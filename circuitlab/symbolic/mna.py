@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import field
 from fractions import Fraction
 from typing import Any
 
@@ -19,6 +19,7 @@ import sympy
 from sympy.polys.domains import ZZ
 from sympy.polys.fields import field as fraction_field
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 from circuitlab.netlist import registry
 from circuitlab.netlist.circuit import FlatCircuit, symbol_name

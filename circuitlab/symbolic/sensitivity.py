@@ -33,12 +33,12 @@ from __future__ import annotations
 import cmath
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import sympy
 from sympy.polys.domains import QQ
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 from circuitlab.symbolic.mna import LAPLACE, PI_RATIONAL, PI_SYMBOL, as_sympy, exact_rational
 from circuitlab.symbolic.sections import Section, factorize

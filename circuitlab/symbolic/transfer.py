@@ -22,7 +22,7 @@ import operator
 import os
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
@@ -31,6 +31,7 @@ from sympy.polys.domains import QQ, ZZ
 from sympy.polys.rings import PolyRing
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 from circuitlab.netlist import registry
 from circuitlab.netlist.circuit import Circuit, FlatCircuit

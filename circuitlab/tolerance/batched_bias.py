@@ -32,11 +32,12 @@ nominal operating point, whose small-signal values must both equal the nominal p
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.tolerance.device_batch import evaluate_samples, limit_samples
 
 __all__ = ["BiasModel", "bias_model", "solve_bias", "small_signal_values", "nominal_is_exact",

@@ -38,12 +38,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 # one tolerance reader for the whole toolkit (its rule: circuitlab.tolerance_text)
+from circuitlab.data_classes import dataclass
 from circuitlab.tolerance_text import ToleranceError, parse_tolerance
 
 __all__ = [

@@ -56,7 +56,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 import numpy as np
@@ -66,6 +66,7 @@ from circuitlab.budgets import require_memory
 from circuitlab.analysis.linear import output_vector, singular_matrix_error
 from circuitlab.analysis.mna import assemble
 from circuitlab.analysis.swing import outside_swing
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, warn_numerical
 from circuitlab.netlist import registry
 from circuitlab.tolerance.sampling import ResolvedTolerances

@@ -37,13 +37,13 @@ import re
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from circuitlab.budgets import require_memory
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 from circuitlab.parallel import choose, task_map
 from circuitlab.tolerance.distributions import ToleranceError

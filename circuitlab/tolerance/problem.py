@@ -11,10 +11,11 @@ metric is judged against (given ones, else the design's matching ``[spec]`` targ
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import DesignError
 from circuitlab.tolerance.designs import design_tolerances
 from circuitlab.tolerance.sampling import ToleranceSet, parse_tolerance_entry

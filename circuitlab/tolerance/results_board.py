@@ -7,13 +7,13 @@ It comes from :func:`circuitlab.tolerance.channels.board_yield` and exports like
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.tolerance.yield_ import wilson_interval
 
 __all__ = ["BoardYield"]

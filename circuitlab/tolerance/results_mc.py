@@ -11,13 +11,14 @@ import functools
 import io
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from circuitlab.analysis.results_export import dataframe, json_safe, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 
 __all__ = ["MonteCarloResult"]

@@ -8,13 +8,13 @@ result (``to_dict``, ``to_csv``, ``to_dataframe``, ``plot``).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 
 __all__ = ["YieldResult"]

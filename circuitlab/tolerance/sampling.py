@@ -49,11 +49,12 @@ from __future__ import annotations
 import fnmatch
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from typing import Any
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.tolerance.distributions import (
     Custom,
     Distribution,

@@ -44,9 +44,10 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.tolerance.metrics import (
     DB_HALF_POWER,
     F0,

@@ -32,11 +32,11 @@ from __future__ import annotations
 import functools
 import itertools
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 from circuitlab.parallel import choose, opened, task_map
 from circuitlab.tolerance.distributions import ToleranceError

@@ -24,6 +24,7 @@ PACKAGE = Path(__file__).resolve().parents[2] / "circuitlab"
 #: Layer of each top-level module or package of circuitlab (0 is the foundation).
 LAYERS = {
     "errors": 0,
+    "data_classes": 0,  # the package's dataclass decorator (standard library only)
     "values": 1,
     "budgets": 1,
     "tolerance_text": 1,
@@ -307,3 +308,19 @@ def test_docs_list_the_layers_of_the_test() -> None:
         for name in re.findall(r"`([a-z_]+)`", packages):
             documented[name] = float(layer)
     assert documented == {name: float(layer) for name, layer in LAYERS.items()}
+
+
+def test_dataclasses_are_made_by_the_package_decorator() -> None:
+    """docs/architecture.md, "The package's dataclass decorator": no module compiles its own."""
+    found = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path.name == "data_classes.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.module == "dataclasses" and \
+                    any(alias.name == "dataclass" for alias in node.names):
+                found.append(f"circuitlab/{path.relative_to(PACKAGE)}:{node.lineno}")
+            if isinstance(node, ast.Attribute) and node.attr == "dataclass" and \
+                    isinstance(node.value, ast.Name) and node.value.id == "dataclasses":
+                found.append(f"circuitlab/{path.relative_to(PACKAGE)}:{node.lineno}")
+    assert not found, "use circuitlab.data_classes.dataclass:\n" + "\n".join(found)

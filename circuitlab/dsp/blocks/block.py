@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.halfpower import HALF_POWER_DB, db, half_power_points, reference_gain, refine_peak
 from circuitlab.dsp.discretize import (
     METHODS,

@@ -11,12 +11,12 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from circuitlab.data_classes import dataclass
 from circuitlab.dsp.blocks import SlipStage
 from circuitlab.dsp.compare.protocol import DetectorSpec, _trial_condition
 

@@ -7,9 +7,9 @@ detectors of the comparison (:class:`DetectorSpec`, :func:`default_detectors`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.dsp.blocks import SlipStage
 from circuitlab.dsp.discretize import METHODS
 from circuitlab.errors import SpecificationError

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.dsp.blocks import SlipStage
 from circuitlab.dsp.compare.protocol import MAX_DELAY_S, THESIS_FIGURES, DetectorSpec
 from circuitlab.dsp.discretize import DiscretizationErrorReport

@@ -12,11 +12,12 @@ import math
 import time as _time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.dsp.compare.result import bootstrap_mean_interval, wilson_interval
 from circuitlab.errors import SpecificationError
 

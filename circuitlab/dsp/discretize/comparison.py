@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from numpy.typing import ArrayLike
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.dsp.discretize._common import _format_hz
 from circuitlab.dsp.discretize.methods import METHODS, discretize
 from circuitlab.dsp.discretize.results import DiscreteFilter, DiscretizationErrorReport

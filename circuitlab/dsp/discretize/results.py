@@ -8,7 +8,7 @@ the conventions of each method are described in :mod:`circuitlab.dsp.discretize`
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.dsp.discretize._common import _format_hz, _readonly
 from circuitlab.dsp.discretize.responses import (
     _discrete_group_delay_samples,

@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, fields, replace
+from dataclasses import fields, replace
 from typing import Any, Literal
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.dsp.filters import BandPass, BandStop, check_band, design_network
 from circuitlab.dsp.pipeline._common import _positive_window
 from circuitlab.errors import CircuitlabError, SpecificationError

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.dsp.pipeline._common import _frozen
 from circuitlab.dsp.pipeline.config import SlipConfig
 from circuitlab.errors import CircuitlabError

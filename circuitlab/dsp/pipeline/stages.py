@@ -10,10 +10,9 @@ conventions.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.dsp import _kernels as kernels
 from circuitlab.dsp.pipeline._common import _as_signal, _frozen, _power_code
 from circuitlab.dsp.pipeline.config import DecisionMode, FilterInitial, RectifyMode

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import field
 
 from circuitlab.budgets import limit, require
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import DesignError, ValueParseError
 
 __all__ = ["BomError", "BomRow", "BomIssue", "Bom", "expand_designators"]

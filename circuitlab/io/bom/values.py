@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import ValueParseError
 from circuitlab.io.bom.footprints import package_of_footprint
 from circuitlab.tolerance_text import parse_tolerance

@@ -21,9 +21,10 @@ node through the element to its second node, as in SPICE.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from typing import Any, ClassVar, Protocol
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import NetlistError
 from circuitlab.expressions import Expression
 from circuitlab.values import format_spice

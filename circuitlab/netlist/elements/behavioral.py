@@ -12,9 +12,9 @@ written back in the form it was read.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import CircuitlabError
 from circuitlab.expressions import Expression
 from circuitlab.netlist.elements.base import CONTROLLED_SOURCE, Element, format_expression

@@ -5,9 +5,9 @@ The card, its ``.model`` and the effective value are :mod:`circuitlab.netlist.el
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import ClassVar
 
+from circuitlab.data_classes import dataclass
 from circuitlab.expressions import Expression
 from circuitlab.netlist.elements.base import (
     CAPACITOR,

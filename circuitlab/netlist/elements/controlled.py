@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import ClassVar
 
+from circuitlab.data_classes import dataclass
 from circuitlab.expressions import Expression
 from circuitlab.netlist.elements.base import CONTROLLED_SOURCE, Element, branch_voltage, format_expression
 

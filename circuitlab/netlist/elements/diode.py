@@ -6,9 +6,9 @@ card, the small-signal stamp at an operating point and the noise sources.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import ClassVar
 
+from circuitlab.data_classes import dataclass
 from circuitlab.expressions import Expression
 from circuitlab.netlist.elements.base import SEMICONDUCTOR, Element, admittance, format_expression
 

@@ -8,9 +8,9 @@ the circuit is flattened (:meth:`MutualInductance.link_values`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import NetlistError
 from circuitlab.expressions import Expression
 from circuitlab.netlist.elements.base import COUPLING, Element, format_expression

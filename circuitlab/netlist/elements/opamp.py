@@ -8,9 +8,9 @@ generic models, :data:`~circuitlab.models.opamp_parts.DEFAULT_NOISE`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from circuitlab.data_classes import dataclass
 from circuitlab.expressions import Expression
 from circuitlab.netlist.elements.base import OPAMP, Element, format_pairs
 

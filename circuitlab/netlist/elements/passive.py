@@ -20,9 +20,10 @@ and the bill of materials see it.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import NetlistError, ValueParseError
 from circuitlab.expressions import Expression
 from circuitlab.values import try_parse_value

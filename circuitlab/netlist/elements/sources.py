@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from circuitlab.data_classes import dataclass
 from circuitlab.expressions import Expression
 from circuitlab.netlist.elements.base import (
     CURRENT_SOURCE,

@@ -7,9 +7,9 @@ is the conductance of the state at the operating point.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import ClassVar
 
+from circuitlab.data_classes import dataclass
 from circuitlab.netlist.elements.base import SWITCH, Element, admittance
 
 __all__ = ["VoltageSwitch", "CurrentSwitch"]

@@ -12,11 +12,11 @@ at the operating point (docs/devices.md).  Cards, as ngspice 39 reads them::
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, NetlistError
 from circuitlab.expressions import Expression
 from circuitlab.netlist.elements.base import SEMICONDUCTOR, Element, Origin, format_expression

@@ -12,12 +12,13 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 import numpy as np
 
 from circuitlab.analysis.results_export import dataframe, exact_csv_text, json_safe, write_csv
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, warn_numerical
 from circuitlab.sensors.fsr.law import DEFAULT_RW, FsrParameters, _EXPONENT_LIMIT, _as_force, _check_rw, _resistance
 

@@ -10,11 +10,11 @@ identical ``Vout(F)`` (see :mod:`circuitlab.sensors.fsr`), and the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 
 __all__ = [

@@ -7,10 +7,9 @@ the ends of the force range (:class:`TableAgreement`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from circuitlab.data_classes import dataclass
 from circuitlab.sensors.fsr.law import DEFAULT_RW, TABLE_2_2_1_FORCE_RANGE, FsrParameters
 
 __all__ = [

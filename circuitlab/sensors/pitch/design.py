@@ -14,13 +14,13 @@ import os
 import math
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from circuitlab.analysis.results_export import write_csv
 from circuitlab.budgets import require_memory
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, NumericalWarning, warn_numerical
 from circuitlab.sensors.pitch.estimate import (
     PhaseNoise,

@@ -10,12 +10,12 @@ printed) and the uniqueness argument: docs/pitch.md, "Method".
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from circuitlab.budgets import require_memory
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError, warn_numerical
 
 __all__ = ["PhaseNoise", "PitchEstimate", "estimate_pitch", "phases_from_pitch", "alias_limit",

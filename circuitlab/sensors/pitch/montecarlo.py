@@ -16,13 +16,13 @@ import os
 import math
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from circuitlab.analysis.results_export import write_csv
 from circuitlab.budgets import require_memory
+from circuitlab.data_classes import dataclass
 from circuitlab.errors import AnalysisError
 from circuitlab.sensors.pitch.estimate import TWO_PI, PhaseNoise, alias_limit, estimate_pitch
 
