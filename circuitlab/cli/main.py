@@ -56,7 +56,7 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+def build_parser(command: str | None = None, *, alone: bool = False) -> argparse.ArgumentParser:
     """Build the argument parser; fully populate only ``command``'s sub-parser.
 
     Parameters
@@ -65,6 +65,10 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         Name of the sub-command being run (a key of :data:`COMMANDS`); only its
         module is imported and its options declared, so ``--help`` stays fast.
         ``None`` declares the sub-commands without options.
+    alone
+        Declare no other sub-command than ``command``: all a run of it needs.  Each
+        sub-parser costs about 0.4 ms (argparse looks its messages up in the locale
+        catalogues), 8-17 ms for all of them; the top-level ``--help`` lists them all.
     """
     from circuitlab import __version__
 
@@ -74,7 +78,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"circuitlab {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
-    for name, (module_name, help_text) in _available_commands().items():
+    commands = {command: COMMANDS[command]} if alone and command in COMMANDS else _available_commands()
+    for name, (module_name, help_text) in commands.items():
         sub = subparsers.add_parser(name, help=help_text, description=help_text)
         if name == command:
             module = importlib.import_module(f"circuitlab.cli.commands.{module_name}")
@@ -183,7 +188,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     arguments = list(sys.argv[1:] if argv is None else argv)
     command = next((a for a in arguments if not a.startswith("-")), None)
-    parser = build_parser(command if command in COMMANDS else None)
+    known = command in COMMANDS
+    # the command first (``circuitlab ac ...``): its sub-parser is all the parse needs
+    parser = build_parser(command if known else None, alone=known and arguments[0] == command)
     if command in COMMANDS:
         arguments = attach_negative_values(parser, command, arguments)
     args = parser.parse_args(arguments)
