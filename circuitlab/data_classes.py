@@ -130,6 +130,11 @@ def _process(cls: type, *, frozen: bool, eq: bool) -> type:
     finally:
         _field_pass.running = False
     cls.__dataclass_params__ = _Parameters(frozen, eq)  # type: ignore[attr-defined]
+    pseudo = [name for name, item in cls.__dataclass_fields__.items()  # type: ignore[attr-defined]
+              if item._field_type is dataclasses._FIELD_INITVAR]  # type: ignore[attr-defined]
+    if pseudo:  # __init__ would not take them: refuse rather than build a class that cannot be made
+        raise TypeError(f"{cls.__qualname__}: InitVar fields ({', '.join(pseudo)}) are not supported "
+                        "by circuitlab.data_classes.dataclass")
     fields = dataclasses.fields(cls)  # type: ignore[arg-type]
     own = cls.__dict__
     if "__init__" not in own:

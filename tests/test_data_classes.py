@@ -19,7 +19,7 @@ def both(options: dict, body: str, bases: str = "") -> tuple[type, type]:
     """The same class body made by the standard library's decorator and by ours."""
     made = []
     for decorator in (dataclasses.dataclass, dataclass):
-        namespace = {"field": field, "decorator": decorator, "options": options,
+        namespace = {"field": field, "decorator": decorator, "options": options, "dataclasses": dataclasses,
                      "ClassVar": __import__("typing").ClassVar, **BASES}
         exec(f"@decorator(**options)\nclass Made{bases}:\n{body}", namespace)  # noqa: S102 - test source
         made.append(namespace["Made"])
@@ -208,3 +208,19 @@ def test_classes_of_either_decorator_inherit_from_each_other() -> None:
     with pytest.raises(TypeError, match="non-frozen dataclass from a frozen one"):
         dataclasses.dataclass(type("Thawed", (ours,), {"__annotations__": {"w": int}, "w": 0}))
     assert ours.__dataclass_params__.frozen and not dataclass(type("Loose", (), {})).__dataclass_params__.frozen
+
+
+def test_a_kw_only_marker_and_an_unsupported_init_var() -> None:
+    made = []
+    for decorator in (dataclasses.dataclass, dataclass):
+        @decorator(frozen=True)
+        class Marked:
+            x: int
+            _: dataclasses.KW_ONLY
+            y: int = 3
+        made.append(Marked)
+    standard, ours = made
+    assert str(inspect.signature(ours)) == str(inspect.signature(standard)) == "(x: 'int', *, y: 'int' = 3) -> None"
+    assert vars(ours(1, y=5)) == vars(standard(1, y=5)) == {"x": 1, "y": 5}
+    with pytest.raises(TypeError, match="InitVar fields \\(scale\\) are not supported"):
+        dataclass(type("Scaled", (), {"__annotations__": {"x": int, "scale": dataclasses.InitVar[int]}}))
