@@ -13,7 +13,7 @@ fields, their defaults, ``field()`` options, ``ClassVar``, inheritance) by calli
 the standard ones, built from closures over the field names. The result is a real dataclass:
 :func:`dataclasses.fields`, :func:`dataclasses.replace`, :func:`dataclasses.asdict`,
 :func:`dataclasses.is_dataclass`, pickling and copying work as before. Creating a class costs
-about 0.1 ms.
+0.12-0.15 ms, and an instance as much as before (1.2-1.5 us for eight positional fields).
 
 Only the options this package uses are offered: ``frozen`` and ``eq``; ``__dataclass_params__``
 records them, so a class made by :func:`dataclasses.dataclass` may inherit from one made here.
