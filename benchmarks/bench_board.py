@@ -42,6 +42,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 TL074 = ROOT / "designs" / "lib" / "tl074.lib"
@@ -144,7 +145,7 @@ def timed(command: list[str], env: dict[str, str],
 
 def run_pair(ours: list[str], theirs: list[str], repeats: int, env: dict[str, str],
              with_ngspice: bool, timeout: float | None = None,
-             baseline: tuple[list[str], list[str]] | None = None) -> dict[str, float | str]:
+             baseline: tuple[list[str], list[str]] | None = None) -> dict[str, Any]:
     """Interleaved repeats after one untimed run of each (bytecode and file caches warm); medians
     of wall and CPU time, peak RSS of each engine's child.
 
@@ -180,8 +181,13 @@ def run_pair(ours: list[str], theirs: list[str], repeats: int, env: dict[str, st
                 base_wall, _, base_cpu = timed(base, env, timeout)
                 figures[f"net_{name}"].append(wall - base_wall)
                 figures[f"net_{prefix}_cpu" if prefix else "net_cpu"].append(cpu - base_cpu)
-    return {key: (max(values) if key.endswith("rss_mib") else statistics.median(values))
-            for key, values in figures.items() if values}
+    result: dict[str, Any] = {key: (max(values) if key.endswith("rss_mib") else statistics.median(values))
+                              for key, values in figures.items() if values}
+    # how far the paired nets spread (first and third quartiles): a net inside its own spread's
+    # width is not resolved by whole-process timing on a shared machine
+    result.update({f"{key}_quartiles": [round(q, 6) for q in statistics.quantiles(values, n=4)[::2]]
+                   for key, values in figures.items() if key.startswith("net_") and len(values) > 1})
+    return result
 
 
 def main(argv: list[str] | None = None) -> int:
