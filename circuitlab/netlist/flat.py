@@ -88,15 +88,22 @@ class FlatTable(Rows):
         The rows built as flat elements, by position.
     """
 
-    __slots__ = ("table", "kinds", "paths", "nodes", "numbers", "rows", "special")
+    __slots__ = ("table", "kinds", "paths", "nodes", "numbers", "rows", "special", "lowered")
 
     def __init__(self, table: ElementTable | None, kinds: Sequence[type[Element]], paths: Sequence[str],
                  nodes: Sequence[tuple[str, ...]], numbers: Sequence[Any], rows: Sequence[int],
-                 special: Mapping[int, Any]) -> None:
+                 special: Mapping[int, Any], *, lowered: Sequence[str] | None = None) -> None:
         self.table, self.kinds, self.paths, self.nodes = table, kinds, paths, nodes
         self.numbers, self.rows, self.special = numbers, rows, special
+        self.lowered = lowered
         self._built: dict[int, Any] = dict(special)
         self._items = None
+
+    def lowered_paths(self) -> Sequence[str]:
+        """Each row's path in lower case (given by the flattener, else made once)."""
+        if self.lowered is None:
+            self.lowered = list(map(str.lower, self.paths))
+        return self.lowered
 
     def _build(self, index: int) -> Any:
         return flat_element(self.paths[index], self.table[self.rows[index]], self.nodes[index],
@@ -172,7 +179,9 @@ class FlatCircuit:
         """Element path (lower case) -> indices of its branch-current unknowns."""
         # the elements' branches in order, numbered after the nodes: most elements have none
         counts = list(map(_BRANCH_COUNT, self.element_kinds))
-        keys = list(map(str.lower, paths_of(self.elements)))
+        elements = self.elements
+        keys = elements.lowered_paths() if isinstance(elements, FlatTable) else \
+            list(map(str.lower, paths_of(elements)))
         result: dict[str, tuple[int, ...]] = dict.fromkeys(keys, ())
         if len(result) != len(keys):  # a path twice (a flat circuit made by hand): the last one's
             result = {}

@@ -200,27 +200,31 @@ class _FlatRows:
         self.numbers: list[Any] = []
         self.rows: list[int] = []
         self.special: dict[int, FlatElement] = {}
+        self.lowered: list[str] = []  # each path in lower case (the branch numbering's keys)
 
     def append(self, flat: FlatElement) -> None:
         self.special[len(self.paths)] = flat
         self.kinds.append(type(flat.element))
         self.paths.append(flat.path)
+        self.lowered.append(flat.path.lower())
         self.nodes.append(flat.nodes)
         self.numbers.append(None)
         self.rows.append(-1)
 
     def extend_plain(self, kinds: list[type[Element]], paths: list[str], nodes: list[tuple[str, ...]],
-                     numbers: list[float], rows: range) -> None:
-        """Add plain rows of the table (columns of equal length): no flat element is built."""
+                     numbers: list[float], rows: range, lowered: list[str]) -> None:
+        """Add plain rows of the table (columns of equal length, ``lowered`` the paths in lower
+        case): no flat element is built."""
         self.kinds += kinds
         self.paths += paths
+        self.lowered += lowered
         self.nodes += nodes
         self.numbers += numbers
         self.rows += rows
 
     def elements(self) -> FlatTable:
         return FlatTable(self.table, self.kinds, self.paths, self.nodes, self.numbers, self.rows,
-                         self.special)
+                         self.special, lowered=self.lowered)
 
 
 class _TopLevel:
@@ -531,6 +535,7 @@ def _expand(
     # number alone is the value as evaluated, which the kind's checks pass as is (the kind says
     # once per distinct value object: the reader shares one per value word); no element is built
     kinds, names, values = table.kinds, table.names, table.values
+    lowered = table.lowered_names()  # the duplicate check made them: the rows' flat paths, lowered
     identities = list(map(id, values))
     keys = list(zip(kinds, identities))
     by_identity = dict(zip(identities, values))
@@ -552,7 +557,7 @@ def _expand(
     for index in sorted(one_by_one) + [len(names)]:
         if index > start:
             out.extend_plain(kinds[start:index], names[start:index], nodes[start:index],
-                             numbers[start:index], range(start, index))
+                             numbers[start:index], range(start, index), lowered[start:index])
         if index < len(names):
             expand_one(table[index])
         start = index + 1
@@ -566,9 +571,7 @@ def _link_values(flat: FlatTable) -> FlatTable:
     positions = [index for index, kind in enumerate(kinds) if kind in linking] if linking else []
     if not any(flat[index].element.linked_elements() for index in positions):
         return flat  # most circuits: no K element (a kind that links none keeps the default)
-    by_path: dict[str, int] = {}
-    for index, path in enumerate(paths_of(flat)):
-        by_path[path.lower()] = index
+    by_path = {key: index for index, key in enumerate(flat.lowered_paths())}
     special = dict(flat.special)
     for index in positions:
         item = flat[index]
@@ -585,7 +588,8 @@ def _link_values(flat: FlatTable) -> FlatTable:
                 found.append(flat[other])
             values = {**item.values, **item.element.link_values(item.path, tuple(found))}
             special[index] = replace(item, values=values)
-    return FlatTable(flat.table, flat.kinds, flat.paths, flat.nodes, flat.numbers, flat.rows, special)
+    return FlatTable(flat.table, flat.kinds, flat.paths, flat.nodes, flat.numbers, flat.rows, special,
+                     lowered=flat.lowered)
 
 
 def _convert_defaults(defaults: Mapping[str, float], domain: str) -> dict[str, Any]:

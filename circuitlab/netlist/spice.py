@@ -945,11 +945,11 @@ def _check_param_cycles(params: list[tuple[str, Expression]], origins: dict[str,
 def _check_unique(elements: Sequence[Element]) -> None:
     """Refuse two elements of one scope (top level or one subcircuit body) with the same name."""
     names = names_of(elements)
-    if len(set(map(str.lower, names))) == len(names):
+    keys = elements.lowered_names() if isinstance(elements, ElementTable) else list(map(str.lower, names))
+    if len(set(keys)) == len(names):
         return
     seen: dict[str, Origin | None] = {}
-    for index, name in enumerate(names):
-        key = name.lower()
+    for index, (name, key) in enumerate(zip(names, keys)):
         origin = elements.origin(index) if isinstance(elements, ElementTable) else elements[index].origin
         if key in seen:
             first, origin = seen[key], origin or Origin()

@@ -133,7 +133,7 @@ class ElementTable(Rows):
     (True, 2)
     """
 
-    __slots__ = ("kinds", "names", "nodes", "values", "sources", "lines", "special")
+    __slots__ = ("kinds", "names", "nodes", "values", "sources", "lines", "special", "_lowered")
 
     def __init__(self, kinds: Sequence[type[Element]], names: Sequence[str],
                  nodes: Sequence[tuple[str, ...]], values: Sequence[Any], sources: Sequence[str | None],
@@ -143,6 +143,17 @@ class ElementTable(Rows):
         self.special = special
         self._built: dict[int, Element] = dict(special)
         self._items = None
+        self._lowered: list[str] | None = None
+
+    def lowered_names(self) -> list[str]:
+        """The name of each row in lower case (element names are case-insensitive), made once.
+
+        The reader's duplicate check makes them and the flat circuit's branch numbering
+        reuses them (already hashed), instead of lowering every name again.
+        """
+        if self._lowered is None:
+            self._lowered = list(map(str.lower, self.names))
+        return self._lowered
 
     def _build(self, index: int) -> Element:
         return self.kinds[index].from_plain_card(self.names[index], self.nodes[index], self.values[index],
@@ -165,8 +176,10 @@ class ElementTable(Rows):
         >>> table.with_rows({1: table[1].with_value(Expression.parse("2k"))})[1].value.text
         '2k'
         """
-        return ElementTable(self.kinds, self.names, self.nodes, self.values, self.sources, self.lines,
-                            {**self.special, **rows})
+        table = ElementTable(self.kinds, self.names, self.nodes, self.values, self.sources, self.lines,
+                             {**self.special, **rows})
+        table._lowered = self._lowered  # the same names
+        return table
 
     def origin(self, index: int) -> Origin:
         """File and line of row ``index``, without building its element."""

@@ -113,6 +113,7 @@ def test_flat_tables_equal_the_flat_elements(extra: str) -> None:
     assert isinstance(fast.elements, FlatTable)
     assert fast == slow and list(fast.elements) == list(slow.elements)
     assert fast.nodes == slow.nodes and fast.branch_index == slow.branch_index
+    assert list(fast.elements.lowered_paths()) == [f.path.lower() for f in slow.elements]
     assert fast.unknown_names == slow.unknown_names
     positions = list(range(len(fast.elements)))
     assert fast.values_at(positions) == [f.values.get("value") for f in slow.elements]
@@ -132,6 +133,17 @@ def test_an_edited_table_stays_a_table(built) -> None:
     assert np.array_equal(operating_point(edited).solution, operating_point(reference).solution)
     assert circuit.element("R5").value.evaluate() == 1000.0  # the original is unchanged
     assert edited.nodes == reference.nodes
+    assert edited.elements.lowered_names() == [name.lower() for name in names_of(reference.elements)]
+
+
+def test_names_that_differ_in_case_only_are_one_name() -> None:
+    text = "* case\nV1 a 0 1\nRload a b 1k\nrx b 0 2k\nL1 b 0 1m\n"
+    flat = Circuit.from_spice(text).flatten()
+    assert list(flat.elements.lowered_paths()) == ["v1", "rload", "rx", "l1"]
+    assert flat.branch_index["v1"] == (2,) and flat.branch_index["l1"] == (3,)
+    assert flat.branch_index["rload"] == () and "RLOAD" not in flat.branch_index
+    with pytest.raises(CircuitlabError, match=r":4: RLOAD: duplicate element name \(first defined at line 3\)"):
+        Circuit.from_spice("* case\nV1 a 0 1\nRload a 0 1k\nRLOAD a 0 2k\n", name="dup.cir")
 
 
 def test_edits_of_plain_rows_flatten_as_elements() -> None:
