@@ -88,22 +88,22 @@ class FlatTable(Rows):
         The rows built as flat elements, by position.
     """
 
-    __slots__ = ("table", "kinds", "paths", "nodes", "numbers", "rows", "special", "lowered")
+    __slots__ = ("table", "kinds", "paths", "nodes", "numbers", "rows", "special", "_lowered")
 
     def __init__(self, table: ElementTable | None, kinds: Sequence[type[Element]], paths: Sequence[str],
                  nodes: Sequence[tuple[str, ...]], numbers: Sequence[Any], rows: Sequence[int],
                  special: Mapping[int, Any], *, lowered: Sequence[str] | None = None) -> None:
         self.table, self.kinds, self.paths, self.nodes = table, kinds, paths, nodes
         self.numbers, self.rows, self.special = numbers, rows, special
-        self.lowered = lowered
+        self._lowered = lowered
         self._built: dict[int, Any] = dict(special)
         self._items = None
 
     def lowered_paths(self) -> Sequence[str]:
         """Each row's path in lower case (given by the flattener, else made once)."""
-        if self.lowered is None:
-            self.lowered = list(map(str.lower, self.paths))
-        return self.lowered
+        if self._lowered is None:
+            self._lowered = list(map(str.lower, self.paths))
+        return self._lowered
 
     def _build(self, index: int) -> Any:
         return flat_element(self.paths[index], self.table[self.rows[index]], self.nodes[index],

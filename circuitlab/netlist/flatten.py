@@ -589,7 +589,7 @@ def _link_values(flat: FlatTable) -> FlatTable:
             values = {**item.values, **item.element.link_values(item.path, tuple(found))}
             special[index] = replace(item, values=values)
     return FlatTable(flat.table, flat.kinds, flat.paths, flat.nodes, flat.numbers, flat.rows, special,
-                     lowered=flat.lowered)
+                     lowered=flat.lowered_paths())
 
 
 def _convert_defaults(defaults: Mapping[str, float], domain: str) -> dict[str, Any]:
